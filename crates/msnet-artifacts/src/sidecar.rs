@@ -1,0 +1,94 @@
+//! The JSON sidecars every stage writes beside its artifact. Keys are kebab-case; maps are `BTreeMap`s so the key
+//! order is stable and files diff cleanly. Every sidecar starts with `format-version`.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+/// Version of every sidecar format below. Readers refuse other versions.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// An input of a stage, by path and by content hash.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct InputRef {
+    pub path: String,
+    pub hash: String,
+}
+
+/// The material a table was computed for, by value.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct MaterialRecord {
+    pub name: String,
+    pub albedo: [f64; 3],
+    pub g: [f64; 3],
+    pub sigma_s: [f64; 3],
+    pub sigma_a: [f64; 3],
+    pub unit: String,
+}
+
+/// The bin edges of one channel's table grid (lengths in mean free paths, angles in radians).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TableAxes {
+    pub rho: Vec<f64>,
+    pub z: Vec<f64>,
+    pub theta: Vec<f64>,
+    pub phi: Vec<f64>,
+}
+
+impl TableAxes {
+    /// Number of cells along (ρ, z, θ, φ).
+    pub fn shape(&self) -> [usize; 4] {
+        [self.rho.len() - 1, self.z.len() - 1, self.theta.len() - 1, self.phi.len() - 1]
+    }
+}
+
+/// What the precompute stage measured about its table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub struct TableFigures {
+    /// Scattering events simulated (all photons, all orders).
+    pub scattering_events: u64,
+    pub events_per_second: f64,
+    /// ∫∫ J dV dω inside the grid, per channel, and its standard error.
+    pub energy: [f64; 3],
+    pub energy_stderr: [f64; 3],
+    /// The exact value α³/(1 − α) for an infinite domain (the grid holds less when its extent is finite).
+    pub energy_exact: [f64; 3],
+    /// Median relative standard error over the cells above 10⁻³ of each channel's peak.
+    pub median_rel_stderr: [f64; 3],
+}
+
+/// `table.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct TableMeta {
+    pub format_version: u32,
+    /// Always `"inscattered-radiance"`.
+    pub quantity: String,
+    /// Always 3: the table holds orders ≥ 3.
+    pub min_order: u32,
+    /// Always `"optical"`.
+    pub units: String,
+    pub material: MaterialRecord,
+    /// One grid per channel, R, G, B.
+    pub axes: Vec<TableAxes>,
+    pub photons: u64,
+    pub seed: u64,
+    pub wall_time_s: f64,
+    /// Hash of everything that determines the table's content (material, grid, photons, seed, code version).
+    pub inputs_hash: String,
+    pub inputs: BTreeMap<String, InputRef>,
+    pub code_version: String,
+    /// How the extent of each channel's grid was chosen.
+    pub extent_rule: String,
+    /// Per channel: the distance (mfp) beyond which walks were ended because the scene's medium cannot hold them,
+    /// or null for a true infinite medium.
+    pub kill_radius: Vec<Option<f64>>,
+    pub figures: TableFigures,
+}
+
+pub const TABLE_QUANTITY: &str = "inscattered-radiance";
+pub const TABLE_UNITS: &str = "optical";
+pub const TABLE_MIN_ORDER: u32 = 3;
