@@ -12,6 +12,7 @@
 
 pub mod io;
 pub mod npy;
+pub mod scene;
 pub mod sidecar;
 
 use std::path::{Path, PathBuf};

@@ -1,0 +1,309 @@
+//! The scene file of DESIGN.md §6 (`fixtures/scenes/*.json`), in scene units, with validation that names the field.
+//!
+//! Both the precompute stage (which sizes the table from the medium) and the renderer read it, so it lives here.
+
+use std::path::Path;
+
+use msnet_medium::{GValue, Material, Medium};
+use serde::{Deserialize, Serialize};
+
+use crate::io::{ArtifactError, content_hash};
+
+type V3 = [f64; 3];
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    pub camera: CameraDesc,
+    pub medium: MediumDesc,
+    #[serde(default)]
+    pub lights: Vec<LightDesc>,
+    #[serde(default)]
+    pub surfaces: Vec<SurfaceDesc>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraDesc {
+    pub origin: V3,
+    pub target: V3,
+    pub up: V3,
+    pub fov_y_deg: f64,
+    pub width: u32,
+    pub height: u32,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MediumDesc {
+    /// Coefficients per scene unit (when no `material` is named).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_s: Option<V3>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_a: Option<V3>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub g: Option<GValue>,
+    /// A preset name (coefficients in mm⁻¹), scaled by `scene_unit_mm`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub material: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scene_unit_mm: Option<f64>,
+    pub boundary: Boundary,
+    #[serde(default)]
+    pub interface: Interface,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Boundary {
+    Sphere { center: V3, radius: f64 },
+    Box { min: V3, max: V3 },
+}
+
+impl Boundary {
+    /// The largest distance between two points of the medium.
+    pub fn diameter(&self) -> f64 {
+        match *self {
+            Boundary::Sphere { radius, .. } => 2.0 * radius,
+            Boundary::Box { min, max } => (0..3).map(|i| (max[i] - min[i]).powi(2)).sum::<f64>().sqrt(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Interface {
+    #[default]
+    IndexMatched,
+    Dielectric(f64),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum LightDesc {
+    /// Intensity in W/sr per channel.
+    Point { position: V3, intensity: V3 },
+    /// A point light limited to a cone of half-angle `cutoff_deg` about `direction`.
+    Spot { position: V3, direction: V3, cutoff_deg: f64, intensity: V3 },
+    /// Parallel light travelling along `direction`, irradiance per channel on a plane facing it.
+    Directional { direction: V3, irradiance: V3 },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SurfaceDesc {
+    /// A square diffuse plane of side `size` centred on `point`.
+    Plane { point: V3, normal: V3, size: f64, albedo: V3 },
+}
+
+/// A parsed, validated scene with its resolved medium.
+#[derive(Debug, Clone)]
+pub struct LoadedScene {
+    pub scene: Scene,
+    /// Coefficients per scene unit.
+    pub medium: Medium,
+    pub hash: String,
+}
+
+/// Read and validate a scene file.
+pub fn load_scene(path: &Path) -> Result<LoadedScene, ArtifactError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ArtifactError::Io { path: path.to_path_buf(), source })?;
+    parse_scene(&text).map_err(|e| match e {
+        SceneError::Json(source) => ArtifactError::Json { path: path.to_path_buf(), source },
+        SceneError::Invalid(m) => ArtifactError::invalid(path, m),
+    })
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// Parse and validate a scene's text.
+pub fn parse_scene(text: &str) -> Result<LoadedScene, SceneError> {
+    let scene: Scene = serde_json::from_str(text)?;
+    let medium = scene.validate().map_err(SceneError::Invalid)?;
+    Ok(LoadedScene { scene, medium, hash: content_hash(text.as_bytes()) })
+}
+
+fn finite3(field: &str, v: V3) -> Result<(), String> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(format!("field {field}[{i}]: {} is not finite", v[i])),
+        None => Ok(()),
+    }
+}
+
+fn non_negative3(field: &str, v: V3) -> Result<(), String> {
+    finite3(field, v)?;
+    match v.iter().position(|&x| x < 0.0) {
+        Some(i) => Err(format!("field {field}[{i}]: negative value {}", v[i])),
+        None => Ok(()),
+    }
+}
+
+fn unit3(field: &str, v: V3) -> Result<(), String> {
+    finite3(field, v)?;
+    let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    if !(len > 1e-12) {
+        return Err(format!("field {field}: the zero vector {v:?} cannot be normalised"));
+    }
+    Ok(())
+}
+
+impl Scene {
+    /// Check every field; return the medium with coefficients per scene unit.
+    pub fn validate(&self) -> Result<Medium, String> {
+        let cam = &self.camera;
+        finite3("camera.origin", cam.origin)?;
+        finite3("camera.target", cam.target)?;
+        unit3("camera.up", cam.up)?;
+        let view = [cam.target[0] - cam.origin[0], cam.target[1] - cam.origin[1], cam.target[2] - cam.origin[2]];
+        unit3("camera.target", view).map_err(|_| "field camera.target: equals camera.origin, so the camera looks nowhere".to_string())?;
+        let cross = [
+            view[1] * cam.up[2] - view[2] * cam.up[1],
+            view[2] * cam.up[0] - view[0] * cam.up[2],
+            view[0] * cam.up[1] - view[1] * cam.up[0],
+        ];
+        unit3("camera.up", cross).map_err(|_| "field camera.up: parallel to the view direction".to_string())?;
+        if !(cam.fov_y_deg > 0.0 && cam.fov_y_deg < 180.0) {
+            return Err(format!("field camera.fov_y_deg: {} is not in (0, 180)", cam.fov_y_deg));
+        }
+        if cam.width == 0 || cam.height == 0 {
+            return Err(format!("field camera.width/height: the image is {}x{}, it needs at least one pixel", cam.width, cam.height));
+        }
+        if cam.width > 16384 || cam.height > 16384 {
+            return Err(format!("field camera.width/height: {}x{} is larger than 16384 on a side", cam.width, cam.height));
+        }
+
+        let m = &self.medium;
+        match m.boundary {
+            Boundary::Sphere { center, radius } => {
+                finite3("medium.boundary.center", center)?;
+                if !(radius > 0.0 && radius.is_finite()) {
+                    return Err(format!("field medium.boundary.radius: {radius} must be positive"));
+                }
+            }
+            Boundary::Box { min, max } => {
+                finite3("medium.boundary.min", min)?;
+                finite3("medium.boundary.max", max)?;
+                if let Some(i) = (0..3).find(|&i| !(max[i] > min[i])) {
+                    return Err(format!("field medium.boundary.max[{i}]: {} is not above min[{i}] = {}", max[i], min[i]));
+                }
+            }
+        }
+        if let Interface::Dielectric(ior) = m.interface {
+            return Err(format!("field medium.interface: dielectric (ior {ior}) is not supported yet; use \"index_matched\""));
+        }
+        let medium = match (&m.material, m.sigma_s, m.sigma_a) {
+            (Some(name), None, None) => {
+                let unit = m.scene_unit_mm.ok_or("field medium.scene_unit_mm: required with medium.material")?;
+                if !(unit > 0.0 && unit.is_finite()) {
+                    return Err(format!("field medium.scene_unit_mm: {unit} must be positive"));
+                }
+                let material = Material::preset(name).map_err(|e| format!("field medium.material: {e}"))?;
+                let mut medium = material.medium_per_scene_unit(unit).map_err(|e| format!("medium: {e}"))?;
+                if let Some(g) = m.g {
+                    medium = Medium::new(medium.sigma_s(), medium.sigma_a(), g.per_channel()).map_err(|e| format!("medium: {e}"))?;
+                }
+                medium
+            }
+            (None, Some(sigma_s), Some(sigma_a)) => {
+                if m.scene_unit_mm.is_some() {
+                    return Err("field medium.scene_unit_mm: only used with medium.material".into());
+                }
+                Medium::new(sigma_s, sigma_a, m.g.unwrap_or(GValue::All(0.0)).per_channel()).map_err(|e| format!("medium: {e}"))?
+            }
+            (Some(_), _, _) => return Err("field medium: give either material (+ scene_unit_mm) or sigma_s and sigma_a, not both".into()),
+            _ => return Err("field medium: needs sigma_s and sigma_a, or material and scene_unit_mm".into()),
+        };
+
+        for (i, light) in self.lights.iter().enumerate() {
+            match *light {
+                LightDesc::Point { position, intensity } => {
+                    finite3(&format!("lights[{i}].position"), position)?;
+                    non_negative3(&format!("lights[{i}].intensity"), intensity)?;
+                }
+                LightDesc::Spot { position, direction, cutoff_deg, intensity } => {
+                    finite3(&format!("lights[{i}].position"), position)?;
+                    unit3(&format!("lights[{i}].direction"), direction)?;
+                    non_negative3(&format!("lights[{i}].intensity"), intensity)?;
+                    if !(cutoff_deg > 0.0 && cutoff_deg <= 180.0) {
+                        return Err(format!("field lights[{i}].cutoff_deg: {cutoff_deg} is not in (0, 180]"));
+                    }
+                }
+                LightDesc::Directional { direction, irradiance } => {
+                    unit3(&format!("lights[{i}].direction"), direction)?;
+                    non_negative3(&format!("lights[{i}].irradiance"), irradiance)?;
+                }
+            }
+        }
+        for (i, surface) in self.surfaces.iter().enumerate() {
+            let SurfaceDesc::Plane { point, normal, size, albedo } = *surface;
+            finite3(&format!("surfaces[{i}].point"), point)?;
+            unit3(&format!("surfaces[{i}].normal"), normal)?;
+            non_negative3(&format!("surfaces[{i}].albedo"), albedo)?;
+            if let Some(c) = albedo.iter().position(|&a| a > 1.0) {
+                return Err(format!("field surfaces[{i}].albedo[{c}]: {} is above 1", albedo[c]));
+            }
+            if !(size > 0.0 && size.is_finite()) {
+                return Err(format!("field surfaces[{i}].size: {size} must be positive"));
+            }
+        }
+        Ok(medium)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"{
+      "camera": {"origin": [0, 0.6, 5], "target": [0, -0.2, 0], "up": [0, 1, 0], "fov_y_deg": 40, "width": 128, "height": 128},
+      "medium": {"sigma_s": [2.55, 3.21, 3.77], "sigma_a": [0.0011, 0.0024, 0.014], "g": 0.0,
+                 "boundary": {"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}, "interface": "index_matched"},
+      "lights": [{"type": "point", "position": [2, 3, 2], "intensity": [30, 30, 30]}],
+      "surfaces": [{"shape": "plane", "point": [0, -1, 0], "normal": [0, 1, 0], "size": 10, "albedo": [0.5, 0.5, 0.5]}]
+    }"#;
+
+    fn error_of(text: &str) -> String {
+        match parse_scene(text) {
+            Ok(_) => panic!("accepted: {text}"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn the_design_example_parses() {
+        let s = parse_scene(GOOD).unwrap();
+        assert_eq!(s.scene.camera.width, 128);
+        assert!((s.medium.sigma_t()[0] - 2.5511).abs() < 1e-12);
+        assert_eq!(s.scene.medium.boundary.diameter(), 2.0);
+        let preset = GOOD.replace(r#""sigma_s": [2.55, 3.21, 3.77], "sigma_a": [0.0011, 0.0024, 0.014], "g": 0.0,"#, r#""material": "wholemilk", "scene_unit_mm": 2.0,"#);
+        let s = parse_scene(&preset).unwrap();
+        assert!((s.medium.sigma_s()[0] - 5.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_scenes_name_the_field() {
+        for (from, to, expect) in [
+            ("\"width\": 128", "\"width\": 0", "camera.width"),
+            ("\"up\": [0, 1, 0]", "\"up\": [0, 0, 0]", "camera.up"),
+            ("\"target\": [0, -0.2, 0]", "\"target\": [0, 0.6, 5]", "camera.target"),
+            ("\"intensity\": [30, 30, 30]", "\"intensity\": [30, -1, 30]", "lights[0].intensity[1]"),
+            ("\"radius\": 1.0", "\"radius\": -1.0", "medium.boundary.radius"),
+            ("\"normal\": [0, 1, 0]", "\"normal\": [0, 0, 0]", "surfaces[0].normal"),
+            ("\"type\": \"point\"", "\"type\": \"area\"", "unknown variant `area`"),
+            ("\"interface\": \"index_matched\"", "\"interface\": {\"dielectric\": 1.3}", "medium.interface"),
+            ("\"g\": 0.0", "\"g\": 1.0", "g[0]"),
+            ("\"fov_y_deg\": 40", "\"fov_y_deg\": 40, \"zoom\": 2", "unknown field `zoom`"),
+        ] {
+            let bad = GOOD.replace(from, to);
+            assert_ne!(bad, GOOD, "{from}");
+            let e = error_of(&bad);
+            assert!(e.contains(expect), "{expect}: {e}");
+        }
+    }
+}

@@ -1,0 +1,260 @@
+//! The table in memory, its files (`table.npy`, `table_stderr.npy`, `table.json`) and its lookup.
+
+use std::path::{Path, PathBuf};
+
+use msnet_artifacts::npy;
+use msnet_artifacts::sidecar::{FORMAT_VERSION, TABLE_MIN_ORDER, TABLE_QUANTITY, TABLE_UNITS, TableMeta};
+use msnet_artifacts::{ArtifactError, content_hash, read_json, write_json_atomic};
+use msnet_medium::CHANNELS;
+
+use crate::grid::Grid;
+
+pub const TABLE_FILE: &str = "table.npy";
+pub const STDERR_FILE: &str = "table_stderr.npy";
+pub const META_FILE: &str = "table.json";
+
+/// In-scattered radiance of order ≥ 3 (DESIGN.md §3) per channel, as cell averages with their standard errors.
+/// Values are stored channel-major, then (ρ, z, θ, φ) in C order, as in `table.npy`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    pub grids: [Grid; CHANNELS],
+    values: Vec<f32>,
+    stderr: Vec<f32>,
+}
+
+impl Table {
+    /// An all-zero table on these grids (which must share one shape).
+    pub fn zeros(grids: [Grid; CHANNELS]) -> Self {
+        let n = grids[0].shape().iter().product::<usize>() * CHANNELS;
+        Self { grids, values: vec![0.0; n], stderr: vec![0.0; n] }
+    }
+
+    /// A table from values and standard errors in `table.npy` order.
+    pub fn from_parts(grids: [Grid; CHANNELS], values: Vec<f32>, stderr: Vec<f32>) -> Result<Self, String> {
+        let n = grids[0].shape().iter().product::<usize>() * CHANNELS;
+        if grids.iter().any(|g| g.shape() != grids[0].shape()) {
+            return Err("the channels' grids differ in shape".into());
+        }
+        if values.len() != n || stderr.len() != n {
+            return Err(format!("expected {n} values, found {} and {} standard errors", values.len(), stderr.len()));
+        }
+        Ok(Self { grids, values, stderr })
+    }
+
+    /// `[channels, n_rho, n_z, n_theta, n_phi]`.
+    pub fn shape(&self) -> [usize; 5] {
+        let [a, b, c, d] = self.grids[0].shape();
+        [CHANNELS, a, b, c, d]
+    }
+
+    pub fn cells_per_channel(&self) -> usize {
+        self.values.len() / CHANNELS
+    }
+
+    pub fn values(&self) -> &[f32] {
+        &self.values
+    }
+
+    pub fn stderr(&self) -> &[f32] {
+        &self.stderr
+    }
+
+    pub fn channel(&self, c: usize) -> &[f32] {
+        let n = self.cells_per_channel();
+        &self.values[c * n..(c + 1) * n]
+    }
+
+    pub fn channel_stderr(&self, c: usize) -> &[f32] {
+        let n = self.cells_per_channel();
+        &self.stderr[c * n..(c + 1) * n]
+    }
+
+    pub fn channel_mut(&mut self, c: usize) -> (&mut [f32], &mut [f32]) {
+        let n = self.cells_per_channel();
+        (&mut self.values[c * n..(c + 1) * n], &mut self.stderr[c * n..(c + 1) * n])
+    }
+
+    /// Flat index of a cell within a channel.
+    pub fn cell_index(&self, [ir, iz, it, ip]: [usize; 4]) -> usize {
+        let [_, n_z, n_t, n_p] = self.grids[0].shape();
+        ((ir * n_z + iz) * n_t + it) * n_p + ip
+    }
+
+    /// The cell value (not interpolated).
+    pub fn cell(&self, c: usize, cell: [usize; 4]) -> f32 {
+        self.channel(c)[self.cell_index(cell)]
+    }
+
+    /// Volume × solid angle of each cell of channel `c`, in flat order: the weight of a cell in ∫∫ · dV dω.
+    pub fn cell_measures(&self, c: usize) -> Vec<f64> {
+        let g = &self.grids[c];
+        let [n_r, n_z, n_t, n_p] = g.shape();
+        let mut out = Vec::with_capacity(self.cells_per_channel());
+        for ir in 0..n_r {
+            for iz in 0..n_z {
+                let v = g.cell_volume(ir, iz);
+                for it in 0..n_t {
+                    for ip in 0..n_p {
+                        out.push(v * g.solid_angle(it, ip));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// ∫∫ J dV dω over the grid of channel `c`.
+    pub fn energy(&self, c: usize) -> f64 {
+        self.cell_measures(c).iter().zip(self.channel(c)).map(|(m, &v)| m * v as f64).sum()
+    }
+
+    /// J of channel `c` at (ρ, z, θ, φ) (mfp, radians, φ folded into [0, π]), interpolated multilinearly between cell
+    /// centres and held constant between the outermost centres and the grid's edges. Zero outside the grid.
+    pub fn lookup(&self, c: usize, rho: f64, z: f64, theta: f64, phi: f64) -> f64 {
+        let g = &self.grids[c];
+        if !(rho <= g.rho.max() && z >= g.z.min() && z <= g.z.max()) {
+            return 0.0;
+        }
+        let [n_r, n_z, n_t, n_p] = g.shape();
+        let (r0, r1, fr) = interpolation_weights(g.rho.edges(), rho);
+        let (z0, z1, fz) = interpolation_weights(g.z.edges(), z);
+        let (t0, t1, ft) = interpolation_weights(g.theta.edges(), theta);
+        let (p0, p1, fp) = interpolation_weights(g.phi.edges(), phi);
+        let data = self.channel(c);
+        let at = |ir: usize, iz: usize, it: usize, ip: usize| data[((ir * n_z + iz) * n_t + it) * n_p + ip] as f64;
+        let _ = n_r;
+        let mut sum = 0.0;
+        for (ir, wr) in [(r0, 1.0 - fr), (r1, fr)] {
+            for (iz, wz) in [(z0, 1.0 - fz), (z1, fz)] {
+                let w_rz = wr * wz;
+                if w_rz == 0.0 {
+                    continue;
+                }
+                for (it, wt) in [(t0, 1.0 - ft), (t1, ft)] {
+                    let a = at(ir, iz, it, p0);
+                    let b = at(ir, iz, it, p1);
+                    sum += w_rz * wt * (a + fp * (b - a));
+                }
+            }
+        }
+        sum
+    }
+
+    /// Write `table.npy`, `table_stderr.npy` and `table.json` into `dir`. Each file is written atomically; the sidecar
+    /// goes last and records the hashes of both arrays, so a reader can tell a mixed set apart.
+    pub fn write(&self, dir: &Path, meta: &TableMeta) -> Result<(), ArtifactError> {
+        let shape = self.shape();
+        let values = npy::encode(&shape, &self.values);
+        let stderr = npy::encode(&shape, &self.stderr);
+        let mut meta = meta.clone();
+        meta.inputs.insert("table.npy".into(), msnet_artifacts::sidecar::InputRef { path: TABLE_FILE.into(), hash: content_hash(&values) });
+        meta.inputs.insert("table_stderr.npy".into(), msnet_artifacts::sidecar::InputRef { path: STDERR_FILE.into(), hash: content_hash(&stderr) });
+        msnet_artifacts::write_atomic(&dir.join(TABLE_FILE), &values)?;
+        msnet_artifacts::write_atomic(&dir.join(STDERR_FILE), &stderr)?;
+        write_json_atomic(&dir.join(META_FILE), &meta)
+    }
+
+    /// Read and validate a table folder: sidecar fields, axes, shapes, hashes, finiteness and sign.
+    pub fn read(dir: &Path) -> Result<(Self, TableMeta), ArtifactError> {
+        let meta_path = dir.join(META_FILE);
+        let meta = read_table_meta(&meta_path)?;
+        let grids = grids_from_meta(&meta, &meta_path)?;
+        let [a, b, c, d] = grids[0].shape();
+        let shape = [CHANNELS, a, b, c, d];
+        let mut arrays = Vec::new();
+        for (key, file) in [("table.npy", TABLE_FILE), ("table_stderr.npy", STDERR_FILE)] {
+            let path = dir.join(file);
+            let bytes = std::fs::read(&path).map_err(|source| ArtifactError::Io { path: path.clone(), source })?;
+            if let Some(expected) = meta.inputs.get(key)
+                && expected.hash != content_hash(&bytes)
+            {
+                return Err(ArtifactError::invalid(&path, format!("content does not match the hash recorded in {META_FILE} (a mixed or corrupted set of files)")));
+            }
+            let array = npy::decode(&bytes, Some(&shape)).map_err(|m| ArtifactError::invalid(&path, m))?;
+            if let Some(i) = array.data.iter().position(|&v| v < 0.0) {
+                return Err(ArtifactError::invalid(&path, format!("negative value {} at flat index {i}", array.data[i])));
+            }
+            arrays.push(array.data);
+        }
+        let stderr = arrays.pop().expect("two arrays");
+        let values = arrays.pop().expect("two arrays");
+        Ok((Self { grids, values, stderr }, meta))
+    }
+}
+
+/// Read `table.json` and check its fixed fields.
+pub fn read_table_meta(path: &Path) -> Result<TableMeta, ArtifactError> {
+    let meta: TableMeta = read_json(path)?;
+    let bad = |m: String| ArtifactError::invalid(path, m);
+    if meta.format_version != FORMAT_VERSION {
+        return Err(bad(format!("field format-version: {} is not the supported version {FORMAT_VERSION}", meta.format_version)));
+    }
+    if meta.quantity != TABLE_QUANTITY {
+        return Err(bad(format!("field quantity: expected \"{TABLE_QUANTITY}\", found \"{}\"", meta.quantity)));
+    }
+    if meta.units != TABLE_UNITS {
+        return Err(bad(format!("field units: expected \"{TABLE_UNITS}\", found \"{}\"", meta.units)));
+    }
+    if meta.min_order != TABLE_MIN_ORDER {
+        return Err(bad(format!("field min-order: expected {TABLE_MIN_ORDER}, found {}", meta.min_order)));
+    }
+    Ok(meta)
+}
+
+/// The per-channel grids a sidecar describes.
+pub fn grids_from_meta(meta: &TableMeta, path: &Path) -> Result<[Grid; CHANNELS], ArtifactError> {
+    if meta.axes.len() != CHANNELS {
+        return Err(ArtifactError::invalid(path, format!("field axes: expected {CHANNELS} channels, found {}", meta.axes.len())));
+    }
+    let grids: Vec<Grid> = meta
+        .axes
+        .iter()
+        .enumerate()
+        .map(|(c, a)| Grid::from_axes(a).map_err(|m| ArtifactError::invalid(path, format!("field axes[{c}]: {m}"))))
+        .collect::<Result<_, _>>()?;
+    if grids.iter().any(|g| g.shape() != grids[0].shape()) {
+        return Err(ArtifactError::invalid(path, "field axes: the channels' grids differ in shape"));
+    }
+    Ok(grids.try_into().expect("three grids"))
+}
+
+/// Neighbouring cell indices and the fraction toward the second for multilinear interpolation between cell
+/// centres; clamped (constant) beyond the outermost centres.
+#[inline]
+fn interpolation_weights(edges: &[f64], x: f64) -> (usize, usize, f64) {
+    let n = edges.len() - 1;
+    let center = |i: usize| 0.5 * (edges[i] + edges[i + 1]);
+    if n == 1 || x <= center(0) {
+        return (0, 0, 0.0);
+    }
+    if x >= center(n - 1) {
+        return (n - 1, n - 1, 0.0);
+    }
+    // The cell holding x, then step to the pair of centres around it.
+    let cell = (edges.partition_point(|&e| e <= x).max(1) - 1).min(n - 1);
+    let i0 = if x >= center(cell) { cell } else { cell - 1 };
+    let (c0, c1) = (center(i0), center(i0 + 1));
+    (i0, i0 + 1, ((x - c0) / (c1 - c0)).clamp(0.0, 1.0))
+}
+
+/// The folder of a table given either the folder or its `table.json`.
+pub fn table_dir(path: &Path) -> PathBuf {
+    if path.file_name().is_some_and(|n| n == META_FILE) { path.parent().unwrap_or(Path::new(".")).to_path_buf() } else { path.to_path_buf() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interpolation_is_exact_at_centres_and_linear_between() {
+        let edges = [0.0, 1.0, 3.0, 4.0];
+        assert_eq!(interpolation_weights(&edges, 0.2), (0, 0, 0.0));
+        assert_eq!(interpolation_weights(&edges, 0.5), (0, 0, 0.0));
+        assert_eq!(interpolation_weights(&edges, 2.0), (1, 2, 0.0));
+        let (a, b, f) = interpolation_weights(&edges, 1.25);
+        assert_eq!((a, b), (0, 1));
+        assert!((f - 0.5).abs() < 1e-12);
+        assert_eq!(interpolation_weights(&edges, 3.9), (2, 2, 0.0));
+    }
+}
