@@ -11,30 +11,51 @@ use sha2::{Digest, Sha256};
 #[derive(Debug, thiserror::Error)]
 pub enum ArtifactError {
     #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{path}: {source}")]
-    Json { path: PathBuf, source: serde_json::Error },
+    Json {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
     #[error("{path}: {source}")]
-    Material { path: PathBuf, source: msnet_medium::MaterialError },
+    Material {
+        path: PathBuf,
+        source: msnet_medium::MaterialError,
+    },
     #[error("{path}: {message}")]
     Invalid { path: PathBuf, message: String },
 }
 
 impl ArtifactError {
     pub fn invalid(path: &Path, message: impl Into<String>) -> Self {
-        ArtifactError::Invalid { path: path.to_path_buf(), message: message.into() }
+        ArtifactError::Invalid {
+            path: path.to_path_buf(),
+            message: message.into(),
+        }
     }
 }
 
 /// Write `bytes` to `path` atomically: a temporary file in the same folder, flushed and synced, then renamed over
 /// the target. A crash leaves either the old file or the new one, never half of either.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ArtifactError> {
-    let io_err = |source| ArtifactError::Io { path: path.to_path_buf(), source };
+    let io_err = |source| ArtifactError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(io_err)?;
     }
-    let file_name = path.file_name().ok_or_else(|| ArtifactError::invalid(path, "not a file path"))?;
-    let tmp = path.with_file_name(format!(".{}.{}.tmp", file_name.to_string_lossy(), std::process::id()));
+    let file_name = path
+        .file_name()
+        .ok_or_else(|| ArtifactError::invalid(path, "not a file path"))?;
+    let tmp = path.with_file_name(format!(
+        ".{}.{}.tmp",
+        file_name.to_string_lossy(),
+        std::process::id()
+    ));
     let result = (|| {
         let mut file = std::fs::File::create(&tmp)?;
         file.write_all(bytes)?;
@@ -49,15 +70,24 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ArtifactError> {
 
 /// Pretty-printed JSON, written atomically.
 pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), ArtifactError> {
-    let mut text = serde_json::to_string_pretty(value).map_err(|source| ArtifactError::Json { path: path.to_path_buf(), source })?;
+    let mut text = serde_json::to_string_pretty(value).map_err(|source| ArtifactError::Json {
+        path: path.to_path_buf(),
+        source,
+    })?;
     text.push('\n');
     write_atomic(path, text.as_bytes())
 }
 
 /// Read and parse a JSON file; errors name the file, and serde's message names the field, line and column.
 pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, ArtifactError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ArtifactError::Io { path: path.to_path_buf(), source })?;
-    serde_json::from_str(&text).map_err(|source| ArtifactError::Json { path: path.to_path_buf(), source })
+    let text = std::fs::read_to_string(path).map_err(|source| ArtifactError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|source| ArtifactError::Json {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// SHA-256 of `bytes`, lower-case hex.
@@ -68,7 +98,10 @@ pub fn content_hash(bytes: &[u8]) -> String {
 
 /// SHA-256 of a file's bytes.
 pub fn file_hash(path: &Path) -> Result<String, ArtifactError> {
-    let bytes = std::fs::read(path).map_err(|source| ArtifactError::Io { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| ArtifactError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     Ok(content_hash(&bytes))
 }
 
@@ -84,7 +117,11 @@ mod tests {
         write_json_atomic(&path, &vec![4]).unwrap();
         let back: Vec<i32> = read_json(&path).unwrap();
         assert_eq!(back, vec![4]);
-        let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().ends_with(".tmp")).collect();
+        let leftovers: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+            .collect();
         assert!(leftovers.is_empty());
         let err = read_json::<Vec<String>>(&path).unwrap_err().to_string();
         assert!(err.contains("a.json"), "{err}");
@@ -93,6 +130,9 @@ mod tests {
 
     #[test]
     fn hash_is_sha256() {
-        assert_eq!(content_hash(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+        assert_eq!(
+            content_hash(b"abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
     }
 }

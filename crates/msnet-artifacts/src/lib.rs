@@ -37,16 +37,32 @@ pub struct LoadedMaterial {
 pub fn load_material(name_or_path: &str) -> Result<LoadedMaterial, ArtifactError> {
     let path = Path::new(name_or_path);
     if path.is_file() || name_or_path.ends_with(".json") {
-        let text = std::fs::read_to_string(path).map_err(|source| ArtifactError::Io { path: path.to_path_buf(), source })?;
-        let material = Material::from_json_str(&text)
-            .map_err(|source| ArtifactError::Material { path: path.to_path_buf(), source })?;
-        return Ok(LoadedMaterial { material, origin: name_or_path.to_string(), hash: content_hash(text.as_bytes()) });
+        let text = std::fs::read_to_string(path).map_err(|source| ArtifactError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let material =
+            Material::from_json_str(&text).map_err(|source| ArtifactError::Material {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        return Ok(LoadedMaterial {
+            material,
+            origin: name_or_path.to_string(),
+            hash: content_hash(text.as_bytes()),
+        });
     }
     let text = Material::preset_text(name_or_path).ok_or_else(|| ArtifactError::Material {
         path: PathBuf::from(format!("preset:{name_or_path}")),
         source: msnet_medium::MaterialError::UnknownPreset(name_or_path.to_string()),
     })?;
-    let material = Material::from_json_str(text)
-        .map_err(|source| ArtifactError::Material { path: PathBuf::from(format!("preset:{name_or_path}")), source })?;
-    Ok(LoadedMaterial { material, origin: name_or_path.to_string(), hash: content_hash(text.as_bytes()) })
+    let material = Material::from_json_str(text).map_err(|source| ArtifactError::Material {
+        path: PathBuf::from(format!("preset:{name_or_path}")),
+        source,
+    })?;
+    Ok(LoadedMaterial {
+        material,
+        origin: name_or_path.to_string(),
+        hash: content_hash(text.as_bytes()),
+    })
 }

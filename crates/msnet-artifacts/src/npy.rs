@@ -22,12 +22,24 @@ pub struct NpyArray {
 
 /// Encode an array as `.npy` bytes.
 pub fn encode(shape: &[usize], data: &[f32]) -> Vec<u8> {
-    assert_eq!(shape.iter().product::<usize>(), data.len(), "shape does not match the data length");
+    assert_eq!(
+        shape.iter().product::<usize>(),
+        data.len(),
+        "shape does not match the data length"
+    );
     let shape_text = match shape {
         [n] => format!("({n},)"),
-        _ => format!("({})", shape.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ")),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(|n| n.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     };
-    let mut header = format!("{{'descr': '{DESCR}', 'fortran_order': False, 'shape': {shape_text}, }}");
+    let mut header =
+        format!("{{'descr': '{DESCR}', 'fortran_order': False, 'shape': {shape_text}, }}");
     // Pad so that the data starts on a 64-byte boundary, ending with a newline.
     let unpadded = MAGIC.len() + 2 + 2 + header.len() + 1;
     header.push_str(&" ".repeat((64 - unpadded % 64) % 64));
@@ -51,7 +63,10 @@ pub fn write(path: &Path, shape: &[usize], data: &[f32]) -> Result<(), ArtifactE
 /// Read a float32 `.npy` file, checking the magic, the dtype, the order, the shape against `expected_shape` (when
 /// given) and the data length against the shape, and that every value is finite.
 pub fn read(path: &Path, expected_shape: Option<&[usize]>) -> Result<NpyArray, ArtifactError> {
-    let bytes = std::fs::read(path).map_err(|source| ArtifactError::Io { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| ArtifactError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     decode(&bytes, expected_shape).map_err(|message| ArtifactError::invalid(path, message))
 }
 
@@ -62,16 +77,24 @@ pub fn decode(bytes: &[u8], expected_shape: Option<&[usize]>) -> Result<NpyArray
     }
     let (header_len, header_start) = match bytes[6] {
         1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
-        2 | 3 if bytes.len() >= 12 => (u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize, 12),
+        2 | 3 if bytes.len() >= 12 => (
+            u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
+            12,
+        ),
         v => return Err(format!("unsupported .npy format version {v}")),
     };
     if header_len > MAX_HEADER_LEN || header_start + header_len > bytes.len() {
-        return Err(format!("header length {header_len} is larger than the file or than {MAX_HEADER_LEN} bytes"));
+        return Err(format!(
+            "header length {header_len} is larger than the file or than {MAX_HEADER_LEN} bytes"
+        ));
     }
-    let header = std::str::from_utf8(&bytes[header_start..header_start + header_len]).map_err(|_| "header is not text")?;
+    let header = std::str::from_utf8(&bytes[header_start..header_start + header_len])
+        .map_err(|_| "header is not text")?;
     let descr = dict_value(header, "descr").ok_or("header has no 'descr'")?;
     if descr.trim_matches('\'') != DESCR {
-        return Err(format!("dtype {descr}: expected '{DESCR}' (little-endian float32)"));
+        return Err(format!(
+            "dtype {descr}: expected '{DESCR}' (little-endian float32)"
+        ));
     }
     if dict_value(header, "fortran_order").ok_or("header has no 'fortran_order'")? != "False" {
         return Err("Fortran-order arrays are not supported".into());
@@ -84,11 +107,20 @@ pub fn decode(bytes: &[u8], expected_shape: Option<&[usize]>) -> Result<NpyArray
         return Err(format!("shape {shape:?}: expected {expected:?}"));
     }
     let data_bytes = &bytes[header_start + header_len..];
-    let count = shape.iter().try_fold(1usize, |acc, &n| acc.checked_mul(n)).ok_or("shape overflows")?;
+    let count = shape
+        .iter()
+        .try_fold(1usize, |acc, &n| acc.checked_mul(n))
+        .ok_or("shape overflows")?;
     if count.checked_mul(4) != Some(data_bytes.len()) {
-        return Err(format!("shape {shape:?} needs {count} float32 values but the file holds {} bytes of data", data_bytes.len()));
+        return Err(format!(
+            "shape {shape:?} needs {count} float32 values but the file holds {} bytes of data",
+            data_bytes.len()
+        ));
     }
-    let data: Vec<f32> = data_bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+    let data: Vec<f32> = data_bytes
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
     if let Some(i) = data.iter().position(|v| !v.is_finite()) {
         return Err(format!("value {} at flat index {i} is not finite", data[i]));
     }
@@ -117,12 +149,19 @@ fn dict_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
 }
 
 fn parse_shape(text: &str) -> Result<Vec<usize>, String> {
-    let inner = text.trim().strip_prefix('(').and_then(|t| t.strip_suffix(')')).ok_or_else(|| format!("shape {text} is not a tuple"))?;
+    let inner = text
+        .trim()
+        .strip_prefix('(')
+        .and_then(|t| t.strip_suffix(')'))
+        .ok_or_else(|| format!("shape {text} is not a tuple"))?;
     let shape: Vec<usize> = inner
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
-        .map(|s| s.parse::<usize>().map_err(|_| format!("shape {text}: {s} is not a size")))
+        .map(|s| {
+            s.parse::<usize>()
+                .map_err(|_| format!("shape {text}: {s} is not a size"))
+        })
         .collect::<Result<_, _>>()?;
     if shape.len() > MAX_DIMS {
         return Err(format!("shape {text} has more than {MAX_DIMS} dimensions"));
@@ -138,18 +177,37 @@ mod tests {
     fn round_trip() {
         let data: Vec<f32> = (0..24).map(|i| i as f32 * 0.5).collect();
         let bytes = encode(&[2, 3, 4], &data);
-        assert_eq!(bytes.len() % 64, (24 * 4) % 64, "data starts on a 64-byte boundary");
+        assert_eq!(
+            bytes.len() % 64,
+            (24 * 4) % 64,
+            "data starts on a 64-byte boundary"
+        );
         let back = decode(&bytes, Some(&[2, 3, 4])).unwrap();
         assert_eq!(back.data, data);
-        assert_eq!(decode(&encode(&[5], &[1.0; 5]), None).unwrap().shape, vec![5]);
+        assert_eq!(
+            decode(&encode(&[5], &[1.0; 5]), None).unwrap().shape,
+            vec![5]
+        );
     }
 
     #[test]
     fn rejects_bad_files() {
         let good = encode(&[2, 2], &[1.0, 2.0, 3.0, 4.0]);
-        assert!(decode(&good[..good.len() - 1], None).unwrap_err().contains("needs 4 float32"));
-        assert!(decode(&good, Some(&[4])).unwrap_err().contains("expected [4]"));
-        assert!(decode(b"\x93NUMPX\x01\x00\x00\x00", None).unwrap_err().contains("magic"));
+        assert!(
+            decode(&good[..good.len() - 1], None)
+                .unwrap_err()
+                .contains("needs 4 float32")
+        );
+        assert!(
+            decode(&good, Some(&[4]))
+                .unwrap_err()
+                .contains("expected [4]")
+        );
+        assert!(
+            decode(b"\x93NUMPX\x01\x00\x00\x00", None)
+                .unwrap_err()
+                .contains("magic")
+        );
         let mut nan = good.clone();
         let n = nan.len();
         nan[n - 4..].copy_from_slice(&f32::NAN.to_le_bytes());
@@ -158,13 +216,29 @@ mod tests {
         let edit = |from: &str, to: &str| {
             assert_eq!(from.len(), to.len());
             let mut bytes = good.clone();
-            let at = bytes.windows(from.len()).position(|w| w == from.as_bytes()).unwrap();
+            let at = bytes
+                .windows(from.len())
+                .position(|w| w == from.as_bytes())
+                .unwrap();
             bytes[at..at + from.len()].copy_from_slice(to.as_bytes());
             bytes
         };
         let huge = edit("(2, 2), }       ", "(99999999999999)");
-        assert!(decode(&huge, None).unwrap_err().contains("needs 99999999999999"), "a huge claimed shape is refused without allocating");
-        assert!(decode(&edit("<f4", "<f8"), None).unwrap_err().contains("dtype"));
-        assert!(decode(&edit("False", "True,"), None).unwrap_err().contains("Fortran"));
+        assert!(
+            decode(&huge, None)
+                .unwrap_err()
+                .contains("needs 99999999999999"),
+            "a huge claimed shape is refused without allocating"
+        );
+        assert!(
+            decode(&edit("<f4", "<f8"), None)
+                .unwrap_err()
+                .contains("dtype")
+        );
+        assert!(
+            decode(&edit("False", "True,"), None)
+                .unwrap_err()
+                .contains("Fortran")
+        );
     }
 }

@@ -65,7 +65,10 @@ impl Boundary {
     pub fn diameter(&self) -> f64 {
         match *self {
             Boundary::Sphere { radius, .. } => 2.0 * radius,
-            Boundary::Box { min, max } => (0..3).map(|i| (max[i] - min[i]).powi(2)).sum::<f64>().sqrt(),
+            Boundary::Box { min, max } => (0..3)
+                .map(|i| (max[i] - min[i]).powi(2))
+                .sum::<f64>()
+                .sqrt(),
         }
     }
 }
@@ -84,7 +87,12 @@ pub enum LightDesc {
     /// Intensity in W/sr per channel.
     Point { position: V3, intensity: V3 },
     /// A point light limited to a cone of half-angle `cutoff_deg` about `direction`.
-    Spot { position: V3, direction: V3, cutoff_deg: f64, intensity: V3 },
+    Spot {
+        position: V3,
+        direction: V3,
+        cutoff_deg: f64,
+        intensity: V3,
+    },
     /// Parallel light travelling along `direction`, irradiance per channel on a plane facing it.
     Directional { direction: V3, irradiance: V3 },
 }
@@ -93,7 +101,12 @@ pub enum LightDesc {
 #[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SurfaceDesc {
     /// A square diffuse plane of side `size` centred on `point`.
-    Plane { point: V3, normal: V3, size: f64, albedo: V3 },
+    Plane {
+        point: V3,
+        normal: V3,
+        size: f64,
+        albedo: V3,
+    },
 }
 
 /// A parsed, validated scene with its resolved medium.
@@ -107,9 +120,15 @@ pub struct LoadedScene {
 
 /// Read and validate a scene file.
 pub fn load_scene(path: &Path) -> Result<LoadedScene, ArtifactError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ArtifactError::Io { path: path.to_path_buf(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| ArtifactError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     parse_scene(&text).map_err(|e| match e {
-        SceneError::Json(source) => ArtifactError::Json { path: path.to_path_buf(), source },
+        SceneError::Json(source) => ArtifactError::Json {
+            path: path.to_path_buf(),
+            source,
+        },
         SceneError::Invalid(m) => ArtifactError::invalid(path, m),
     })
 }
@@ -126,7 +145,11 @@ pub enum SceneError {
 pub fn parse_scene(text: &str) -> Result<LoadedScene, SceneError> {
     let scene: Scene = serde_json::from_str(text)?;
     let medium = scene.validate().map_err(SceneError::Invalid)?;
-    Ok(LoadedScene { scene, medium, hash: content_hash(text.as_bytes()) })
+    Ok(LoadedScene {
+        scene,
+        medium,
+        hash: content_hash(text.as_bytes()),
+    })
 }
 
 fn finite3(field: &str, v: V3) -> Result<(), String> {
@@ -148,7 +171,9 @@ fn unit3(field: &str, v: V3) -> Result<(), String> {
     finite3(field, v)?;
     let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     if !(len > 1e-12) {
-        return Err(format!("field {field}: the zero vector {v:?} cannot be normalised"));
+        return Err(format!(
+            "field {field}: the zero vector {v:?} cannot be normalised"
+        ));
     }
     Ok(())
 }
@@ -160,22 +185,38 @@ impl Scene {
         finite3("camera.origin", cam.origin)?;
         finite3("camera.target", cam.target)?;
         unit3("camera.up", cam.up)?;
-        let view = [cam.target[0] - cam.origin[0], cam.target[1] - cam.origin[1], cam.target[2] - cam.origin[2]];
-        unit3("camera.target", view).map_err(|_| "field camera.target: equals camera.origin, so the camera looks nowhere".to_string())?;
+        let view = [
+            cam.target[0] - cam.origin[0],
+            cam.target[1] - cam.origin[1],
+            cam.target[2] - cam.origin[2],
+        ];
+        unit3("camera.target", view).map_err(|_| {
+            "field camera.target: equals camera.origin, so the camera looks nowhere".to_string()
+        })?;
         let cross = [
             view[1] * cam.up[2] - view[2] * cam.up[1],
             view[2] * cam.up[0] - view[0] * cam.up[2],
             view[0] * cam.up[1] - view[1] * cam.up[0],
         ];
-        unit3("camera.up", cross).map_err(|_| "field camera.up: parallel to the view direction".to_string())?;
+        unit3("camera.up", cross)
+            .map_err(|_| "field camera.up: parallel to the view direction".to_string())?;
         if !(cam.fov_y_deg > 0.0 && cam.fov_y_deg < 180.0) {
-            return Err(format!("field camera.fov_y_deg: {} is not in (0, 180)", cam.fov_y_deg));
+            return Err(format!(
+                "field camera.fov_y_deg: {} is not in (0, 180)",
+                cam.fov_y_deg
+            ));
         }
         if cam.width == 0 || cam.height == 0 {
-            return Err(format!("field camera.width/height: the image is {}x{}, it needs at least one pixel", cam.width, cam.height));
+            return Err(format!(
+                "field camera.width/height: the image is {}x{}, it needs at least one pixel",
+                cam.width, cam.height
+            ));
         }
         if cam.width > 16384 || cam.height > 16384 {
-            return Err(format!("field camera.width/height: {}x{} is larger than 16384 on a side", cam.width, cam.height));
+            return Err(format!(
+                "field camera.width/height: {}x{} is larger than 16384 on a side",
+                cam.width, cam.height
+            ));
         }
 
         let m = &self.medium;
@@ -183,19 +224,26 @@ impl Scene {
             Boundary::Sphere { center, radius } => {
                 finite3("medium.boundary.center", center)?;
                 if !(radius > 0.0 && radius.is_finite()) {
-                    return Err(format!("field medium.boundary.radius: {radius} must be positive"));
+                    return Err(format!(
+                        "field medium.boundary.radius: {radius} must be positive"
+                    ));
                 }
             }
             Boundary::Box { min, max } => {
                 finite3("medium.boundary.min", min)?;
                 finite3("medium.boundary.max", max)?;
                 if let Some(i) = (0..3).find(|&i| !(max[i] > min[i])) {
-                    return Err(format!("field medium.boundary.max[{i}]: {} is not above min[{i}] = {}", max[i], min[i]));
+                    return Err(format!(
+                        "field medium.boundary.max[{i}]: {} is not above min[{i}] = {}",
+                        max[i], min[i]
+                    ));
                 }
             }
         }
         if let Interface::Dielectric(ior) = m.interface {
-            return Err(format!("field medium.interface: dielectric (ior {ior}) is not supported yet; use \"index_matched\""));
+            return Err(format!(
+                "field medium.interface: dielectric (ior {ior}) is not supported yet; use \"index_matched\""
+            ));
         }
         let medium = match (&m.material, m.sigma_s, m.sigma_a) {
             (Some(name), None, None) => {
@@ -222,31 +270,52 @@ impl Scene {
 
         for (i, light) in self.lights.iter().enumerate() {
             match *light {
-                LightDesc::Point { position, intensity } => {
+                LightDesc::Point {
+                    position,
+                    intensity,
+                } => {
                     finite3(&format!("lights[{i}].position"), position)?;
                     non_negative3(&format!("lights[{i}].intensity"), intensity)?;
                 }
-                LightDesc::Spot { position, direction, cutoff_deg, intensity } => {
+                LightDesc::Spot {
+                    position,
+                    direction,
+                    cutoff_deg,
+                    intensity,
+                } => {
                     finite3(&format!("lights[{i}].position"), position)?;
                     unit3(&format!("lights[{i}].direction"), direction)?;
                     non_negative3(&format!("lights[{i}].intensity"), intensity)?;
                     if !(cutoff_deg > 0.0 && cutoff_deg <= 180.0) {
-                        return Err(format!("field lights[{i}].cutoff_deg: {cutoff_deg} is not in (0, 180]"));
+                        return Err(format!(
+                            "field lights[{i}].cutoff_deg: {cutoff_deg} is not in (0, 180]"
+                        ));
                     }
                 }
-                LightDesc::Directional { direction, irradiance } => {
+                LightDesc::Directional {
+                    direction,
+                    irradiance,
+                } => {
                     unit3(&format!("lights[{i}].direction"), direction)?;
                     non_negative3(&format!("lights[{i}].irradiance"), irradiance)?;
                 }
             }
         }
         for (i, surface) in self.surfaces.iter().enumerate() {
-            let SurfaceDesc::Plane { point, normal, size, albedo } = *surface;
+            let SurfaceDesc::Plane {
+                point,
+                normal,
+                size,
+                albedo,
+            } = *surface;
             finite3(&format!("surfaces[{i}].point"), point)?;
             unit3(&format!("surfaces[{i}].normal"), normal)?;
             non_negative3(&format!("surfaces[{i}].albedo"), albedo)?;
             if let Some(c) = albedo.iter().position(|&a| a > 1.0) {
-                return Err(format!("field surfaces[{i}].albedo[{c}]: {} is above 1", albedo[c]));
+                return Err(format!(
+                    "field surfaces[{i}].albedo[{c}]: {} is above 1",
+                    albedo[c]
+                ));
             }
             if !(size > 0.0 && size.is_finite()) {
                 return Err(format!("field surfaces[{i}].size: {size} must be positive"));
@@ -281,7 +350,10 @@ mod tests {
         assert_eq!(s.scene.camera.width, 128);
         assert!((s.medium.sigma_t()[0] - 2.5511).abs() < 1e-12);
         assert_eq!(s.scene.medium.boundary.diameter(), 2.0);
-        let preset = GOOD.replace(r#""sigma_s": [2.55, 3.21, 3.77], "sigma_a": [0.0011, 0.0024, 0.014], "g": 0.0,"#, r#""material": "wholemilk", "scene_unit_mm": 2.0,"#);
+        let preset = GOOD.replace(
+            r#""sigma_s": [2.55, 3.21, 3.77], "sigma_a": [0.0011, 0.0024, 0.014], "g": 0.0,"#,
+            r#""material": "wholemilk", "scene_unit_mm": 2.0,"#,
+        );
         let s = parse_scene(&preset).unwrap();
         assert!((s.medium.sigma_s()[0] - 5.1).abs() < 1e-12);
     }
@@ -291,14 +363,42 @@ mod tests {
         for (from, to, expect) in [
             ("\"width\": 128", "\"width\": 0", "camera.width"),
             ("\"up\": [0, 1, 0]", "\"up\": [0, 0, 0]", "camera.up"),
-            ("\"target\": [0, -0.2, 0]", "\"target\": [0, 0.6, 5]", "camera.target"),
-            ("\"intensity\": [30, 30, 30]", "\"intensity\": [30, -1, 30]", "lights[0].intensity[1]"),
-            ("\"radius\": 1.0", "\"radius\": -1.0", "medium.boundary.radius"),
-            ("\"normal\": [0, 1, 0]", "\"normal\": [0, 0, 0]", "surfaces[0].normal"),
-            ("\"type\": \"point\"", "\"type\": \"area\"", "unknown variant `area`"),
-            ("\"interface\": \"index_matched\"", "\"interface\": {\"dielectric\": 1.3}", "medium.interface"),
+            (
+                "\"target\": [0, -0.2, 0]",
+                "\"target\": [0, 0.6, 5]",
+                "camera.target",
+            ),
+            (
+                "\"intensity\": [30, 30, 30]",
+                "\"intensity\": [30, -1, 30]",
+                "lights[0].intensity[1]",
+            ),
+            (
+                "\"radius\": 1.0",
+                "\"radius\": -1.0",
+                "medium.boundary.radius",
+            ),
+            (
+                "\"normal\": [0, 1, 0]",
+                "\"normal\": [0, 0, 0]",
+                "surfaces[0].normal",
+            ),
+            (
+                "\"type\": \"point\"",
+                "\"type\": \"area\"",
+                "unknown variant `area`",
+            ),
+            (
+                "\"interface\": \"index_matched\"",
+                "\"interface\": {\"dielectric\": 1.3}",
+                "medium.interface",
+            ),
             ("\"g\": 0.0", "\"g\": 1.0", "g[0]"),
-            ("\"fov_y_deg\": 40", "\"fov_y_deg\": 40, \"zoom\": 2", "unknown field `zoom`"),
+            (
+                "\"fov_y_deg\": 40",
+                "\"fov_y_deg\": 40, \"zoom\": 2",
+                "unknown field `zoom`",
+            ),
         ] {
             let bad = GOOD.replace(from, to);
             assert_ne!(bad, GOOD, "{from}");

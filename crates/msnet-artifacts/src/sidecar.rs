@@ -40,7 +40,12 @@ pub struct TableAxes {
 impl TableAxes {
     /// Number of cells along (ρ, z, θ, φ).
     pub fn shape(&self) -> [usize; 4] {
-        [self.rho.len() - 1, self.z.len() - 1, self.theta.len() - 1, self.phi.len() - 1]
+        [
+            self.rho.len() - 1,
+            self.z.len() - 1,
+            self.theta.len() - 1,
+            self.phi.len() - 1,
+        ]
     }
 }
 
@@ -92,3 +97,35 @@ pub struct TableMeta {
 pub const TABLE_QUANTITY: &str = "inscattered-radiance";
 pub const TABLE_UNITS: &str = "optical";
 pub const TABLE_MIN_ORDER: u32 = 3;
+
+/// Compression figures of one channel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct ChannelFigures {
+    pub channel: String,
+    /// Mean squared error of ln J over the held-out cells.
+    pub validation_loss_log: f64,
+    /// Relative L2 of J over the held-out cells, weighted by cell volume × solid angle.
+    pub validation_rel_l2_linear: f64,
+    /// Relative L2 of the decoded table against the full table, all cells, same weighting.
+    pub table_rel_l2_linear: f64,
+}
+
+/// `weights.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct WeightsMeta {
+    pub format_version: u32,
+    pub architecture: String,
+    pub parameters: usize,
+    pub bytes: usize,
+    pub iterations: usize,
+    pub batch: usize,
+    pub learning_rate: f64,
+    pub seed: u64,
+    pub wall_time_s: f64,
+    pub code_version: String,
+    pub inputs_hash: String,
+    pub inputs: BTreeMap<String, InputRef>,
+    pub channels: Vec<ChannelFigures>,
+}

@@ -37,7 +37,13 @@ mod tests {
 
     #[test]
     fn frame_is_orthonormal_for_awkward_axes() {
-        for z in [DVec3::Z, -DVec3::Z, DVec3::X, DVec3::new(1e-12, -1e-12, -1.0).normalize(), DVec3::new(0.3, -0.4, 0.5).normalize()] {
+        for z in [
+            DVec3::Z,
+            -DVec3::Z,
+            DVec3::X,
+            DVec3::new(1e-12, -1e-12, -1.0).normalize(),
+            DVec3::new(0.3, -0.4, 0.5).normalize(),
+        ] {
             let f = Frame::from_z(z);
             for (a, b) in [(f.x, f.y), (f.y, f.z), (f.x, f.z)] {
                 assert!(a.dot(b).abs() < 1e-12);

@@ -28,5 +28,5 @@ mod phase;
 
 pub use frame::Frame;
 pub use material::{GValue, Material, MaterialError, PRESET_NAMES};
-pub use medium::{CHANNELS, CHANNEL_NAMES, Medium, MediumError, OpticalMedium, Rgb};
+pub use medium::{CHANNEL_NAMES, CHANNELS, Medium, MediumError, OpticalMedium, Rgb};
 pub use phase::{HenyeyGreenstein, PhaseSample, isotropic_pdf, sample_uniform_sphere};

@@ -7,8 +7,23 @@ pub const MATERIAL_UNIT: &str = "mm^-1";
 
 /// Names of the embedded presets (`fixtures/materials/NAME.json`).
 pub const PRESET_NAMES: [&str; 17] = [
-    "apple", "applejuice", "chocolatemilk", "cream", "espresso", "ketchup", "lowfatmilk", "marble", "mintmochacoffee", "potato",
-    "regularmilk", "shampoo", "skimmilk", "skin1", "skin2", "soymilk", "wholemilk",
+    "apple",
+    "applejuice",
+    "chocolatemilk",
+    "cream",
+    "espresso",
+    "ketchup",
+    "lowfatmilk",
+    "marble",
+    "mintmochacoffee",
+    "potato",
+    "regularmilk",
+    "shampoo",
+    "skimmilk",
+    "skin1",
+    "skin2",
+    "soymilk",
+    "wholemilk",
 ];
 
 const PRESET_FILES: [&str; 17] = [
@@ -87,13 +102,19 @@ impl Material {
 
     /// An embedded preset by name.
     pub fn preset(name: &str) -> Result<Self, MaterialError> {
-        let index = PRESET_NAMES.iter().position(|&n| n == name).ok_or_else(|| MaterialError::UnknownPreset(name.to_string()))?;
+        let index = PRESET_NAMES
+            .iter()
+            .position(|&n| n == name)
+            .ok_or_else(|| MaterialError::UnknownPreset(name.to_string()))?;
         Self::from_json_str(PRESET_FILES[index])
     }
 
     /// The embedded preset's file text, byte for byte (for hashing and copying next to artifacts).
     pub fn preset_text(name: &str) -> Option<&'static str> {
-        PRESET_NAMES.iter().position(|&n| n == name).map(|i| PRESET_FILES[i])
+        PRESET_NAMES
+            .iter()
+            .position(|&n| n == name)
+            .map(|i| PRESET_FILES[i])
     }
 
     /// The medium with coefficients per millimetre.
@@ -118,15 +139,26 @@ mod tests {
             assert_eq!(m.name, name);
         }
         // materials.md: "Derived albedos: whole milk (Jensen) 0.9996 / 0.9993 / 0.9963; skin1 0.96 / 0.84 / 0.68".
-        let a = Material::preset("wholemilk").unwrap().medium_per_mm().unwrap().albedo();
+        let a = Material::preset("wholemilk")
+            .unwrap()
+            .medium_per_mm()
+            .unwrap()
+            .albedo();
         for (got, want) in a.iter().zip([0.9996, 0.9993, 0.9963]) {
             assert!((got - want).abs() < 5e-5, "{got} vs {want}");
         }
-        let a = Material::preset("skin1").unwrap().medium_per_mm().unwrap().albedo();
+        let a = Material::preset("skin1")
+            .unwrap()
+            .medium_per_mm()
+            .unwrap()
+            .albedo();
         for (got, want) in a.iter().zip([0.96, 0.84, 0.68]) {
             assert!((got - want).abs() < 5e-3, "{got} vs {want}");
         }
-        assert_eq!(Material::preset("lowfatmilk").unwrap().g.per_channel(), [0.932, 0.902, 0.859]);
+        assert_eq!(
+            Material::preset("lowfatmilk").unwrap().g.per_channel(),
+            [0.932, 0.902, 0.859]
+        );
     }
 
     fn error_of(text: &str) -> String {
@@ -138,16 +170,33 @@ mod tests {
         let ok = r#"{"name": "x", "sigma_s": [1, 1, 1], "sigma_a": [0.1, 0.1, 0.1], "g": 0.5, "unit": "mm^-1"}"#;
         assert!(Material::from_json_str(ok).is_ok());
         let missing = r#"{"name": "x", "sigma_s": [1, 1, 1], "g": 0.5, "unit": "mm^-1"}"#;
-        assert!(error_of(missing).contains("missing field `sigma_a`"), "{}", error_of(missing));
+        assert!(
+            error_of(missing).contains("missing field `sigma_a`"),
+            "{}",
+            error_of(missing)
+        );
         let negative = ok.replace("[0.1, 0.1, 0.1]", "[0.1, -0.1, 0.1]");
-        assert!(error_of(&negative).contains("sigma_a[1]"), "{}", error_of(&negative));
+        assert!(
+            error_of(&negative).contains("sigma_a[1]"),
+            "{}",
+            error_of(&negative)
+        );
         let g = ok.replace("\"g\": 0.5", "\"g\": [0.5, 1.0, 0.0]");
         assert!(error_of(&g).contains("g[1]"), "{}", error_of(&g));
         let short = ok.replace("[1, 1, 1]", "[1, 1]");
-        assert!(error_of(&short).contains("invalid length 2"), "{}", error_of(&short));
+        assert!(
+            error_of(&short).contains("invalid length 2"),
+            "{}",
+            error_of(&short)
+        );
         assert!(error_of("not json").contains("not a valid material"));
         let unit = ok.replace("mm^-1", "m^-1");
         assert!(error_of(&unit).contains("field unit"));
-        assert!(Material::preset("milkshake").unwrap_err().to_string().contains("wholemilk"));
+        assert!(
+            Material::preset("milkshake")
+                .unwrap_err()
+                .to_string()
+                .contains("wholemilk")
+        );
     }
 }

@@ -12,10 +12,20 @@ pub type Rgb = [f64; CHANNELS];
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MediumError {
     #[error("field {field}[{channel}]: value {value} is not finite")]
-    NotFinite { field: &'static str, channel: usize, value: f64 },
+    NotFinite {
+        field: &'static str,
+        channel: usize,
+        value: f64,
+    },
     #[error("field {field}[{channel}]: negative value {value} (coefficients are non-negative)")]
-    Negative { field: &'static str, channel: usize, value: f64 },
-    #[error("field g[{channel}]: {value} is outside the open interval (-1, 1) the Henyey-Greenstein phase function allows")]
+    Negative {
+        field: &'static str,
+        channel: usize,
+        value: f64,
+    },
+    #[error(
+        "field g[{channel}]: {value} is outside the open interval (-1, 1) the Henyey-Greenstein phase function allows"
+    )]
     AsymmetryOutOfRange { channel: usize, value: f64 },
 }
 
@@ -44,17 +54,30 @@ impl Medium {
         for (field, values) in [("sigma_s", &sigma_s), ("sigma_a", &sigma_a)] {
             for (channel, &value) in values.iter().enumerate() {
                 if !value.is_finite() {
-                    return Err(MediumError::NotFinite { field, channel, value });
+                    return Err(MediumError::NotFinite {
+                        field,
+                        channel,
+                        value,
+                    });
                 }
                 if value < 0.0 {
-                    return Err(MediumError::Negative { field, channel, value });
+                    return Err(MediumError::Negative {
+                        field,
+                        channel,
+                        value,
+                    });
                 }
             }
         }
         for (channel, &value) in g.iter().enumerate() {
-            HenyeyGreenstein::new(value).map_err(|_| MediumError::AsymmetryOutOfRange { channel, value })?;
+            HenyeyGreenstein::new(value)
+                .map_err(|_| MediumError::AsymmetryOutOfRange { channel, value })?;
         }
-        Ok(Self { sigma_s, sigma_a, g })
+        Ok(Self {
+            sigma_s,
+            sigma_a,
+            g,
+        })
     }
 
     pub fn sigma_s(&self) -> Rgb {
@@ -77,17 +100,27 @@ impl Medium {
     /// Single-scattering albedo σs/σt; 0 in a channel with σt = 0.
     pub fn albedo(&self) -> Rgb {
         let sigma_t = self.sigma_t();
-        std::array::from_fn(|c| if sigma_t[c] > 0.0 { self.sigma_s[c] / sigma_t[c] } else { 0.0 })
+        std::array::from_fn(|c| {
+            if sigma_t[c] > 0.0 {
+                self.sigma_s[c] / sigma_t[c]
+            } else {
+                0.0
+            }
+        })
     }
 
     /// Mean free path 1/σt; infinite in a channel with σt = 0.
     pub fn mean_free_path(&self) -> Rgb {
-        self.sigma_t().map(|s| if s > 0.0 { 1.0 / s } else { f64::INFINITY })
+        self.sigma_t()
+            .map(|s| if s > 0.0 { 1.0 / s } else { f64::INFINITY })
     }
 
     /// Channel `c` in optical units.
     pub fn optical(&self, c: usize) -> OpticalMedium {
-        OpticalMedium { albedo: self.albedo()[c], g: self.g[c] }
+        OpticalMedium {
+            albedo: self.albedo()[c],
+            g: self.g[c],
+        }
     }
 
     /// The phase function of channel `c`.
@@ -98,7 +131,11 @@ impl Medium {
     /// The same medium with coefficients multiplied by `factor` (a change of length unit: coefficients given per mm
     /// become per scene unit with `factor` = millimetres per scene unit).
     pub fn scaled(&self, factor: f64) -> Result<Self, MediumError> {
-        Self::new(self.sigma_s.map(|s| s * factor), self.sigma_a.map(|s| s * factor), self.g)
+        Self::new(
+            self.sigma_s.map(|s| s * factor),
+            self.sigma_a.map(|s| s * factor),
+            self.g,
+        )
     }
 
     /// True when all three channels share one asymmetry, so one random walk can serve all of them.
@@ -134,11 +171,33 @@ mod tests {
     #[test]
     fn rejects_bad_coefficients() {
         let e = Medium::new([1.0, -0.1, 1.0], [0.0; 3], [0.0; 3]).unwrap_err();
-        assert_eq!(e, MediumError::Negative { field: "sigma_s", channel: 1, value: -0.1 });
-        assert!(matches!(Medium::new([1.0; 3], [f64::NAN, 0.0, 0.0], [0.0; 3]), Err(MediumError::NotFinite { field: "sigma_a", .. })));
-        assert!(matches!(Medium::new([1.0; 3], [0.0; 3], [0.0, 0.0, 1.0]), Err(MediumError::AsymmetryOutOfRange { channel: 2, .. })));
-        assert!(matches!(Medium::new([1.0; 3], [0.0; 3], [-1.5, 0.0, 0.0]), Err(MediumError::AsymmetryOutOfRange { channel: 0, .. })));
-        assert!(matches!(Medium::new([1.0; 3], [0.0; 3], [f64::NAN, 0.0, 0.0]), Err(MediumError::AsymmetryOutOfRange { .. })));
+        assert_eq!(
+            e,
+            MediumError::Negative {
+                field: "sigma_s",
+                channel: 1,
+                value: -0.1
+            }
+        );
+        assert!(matches!(
+            Medium::new([1.0; 3], [f64::NAN, 0.0, 0.0], [0.0; 3]),
+            Err(MediumError::NotFinite {
+                field: "sigma_a",
+                ..
+            })
+        ));
+        assert!(matches!(
+            Medium::new([1.0; 3], [0.0; 3], [0.0, 0.0, 1.0]),
+            Err(MediumError::AsymmetryOutOfRange { channel: 2, .. })
+        ));
+        assert!(matches!(
+            Medium::new([1.0; 3], [0.0; 3], [-1.5, 0.0, 0.0]),
+            Err(MediumError::AsymmetryOutOfRange { channel: 0, .. })
+        ));
+        assert!(matches!(
+            Medium::new([1.0; 3], [0.0; 3], [f64::NAN, 0.0, 0.0]),
+            Err(MediumError::AsymmetryOutOfRange { .. })
+        ));
         assert!(Medium::new([f64::INFINITY, 1.0, 1.0], [0.0; 3], [0.0; 3]).is_err());
     }
 }

@@ -50,7 +50,11 @@ pub struct AsymmetryOutOfRange(pub f64);
 
 impl HenyeyGreenstein {
     pub fn new(g: f64) -> Result<Self, AsymmetryOutOfRange> {
-        if g.is_finite() && g.abs() < 1.0 { Ok(Self { g }) } else { Err(AsymmetryOutOfRange(g)) }
+        if g.is_finite() && g.abs() < 1.0 {
+            Ok(Self { g })
+        } else {
+            Err(AsymmetryOutOfRange(g))
+        }
     }
 
     pub fn g(&self) -> f64 {
@@ -86,7 +90,11 @@ impl HenyeyGreenstein {
         let phi = 2.0 * PI * u[1];
         let local = DVec3::new(sin_theta * phi.cos(), sin_theta * phi.sin(), cos_theta);
         let w_out = Frame::from_z(w_in).to_world(local);
-        PhaseSample { w_out, pdf: self.eval(cos_theta), weight: 1.0 }
+        PhaseSample {
+            w_out,
+            pdf: self.eval(cos_theta),
+            weight: 1.0,
+        }
     }
 
     /// Integral of the phase function over a band of cos θ ∈ [c0, c1] (all azimuths), in closed form:
@@ -130,7 +138,10 @@ mod tests {
         for g in [-0.9, -0.2, 0.0, 0.4, 0.95] {
             let hg = HenyeyGreenstein::new(g).unwrap();
             for u in [0.01, 0.3, 0.5, 0.77, 0.99] {
-                assert!((hg.cdf(hg.sample_cos_theta(u)) - u).abs() < 1e-9, "g = {g}, u = {u}");
+                assert!(
+                    (hg.cdf(hg.sample_cos_theta(u)) - u).abs() < 1e-9,
+                    "g = {g}, u = {u}"
+                );
             }
         }
     }

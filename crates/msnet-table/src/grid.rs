@@ -14,17 +14,28 @@ impl Axis {
     /// An axis from at least two strictly increasing finite edges.
     pub fn new(edges: Vec<f64>) -> Result<Self, String> {
         if edges.len() < 2 {
-            return Err(format!("an axis needs at least 2 edges, found {}", edges.len()));
+            return Err(format!(
+                "an axis needs at least 2 edges, found {}",
+                edges.len()
+            ));
         }
-        if let Some(w) = edges.windows(2).find(|w| !(w[0].is_finite() && w[1].is_finite() && w[0] < w[1])) {
-            return Err(format!("edges must be finite and strictly increasing ({} then {})", w[0], w[1]));
+        if let Some(w) = edges
+            .windows(2)
+            .find(|w| !(w[0].is_finite() && w[1].is_finite() && w[0] < w[1]))
+        {
+            return Err(format!(
+                "edges must be finite and strictly increasing ({} then {})",
+                w[0], w[1]
+            ));
         }
         Ok(Self { edges })
     }
 
     /// `n` equal bins on [a, b].
     pub fn uniform(a: f64, b: f64, n: usize) -> Self {
-        Self { edges: (0..=n).map(|i| a + (b - a) * i as f64 / n as f64).collect() }
+        Self {
+            edges: (0..=n).map(|i| a + (b - a) * i as f64 / n as f64).collect(),
+        }
     }
 
     pub fn edges(&self) -> &[f64] {
@@ -82,11 +93,18 @@ impl Grid {
             return Err(format!("rho must start at 0, found {}", rho.min()));
         }
         if z.min() >= 0.0 {
-            return Err(format!("z must start below 0 (light goes backwards too), found {}", z.min()));
+            return Err(format!(
+                "z must start below 0 (light goes backwards too), found {}",
+                z.min()
+            ));
         }
         for (name, axis) in [("theta", &theta), ("phi", &phi)] {
             if axis.min() != 0.0 || (axis.max() - PI).abs() > 1e-9 {
-                return Err(format!("{name} must cover [0, pi], found [{}, {}]", axis.min(), axis.max()));
+                return Err(format!(
+                    "{name} must cover [0, pi], found [{}, {}]",
+                    axis.min(),
+                    axis.max()
+                ));
             }
         }
         Ok(Self { rho, z, theta, phi })
@@ -96,10 +114,14 @@ impl Grid {
     /// z = 0 on both sides (fine near the source, 0 is an edge when `n_z` is even), θ and φ uniform.
     pub fn warped(rho_max: f64, z_min: f64, z_max: f64, resolution: [usize; 4]) -> Self {
         let [n_rho, n_z, n_theta, n_phi] = resolution;
-        let rho = (0..=n_rho).map(|i| rho_max * (i as f64 / n_rho as f64).powi(2)).collect();
+        let rho = (0..=n_rho)
+            .map(|i| rho_max * (i as f64 / n_rho as f64).powi(2))
+            .collect();
         let n_neg = ((n_z as f64 * -z_min / (z_max - z_min)).round() as usize).clamp(1, n_z - 1);
         let n_pos = n_z - n_neg;
-        let mut z: Vec<f64> = (0..n_neg).map(|j| z_min * ((n_neg - j) as f64 / n_neg as f64).powi(2)).collect();
+        let mut z: Vec<f64> = (0..n_neg)
+            .map(|j| z_min * ((n_neg - j) as f64 / n_neg as f64).powi(2))
+            .collect();
         z.extend((0..=n_pos).map(|j| z_max * (j as f64 / n_pos as f64).powi(2)));
         Self {
             rho: Axis { edges: rho },
@@ -110,7 +132,12 @@ impl Grid {
     }
 
     pub fn shape(&self) -> [usize; 4] {
-        [self.rho.len(), self.z.len(), self.theta.len(), self.phi.len()]
+        [
+            self.rho.len(),
+            self.z.len(),
+            self.theta.len(),
+            self.phi.len(),
+        ]
     }
 
     pub fn spatial_cells(&self) -> usize {
@@ -137,12 +164,24 @@ impl Grid {
     }
 
     pub fn to_axes(&self) -> TableAxes {
-        TableAxes { rho: self.rho.edges.clone(), z: self.z.edges.clone(), theta: self.theta.edges.clone(), phi: self.phi.edges.clone() }
+        TableAxes {
+            rho: self.rho.edges.clone(),
+            z: self.z.edges.clone(),
+            theta: self.theta.edges.clone(),
+            phi: self.phi.edges.clone(),
+        }
     }
 
     pub fn from_axes(axes: &TableAxes) -> Result<Self, String> {
-        let axis = |name: &str, e: &Vec<f64>| Axis::new(e.clone()).map_err(|m| format!("axis {name}: {m}"));
-        Self::new(axis("rho", &axes.rho)?, axis("z", &axes.z)?, axis("theta", &axes.theta)?, axis("phi", &axes.phi)?)
+        let axis = |name: &str, e: &Vec<f64>| {
+            Axis::new(e.clone()).map_err(|m| format!("axis {name}: {m}"))
+        };
+        Self::new(
+            axis("rho", &axes.rho)?,
+            axis("z", &axes.z)?,
+            axis("theta", &axes.theta)?,
+            axis("phi", &axes.phi)?,
+        )
     }
 }
 
@@ -175,7 +214,11 @@ pub const EXTENT_BOUNDS: (f64, f64) = (8.0, 2000.0);
 /// For α → 1, κ → 0 and the upper bound applies.
 pub fn default_extent(albedo: f64, g: f64) -> f64 {
     let reduced_t = 1.0 - albedo * g;
-    let reduced_albedo = if reduced_t > 0.0 { albedo * (1.0 - g) / reduced_t } else { 0.0 };
+    let reduced_albedo = if reduced_t > 0.0 {
+        albedo * (1.0 - g) / reduced_t
+    } else {
+        0.0
+    };
     let kappa = reduced_t * asymptotic_decay_rate(reduced_albedo);
     // Solve κ(r − 1) + ln r = ln(range) for r by bisection (the left side increases with r).
     let target = EXTENT_DYNAMIC_RANGE.ln();
@@ -185,7 +228,11 @@ pub fn default_extent(albedo: f64, g: f64) -> f64 {
     }
     for _ in 0..100 {
         let mid = 0.5 * (lo + hi);
-        if kappa * (mid - 1.0) + mid.ln() > target { hi = mid } else { lo = mid }
+        if kappa * (mid - 1.0) + mid.ln() > target {
+            hi = mid
+        } else {
+            lo = mid
+        }
     }
     (0.5 * (lo + hi)).max(EXTENT_BOUNDS.0)
 }
@@ -211,9 +258,15 @@ mod tests {
         assert_eq!(g.rho.locate(10.0001), None);
         assert_eq!(g.z.locate(-1e-9), Some(4));
         assert_eq!(g.z.locate(f64::NAN), None);
-        let total: f64 = (0..4).flat_map(|t| (0..3).map(move |p| (t, p))).map(|(t, p)| g.solid_angle(t, p)).sum();
+        let total: f64 = (0..4)
+            .flat_map(|t| (0..3).map(move |p| (t, p)))
+            .map(|(t, p)| g.solid_angle(t, p))
+            .sum();
         assert!((total - 4.0 * PI).abs() < 1e-12);
-        let volume: f64 = (0..8).flat_map(|r| (0..10).map(move |z| (r, z))).map(|(r, z)| g.cell_volume(r, z)).sum();
+        let volume: f64 = (0..8)
+            .flat_map(|r| (0..10).map(move |z| (r, z)))
+            .map(|(r, z)| g.cell_volume(r, z))
+            .sum();
         assert!((volume - PI * 100.0 * 20.0).abs() < 1e-9);
     }
 

@@ -37,12 +37,18 @@ impl ScatterKernel {
         let n_dir = n_theta * n_phi;
         let mut k = vec![0.0; n_dir * n_dir];
         let locate_dir = |w: DVec3| {
-            let it = grid.theta.locate(w.z.clamp(-1.0, 1.0).acos()).unwrap_or(n_theta - 1);
+            let it = grid
+                .theta
+                .locate(w.z.clamp(-1.0, 1.0).acos())
+                .unwrap_or(n_theta - 1);
             let ip = grid.phi.locate(w.y.atan2(w.x).abs()).unwrap_or(n_phi - 1);
             it * n_phi + ip
         };
         for it in 0..n_theta {
-            let (c0, c1) = (grid.theta.edges()[it].cos(), grid.theta.edges()[it + 1].cos());
+            let (c0, c1) = (
+                grid.theta.edges()[it].cos(),
+                grid.theta.edges()[it + 1].cos(),
+            );
             for ip in 0..n_phi {
                 let (p0, p1) = (grid.phi.edges()[ip], grid.phi.edges()[ip + 1]);
                 let row = &mut k[(it * n_phi + ip) * n_dir..(it * n_phi + ip + 1) * n_dir];
@@ -55,7 +61,10 @@ impl ScatterKernel {
                         let w_in = DVec3::new(sin_i * phi_i.cos(), sin_i * phi_i.sin(), cos_i);
                         for u in 0..OUT_STRATA {
                             for v in 0..OUT_STRATA {
-                                let uv = [(u as f64 + 0.5) / OUT_STRATA as f64, (v as f64 + 0.5) / OUT_STRATA as f64];
+                                let uv = [
+                                    (u as f64 + 0.5) / OUT_STRATA as f64,
+                                    (v as f64 + 0.5) / OUT_STRATA as f64,
+                                ];
                                 row[locate_dir(hg.sample(w_in, uv).w_out)] += weight;
                             }
                         }
@@ -109,10 +118,14 @@ mod tests {
     #[test]
     fn rows_conserve_energy_and_forward_scattering_stays_forward() {
         let grid = Grid::warped(10.0, -10.0, 10.0, [2, 2, 8, 5]);
-        let ScatterKernel::Matrix(k) = ScatterKernel::new(0.8, &grid) else { panic!("g ≠ 0 gives a matrix") };
+        let ScatterKernel::Matrix(k) = ScatterKernel::new(0.8, &grid) else {
+            panic!("g ≠ 0 gives a matrix")
+        };
         let n = grid.direction_cells();
         for i in 0..n {
-            let total: f64 = (0..n).map(|o| k[i * n + o] * grid.solid_angle(o / 5, o % 5)).sum();
+            let total: f64 = (0..n)
+                .map(|o| k[i * n + o] * grid.solid_angle(o / 5, o % 5))
+                .sum();
             assert!((total - 1.0).abs() < 1e-12, "row {i}: {total}");
         }
         // Light arriving along +z (θ bin 0) scatters mostly into θ bin 0 or 1.

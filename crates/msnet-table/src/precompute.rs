@@ -57,7 +57,9 @@ pub struct PrecomputeConfig {
 /// Why a table cannot be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PrecomputeError {
-    #[error("albedo[{channel}] = {albedo}: with no absorption (albedo 1) the infinite-medium order >= 3 field has infinite energy and the walks never end; give a scene (its size bounds the walks) or an albedo below 1")]
+    #[error(
+        "albedo[{channel}] = {albedo}: with no absorption (albedo 1) the infinite-medium order >= 3 field has infinite energy and the walks never end; give a scene (its size bounds the walks) or an albedo below 1"
+    )]
     NoAbsorption { channel: usize, albedo: f64 },
     #[error("albedo[{channel}] = {albedo} is outside [0, 1]")]
     AlbedoOutOfRange { channel: usize, albedo: f64 },
@@ -99,11 +101,15 @@ pub fn exact_energy(albedo: f64) -> f64 {
 
 /// Exact ∫∫ z J dV dω in an infinite medium: α [α²/(1 − α) − g (αg)²/(1 − αg)]/(1 − g) (validation.md §1).
 pub fn exact_z_moment(albedo: f64, g: f64) -> f64 {
-    albedo * (albedo * albedo / (1.0 - albedo) - g * (albedo * g).powi(2) / (1.0 - albedo * g)) / (1.0 - g)
+    albedo * (albedo * albedo / (1.0 - albedo) - g * (albedo * g).powi(2) / (1.0 - albedo * g))
+        / (1.0 - g)
 }
 
 /// Compute the table. `progress(done)` is called with the number of photons finished so far.
-pub fn precompute(config: &PrecomputeConfig, progress: &(dyn Fn(u64) + Sync)) -> Result<Precomputed, PrecomputeError> {
+pub fn precompute(
+    config: &PrecomputeConfig,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Precomputed, PrecomputeError> {
     for c in 0..CHANNELS {
         let (albedo, g) = (config.albedo[c], config.g[c]);
         if !(0.0..=1.0).contains(&albedo) {
@@ -116,7 +122,10 @@ pub fn precompute(config: &PrecomputeConfig, progress: &(dyn Fn(u64) + Sync)) ->
             return Err(PrecomputeError::AsymmetryOutOfRange { channel: c, g });
         }
         if config.grids[c].shape() != config.grids[0].shape() {
-            return Err(PrecomputeError::ShapeMismatch(config.grids[0].shape(), config.grids[c].shape()));
+            return Err(PrecomputeError::ShapeMismatch(
+                config.grids[0].shape(),
+                config.grids[c].shape(),
+            ));
         }
     }
     if config.photons < BATCHES as u64 {
@@ -134,7 +143,10 @@ pub fn precompute(config: &PrecomputeConfig, progress: &(dyn Fn(u64) + Sync)) ->
     let groups = g_groups(&config.g);
     for (group_index, (g, members)) in groups.iter().enumerate() {
         let group = Group::new(config, *g, members);
-        let mut sums: Vec<BatchSums> = members.iter().map(|&c| BatchSums::new(&group.kernels[c].1, &config.grids[c])).collect();
+        let mut sums: Vec<BatchSums> = members
+            .iter()
+            .map(|&c| BatchSums::new(&group.kernels[c].1, &config.grids[c]))
+            .collect();
         let mut scalar = ScalarBatches::default();
         for batch in 0..BATCHES {
             let first = batch as u64 * per_batch;
@@ -145,7 +157,11 @@ pub fn precompute(config: &PrecomputeConfig, progress: &(dyn Fn(u64) + Sync)) ->
                     let start = first + k * CHUNK as u64;
                     let end = (start + CHUNK as u64).min(first + per_batch);
                     let chunk_id = start / CHUNK as u64;
-                    let mut rng = Pcg64Mcg::seed_from_u64(stream_seed(config.seed, group_index as u64, chunk_id));
+                    let mut rng = Pcg64Mcg::seed_from_u64(stream_seed(
+                        config.seed,
+                        group_index as u64,
+                        chunk_id,
+                    ));
                     let mut tally = Tally::default();
                     for _ in start..end {
                         group.walk(&mut rng, &mut tally);
@@ -161,7 +177,13 @@ pub fn precompute(config: &PrecomputeConfig, progress: &(dyn Fn(u64) + Sync)) ->
             events += batch_tally.events;
             scalar.push(&batch_tally, per_batch as f64);
             for (slot, &c) in members.iter().enumerate() {
-                sums[slot].add_batch(&group.histograms[slot], &group.kernels[c].1, &config.grids[c], config.albedo[c], per_batch as f64);
+                sums[slot].add_batch(
+                    &group.histograms[slot],
+                    &group.kernels[c].1,
+                    &config.grids[c],
+                    config.albedo[c],
+                    per_batch as f64,
+                );
             }
         }
         for (slot, &c) in members.iter().enumerate() {
@@ -169,7 +191,12 @@ pub fn precompute(config: &PrecomputeConfig, progress: &(dyn Fn(u64) + Sync)) ->
             scalar.finish_into(&mut moments, c);
         }
     }
-    Ok(Precomputed { table, moments, photons, scattering_events: events })
+    Ok(Precomputed {
+        table,
+        moments,
+        photons,
+        scattering_events: events,
+    })
 }
 
 /// Channels grouped by equal g: one set of walks per group.
@@ -191,7 +218,9 @@ pub fn progress_total(config: &PrecomputeConfig) -> u64 {
 
 fn stream_seed(seed: u64, group: u64, chunk: u64) -> u64 {
     // SplitMix64 finaliser over the three keys: distinct, well-mixed 64-bit seeds.
-    let mut z = seed ^ group.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ chunk.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    let mut z = seed
+        ^ group.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ chunk.wrapping_mul(0xD1B5_4A32_D192_ED03);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
@@ -281,10 +310,22 @@ impl<'a> Group<'a> {
             .collect();
         let histograms = members
             .iter()
-            .map(|&c| (0..config.grids[c].spatial_cells() * kernels[c].0).map(|_| AtomicU64::new(0)).collect())
+            .map(|&c| {
+                (0..config.grids[c].spatial_cells() * kernels[c].0)
+                    .map(|_| AtomicU64::new(0))
+                    .collect()
+            })
             .collect();
-        let kill_radius_sq = std::array::from_fn(|c| config.kill_radius[c].map_or(f64::INFINITY, |r| r * r));
-        Self { config, hg: HenyeyGreenstein::new(g).expect("validated"), members: members.to_vec(), kernels, histograms, kill_radius_sq }
+        let kill_radius_sq =
+            std::array::from_fn(|c| config.kill_radius[c].map_or(f64::INFINITY, |r| r * r));
+        Self {
+            config,
+            hg: HenyeyGreenstein::new(g).expect("validated"),
+            members: members.to_vec(),
+            kernels,
+            histograms,
+            kill_radius_sq,
+        }
     }
 
     /// One photon from the origin along +z until roulette ends it.
@@ -351,9 +392,14 @@ impl<'a> Group<'a> {
                 continue;
             };
             let n_in = self.kernels[c].0;
-            let dir_bin = if n_in == 1 { 0 } else { direction_bin(grid, pos, rho, dir) };
+            let dir_bin = if n_in == 1 {
+                0
+            } else {
+                direction_bin(grid, pos, rho, dir)
+            };
             let index = (ir * grid.z.len() + iz) * n_in + dir_bin;
-            self.histograms[slot][index].fetch_add((w * FIXED_SCALE).round() as u64, Ordering::Relaxed);
+            self.histograms[slot][index]
+                .fetch_add((w * FIXED_SCALE).round() as u64, Ordering::Relaxed);
         }
     }
 }
@@ -363,8 +409,17 @@ impl<'a> Group<'a> {
 #[inline]
 pub fn direction_bin(grid: &Grid, pos: DVec3, rho: f64, dir: DVec3) -> usize {
     let n_phi = grid.phi.len();
-    let it = grid.theta.locate(dir.z.clamp(-1.0, 1.0).acos()).unwrap_or(grid.theta.len() - 1);
-    let phi = if rho > 0.0 { (pos.x * dir.y - pos.y * dir.x).atan2(pos.x * dir.x + pos.y * dir.y).abs() } else { 0.0 };
+    let it = grid
+        .theta
+        .locate(dir.z.clamp(-1.0, 1.0).acos())
+        .unwrap_or(grid.theta.len() - 1);
+    let phi = if rho > 0.0 {
+        (pos.x * dir.y - pos.y * dir.x)
+            .atan2(pos.x * dir.x + pos.y * dir.y)
+            .abs()
+    } else {
+        0.0
+    };
     let ip = grid.phi.locate(phi).unwrap_or(n_phi - 1);
     it * n_phi + ip
 }
@@ -384,11 +439,23 @@ impl BatchSums {
             ScatterKernel::Matrix(_) => grid.direction_cells(),
         };
         let n = grid.spatial_cells() * n_out;
-        Self { n_out, sum: vec![0.0; n], sum_sq: vec![0.0; n], batches: 0 }
+        Self {
+            n_out,
+            sum: vec![0.0; n],
+            sum_sq: vec![0.0; n],
+            batches: 0,
+        }
     }
 
     /// Drain the histogram of one batch (resetting it to zero) and add that batch's J to the sums.
-    fn add_batch(&mut self, histogram: &[AtomicU64], kernel: &ScatterKernel, grid: &Grid, albedo: f64, photons: f64) {
+    fn add_batch(
+        &mut self,
+        histogram: &[AtomicU64],
+        kernel: &ScatterKernel,
+        grid: &Grid,
+        albedo: f64,
+        photons: f64,
+    ) {
         let n_in = histogram.len() / grid.spatial_cells();
         let n_out = self.n_out;
         let n_z = grid.z.len();
@@ -400,7 +467,8 @@ impl BatchSums {
             .for_each_init(
                 || (vec![0.0; n_in], vec![0.0; n_out]),
                 |(h, j), (cell, ((sum, sum_sq), hist))| {
-                    let norm = 1.0 / (FIXED_SCALE * photons * grid.cell_volume(cell / n_z, cell % n_z));
+                    let norm =
+                        1.0 / (FIXED_SCALE * photons * grid.cell_volume(cell / n_z, cell % n_z));
                     for (hv, a) in h.iter_mut().zip(hist) {
                         *hv = a.swap(0, Ordering::Relaxed) as f64 * norm;
                     }

@@ -3,7 +3,9 @@
 use std::path::{Path, PathBuf};
 
 use msnet_artifacts::npy;
-use msnet_artifacts::sidecar::{FORMAT_VERSION, TABLE_MIN_ORDER, TABLE_QUANTITY, TABLE_UNITS, TableMeta};
+use msnet_artifacts::sidecar::{
+    FORMAT_VERSION, TABLE_MIN_ORDER, TABLE_QUANTITY, TABLE_UNITS, TableMeta,
+};
 use msnet_artifacts::{ArtifactError, content_hash, read_json, write_json_atomic};
 use msnet_medium::CHANNELS;
 
@@ -26,19 +28,35 @@ impl Table {
     /// An all-zero table on these grids (which must share one shape).
     pub fn zeros(grids: [Grid; CHANNELS]) -> Self {
         let n = grids[0].shape().iter().product::<usize>() * CHANNELS;
-        Self { grids, values: vec![0.0; n], stderr: vec![0.0; n] }
+        Self {
+            grids,
+            values: vec![0.0; n],
+            stderr: vec![0.0; n],
+        }
     }
 
     /// A table from values and standard errors in `table.npy` order.
-    pub fn from_parts(grids: [Grid; CHANNELS], values: Vec<f32>, stderr: Vec<f32>) -> Result<Self, String> {
+    pub fn from_parts(
+        grids: [Grid; CHANNELS],
+        values: Vec<f32>,
+        stderr: Vec<f32>,
+    ) -> Result<Self, String> {
         let n = grids[0].shape().iter().product::<usize>() * CHANNELS;
         if grids.iter().any(|g| g.shape() != grids[0].shape()) {
             return Err("the channels' grids differ in shape".into());
         }
         if values.len() != n || stderr.len() != n {
-            return Err(format!("expected {n} values, found {} and {} standard errors", values.len(), stderr.len()));
+            return Err(format!(
+                "expected {n} values, found {} and {} standard errors",
+                values.len(),
+                stderr.len()
+            ));
         }
-        Ok(Self { grids, values, stderr })
+        Ok(Self {
+            grids,
+            values,
+            stderr,
+        })
     }
 
     /// `[channels, n_rho, n_z, n_theta, n_phi]`.
@@ -71,7 +89,10 @@ impl Table {
 
     pub fn channel_mut(&mut self, c: usize) -> (&mut [f32], &mut [f32]) {
         let n = self.cells_per_channel();
-        (&mut self.values[c * n..(c + 1) * n], &mut self.stderr[c * n..(c + 1) * n])
+        (
+            &mut self.values[c * n..(c + 1) * n],
+            &mut self.stderr[c * n..(c + 1) * n],
+        )
     }
 
     /// Flat index of a cell within a channel.
@@ -105,7 +126,11 @@ impl Table {
 
     /// ∫∫ J dV dω over the grid of channel `c`.
     pub fn energy(&self, c: usize) -> f64 {
-        self.cell_measures(c).iter().zip(self.channel(c)).map(|(m, &v)| m * v as f64).sum()
+        self.cell_measures(c)
+            .iter()
+            .zip(self.channel(c))
+            .map(|(m, &v)| m * v as f64)
+            .sum()
     }
 
     /// J of channel `c` at (ρ, z, θ, φ) (mfp, radians, φ folded into [0, π]), interpolated multilinearly between cell
@@ -121,7 +146,9 @@ impl Table {
         let (t0, t1, ft) = interpolation_weights(g.theta.edges(), theta);
         let (p0, p1, fp) = interpolation_weights(g.phi.edges(), phi);
         let data = self.channel(c);
-        let at = |ir: usize, iz: usize, it: usize, ip: usize| data[((ir * n_z + iz) * n_t + it) * n_p + ip] as f64;
+        let at = |ir: usize, iz: usize, it: usize, ip: usize| {
+            data[((ir * n_z + iz) * n_t + it) * n_p + ip] as f64
+        };
         let _ = n_r;
         let mut sum = 0.0;
         for (ir, wr) in [(r0, 1.0 - fr), (r1, fr)] {
@@ -147,8 +174,20 @@ impl Table {
         let values = npy::encode(&shape, &self.values);
         let stderr = npy::encode(&shape, &self.stderr);
         let mut meta = meta.clone();
-        meta.inputs.insert("table.npy".into(), msnet_artifacts::sidecar::InputRef { path: TABLE_FILE.into(), hash: content_hash(&values) });
-        meta.inputs.insert("table_stderr.npy".into(), msnet_artifacts::sidecar::InputRef { path: STDERR_FILE.into(), hash: content_hash(&stderr) });
+        meta.inputs.insert(
+            "table.npy".into(),
+            msnet_artifacts::sidecar::InputRef {
+                path: TABLE_FILE.into(),
+                hash: content_hash(&values),
+            },
+        );
+        meta.inputs.insert(
+            "table_stderr.npy".into(),
+            msnet_artifacts::sidecar::InputRef {
+                path: STDERR_FILE.into(),
+                hash: content_hash(&stderr),
+            },
+        );
         msnet_artifacts::write_atomic(&dir.join(TABLE_FILE), &values)?;
         msnet_artifacts::write_atomic(&dir.join(STDERR_FILE), &stderr)?;
         write_json_atomic(&dir.join(META_FILE), &meta)
@@ -164,21 +203,40 @@ impl Table {
         let mut arrays = Vec::new();
         for (key, file) in [("table.npy", TABLE_FILE), ("table_stderr.npy", STDERR_FILE)] {
             let path = dir.join(file);
-            let bytes = std::fs::read(&path).map_err(|source| ArtifactError::Io { path: path.clone(), source })?;
+            let bytes = std::fs::read(&path).map_err(|source| ArtifactError::Io {
+                path: path.clone(),
+                source,
+            })?;
             if let Some(expected) = meta.inputs.get(key)
                 && expected.hash != content_hash(&bytes)
             {
-                return Err(ArtifactError::invalid(&path, format!("content does not match the hash recorded in {META_FILE} (a mixed or corrupted set of files)")));
+                return Err(ArtifactError::invalid(
+                    &path,
+                    format!(
+                        "content does not match the hash recorded in {META_FILE} (a mixed or corrupted set of files)"
+                    ),
+                ));
             }
-            let array = npy::decode(&bytes, Some(&shape)).map_err(|m| ArtifactError::invalid(&path, m))?;
+            let array =
+                npy::decode(&bytes, Some(&shape)).map_err(|m| ArtifactError::invalid(&path, m))?;
             if let Some(i) = array.data.iter().position(|&v| v < 0.0) {
-                return Err(ArtifactError::invalid(&path, format!("negative value {} at flat index {i}", array.data[i])));
+                return Err(ArtifactError::invalid(
+                    &path,
+                    format!("negative value {} at flat index {i}", array.data[i]),
+                ));
             }
             arrays.push(array.data);
         }
         let stderr = arrays.pop().expect("two arrays");
         let values = arrays.pop().expect("two arrays");
-        Ok((Self { grids, values, stderr }, meta))
+        Ok((
+            Self {
+                grids,
+                values,
+                stderr,
+            },
+            meta,
+        ))
     }
 }
 
@@ -187,16 +245,28 @@ pub fn read_table_meta(path: &Path) -> Result<TableMeta, ArtifactError> {
     let meta: TableMeta = read_json(path)?;
     let bad = |m: String| ArtifactError::invalid(path, m);
     if meta.format_version != FORMAT_VERSION {
-        return Err(bad(format!("field format-version: {} is not the supported version {FORMAT_VERSION}", meta.format_version)));
+        return Err(bad(format!(
+            "field format-version: {} is not the supported version {FORMAT_VERSION}",
+            meta.format_version
+        )));
     }
     if meta.quantity != TABLE_QUANTITY {
-        return Err(bad(format!("field quantity: expected \"{TABLE_QUANTITY}\", found \"{}\"", meta.quantity)));
+        return Err(bad(format!(
+            "field quantity: expected \"{TABLE_QUANTITY}\", found \"{}\"",
+            meta.quantity
+        )));
     }
     if meta.units != TABLE_UNITS {
-        return Err(bad(format!("field units: expected \"{TABLE_UNITS}\", found \"{}\"", meta.units)));
+        return Err(bad(format!(
+            "field units: expected \"{TABLE_UNITS}\", found \"{}\"",
+            meta.units
+        )));
     }
     if meta.min_order != TABLE_MIN_ORDER {
-        return Err(bad(format!("field min-order: expected {TABLE_MIN_ORDER}, found {}", meta.min_order)));
+        return Err(bad(format!(
+            "field min-order: expected {TABLE_MIN_ORDER}, found {}",
+            meta.min_order
+        )));
     }
     Ok(meta)
 }
@@ -204,16 +274,28 @@ pub fn read_table_meta(path: &Path) -> Result<TableMeta, ArtifactError> {
 /// The per-channel grids a sidecar describes.
 pub fn grids_from_meta(meta: &TableMeta, path: &Path) -> Result<[Grid; CHANNELS], ArtifactError> {
     if meta.axes.len() != CHANNELS {
-        return Err(ArtifactError::invalid(path, format!("field axes: expected {CHANNELS} channels, found {}", meta.axes.len())));
+        return Err(ArtifactError::invalid(
+            path,
+            format!(
+                "field axes: expected {CHANNELS} channels, found {}",
+                meta.axes.len()
+            ),
+        ));
     }
     let grids: Vec<Grid> = meta
         .axes
         .iter()
         .enumerate()
-        .map(|(c, a)| Grid::from_axes(a).map_err(|m| ArtifactError::invalid(path, format!("field axes[{c}]: {m}"))))
+        .map(|(c, a)| {
+            Grid::from_axes(a)
+                .map_err(|m| ArtifactError::invalid(path, format!("field axes[{c}]: {m}")))
+        })
         .collect::<Result<_, _>>()?;
     if grids.iter().any(|g| g.shape() != grids[0].shape()) {
-        return Err(ArtifactError::invalid(path, "field axes: the channels' grids differ in shape"));
+        return Err(ArtifactError::invalid(
+            path,
+            "field axes: the channels' grids differ in shape",
+        ));
     }
     Ok(grids.try_into().expect("three grids"))
 }
@@ -239,7 +321,11 @@ fn interpolation_weights(edges: &[f64], x: f64) -> (usize, usize, f64) {
 
 /// The folder of a table given either the folder or its `table.json`.
 pub fn table_dir(path: &Path) -> PathBuf {
-    if path.file_name().is_some_and(|n| n == META_FILE) { path.parent().unwrap_or(Path::new(".")).to_path_buf() } else { path.to_path_buf() }
+    if path.file_name().is_some_and(|n| n == META_FILE) {
+        path.parent().unwrap_or(Path::new(".")).to_path_buf()
+    } else {
+        path.to_path_buf()
+    }
 }
 
 #[cfg(test)]

@@ -10,17 +10,33 @@ use common::{median, run};
 use msnet_table::grid::Grid;
 
 const GL_X: [f64; 8] = [
-    -0.960_289_856_497_536_3, -0.796_666_477_413_626_7, -0.525_532_409_916_329, -0.183_434_642_495_649_8,
-    0.183_434_642_495_649_8, 0.525_532_409_916_329, 0.796_666_477_413_626_7, 0.960_289_856_497_536_3,
+    -0.960_289_856_497_536_3,
+    -0.796_666_477_413_626_7,
+    -0.525_532_409_916_329,
+    -0.183_434_642_495_649_8,
+    0.183_434_642_495_649_8,
+    0.525_532_409_916_329,
+    0.796_666_477_413_626_7,
+    0.960_289_856_497_536_3,
 ];
 const GL_W: [f64; 8] = [
-    0.101_228_536_290_376_3, 0.222_381_034_453_374_5, 0.313_706_645_877_887_3, 0.362_683_783_378_362,
-    0.362_683_783_378_362, 0.313_706_645_877_887_3, 0.222_381_034_453_374_5, 0.101_228_536_290_376_3,
+    0.101_228_536_290_376_3,
+    0.222_381_034_453_374_5,
+    0.313_706_645_877_887_3,
+    0.362_683_783_378_362,
+    0.362_683_783_378_362,
+    0.313_706_645_877_887_3,
+    0.222_381_034_453_374_5,
+    0.101_228_536_290_376_3,
 ];
 
 fn gauss(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
     let (h, m) = (0.5 * (b - a), 0.5 * (a + b));
-    GL_X.iter().zip(GL_W).map(|(x, w)| w * f(m + h * x)).sum::<f64>() * h
+    GL_X.iter()
+        .zip(GL_W)
+        .map(|(x, w)| w * f(m + h * x))
+        .sum::<f64>()
+        * h
 }
 
 /// φ^iso_{≥1}(r): fluence of an isotropic unit point source from photons scattered at least once, tabulated on a
@@ -32,7 +48,13 @@ struct PointSourceFluence {
 
 impl PointSourceFluence {
     fn new(c: f64, r_max: f64) -> Self {
-        let k_fn = |k: f64| if k < 1e-8 { 1.0 - k * k / 3.0 } else { k.atan() / k };
+        let k_fn = |k: f64| {
+            if k < 1e-8 {
+                1.0 - k * k / 3.0
+            } else {
+                k.atan() / k
+            }
+        };
         let phi_hat = |k: f64| c * k_fn(k).powi(2) / (1.0 - c * k_fn(k));
         // k φ̂(k) → cπ²/(4k): subtract A(k) = (cπ²/4) k/(k² + 1), whose sine transform is (cπ²/4)(π/2)e^{−r}.
         let a = c * PI * PI / 4.0;
@@ -50,10 +72,16 @@ impl PointSourceFluence {
         let (mut lo, mut hi) = (1e-12_f64, 1.0 - 1e-16);
         for _ in 0..200 {
             let mid = 0.5 * (lo + hi);
-            if c * mid.atanh() / mid > 1.0 { hi = mid } else { lo = mid }
+            if c * mid.atanh() / mid > 1.0 {
+                hi = mid
+            } else {
+                lo = mid
+            }
         }
         let nu = 0.5 * (lo + hi);
-        let pole = |r: f64| nu * nu * (1.0 - nu * nu) / (c * (nu * nu + c - 1.0)) * (-nu * r).exp() / (2.0 * PI * r);
+        let pole = |r: f64| {
+            nu * nu * (1.0 - nu * nu) / (c * (nu * nu + c - 1.0)) * (-nu * r).exp() / (2.0 * PI * r)
+        };
         let mut phi_at_1 = None;
         let mut pole_scale: Option<f64> = None;
         for i in 0..n {
@@ -85,7 +113,10 @@ impl PointSourceFluence {
             log_phi.push(phi.ln());
         }
         if let Some(scale) = pole_scale {
-            assert!((scale - 1.0).abs() < 0.05, "the Fourier result does not join the exact far field (ratio {scale})");
+            assert!(
+                (scale - 1.0).abs() < 0.05,
+                "the Fourier result does not join the exact far field (ratio {scale})"
+            );
         }
         Self { log_r, log_phi }
     }
@@ -126,7 +157,11 @@ fn exact_j(phi: &PointSourceFluence, c: f64, rho: f64, z: f64) -> f64 {
 fn exact_cell(phi: &PointSourceFluence, c: f64, grid: &Grid, ir: usize, iz: usize) -> f64 {
     let (r0, r1) = (grid.rho.edges()[ir], grid.rho.edges()[ir + 1]);
     let (z0, z1) = (grid.z.edges()[iz], grid.z.edges()[iz + 1]);
-    let integral = gauss(|rho| 2.0 * PI * rho * gauss(|z| exact_j(phi, c, rho, z), z0, z1), r0, r1);
+    let integral = gauss(
+        |rho| 2.0 * PI * rho * gauss(|z| exact_j(phi, c, rho, z), z0, z1),
+        r0,
+        r1,
+    );
     integral / grid.cell_volume(ir, iz)
 }
 
@@ -135,8 +170,19 @@ fn compare(albedo: f64, seed: u64) {
     let mc = run(albedo, 0.0, grid.clone(), 1_500_000, seed);
     let phi = PointSourceFluence::new(albedo, 200.0);
     // The oracle's own check: ∫ 4πr² φ≥1 dr = c/(1 − c) (validation.md §1).
-    let total: f64 = (0..4000).map(|i| gauss(|r| 4.0 * PI * r * r * phi.eval(r), i as f64 * 0.05, (i + 1) as f64 * 0.05)).sum();
-    assert!((total / (albedo / (1.0 - albedo)) - 1.0).abs() < 2e-3, "oracle normalisation {total}");
+    let total: f64 = (0..4000)
+        .map(|i| {
+            gauss(
+                |r| 4.0 * PI * r * r * phi.eval(r),
+                i as f64 * 0.05,
+                (i + 1) as f64 * 0.05,
+            )
+        })
+        .sum();
+    assert!(
+        (total / (albedo / (1.0 - albedo)) - 1.0).abs() < 2e-3,
+        "oracle normalisation {total}"
+    );
 
     let values = mc.table.channel(0);
     let errors = mc.table.channel_stderr(0);
@@ -171,7 +217,10 @@ fn compare(albedo: f64, seed: u64) {
     assert!(med <= 0.02, "median relative difference {med}");
     // |z| of standard normal noise has mean √(2/π) ≈ 0.80; allow for the ±18 % uncertainty of a 16-batch stderr.
     assert!((0.6..1.05).contains(&mean_abs_z), "mean |z| = {mean_abs_z}");
-    assert!(above4 as f64 <= 0.01 * z_scores.len() as f64 + 1.0, "{above4} cells with |z| > 4");
+    assert!(
+        above4 as f64 <= 0.01 * z_scores.len() as f64 + 1.0,
+        "{above4} cells with |z| > 4"
+    );
 }
 
 #[test]

@@ -7,12 +7,16 @@ use std::f64::consts::PI;
 use common::{cells_above, median, run, small_grid};
 use glam::DVec3;
 use msnet_table::grid::Grid;
-use msnet_table::precompute::{PrecomputeConfig, PrecomputeError, direction_bin, exact_energy, precompute};
+use msnet_table::precompute::{
+    PrecomputeConfig, PrecomputeError, direction_bin, exact_energy, precompute,
+};
 
 #[test]
 fn reported_stderr_matches_the_spread_over_seeds() {
     let grid = small_grid(0.9, 0.5, [10, 12, 6, 3]);
-    let runs: Vec<_> = (0..8).map(|seed| run(0.9, 0.5, grid.clone(), 40_000, 500 + seed)).collect();
+    let runs: Vec<_> = (0..8)
+        .map(|seed| run(0.9, 0.5, grid.clone(), 40_000, 500 + seed))
+        .collect();
     let cells = cells_above(&runs[0], 1e-3);
     let ratios: Vec<f64> = cells
         .iter()
@@ -20,12 +24,20 @@ fn reported_stderr_matches_the_spread_over_seeds() {
             let v: Vec<f64> = runs.iter().map(|r| r.table.channel(0)[k] as f64).collect();
             let mean = v.iter().sum::<f64>() / 8.0;
             let spread = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 7.0).sqrt();
-            let reported = (runs.iter().map(|r| (r.table.channel_stderr(0)[k] as f64).powi(2)).sum::<f64>() / 8.0).sqrt();
+            let reported = (runs
+                .iter()
+                .map(|r| (r.table.channel_stderr(0)[k] as f64).powi(2))
+                .sum::<f64>()
+                / 8.0)
+                .sqrt();
             spread / reported
         })
         .collect();
     let m = median(ratios);
-    println!("median(spread over 8 seeds / reported stderr) = {m:.3} over {} cells", cells.len());
+    println!(
+        "median(spread over 8 seeds / reported stderr) = {m:.3} over {} cells",
+        cells.len()
+    );
     assert!((0.8..=1.25).contains(&m), "{m}");
 }
 
@@ -34,12 +46,20 @@ fn forward_scattering_is_forward_peaked_and_all_cells_are_finite() {
     let grid = small_grid(0.9, 0.9, [8, 12, 8, 4]);
     let p = run(0.9, 0.9, grid.clone(), 20_000, 3);
     let [n_r, n_z, n_t, n_p] = grid.shape();
-    assert!(p.table.values().iter().all(|v| v.is_finite()) && p.table.stderr().iter().all(|v| v.is_finite()));
+    assert!(
+        p.table.values().iter().all(|v| v.is_finite())
+            && p.table.stderr().iter().all(|v| v.is_finite())
+    );
     // On the axis ahead of the source, light still travels mostly along +z: θ bin 0 beats θ bin n_t − 1.
     let iz = grid.z.locate(2.0).unwrap();
     let forward: f32 = (0..n_p).map(|ip| p.table.cell(0, [0, iz, 0, ip])).sum();
-    let backward: f32 = (0..n_p).map(|ip| p.table.cell(0, [0, iz, n_t - 1, ip])).sum();
-    assert!(forward > 3.0 * backward, "forward {forward}, backward {backward}");
+    let backward: f32 = (0..n_p)
+        .map(|ip| p.table.cell(0, [0, iz, n_t - 1, ip]))
+        .sum();
+    assert!(
+        forward > 3.0 * backward,
+        "forward {forward}, backward {backward}"
+    );
     // Cells on the axis and at the source plane hold light.
     let iz0 = grid.z.locate(0.0).unwrap();
     assert!(p.table.cell(0, [0, iz0, n_t / 2, 0]) > 0.0);
@@ -60,10 +80,16 @@ fn phi_folding_is_mirror_symmetric() {
         let e_phi = DVec3::Z.cross(e_rho);
         // Mirror through the meridian plane (spanned by e_ρ and e_z): flip the e_φ component.
         let mirrored = dir - 2.0 * dir.dot(e_phi) * e_phi;
-        assert_eq!(direction_bin(&grid, pos, rho, dir), direction_bin(&grid, pos, rho, mirrored));
+        assert_eq!(
+            direction_bin(&grid, pos, rho, dir),
+            direction_bin(&grid, pos, rho, mirrored)
+        );
         // And the frame is the local one: rotating position and direction about z changes nothing.
         let rot = glam::DQuat::from_rotation_z(1.234);
-        assert_eq!(direction_bin(&grid, pos, rho, dir), direction_bin(&grid, rot * pos, rho, rot * dir));
+        assert_eq!(
+            direction_bin(&grid, pos, rho, dir),
+            direction_bin(&grid, rot * pos, rho, rot * dir)
+        );
     }
     // A direction along e_ρ has φ = 0, along −e_ρ φ = π.
     let pos = DVec3::new(0.0, 2.0, 0.0);
@@ -85,7 +111,11 @@ fn identical_files_for_one_and_two_threads() {
         seed: 42,
     };
     let in_pool = |threads| {
-        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| precompute(&config, &|_| {}).unwrap())
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| precompute(&config, &|_| {}).unwrap())
     };
     let (one, two) = (in_pool(1), in_pool(2));
     assert_eq!(one.table, two.table);
@@ -106,10 +136,14 @@ fn extreme_albedos_finish_with_finite_tables_or_clear_errors() {
     assert!(p.moments.z_moment[0].is_finite() && z_exact.is_finite());
     // α = 0.01: almost nothing reaches a third scattering.
     let p = run(0.01, 0.0, small_grid(0.01, 0.0, [6, 6, 2, 1]), 100_000, 3);
-    assert!((p.moments.energy[0] - exact_energy(0.01)).abs() < 4.0 * p.moments.energy_stderr[0] + 1e-12);
+    assert!(
+        (p.moments.energy[0] - exact_energy(0.01)).abs() < 4.0 * p.moments.energy_stderr[0] + 1e-12
+    );
     // α = 0: the table is exactly zero.
     let p = run(0.0, 0.5, small_grid(0.0, 0.5, [6, 6, 2, 1]), 1_000, 4);
-    assert!(p.table.values().iter().all(|&v| v == 0.0) && p.table.stderr().iter().all(|&v| v == 0.0));
+    assert!(
+        p.table.values().iter().all(|&v| v == 0.0) && p.table.stderr().iter().all(|&v| v == 0.0)
+    );
     // α = 1: refused in an infinite medium …
     let grid = small_grid(0.5, 0.0, [6, 6, 2, 1]);
     let mut config = PrecomputeConfig {
@@ -121,7 +155,13 @@ fn extreme_albedos_finish_with_finite_tables_or_clear_errors() {
         seed: 5,
     };
     let err = precompute(&config, &|_| {}).unwrap_err();
-    assert_eq!(err, PrecomputeError::NoAbsorption { channel: 0, albedo: 1.0 });
+    assert_eq!(
+        err,
+        PrecomputeError::NoAbsorption {
+            channel: 0,
+            albedo: 1.0
+        }
+    );
     assert!(err.to_string().contains("give a scene"));
     // … and bounded by a scene's size: walks end at the kill radius, the energy is finite.
     config.kill_radius = [Some(10.0); 3];

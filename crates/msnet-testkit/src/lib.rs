@@ -31,11 +31,17 @@ pub fn chi2_sphere(
     mut sample: impl FnMut(usize) -> DVec3,
     pdf: impl Fn(DVec3) -> f64,
 ) -> Chi2Outcome {
-    assert!(res_cos % 2 == 1 && res_phi % 2 == 1, "use an odd resolution so no cell edge sits on a symmetry plane");
+    assert!(
+        res_cos % 2 == 1 && res_phi % 2 == 1,
+        "use an odd resolution so no cell edge sits on a symmetry plane"
+    );
     let mut observed = vec![0.0_f64; res_cos * res_phi];
     for i in 0..n_samples {
         let w = sample(i);
-        assert!(w.is_finite() && (w.length() - 1.0).abs() < 1e-6, "sample {i} is not a unit vector: {w}");
+        assert!(
+            w.is_finite() && (w.length() - 1.0).abs() < 1e-6,
+            "sample {i} is not a unit vector: {w}"
+        );
         let cos_theta = w.z.clamp(-1.0, 1.0);
         let phi = w.y.atan2(w.x).rem_euclid(2.0 * PI);
         let ic = (((cos_theta + 1.0) * 0.5 * res_cos as f64) as usize).min(res_cos - 1);
@@ -53,7 +59,13 @@ pub fn chi2_sphere(
                 let s = (1.0 - c * c).max(0.0).sqrt();
                 pdf(DVec3::new(s * p.cos(), s * p.sin(), c))
             };
-            let integral = adaptive_simpson(&|c| adaptive_simpson(&|p| density(c, p), p0, p0 + dp, 1e-9, 8), c0, c0 + dc, 1e-9, 14);
+            let integral = adaptive_simpson(
+                &|c| adaptive_simpson(&|p| density(c, p), p0, p0 + dp, 1e-9, 8),
+                c0,
+                c0 + dc,
+                1e-9,
+                14,
+            );
             expected[ic * res_phi + ip] = integral * n_samples as f64;
         }
     }
@@ -81,14 +93,32 @@ pub fn chi2_from_counts(observed: &[f64], expected: &[f64]) -> Chi2Outcome {
         cells += 1;
     } else if pooled_obs > 0.0 {
         // Samples where the density says none can be: certain rejection.
-        return Chi2Outcome { statistic: f64::INFINITY, dof: cells.max(1), p_value: 0.0 };
+        return Chi2Outcome {
+            statistic: f64::INFINITY,
+            dof: cells.max(1),
+            p_value: 0.0,
+        };
     }
     let dof = cells.saturating_sub(1).max(1);
-    Chi2Outcome { statistic, dof, p_value: upper_incomplete_gamma(dof as f64 / 2.0, statistic / 2.0) }
+    Chi2Outcome {
+        statistic,
+        dof,
+        p_value: upper_incomplete_gamma(dof as f64 / 2.0, statistic / 2.0),
+    }
 }
 
 fn adaptive_simpson(f: &dyn Fn(f64) -> f64, a: f64, b: f64, eps: f64, depth: u32) -> f64 {
-    fn step(f: &dyn Fn(f64) -> f64, a: f64, b: f64, fa: f64, fm: f64, fb: f64, whole: f64, eps: f64, depth: u32) -> f64 {
+    fn step(
+        f: &dyn Fn(f64) -> f64,
+        a: f64,
+        b: f64,
+        fa: f64,
+        fm: f64,
+        fb: f64,
+        whole: f64,
+        eps: f64,
+        depth: u32,
+    ) -> f64 {
         let m = 0.5 * (a + b);
         let (lm, rm) = (0.5 * (a + m), 0.5 * (m + b));
         let (flm, frm) = (f(lm), f(rm));
@@ -97,7 +127,8 @@ fn adaptive_simpson(f: &dyn Fn(f64) -> f64, a: f64, b: f64, eps: f64, depth: u32
         if depth == 0 || (left + right - whole).abs() <= 15.0 * eps {
             return left + right + (left + right - whole) / 15.0;
         }
-        step(f, a, m, fa, flm, fm, left, eps / 2.0, depth - 1) + step(f, m, b, fm, frm, fb, right, eps / 2.0, depth - 1)
+        step(f, a, m, fa, flm, fm, left, eps / 2.0, depth - 1)
+            + step(f, m, b, fm, frm, fb, right, eps / 2.0, depth - 1)
     }
     let (fa, fm, fb) = (f(a), f(0.5 * (a + b)), f(b));
     let whole = (b - a) / 6.0 * (fa + 4.0 * fm + fb);
@@ -195,7 +226,9 @@ mod tests {
     fn uniform_sampler_passes_and_a_biased_one_fails() {
         let mut state = 0x853c49e6748fea9b_u64;
         let mut next = move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
         let mut uniform = |bias: f64| {

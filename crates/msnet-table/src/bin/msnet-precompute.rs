@@ -8,7 +8,10 @@ use anyhow::{Context, Result, bail};
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use msnet_artifacts::scene::load_scene;
-use msnet_artifacts::sidecar::{FORMAT_VERSION, InputRef, MaterialRecord, TABLE_MIN_ORDER, TABLE_QUANTITY, TABLE_UNITS, TableFigures, TableMeta};
+use msnet_artifacts::sidecar::{
+    FORMAT_VERSION, InputRef, MaterialRecord, TABLE_MIN_ORDER, TABLE_QUANTITY, TABLE_UNITS,
+    TableFigures, TableMeta,
+};
 use msnet_artifacts::{CODE_VERSION, content_hash, load_material};
 use msnet_table::grid::{DEFAULT_RESOLUTION, EXTENT_DYNAMIC_RANGE, Grid, default_extent};
 use msnet_table::precompute::{PrecomputeConfig, exact_energy, precompute, progress_total};
@@ -53,8 +56,22 @@ fn main() {
 }
 
 fn parse_grid(text: &str) -> Result<[usize; 4]> {
-    let parts: Vec<usize> = text.split('x').map(|p| p.trim().parse::<usize>()).collect::<Result<_, _>>().with_context(|| format!("--grid {text}: expected RHOxZxTHETAxPHI, e.g. {}x{}x{}x{}", DEFAULT_RESOLUTION[0], DEFAULT_RESOLUTION[1], DEFAULT_RESOLUTION[2], DEFAULT_RESOLUTION[3]))?;
-    let Ok(res) = <[usize; 4]>::try_from(parts) else { bail!("--grid {text}: expected four sizes RHOxZxTHETAxPHI") };
+    let parts: Vec<usize> = text
+        .split('x')
+        .map(|p| p.trim().parse::<usize>())
+        .collect::<Result<_, _>>()
+        .with_context(|| {
+            format!(
+                "--grid {text}: expected RHOxZxTHETAxPHI, e.g. {}x{}x{}x{}",
+                DEFAULT_RESOLUTION[0],
+                DEFAULT_RESOLUTION[1],
+                DEFAULT_RESOLUTION[2],
+                DEFAULT_RESOLUTION[3]
+            )
+        })?;
+    let Ok(res) = <[usize; 4]>::try_from(parts) else {
+        bail!("--grid {text}: expected four sizes RHOxZxTHETAxPHI")
+    };
     if res.iter().any(|&n| n == 0 || n > 4096) || res[1] < 2 {
         bail!("--grid {text}: each size must be in 1..=4096 and z needs at least 2 bins");
     }
@@ -63,21 +80,48 @@ fn parse_grid(text: &str) -> Result<[usize; 4]> {
 
 fn run(args: Args) -> Result<()> {
     if let Some(threads) = args.threads {
-        rayon::ThreadPoolBuilder::new().num_threads(threads).build_global()?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global()?;
     }
     let resolution = parse_grid(&args.grid)?;
     let mut inputs = BTreeMap::new();
     let (record, medium, diameter) = match &args.scene {
         Some(path) => {
             let scene = load_scene(path)?;
-            inputs.insert("scene".to_string(), InputRef { path: path.display().to_string(), hash: scene.hash.clone() });
-            let name = scene.scene.medium.material.clone().unwrap_or_else(|| "scene-medium".into());
-            (name, scene.medium, Some(scene.scene.medium.boundary.diameter()))
+            inputs.insert(
+                "scene".to_string(),
+                InputRef {
+                    path: path.display().to_string(),
+                    hash: scene.hash.clone(),
+                },
+            );
+            let name = scene
+                .scene
+                .medium
+                .material
+                .clone()
+                .unwrap_or_else(|| "scene-medium".into());
+            (
+                name,
+                scene.medium,
+                Some(scene.scene.medium.boundary.diameter()),
+            )
         }
         None => {
             let loaded = load_material(&args.material)?;
-            inputs.insert("material".to_string(), InputRef { path: loaded.origin.clone(), hash: loaded.hash.clone() });
-            (loaded.material.name.clone(), loaded.material.medium_per_mm()?, None)
+            inputs.insert(
+                "material".to_string(),
+                InputRef {
+                    path: loaded.origin.clone(),
+                    hash: loaded.hash.clone(),
+                },
+            );
+            (
+                loaded.material.name.clone(),
+                loaded.material.medium_per_mm()?,
+                None,
+            )
         }
     };
     let albedo = medium.albedo();
@@ -101,11 +145,22 @@ fn run(args: Args) -> Result<()> {
     }
     let grids: [Grid; 3] = grids.try_into().expect("three grids");
     let extent_rule = match diameter {
-        Some(d) => format!("min(scene medium diameter {d} x sigma_t, radius where the asymptotic field e^(-kappa r)/r falls by {EXTENT_DYNAMIC_RANGE:e} from 1 mfp); walks end beyond the diameter"),
-        None => format!("radius where the asymptotic field e^(-kappa r)/r falls by {EXTENT_DYNAMIC_RANGE:e} from its value at 1 mfp (kappa from the similarity relation), clamped to [8, 2000] mfp; rho in [0, R], z in [-R, R]"),
+        Some(d) => format!(
+            "min(scene medium diameter {d} x sigma_t, radius where the asymptotic field e^(-kappa r)/r falls by {EXTENT_DYNAMIC_RANGE:e} from 1 mfp); walks end beyond the diameter"
+        ),
+        None => format!(
+            "radius where the asymptotic field e^(-kappa r)/r falls by {EXTENT_DYNAMIC_RANGE:e} from its value at 1 mfp (kappa from the similarity relation), clamped to [8, 2000] mfp; rho in [0, R], z in [-R, R]"
+        ),
     };
 
-    let mut config = PrecomputeConfig { albedo, g, grids, kill_radius, photons: args.photons, seed: args.seed };
+    let mut config = PrecomputeConfig {
+        albedo,
+        g,
+        grids,
+        kill_radius,
+        photons: args.photons,
+        seed: args.seed,
+    };
     if let Some(budget) = args.time_budget {
         let mut pilot = config.clone();
         pilot.photons = 2048;
@@ -113,12 +168,18 @@ fn run(args: Args) -> Result<()> {
         precompute(&pilot, &|_| {})?;
         let rate = 2048.0 / start.elapsed().as_secs_f64().max(1e-6);
         config.photons = ((rate * budget) as u64).max(16 * 64);
-        eprintln!("msnet-precompute: pilot ran {rate:.0} photons/s; using {} photons for a {budget} s budget", config.photons);
+        eprintln!(
+            "msnet-precompute: pilot ran {rate:.0} photons/s; using {} photons for a {budget} s budget",
+            config.photons
+        );
     }
 
     let total = progress_total(&config);
     let bar = ProgressBar::new(total).with_style(
-        ProgressStyle::with_template("{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} photons, eta {eta}").expect("valid template"),
+        ProgressStyle::with_template(
+            "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} photons, eta {eta}",
+        )
+        .expect("valid template"),
     );
     bar.set_prefix("precompute");
     let start = Instant::now();
@@ -126,20 +187,43 @@ fn run(args: Args) -> Result<()> {
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
 
-    let mut figures = TableFigures { scattering_events: result.scattering_events, events_per_second: result.scattering_events as f64 / wall, ..Default::default() };
+    let mut figures = TableFigures {
+        scattering_events: result.scattering_events,
+        events_per_second: result.scattering_events as f64 / wall,
+        ..Default::default()
+    };
     for c in 0..3 {
         figures.energy[c] = result.table.energy(c);
         figures.energy_stderr[c] = result.moments.energy_stderr[c];
-        figures.energy_exact[c] = if albedo[c] < 1.0 { exact_energy(albedo[c]) } else { f64::MAX };
-        figures.median_rel_stderr[c] = median_relative_stderr(result.table.channel(c), result.table.channel_stderr(c));
+        figures.energy_exact[c] = if albedo[c] < 1.0 {
+            exact_energy(albedo[c])
+        } else {
+            f64::MAX
+        };
+        figures.median_rel_stderr[c] =
+            median_relative_stderr(result.table.channel(c), result.table.channel_stderr(c));
     }
-    let inputs_text = format!("{inputs:?} {resolution:?} {} {} {CODE_VERSION}", result.photons, args.seed);
+    let inputs_text = format!(
+        "{inputs:?} {resolution:?} {} {} {CODE_VERSION}",
+        result.photons, args.seed
+    );
     let meta = TableMeta {
         format_version: FORMAT_VERSION,
         quantity: TABLE_QUANTITY.into(),
         min_order: TABLE_MIN_ORDER,
         units: TABLE_UNITS.into(),
-        material: MaterialRecord { name: record, albedo, g, sigma_s: medium.sigma_s(), sigma_a: medium.sigma_a(), unit: if diameter.is_some() { "1/scene-unit".into() } else { "mm^-1".into() } },
+        material: MaterialRecord {
+            name: record,
+            albedo,
+            g,
+            sigma_s: medium.sigma_s(),
+            sigma_a: medium.sigma_a(),
+            unit: if diameter.is_some() {
+                "1/scene-unit".into()
+            } else {
+                "mm^-1".into()
+            },
+        },
         axes: config.grids.iter().map(Grid::to_axes).collect(),
         photons: result.photons,
         seed: args.seed,
@@ -172,7 +256,12 @@ fn median_relative_stderr(values: &[f32], stderr: &[f32]) -> f64 {
     if peak <= 0.0 {
         return 0.0;
     }
-    let mut rel: Vec<f64> = values.iter().zip(stderr).filter(|(v, _)| **v > 1e-3 * peak).map(|(v, e)| (*e / *v) as f64).collect();
+    let mut rel: Vec<f64> = values
+        .iter()
+        .zip(stderr)
+        .filter(|(v, _)| **v > 1e-3 * peak)
+        .map(|(v, e)| (*e / *v) as f64)
+        .collect();
     rel.sort_by(f64::total_cmp);
     rel[rel.len() / 2]
 }

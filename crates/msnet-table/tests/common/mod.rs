@@ -25,7 +25,9 @@ pub fn run(albedo: f64, g: f64, grid: Grid, photons: u64, seed: u64) -> Precompu
 pub fn cells_above(p: &Precomputed, fraction: f32) -> Vec<usize> {
     let values = p.table.channel(0);
     let peak = values.iter().cloned().fold(0.0_f32, f32::max);
-    (0..values.len()).filter(|&i| values[i] > fraction * peak).collect()
+    (0..values.len())
+        .filter(|&i| values[i] > fraction * peak)
+        .collect()
 }
 
 pub fn median(mut v: Vec<f64>) -> f64 {

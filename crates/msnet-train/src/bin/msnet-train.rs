@@ -1,0 +1,136 @@
+//! `msnet-train`: the three networks from a table (DESIGN.md §4, §10).
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::Parser;
+use msnet_artifacts::sidecar::{ChannelFigures, FORMAT_VERSION, InputRef, WeightsMeta};
+use msnet_artifacts::{CODE_VERSION, content_hash, file_hash, write_json_atomic};
+use msnet_table::Table;
+use msnet_table::table::{META_FILE, table_dir};
+use msnet_train::{TrainConfig, train};
+use msnet_weights::decode_to_table;
+
+/// Train one 4-20-20-1 tanh network per colour channel on ln J of a table (Adam, L2, 70/30 split) and write
+/// weights.msnn (1623 floats, 6636 bytes), weights.json and train_log.json into --out.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Args {
+    /// Folder holding table.npy, table_stderr.npy and table.json (or the table.json itself).
+    #[arg(long)]
+    table: PathBuf,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, default_value_t = msnet_train::DEFAULT_ITERATIONS)]
+    iterations: usize,
+    /// Cells per Adam step.
+    #[arg(long, default_value_t = msnet_train::DEFAULT_BATCH)]
+    batch: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+fn main() {
+    if let Err(e) = run(Args::parse()) {
+        eprintln!("msnet-train: error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(args: Args) -> Result<()> {
+    anyhow::ensure!(
+        args.iterations > 0 && args.batch > 0,
+        "--iterations and --batch must be positive"
+    );
+    let dir = table_dir(&args.table);
+    let (table, _) = Table::read(&dir)?;
+    let config = TrainConfig {
+        iterations: args.iterations,
+        batch: args.batch,
+        seed: args.seed,
+        ..TrainConfig::default()
+    };
+    eprintln!(
+        "msnet-train: training 3 networks, {} iterations of {} cells ...",
+        config.iterations, config.batch
+    );
+    let start = Instant::now();
+    let trained = train(&table, &config);
+    let wall = start.elapsed().as_secs_f64();
+
+    // Compression quality of the table the networks decode to, against the full table.
+    let decoded = decode_to_table(&trained.model, &table.grids);
+    let channels: Vec<ChannelFigures> = trained
+        .logs
+        .iter()
+        .enumerate()
+        .map(|(c, log)| ChannelFigures {
+            channel: log.channel.clone(),
+            validation_loss_log: log.final_validation_loss,
+            validation_rel_l2_linear: log.validation_linear_rel_l2,
+            table_rel_l2_linear: weighted_rel_l2(&table, &decoded, c),
+        })
+        .collect();
+    let bytes = trained.model.encode();
+    let mut inputs = BTreeMap::new();
+    inputs.insert(
+        "table.json".into(),
+        InputRef {
+            path: dir.join(META_FILE).display().to_string(),
+            hash: file_hash(&dir.join(META_FILE))?,
+        },
+    );
+    let meta = WeightsMeta {
+        format_version: FORMAT_VERSION,
+        architecture: "3 x (4 -> 20 -> 20 -> 1), tanh hidden, linear output, ln J standardised"
+            .into(),
+        parameters: trained.model.parameter_count(),
+        bytes: bytes.len(),
+        iterations: config.iterations,
+        batch: config.batch,
+        learning_rate: config.learning_rate,
+        seed: config.seed,
+        wall_time_s: wall,
+        code_version: CODE_VERSION.into(),
+        inputs_hash: content_hash(
+            format!(
+                "{inputs:?} {} {} {} {CODE_VERSION}",
+                config.iterations, config.batch, config.seed
+            )
+            .as_bytes(),
+        ),
+        inputs,
+        channels: channels.clone(),
+    };
+    msnet_artifacts::write_atomic(&args.out.join("weights.msnn"), &bytes)?;
+    write_json_atomic(&args.out.join("train_log.json"), &trained.logs)?;
+    write_json_atomic(&args.out.join("weights.json"), &meta)?;
+    println!(
+        "msnet-train: {} parameters, {} bytes, trained in {wall:.1} s",
+        meta.parameters, meta.bytes
+    );
+    for f in &channels {
+        println!(
+            "  {}: validation MSE(ln J) {:.3e}, validation rel. L2 {:.2} %, decoded table rel. L2 {:.2} %",
+            f.channel,
+            f.validation_loss_log,
+            100.0 * f.validation_rel_l2_linear,
+            100.0 * f.table_rel_l2_linear
+        );
+    }
+    Ok(())
+}
+
+/// √(Σ m (a − b)²) / √(Σ m b²) over every cell of channel c, m = volume × solid angle.
+fn weighted_rel_l2(full: &Table, decoded: &Table, c: usize) -> f64 {
+    let m = full.cell_measures(c);
+    let (mut num, mut den) = (0.0, 0.0);
+    for ((w, &a), &b) in m.iter().zip(decoded.channel(c)).zip(full.channel(c)) {
+        num += w * (a as f64 - b as f64).powi(2);
+        den += w * (b as f64).powi(2);
+    }
+    if den > 0.0 { (num / den).sqrt() } else { 0.0 }
+}

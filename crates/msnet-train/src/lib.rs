@@ -1,0 +1,302 @@
+//! `msnet-train` fits the paper's networks to a table: one `4 → 20 → 20 → 1` tanh network per colour channel,
+//! trained on ln J with an L2 loss and Adam (learning rate 0.01, cosine-decayed: see [`learning_rate_at`]), 70 % of the cells for training and 30 % held out,
+//! 10 000 iterations of mini-batches of [`DEFAULT_BATCH`] cells drawn at random (with replacement) from the
+//! training cells. All arithmetic is f64; the result is stored as f32 by `msnet-weights`.
+//!
+//! **Empty and noisy cells.** ln 0 does not exist, so every cell's target is `ln max(J, floor)` with
+//! `floor = FLOOR_FRACTION × peak` of the channel: empty cells teach the network "as dark as the table resolves".
+//! Cells above the floor whose standard error exceeds their value ([`MAX_RELATIVE_STDERR`]) are pure noise in
+//! the log domain and are left out of both the training and the validation sets (counted in the log).
+//!
+//! It knows nothing of rendering; it reads tables through `msnet-table` and writes through `msnet-weights`.
+
+pub mod mlp;
+
+use msnet_table::Table;
+use msnet_weights::CompactModel;
+use msnet_weights::network::{
+    Architecture, ChannelNet, INPUTS, InputWarp, Normalization, PAPER_ARCHITECTURE,
+};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+pub use mlp::{Adam, Mlp};
+
+/// Cells per Adam step.
+pub const DEFAULT_BATCH: usize = 1024;
+/// The paper's iteration count.
+pub const DEFAULT_ITERATIONS: usize = 10_000;
+/// The paper's learning rate.
+pub const LEARNING_RATE: f64 = 0.01;
+/// Fraction of cells held out for validation.
+pub const VALIDATION_FRACTION: f64 = 0.3;
+/// Targets are clamped below at this fraction of the channel's peak.
+pub const FLOOR_FRACTION: f64 = 1e-6;
+/// Cells above the floor with stderr/value above this are excluded.
+pub const MAX_RELATIVE_STDERR: f64 = 1.0;
+/// Validation cells used for the loss curve (the final figures use all of them).
+const CURVE_VALIDATION_CELLS: usize = 8192;
+
+#[derive(Debug, Clone, Copy)]
+pub struct TrainConfig {
+    pub iterations: usize,
+    pub batch: usize,
+    pub learning_rate: f64,
+    pub seed: u64,
+    pub arch: Architecture,
+    pub warp: InputWarp,
+    /// Loss-curve points every this many iterations.
+    pub log_every: usize,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            iterations: DEFAULT_ITERATIONS,
+            batch: DEFAULT_BATCH,
+            learning_rate: LEARNING_RATE,
+            seed: 1,
+            arch: PAPER_ARCHITECTURE,
+            warp: InputWarp::SignedSqrt,
+            log_every: 100,
+        }
+    }
+}
+
+/// What training measured for one channel. Losses are mean squared errors of ln J (natural log units²).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct ChannelLog {
+    pub channel: String,
+    pub iterations: Vec<usize>,
+    pub train_loss: Vec<f64>,
+    pub validation_loss: Vec<f64>,
+    /// Over every validation cell, at the end.
+    pub final_validation_loss: f64,
+    /// Relative L2 error of J over the validation cells, weighted by cell volume × solid angle.
+    pub validation_linear_rel_l2: f64,
+    pub train_cells: usize,
+    pub validation_cells: usize,
+    pub floored_cells: usize,
+    pub excluded_noisy_cells: usize,
+    pub floor: f64,
+    pub wall_time_s: f64,
+}
+
+/// The networks and the per-channel logs.
+#[derive(Debug, Clone)]
+pub struct Trained {
+    pub model: CompactModel,
+    pub logs: Vec<ChannelLog>,
+}
+
+/// Training data of one channel: normalised inputs, standardised targets and cell weights.
+#[derive(Debug, Clone)]
+pub struct ChannelData {
+    pub norm: Normalization,
+    /// `x[i][k]`: input i of usable cell k, in [−1, 1].
+    pub x: [Vec<f64>; INPUTS],
+    /// Standardised ln J.
+    pub y: Vec<f64>,
+    /// Table value and cell measure of each usable cell.
+    pub value: Vec<f64>,
+    pub measure: Vec<f64>,
+    pub train: Vec<usize>,
+    pub validation: Vec<usize>,
+    pub floored: usize,
+    pub excluded: usize,
+    pub floor: f64,
+}
+
+/// Build the training data of channel `c`: targets, the usable cells and the shuffled 70/30 split.
+pub fn channel_data(table: &Table, c: usize, seed: u64, warp: InputWarp) -> ChannelData {
+    let g = &table.grids[c];
+    let [n_r, n_z, n_t, n_p] = g.shape();
+    let values = table.channel(c);
+    let errors = table.channel_stderr(c);
+    let measures = table.cell_measures(c);
+    let peak = values.iter().cloned().fold(0.0_f32, f32::max) as f64;
+    // An all-zero channel (albedo 0) still trains: to the constant floor of a tiny positive peak.
+    let floor = FLOOR_FRACTION * if peak > 0.0 { peak } else { 1e-30 };
+    let mut x: [Vec<f64>; INPUTS] = Default::default();
+    let (mut ln_y, mut value, mut measure) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut floored, mut excluded) = (0, 0);
+    let ranges = [
+        (g.rho.min(), g.rho.max()),
+        (g.z.min(), g.z.max()),
+        (g.theta.min(), g.theta.max()),
+        (g.phi.min(), g.phi.max()),
+    ];
+    let mut norm = Normalization {
+        warp,
+        input_min: ranges.map(|r| r.0 as f32),
+        input_max: ranges.map(|r| r.1 as f32),
+        output_shift: 0.0,
+        output_scale: 1.0,
+    };
+    for ir in 0..n_r {
+        for iz in 0..n_z {
+            for it in 0..n_t {
+                for ip in 0..n_p {
+                    let k = table.cell_index([ir, iz, it, ip]);
+                    let (v, e) = (values[k] as f64, errors[k] as f64);
+                    if v > floor && e > MAX_RELATIVE_STDERR * v {
+                        excluded += 1;
+                        continue;
+                    }
+                    if v <= floor {
+                        floored += 1;
+                    }
+                    let raw = [
+                        g.rho.center(ir),
+                        g.z.center(iz),
+                        g.theta.center(it),
+                        g.phi.center(ip),
+                    ];
+                    for i in 0..INPUTS {
+                        x[i].push(norm.input_f64(i, raw[i]));
+                    }
+                    ln_y.push(v.max(floor).ln());
+                    value.push(v);
+                    measure.push(measures[k]);
+                }
+            }
+        }
+    }
+    let n = ln_y.len();
+    let mean = ln_y.iter().sum::<f64>() / n as f64;
+    let std = (ln_y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64)
+        .sqrt()
+        .max(1e-6);
+    let y = ln_y.iter().map(|v| (v - mean) / std).collect();
+    // Shuffled split (Fisher–Yates with the seed).
+    let mut order: Vec<usize> = (0..n).collect();
+    let mut rng = Pcg64Mcg::seed_from_u64(seed ^ 0x5EED_5EED);
+    for i in (1..n).rev() {
+        order.swap(i, rng.random_range(0..=i));
+    }
+    let n_val = ((n as f64) * VALIDATION_FRACTION).round() as usize;
+    let validation = order[..n_val].to_vec();
+    let train = order[n_val..].to_vec();
+    norm.output_shift = mean as f32;
+    norm.output_scale = std as f32;
+    ChannelData {
+        norm,
+        x,
+        y,
+        value,
+        measure,
+        train,
+        validation,
+        floored,
+        excluded,
+        floor,
+    }
+}
+
+/// Train one channel's network.
+pub fn train_channel(
+    data: &ChannelData,
+    config: &TrainConfig,
+    channel: usize,
+) -> (ChannelNet, ChannelLog) {
+    let start = std::time::Instant::now();
+    let mut rng =
+        Pcg64Mcg::seed_from_u64(config.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ channel as u64);
+    let mut mlp = Mlp::init(config.arch, &mut rng);
+    let mut adam = Adam::new(mlp.params.len(), config.learning_rate);
+    let mut batch_x: [Vec<f64>; INPUTS] = std::array::from_fn(|_| vec![0.0; config.batch]);
+    let mut batch_y = vec![0.0; config.batch];
+    let mut grad = vec![0.0; mlp.params.len()];
+    let curve_cells: Vec<usize> = data
+        .validation
+        .iter()
+        .copied()
+        .take(CURVE_VALIDATION_CELLS)
+        .collect();
+    let scale2 = (data.norm.output_scale as f64).powi(2);
+    let mut log = ChannelLog {
+        channel: ["R", "G", "B"][channel].into(),
+        iterations: vec![],
+        train_loss: vec![],
+        validation_loss: vec![],
+        final_validation_loss: 0.0,
+        validation_linear_rel_l2: 0.0,
+        train_cells: data.train.len(),
+        validation_cells: data.validation.len(),
+        floored_cells: data.floored,
+        excluded_noisy_cells: data.excluded,
+        floor: data.floor,
+        wall_time_s: 0.0,
+    };
+    let mut running = 0.0;
+    let mut running_n = 0;
+    for it in 1..=config.iterations {
+        for s in 0..config.batch {
+            let k = data.train[rng.random_range(0..data.train.len())];
+            for i in 0..INPUTS {
+                batch_x[i][s] = data.x[i][k];
+            }
+            batch_y[s] = data.y[k];
+        }
+        let loss = mlp.loss_and_gradient(&batch_x, &batch_y, &mut grad);
+        adam.set_learning_rate(learning_rate_at(config, it));
+        adam.step(&mut mlp.params, &grad);
+        running += loss;
+        running_n += 1;
+        if it % config.log_every == 0 || it == config.iterations {
+            log.iterations.push(it);
+            log.train_loss.push(running / running_n as f64 * scale2);
+            log.validation_loss
+                .push(mlp.mean_squared_error(data, &curve_cells) * scale2);
+            running = 0.0;
+            running_n = 0;
+        }
+    }
+    log.final_validation_loss = mlp.mean_squared_error(data, &data.validation) * scale2;
+    let net = ChannelNet {
+        arch: config.arch,
+        norm: data.norm,
+        params: mlp.params.iter().map(|&p| p as f32).collect(),
+    };
+    log.validation_linear_rel_l2 = linear_rel_l2(&net, data, &data.validation);
+    log.wall_time_s = start.elapsed().as_secs_f64();
+    (net, log)
+}
+
+/// The schedule: the paper's 0.01 at the start, cosine-decayed to 1 % of it at the last iteration. A constant
+/// rate leaves the final weights wherever the last noisy Adam step put them (measured: the validation loss of the
+/// smooth-function test jumps by ×4 between neighbouring checkpoints at a constant 0.01).
+pub fn learning_rate_at(config: &TrainConfig, iteration: usize) -> f64 {
+    let progress = iteration as f64 / config.iterations.max(1) as f64;
+    config.learning_rate * (0.01 + 0.99 * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos()))
+}
+
+/// Relative L2 error in the linear domain, weighted by cell measure: √(Σ m (J_N − J)²) / √(Σ m J²).
+pub fn linear_rel_l2(net: &ChannelNet, data: &ChannelData, cells: &[usize]) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for &k in cells {
+        let y = net.forward_normalized(std::array::from_fn(|i| data.x[i][k] as f32)) as f64;
+        let j_net = (data.norm.output_shift as f64 + data.norm.output_scale as f64 * y).exp();
+        num += data.measure[k] * (j_net - data.value[k]).powi(2);
+        den += data.measure[k] * data.value[k].powi(2);
+    }
+    if den > 0.0 { (num / den).sqrt() } else { 0.0 }
+}
+
+/// Train all three channels (in parallel; each channel's result depends only on the seed).
+pub fn train(table: &Table, config: &TrainConfig) -> Trained {
+    let results: Vec<(ChannelNet, ChannelLog)> = (0..3)
+        .into_par_iter()
+        .map(|c| {
+            let data = channel_data(table, c, config.seed.wrapping_add(c as u64), config.warp);
+            train_channel(&data, config, c)
+        })
+        .collect();
+    let (nets, logs): (Vec<_>, Vec<_>) = results.into_iter().unzip();
+    let model = CompactModel::new(nets.try_into().expect("three channels"))
+        .expect("training keeps parameters finite");
+    Trained { model, logs }
+}

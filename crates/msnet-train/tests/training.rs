@@ -1,0 +1,124 @@
+//! Gradient check, recovery of a known smooth function, and the handling of empty and noisy cells.
+
+use msnet_table::{Grid, Table};
+use msnet_train::{Mlp, TrainConfig, channel_data, train};
+use msnet_weights::network::{INPUTS, PAPER_ARCHITECTURE};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+
+#[test]
+fn analytic_gradient_matches_central_differences() {
+    let mut rng = Pcg64Mcg::seed_from_u64(9);
+    let mlp = Mlp::init(PAPER_ARCHITECTURE, &mut rng);
+    let n = 7;
+    let x: [Vec<f64>; INPUTS] =
+        std::array::from_fn(|_| (0..n).map(|_| rng.random_range(-1.0..1.0)).collect());
+    let t: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
+    let mut grad = vec![0.0; mlp.params.len()];
+    mlp.loss_and_gradient(&x, &t, &mut grad);
+    let mut scratch = vec![0.0; mlp.params.len()];
+    let mut worst = 0.0_f64;
+    for p in 0..mlp.params.len() {
+        let h = 1e-5;
+        let mut plus = mlp.clone();
+        plus.params[p] += h;
+        let mut minus = mlp.clone();
+        minus.params[p] -= h;
+        let numeric = (plus.loss_and_gradient(&x, &t, &mut scratch)
+            - minus.loss_and_gradient(&x, &t, &mut scratch))
+            / (2.0 * h);
+        let rel = (grad[p] - numeric).abs() / grad[p].abs().max(numeric.abs()).max(1e-3);
+        worst = worst.max(rel);
+    }
+    println!(
+        "worst relative gradient error over {} parameters: {worst:.2e}",
+        mlp.params.len()
+    );
+    assert!(worst < 1e-6, "{worst}");
+}
+
+/// A table-shaped smooth function: exponential falloff in ρ and z, anisotropy in θ, a little φ dependence,
+/// and a second, displaced and smoothed lobe.
+fn synthetic_table() -> Table {
+    let grid = Grid::warped(20.0, -20.0, 20.0, [12, 16, 8, 4]);
+    let mut table = Table::zeros([grid.clone(), grid.clone(), grid.clone()]);
+    let [n_r, n_z, n_t, n_p] = grid.shape();
+    for c in 0..3 {
+        let mut values = vec![0.0_f32; n_r * n_z * n_t * n_p];
+        for ir in 0..n_r {
+            for iz in 0..n_z {
+                for it in 0..n_t {
+                    for ip in 0..n_p {
+                        let (rho, z, th, ph) = (
+                            grid.rho.center(ir),
+                            grid.z.center(iz),
+                            grid.theta.center(it),
+                            grid.phi.center(ip),
+                        );
+                        let r = (rho * rho + z * z + 4.0).sqrt();
+                        let j = (-(0.3 + 0.1 * c as f64) * r).exp()
+                            * (1.0 + 0.5 * th.cos() + 0.1 * ph.cos())
+                            + 0.2 * (-0.5 * (rho * rho + (z - 3.0).powi(2) + 1.0).sqrt()).exp();
+                        values[((ir * n_z + iz) * n_t + it) * n_p + ip] = j as f32;
+                    }
+                }
+            }
+        }
+        let (v, _) = table.channel_mut(c);
+        v.copy_from_slice(&values);
+    }
+    table
+}
+
+#[test]
+fn training_recovers_a_smooth_function() {
+    let table = synthetic_table();
+    let config = TrainConfig {
+        iterations: 4000,
+        batch: 512,
+        seed: 4,
+        ..TrainConfig::default()
+    };
+    let trained = train(&table, &config);
+    for log in &trained.logs {
+        println!(
+            "{}: validation MSE(ln J) {:.2e}, linear rel. L2 {:.2} %",
+            log.channel,
+            log.final_validation_loss,
+            100.0 * log.validation_linear_rel_l2
+        );
+        // ln J spans ~8 units here; an RMS log error below 0.05 is a fit to ~5 %.
+        assert!(log.final_validation_loss < 2.5e-3, "{log:?}");
+        assert!(log.validation_linear_rel_l2 < 0.05, "{log:?}");
+        assert!(
+            log.validation_loss.last().unwrap() < &log.validation_loss[0],
+            "the loss went down"
+        );
+    }
+    // Same seed, same weights.
+    assert_eq!(train(&table, &config).model, trained.model);
+}
+
+#[test]
+fn empty_cells_get_the_floor_and_noisy_cells_are_left_out() {
+    let table = synthetic_table();
+    let grids = table.grids.clone();
+    let mut values = table.values().to_vec();
+    let mut stderr = vec![0.0_f32; values.len()];
+    let n = values.len() / 3;
+    values[5] = 0.0;
+    values[17] = 0.0;
+    stderr[40] = 2.0 * values[40];
+    let table = Table::from_parts(grids, values, stderr).unwrap();
+    let data = channel_data(&table, 0, 1, msnet_weights::network::InputWarp::SignedSqrt);
+    assert_eq!(data.excluded, 1);
+    assert!(data.floored >= 2);
+    assert_eq!(data.train.len() + data.validation.len(), n - 1);
+    assert!(data.y.iter().all(|v| v.is_finite()));
+    let min = data.y.iter().cloned().fold(f64::INFINITY, f64::min);
+    let floor_y = (data.floor.ln() - data.norm.output_shift as f64) / data.norm.output_scale as f64;
+    assert!(
+        (min - floor_y).abs() < 1e-4,
+        "empty cells sit at the floor: {min} vs {floor_y}"
+    );
+}

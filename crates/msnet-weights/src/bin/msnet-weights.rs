@@ -1,0 +1,157 @@
+//! `msnet-weights`: inspect, evaluate and decode compact weight files (DESIGN.md §5, §10).
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use msnet_artifacts::sidecar::{FORMAT_VERSION, TableFigures, TableMeta, WeightsMeta};
+use msnet_artifacts::{CODE_VERSION, file_hash, read_json};
+use msnet_table::table::{grids_from_meta, read_table_meta};
+use msnet_weights::{CompactModel, decode_to_table};
+
+/// Inspect, evaluate or decode an msnet weight file (weights.msnn).
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Print the architecture, the parameter count and the training figures (from weights.json beside the file).
+    Inspect { file: PathBuf },
+    /// Evaluate J of all three channels at one point (rho, z in mfp; theta, phi in radians).
+    Eval {
+        file: PathBuf,
+        rho: f32,
+        z: f32,
+        theta: f32,
+        phi: f32,
+    },
+    /// Rebuild a table on the grid of TABLE.json and write it (same formats as msnet-precompute) into --out.
+    Decode {
+        file: PathBuf,
+        #[arg(long)]
+        like: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn main() {
+    if let Err(e) = run(Args::parse()) {
+        eprintln!("msnet-weights: error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(args: Args) -> Result<()> {
+    match args.command {
+        Command::Inspect { file } => {
+            let model = CompactModel::read(&file)?;
+            let arch = model.architecture();
+            let bytes = std::fs::metadata(&file)?.len();
+            println!(
+                "{}: format version {FORMAT_VERSION}, 3 channels x (4 -> {} -> {} -> 1), tanh",
+                file.display(),
+                arch.hidden1,
+                arch.hidden2
+            );
+            println!(
+                "parameters: {} ({} per channel), {bytes} bytes",
+                model.parameter_count(),
+                arch.parameter_count()
+            );
+            for (c, net) in model.channels.iter().enumerate() {
+                let n = &net.norm;
+                println!(
+                    "  {}: inputs [{:?} .. {:?}], ln J = {} + {} y",
+                    ["R", "G", "B"][c],
+                    n.input_min,
+                    n.input_max,
+                    n.output_shift,
+                    n.output_scale
+                );
+            }
+            let sidecar = file.with_file_name("weights.json");
+            if sidecar.exists() {
+                let meta: WeightsMeta = read_json(&sidecar)?;
+                println!(
+                    "trained: {} iterations of {} cells, seed {}, {:.1} s",
+                    meta.iterations, meta.batch, meta.seed, meta.wall_time_s
+                );
+                for f in &meta.channels {
+                    println!(
+                        "  {}: validation MSE(ln J) {:.3e}, validation rel. L2 {:.2} %, decoded table rel. L2 {:.2} %",
+                        f.channel,
+                        f.validation_loss_log,
+                        100.0 * f.validation_rel_l2_linear,
+                        100.0 * f.table_rel_l2_linear
+                    );
+                }
+            }
+        }
+        Command::Eval {
+            file,
+            rho,
+            z,
+            theta,
+            phi,
+        } => {
+            let model = CompactModel::read(&file)?;
+            let j = model.eval([rho, z, theta, phi]);
+            println!(
+                "J(rho={rho}, z={z}, theta={theta}, phi={phi}) = R {:e}  G {:e}  B {:e}",
+                j[0], j[1], j[2]
+            );
+        }
+        Command::Decode { file, like, out } => {
+            let model = CompactModel::read(&file)?;
+            let like_json = if like.is_dir() {
+                like.join(msnet_table::table::META_FILE)
+            } else {
+                like
+            };
+            let template = read_table_meta(&like_json)?;
+            let grids = grids_from_meta(&template, &like_json)?;
+            let start = std::time::Instant::now();
+            let table = decode_to_table(&model, &grids);
+            let wall = start.elapsed().as_secs_f64();
+            let mut meta: TableMeta = template.clone();
+            meta.inputs.clear();
+            meta.inputs.insert(
+                "weights".into(),
+                msnet_artifacts::sidecar::InputRef {
+                    path: file.display().to_string(),
+                    hash: file_hash(&file)?,
+                },
+            );
+            meta.inputs.insert(
+                "like".into(),
+                msnet_artifacts::sidecar::InputRef {
+                    path: like_json.display().to_string(),
+                    hash: file_hash(&like_json)?,
+                },
+            );
+            meta.wall_time_s = wall;
+            meta.code_version = CODE_VERSION.into();
+            meta.extent_rule = format!(
+                "decoded from {} on the grid of {}",
+                file.display(),
+                like_json.display()
+            );
+            meta.figures = TableFigures {
+                energy: std::array::from_fn(|c| table.energy(c)),
+                ..Default::default()
+            };
+            table.write(&out, &meta)?;
+            println!(
+                "msnet-weights: decoded {} cells in {wall:.2} s into {}",
+                table.values().len(),
+                out.display()
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,345 @@
+//! `msnet-weights` reads, writes and evaluates the compact networks that replace the table: three networks
+//! `4 → 20 → 20 → 1` (one per colour channel), 1623 float32 parameters, 6 636 bytes on disk.
+//!
+//! - [`format`]: the `.msnn` byte layout and its constants;
+//! - [`network`]: one channel's network, its parameter order, single and batched (AVX2 when available) evaluation;
+//! - [`CompactModel`]: all three channels, encode/decode with every rejection a hostile or damaged file needs;
+//! - [`decode_to_table`]: evaluate the networks at the cell centres of any grid, giving an `msnet_table::Table`.
+//!
+//! It knows nothing of training or rendering.
+//!
+//! ```
+//! use msnet_weights::{CompactModel, network::{ChannelNet, Normalization, PAPER_ARCHITECTURE}};
+//! let norm = Normalization { warp: msnet_weights::network::InputWarp::Linear, input_min: [0.0, -1.0, 0.0, 0.0], input_max: [1.0, 1.0, 3.2, 3.2], output_shift: -2.0, output_scale: 1.0 };
+//! let net = ChannelNet { arch: PAPER_ARCHITECTURE, norm, params: vec![0.0; PAPER_ARCHITECTURE.parameter_count()] };
+//! let model = CompactModel::new([net.clone(), net.clone(), net]).unwrap();
+//! let bytes = model.encode();
+//! assert_eq!(bytes.len(), 6636);
+//! let back = CompactModel::decode(&bytes).unwrap();
+//! assert_eq!(back.eval([0.5, 0.0, 1.0, 1.0])[0], (-2.0_f32).exp());
+//! ```
+
+pub mod format;
+pub mod network;
+pub mod tanh;
+
+use std::path::{Path, PathBuf};
+
+use format::*;
+use msnet_table::{Grid, Table};
+use network::{Architecture, ChannelNet, INPUTS, InputWarp, Normalization};
+use rayon::prelude::*;
+
+/// Channels per model.
+pub const CHANNELS: usize = 3;
+
+/// Why bytes are not a weight file. Each rejection has its own variant.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WeightsError {
+    #[error("bad magic {0:?}: not an msnet weight file")]
+    BadMagic([u8; 4]),
+    #[error("format version {0} is not supported (this reader knows version {FORMAT_VERSION})")]
+    UnsupportedVersion(u16),
+    #[error("truncated: {found} bytes, the header describes {expected}")]
+    Truncated { expected: usize, found: usize },
+    #[error("{extra} trailing bytes after the {expected} bytes the header describes")]
+    TrailingBytes { expected: usize, extra: usize },
+    #[error("unsupported architecture: {0}")]
+    Architecture(String),
+    #[error("parameter count {found} does not match the architecture, which needs {expected}")]
+    ParameterCount { expected: usize, found: usize },
+    #[error(
+        "checksum mismatch: stored {stored:#010x}, computed {computed:#010x} (the file is damaged)"
+    )]
+    Checksum { stored: u32, computed: u32 },
+    #[error("{what} is not finite ({value})")]
+    NotFinite { what: String, value: f32 },
+}
+
+/// A weight file's error with its path.
+#[derive(Debug, thiserror::Error)]
+pub enum WeightsFileError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {source}")]
+    Format { path: PathBuf, source: WeightsError },
+}
+
+/// The three channels' networks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompactModel {
+    pub channels: [ChannelNet; CHANNELS],
+}
+
+impl CompactModel {
+    /// Check that the channels share an architecture, have the right parameter counts and finite values.
+    pub fn new(channels: [ChannelNet; CHANNELS]) -> Result<Self, WeightsError> {
+        let arch = channels[0].arch;
+        for (c, net) in channels.iter().enumerate() {
+            if net.arch != arch || net.norm.warp != channels[0].norm.warp {
+                return Err(WeightsError::Architecture(format!(
+                    "channel {c} differs from channel 0"
+                )));
+            }
+            check_architecture(arch)?;
+            if net.params.len() != arch.parameter_count() {
+                return Err(WeightsError::ParameterCount {
+                    expected: arch.parameter_count(),
+                    found: net.params.len(),
+                });
+            }
+            check_finite(net, c)?;
+        }
+        Ok(Self { channels })
+    }
+
+    pub fn architecture(&self) -> Architecture {
+        self.channels[0].arch
+    }
+
+    /// Parameters of all channels.
+    pub fn parameter_count(&self) -> usize {
+        CHANNELS * self.architecture().parameter_count()
+    }
+
+    /// J of every channel at raw (ρ, z, θ, φ).
+    pub fn eval(&self, x: [f32; INPUTS]) -> [f32; CHANNELS] {
+        std::array::from_fn(|c| self.channels[c].eval(x))
+    }
+
+    /// The file's bytes.
+    pub fn encode(&self) -> Vec<u8> {
+        let arch = self.architecture();
+        let mut b = Vec::with_capacity(encoded_len(arch));
+        b.extend_from_slice(&MAGIC);
+        b.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        b.extend_from_slice(&ACTIVATION_TANH.to_le_bytes());
+        b.extend_from_slice(&[
+            CHANNELS as u8,
+            INPUTS as u8,
+            arch.hidden1 as u8,
+            arch.hidden2 as u8,
+            1,
+            self.channels[0].norm.warp.code(),
+            0,
+            0,
+        ]);
+        b.extend_from_slice(&(self.parameter_count() as u32).to_le_bytes());
+        for net in &self.channels {
+            let n = &net.norm;
+            for v in n
+                .input_min
+                .iter()
+                .chain(&n.input_max)
+                .chain([&n.output_shift, &n.output_scale])
+            {
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        for net in &self.channels {
+            for v in &net.params {
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        let crc = crc32(&b);
+        b.extend_from_slice(&crc.to_le_bytes());
+        b
+    }
+
+    /// Parse and validate a file's bytes. Sizes come from the header only after they are bounded, and the
+    /// file length is checked against them before anything is allocated.
+    pub fn decode(bytes: &[u8]) -> Result<Self, WeightsError> {
+        if bytes.len() < 4 || bytes[..4] != MAGIC {
+            let mut m = [0u8; 4];
+            m[..bytes.len().min(4)].copy_from_slice(&bytes[..bytes.len().min(4)]);
+            return Err(WeightsError::BadMagic(m));
+        }
+        if bytes.len() < HEADER_LEN {
+            return Err(WeightsError::Truncated {
+                expected: HEADER_LEN,
+                found: bytes.len(),
+            });
+        }
+        let version = u16::from_le_bytes([bytes[4], bytes[5]]);
+        if version != FORMAT_VERSION {
+            return Err(WeightsError::UnsupportedVersion(version));
+        }
+        let activation = u16::from_le_bytes([bytes[6], bytes[7]]);
+        if activation != ACTIVATION_TANH {
+            return Err(WeightsError::Architecture(format!(
+                "activation code {activation} (only {ACTIVATION_TANH} = tanh is defined)"
+            )));
+        }
+        let (channels, inputs, outputs) =
+            (bytes[8] as usize, bytes[9] as usize, bytes[12] as usize);
+        if (channels, inputs, outputs) != (CHANNELS, INPUTS, 1) {
+            return Err(WeightsError::Architecture(format!(
+                "{channels} channels of {inputs} inputs and {outputs} outputs (expected {CHANNELS} of {INPUTS} -> 1)"
+            )));
+        }
+        let warp = InputWarp::from_code(bytes[13]).ok_or_else(|| {
+            WeightsError::Architecture(format!("input warp code {} is not defined", bytes[13]))
+        })?;
+        if bytes[14] != 0 || bytes[15] != 0 {
+            return Err(WeightsError::Architecture(
+                "reserved header bytes 14-15 are not zero".into(),
+            ));
+        }
+        let arch = Architecture {
+            hidden1: bytes[10] as usize,
+            hidden2: bytes[11] as usize,
+        };
+        check_architecture(arch)?;
+        let count = u32::from_le_bytes([bytes[16], bytes[17], bytes[18], bytes[19]]) as usize;
+        let expected_count = CHANNELS * arch.parameter_count();
+        if count != expected_count {
+            return Err(WeightsError::ParameterCount {
+                expected: expected_count,
+                found: count,
+            });
+        }
+        let expected_len = encoded_len(arch);
+        if bytes.len() < expected_len {
+            return Err(WeightsError::Truncated {
+                expected: expected_len,
+                found: bytes.len(),
+            });
+        }
+        if bytes.len() > expected_len {
+            return Err(WeightsError::TrailingBytes {
+                expected: expected_len,
+                extra: bytes.len() - expected_len,
+            });
+        }
+        let body = &bytes[..expected_len - CHECKSUM_LEN];
+        let stored = u32::from_le_bytes(bytes[expected_len - 4..].try_into().expect("4 bytes"));
+        let computed = crc32(body);
+        if stored != computed {
+            return Err(WeightsError::Checksum { stored, computed });
+        }
+        let floats: Vec<f32> = body[HEADER_LEN..]
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect();
+        let (norms, params) = floats.split_at(CHANNELS * NORM_FLOATS);
+        let per = arch.parameter_count();
+        let nets: Vec<ChannelNet> = (0..CHANNELS)
+            .map(|c| {
+                let n = &norms[c * NORM_FLOATS..(c + 1) * NORM_FLOATS];
+                let norm = Normalization {
+                    warp,
+                    input_min: [n[0], n[1], n[2], n[3]],
+                    input_max: [n[4], n[5], n[6], n[7]],
+                    output_shift: n[8],
+                    output_scale: n[9],
+                };
+                ChannelNet {
+                    arch,
+                    norm,
+                    params: params[c * per..(c + 1) * per].to_vec(),
+                }
+            })
+            .collect();
+        let model = Self::new(nets.try_into().expect("three channels"))?;
+        for (c, net) in model.channels.iter().enumerate() {
+            for i in 0..INPUTS {
+                if !(net.norm.input_max[i] > net.norm.input_min[i]) {
+                    return Err(WeightsError::Architecture(format!(
+                        "channel {c}: input {i} range [{}, {}] is empty",
+                        net.norm.input_min[i], net.norm.input_max[i]
+                    )));
+                }
+            }
+        }
+        Ok(model)
+    }
+
+    pub fn read(path: &Path) -> Result<Self, WeightsFileError> {
+        let bytes = std::fs::read(path).map_err(|source| WeightsFileError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::decode(&bytes).map_err(|source| WeightsFileError::Format {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
+    /// Write atomically.
+    pub fn write(&self, path: &Path) -> Result<(), msnet_artifacts::ArtifactError> {
+        msnet_artifacts::write_atomic(path, &self.encode())
+    }
+}
+
+/// File size for an architecture.
+pub fn encoded_len(arch: Architecture) -> usize {
+    HEADER_LEN + 4 * (CHANNELS * NORM_FLOATS + CHANNELS * arch.parameter_count()) + CHECKSUM_LEN
+}
+
+fn check_architecture(arch: Architecture) -> Result<(), WeightsError> {
+    for (name, h) in [("layer 1", arch.hidden1), ("layer 2", arch.hidden2)] {
+        if h == 0 || h > MAX_HIDDEN {
+            return Err(WeightsError::Architecture(format!(
+                "{name} has {h} hidden units (1..={MAX_HIDDEN} supported)"
+            )));
+        }
+    }
+    Ok(())
+}
+
+fn check_finite(net: &ChannelNet, c: usize) -> Result<(), WeightsError> {
+    let name = ["R", "G", "B"][c];
+    let n = &net.norm;
+    for (what, v) in n
+        .input_min
+        .iter()
+        .map(|v| ("input minimum", v))
+        .chain(n.input_max.iter().map(|v| ("input maximum", v)))
+        .chain([
+            ("output shift", &n.output_shift),
+            ("output scale", &n.output_scale),
+        ])
+    {
+        if !v.is_finite() {
+            return Err(WeightsError::NotFinite {
+                what: format!("channel {name}: {what}"),
+                value: *v,
+            });
+        }
+    }
+    if let Some(i) = net.params.iter().position(|v| !v.is_finite()) {
+        return Err(WeightsError::NotFinite {
+            what: format!("channel {name}: parameter {i}"),
+            value: net.params[i],
+        });
+    }
+    Ok(())
+}
+
+/// Rebuild a table from the networks: each cell gets the networks' value at its centre ("extract the table from the
+/// network"). The standard errors are zero: the networks carry none.
+pub fn decode_to_table(model: &CompactModel, grids: &[Grid; CHANNELS]) -> Table {
+    let mut table = Table::zeros(grids.clone());
+    for (c, net) in model.channels.iter().enumerate() {
+        let g = &grids[c];
+        let [_, n_z, n_t, n_p] = g.shape();
+        let thetas: Vec<f32> = (0..n_t).map(|i| g.theta.center(i) as f32).collect();
+        let phis: Vec<f32> = (0..n_p).map(|i| g.phi.center(i) as f32).collect();
+        let per_spatial = n_t * n_p;
+        let (values, _) = table.channel_mut(c);
+        values
+            .par_chunks_mut(per_spatial)
+            .enumerate()
+            .for_each(|(cell, out)| {
+                let rho = vec![g.rho.center(cell / n_z) as f32; per_spatial];
+                let z = vec![g.z.center(cell % n_z) as f32; per_spatial];
+                let theta: Vec<f32> = (0..per_spatial).map(|d| thetas[d / n_p]).collect();
+                let phi: Vec<f32> = (0..per_spatial).map(|d| phis[d % n_p]).collect();
+                net.eval_batch([&rho, &z, &theta, &phi], out);
+            });
+    }
+    table
+}

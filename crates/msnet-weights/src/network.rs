@@ -1,0 +1,241 @@
+//! The networks: `4 → h₁ → h₂ → 1`, tanh hidden layers, linear output, log-domain standardised target.
+//!
+//! **Parameter order** of one channel (541 floats for h₁ = h₂ = 20): `W1` (h₁ × 4, row-major: `W1[j][i]` from input
+//! i to hidden unit j), `b1` (h₁), `W2` (h₂ × h₁, row-major), `b2` (h₂), `W3` (h₂), `b3` (1). Channels follow one
+//! another, R, G, B.
+//!
+//! **Normalisation.** Input i is mapped (after an optional [`InputWarp`] of ρ and z) linearly from [min_i, max_i]
+//! to [−1, 1]; the network's output y gives
+//! `J = exp(shift + scale · y)`.
+
+use crate::tanh::fast_tanh;
+
+/// Layer widths of one channel's network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Architecture {
+    pub hidden1: usize,
+    pub hidden2: usize,
+}
+
+/// Number of inputs: (ρ, z, θ, φ).
+pub const INPUTS: usize = 4;
+
+/// The paper's network: 4 → 20 → 20 → 1.
+pub const PAPER_ARCHITECTURE: Architecture = Architecture {
+    hidden1: 20,
+    hidden2: 20,
+};
+
+impl Architecture {
+    /// Parameters of one channel: (4 + 1) h₁ + (h₁ + 1) h₂ + h₂ + 1.
+    pub fn parameter_count(&self) -> usize {
+        (INPUTS + 1) * self.hidden1 + (self.hidden1 + 1) * self.hidden2 + self.hidden2 + 1
+    }
+}
+
+/// How the spatial inputs (ρ, z) are warped before the linear map to [−1, 1]; θ and φ are always linear.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputWarp {
+    /// x itself (DESIGN.md §4's plain linear map).
+    Linear,
+    /// sign(x) √(|x| / max(|min|, |max|)): spreads the cells near the source, where J varies fastest, over the
+    /// input range (the default grids are quadratic in the same way).
+    SignedSqrt,
+}
+
+impl InputWarp {
+    pub fn code(self) -> u8 {
+        match self {
+            InputWarp::Linear => 0,
+            InputWarp::SignedSqrt => 1,
+        }
+    }
+
+    pub fn from_code(code: u8) -> Option<Self> {
+        match code {
+            0 => Some(InputWarp::Linear),
+            1 => Some(InputWarp::SignedSqrt),
+            _ => None,
+        }
+    }
+}
+
+/// How one channel's inputs and output are scaled.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Normalization {
+    pub warp: InputWarp,
+    pub input_min: [f32; INPUTS],
+    pub input_max: [f32; INPUTS],
+    pub output_shift: f32,
+    pub output_scale: f32,
+}
+
+impl Normalization {
+    /// Map a raw input to [−1, 1].
+    #[inline]
+    pub fn input(&self, i: usize, x: f32) -> f32 {
+        self.input_f64(i, x as f64) as f32
+    }
+
+    /// [`Normalization::input`] in f64 (the trainer's precision).
+    #[inline]
+    pub fn input_f64(&self, i: usize, x: f64) -> f64 {
+        let (lo, hi) = (self.input_min[i] as f64, self.input_max[i] as f64);
+        if self.warp == InputWarp::SignedSqrt && i < 2 {
+            let s = lo.abs().max(hi.abs());
+            let w = |v: f64| (v / s).signum() * (v / s).abs().sqrt();
+            let (wl, wh) = (w(lo), w(hi));
+            return 2.0 * (w(x) - wl) / (wh - wl) - 1.0;
+        }
+        2.0 * (x - lo) / (hi - lo) - 1.0
+    }
+}
+
+/// One channel's network.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelNet {
+    pub arch: Architecture,
+    pub norm: Normalization,
+    /// In the documented order; `arch.parameter_count()` floats.
+    pub params: Vec<f32>,
+}
+
+/// Views of a parameter vector by layer.
+#[derive(Debug)]
+pub struct Layers<'a, T> {
+    pub w1: &'a [T],
+    pub b1: &'a [T],
+    pub w2: &'a [T],
+    pub b2: &'a [T],
+    pub w3: &'a [T],
+    pub b3: T,
+}
+
+/// Split a parameter vector into its layers (also used by the trainer, in f64).
+pub fn layers<T: Copy>(arch: Architecture, p: &[T]) -> Layers<'_, T> {
+    let (h1, h2) = (arch.hidden1, arch.hidden2);
+    let (w1, rest) = p.split_at(INPUTS * h1);
+    let (b1, rest) = rest.split_at(h1);
+    let (w2, rest) = rest.split_at(h1 * h2);
+    let (b2, rest) = rest.split_at(h2);
+    let (w3, rest) = rest.split_at(h2);
+    Layers {
+        w1,
+        b1,
+        w2,
+        b2,
+        w3,
+        b3: rest[0],
+    }
+}
+
+/// Lanes evaluated together by the batch kernel.
+pub const LANES: usize = 8;
+
+impl ChannelNet {
+    /// The standardised network output y for already-normalised inputs (one query).
+    pub fn forward_normalized(&self, x: [f32; INPUTS]) -> f32 {
+        let l = layers(self.arch, &self.params);
+        let mut h1 = [0.0_f32; crate::format::MAX_HIDDEN];
+        for j in 0..self.arch.hidden1 {
+            let w = &l.w1[j * INPUTS..(j + 1) * INPUTS];
+            h1[j] = fast_tanh(l.b1[j] + w[0] * x[0] + w[1] * x[1] + w[2] * x[2] + w[3] * x[3]);
+        }
+        let mut y = l.b3;
+        for k in 0..self.arch.hidden2 {
+            let w = &l.w2[k * self.arch.hidden1..(k + 1) * self.arch.hidden1];
+            let mut a = l.b2[k];
+            for j in 0..self.arch.hidden1 {
+                a += w[j] * h1[j];
+            }
+            y += l.w3[k] * fast_tanh(a);
+        }
+        y
+    }
+
+    /// J at raw coordinates (ρ, z, θ, φ).
+    pub fn eval(&self, x: [f32; INPUTS]) -> f32 {
+        let n = std::array::from_fn(|i| self.norm.input(i, x[i]));
+        (self.norm.output_shift + self.norm.output_scale * self.forward_normalized(n)).exp()
+    }
+
+    /// J for a batch in structure-of-arrays form: `inputs[i][q]` is input i of query q; results go to `out[q]`.
+    pub fn eval_batch(&self, inputs: [&[f32]; INPUTS], out: &mut [f32]) {
+        let n = out.len();
+        assert!(
+            inputs.iter().all(|s| s.len() == n),
+            "every input slice must have one value per query"
+        );
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: the CPU supports the features the function is compiled for (checked just above).
+                unsafe { self.eval_batch_avx2(inputs, out) };
+                return;
+            }
+        }
+        self.eval_batch_portable(inputs, out);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn eval_batch_avx2(&self, inputs: [&[f32]; INPUTS], out: &mut [f32]) {
+        self.eval_batch_portable(inputs, out);
+    }
+
+    #[inline(always)]
+    fn eval_batch_portable(&self, inputs: [&[f32]; INPUTS], out: &mut [f32]) {
+        let n = out.len();
+        let mut start = 0;
+        while start < n {
+            let len = LANES.min(n - start);
+            let mut x = [[0.0_f32; LANES]; INPUTS];
+            for i in 0..INPUTS {
+                for lane in 0..len {
+                    x[i][lane] = self.norm.input(i, inputs[i][start + lane]);
+                }
+            }
+            let y = self.forward_lanes(&x);
+            for lane in 0..len {
+                out[start + lane] =
+                    (self.norm.output_shift + self.norm.output_scale * y[lane]).exp();
+            }
+            start += len;
+        }
+    }
+
+    #[inline(always)]
+    fn forward_lanes(&self, x: &[[f32; LANES]; INPUTS]) -> [f32; LANES] {
+        let l = layers(self.arch, &self.params);
+        let (h1n, h2n) = (self.arch.hidden1, self.arch.hidden2);
+        let mut h1 = [[0.0_f32; LANES]; crate::format::MAX_HIDDEN];
+        for j in 0..h1n {
+            let w = &l.w1[j * INPUTS..(j + 1) * INPUTS];
+            let mut a = [l.b1[j]; LANES];
+            for i in 0..INPUTS {
+                for lane in 0..LANES {
+                    a[lane] = w[i] * x[i][lane] + a[lane];
+                }
+            }
+            for lane in 0..LANES {
+                h1[j][lane] = fast_tanh(a[lane]);
+            }
+        }
+        let mut y = [l.b3; LANES];
+        for k in 0..h2n {
+            let w = &l.w2[k * h1n..(k + 1) * h1n];
+            let mut a = [l.b2[k]; LANES];
+            for j in 0..h1n {
+                for lane in 0..LANES {
+                    a[lane] = w[j] * h1[j][lane] + a[lane];
+                }
+            }
+            for lane in 0..LANES {
+                y[lane] = l.w3[k] * fast_tanh(a[lane]) + y[lane];
+            }
+        }
+        y
+    }
+}
