@@ -1,0 +1,220 @@
+//! `msnet-render`: an image of a scene (DESIGN.md §6, §10).
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use msnet_artifacts::scene::load_scene;
+use msnet_artifacts::{CODE_VERSION, file_hash, write_json_atomic};
+use msnet_render::image::{write_exr, write_png};
+use msnet_render::{Method, MsSource, RenderConfig, RenderScene, TERMS, Term, render};
+use msnet_table::Table;
+use msnet_table::table::table_dir;
+use msnet_weights::{CompactModel, decode_to_table};
+use serde_json::json;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MethodArg {
+    /// Brute-force volumetric path tracing (the reference), split by order.
+    Pt,
+    /// Single scattering + Virtual Ray Lights + order >= 3 from --ms.
+    Vrl,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MsArg {
+    /// Leave the order >= 3 term out.
+    None,
+    /// The full table (--table).
+    Table,
+    /// A table decoded from the networks (--weights) on the grid of --table.
+    Decoded,
+    /// The networks evaluated directly, batched (--weights).
+    Network,
+}
+
+/// Render a scene: writes FILE.exr (all terms), FILE.TERM.exr per term, FILE.json and FILE.png.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Args {
+    #[arg(long)]
+    scene: PathBuf,
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, value_enum, default_value = "vrl")]
+    method: MethodArg,
+    #[arg(long, value_enum, default_value = "table")]
+    ms: MsArg,
+    /// Table folder (for --ms table, and the grid for --ms decoded).
+    #[arg(long)]
+    table: Option<PathBuf>,
+    /// Weight file (for --ms decoded and --ms network).
+    #[arg(long)]
+    weights: Option<PathBuf>,
+    /// Frames (samples per pixel); each frame traces a new set of light paths.
+    #[arg(long, default_value_t = 16)]
+    spp: usize,
+    /// Light paths per light per frame (VRLs and order >= 3 sources).
+    #[arg(long, default_value_t = 64)]
+    light_paths: usize,
+    /// Comma-separated terms: surface, 1, 2, 3+, indirect (pt only). Default: all the method computes.
+    #[arg(long)]
+    orders: Option<String>,
+    /// Stop after the frame that crosses this many seconds.
+    #[arg(long)]
+    time_budget: Option<f64>,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+fn main() {
+    if let Err(e) = run(Args::parse()) {
+        eprintln!("msnet-render: error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn parse_terms(text: &str) -> Result<Vec<Term>> {
+    text.split(',')
+        .map(|t| match t.trim() {
+            "surface" => Ok(Term::Surface),
+            "1" => Ok(Term::Order1),
+            "2" => Ok(Term::Order2),
+            "3+" => Ok(Term::Order3Plus),
+            "indirect" => Ok(Term::Indirect),
+            other => bail!("--orders: unknown term {other:?} (use surface, 1, 2, 3+, indirect)"),
+        })
+        .collect()
+}
+
+fn run(args: Args) -> Result<()> {
+    let loaded = load_scene(&args.scene)?;
+    let scene = RenderScene::new(&loaded);
+    let method = match args.method {
+        MethodArg::Pt => Method::PathTrace,
+        MethodArg::Vrl => Method::Vrl,
+    };
+    let mut terms = match &args.orders {
+        Some(t) => parse_terms(t)?,
+        None if method == Method::PathTrace => TERMS.to_vec(),
+        None => vec![Term::Surface, Term::Order1, Term::Order2, Term::Order3Plus],
+    };
+    if method == Method::Vrl && terms.contains(&Term::Indirect) {
+        bail!("--orders indirect: only the path tracer computes surface-medium interreflection");
+    }
+    let ms = if method == Method::PathTrace || !terms.contains(&Term::Order3Plus) {
+        MsSource::None
+    } else {
+        match args.ms {
+            MsArg::None => MsSource::None,
+            MsArg::Table => {
+                let dir = args
+                    .table
+                    .as_ref()
+                    .context("--ms table needs --table DIR")?;
+                MsSource::Table(Box::new(Table::read(&table_dir(dir))?.0))
+            }
+            MsArg::Decoded => {
+                let dir = args
+                    .table
+                    .as_ref()
+                    .context("--ms decoded needs --table DIR (for its grid)")?;
+                let model = CompactModel::read(
+                    args.weights
+                        .as_ref()
+                        .context("--ms decoded needs --weights FILE")?,
+                )?;
+                let meta_path = table_dir(dir).join(msnet_table::table::META_FILE);
+                let grids = msnet_table::table::grids_from_meta(
+                    &msnet_table::table::read_table_meta(&meta_path)?,
+                    &meta_path,
+                )?;
+                MsSource::Table(Box::new(decode_to_table(&model, &grids)))
+            }
+            MsArg::Network => MsSource::Network(Box::new(CompactModel::read(
+                args.weights
+                    .as_ref()
+                    .context("--ms network needs --weights FILE")?,
+            )?)),
+        }
+    };
+    if matches!(ms, MsSource::None) {
+        terms.retain(|&t| t != Term::Order3Plus || method == Method::PathTrace);
+    }
+    let config = RenderConfig {
+        method,
+        terms: terms.clone(),
+        frames: args.spp.max(1),
+        light_paths: args.light_paths.max(1),
+        seed: args.seed,
+        time_budget: args.time_budget,
+        max_depth_before_roulette: 8,
+    };
+    let bar = ProgressBar::new(config.frames as u64).with_style(
+        ProgressStyle::with_template(
+            "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} frames, eta {eta}",
+        )
+        .expect("valid template"),
+    );
+    bar.set_prefix("render");
+    let acc = render(&scene, &ms, &config, &|f| bar.set_position(f as u64));
+    bar.finish_and_clear();
+
+    let (w, h) = (acc.width, acc.height);
+    let total = acc.total();
+    write_exr(&args.out, w, h, &total)?;
+    write_png(&args.out.with_extension("png"), w, h, &total)?;
+    let mut term_info = BTreeMap::new();
+    for t in TERMS {
+        if !terms.contains(&t) {
+            continue;
+        }
+        let path = args.out.with_extension(format!("{}.exr", t.name()));
+        write_exr(&path, w, h, &acc.mean(t))?;
+        let var = acc.variance_of_mean(t);
+        let var_path = args.out.with_extension(format!("{}.var.exr", t.name()));
+        write_exr(&var_path, w, h, &var)?;
+        term_info.insert(t.name().to_string(), json!({"file": path.file_name().map(|f| f.to_string_lossy().to_string()), "variance-file": var_path.file_name().map(|f| f.to_string_lossy().to_string()), "wall-time-s": acc.term_seconds[t as usize], "mean": acc.mean(t).iter().sum::<f64>() / (w * h * 3) as f64}));
+    }
+    let mut inputs = BTreeMap::new();
+    inputs.insert(
+        "scene",
+        json!({"path": args.scene.display().to_string(), "hash": loaded.hash}),
+    );
+    if let Some(t) = &args.table {
+        let p = table_dir(t).join(msnet_table::table::META_FILE);
+        inputs.insert(
+            "table",
+            json!({"path": p.display().to_string(), "hash": file_hash(&p)?}),
+        );
+    }
+    if let Some(wf) = &args.weights {
+        inputs.insert(
+            "weights",
+            json!({"path": wf.display().to_string(), "hash": file_hash(wf)?}),
+        );
+    }
+    let sidecar = json!({
+        "format-version": msnet_artifacts::sidecar::FORMAT_VERSION,
+        "method": format!("{:?}", args.method).to_lowercase(),
+        "ms": format!("{:?}", args.ms).to_lowercase(),
+        "width": w, "height": h,
+        "frames": acc.frames,
+        "light-paths-per-light": config.light_paths,
+        "seed": args.seed,
+        "wall-time-s": acc.wall_time_s,
+        "terms": term_info,
+        "inputs": inputs,
+        "code-version": CODE_VERSION,
+    });
+    write_json_atomic(&args.out.with_extension("json"), &sidecar)?;
+    println!(
+        "msnet-render: {} frames of {w}x{h} in {:.2} s -> {}",
+        acc.frames,
+        acc.wall_time_s,
+        args.out.display()
+    );
+    Ok(())
+}

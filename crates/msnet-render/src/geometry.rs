@@ -1,0 +1,132 @@
+//! Rays, the medium's boundary, planes, and the camera.
+
+use glam::DVec3;
+use msnet_artifacts::scene::{Boundary, CameraDesc};
+use msnet_medium::Frame;
+
+/// Interval of a ray's parameter inside the medium boundary, clipped to t ≥ 0; `None` when the ray misses it.
+pub fn boundary_interval(boundary: &Boundary, o: DVec3, d: DVec3) -> Option<(f64, f64)> {
+    match *boundary {
+        Boundary::Sphere { center, radius } => {
+            let oc = o - DVec3::from(center);
+            let b = oc.dot(d);
+            let c = oc.length_squared() - radius * radius;
+            let disc = b * b - c;
+            if disc <= 0.0 {
+                return None;
+            }
+            let s = disc.sqrt();
+            // Numerically stable roots.
+            let (t0, t1) = (-b - s, -b + s);
+            if t1 <= 0.0 {
+                return None;
+            }
+            Some((t0.max(0.0), t1))
+        }
+        Boundary::Box { min, max } => {
+            let (mut t0, mut t1) = (0.0_f64, f64::INFINITY);
+            for i in 0..3 {
+                let inv = 1.0 / d[i];
+                let (mut a, mut b) = ((min[i] - o[i]) * inv, (max[i] - o[i]) * inv);
+                if a > b {
+                    std::mem::swap(&mut a, &mut b);
+                }
+                if a.is_nan() || b.is_nan() {
+                    // Parallel to this slab: inside or out.
+                    if o[i] < min[i] || o[i] > max[i] {
+                        return None;
+                    }
+                    continue;
+                }
+                t0 = t0.max(a);
+                t1 = t1.min(b);
+            }
+            (t1 > t0).then_some((t0, t1))
+        }
+    }
+}
+
+/// Whether a point is inside the boundary.
+pub fn inside(boundary: &Boundary, p: DVec3) -> bool {
+    match *boundary {
+        Boundary::Sphere { center, radius } => {
+            (p - DVec3::from(center)).length_squared() < radius * radius
+        }
+        Boundary::Box { min, max } => (0..3).all(|i| p[i] > min[i] && p[i] < max[i]),
+    }
+}
+
+/// Bounding sphere of the boundary.
+pub fn bounding_sphere(boundary: &Boundary) -> (DVec3, f64) {
+    match *boundary {
+        Boundary::Sphere { center, radius } => (center.into(), radius),
+        Boundary::Box { min, max } => {
+            let (a, b) = (DVec3::from(min), DVec3::from(max));
+            ((a + b) * 0.5, (b - a).length() * 0.5)
+        }
+    }
+}
+
+/// A square diffuse plane.
+#[derive(Debug, Clone, Copy)]
+pub struct Plane {
+    pub point: DVec3,
+    pub frame: Frame,
+    pub half_size: f64,
+    pub albedo: [f64; 3],
+}
+
+impl Plane {
+    /// Ray parameter of the hit, if within (ε, t_max).
+    pub fn hit(&self, o: DVec3, d: DVec3, t_max: f64) -> Option<f64> {
+        let n = self.frame.z;
+        let denom = d.dot(n);
+        if denom.abs() < 1e-12 {
+            return None;
+        }
+        let t = (self.point - o).dot(n) / denom;
+        if !(t > 1e-9 && t < t_max) {
+            return None;
+        }
+        let local = self.frame.to_local(o + d * t - self.point);
+        (local.x.abs() <= self.half_size && local.y.abs() <= self.half_size).then_some(t)
+    }
+}
+
+/// Pinhole camera; pixel (0, 0) is the top-left.
+#[derive(Debug, Clone, Copy)]
+pub struct Camera {
+    pub origin: DVec3,
+    forward: DVec3,
+    right: DVec3,
+    up: DVec3,
+    tan_half: f64,
+    pub width: usize,
+    pub height: usize,
+}
+
+impl Camera {
+    pub fn new(desc: &CameraDesc) -> Self {
+        let origin = DVec3::from(desc.origin);
+        let forward = (DVec3::from(desc.target) - origin).normalize();
+        let right = forward.cross(DVec3::from(desc.up)).normalize();
+        let up = right.cross(forward);
+        Self {
+            origin,
+            forward,
+            right,
+            up,
+            tan_half: (desc.fov_y_deg.to_radians() * 0.5).tan(),
+            width: desc.width as usize,
+            height: desc.height as usize,
+        }
+    }
+
+    /// Direction through the image point (x, y) in pixels (continuous).
+    pub fn direction(&self, x: f64, y: f64) -> DVec3 {
+        let aspect = self.width as f64 / self.height as f64;
+        let sx = (2.0 * x / self.width as f64 - 1.0) * self.tan_half * aspect;
+        let sy = (1.0 - 2.0 * y / self.height as f64) * self.tan_half;
+        (self.forward + self.right * sx + self.up * sy).normalize()
+    }
+}

@@ -1,0 +1,750 @@
+//! The estimators and the progressive frame loop.
+//!
+//! **Order bookkeeping** (DESIGN.md §2): order n = number of scattering events in the medium on the path; surfaces
+//! do not count. The path tracer sorts every contribution into a [`Term`]: surfaces lit directly (no medium
+//! scattering), order 1, 2, 3+ (paths without surface bounces), and `indirect` (paths that mix surface bounces with
+//! medium scattering or bounce twice), which the fast method does not compute. Their sum is the full image.
+
+use glam::DVec3;
+use msnet_medium::sample_uniform_sphere;
+use msnet_table::Table;
+use msnet_weights::CompactModel;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use rayon::prelude::*;
+
+use crate::geometry::{boundary_interval, bounding_sphere, inside};
+use crate::sampling::{Exponential, Mixture};
+use crate::scene::{Light, RenderScene, Rgb};
+
+/// The image terms, in output order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Term {
+    Surface,
+    Order1,
+    Order2,
+    Order3Plus,
+    Indirect,
+}
+
+pub const TERMS: [Term; 5] = [
+    Term::Surface,
+    Term::Order1,
+    Term::Order2,
+    Term::Order3Plus,
+    Term::Indirect,
+];
+
+impl Term {
+    pub fn name(self) -> &'static str {
+        match self {
+            Term::Surface => "surface",
+            Term::Order1 => "order1",
+            Term::Order2 => "order2",
+            Term::Order3Plus => "order3plus",
+            Term::Indirect => "indirect",
+        }
+    }
+
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// Where the order ≥ 3 term gets J.
+#[derive(Debug, Clone)]
+pub enum MsSource {
+    None,
+    /// A full or decoded table (both look up the same way).
+    Table(Box<Table>),
+    /// The networks, evaluated per query batch.
+    Network(Box<CompactModel>),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Brute-force volumetric path tracing, split by order.
+    PathTrace,
+    /// Single scattering + VRLs + order ≥ 3 from the precomputed solution.
+    Vrl,
+}
+
+#[derive(Debug, Clone)]
+pub struct RenderConfig {
+    pub method: Method,
+    /// Which terms to render (others are skipped and stay zero).
+    pub terms: Vec<Term>,
+    pub frames: usize,
+    pub light_paths: usize,
+    pub seed: u64,
+    /// Stop after the frame that crosses this many seconds.
+    pub time_budget: Option<f64>,
+    /// Bounces before the path tracer's Russian roulette starts.
+    pub max_depth_before_roulette: u32,
+}
+
+/// Per-term accumulated images: sums and sums of squares over frames (for per-pixel variance).
+#[derive(Debug, Clone)]
+pub struct Accumulated {
+    pub width: usize,
+    pub height: usize,
+    pub frames: usize,
+    pub sum: Vec<Vec<f64>>,
+    pub sum_sq: Vec<Vec<f64>>,
+    /// Seconds spent per term (summed over threads, scaled to wall time).
+    pub term_seconds: Vec<f64>,
+    pub wall_time_s: f64,
+}
+
+impl Accumulated {
+    /// Mean image of a term, RGB interleaved, row-major from the top-left.
+    pub fn mean(&self, term: Term) -> Vec<f64> {
+        self.sum[term.index()]
+            .iter()
+            .map(|s| s / self.frames.max(1) as f64)
+            .collect()
+    }
+
+    /// Variance of the mean per pixel and channel.
+    pub fn variance_of_mean(&self, term: Term) -> Vec<f64> {
+        let n = self.frames.max(2) as f64;
+        self.sum[term.index()]
+            .iter()
+            .zip(&self.sum_sq[term.index()])
+            .map(|(s, s2)| {
+                let m = s / n;
+                ((s2 / n - m * m) * n / (n - 1.0)).max(0.0) / n
+            })
+            .collect()
+    }
+
+    /// Sum of all terms' means.
+    pub fn total(&self) -> Vec<f64> {
+        let mut t = vec![0.0; self.width * self.height * 3];
+        for term in TERMS {
+            for (a, b) in t.iter_mut().zip(self.mean(term)) {
+                *a += b;
+            }
+        }
+        t
+    }
+}
+
+/// A light path's first in-medium segment: the VRL and the dirac source of the order ≥ 3 term.
+#[derive(Debug, Clone, Copy)]
+pub struct LightPath {
+    pub origin: DVec3,
+    pub dir: DVec3,
+    pub length: f64,
+    pub power: Rgb,
+}
+
+/// Trace `n` paths per light from the lights into the medium. Paths whose first segment misses the medium or is
+/// blocked by a plane carry no power but still count in the normalisation.
+pub fn trace_light_paths(scene: &RenderScene, n: usize, rng: &mut Pcg64Mcg) -> Vec<LightPath> {
+    let (center, radius) = bounding_sphere(&scene.boundary);
+    let mut paths = Vec::with_capacity(n * scene.lights.len());
+    for light in &scene.lights {
+        for _ in 0..n {
+            let (origin, dir, power): (DVec3, DVec3, Rgb) = match *light {
+                Light::Point {
+                    position,
+                    intensity,
+                }
+                | Light::Spot {
+                    position,
+                    intensity,
+                    ..
+                } => {
+                    let to_c = center - position;
+                    let dist = to_c.length();
+                    let (dir, solid_angle) = if dist > radius * 1.000_001 {
+                        // Uniform in the cone that holds the bounding sphere.
+                        let cos_max = (1.0 - (radius / dist).powi(2)).max(0.0).sqrt();
+                        let cos_t = 1.0 - rng.random::<f64>() * (1.0 - cos_max);
+                        let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+                        let phi = 2.0 * std::f64::consts::PI * rng.random::<f64>();
+                        let f = msnet_medium::Frame::from_z(to_c / dist);
+                        (
+                            f.to_world(DVec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t)),
+                            2.0 * std::f64::consts::PI * (1.0 - cos_max),
+                        )
+                    } else {
+                        (
+                            sample_uniform_sphere([rng.random(), rng.random()]),
+                            4.0 * std::f64::consts::PI,
+                        )
+                    };
+                    let lit = match *light {
+                        Light::Spot {
+                            direction,
+                            cos_cutoff,
+                            ..
+                        } => dir.dot(direction) >= cos_cutoff,
+                        _ => true,
+                    };
+                    let p = if lit {
+                        intensity.map(|i| i * solid_angle / n as f64)
+                    } else {
+                        [0.0; 3]
+                    };
+                    (position, dir, p)
+                }
+                Light::Directional {
+                    direction,
+                    irradiance,
+                } => {
+                    // Uniform on the disk facing the light that covers the bounding sphere.
+                    let f = msnet_medium::Frame::from_z(direction);
+                    let r = radius * rng.random::<f64>().sqrt();
+                    let phi = 2.0 * std::f64::consts::PI * rng.random::<f64>();
+                    let o = center - direction * (radius * 2.0 + 1.0)
+                        + f.to_world(DVec3::new(r * phi.cos(), r * phi.sin(), 0.0));
+                    let area = std::f64::consts::PI * radius * radius;
+                    (o, direction, irradiance.map(|e| e * area / n as f64))
+                }
+            };
+            let Some((t0, t1)) = boundary_interval(&scene.boundary, origin, dir) else {
+                continue;
+            };
+            let start = if inside(&scene.boundary, origin) {
+                0.0
+            } else {
+                t0
+            };
+            if start > 0.0 && scene.nearest_surface(origin, dir, start).is_some() {
+                continue;
+            }
+            paths.push(LightPath {
+                origin: origin + dir * start,
+                dir,
+                length: t1 - start,
+                power,
+            });
+        }
+    }
+    paths
+}
+
+fn pixel_rng(seed: u64, frame: usize, pixel: usize) -> Pcg64Mcg {
+    let mut z = seed
+        ^ (frame as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (pixel as u64).wrapping_mul(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    Pcg64Mcg::seed_from_u64(z ^ (z >> 31))
+}
+
+/// Render progressively: frame after frame until `frames` or the time budget.
+pub fn render(
+    scene: &RenderScene,
+    ms: &MsSource,
+    config: &RenderConfig,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Accumulated {
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let mut acc = Accumulated {
+        width: w,
+        height: h,
+        frames: 0,
+        sum: vec![vec![0.0; w * h * 3]; 5],
+        sum_sq: vec![vec![0.0; w * h * 3]; 5],
+        term_seconds: vec![0.0; 5],
+        wall_time_s: 0.0,
+    };
+    let start = std::time::Instant::now();
+    for frame in 0..config.frames {
+        let mut rng = pixel_rng(config.seed, frame, usize::MAX);
+        let paths = if config.method == Method::Vrl {
+            trace_light_paths(scene, config.light_paths, &mut rng)
+        } else {
+            Vec::new()
+        };
+        let rows: Vec<(Vec<[Rgb; 5]>, [f64; 5])> = (0..h)
+            .into_par_iter()
+            .map(|y| {
+                let mut row = Vec::with_capacity(w);
+                let mut secs = [0.0; 5];
+                let mut scratch = NetworkScratch::default();
+                for x in 0..w {
+                    let mut rng = pixel_rng(config.seed, frame, y * w + x);
+                    let d = scene.camera.direction(
+                        x as f64 + rng.random::<f64>(),
+                        y as f64 + rng.random::<f64>(),
+                    );
+                    let o = scene.camera.origin;
+                    let value = match config.method {
+                        Method::PathTrace => path_trace(scene, o, d, config, &mut rng),
+                        Method::Vrl => fast(
+                            scene,
+                            ms,
+                            &paths,
+                            o,
+                            d,
+                            config,
+                            &mut rng,
+                            &mut secs,
+                            &mut scratch,
+                        ),
+                    };
+                    row.push(value);
+                }
+                (row, secs)
+            })
+            .collect();
+        for (y, (row, secs)) in rows.into_iter().enumerate() {
+            for (x, v) in row.into_iter().enumerate() {
+                for t in 0..5 {
+                    for c in 0..3 {
+                        let k = (y * w + x) * 3 + c;
+                        acc.sum[t][k] += v[t][c];
+                        acc.sum_sq[t][k] += v[t][c] * v[t][c];
+                    }
+                }
+            }
+            for t in 0..5 {
+                acc.term_seconds[t] += secs[t];
+            }
+        }
+        acc.frames += 1;
+        progress(acc.frames);
+        if config
+            .time_budget
+            .is_some_and(|b| start.elapsed().as_secs_f64() >= b)
+        {
+            break;
+        }
+    }
+    acc.wall_time_s = start.elapsed().as_secs_f64();
+    // Thread-seconds to wall-seconds.
+    let busy: f64 = acc.term_seconds.iter().sum();
+    if busy > 0.0 {
+        let scale = acc.wall_time_s / busy;
+        acc.term_seconds.iter_mut().for_each(|s| *s *= scale);
+    }
+    acc
+}
+
+fn add(into: &mut Rgb, v: Rgb) {
+    for c in 0..3 {
+        into[c] += v[c];
+    }
+}
+
+fn finite(v: Rgb) -> Rgb {
+    v.map(|x| if x.is_finite() { x } else { 0.0 })
+}
+
+/// The brute-force reference: one path per call, contributions sorted by term.
+pub fn path_trace(
+    scene: &RenderScene,
+    mut o: DVec3,
+    mut d: DVec3,
+    config: &RenderConfig,
+    rng: &mut Pcg64Mcg,
+) -> [Rgb; 5] {
+    let mut out = [[0.0; 3]; 5];
+    let mut beta = [1.0_f64; 3];
+    let mut scatterings = 0u32;
+    let mut had_surface = false;
+    let wants = |t: Term| config.terms.contains(&t);
+    for depth in 0.. {
+        let surface = scene.nearest_surface(o, d, f64::INFINITY);
+        let t_surf = surface.map_or(f64::INFINITY, |s| s.0);
+        let mut scattered = false;
+        if let Some((t0, t1)) =
+            boundary_interval(&scene.boundary, o, d).filter(|&(t0, _)| t0 < t_surf)
+        {
+            let t_end = t1.min(t_surf);
+            // Sample the free flight with the average of the channels' exponential pdfs (spectral MIS).
+            let c = (rng.random::<f64>() * 3.0).min(2.999) as usize;
+            let sigma = scene.sigma_t[c];
+            let s = if sigma > 0.0 {
+                -(1.0 - rng.random::<f64>()).ln() / sigma
+            } else {
+                f64::INFINITY
+            };
+            if t0 + s < t_end {
+                let pdf: f64 = (0..3)
+                    .map(|k| scene.sigma_t[k] * (-scene.sigma_t[k] * s).exp())
+                    .sum::<f64>()
+                    / 3.0;
+                for k in 0..3 {
+                    beta[k] *= scene.sigma_s[k] * (-scene.sigma_t[k] * s).exp() / pdf;
+                }
+                o += d * (t0 + s);
+                scatterings += 1;
+                scattered = true;
+                let term = if had_surface {
+                    Term::Indirect
+                } else {
+                    match scatterings {
+                        1 => Term::Order1,
+                        2 => Term::Order2,
+                        _ => Term::Order3Plus,
+                    }
+                };
+                // Next-event estimation to every light.
+                if wants(term) {
+                    for (to_light, value) in scene.incident(o) {
+                        let v: Rgb = std::array::from_fn(|k| {
+                            beta[k] * scene.phase[k].eval(to_light.dot(d)) * value[k]
+                        });
+                        add(&mut out[term.index()], finite(v));
+                    }
+                }
+                // Continue along a phase-sampled direction (sampled with channel c's g, weighted by the ratio).
+                let s = scene.phase[c].sample(d, [rng.random(), rng.random()]);
+                if !scene.phase_shared() {
+                    let cos = s.w_out.dot(d);
+                    let pdf: f64 = (0..3).map(|k| scene.phase[k].eval(cos)).sum::<f64>() / 3.0;
+                    for k in 0..3 {
+                        beta[k] *= scene.phase[k].eval(cos) / pdf;
+                    }
+                }
+                d = s.w_out;
+            } else {
+                let len = t_end - t0;
+                let p: f64 = (0..3).map(|k| (-scene.sigma_t[k] * len).exp()).sum::<f64>() / 3.0;
+                for k in 0..3 {
+                    beta[k] *= (-scene.sigma_t[k] * len).exp() / p;
+                }
+                if t_end < t_surf {
+                    // Left the medium before any surface: continue from the exit point.
+                    o += d * t_end;
+                    continue_path(&mut beta, depth, config, rng);
+                    if beta == [0.0; 3] {
+                        break;
+                    }
+                    continue;
+                }
+            }
+        }
+        if !scattered {
+            let Some((t, i)) = surface else { break };
+            let plane = scene.planes[i];
+            o += d * t;
+            let n = if plane.frame.z.dot(d) < 0.0 {
+                plane.frame.z
+            } else {
+                -plane.frame.z
+            };
+            let term = if scatterings == 0 && !had_surface {
+                Term::Surface
+            } else {
+                Term::Indirect
+            };
+            if wants(term) {
+                let x = o + n * 1e-9;
+                for (to_light, value) in scene.incident(x) {
+                    let cos = to_light.dot(n);
+                    if cos > 0.0 {
+                        let v: Rgb = std::array::from_fn(|k| {
+                            beta[k] * plane.albedo[k] / std::f64::consts::PI * cos * value[k]
+                        });
+                        add(&mut out[term.index()], finite(v));
+                    }
+                }
+            }
+            had_surface = true;
+            if !wants(Term::Indirect) {
+                break;
+            }
+            // Cosine-weighted bounce: throughput × albedo.
+            let (u1, u2): (f64, f64) = (rng.random(), rng.random());
+            let r = u1.sqrt();
+            let phi = 2.0 * std::f64::consts::PI * u2;
+            let f = msnet_medium::Frame::from_z(n);
+            d = f.to_world(DVec3::new(
+                r * phi.cos(),
+                r * phi.sin(),
+                (1.0 - u1).max(0.0).sqrt(),
+            ));
+            o += n * 1e-9;
+            for k in 0..3 {
+                beta[k] *= plane.albedo[k];
+            }
+        }
+        // Paths that can no longer reach a wanted term end early (order 1 only needs one scattering).
+        let highest_wanted = if wants(Term::Order3Plus) || wants(Term::Indirect) {
+            u32::MAX
+        } else if wants(Term::Order2) {
+            2
+        } else if wants(Term::Order1) {
+            1
+        } else {
+            0
+        };
+        if scatterings >= highest_wanted && !wants(Term::Indirect) {
+            break;
+        }
+        continue_path(&mut beta, depth, config, rng);
+        if beta == [0.0; 3] || depth > 100_000 {
+            break;
+        }
+    }
+    out
+}
+
+/// Russian roulette on the largest channel throughput after a few bounces (unbiased: survivors are reweighted).
+fn continue_path(beta: &mut Rgb, depth: u32, config: &RenderConfig, rng: &mut Pcg64Mcg) {
+    if depth < config.max_depth_before_roulette {
+        return;
+    }
+    let q = beta.iter().cloned().fold(0.0, f64::max).min(0.95);
+    if !(q > 0.0) || rng.random::<f64>() >= q {
+        *beta = [0.0; 3];
+        return;
+    }
+    beta.iter_mut().for_each(|b| *b /= q);
+}
+
+#[derive(Default)]
+struct NetworkScratch {
+    cols: [Vec<f32>; 4],
+    weight: Vec<Rgb>,
+    out: Vec<f32>,
+}
+
+/// The fast method for one camera ray.
+#[allow(clippy::too_many_arguments)]
+fn fast(
+    scene: &RenderScene,
+    ms: &MsSource,
+    paths: &[LightPath],
+    o: DVec3,
+    d: DVec3,
+    config: &RenderConfig,
+    rng: &mut Pcg64Mcg,
+    secs: &mut [f64; 5],
+    scratch: &mut NetworkScratch,
+) -> [Rgb; 5] {
+    let mut out = [[0.0; 3]; 5];
+    let wants = |t: Term| config.terms.contains(&t);
+    let surface = scene.nearest_surface(o, d, f64::INFINITY);
+    let t_surf = surface.map_or(f64::INFINITY, |s| s.0);
+    let segment = boundary_interval(&scene.boundary, o, d)
+        .filter(|&(t0, _)| t0 < t_surf)
+        .map(|(t0, t1)| (t0, t1.min(t_surf)));
+
+    // Surfaces seen directly, shadowed by the medium.
+    if wants(Term::Surface) {
+        let clock = std::time::Instant::now();
+        if let Some((t, i)) = surface {
+            let plane = scene.planes[i];
+            let x = o + d * t;
+            let n = if plane.frame.z.dot(d) < 0.0 {
+                plane.frame.z
+            } else {
+                -plane.frame.z
+            };
+            let cam_len = scene.length_in_medium(o, d, t);
+            for (to_light, value) in scene.incident(x + n * 1e-9) {
+                let cos = to_light.dot(n);
+                if cos > 0.0 {
+                    let v: Rgb = std::array::from_fn(|k| {
+                        (-scene.sigma_t[k] * cam_len).exp() * plane.albedo[k] / std::f64::consts::PI
+                            * cos
+                            * value[k]
+                    });
+                    add(&mut out[Term::Surface.index()], finite(v));
+                }
+            }
+        }
+        secs[0] += clock.elapsed().as_secs_f64();
+    }
+    let Some((t0, t1)) = segment else { return out };
+    let sigma_bar = scene.mean_sigma_t();
+    let cam_t = |t: f64| -> Rgb { std::array::from_fn(|k| (-scene.sigma_t[k] * (t - t0)).exp()) };
+
+    // Order 1: next-event estimation along the camera segment, one mixture sample per light.
+    if wants(Term::Order1) {
+        let clock = std::time::Instant::now();
+        for light in &scene.lights {
+            let sample = match *light {
+                Light::Point { position, .. } | Light::Spot { position, .. } => {
+                    Mixture::new(o, d, t0, t1, sigma_bar, position)
+                        .sample(rng.random(), rng.random())
+                }
+                Light::Directional { .. } => {
+                    let e = Exponential::new(t0, t1, sigma_bar);
+                    let t = e.sample(rng.random());
+                    crate::sampling::DistanceSample { t, pdf: e.pdf(t) }
+                }
+            };
+            let x = o + d * sample.t;
+            if let Some(ls) = light.sample_at(x)
+                && let Some(tr) = scene.shadow_transmittance(x, &ls)
+            {
+                let ct = cam_t(sample.t);
+                let v: Rgb = std::array::from_fn(|k| {
+                    ct[k]
+                        * scene.sigma_s[k]
+                        * scene.phase[k].eval(ls.to_light.dot(d))
+                        * tr[k]
+                        * ls.value[k]
+                        / sample.pdf
+                });
+                add(&mut out[Term::Order1.index()], finite(v));
+            }
+        }
+        secs[1] += clock.elapsed().as_secs_f64();
+    }
+
+    // Order 2: every VRL lights the camera segment; one joint sample per VRL.
+    if wants(Term::Order2) {
+        let clock = std::time::Instant::now();
+        for p in paths {
+            if p.power == [0.0; 3] {
+                continue;
+            }
+            let (u, pdf_u) = sample_on_vrl(p, o, d, sigma_bar, rng);
+            let y = p.origin + p.dir * u;
+            let s = Mixture::new(o, d, t0, t1, sigma_bar, y).sample(rng.random(), rng.random());
+            let x = o + d * s.t;
+            let r = x - y;
+            let d2 = r.length_squared();
+            if !(d2 > 0.0) {
+                continue;
+            }
+            let dist = d2.sqrt();
+            let w_yx = r / dist;
+            let ct = cam_t(s.t);
+            let v: Rgb = std::array::from_fn(|k| {
+                let st = scene.sigma_t[k];
+                p.power[k]
+                    * (-st * u).exp()
+                    * scene.sigma_s[k]
+                    * scene.phase[k].eval(p.dir.dot(w_yx))
+                    * (-st * dist).exp()
+                    / d2
+                    * scene.sigma_s[k]
+                    * scene.phase[k].eval(-w_yx.dot(d))
+                    * ct[k]
+                    / (pdf_u * s.pdf)
+            });
+            add(&mut out[Term::Order2.index()], finite(v));
+        }
+        secs[2] += clock.elapsed().as_secs_f64();
+    }
+
+    // Order ≥ 3: every light path's entry is a dirac source; one sample per path along the camera segment.
+    if wants(Term::Order3Plus) && !matches!(ms, MsSource::None) {
+        let clock = std::time::Instant::now();
+        let w_out = -d;
+        scratch.weight.clear();
+        for c in &mut scratch.cols {
+            c.clear();
+        }
+        let mut queries: Vec<[[f32; 4]; 3]> = Vec::new();
+        for p in paths {
+            if p.power == [0.0; 3] {
+                continue;
+            }
+            let s =
+                Mixture::new(o, d, t0, t1, sigma_bar, p.origin).sample(rng.random(), rng.random());
+            let x = o + d * s.t;
+            let rel = x - p.origin;
+            let z = rel.dot(p.dir);
+            let radial = rel - p.dir * z;
+            let rho = radial.length();
+            let cos_t = w_out.dot(p.dir).clamp(-1.0, 1.0);
+            let phi = if rho > 1e-12 {
+                let e_rho = radial / rho;
+                let e_phi = p.dir.cross(e_rho);
+                w_out.dot(e_phi).atan2(w_out.dot(e_rho)).abs()
+            } else {
+                0.0
+            };
+            let theta = cos_t.acos();
+            let ct = cam_t(s.t);
+            let weight: Rgb =
+                std::array::from_fn(|k| p.power[k] * ct[k] * scene.sigma_t[k].powi(3) / s.pdf);
+            match ms {
+                MsSource::Table(table) => {
+                    let v: Rgb = std::array::from_fn(|k| {
+                        weight[k]
+                            * table.lookup(
+                                k,
+                                scene.sigma_t[k] * rho,
+                                scene.sigma_t[k] * z,
+                                theta,
+                                phi,
+                            )
+                    });
+                    add(&mut out[Term::Order3Plus.index()], finite(v));
+                }
+                MsSource::Network(_) => {
+                    queries.push(std::array::from_fn(|k| {
+                        [
+                            (scene.sigma_t[k] * rho) as f32,
+                            (scene.sigma_t[k] * z) as f32,
+                            theta as f32,
+                            phi as f32,
+                        ]
+                    }));
+                    scratch.weight.push(weight);
+                }
+                MsSource::None => {}
+            }
+        }
+        if let MsSource::Network(model) = ms
+            && !queries.is_empty()
+        {
+            for k in 0..3 {
+                for (i, col) in scratch.cols.iter_mut().enumerate() {
+                    col.clear();
+                    col.extend(queries.iter().map(|q| q[k][i]));
+                }
+                scratch.out.resize(queries.len(), 0.0);
+                let [a, b, c, e] = &scratch.cols;
+                model.channels[k].eval_batch([a, b, c, e], &mut scratch.out);
+                let mut sum = 0.0;
+                for (q, &j) in scratch.out.iter().enumerate() {
+                    // The networks are defined on their table's grid: zero outside it, as for the table.
+                    let n = &model.channels[k].norm;
+                    let inside = queries[q][k][0] <= n.input_max[0]
+                        && queries[q][k][1] >= n.input_min[1]
+                        && queries[q][k][1] <= n.input_max[1];
+                    if inside {
+                        sum += scratch.weight[q][k] * j as f64;
+                    }
+                }
+                if sum.is_finite() {
+                    out[Term::Order3Plus.index()][k] += sum;
+                }
+            }
+        }
+        secs[3] += clock.elapsed().as_secs_f64();
+    }
+    out
+}
+
+/// A point on the VRL: half the time with density ∝ 1/√(h² + v² sin²θ) (the distance to the camera line, Novák et
+/// al. 2012), half the time ∝ the VRL's transmittance. Returns (u, pdf).
+fn sample_on_vrl(p: &LightPath, o: DVec3, d: DVec3, sigma: f64, rng: &mut Pcg64Mcg) -> (f64, f64) {
+    let len = p.length;
+    // Closest points of the two lines.
+    let w = p.dir;
+    let r = p.origin - o;
+    let b = w.dot(d);
+    let sin2 = (1.0 - b * b).max(0.0);
+    let sin = sin2.sqrt();
+    let exp = Exponential::new(0.0, len, sigma);
+    if sin < 1e-6 {
+        let u = exp.sample(rng.random());
+        return (u, exp.pdf(u));
+    }
+    // Parameter on the VRL closest to the camera line, and the distance between the lines.
+    let u_c = (b * r.dot(d) - r.dot(w)) / sin2;
+    let h = (r.dot(w.cross(d)) / sin).abs().max(1e-9 * len.max(1e-9));
+    let a0 = ((0.0 - u_c) * sin / h).asinh();
+    let a1 = ((len - u_c) * sin / h).asinh();
+    let pdf_novak = |u: f64| sin / ((h * h + (u - u_c).powi(2) * sin2).sqrt() * (a1 - a0));
+    let u = if rng.random::<f64>() < 0.5 {
+        (u_c + h / sin * (a0 + rng.random::<f64>() * (a1 - a0)).sinh()).clamp(0.0, len)
+    } else {
+        exp.sample(rng.random())
+    };
+    (u, 0.5 * (pdf_novak(u) + exp.pdf(u)))
+}
