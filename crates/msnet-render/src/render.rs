@@ -94,6 +94,9 @@ pub struct Accumulated {
     /// Seconds spent per term (summed over threads, scaled to wall time).
     pub term_seconds: Vec<f64>,
     pub wall_time_s: f64,
+    /// Per term, the image sum of every frame: the frames are independent, the pixels of one frame are not
+    /// (they share a light-path set), so the error of an image-wide figure comes from these.
+    pub frame_totals: Vec<Vec<f64>>,
 }
 
 impl Accumulated {
@@ -116,6 +119,15 @@ impl Accumulated {
                 ((s2 / n - m * m) * n / (n - 1.0)).max(0.0) / n
             })
             .collect()
+    }
+
+    /// The image sum of a term and its standard error (from the spread of the frames' sums).
+    pub fn image_sum(&self, term: Term) -> (f64, f64) {
+        let f = &self.frame_totals[term.index()];
+        let n = f.len().max(2) as f64;
+        let mean = f.iter().sum::<f64>() / n;
+        let var = f.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        (mean, (var / n).sqrt())
     }
 
     /// Sum of all terms' means.
@@ -251,6 +263,7 @@ pub fn render(
         sum_sq: vec![vec![0.0; w * h * 3]; 5],
         term_seconds: vec![0.0; 5],
         wall_time_s: 0.0,
+        frame_totals: vec![Vec::new(); 5],
     };
     let start = std::time::Instant::now();
     for frame in 0..config.frames {
@@ -292,9 +305,11 @@ pub fn render(
                 (row, secs)
             })
             .collect();
+        let mut totals = [0.0; 5];
         for (y, (row, secs)) in rows.into_iter().enumerate() {
             for (x, v) in row.into_iter().enumerate() {
                 for t in 0..5 {
+                    totals[t] += v[t].iter().sum::<f64>();
                     for c in 0..3 {
                         let k = (y * w + x) * 3 + c;
                         acc.sum[t][k] += v[t][c];
@@ -305,6 +320,9 @@ pub fn render(
             for t in 0..5 {
                 acc.term_seconds[t] += secs[t];
             }
+        }
+        for t in 0..5 {
+            acc.frame_totals[t].push(totals[t]);
         }
         acc.frames += 1;
         progress(acc.frames);
