@@ -67,6 +67,9 @@ struct Args {
     time_budget: Option<f64>,
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// A reference EXR: the relative RMSE of the image against it goes into the sidecar (DESIGN.md §7).
+    #[arg(long)]
+    reference: Option<PathBuf>,
 }
 
 fn main() {
@@ -196,7 +199,21 @@ fn run(args: Args) -> Result<()> {
             json!({"path": wf.display().to_string(), "hash": file_hash(wf)?}),
         );
     }
+    let rel_rmse = match &args.reference {
+        Some(r) => {
+            let (rw, rh, data) = msnet_render::image::read_exr(r)?;
+            if (rw, rh) != (w, h) {
+                bail!(
+                    "--reference {}: {rw}x{rh}, the image is {w}x{h}",
+                    r.display()
+                );
+            }
+            Some(msnet_render::image::relative_rmse(&total, &data))
+        }
+        None => None,
+    };
     let sidecar = json!({
+        "rel-rmse": rel_rmse,
         "format-version": msnet_artifacts::sidecar::FORMAT_VERSION,
         "method": format!("{:?}", args.method).to_lowercase(),
         "ms": format!("{:?}", args.ms).to_lowercase(),
