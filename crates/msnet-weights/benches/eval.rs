@@ -10,7 +10,13 @@ fn model() -> CompactModel {
     let mut state = 1u32;
     let nets = std::array::from_fn(|_| ChannelNet {
         arch: PAPER_ARCHITECTURE,
-        norm: Normalization { warp: InputWarp::SignedSqrt, input_min: [0.0, -100.0, 0.0, 0.0], input_max: [100.0, 100.0, 3.1416, 3.1416], output_shift: -5.0, output_scale: 3.0 },
+        norm: Normalization {
+            warp: InputWarp::SignedSqrt,
+            input_min: [0.0, -100.0, 0.0, 0.0],
+            input_max: [100.0, 100.0, 3.1416, 3.1416],
+            output_shift: -5.0,
+            output_scale: 3.0,
+        },
         params: (0..PAPER_ARCHITECTURE.parameter_count())
             .map(|_| {
                 state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
@@ -24,7 +30,16 @@ fn model() -> CompactModel {
 fn bench(c: &mut Criterion) {
     let model = model();
     let n = 4096;
-    let cols: Vec<Vec<f32>> = (0..4).map(|i| (0..n).map(|q| ((q * 7919 + i * 104_729) % 1000) as f32 / 1000.0 * [100.0, 200.0, 3.1, 3.1][i] - [0.0, 100.0, 0.0, 0.0][i]).collect()).collect();
+    let cols: Vec<Vec<f32>> = (0..4)
+        .map(|i| {
+            (0..n)
+                .map(|q| {
+                    ((q * 7919 + i * 104_729) % 1000) as f32 / 1000.0 * [100.0, 200.0, 3.1, 3.1][i]
+                        - [0.0, 100.0, 0.0, 0.0][i]
+                })
+                .collect()
+        })
+        .collect();
     let mut out = vec![0.0_f32; n];
     let mut g = c.benchmark_group("queries_three_channels");
     g.throughput(Throughput::Elements(n as u64));
@@ -35,16 +50,42 @@ fn bench(c: &mut Criterion) {
             }
         })
     });
-    g.bench_function("network_single", |b| b.iter(|| (0..n).map(|q| model.eval([cols[0][q], cols[1][q], cols[2][q], cols[3][q]])[0]).sum::<f32>()));
+    g.bench_function("network_single", |b| {
+        b.iter(|| {
+            (0..n)
+                .map(|q| model.eval([cols[0][q], cols[1][q], cols[2][q], cols[3][q]])[0])
+                .sum::<f32>()
+        })
+    });
     let grid = Grid::warped(100.0, -100.0, 100.0, [64, 100, 32, 16]);
     let table = msnet_weights::decode_to_table(&model, &[grid.clone(), grid.clone(), grid]);
-    g.bench_function("table_lookup", |b| b.iter(|| (0..n).map(|q| (0..3).map(|ch| table.lookup(ch, cols[0][q] as f64, cols[1][q] as f64, cols[2][q] as f64, cols[3][q] as f64)).sum::<f64>()).sum::<f64>()));
+    g.bench_function("table_lookup", |b| {
+        b.iter(|| {
+            (0..n)
+                .map(|q| {
+                    (0..3)
+                        .map(|ch| {
+                            table.lookup(
+                                ch,
+                                cols[0][q] as f64,
+                                cols[1][q] as f64,
+                                cols[2][q] as f64,
+                                cols[3][q] as f64,
+                            )
+                        })
+                        .sum::<f64>()
+                })
+                .sum::<f64>()
+        })
+    });
     g.finish();
     let mut d = c.benchmark_group("decode");
     d.sample_size(10);
     let grid = Grid::warped(100.0, -100.0, 100.0, [64, 100, 32, 16]);
     let grids = [grid.clone(), grid.clone(), grid];
-    d.bench_function("decode_default_grid_39MB", |b| b.iter(|| msnet_weights::decode_to_table(&model, &grids)));
+    d.bench_function("decode_default_grid_39MB", |b| {
+        b.iter(|| msnet_weights::decode_to_table(&model, &grids))
+    });
     d.finish();
 }
 
