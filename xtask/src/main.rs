@@ -509,6 +509,16 @@ fn write_report(
     Ok(())
 }
 
+/// Whole decades [floor(min), ceil(max)] covering log10 values, at least one decade wide ([0, 1] when empty).
+fn decade_range(logs: &[f64]) -> (f64, f64) {
+    let lo = logs.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = logs.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    if !lo.is_finite() || !hi.is_finite() {
+        return (0.0, 1.0);
+    }
+    (lo.floor(), hi.ceil().max(lo.floor() + 1.0))
+}
+
 /// A log-log plot of relative RMSE against wall time, one polyline per method, hand-written SVG.
 fn svg_plot(rows: &[Value]) -> String {
     let pts: Vec<(String, f64, f64)> = rows
@@ -524,22 +534,8 @@ fn svg_plot(rows: &[Value]) -> String {
     let (w, h, m) = (640.0, 420.0, 60.0);
     let lx: Vec<f64> = pts.iter().map(|p| p.1.log10()).collect();
     let ly: Vec<f64> = pts.iter().map(|p| p.2.log10()).collect();
-    let (x0, x1) = (
-        lx.iter().cloned().fold(f64::INFINITY, f64::min).floor(),
-        lx.iter()
-            .cloned()
-            .fold(f64::NEG_INFINITY, f64::max)
-            .ceil()
-            .max(lx.iter().cloned().fold(f64::INFINITY, f64::min).floor() + 1.0),
-    );
-    let (y0, y1) = (
-        ly.iter().cloned().fold(f64::INFINITY, f64::min).floor(),
-        ly.iter()
-            .cloned()
-            .fold(f64::NEG_INFINITY, f64::max)
-            .ceil()
-            .max(ly.iter().cloned().fold(f64::INFINITY, f64::min).floor() + 1.0),
-    );
+    let (x0, x1) = decade_range(&lx);
+    let (y0, y1) = decade_range(&ly);
     let px = |v: f64| m + (v.log10() - x0) / (x1 - x0) * (w - 2.0 * m);
     let py = |v: f64| h - m - (v.log10() - y0) / (y1 - y0) * (h - 2.0 * m);
     let mut svg = format!(

@@ -3,7 +3,8 @@
 //! It holds the physics every other stage shares: the coefficients σs, σa per RGB channel (and what follows from
 //! them: σt, the single-scattering albedo, the mean free path, the conversion to optical units), the
 //! Henyey–Greenstein and isotropic phase functions, an orthonormal frame helper, and the measured material
-//! presets of `fixtures/materials/`, embedded at compile time.
+//! presets of `fixtures/materials/`, embedded at compile time, and the seed mixer that keys every random stream
+//! of msnet by work item ([`stream_seed`]).
 //!
 //! **Direction convention.** A direction is always a unit vector *of travel*. The phase function is evaluated at
 //! `cos θ = w_in · w_out` with both directions of travel, so `g > 0` scatters forward. This is the convention of
@@ -25,8 +26,10 @@ mod frame;
 mod material;
 mod medium;
 mod phase;
+mod random;
 
 pub use frame::Frame;
 pub use material::{GValue, Material, MaterialError, PRESET_NAMES};
 pub use medium::{CHANNEL_NAMES, CHANNELS, Medium, MediumError, OpticalMedium, Rgb};
 pub use phase::{HenyeyGreenstein, PhaseSample, isotropic_pdf, sample_uniform_sphere};
+pub use random::stream_seed;

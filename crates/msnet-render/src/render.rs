@@ -239,12 +239,7 @@ pub fn trace_light_paths(scene: &RenderScene, n: usize, rng: &mut Pcg64Mcg) -> V
 }
 
 fn pixel_rng(seed: u64, frame: usize, pixel: usize) -> Pcg64Mcg {
-    let mut z = seed
-        ^ (frame as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ (pixel as u64).wrapping_mul(0xD1B5_4A32_D192_ED03);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    Pcg64Mcg::seed_from_u64(z ^ (z >> 31))
+    Pcg64Mcg::seed_from_u64(msnet_medium::stream_seed(seed, frame as u64, pixel as u64))
 }
 
 /// Render progressively: frame after frame until `frames` or the time budget.
@@ -366,6 +361,16 @@ pub fn path_trace(
     let mut scatterings = 0u32;
     let mut had_surface = false;
     let wants = |t: Term| config.terms.contains(&t);
+    // Paths that can no longer reach a wanted term end early (order 1 only needs one scattering).
+    let last_useful_scattering = if wants(Term::Order3Plus) || wants(Term::Indirect) {
+        u32::MAX
+    } else if wants(Term::Order2) {
+        2
+    } else if wants(Term::Order1) {
+        1
+    } else {
+        0
+    };
     for depth in 0.. {
         let surface = scene.nearest_surface(o, d, f64::INFINITY);
         let t_surf = surface.map_or(f64::INFINITY, |s| s.0);
@@ -483,17 +488,7 @@ pub fn path_trace(
                 beta[k] *= plane.albedo[k];
             }
         }
-        // Paths that can no longer reach a wanted term end early (order 1 only needs one scattering).
-        let highest_wanted = if wants(Term::Order3Plus) || wants(Term::Indirect) {
-            u32::MAX
-        } else if wants(Term::Order2) {
-            2
-        } else if wants(Term::Order1) {
-            1
-        } else {
-            0
-        };
-        if scatterings >= highest_wanted && !wants(Term::Indirect) {
+        if scatterings >= last_useful_scattering {
             break;
         }
         continue_path(&mut beta, depth, config, rng);
@@ -519,8 +514,11 @@ fn continue_path(beta: &mut Rgb, depth: u32, config: &RenderConfig, rng: &mut Pc
 
 #[derive(Default)]
 struct NetworkScratch {
-    cols: [Vec<f32>; 4],
+    /// Per light path: (ρ, z, θ, φ) per channel, and the sample's weight per channel.
+    queries: Vec<[[f32; 4]; 3]>,
     weight: Vec<Rgb>,
+    /// One channel's queries in structure-of-arrays form, and the networks' answers.
+    cols: [Vec<f32>; 4],
     out: Vec<f32>,
 }
 
@@ -651,10 +649,7 @@ fn fast(
         let clock = std::time::Instant::now();
         let w_out = -d;
         scratch.weight.clear();
-        for c in &mut scratch.cols {
-            c.clear();
-        }
-        let mut queries: Vec<[[f32; 4]; 3]> = Vec::new();
+        scratch.queries.clear();
         for p in paths {
             if p.power == [0.0; 3] {
                 continue;
@@ -693,7 +688,7 @@ fn fast(
                     add(&mut out[Term::Order3Plus.index()], finite(v));
                 }
                 MsSource::Network(_) => {
-                    queries.push(std::array::from_fn(|k| {
+                    scratch.queries.push(std::array::from_fn(|k| {
                         [
                             (scene.sigma_t[k] * rho) as f32,
                             (scene.sigma_t[k] * z) as f32,
@@ -707,8 +702,9 @@ fn fast(
             }
         }
         if let MsSource::Network(model) = ms
-            && !queries.is_empty()
+            && !scratch.queries.is_empty()
         {
+            let queries = &scratch.queries;
             for k in 0..3 {
                 for (i, col) in scratch.cols.iter_mut().enumerate() {
                     col.clear();

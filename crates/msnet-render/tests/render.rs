@@ -125,20 +125,49 @@ fn transmittance_through_an_absorbing_sphere_is_exact() {
     assert!(((-2.0 * len).exp() / (-1.0_f64).exp() - 1.0).abs() < 1e-3);
 }
 
+/// Render `term` with the path tracer and the fast method (frames, seeds given) and z-test them.
+fn compare_with_path_tracer(
+    s: &RenderScene,
+    term: Term,
+    frames: [usize; 2],
+    seeds: [u64; 2],
+    label: &str,
+) {
+    let pt = run(
+        s,
+        Method::PathTrace,
+        &[term],
+        frames[0],
+        &MsSource::None,
+        seeds[0],
+    );
+    let fast = run(
+        s,
+        Method::Vrl,
+        &[term],
+        frames[1],
+        &MsSource::None,
+        seeds[1],
+    );
+    z_test(&pt, &fast, term, label);
+}
+
+/// The same few frames with both methods, for the finiteness checks.
+fn both_methods(s: &RenderScene, terms: &[Term], seed: u64) -> [Accumulated; 2] {
+    [Method::PathTrace, Method::Vrl].map(|method| run(s, method, terms, 4, &MsSource::None, seed))
+}
+
 #[test]
 fn single_scattering_matches_the_path_tracer_order_1() {
     for g in [0.0, 0.8] {
         let s = scene(&medium(g), POINT, FLOOR, 24);
-        let pt = run(
+        compare_with_path_tracer(
             &s,
-            Method::PathTrace,
-            &[Term::Order1],
-            512,
-            &MsSource::None,
-            1,
+            Term::Order1,
+            [512, 128],
+            [1, 2],
+            &format!("order 1, g = {g}"),
         );
-        let fast = run(&s, Method::Vrl, &[Term::Order1], 128, &MsSource::None, 2);
-        z_test(&pt, &fast, Term::Order1, &format!("order 1, g = {g}"));
     }
 }
 
@@ -146,32 +175,20 @@ fn single_scattering_matches_the_path_tracer_order_1() {
 fn vrls_match_the_path_tracer_order_2() {
     for g in [0.0, 0.8] {
         let s = scene(&medium(g), POINT, FLOOR, 20);
-        let pt = run(
+        compare_with_path_tracer(
             &s,
-            Method::PathTrace,
-            &[Term::Order2],
-            2048,
-            &MsSource::None,
-            3,
+            Term::Order2,
+            [2048, 128],
+            [3, 4],
+            &format!("order 2, g = {g}"),
         );
-        let fast = run(&s, Method::Vrl, &[Term::Order2], 128, &MsSource::None, 4);
-        z_test(&pt, &fast, Term::Order2, &format!("order 2, g = {g}"));
     }
 }
 
 #[test]
 fn surfaces_seen_directly_match() {
     let s = scene(&medium(0.0), POINT, FLOOR, 24);
-    let pt = run(
-        &s,
-        Method::PathTrace,
-        &[Term::Surface],
-        1024,
-        &MsSource::None,
-        5,
-    );
-    let fast = run(&s, Method::Vrl, &[Term::Surface], 64, &MsSource::None, 6);
-    z_test(&pt, &fast, Term::Surface, "surface");
+    compare_with_path_tracer(&s, Term::Surface, [1024, 64], [5, 6], "surface");
 }
 
 #[test]
@@ -227,45 +244,21 @@ fn extreme_media_and_placements_give_finite_images() {
     ];
     for m in &cases {
         let s = scene(m, POINT, FLOOR, 8);
-        for method in [Method::PathTrace, Method::Vrl] {
-            let a = run(
-                &s,
-                method,
-                &[Term::Surface, Term::Order1, Term::Order2],
-                4,
-                &MsSource::None,
-                10,
-            );
+        for a in both_methods(&s, &[Term::Surface, Term::Order1, Term::Order2], 10) {
             assert!(a.total().iter().all(|v| v.is_finite() && *v >= 0.0), "{m}");
         }
     }
     // A light inside the medium, and a camera inside it.
     let inside = r#"{"type": "point", "position": [0.2, 0.1, 0.0], "intensity": [5, 5, 5]}"#;
     let s = scene(&medium(0.3), inside, FLOOR, 8);
-    for method in [Method::PathTrace, Method::Vrl] {
-        let a = run(
-            &s,
-            method,
-            &[Term::Surface, Term::Order1, Term::Order2],
-            4,
-            &MsSource::None,
-            11,
-        );
+    for a in both_methods(&s, &[Term::Surface, Term::Order1, Term::Order2], 11) {
         assert!(a.total().iter().all(|v| v.is_finite()) && a.total().iter().sum::<f64>() > 0.0);
     }
     let text = r#"{"camera": {"origin": [0, 0, 0.5], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y_deg": 60, "width": 8, "height": 8},
         "medium": {"sigma_s": [2, 2, 2], "sigma_a": [0.1, 0.1, 0.1], "boundary": {"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}},
         "lights": [{"type": "directional", "direction": [0, -1, 0], "irradiance": [1, 1, 1]}]}"#;
     let s = RenderScene::new(&parse_scene(text).unwrap());
-    for method in [Method::PathTrace, Method::Vrl] {
-        let a = run(
-            &s,
-            method,
-            &[Term::Order1, Term::Order2],
-            4,
-            &MsSource::None,
-            12,
-        );
+    for a in both_methods(&s, &[Term::Order1, Term::Order2], 12) {
         assert!(a.total().iter().all(|v| v.is_finite()) && a.total().iter().sum::<f64>() > 0.0);
     }
 }

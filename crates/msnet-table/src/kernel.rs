@@ -80,8 +80,9 @@ impl ScatterKernel {
         ScatterKernel::Matrix(k)
     }
 
-    /// Number of incoming-direction bins the walk must histogram.
-    pub fn incoming_bins(&self, grid: &Grid) -> usize {
+    /// Direction bins kept per spatial cell, for the incoming histogram and the outgoing sums alike:
+    /// 1 for the isotropic kernel (its J holds for every direction), θ × φ for a matrix.
+    pub fn direction_bins(&self, grid: &Grid) -> usize {
         match self {
             ScatterKernel::Isotropic => 1,
             ScatterKernel::Matrix(_) => grid.direction_cells(),

@@ -20,7 +20,7 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::DVec3;
-use msnet_medium::{CHANNELS, HenyeyGreenstein};
+use msnet_medium::{CHANNELS, HenyeyGreenstein, stream_seed};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
@@ -141,11 +141,12 @@ pub fn precompute(
     let report = |n: u64| progress(done.fetch_add(n, Ordering::Relaxed) + n);
 
     let groups = g_groups(&config.g);
-    for (group_index, (g, members)) in groups.iter().enumerate() {
-        let group = Group::new(config, *g, members);
-        let mut sums: Vec<BatchSums> = members
+    for (group_index, (g, channels)) in groups.iter().enumerate() {
+        let group = Group::new(config, *g, channels);
+        let mut sums: Vec<BatchSums> = group
+            .members
             .iter()
-            .map(|&c| BatchSums::new(&group.kernels[c].1, &config.grids[c]))
+            .map(|m| BatchSums::new(m.n_dir, &config.grids[m.c]))
             .collect();
         let mut scalar = ScalarBatches::default();
         for batch in 0..BATCHES {
@@ -176,19 +177,13 @@ pub fn precompute(
             }
             events += batch_tally.events;
             scalar.push(&batch_tally, per_batch as f64);
-            for (slot, &c) in members.iter().enumerate() {
-                sums[slot].add_batch(
-                    &group.histograms[slot],
-                    &group.kernels[c].1,
-                    &config.grids[c],
-                    config.albedo[c],
-                    per_batch as f64,
-                );
+            for (m, sum) in group.members.iter().zip(&mut sums) {
+                sum.add_batch(m, &config.grids[m.c], config.albedo[m.c], per_batch as f64);
             }
         }
-        for (slot, &c) in members.iter().enumerate() {
-            sums[slot].finish_into(&mut table, c);
-            scalar.finish_into(&mut moments, c);
+        for (m, sum) in group.members.iter().zip(&sums) {
+            sum.finish_into(&mut table, m.c);
+            scalar.finish_into(&mut moments, m.c);
         }
     }
     Ok(Precomputed {
@@ -214,16 +209,6 @@ pub fn g_groups(g: &[f64; CHANNELS]) -> Vec<(f64, Vec<usize>)> {
 /// The photon count [`precompute`] reports through `progress` when it is done.
 pub fn progress_total(config: &PrecomputeConfig) -> u64 {
     config.photons.div_ceil(BATCHES as u64) * BATCHES as u64 * g_groups(&config.g).len() as u64
-}
-
-fn stream_seed(seed: u64, group: u64, chunk: u64) -> u64 {
-    // SplitMix64 finaliser over the three keys: distinct, well-mixed 64-bit seeds.
-    let mut z = seed
-        ^ group.wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ chunk.wrapping_mul(0xD1B5_4A32_D192_ED03);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }
 
 /// Per-chunk scalar tallies, per channel (summed in chunk order, so deterministic).
@@ -284,46 +269,58 @@ fn mean_and_stderr(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (mean, (var / n).sqrt())
 }
 
+/// One channel of a walk group.
+struct Member {
+    c: usize,
+    kernel: ScatterKernel,
+    /// Direction bins per spatial cell: 1 for the isotropic kernel, θ × φ otherwise.
+    n_dir: usize,
+    /// Slot of the first member with the same direction axes: members sharing it share one direction bin per
+    /// collision (and one kernel).
+    direction_key: usize,
+    /// Fixed-point histogram of incoming directions, spatial-major.
+    histogram: Vec<AtomicU64>,
+}
+
 /// Everything one walk needs for one group of channels sharing g.
 struct Group<'a> {
     config: &'a PrecomputeConfig,
     hg: HenyeyGreenstein,
-    members: Vec<usize>,
-    /// Per channel: (incoming bins, kernel); only members' entries are used.
-    kernels: Vec<(usize, ScatterKernel)>,
-    /// Per member slot: fixed-point histogram, spatial-major.
-    histograms: Vec<Vec<AtomicU64>>,
+    members: Vec<Member>,
     kill_radius_sq: [f64; CHANNELS],
 }
 
 impl<'a> Group<'a> {
-    fn new(config: &'a PrecomputeConfig, g: f64, members: &[usize]) -> Self {
-        let kernels: Vec<(usize, ScatterKernel)> = (0..CHANNELS)
-            .map(|c| {
-                if members.contains(&c) {
-                    let k = ScatterKernel::new(g, &config.grids[c]);
-                    (k.incoming_bins(&config.grids[c]), k)
-                } else {
-                    (0, ScatterKernel::Isotropic)
-                }
-            })
-            .collect();
-        let histograms = members
-            .iter()
-            .map(|&c| {
-                (0..config.grids[c].spatial_cells() * kernels[c].0)
-                    .map(|_| AtomicU64::new(0))
-                    .collect()
-            })
-            .collect();
+    fn new(config: &'a PrecomputeConfig, g: f64, channels: &[usize]) -> Self {
+        let mut members: Vec<Member> = Vec::with_capacity(channels.len());
+        for &c in channels {
+            let grid = &config.grids[c];
+            let same_directions = |m: &Member| {
+                let other = &config.grids[m.c];
+                other.theta == grid.theta && other.phi == grid.phi
+            };
+            let (direction_key, kernel) = match members.iter().position(same_directions) {
+                Some(slot) => (slot, members[slot].kernel.clone()),
+                None => (members.len(), ScatterKernel::new(g, grid)),
+            };
+            let n_dir = kernel.direction_bins(grid);
+            let histogram = (0..grid.spatial_cells() * n_dir)
+                .map(|_| AtomicU64::new(0))
+                .collect();
+            members.push(Member {
+                c,
+                kernel,
+                n_dir,
+                direction_key,
+                histogram,
+            });
+        }
         let kill_radius_sq =
             std::array::from_fn(|c| config.kill_radius[c].map_or(f64::INFINITY, |r| r * r));
         Self {
             config,
             hg: HenyeyGreenstein::new(g).expect("validated"),
-            members: members.to_vec(),
-            kernels,
-            histograms,
+            members,
             kill_radius_sq,
         }
     }
@@ -334,8 +331,8 @@ impl<'a> Group<'a> {
         let mut pos = DVec3::ZERO;
         let mut dir = DVec3::Z;
         let mut weight = [0.0; CHANNELS];
-        for &c in &self.members {
-            weight[c] = 1.0;
+        for m in &self.members {
+            weight[m.c] = 1.0;
         }
         let mut scatterings = 0u32;
         loop {
@@ -350,12 +347,12 @@ impl<'a> Group<'a> {
             scatterings += 1;
             let mut w_max = 0.0_f64;
             let r_sq = pos.length_squared();
-            for &c in &self.members {
-                weight[c] *= config.albedo[c];
-                if r_sq > self.kill_radius_sq[c] {
-                    weight[c] = 0.0;
+            for m in &self.members {
+                weight[m.c] *= config.albedo[m.c];
+                if r_sq > self.kill_radius_sq[m.c] {
+                    weight[m.c] = 0.0;
                 }
-                w_max = w_max.max(weight[c]);
+                w_max = w_max.max(weight[m.c]);
             }
             if w_max <= 0.0 || scatterings >= MAX_SCATTERINGS {
                 break;
@@ -365,8 +362,8 @@ impl<'a> Group<'a> {
                 if rng.random::<f64>() >= survive {
                     break;
                 }
-                for &c in &self.members {
-                    weight[c] /= survive;
+                for m in &self.members {
+                    weight[m.c] /= survive;
                 }
             }
             dir = self.hg.sample(dir, [rng.random(), rng.random()]).w_out;
@@ -377,7 +374,10 @@ impl<'a> Group<'a> {
     #[inline]
     fn score(&self, pos: DVec3, dir: DVec3, weight: &[f64; CHANNELS], tally: &mut Tally) {
         let rho = (pos.x * pos.x + pos.y * pos.y).sqrt();
-        for (slot, &c) in self.members.iter().enumerate() {
+        // The direction bin is the same for every member with the same direction axes: computed once.
+        let mut dir_bins = [None; CHANNELS];
+        for m in &self.members {
+            let c = m.c;
             let w = weight[c];
             if w == 0.0 {
                 continue;
@@ -391,15 +391,13 @@ impl<'a> Group<'a> {
                 tally.z_outside[c] += scattered * pos.z;
                 continue;
             };
-            let n_in = self.kernels[c].0;
-            let dir_bin = if n_in == 1 {
+            let dir_bin = if m.n_dir == 1 {
                 0
             } else {
-                direction_bin(grid, pos, rho, dir)
+                *dir_bins[m.direction_key].get_or_insert_with(|| direction_bin(grid, pos, rho, dir))
             };
-            let index = (ir * grid.z.len() + iz) * n_in + dir_bin;
-            self.histograms[slot][index]
-                .fetch_add((w * FIXED_SCALE).round() as u64, Ordering::Relaxed);
+            let index = (ir * grid.z.len() + iz) * m.n_dir + dir_bin;
+            m.histogram[index].fetch_add((w * FIXED_SCALE).round() as u64, Ordering::Relaxed);
         }
     }
 }
@@ -433,11 +431,7 @@ struct BatchSums {
 }
 
 impl BatchSums {
-    fn new(kernel: &ScatterKernel, grid: &Grid) -> Self {
-        let n_out = match kernel {
-            ScatterKernel::Isotropic => 1,
-            ScatterKernel::Matrix(_) => grid.direction_cells(),
-        };
+    fn new(n_out: usize, grid: &Grid) -> Self {
         let n = grid.spatial_cells() * n_out;
         Self {
             n_out,
@@ -448,16 +442,9 @@ impl BatchSums {
     }
 
     /// Drain the histogram of one batch (resetting it to zero) and add that batch's J to the sums.
-    fn add_batch(
-        &mut self,
-        histogram: &[AtomicU64],
-        kernel: &ScatterKernel,
-        grid: &Grid,
-        albedo: f64,
-        photons: f64,
-    ) {
-        let n_in = histogram.len() / grid.spatial_cells();
-        let n_out = self.n_out;
+    fn add_batch(&mut self, member: &Member, grid: &Grid, albedo: f64, photons: f64) {
+        let (histogram, kernel) = (&member.histogram, &member.kernel);
+        let (n_in, n_out) = (member.n_dir, self.n_out);
         let n_z = grid.z.len();
         self.sum
             .par_chunks_mut(n_out)

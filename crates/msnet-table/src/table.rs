@@ -133,6 +133,22 @@ impl Table {
             .sum()
     }
 
+    /// Relative L2 error of channel `c` against `reference` on the same grid, each cell weighted by its volume ×
+    /// solid angle: √(Σ m (J − J_ref)²) / √(Σ m J_ref²) (the compression error of DESIGN.md §4). 0 for an empty reference.
+    pub fn relative_l2_error(&self, reference: &Table, c: usize) -> f64 {
+        let (mut num, mut den) = (0.0, 0.0);
+        for ((m, &a), &b) in reference
+            .cell_measures(c)
+            .iter()
+            .zip(self.channel(c))
+            .zip(reference.channel(c))
+        {
+            num += m * (a as f64 - b as f64).powi(2);
+            den += m * (b as f64).powi(2);
+        }
+        if den > 0.0 { (num / den).sqrt() } else { 0.0 }
+    }
+
     /// J of channel `c` at (ρ, z, θ, φ) (mfp, radians, φ folded into [0, π]), interpolated multilinearly between cell
     /// centres and held constant between the outermost centres and the grid's edges. Zero outside the grid.
     pub fn lookup(&self, c: usize, rho: f64, z: f64, theta: f64, phi: f64) -> f64 {
@@ -140,7 +156,7 @@ impl Table {
         if !(rho <= g.rho.max() && z >= g.z.min() && z <= g.z.max()) {
             return 0.0;
         }
-        let [n_r, n_z, n_t, n_p] = g.shape();
+        let [_, n_z, n_t, n_p] = g.shape();
         let (r0, r1, fr) = interpolation_weights(g.rho.edges(), rho);
         let (z0, z1, fz) = interpolation_weights(g.z.edges(), z);
         let (t0, t1, ft) = interpolation_weights(g.theta.edges(), theta);
@@ -149,7 +165,7 @@ impl Table {
         let at = |ir: usize, iz: usize, it: usize, ip: usize| {
             data[((ir * n_z + iz) * n_t + it) * n_p + ip] as f64
         };
-        let _ = n_r;
+
         let mut sum = 0.0;
         for (ir, wr) in [(r0, 1.0 - fr), (r1, fr)] {
             for (iz, wz) in [(z0, 1.0 - fz), (z1, fz)] {

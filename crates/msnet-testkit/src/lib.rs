@@ -231,7 +231,7 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
-        let mut uniform = |bias: f64| {
+        let uniform = |bias: f64| {
             move |_| {
                 let c: f64 = (1.0 - 2.0 * next()).clamp(-1.0, 1.0);
                 let c = (c + bias * (1.0 - c * c)).clamp(-1.0, 1.0);

@@ -35,10 +35,7 @@ impl Mlp {
 
     /// Standardised outputs for a batch (`x[i][s]`).
     pub fn forward(&self, x: &[Vec<f64>; INPUTS]) -> Vec<f64> {
-        let n = x[0].len();
-        let (h1, h2, y) = self.forward_cached(x, n);
-        drop((h1, h2));
-        y
+        self.forward_cached(x, x[0].len()).2
     }
 
     fn forward_cached(

@@ -326,9 +326,14 @@ pub fn decode_to_table(model: &CompactModel, grids: &[Grid; CHANNELS]) -> Table 
     for (c, net) in model.channels.iter().enumerate() {
         let g = &grids[c];
         let [_, n_z, n_t, n_p] = g.shape();
-        let thetas: Vec<f32> = (0..n_t).map(|i| g.theta.center(i) as f32).collect();
-        let phis: Vec<f32> = (0..n_p).map(|i| g.phi.center(i) as f32).collect();
+        // The direction columns are the same for every spatial cell.
         let per_spatial = n_t * n_p;
+        let theta: Vec<f32> = (0..per_spatial)
+            .map(|d| g.theta.center(d / n_p) as f32)
+            .collect();
+        let phi: Vec<f32> = (0..per_spatial)
+            .map(|d| g.phi.center(d % n_p) as f32)
+            .collect();
         let (values, _) = table.channel_mut(c);
         values
             .par_chunks_mut(per_spatial)
@@ -336,8 +341,6 @@ pub fn decode_to_table(model: &CompactModel, grids: &[Grid; CHANNELS]) -> Table 
             .for_each(|(cell, out)| {
                 let rho = vec![g.rho.center(cell / n_z) as f32; per_spatial];
                 let z = vec![g.z.center(cell % n_z) as f32; per_spatial];
-                let theta: Vec<f32> = (0..per_spatial).map(|d| thetas[d / n_p]).collect();
-                let phi: Vec<f32> = (0..per_spatial).map(|d| phis[d % n_p]).collect();
                 net.eval_batch([&rho, &z, &theta, &phi], out);
             });
     }

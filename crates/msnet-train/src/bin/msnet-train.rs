@@ -71,7 +71,7 @@ fn run(args: Args) -> Result<()> {
             channel: log.channel.clone(),
             validation_loss_log: log.final_validation_loss,
             validation_rel_l2_linear: log.validation_linear_rel_l2,
-            table_rel_l2_linear: weighted_rel_l2(&table, &decoded, c),
+            table_rel_l2_linear: decoded.relative_l2_error(&table, c),
         })
         .collect();
     let bytes = trained.model.encode();
@@ -122,15 +122,4 @@ fn run(args: Args) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// √(Σ m (a − b)²) / √(Σ m b²) over every cell of channel c, m = volume × solid angle.
-fn weighted_rel_l2(full: &Table, decoded: &Table, c: usize) -> f64 {
-    let m = full.cell_measures(c);
-    let (mut num, mut den) = (0.0, 0.0);
-    for ((w, &a), &b) in m.iter().zip(decoded.channel(c)).zip(full.channel(c)) {
-        num += w * (a as f64 - b as f64).powi(2);
-        den += w * (b as f64).powi(2);
-    }
-    if den > 0.0 { (num / den).sqrt() } else { 0.0 }
 }

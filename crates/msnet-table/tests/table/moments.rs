@@ -1,8 +1,6 @@
 //! The table against the exact moment identities of validation.md §1, for α ∈ {0.5, 0.9, 0.99} × g ∈ {0, ±0.5, 0.9}.
 
-mod common;
-
-use common::{run, small_grid};
+use crate::common::{run, small_grid};
 use msnet_table::precompute::{exact_energy, exact_z_moment};
 
 #[test]

@@ -1,10 +1,6 @@
 //! Error bars, symmetry, determinism and the extreme cases of DESIGN.md §8.
 
-mod common;
-
-use std::f64::consts::PI;
-
-use common::{cells_above, median, run, small_grid};
+use crate::common::{cells_above, median, run, small_grid};
 use glam::DVec3;
 use msnet_table::grid::Grid;
 use msnet_table::precompute::{
@@ -45,7 +41,7 @@ fn reported_stderr_matches_the_spread_over_seeds() {
 fn forward_scattering_is_forward_peaked_and_all_cells_are_finite() {
     let grid = small_grid(0.9, 0.9, [8, 12, 8, 4]);
     let p = run(0.9, 0.9, grid.clone(), 20_000, 3);
-    let [n_r, n_z, n_t, n_p] = grid.shape();
+    let [_, _, n_t, n_p] = grid.shape();
     assert!(
         p.table.values().iter().all(|v| v.is_finite())
             && p.table.stderr().iter().all(|v| v.is_finite())
@@ -63,7 +59,6 @@ fn forward_scattering_is_forward_peaked_and_all_cells_are_finite() {
     // Cells on the axis and at the source plane hold light.
     let iz0 = grid.z.locate(0.0).unwrap();
     assert!(p.table.cell(0, [0, iz0, n_t / 2, 0]) > 0.0);
-    let _ = (n_r, n_z);
 }
 
 #[test]
@@ -96,7 +91,6 @@ fn phi_folding_is_mirror_symmetric() {
     let n_p = grid.phi.len();
     assert_eq!(direction_bin(&grid, pos, 2.0, DVec3::Y) % n_p, 0);
     assert_eq!(direction_bin(&grid, pos, 2.0, -DVec3::Y) % n_p, n_p - 1);
-    let _ = PI;
 }
 
 #[test]

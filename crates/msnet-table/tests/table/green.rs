@@ -2,11 +2,9 @@
 //! Monte Carlo: numerical Fourier inversion of φ̂≥1(k) = c K²/(1 − cK), K = arctan(k)/k, the line integral along
 //! the beam, and cell averaging over (2πρ dρ dz).
 
-mod common;
-
 use std::f64::consts::PI;
 
-use common::{median, run};
+use crate::common::{median, run};
 use msnet_table::grid::Grid;
 
 const GL_X: [f64; 8] = [
