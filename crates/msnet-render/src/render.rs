@@ -357,7 +357,9 @@ pub fn path_trace(
     rng: &mut Pcg64Mcg,
 ) -> [Rgb; 5] {
     let mut out = [[0.0; 3]; 5];
-    let mut beta = [1.0_f64; 3];
+    // One hero channel samples the whole path; the other channels are weighted by path-level MIS.
+    let hero = (rng.random::<f64>() * 3.0).min(2.999) as usize;
+    let mut beta = SpectralThroughput::new(hero);
     let mut scatterings = 0u32;
     let mut had_surface = false;
     let wants = |t: Term| config.terms.contains(&t);
@@ -379,8 +381,7 @@ pub fn path_trace(
             boundary_interval(&scene.boundary, o, d).filter(|&(t0, _)| t0 < t_surf)
         {
             let t_end = t1.min(t_surf);
-            // Sample the free flight with the average of the channels' exponential pdfs (spectral MIS).
-            let c = (rng.random::<f64>() * 3.0).min(2.999) as usize;
+            let c = hero;
             let sigma = scene.sigma_t[c];
             let s = if sigma > 0.0 {
                 -(1.0 - rng.random::<f64>()).ln() / sigma
@@ -388,13 +389,10 @@ pub fn path_trace(
                 f64::INFINITY
             };
             if t0 + s < t_end {
-                let pdf: f64 = (0..3)
-                    .map(|k| scene.sigma_t[k] * (-scene.sigma_t[k] * s).exp())
-                    .sum::<f64>()
-                    / 3.0;
-                for k in 0..3 {
-                    beta[k] *= scene.sigma_s[k] * (-scene.sigma_t[k] * s).exp() / pdf;
-                }
+                beta.step(
+                    std::array::from_fn(|k| scene.sigma_s[k] * (-scene.sigma_t[k] * s).exp()),
+                    std::array::from_fn(|k| scene.sigma_t[k] * (-scene.sigma_t[k] * s).exp()),
+                );
                 o += d * (t0 + s);
                 scatterings += 1;
                 scattered = true;
@@ -409,34 +407,31 @@ pub fn path_trace(
                 };
                 // Next-event estimation to every light.
                 if wants(term) {
+                    let b = beta.value();
                     for (to_light, value) in scene.incident(o) {
                         let v: Rgb = std::array::from_fn(|k| {
-                            beta[k] * scene.phase[k].eval(to_light.dot(d)) * value[k]
+                            b[k] * scene.phase[k].eval(to_light.dot(d)) * value[k]
                         });
                         add(&mut out[term.index()], finite(v));
                     }
                 }
-                // Continue along a phase-sampled direction (sampled with channel c's g, weighted by the ratio).
+                // Continue along a direction sampled with the hero channel's phase function.
                 let s = scene.phase[c].sample(d, [rng.random(), rng.random()]);
                 if !scene.phase_shared() {
                     let cos = s.w_out.dot(d);
-                    let pdf: f64 = (0..3).map(|k| scene.phase[k].eval(cos)).sum::<f64>() / 3.0;
-                    for k in 0..3 {
-                        beta[k] *= scene.phase[k].eval(cos) / pdf;
-                    }
+                    let p: Rgb = std::array::from_fn(|k| scene.phase[k].eval(cos));
+                    beta.step(p, p);
                 }
                 d = s.w_out;
             } else {
                 let len = t_end - t0;
-                let p: f64 = (0..3).map(|k| (-scene.sigma_t[k] * len).exp()).sum::<f64>() / 3.0;
-                for k in 0..3 {
-                    beta[k] *= (-scene.sigma_t[k] * len).exp() / p;
-                }
+                let tr: Rgb = std::array::from_fn(|k| (-scene.sigma_t[k] * len).exp());
+                beta.step(tr, tr);
                 if t_end < t_surf {
                     // Left the medium before any surface: continue from the exit point.
                     o += d * t_end;
                     continue_path(&mut beta, depth, config, rng);
-                    if beta == [0.0; 3] {
+                    if beta.is_zero() {
                         break;
                     }
                     continue;
@@ -459,6 +454,7 @@ pub fn path_trace(
             };
             if wants(term) {
                 let x = o + n * 1e-9;
+                let beta = beta.value();
                 for (to_light, value) in scene.incident(x) {
                     let cos = to_light.dot(n);
                     if cos > 0.0 {
@@ -484,32 +480,100 @@ pub fn path_trace(
                 (1.0 - u1).max(0.0).sqrt(),
             ));
             o += n * 1e-9;
-            for k in 0..3 {
-                beta[k] *= plane.albedo[k];
-            }
+            // The cosine-weighted pdf is the same for every channel.
+            beta.step(plane.albedo, [1.0; 3]);
         }
         if scatterings >= last_useful_scattering {
             break;
         }
         continue_path(&mut beta, depth, config, rng);
-        if beta == [0.0; 3] || depth > 100_000 {
+        if beta.is_zero() || depth > 100_000 {
             break;
         }
     }
     out
 }
 
+/// A path's throughput in a chromatic medium, sampled with one hero channel and weighted by the balance
+/// heuristic over the three channels' sampling techniques at the level of the whole path (the hero-wavelength
+/// spectral MIS of Wilkie et al. 2014): throughput_k = f_k / ((1/3) Σ_j p_j), where f_k is channel k's path
+/// contribution and p_j the path's pdf had channel j sampled it. Each channel's weight stays below 3 f_k / p_k,
+/// however long the path; averaging the channels' pdfs per step instead (the first version) multiplies
+/// per-step weights up to 3 each and lost 9 % of the energy of a 5-mfp sphere to its heavy tail (measured by
+/// the energy test in tests/render.rs).
+///
+/// Stored relative to the hero's pdf (`f_over_p = f / p_hero`, `ratio = p / p_hero`), rescaled together when the
+/// ratios drift far from 1, so nothing under- or overflows on long paths.
+struct SpectralThroughput {
+    f_over_p: Rgb,
+    ratio: Rgb,
+    hero: usize,
+}
+
+impl SpectralThroughput {
+    fn new(hero: usize) -> Self {
+        Self {
+            f_over_p: [1.0; 3],
+            ratio: [1.0; 3],
+            hero,
+        }
+    }
+
+    /// One sampling decision: per-channel contribution factors `f` and pdfs `p` (the hero's drew the sample).
+    fn step(&mut self, f: Rgb, p: Rgb) {
+        let ph = p[self.hero];
+        if !(ph > 0.0) {
+            self.f_over_p = [0.0; 3];
+            return;
+        }
+        for k in 0..3 {
+            self.f_over_p[k] *= f[k] / ph;
+            self.ratio[k] *= p[k] / ph;
+        }
+        let m = self.ratio.iter().cloned().fold(0.0, f64::max);
+        if !(1e-100..=1e100).contains(&m) {
+            if m > 0.0 && m.is_finite() {
+                self.ratio.iter_mut().for_each(|r| *r /= m);
+                self.f_over_p.iter_mut().for_each(|a| *a /= m);
+            } else {
+                self.f_over_p = [0.0; 3];
+            }
+        }
+    }
+
+    fn value(&self) -> Rgb {
+        let mean = self.ratio.iter().sum::<f64>() / 3.0;
+        std::array::from_fn(|k| {
+            let v = self.f_over_p[k] / mean;
+            if v.is_finite() { v } else { 0.0 }
+        })
+    }
+
+    fn is_zero(&self) -> bool {
+        self.f_over_p == [0.0; 3]
+    }
+
+    fn scale(&mut self, s: f64) {
+        self.f_over_p.iter_mut().for_each(|a| *a *= s);
+    }
+}
+
 /// Russian roulette on the largest channel throughput after a few bounces (unbiased: survivors are reweighted).
-fn continue_path(beta: &mut Rgb, depth: u32, config: &RenderConfig, rng: &mut Pcg64Mcg) {
+fn continue_path(
+    beta: &mut SpectralThroughput,
+    depth: u32,
+    config: &RenderConfig,
+    rng: &mut Pcg64Mcg,
+) {
     if depth < config.max_depth_before_roulette {
         return;
     }
-    let q = beta.iter().cloned().fold(0.0, f64::max).min(0.95);
+    let q = beta.value().iter().cloned().fold(0.0, f64::max).min(0.95);
     if !(q > 0.0) || rng.random::<f64>() >= q {
-        *beta = [0.0; 3];
+        beta.scale(0.0);
         return;
     }
-    beta.iter_mut().for_each(|b| *b /= q);
+    beta.scale(1.0 / q);
 }
 
 #[derive(Default)]

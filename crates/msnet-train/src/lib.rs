@@ -4,9 +4,18 @@
 //! training cells. All arithmetic is f64; the result is stored as f32 by `msnet-weights`.
 //!
 //! **Empty and noisy cells.** ln 0 does not exist, so every cell's target is `ln max(J, floor)` with
-//! `floor = FLOOR_FRACTION × peak` of the channel: empty cells teach the network "as dark as the table resolves".
+//! `floor` = the smallest positive value of the channel: empty cells teach the network "as dark as the table
+//! resolves", and every cell the table did resolve keeps its own value. (A floor at a fixed fraction of the peak,
+//! 1e-6, was tried first: in a weakly absorbing medium whose grid reaches 1000 mfp, millions of far cells lie
+//! below it, the network learnt the floor there, and their huge volume made the linear-domain error 180 %.)
 //! Cells above the floor whose standard error exceeds their value ([`MAX_RELATIVE_STDERR`]) are pure noise in
 //! the log domain and are left out of both the training and the validation sets (counted in the log).
+//!
+//! **Emphasis.** A fraction [`DEFAULT_EMPHASIS`] of every batch is drawn not uniformly but with probability
+//! ∝ measure × J² (the weight of a cell in the linear-domain L2 error the renderer sees). Uniform batches alone fit
+//! the log of the millions of dim cells and neglect the few bright ones next to the source: for forward-scattering
+//! media (g ≈ 0.9), where J has a narrow peak along the beam axis, that left the decoded table's linear relative L2
+//! error above 100 % (measured on lowfatmilk; see the issue notes).
 //!
 //! It knows nothing of rendering; it reads tables through `msnet-table` and writes through `msnet-weights`.
 
@@ -32,10 +41,10 @@ pub const DEFAULT_ITERATIONS: usize = 10_000;
 pub const LEARNING_RATE: f64 = 0.01;
 /// Fraction of cells held out for validation.
 pub const VALIDATION_FRACTION: f64 = 0.3;
-/// Targets are clamped below at this fraction of the channel's peak.
-pub const FLOOR_FRACTION: f64 = 1e-6;
 /// Cells above the floor with stderr/value above this are excluded.
 pub const MAX_RELATIVE_STDERR: f64 = 1.0;
+/// Fraction of each batch drawn ∝ measure × J² instead of uniformly.
+pub const DEFAULT_EMPHASIS: f64 = 0.5;
 /// Validation cells used for the loss curve (the final figures use all of them).
 const CURVE_VALIDATION_CELLS: usize = 8192;
 
@@ -49,6 +58,8 @@ pub struct TrainConfig {
     pub warp: InputWarp,
     /// Loss-curve points every this many iterations.
     pub log_every: usize,
+    /// Fraction of each batch drawn ∝ measure × J² (0: uniform batches only).
+    pub emphasis: f64,
 }
 
 impl Default for TrainConfig {
@@ -61,6 +72,7 @@ impl Default for TrainConfig {
             arch: PAPER_ARCHITECTURE,
             warp: InputWarp::SignedSqrt,
             log_every: 100,
+            emphasis: DEFAULT_EMPHASIS,
         }
     }
 }
@@ -117,9 +129,17 @@ pub fn channel_data(table: &Table, c: usize, seed: u64, warp: InputWarp) -> Chan
     let values = table.channel(c);
     let errors = table.channel_stderr(c);
     let measures = table.cell_measures(c);
-    let peak = values.iter().cloned().fold(0.0_f32, f32::max) as f64;
-    // An all-zero channel (albedo 0) still trains: to the constant floor of a tiny positive peak.
-    let floor = FLOOR_FRACTION * if peak > 0.0 { peak } else { 1e-30 };
+    let smallest = values
+        .iter()
+        .filter(|&&v| v > 0.0)
+        .cloned()
+        .fold(f32::INFINITY, f32::min) as f64;
+    // An all-zero channel (albedo 0) still trains: to a constant tiny floor.
+    let floor = if smallest.is_finite() {
+        smallest
+    } else {
+        1e-30
+    };
     let mut x: [Vec<f64>; INPUTS] = Default::default();
     let (mut ln_y, mut value, mut measure) = (Vec::new(), Vec::new(), Vec::new());
     let (mut floored, mut excluded) = (0, 0);
@@ -146,7 +166,7 @@ pub fn channel_data(table: &Table, c: usize, seed: u64, warp: InputWarp) -> Chan
                         excluded += 1;
                         continue;
                     }
-                    if v <= floor {
+                    if v < floor {
                         floored += 1;
                     }
                     let raw = [
@@ -231,11 +251,30 @@ pub fn train_channel(
         floor: data.floor,
         wall_time_s: 0.0,
     };
+    // Cumulative L2 weights of the training cells, for the emphasised part of each batch.
+    let mut cumulative = Vec::with_capacity(data.train.len());
+    let mut total = 0.0;
+    for &k in &data.train {
+        total += data.measure[k] * data.value[k] * data.value[k];
+        cumulative.push(total);
+    }
+    let emphasised = if total > 0.0 && total.is_finite() {
+        ((config.emphasis.clamp(0.0, 1.0) * config.batch as f64).round() as usize).min(config.batch)
+    } else {
+        0
+    };
     let mut running = 0.0;
     let mut running_n = 0;
     for it in 1..=config.iterations {
         for s in 0..config.batch {
-            let k = data.train[rng.random_range(0..data.train.len())];
+            let k = if s < emphasised {
+                let u = rng.random::<f64>() * total;
+                data.train[cumulative
+                    .partition_point(|&c| c <= u)
+                    .min(data.train.len() - 1)]
+            } else {
+                data.train[rng.random_range(0..data.train.len())]
+            };
             for i in 0..INPUTS {
                 batch_x[i][s] = data.x[i][k];
             }

@@ -2,7 +2,7 @@
 //! in the same run.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use msnet_table::{Grid, Table};
+use msnet_table::Grid;
 use msnet_weights::CompactModel;
 use msnet_weights::network::{ChannelNet, InputWarp, Normalization, PAPER_ARCHITECTURE};
 

@@ -16,7 +16,7 @@
 //! let bytes = model.encode();
 //! assert_eq!(bytes.len(), 6636);
 //! let back = CompactModel::decode(&bytes).unwrap();
-//! assert_eq!(back.eval([0.5, 0.0, 1.0, 1.0])[0], (-2.0_f32).exp());
+//! assert!((back.eval([0.5, 0.0, 1.0, 1.0])[0] / (-2.0_f32).exp() - 1.0).abs() < 1e-6);
 //! ```
 
 pub mod format;

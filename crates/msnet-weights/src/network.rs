@@ -8,7 +8,7 @@
 //! to [−1, 1]; the network's output y gives
 //! `J = exp(shift + scale · y)`.
 
-use crate::tanh::fast_tanh;
+use crate::tanh::{fast_exp, fast_tanh};
 
 /// Layer widths of one channel's network.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,13 +71,7 @@ pub struct Normalization {
 }
 
 impl Normalization {
-    /// Map a raw input to [−1, 1].
-    #[inline]
-    pub fn input(&self, i: usize, x: f32) -> f32 {
-        self.input_f64(i, x as f64) as f32
-    }
-
-    /// [`Normalization::input`] in f64 (the trainer's precision).
+    /// Map a raw input to [−1, 1], in f64 (the trainer's precision; the kernels use the f32 `kernel_map`).
     #[inline]
     pub fn input_f64(&self, i: usize, x: f64) -> f64 {
         let (lo, hi) = (self.input_min[i] as f64, self.input_max[i] as f64);
@@ -88,6 +82,52 @@ impl Normalization {
             return 2.0 * (w(x) - wl) / (wh - wl) - 1.0;
         }
         2.0 * (x - lo) / (hi - lo) - 1.0
+    }
+
+    /// The input map as f32 coefficients for the evaluation kernels: input i is `a·w(x) + b` with
+    /// `w(x) = x` or `sign(x) √(|x| · inv_scale)`.
+    fn kernel_map(&self) -> KernelMap {
+        let mut m = KernelMap {
+            a: [0.0; INPUTS],
+            b: [0.0; INPUTS],
+            inv_scale: [0.0; INPUTS],
+        };
+        for i in 0..INPUTS {
+            let (lo, hi) = (self.input_min[i] as f64, self.input_max[i] as f64);
+            let (wl, wh, inv) = if self.warp == InputWarp::SignedSqrt && i < 2 {
+                let inv = 1.0 / lo.abs().max(hi.abs());
+                let w = |v: f64| (v * inv).signum() * (v * inv).abs().sqrt();
+                (w(lo), w(hi), inv)
+            } else {
+                (lo, hi, 0.0)
+            };
+            let a = 2.0 / (wh - wl);
+            m.a[i] = a as f32;
+            m.b[i] = (-1.0 - wl * a) as f32;
+            m.inv_scale[i] = inv as f32;
+        }
+        m
+    }
+}
+
+/// [`Normalization`]'s input map, precomputed in f32 (see [`Normalization::kernel_map`]).
+#[derive(Debug, Clone, Copy)]
+struct KernelMap {
+    a: [f32; INPUTS],
+    b: [f32; INPUTS],
+    /// 0 for a linear input.
+    inv_scale: [f32; INPUTS],
+}
+
+impl KernelMap {
+    #[inline(always)]
+    fn apply(&self, i: usize, x: f32) -> f32 {
+        let w = if self.inv_scale[i] != 0.0 {
+            (x.abs() * self.inv_scale[i]).sqrt().copysign(x)
+        } else {
+            x
+        };
+        self.a[i] * w + self.b[i]
     }
 }
 
@@ -153,10 +193,12 @@ impl ChannelNet {
         y
     }
 
-    /// J at raw coordinates (ρ, z, θ, φ).
+    /// J at raw coordinates (ρ, z, θ, φ). The same arithmetic as [`ChannelNet::eval_batch`] (f32 input map,
+    /// [`fast_exp`]), so the two agree to rounding.
     pub fn eval(&self, x: [f32; INPUTS]) -> f32 {
-        let n = std::array::from_fn(|i| self.norm.input(i, x[i]));
-        (self.norm.output_shift + self.norm.output_scale * self.forward_normalized(n)).exp()
+        let map = self.norm.kernel_map();
+        let n = std::array::from_fn(|i| map.apply(i, x[i]));
+        fast_exp(self.norm.output_shift + self.norm.output_scale * self.forward_normalized(n))
     }
 
     /// J for a batch in structure-of-arrays form: `inputs[i][q]` is input i of query q; results go to `out[q]`.
@@ -188,20 +230,32 @@ impl ChannelNet {
     #[inline(always)]
     fn eval_batch_portable(&self, inputs: [&[f32]; INPUTS], out: &mut [f32]) {
         let n = out.len();
+        let map = self.norm.kernel_map();
+        let (shift, scale) = (self.norm.output_shift, self.norm.output_scale);
         let mut start = 0;
         while start < n {
             let len = LANES.min(n - start);
             let mut x = [[0.0_f32; LANES]; INPUTS];
-            for i in 0..INPUTS {
-                for lane in 0..len {
-                    x[i][lane] = self.norm.input(i, inputs[i][start + lane]);
+            for (i, xi) in x.iter_mut().enumerate() {
+                if len == LANES {
+                    let src: &[f32; LANES] = inputs[i][start..start + LANES]
+                        .try_into()
+                        .expect("a full lane group");
+                    for lane in 0..LANES {
+                        xi[lane] = map.apply(i, src[lane]);
+                    }
+                } else {
+                    for lane in 0..len {
+                        xi[lane] = map.apply(i, inputs[i][start + lane]);
+                    }
                 }
             }
             let y = self.forward_lanes(&x);
-            for lane in 0..len {
-                out[start + lane] =
-                    (self.norm.output_shift + self.norm.output_scale * y[lane]).exp();
+            let mut j = [0.0_f32; LANES];
+            for lane in 0..LANES {
+                j[lane] = fast_exp(shift + scale * y[lane]);
             }
+            out[start..start + len].copy_from_slice(&j[..len]);
             start += len;
         }
     }

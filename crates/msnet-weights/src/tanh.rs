@@ -1,5 +1,12 @@
-//! A fast f32 tanh: the odd rational minimax approximation used by Eigen (13/6 degree), accurate to 1e-6 absolute
-//! (measured by the test below) and saturating at ±(1 − 1e-7) beyond the clamp. Written with plain arithmetic so that it vectorises.
+//! Fast f32 tanh and exp for the network kernels, written with plain arithmetic (no table, no branch) so that
+//! they vectorise.
+//!
+//! - [`fast_tanh`]: the odd rational minimax approximation used by Eigen (13/6 degree), accurate to 1e-6
+//!   absolute and saturating at ±(1 − 1e-7) beyond the clamp.
+//! - [`fast_exp`]: Cephes' `expf` (range reduction by ln 2 in two parts, degree-5 polynomial, 2ⁿ by building
+//!   the exponent bits), accurate to 2e-7 relative on [−87, 88] and clamped outside it.
+//!
+//! Both accuracies are measured by the tests below.
 
 /// Beyond ±this, tanh(x) rounds to ±1 in f32.
 const CLAMP: f32 = 7.998_811_7;
@@ -21,12 +28,36 @@ pub fn fast_tanh(x: f32) -> f32 {
     p / q
 }
 
+/// The largest and smallest arguments whose exp is a normal f32.
+const EXP_HI: f32 = 88.376_26;
+const EXP_LO: f32 = -87.336_55;
+
+#[inline(always)]
+pub fn fast_exp(x: f32) -> f32 {
+    let x = x.clamp(EXP_LO, EXP_HI);
+    let n = (x * std::f32::consts::LOG2_E + 0.5).floor();
+    // x − n ln 2, with ln 2 split so that n · C1 is exact.
+    let r = x - n * 0.693_359_4 - n * -2.121_944_4e-4;
+    let p = r * 1.987_569_1e-4 + 1.398_199_9e-3;
+    let p = r * p + 8.333_452e-3;
+    let p = r * p + 4.166_579_6e-2;
+    let p = r * p + 1.666_666_5e-1;
+    let p = r * p + 5.000_000_1e-1;
+    let y = p * r * r + r + 1.0;
+    // n lies in [−126, 128]; at 128 split the scale in two so that the exponent field stays valid.
+    let n = n as i32;
+    let half = n / 2;
+    let s1 = f32::from_bits(((half + 127) as u32) << 23);
+    let s2 = f32::from_bits(((n - half + 127) as u32) << 23);
+    y * s1 * s2
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn matches_std_tanh() {
+    fn tanh_matches_std_tanh() {
         let mut worst = 0.0_f64;
         for i in -200_000..=200_000 {
             let x = i as f32 * 1e-4;
@@ -38,5 +69,22 @@ mod tests {
         assert!((fast_tanh(100.0) - 1.0).abs() < 1e-6 && fast_tanh(100.0) <= 1.0);
         assert!((fast_tanh(-1e30) + 1.0).abs() < 1e-6 && fast_tanh(-1e30) >= -1.0);
         assert_eq!(fast_tanh(0.0), 0.0);
+    }
+
+    #[test]
+    fn exp_matches_std_exp() {
+        let mut worst = 0.0_f64;
+        for i in -873_000..=883_000 {
+            let x = i as f32 * 1e-4;
+            let exact = (x as f64).exp();
+            worst = worst.max((fast_exp(x) as f64 - exact).abs() / exact);
+        }
+        assert!(worst < 2e-7, "max rel error {worst}");
+        assert_eq!(fast_exp(0.0), 1.0);
+        // Clamped, finite and positive far outside the range; NaN-free.
+        for x in [-1e30_f32, -200.0, 200.0, 1e30, f32::MAX, f32::MIN] {
+            let y = fast_exp(x);
+            assert!(y.is_finite() && y > 0.0, "exp({x}) = {y}");
+        }
     }
 }

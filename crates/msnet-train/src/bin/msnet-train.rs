@@ -31,6 +31,10 @@ struct Args {
     batch: usize,
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Fraction of each batch drawn with probability ∝ cell measure × J² (the bright cells near the source,
+    /// which dominate the linear-domain error) instead of uniformly; 0 gives uniform batches.
+    #[arg(long, default_value_t = msnet_train::DEFAULT_EMPHASIS)]
+    emphasis: f64,
 }
 
 fn main() {
@@ -45,12 +49,18 @@ fn run(args: Args) -> Result<()> {
         args.iterations > 0 && args.batch > 0,
         "--iterations and --batch must be positive"
     );
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&args.emphasis),
+        "--emphasis {} must lie in [0, 1]",
+        args.emphasis
+    );
     let dir = table_dir(&args.table);
     let (table, _) = Table::read(&dir)?;
     let config = TrainConfig {
         iterations: args.iterations,
         batch: args.batch,
         seed: args.seed,
+        emphasis: args.emphasis,
         ..TrainConfig::default()
     };
     eprintln!(
@@ -97,8 +107,8 @@ fn run(args: Args) -> Result<()> {
         code_version: CODE_VERSION.into(),
         inputs_hash: content_hash(
             format!(
-                "{inputs:?} {} {} {} {CODE_VERSION}",
-                config.iterations, config.batch, config.seed
+                "{inputs:?} {} {} {} {} {CODE_VERSION}",
+                config.iterations, config.batch, config.seed, config.emphasis
             )
             .as_bytes(),
         ),
