@@ -69,6 +69,19 @@ pub enum Method {
     Vrl,
 }
 
+/// How the VRL estimator picks its pair of points (one on the VRL, one on the camera segment).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VrlSampling {
+    /// Novák et al. 2012: a point on the VRL ∝ 1/√(h² + v² sin²θ) (mixed with its transmittance), then
+    /// equiangular + exponential on the camera segment towards it.
+    Joint,
+    /// A point uniform on the VRL, then equiangular on the camera segment towards it: unbiased, noisier, the
+    /// cross-check of `Joint`. (Both points uniform would be simpler, but 1/d² makes its variance infinite:
+    /// E[f²] ∝ ∫ dh / h² over the distance h between the two lines. Measured: its image sum came out 4 standard
+    /// errors low against the joint estimator, the mark of a heavy tail.)
+    Uniform,
+}
+
 #[derive(Debug, Clone)]
 pub struct RenderConfig {
     pub method: Method,
@@ -81,6 +94,23 @@ pub struct RenderConfig {
     pub time_budget: Option<f64>,
     /// Bounces before the path tracer's Russian roulette starts.
     pub max_depth_before_roulette: u32,
+    pub vrl_sampling: VrlSampling,
+}
+
+impl Default for RenderConfig {
+    /// The fast method, every term it computes, 16 frames of 64 light paths per light.
+    fn default() -> Self {
+        Self {
+            method: Method::Vrl,
+            terms: vec![Term::Surface, Term::Order1, Term::Order2, Term::Order3Plus],
+            frames: 16,
+            light_paths: 64,
+            seed: 1,
+            time_budget: None,
+            max_depth_before_roulette: 8,
+            vrl_sampling: VrlSampling::Joint,
+        }
+    }
 }
 
 /// Per-term accumulated images: sums and sums of squares over frames (for per-pixel variance).
@@ -678,9 +708,27 @@ fn fast(
             if p.power == [0.0; 3] {
                 continue;
             }
-            let (u, pdf_u) = sample_on_vrl(p, o, d, sigma_bar, rng);
+            let (u, pdf_u, s) = match config.vrl_sampling {
+                VrlSampling::Joint => {
+                    let (u, pdf_u) = sample_on_vrl(p, o, d, sigma_bar, rng);
+                    let y = p.origin + p.dir * u;
+                    let s =
+                        Mixture::new(o, d, t0, t1, sigma_bar, y).sample(rng.random(), rng.random());
+                    (u, pdf_u, s)
+                }
+                VrlSampling::Uniform => {
+                    let u = rng.random::<f64>() * p.length;
+                    let y = p.origin + p.dir * u;
+                    let e = crate::sampling::Equiangular::new(o, d, t0, t1, y);
+                    let t = e.sample(rng.random());
+                    (
+                        u,
+                        1.0 / p.length,
+                        crate::sampling::DistanceSample { t, pdf: e.pdf(t) },
+                    )
+                }
+            };
             let y = p.origin + p.dir * u;
-            let s = Mixture::new(o, d, t0, t1, sigma_bar, y).sample(rng.random(), rng.random());
             let x = o + d * s.t;
             let r = x - y;
             let d2 = r.length_squared();

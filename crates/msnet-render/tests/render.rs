@@ -37,10 +37,8 @@ fn run(
         method,
         terms: terms.to_vec(),
         frames,
-        light_paths: 64,
         seed,
-        time_budget: None,
-        max_depth_before_roulette: 8,
+        ..RenderConfig::default()
     };
     render(scene, ms, &config, &|_| {})
 }
@@ -422,11 +420,7 @@ fn a_non_absorbing_sphere_under_a_directional_light_loses_no_energy() {
     let config = RenderConfig {
         method: Method::PathTrace,
         terms: vec![Term::Order1, Term::Order2, Term::Order3Plus],
-        frames: 1,
-        light_paths: 0,
-        seed: 0,
-        time_budget: None,
-        max_depth_before_roulette: 8,
+        ..RenderConfig::default()
     };
     // Scattered flux leaving the sphere = ∫ over a slightly larger sphere (radius R) of the inward radiance × cos:
     // rays from uniform points on it, cosine-distributed inwards, give A π E[L].
@@ -469,4 +463,149 @@ fn a_non_absorbing_sphere_under_a_directional_light_loses_no_energy() {
             "σ = {sg}: energy not conserved"
         );
     }
+}
+
+#[test]
+fn joint_and_uniform_vrl_sampling_agree() {
+    for g in [0.0, 0.8] {
+        let s = scene(&medium(g), POINT, FLOOR, 20);
+        let with = |vrl_sampling, frames, seed| {
+            let config = RenderConfig {
+                terms: vec![Term::Order2],
+                frames,
+                seed,
+                vrl_sampling,
+                ..RenderConfig::default()
+            };
+            render(&s, &MsSource::None, &config, &|_| {})
+        };
+        let joint = with(msnet_render::VrlSampling::Joint, 128, 41);
+        let uniform = with(msnet_render::VrlSampling::Uniform, 1024, 42);
+        z_test(
+            &joint,
+            &uniform,
+            Term::Order2,
+            &format!("VRL joint vs uniform, g = {g}"),
+        );
+    }
+}
+
+/// Networks on the grid `g` (SignedSqrt inputs, J = exp(ln(0.02) + 0.5 y)), parameters ~ amplitude × U(−1, 1).
+fn networks_on(g: &Grid, amplitude: f32, seed: u32) -> msnet_weights::CompactModel {
+    use msnet_weights::network::{ChannelNet, InputWarp, Normalization, PAPER_ARCHITECTURE};
+    let mut state = seed;
+    let nets = std::array::from_fn(|_| ChannelNet {
+        arch: PAPER_ARCHITECTURE,
+        norm: Normalization {
+            warp: InputWarp::SignedSqrt,
+            input_min: [g.rho.min(), g.z.min(), g.theta.min(), g.phi.min()].map(|v| v as f32),
+            input_max: [g.rho.max(), g.z.max(), g.theta.max(), g.phi.max()].map(|v| v as f32),
+            output_shift: 0.02_f32.ln(),
+            output_scale: 0.5,
+        },
+        params: (0..PAPER_ARCHITECTURE.parameter_count())
+            .map(|_| {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                amplitude * ((state >> 8) as f32 / (1u32 << 23) as f32 - 1.0)
+            })
+            .collect(),
+    });
+    msnet_weights::CompactModel::new(nets).unwrap()
+}
+
+#[test]
+fn table_decoded_and_network_sources_agree_where_the_network_is_exact() {
+    let s = scene(&medium(0.0), POINT, FLOOR, 16);
+    // Every camera-ray point and light-path origin lie within 2 units (7.6 mfp) of each other: the grid covers it.
+    let g = Grid::warped(10.0, -10.0, 10.0, [16, 24, 8, 4]);
+    let grids = [g.clone(), g.clone(), g.clone()];
+    let order3 =
+        |ms: &MsSource| run(&s, Method::Vrl, &[Term::Order3Plus], 8, ms, 51).mean(Term::Order3Plus);
+    // A constant network is exactly what its decoded table interpolates to.
+    let constant = networks_on(&g, 0.0, 1);
+    let decoded = MsSource::Table(Box::new(msnet_weights::decode_to_table(&constant, &grids)));
+    let direct = MsSource::Network(Box::new(constant));
+    let (a, b) = (order3(&decoded), order3(&direct));
+    assert!(b.iter().sum::<f64>() > 0.0);
+    for (x, y) in a.iter().zip(&b) {
+        assert!(
+            (x - y).abs() <= 1e-9 * y.abs(),
+            "decoded {x} vs network {y}"
+        );
+    }
+    // A varying network: J from the decoded table differs from the network's own value by the multilinear
+    // interpolation between cell centres only. The image is a positive combination of J values at the same
+    // sample points (same seed), so its relative difference is bounded by the largest relative interpolation
+    // error, measured here at 200 000 random points of the grid.
+    let model = networks_on(&g, 0.3, 7);
+    let table = msnet_weights::decode_to_table(&model, &grids);
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(5);
+    let mut eps = 0.0_f64;
+    for _ in 0..200_000 {
+        let x = [
+            rng.random::<f64>() * g.rho.max(),
+            g.z.min() + rng.random::<f64>() * (g.z.max() - g.z.min()),
+            rng.random::<f64>() * g.theta.max(),
+            rng.random::<f64>() * g.phi.max(),
+        ];
+        for c in 0..3 {
+            let exact = model.channels[c].eval(x.map(|v| v as f32)) as f64;
+            eps = eps.max((table.lookup(c, x[0], x[1], x[2], x[3]) / exact - 1.0).abs());
+        }
+    }
+    let (a, b) = (
+        order3(&MsSource::Table(Box::new(table))),
+        order3(&MsSource::Network(Box::new(model))),
+    );
+    let worst = a
+        .iter()
+        .zip(&b)
+        .filter(|(_, y)| **y > 0.0)
+        .map(|(x, y)| (x / y - 1.0).abs())
+        .fold(0.0, f64::max);
+    let image = a.iter().sum::<f64>() / b.iter().sum::<f64>() - 1.0;
+    println!(
+        "decoded vs network: largest interpolation error {:.2} %, largest pixel difference {:.2} %, image sums {:+.3} %",
+        100.0 * eps,
+        100.0 * worst,
+        100.0 * image
+    );
+    assert!(
+        eps < 0.5,
+        "the test network should be smooth on this grid ({eps})"
+    );
+    assert!(
+        worst <= 1.05 * eps,
+        "pixel differs by {worst}, more than the interpolation error {eps}"
+    );
+}
+
+#[test]
+fn regions_split_the_sphere_into_interior_and_silhouette() {
+    use msnet_render::regions::{Region, classify_pixels};
+    let s = scene(&medium(0.0), POINT, FLOOR, 33);
+    let r = classify_pixels(&s);
+    // The sphere's centre projects to the middle of the image (the camera looks slightly below it, at y = -0.2).
+    let centre = s.camera.direction(16.5, 16.5);
+    assert!(centre.dot(-s.camera.origin.normalize()) > 0.99);
+    let count = |x: Region| r.iter().filter(|v| **v == Some(x)).count();
+    assert_eq!(r[0], None, "the corner sees no medium");
+    assert!(count(Region::Interior) > 20 && count(Region::Silhouette) > 20);
+    // Interior pixels are closer to the sphere's image centre than every silhouette pixel.
+    let dist = |k: usize| {
+        let d = s
+            .camera
+            .direction((k % 33) as f64 + 0.5, (k / 33) as f64 + 0.5);
+        d.dot(-s.camera.origin.normalize())
+    };
+    let min_interior = (0..r.len())
+        .filter(|&k| r[k] == Some(Region::Interior))
+        .map(dist)
+        .fold(1.0, f64::min);
+    let max_silhouette = (0..r.len())
+        .filter(|&k| r[k] == Some(Region::Silhouette))
+        .map(dist)
+        .fold(-1.0, f64::max);
+    assert!(min_interior > max_silhouette);
 }

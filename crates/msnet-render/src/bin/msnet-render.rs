@@ -9,7 +9,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use msnet_artifacts::scene::load_scene;
 use msnet_artifacts::{CODE_VERSION, file_hash, write_json_atomic};
 use msnet_render::image::{write_exr, write_png};
-use msnet_render::{Method, MsSource, RenderConfig, RenderScene, TERMS, Term, render};
+use msnet_render::regions::{Region, region_mean};
+use msnet_render::{Method, MsSource, RenderConfig, RenderScene, TERMS, Term, VrlSampling, render};
 use msnet_table::Table;
 use msnet_table::table::table_dir;
 use msnet_weights::{CompactModel, decode_to_table};
@@ -33,6 +34,12 @@ enum MsArg {
     Decoded,
     /// The networks evaluated directly, batched (--weights).
     Network,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum VrlSamplingArg {
+    Joint,
+    Uniform,
 }
 
 /// Render a scene: writes FILE.exr (all terms), FILE.TERM.exr per term, FILE.json and FILE.png.
@@ -67,6 +74,9 @@ struct Args {
     time_budget: Option<f64>,
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// How the VRL estimator samples its pair of points: joint (Novák et al. 2012) or uniform (the cross-check).
+    #[arg(long, value_enum, default_value = "joint")]
+    vrl_sampling: VrlSamplingArg,
     /// A reference EXR: the relative RMSE of the image against it goes into the sidecar (DESIGN.md §7).
     #[arg(long)]
     reference: Option<PathBuf>,
@@ -153,7 +163,11 @@ fn run(args: Args) -> Result<()> {
         light_paths: args.light_paths.max(1),
         seed: args.seed,
         time_budget: args.time_budget,
-        max_depth_before_roulette: 8,
+        vrl_sampling: match args.vrl_sampling {
+            VrlSamplingArg::Joint => VrlSampling::Joint,
+            VrlSamplingArg::Uniform => VrlSampling::Uniform,
+        },
+        ..RenderConfig::default()
     };
     let bar = ProgressBar::new(config.frames as u64).with_style(
         ProgressStyle::with_template(
@@ -199,21 +213,47 @@ fn run(args: Args) -> Result<()> {
             json!({"path": wf.display().to_string(), "hash": file_hash(wf)?}),
         );
     }
-    let rel_rmse = match &args.reference {
-        Some(r) => {
-            let (rw, rh, data) = msnet_render::image::read_exr(r)?;
-            if (rw, rh) != (w, h) {
-                bail!(
-                    "--reference {}: {rw}x{rh}, the image is {w}x{h}",
-                    r.display()
-                );
-            }
-            Some(msnet_render::image::relative_rmse(&total, &data))
+    let read_reference = |r: &std::path::Path| -> Result<Vec<f64>> {
+        let (rw, rh, data) = msnet_render::image::read_exr(r)?;
+        if (rw, rh) != (w, h) {
+            bail!(
+                "--reference {}: {rw}x{rh}, the image is {w}x{h}",
+                r.display()
+            );
         }
-        None => None,
+        Ok(data)
+    };
+    let (rel_rmse, regions) = match &args.reference {
+        Some(r) => {
+            let data = read_reference(r)?;
+            // Per region, the mean of the image and of each term against the reference's (where it wrote one).
+            let pixels = msnet_render::regions::classify_pixels(&scene);
+            let mut report = serde_json::Map::new();
+            for region in [Region::Interior, Region::Silhouette] {
+                let (ours, n) = region_mean(&total, &pixels, region);
+                let (theirs, _) = region_mean(&data, &pixels, region);
+                let mut entry = json!({"pixels": n, "total": {"render": ours, "reference": theirs, "ratio": ours / theirs}});
+                for &t in &terms {
+                    let ref_term = r.with_extension(format!("{}.exr", t.name()));
+                    if ref_term.exists() {
+                        let (ours, _) = region_mean(&acc.mean(t), &pixels, region);
+                        let (theirs, _) = region_mean(&read_reference(&ref_term)?, &pixels, region);
+                        entry[t.name()] =
+                            json!({"render": ours, "reference": theirs, "ratio": ours / theirs});
+                    }
+                }
+                report.insert(region.name().into(), entry);
+            }
+            (
+                Some(msnet_render::image::relative_rmse(&total, &data)),
+                Some(report),
+            )
+        }
+        None => (None, None),
     };
     let sidecar = json!({
         "rel-rmse": rel_rmse,
+        "regions": regions,
         "format-version": msnet_artifacts::sidecar::FORMAT_VERSION,
         "method": format!("{:?}", args.method).to_lowercase(),
         "ms": format!("{:?}", args.ms).to_lowercase(),

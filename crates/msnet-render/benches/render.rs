@@ -1,0 +1,99 @@
+//! The renderer's throughput on the milk-sphere fixture, one frame per iteration (run with `RAYON_NUM_THREADS=1`
+//! for per-core figures):
+//!
+//! - `path_trace_128`: path-traced samples per second at 128 × 128 (one sample per pixel, every term);
+//! - `vrl_order2`: VRL evaluations per second (pixels × light paths, order 2 only);
+//! - `order3_table` / `order3_network`: order ≥ 3 queries per second (pixels × light paths, three channels each)
+//!   with the full table and with the networks evaluated directly, in the same run.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use msnet_artifacts::scene::parse_scene;
+use msnet_render::{Method, MsSource, RenderConfig, RenderScene, TERMS, Term, render};
+use msnet_table::grid::Grid;
+use msnet_weights::network::{ChannelNet, InputWarp, Normalization, PAPER_ARCHITECTURE};
+
+const FIXTURE: &str = include_str!("../../../fixtures/scenes/milk-sphere.json");
+
+fn scene(size: u32) -> RenderScene {
+    let mut v: serde_json::Value = serde_json::from_str(FIXTURE).unwrap();
+    v["camera"]["width"] = size.into();
+    v["camera"]["height"] = size.into();
+    RenderScene::new(&parse_scene(&v.to_string()).unwrap())
+}
+
+fn model(g: &Grid) -> msnet_weights::CompactModel {
+    let mut state = 3u32;
+    msnet_weights::CompactModel::new(std::array::from_fn(|_| ChannelNet {
+        arch: PAPER_ARCHITECTURE,
+        norm: Normalization {
+            warp: InputWarp::SignedSqrt,
+            input_min: [g.rho.min(), g.z.min(), g.theta.min(), g.phi.min()].map(|v| v as f32),
+            input_max: [g.rho.max(), g.z.max(), g.theta.max(), g.phi.max()].map(|v| v as f32),
+            output_shift: -4.0,
+            output_scale: 2.0,
+        },
+        params: (0..PAPER_ARCHITECTURE.parameter_count())
+            .map(|_| {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                (state >> 8) as f32 / (1u32 << 24) as f32 - 0.5
+            })
+            .collect(),
+    }))
+    .unwrap()
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("render_one_frame");
+    g.sample_size(10);
+    let pt_scene = scene(128);
+    g.throughput(Throughput::Elements(128 * 128));
+    g.bench_function("path_trace_128", |b| {
+        let config = RenderConfig {
+            method: Method::PathTrace,
+            terms: TERMS.to_vec(),
+            frames: 1,
+            ..RenderConfig::default()
+        };
+        b.iter(|| render(&pt_scene, &MsSource::None, &config, &|_| {}))
+    });
+
+    let size = 32u64;
+    let light_paths = 256usize;
+    let s = scene(size as u32);
+    // Queries only count for pixels whose ray meets the medium; count them once.
+    let in_medium = (0..size * size)
+        .filter(|&k| {
+            let d = s
+                .camera
+                .direction((k % size) as f64 + 0.5, (k / size) as f64 + 0.5);
+            msnet_render::geometry::boundary_interval(&s.boundary, s.camera.origin, d).is_some()
+        })
+        .count() as u64;
+    g.throughput(Throughput::Elements(in_medium * light_paths as u64));
+    let config = |terms: Vec<Term>| RenderConfig {
+        terms,
+        frames: 1,
+        light_paths,
+        ..RenderConfig::default()
+    };
+    let order2 = config(vec![Term::Order2]);
+    g.bench_function("vrl_order2", |b| {
+        b.iter(|| render(&s, &MsSource::None, &order2, &|_| {}))
+    });
+    let grid = Grid::warped(10.0, -10.0, 10.0, [64, 100, 32, 16]);
+    let grids = [grid.clone(), grid.clone(), grid.clone()];
+    let networks = model(&grid);
+    let table = MsSource::Table(Box::new(msnet_weights::decode_to_table(&networks, &grids)));
+    let network = MsSource::Network(Box::new(networks));
+    let order3 = config(vec![Term::Order3Plus]);
+    g.bench_function("order3_table", |b| {
+        b.iter(|| render(&s, &table, &order3, &|_| {}))
+    });
+    g.bench_function("order3_network", |b| {
+        b.iter(|| render(&s, &network, &order3, &|_| {}))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
