@@ -127,7 +127,13 @@ pub struct Accumulated {
     /// Per term, the image sum of every frame: the frames are independent, the pixels of one frame are not
     /// (they share a light-path set), so the error of an image-wide figure comes from these.
     pub frame_totals: Vec<Vec<f64>>,
+    /// Per term and frame, the sums over [`BLOCKS`] × [`BLOCKS`] image blocks (row-major, channels summed):
+    /// the regional counterpart of `frame_totals`, for the regression gate.
+    pub block_frames: Vec<Vec<[f64; BLOCKS * BLOCKS]>>,
 }
+
+/// Blocks per image side in [`Accumulated::block_frames`].
+pub const BLOCKS: usize = 4;
 
 impl Accumulated {
     /// Mean image of a term, RGB interleaved, row-major from the top-left.
@@ -289,6 +295,7 @@ pub fn render(
         term_seconds: vec![0.0; 5],
         wall_time_s: 0.0,
         frame_totals: vec![Vec::new(); 5],
+        block_frames: vec![Vec::new(); 5],
     };
     let start = std::time::Instant::now();
     for frame in 0..config.frames {
@@ -331,10 +338,13 @@ pub fn render(
             })
             .collect();
         let mut totals = [0.0; 5];
+        let mut blocks = [[0.0; BLOCKS * BLOCKS]; 5];
         for (y, (row, secs)) in rows.into_iter().enumerate() {
             for (x, v) in row.into_iter().enumerate() {
+                let block = (y * BLOCKS / h) * BLOCKS + x * BLOCKS / w;
                 for t in 0..5 {
                     totals[t] += v[t].iter().sum::<f64>();
+                    blocks[t][block] += v[t].iter().sum::<f64>();
                     for c in 0..3 {
                         let k = (y * w + x) * 3 + c;
                         acc.sum[t][k] += v[t][c];
@@ -348,6 +358,7 @@ pub fn render(
         }
         for t in 0..5 {
             acc.frame_totals[t].push(totals[t]);
+            acc.block_frames[t].push(blocks[t]);
         }
         acc.frames += 1;
         progress(acc.frames);

@@ -51,11 +51,12 @@ fn z_test(a: &Accumulated, b: &Accumulated, term: Term, label: &str) {
         b.mean(term),
         b.variance_of_mean(term),
     );
+    // Pixels where either estimate saw no sample with signal have no variance estimate (a rare event: e.g. a
+    // grazing ray the path tracer never scattered on) and are left to the image-sum test below.
     let mut z = Vec::new();
     for k in 0..ma.len() {
-        let var = va[k] + vb[k];
-        if var > 0.0 {
-            z.push((ma[k] - mb[k]) / var.sqrt());
+        if va[k] > 0.0 && vb[k] > 0.0 {
+            z.push((ma[k] - mb[k]) / (va[k] + vb[k]).sqrt());
         }
     }
     assert!(
@@ -608,4 +609,69 @@ fn regions_split_the_sphere_into_interior_and_silhouette() {
         .map(dist)
         .fold(-1.0, f64::max);
     assert!(min_interior > max_silhouette);
+}
+
+/// A fixture scene at a reduced size.
+fn fixture(name: &str, size: u32) -> RenderScene {
+    let text = std::fs::read_to_string(format!(
+        "{}/../../fixtures/scenes/{name}.json",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["camera"]["width"] = size.into();
+    v["camera"]["height"] = size.into();
+    RenderScene::new(&parse_scene(&v.to_string()).unwrap())
+}
+
+#[test]
+fn scenes_the_pipeline_trims_still_match_the_path_tracer() {
+    // The pure absorber: the surface term seen through it is the whole image.
+    let s = fixture("absorber", 24);
+    let pt = run(
+        &s,
+        Method::PathTrace,
+        &msnet_render::TERMS,
+        256,
+        &MsSource::None,
+        61,
+    );
+    for t in [Term::Order1, Term::Order2, Term::Order3Plus, Term::Indirect] {
+        assert_eq!(pt.image_sum(t).0, 0.0, "{t:?} in a non-scattering medium");
+    }
+    let fast = run(&s, Method::Vrl, &[Term::Surface], 64, &MsSource::None, 62);
+    z_test(&pt, &fast, Term::Surface, "absorber, surface");
+    // The thin slab: the plan keeps surface, 1 and 2; order 3+ must be as small as the plan's estimate says.
+    let s = fixture("thin-slab", 24);
+    let pt = run(
+        &s,
+        Method::PathTrace,
+        &msnet_render::TERMS,
+        8192,
+        &MsSource::None,
+        63,
+    );
+    let fast = run(
+        &s,
+        Method::Vrl,
+        &[Term::Surface, Term::Order1, Term::Order2],
+        1024,
+        &MsSource::None,
+        64,
+    );
+    for t in [Term::Surface, Term::Order1, Term::Order2] {
+        z_test(&pt, &fast, t, &format!("thin slab, {}", t.name()));
+    }
+    let (o1, _) = pt.image_sum(Term::Order1);
+    let (o3, e3) = pt.image_sum(Term::Order3Plus);
+    println!(
+        "thin slab: order 3+ / order 1 = {:.4} ± {:.4}",
+        o3 / o1,
+        e3 / o1
+    );
+    assert!(
+        o3 / o1 < 0.02,
+        "order 3+ is {:.2} % of order 1, not negligible",
+        100.0 * o3 / o1
+    );
 }

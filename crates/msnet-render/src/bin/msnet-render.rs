@@ -77,6 +77,13 @@ struct Args {
     /// How the VRL estimator samples its pair of points: joint (Novák et al. 2012) or uniform (the cross-check).
     #[arg(long, value_enum, default_value = "joint")]
     vrl_sampling: VrlSamplingArg,
+    /// Write each term's per-frame sums over 4 x 4 image blocks into the sidecar ("blocks"), for the regression gate.
+    #[arg(long)]
+    block_stats: bool,
+    /// Another render of the same scene (EXR): the relative RMSE of this image against it goes into the sidecar
+    /// ("rel-rmse-vs-compare"), e.g. a decoded-network render against the full-table one.
+    #[arg(long)]
+    compare_to: Option<PathBuf>,
     /// A reference EXR: the relative RMSE of the image against it goes into the sidecar (DESIGN.md §7).
     #[arg(long)]
     reference: Option<PathBuf>,
@@ -193,7 +200,8 @@ fn run(args: Args) -> Result<()> {
         let var = acc.variance_of_mean(t);
         let var_path = args.out.with_extension(format!("{}.var.exr", t.name()));
         write_exr(&var_path, w, h, &var)?;
-        term_info.insert(t.name().to_string(), json!({"file": path.file_name().map(|f| f.to_string_lossy().to_string()), "variance-file": var_path.file_name().map(|f| f.to_string_lossy().to_string()), "wall-time-s": acc.term_seconds[t as usize], "mean": acc.mean(t).iter().sum::<f64>() / (w * h * 3) as f64}));
+        let blocks = args.block_stats.then(|| &acc.block_frames[t as usize]);
+        term_info.insert(t.name().to_string(), json!({"block-frames": blocks, "file": path.file_name().map(|f| f.to_string_lossy().to_string()), "variance-file": var_path.file_name().map(|f| f.to_string_lossy().to_string()), "wall-time-s": acc.term_seconds[t as usize], "mean": acc.mean(t).iter().sum::<f64>() / (w * h * 3) as f64}));
     }
     let mut inputs = BTreeMap::new();
     inputs.insert(
@@ -216,10 +224,7 @@ fn run(args: Args) -> Result<()> {
     let read_reference = |r: &std::path::Path| -> Result<Vec<f64>> {
         let (rw, rh, data) = msnet_render::image::read_exr(r)?;
         if (rw, rh) != (w, h) {
-            bail!(
-                "--reference {}: {rw}x{rh}, the image is {w}x{h}",
-                r.display()
-            );
+            bail!("{}: {rw}x{rh}, the image is {w}x{h}", r.display());
         }
         Ok(data)
     };
@@ -251,8 +256,16 @@ fn run(args: Args) -> Result<()> {
         }
         None => (None, None),
     };
+    let rel_rmse_vs_compare = match &args.compare_to {
+        Some(c) => Some(msnet_render::image::relative_rmse(
+            &total,
+            &read_reference(c)?,
+        )),
+        None => None,
+    };
     let sidecar = json!({
         "rel-rmse": rel_rmse,
+        "rel-rmse-vs-compare": rel_rmse_vs_compare,
         "regions": regions,
         "format-version": msnet_artifacts::sidecar::FORMAT_VERSION,
         "method": format!("{:?}", args.method).to_lowercase(),

@@ -1,0 +1,601 @@
+//! `cargo xtask pipeline`: derive the plan from the scene, run the stages whose inputs changed, write the report.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use msnet_artifacts::scene::Boundary;
+use serde_json::{Value, json};
+use sha2::{Digest, Sha256};
+
+use crate::report;
+
+const DEFAULT_SCENE: &str = include_str!("../../fixtures/scenes/milk-sphere.json");
+const BINARIES: [(&str, &str); 4] = [
+    ("msnet-table", "msnet-precompute"),
+    ("msnet-train", "msnet-train"),
+    ("msnet-weights", "msnet-weights"),
+    ("msnet-render", "msnet-render"),
+];
+
+/// Orders ≥ 3 are left out when their estimated share of order 1 is below this (see [`order3_estimate`]).
+pub const MS_NEGLIGIBLE: f64 = 0.02;
+/// Seed of the gate renders (the blessed reference uses another: see `gate.rs`).
+pub const GATE_SEED: u64 = 7;
+
+pub struct Quality {
+    pub grid: &'static str,
+    pub photons: u64,
+    pub iterations: usize,
+    pub size: u32,
+    pub reference_spp: usize,
+    /// Wall-time budgets of the error-against-time series, seconds.
+    pub seconds: &'static [f64],
+    /// Frames of each order-3+ gate render.
+    pub gate_spp: usize,
+}
+
+pub fn quality(name: &str) -> Result<Quality> {
+    Ok(match name {
+        "quick" => Quality {
+            grid: "16x24x8x4",
+            photons: 4_000,
+            iterations: 600,
+            size: 32,
+            reference_spp: 1024,
+            seconds: &[0.25, 1.0],
+            gate_spp: 32,
+        },
+        "default" => Quality {
+            grid: "32x50x16x8",
+            photons: 40_000,
+            iterations: 4_000,
+            size: 64,
+            reference_spp: 4096,
+            seconds: &[1.0, 4.0, 16.0],
+            gate_spp: 64,
+        },
+        "paper" => Quality {
+            grid: "64x100x32x16",
+            photons: 50_000,
+            iterations: 10_000,
+            size: 128,
+            reference_spp: 8192,
+            seconds: &[1.0, 4.0, 16.0, 64.0],
+            gate_spp: 64,
+        },
+        other => bail!("--quality {other}: expected quick, default or paper"),
+    })
+}
+
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// None: the embedded scene's default material (wholemilk), or the scene's own medium.
+    pub material: Option<String>,
+    pub scene: Option<PathBuf>,
+    pub quality: String,
+    pub out: PathBuf,
+    pub seconds: Option<Vec<f64>>,
+    pub size: Option<u32>,
+    pub reference_spp: Option<usize>,
+}
+
+impl Options {
+    pub fn with_out(out: PathBuf) -> Self {
+        Self {
+            material: None,
+            scene: None,
+            quality: "default".into(),
+            out,
+            seconds: None,
+            size: None,
+            reference_spp: None,
+        }
+    }
+
+    /// Parse the command line; `None` when it asked for help.
+    pub fn parse(args: &[String]) -> Result<Option<Self>> {
+        let mut o = Self::with_out(workspace_root().join("out/pipeline"));
+        let mut it = args.iter();
+        while let Some(a) = it.next() {
+            let mut value = || {
+                it.next()
+                    .cloned()
+                    .with_context(|| format!("{a} needs a value"))
+            };
+            match a.as_str() {
+                "--material" => o.material = Some(value()?),
+                "--scene" => o.scene = Some(PathBuf::from(value()?)),
+                "--quality" => o.quality = value()?,
+                "--out" => o.out = PathBuf::from(value()?),
+                "--seconds" => {
+                    let v = value()?;
+                    let list = v
+                        .split(',')
+                        .map(|s| s.trim().parse::<f64>())
+                        .collect::<Result<Vec<_>, _>>()
+                        .ok()
+                        .filter(|l| !l.is_empty() && l.iter().all(|s| *s > 0.0 && s.is_finite()))
+                        .with_context(|| {
+                            format!("--seconds {v:?}: expected positive numbers, e.g. 1,4,16,64")
+                        })?;
+                    o.seconds = Some(list);
+                }
+                "--size" => {
+                    let v = value()?;
+                    o.size = Some(
+                        v.parse()
+                            .ok()
+                            .filter(|n| (1..=4096).contains(n))
+                            .with_context(|| format!("--size {v:?}: expected 1..4096 pixels"))?,
+                    );
+                }
+                "--reference-spp" => {
+                    let v = value()?;
+                    o.reference_spp =
+                        Some(v.parse().ok().filter(|n| *n > 0).with_context(|| {
+                            format!("--reference-spp {v:?}: expected a positive integer")
+                        })?);
+                }
+                "-h" | "--help" => {
+                    println!("{}", crate::HELP);
+                    return Ok(None);
+                }
+                other => bail!("unknown flag {other:?}\n\n{}", crate::HELP),
+            }
+        }
+        Ok(Some(o))
+    }
+}
+
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("xtask sits in the workspace")
+        .to_path_buf()
+}
+
+fn hash(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+fn file_hash(path: &Path) -> Result<String> {
+    Ok(hash(
+        &std::fs::read(path).with_context(|| format!("reading {}", path.display()))?,
+    ))
+}
+
+/// The stage binaries: `MSNET_BIN_DIR` if set (the tests use the binaries cargo test built), else built here.
+pub fn bin_dir() -> Result<PathBuf> {
+    if let Some(dir) = std::env::var_os("MSNET_BIN_DIR") {
+        return Ok(PathBuf::from(dir));
+    }
+    println!("xtask: building the stage binaries (release) ...");
+    let mut build = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+    build
+        .current_dir(workspace_root())
+        .args(["build", "--release", "--quiet"]);
+    for (pkg, _) in BINARIES {
+        build.args(["-p", pkg]);
+    }
+    let status = build.status().context("cannot run cargo build")?;
+    if !status.success() {
+        bail!("building the stage binaries failed");
+    }
+    Ok(workspace_root().join("target/release"))
+}
+
+pub struct Runner {
+    pub bin_dir: PathBuf,
+    pub out: PathBuf,
+    pub plan: Vec<(String, String)>,
+}
+
+impl Runner {
+    /// Run a stage unless its stamp is current. The stamp hashes the binary, the command line, the content of
+    /// `inputs` and `key`; it is written only after the stage succeeded, so a killed run leaves none.
+    pub fn stage(
+        &mut self,
+        name: &str,
+        binary: &str,
+        args: &[String],
+        inputs: &[PathBuf],
+        key: &str,
+        outputs: &[PathBuf],
+    ) -> Result<bool> {
+        let exe = self.bin_dir.join(binary);
+        let mut stamp_key = format!("{binary} {args:?} {key} {}", file_hash(&exe)?);
+        for i in inputs {
+            stamp_key.push_str(&file_hash(i)?);
+        }
+        let stamp_path = self
+            .out
+            .join(format!(".stamp-{}", name.replace([' ', '/', '+'], "_")));
+        let stamp = hash(stamp_key.as_bytes());
+        if outputs.iter().all(|o| o.exists())
+            && std::fs::read_to_string(&stamp_path).ok().as_deref() == Some(stamp.as_str())
+        {
+            println!("  {name:<28} up to date (cached)");
+            self.plan.push((name.into(), "up to date (cached)".into()));
+            return Ok(false);
+        }
+        println!("  {name:<28} run: {binary} {}", args.join(" "));
+        let start = Instant::now();
+        let log = self
+            .out
+            .join(format!("{}.log", name.replace([' ', '/', '+'], "_")));
+        let output = Command::new(&exe)
+            .args(args)
+            .output()
+            .with_context(|| format!("stage {name}: cannot start {}", exe.display()))?;
+        std::fs::write(
+            &log,
+            [output.stdout.as_slice(), output.stderr.as_slice()].concat(),
+        )?;
+        if !output.status.success() {
+            bail!(
+                "stage {name} failed ({}): {} {}\nlog: {}\n{}",
+                output.status,
+                exe.display(),
+                args.join(" "),
+                log.display(),
+                String::from_utf8_lossy(&output.stderr)
+            );
+        }
+        std::fs::write(&stamp_path, &stamp)?;
+        println!(
+            "  {:<28} done in {:.1} s",
+            "",
+            start.elapsed().as_secs_f64()
+        );
+        self.plan.push((name.into(), "run".into()));
+        Ok(true)
+    }
+
+    pub fn skip(&mut self, name: &str, why: &str) {
+        println!("  {name:<28} skipped: {why}");
+        self.plan.push((name.into(), format!("skipped: {why}")));
+    }
+}
+
+/// Cauchy's mean chord of a convex body, 4V/S: the typical path length of light crossing it.
+pub fn mean_chord(boundary: &Boundary) -> f64 {
+    match *boundary {
+        Boundary::Sphere { radius, .. } => 4.0 / 3.0 * radius,
+        Boundary::Box { min, max } => {
+            let [a, b, c] = [0, 1, 2].map(|i| max[i] - min[i]);
+            4.0 * a * b * c / (2.0 * (a * b + b * c + c * a))
+        }
+    }
+}
+
+/// The share of orders ≥ 3 relative to order 1, estimated as (α (1 − e^(−σt ℓ̄)))² for the worst channel: each
+/// further order needs the light to scatter once more (probability α) before leaving along a typical chord ℓ̄.
+pub fn order3_estimate(albedo: [f64; 3], sigma_t: [f64; 3], chord: f64) -> f64 {
+    (0..3)
+        .map(|c| (albedo[c] * (1.0 - (-sigma_t[c] * chord).exp())).powi(2))
+        .fold(0.0, f64::max)
+}
+
+/// What a pipeline run produced, for the gate.
+pub struct Outcome {
+    pub out: PathBuf,
+    /// Sidecars of the order-3+ gate renders: table, decoded, network (absent when the scene needs no table).
+    pub gate: Option<[PathBuf; 3]>,
+    pub bin_dir: PathBuf,
+    pub table_dir: PathBuf,
+    pub weights: PathBuf,
+    pub scene: PathBuf,
+}
+
+pub fn run(o: &Options) -> Result<Outcome> {
+    let q = quality(&o.quality)?;
+    std::fs::create_dir_all(&o.out)?;
+    let out = o.out.canonicalize()?;
+
+    // The scene, resized for the quality level, with the material named on the command line.
+    let scene_text = match &o.scene {
+        Some(p) => {
+            std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?
+        }
+        None => DEFAULT_SCENE.to_string(),
+    };
+    let mut scene: Value = serde_json::from_str(&scene_text).with_context(|| {
+        format!(
+            "{}: not valid JSON",
+            o.scene
+                .as_ref()
+                .map_or("the embedded scene".into(), |p| p.display().to_string())
+        )
+    })?;
+    let size = o.size.unwrap_or(q.size);
+    scene["camera"]["width"] = json!(size);
+    scene["camera"]["height"] = json!(size);
+    let material = match (&o.material, &o.scene) {
+        (Some(m), _) => Some(m.clone()),
+        (None, None) => Some("wholemilk".to_string()),
+        (None, Some(_)) => None,
+    };
+    if let Some(name) = &material {
+        // The embedded scene is milk-sized: a 1 mm sphere, in millimetres.
+        let m = scene["medium"]
+            .as_object_mut()
+            .context("the scene has no medium object")?;
+        for k in ["sigma_s", "sigma_a", "g", "material", "scene_unit_mm"] {
+            m.remove(k);
+        }
+        if msnet_medium::PRESET_NAMES.contains(&name.as_str()) {
+            m.insert("material".into(), json!(name));
+            m.insert("scene_unit_mm".into(), json!(1.0));
+        } else {
+            // A material file: its coefficients (mm⁻¹) go into the scene, so its content is part of every stamp.
+            let loaded = msnet_artifacts::load_material(name)?;
+            let medium = loaded
+                .material
+                .medium_per_mm()
+                .with_context(|| format!("material {name}"))?;
+            m.insert("sigma_s".into(), json!(medium.sigma_s()));
+            m.insert("sigma_a".into(), json!(medium.sigma_a()));
+            m.insert("g".into(), json!(medium.g()));
+        }
+    }
+    let scene_path = out.join("scene.json");
+    let scene_bytes = serde_json::to_string_pretty(&scene)?;
+    if std::fs::read_to_string(&scene_path).ok().as_deref() != Some(scene_bytes.as_str()) {
+        msnet_artifacts::write_atomic(&scene_path, scene_bytes.as_bytes())?;
+    }
+    let loaded = msnet_artifacts::scene::load_scene(&scene_path)?;
+
+    let bin_dir = bin_dir()?;
+    let mut r = Runner {
+        bin_dir: bin_dir.clone(),
+        out: out.clone(),
+        plan: Vec::new(),
+    };
+    let s = |p: &Path| p.display().to_string();
+
+    // What the scene needs (DESIGN.md §9), from its own coefficients and size.
+    let sigma_t = loaded.medium.sigma_t();
+    let albedo = loaded.medium.albedo();
+    let scattering = loaded.medium.sigma_s().iter().any(|&v| v > 0.0);
+    let chord = mean_chord(&loaded.scene.medium.boundary);
+    let estimate = order3_estimate(albedo, sigma_t, chord);
+    let needs_ms = scattering && estimate >= MS_NEGLIGIBLE;
+    let estimate_text = format!(
+        "orders >= 3 estimated at {:.2} % of order 1: (albedo (1 - exp(-sigma_t l)))^2 with the mean chord l = 4V/S = {chord:.3} scene units, worst channel (threshold {:.0} %)",
+        100.0 * estimate,
+        100.0 * MS_NEGLIGIBLE
+    );
+    println!(
+        "xtask: plan for {} at {} quality, output in {}\n  {estimate_text}",
+        o.scene
+            .as_ref()
+            .map_or("the embedded milk sphere".into(), |p| p
+                .display()
+                .to_string()),
+        o.quality,
+        out.display()
+    );
+
+    let table_dir = out.join("table");
+    let weights_dir = out.join("weights");
+    let weights = weights_dir.join("weights.msnn");
+    let (mut precompute_s, mut train_s) = (None, None);
+    // The table depends on the medium and its boundary (the extent), not on the camera or the lights.
+    let medium_key = serde_json::to_string(&scene["medium"])?;
+    if needs_ms {
+        r.stage(
+            "precompute",
+            "msnet-precompute",
+            &[
+                "--scene".into(),
+                s(&scene_path),
+                "--out".into(),
+                s(&table_dir),
+                "--grid".into(),
+                q.grid.into(),
+                "--photons".into(),
+                q.photons.to_string(),
+            ],
+            &[],
+            &medium_key,
+            &[table_dir.join("table.json")],
+        )?;
+        r.stage(
+            "train",
+            "msnet-train",
+            &[
+                "--table".into(),
+                s(&table_dir),
+                "--out".into(),
+                s(&weights_dir),
+                "--iterations".into(),
+                q.iterations.to_string(),
+            ],
+            &[table_dir.join("table.json")],
+            "",
+            &[weights.clone()],
+        )?;
+        let tm: Value = read_json(&table_dir.join("table.json"))?;
+        precompute_s = tm["wall-time-s"].as_f64();
+        let wm: Value = read_json(&weights_dir.join("weights.json"))?;
+        train_s = wm["wall-time-s"].as_f64();
+    } else {
+        let why = if scattering {
+            format!("{estimate_text}: negligible")
+        } else {
+            "the medium does not scatter (a pure absorber has no order >= 3 term)".into()
+        };
+        r.skip("precompute", &why);
+        r.skip("train", "no table");
+    }
+
+    // Reference and the error-against-time series.
+    let renders = out.join("renders");
+    let reference = renders.join("reference.exr");
+    r.stage(
+        "reference",
+        "msnet-render",
+        &[
+            "--scene".into(),
+            s(&scene_path),
+            "--out".into(),
+            s(&reference),
+            "--method".into(),
+            "pt".into(),
+            "--spp".into(),
+            o.reference_spp.unwrap_or(q.reference_spp).to_string(),
+            "--seed".into(),
+            "999".into(),
+        ],
+        &[scene_path.clone()],
+        "",
+        &[reference.clone()],
+    )?;
+    let ms_args = |ms: &str| -> Vec<String> {
+        let mut a = vec!["--ms".to_string(), ms.to_string()];
+        if ms != "network" {
+            a.extend(["--table".into(), s(&table_dir)]);
+        }
+        if ms != "table" {
+            a.extend(["--weights".into(), s(&weights)]);
+        }
+        a
+    };
+    let mut methods: Vec<(&str, Vec<String>)> = vec![("pt", vec!["--method".into(), "pt".into()])];
+    if needs_ms {
+        for ms in ["table", "decoded", "network"] {
+            let name = match ms {
+                "table" => "vrl+table",
+                "decoded" => "vrl+decoded",
+                _ => "vrl+network",
+            };
+            methods.push((name, ms_args(ms)));
+        }
+    } else if scattering {
+        methods.push(("vrl", vec!["--orders".into(), "surface,1,2".into()]));
+        r.skip(
+            "vrl+table / decoded / network",
+            "orders >= 3 negligible: the fast method renders surfaces, orders 1 and 2 only",
+        );
+    } else {
+        methods.push(("vrl", vec!["--orders".into(), "surface".into()]));
+        r.skip(
+            "vrl orders 1, 2, 3+",
+            "no scattering: the surface term seen through the absorber is all there is",
+        );
+    }
+    let seconds = o.seconds.clone().unwrap_or_else(|| q.seconds.to_vec());
+    let mut rows = Vec::new();
+    for (name, extra) in &methods {
+        for &budget in &seconds {
+            let file = renders.join(format!("{}-{budget}s.exr", name.replace('+', "-")));
+            let mut a = vec![
+                "--scene".into(),
+                s(&scene_path),
+                "--out".into(),
+                s(&file),
+                "--spp".into(),
+                "1000000000".into(),
+                "--time-budget".into(),
+                budget.to_string(),
+                "--reference".into(),
+                s(&reference),
+            ];
+            a.extend(extra.iter().cloned());
+            let mut inputs = vec![scene_path.clone(), reference.clone()];
+            if name.starts_with("vrl+") {
+                inputs.push(table_dir.join("table.json"));
+                inputs.push(weights.clone());
+            }
+            r.stage(
+                &format!("{name} {budget} s"),
+                "msnet-render",
+                &a,
+                &inputs,
+                "",
+                &[file.clone()],
+            )?;
+            let meta: Value = read_json(&file.with_extension("json"))?;
+            rows.push(json!({"method": name, "budget-s": budget, "frames": meta["frames"], "wall-time-s": meta["wall-time-s"], "rel-rmse": meta["rel-rmse"], "regions": meta["regions"], "terms": meta["terms"], "image": file.with_extension("png").file_name().map(|f| f.to_string_lossy().to_string())}));
+        }
+    }
+
+    // The order-3+ renders the CI gate compares: same seed and frames for all three sources.
+    let gate = if needs_ms {
+        let mut sidecars = Vec::new();
+        let table_gate = renders.join("gate-table.exr");
+        for ms in ["table", "decoded", "network"] {
+            let file = renders.join(format!("gate-{ms}.exr"));
+            let mut a = vec![
+                "--scene".into(),
+                s(&scene_path),
+                "--out".into(),
+                s(&file),
+                "--orders".into(),
+                "3+".into(),
+                "--spp".into(),
+                q.gate_spp.to_string(),
+                "--seed".into(),
+                GATE_SEED.to_string(),
+                "--block-stats".into(),
+            ];
+            a.extend(ms_args(ms));
+            let mut inputs = vec![
+                scene_path.clone(),
+                table_dir.join("table.json"),
+                weights.clone(),
+            ];
+            if ms != "table" {
+                a.extend(["--compare-to".into(), s(&table_gate)]);
+                inputs.push(table_gate.clone());
+            }
+            r.stage(
+                &format!("gate {ms}"),
+                "msnet-render",
+                &a,
+                &inputs,
+                "",
+                &[file.clone()],
+            )?;
+            sidecars.push(file.with_extension("json"));
+        }
+        Some(<[PathBuf; 3]>::try_from(sidecars).expect("three gate renders"))
+    } else {
+        None
+    };
+
+    report::write(&report::Input {
+        out: &out,
+        quality: &o.quality,
+        material: material.as_deref().unwrap_or("(the scene's own medium)"),
+        plan: &r.plan,
+        estimate: &estimate_text,
+        rows: &rows,
+        precompute_s,
+        train_s,
+        table_dir: &table_dir,
+        weights_dir: &weights_dir,
+        gate: gate.as_ref(),
+    })?;
+    println!("xtask: report in {}", out.join("report.md").display());
+    Ok(Outcome {
+        out,
+        gate,
+        bin_dir,
+        table_dir,
+        weights,
+        scene: scene_path,
+    })
+}
+
+pub fn read_json(path: &Path) -> Result<Value> {
+    serde_json::from_str(
+        &std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?,
+    )
+    .with_context(|| format!("{}: not valid JSON", path.display()))
+}

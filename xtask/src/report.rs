@@ -1,0 +1,237 @@
+//! report.md, report.json and error_vs_time.svg of a pipeline run.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::Result;
+use serde_json::{Value, json};
+
+pub struct Input<'a> {
+    pub out: &'a Path,
+    pub quality: &'a str,
+    pub material: &'a str,
+    pub plan: &'a [(String, String)],
+    pub estimate: &'a str,
+    /// One per render of the error-against-time series.
+    pub rows: &'a [Value],
+    pub precompute_s: Option<f64>,
+    pub train_s: Option<f64>,
+    pub table_dir: &'a Path,
+    pub weights_dir: &'a Path,
+    pub gate: Option<&'a [PathBuf; 3]>,
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+pub fn write(i: &Input) -> Result<()> {
+    let table_bytes = std::fs::metadata(i.table_dir.join("table.npy"))
+        .map(|m| m.len())
+        .ok();
+    let weights_bytes = std::fs::metadata(i.weights_dir.join("weights.msnn"))
+        .map(|m| m.len())
+        .ok();
+    let weights_meta: Option<Value> =
+        crate::pipeline::read_json(&i.weights_dir.join("weights.json")).ok();
+    let mut md = format!(
+        "# msnet pipeline report\n\nmaterial `{}`, quality `{}`\n\n## Plan\n\n{}\n\n| stage | status |\n|---|---|\n",
+        i.material, i.quality, i.estimate
+    );
+    for (name, status) in i.plan {
+        md.push_str(&format!("| {name} | {status} |\n"));
+    }
+    md.push_str("\n## Sizes and times\n\n");
+    if let (Some(b), Some(t)) = (table_bytes, i.precompute_s) {
+        md.push_str(&format!(
+            "- full table: {:.2} MB, precomputed in {t:.1} s\n",
+            b as f64 / 1e6
+        ));
+    }
+    if let (Some(b), Some(t)) = (weights_bytes, i.train_s) {
+        md.push_str(&format!(
+            "- networks: {b} bytes (1623 floats), trained in {t:.1} s\n"
+        ));
+    }
+    if let Some(w) = &weights_meta {
+        md.push_str("\n| channel | validation MSE (ln J) | validation rel. L2 | decoded table rel. L2 |\n|---|---|---|---|\n");
+        for c in w["channels"].as_array().into_iter().flatten() {
+            md.push_str(&format!(
+                "| {} | {:.3e} | {:.2} % | {:.2} % |\n",
+                c["channel"].as_str().unwrap_or("?"),
+                f(&c["validation-loss-log"]),
+                100.0 * f(&c["validation-rel-l2-linear"]),
+                100.0 * f(&c["table-rel-l2-linear"])
+            ));
+        }
+    }
+    if let Some(gate) = i.gate {
+        md.push_str("\n### Compressed against full-table renders (order 3+ only, same seed and samples)\n\n| source | relative RMSE against the full-table render |\n|---|---|\n");
+        for (name, p) in ["decoded", "network"].iter().zip(&gate[1..]) {
+            let meta = crate::pipeline::read_json(p)?;
+            md.push_str(&format!(
+                "| {name} | {:.4} |\n",
+                f(&meta["rel-rmse-vs-compare"])
+            ));
+        }
+    }
+
+    md.push_str("\n## Error against run time\n\nRelative RMSE against the long path-traced reference (which contains every term, the surface-medium interreflection included), after equal wall-time budgets.\n\n| method | budget (s) | frames | wall time (s) | rel. RMSE | per-term times (s) |\n|---|---|---|---|---|---|\n");
+    for row in i.rows {
+        let terms = row["terms"]
+            .as_object()
+            .map(|t| {
+                t.iter()
+                    .map(|(k, v)| format!("{k} {:.2}", f(&v["wall-time-s"])))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            })
+            .unwrap_or_default();
+        md.push_str(&format!(
+            "| {} | {} | {} | {:.2} | {:.4} | {terms} |\n",
+            row["method"].as_str().unwrap_or("?"),
+            row["budget-s"],
+            row["frames"],
+            f(&row["wall-time-s"]),
+            f(&row["rel-rmse"])
+        ));
+    }
+    md.push_str("\n![error against run time](error_vs_time.svg)\n");
+
+    // Figure 1 of the paper: every method at the same (largest) wall time, side by side.
+    let largest = i.rows.iter().map(|r| f(&r["budget-s"])).fold(0.0, f64::max);
+    let at_largest: Vec<&Value> = i
+        .rows
+        .iter()
+        .filter(|r| f(&r["budget-s"]) == largest)
+        .collect();
+    md.push_str(&format!(
+        "\n## Equal time ({largest} s each, as in the paper's Figure 1)\n\n| reference |"
+    ));
+    for r in &at_largest {
+        md.push_str(&format!(" {} |", r["method"].as_str().unwrap_or("?")));
+    }
+    md.push_str("\n|---|");
+    md.push_str(&"---|".repeat(at_largest.len()));
+    md.push_str("\n| ![reference](renders/reference.png) |");
+    for r in &at_largest {
+        md.push_str(&format!(
+            " ![{}](renders/{}) |",
+            r["method"].as_str().unwrap_or("?"),
+            r["image"].as_str().unwrap_or("")
+        ));
+    }
+    md.push_str("\n| long path tracing |");
+    for r in &at_largest {
+        md.push_str(&format!(
+            " rel. RMSE {:.4}, {} frames |",
+            f(&r["rel-rmse"]),
+            r["frames"]
+        ));
+    }
+    md.push('\n');
+
+    // Bias of the order-3+ term by region (the infinite-medium approximation is worst near the silhouette).
+    let with_regions: Vec<&&Value> = at_largest
+        .iter()
+        .filter(|r| r["regions"]["interior"]["order3plus"].is_object())
+        .collect();
+    if !with_regions.is_empty() {
+        md.push_str("\n## Order 3+ against the path tracer's 3+, by region\n\nMean of the term over the region's pixels, fast method / path-traced reference (interior: the pixel's ray crosses ≥ 80 % of the longest chord; silhouette: ≤ 30 %). Above 1: the infinite-medium approximation adds light that a bounded medium loses through its boundary.\n\n| method | interior ratio | silhouette ratio | whole image, all terms: interior | silhouette |\n|---|---|---|---|---|\n");
+        for r in with_regions {
+            let g = &r["regions"];
+            md.push_str(&format!(
+                "| {} | {:.3} | {:.3} | {:.3} | {:.3} |\n",
+                r["method"].as_str().unwrap_or("?"),
+                f(&g["interior"]["order3plus"]["ratio"]),
+                f(&g["silhouette"]["order3plus"]["ratio"]),
+                f(&g["interior"]["total"]["ratio"]),
+                f(&g["silhouette"]["total"]["ratio"])
+            ));
+        }
+    }
+    std::fs::write(i.out.join("report.md"), md)?;
+    std::fs::write(
+        i.out.join("report.json"),
+        serde_json::to_string_pretty(&json!({
+            "material": i.material, "quality": i.quality, "plan": i.plan, "estimate": i.estimate,
+            "precompute-s": i.precompute_s, "train-s": i.train_s, "table-bytes": table_bytes,
+            "weights-bytes": weights_bytes, "weights": weights_meta, "error-vs-time": i.rows}))?,
+    )?;
+    std::fs::write(i.out.join("error_vs_time.svg"), svg_plot(i.rows))?;
+    Ok(())
+}
+
+/// Whole decades [floor(min), ceil(max)] covering log10 values, at least one decade wide ([0, 1] when empty).
+fn decade_range(logs: &[f64]) -> (f64, f64) {
+    let lo = logs.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = logs.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    if !lo.is_finite() || !hi.is_finite() {
+        return (0.0, 1.0);
+    }
+    (lo.floor(), hi.ceil().max(lo.floor() + 1.0))
+}
+
+/// A log-log plot of relative RMSE against wall time, one polyline per method, hand-written SVG.
+fn svg_plot(rows: &[Value]) -> String {
+    let pts: Vec<(String, f64, f64)> = rows
+        .iter()
+        .filter_map(|r| {
+            Some((
+                r["method"].as_str()?.to_string(),
+                r["wall-time-s"].as_f64()?.max(1e-3),
+                r["rel-rmse"].as_f64()?.max(1e-6),
+            ))
+        })
+        .collect();
+    let (w, h, m) = (640.0, 420.0, 60.0);
+    let lx: Vec<f64> = pts.iter().map(|p| p.1.log10()).collect();
+    let ly: Vec<f64> = pts.iter().map(|p| p.2.log10()).collect();
+    let (x0, x1) = decade_range(&lx);
+    let (y0, y1) = decade_range(&ly);
+    let px = |v: f64| m + (v.log10() - x0) / (x1 - x0) * (w - 2.0 * m);
+    let py = |v: f64| h - m - (v.log10() - y0) / (y1 - y0) * (h - 2.0 * m);
+    let mut svg = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<rect x=\"{m}\" y=\"{m}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"black\"/>\n",
+        w - 2.0 * m,
+        h - 2.0 * m
+    );
+    for e in (x0 as i32)..=(x1 as i32) {
+        let x = px(10f64.powi(e));
+        svg.push_str(&format!(
+            "<text x=\"{x}\" y=\"{}\" text-anchor=\"middle\">1e{e}</text>\n",
+            h - m + 16.0
+        ));
+    }
+    for e in (y0 as i32)..=(y1 as i32) {
+        let y = py(10f64.powi(e));
+        svg.push_str(&format!(
+            "<text x=\"{}\" y=\"{y}\" text-anchor=\"end\">1e{e}</text>\n",
+            m - 6.0
+        ));
+    }
+    svg.push_str(&format!("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">wall time (s)</text>\n<text x=\"14\" y=\"{}\" transform=\"rotate(-90 14 {})\" text-anchor=\"middle\">relative RMSE</text>\n", w / 2.0, h - 12.0, h / 2.0, h / 2.0));
+    let colors = ["#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e"];
+    let mut methods: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    for p in &pts {
+        methods.entry(p.0.clone()).or_default().push((p.1, p.2));
+    }
+    for (i, (name, points)) in methods.iter().enumerate() {
+        let line: Vec<String> = points
+            .iter()
+            .map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1)))
+            .collect();
+        let color = colors[i % colors.len()];
+        svg.push_str(&format!(
+            "<polyline fill=\"none\" stroke=\"{color}\" stroke-width=\"2\" points=\"{}\"/>\n",
+            line.join(" ")
+        ));
+        svg.push_str(&format!(
+            "<text x=\"{}\" y=\"{}\" fill=\"{color}\">{name}</text>\n",
+            w - m - 100.0,
+            m + 16.0 + 14.0 * i as f64
+        ));
+    }
+    svg.push_str("</svg>\n");
+    svg
+}
