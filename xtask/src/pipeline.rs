@@ -79,6 +79,8 @@ pub struct Options {
     pub seconds: Option<Vec<f64>>,
     pub size: Option<u32>,
     pub reference_spp: Option<usize>,
+    /// Render the reference for this long instead of a sample count.
+    pub reference_seconds: Option<f64>,
 }
 
 impl Options {
@@ -91,6 +93,7 @@ impl Options {
             seconds: None,
             size: None,
             reference_spp: None,
+            reference_seconds: None,
         }
     }
 
@@ -137,6 +140,17 @@ impl Options {
                         Some(v.parse().ok().filter(|n| *n > 0).with_context(|| {
                             format!("--reference-spp {v:?}: expected a positive integer")
                         })?);
+                }
+                "--reference-seconds" => {
+                    let v = value()?;
+                    o.reference_seconds = Some(
+                        v.parse()
+                            .ok()
+                            .filter(|s: &f64| *s > 0.0 && s.is_finite())
+                            .with_context(|| {
+                                format!("--reference-seconds {v:?}: expected a positive number")
+                            })?,
+                    );
                 }
                 "-h" | "--help" => {
                     println!("{}", crate::HELP);
@@ -437,21 +451,32 @@ pub fn run(o: &Options) -> Result<Outcome> {
     // Reference and the error-against-time series.
     let renders = out.join("renders");
     let reference = renders.join("reference.exr");
+    let mut reference_args = vec![
+        "--scene".into(),
+        s(&scene_path),
+        "--out".into(),
+        s(&reference),
+        "--method".into(),
+        "pt".into(),
+        "--seed".into(),
+        "999".into(),
+    ];
+    match o.reference_seconds {
+        Some(secs) => reference_args.extend([
+            "--spp".into(),
+            "1000000000".into(),
+            "--time-budget".into(),
+            secs.to_string(),
+        ]),
+        None => reference_args.extend([
+            "--spp".into(),
+            o.reference_spp.unwrap_or(q.reference_spp).to_string(),
+        ]),
+    }
     r.stage(
         "reference",
         "msnet-render",
-        &[
-            "--scene".into(),
-            s(&scene_path),
-            "--out".into(),
-            s(&reference),
-            "--method".into(),
-            "pt".into(),
-            "--spp".into(),
-            o.reference_spp.unwrap_or(q.reference_spp).to_string(),
-            "--seed".into(),
-            "999".into(),
-        ],
+        &reference_args,
         &[scene_path.clone()],
         "",
         &[reference.clone()],
