@@ -481,16 +481,12 @@ pub fn run(o: &Options) -> Result<Outcome> {
         "",
         &[reference.clone()],
     )?;
-    let ms_args = |ms: &str| -> Vec<String> {
-        let mut a = vec!["--ms".to_string(), ms.to_string()];
-        if ms != "network" {
-            a.extend(["--table".into(), s(&table_dir)]);
-        }
-        if ms != "table" {
-            a.extend(["--weights".into(), s(&weights)]);
-        }
-        a
+    let sources = Sources {
+        scene: &scene_path,
+        table_dir: &table_dir,
+        weights: &weights,
     };
+    let ms_args = |ms: &str| sources.ms_args(ms);
     let mut methods: Vec<(&str, Vec<String>)> = vec![("pt", vec!["--method".into(), "pt".into()])];
     if needs_ms {
         for ms in ["table", "decoded", "network"] {
@@ -552,44 +548,17 @@ pub fn run(o: &Options) -> Result<Outcome> {
 
     // The order-3+ renders the CI gate compares: same seed and frames for all three sources.
     let gate = if needs_ms {
-        let mut sidecars = Vec::new();
-        let table_gate = renders.join("gate-table.exr");
-        for ms in ["table", "decoded", "network"] {
-            let file = renders.join(format!("gate-{ms}.exr"));
-            let mut a = vec![
-                "--scene".into(),
-                s(&scene_path),
-                "--out".into(),
-                s(&file),
-                "--orders".into(),
-                "3+".into(),
-                "--spp".into(),
-                q.gate_spp.to_string(),
-                "--seed".into(),
-                GATE_SEED.to_string(),
-                "--block-stats".into(),
-            ];
-            a.extend(ms_args(ms));
-            let mut inputs = vec![
-                scene_path.clone(),
-                table_dir.join("table.json"),
-                weights.clone(),
-            ];
-            if ms != "table" {
-                a.extend(["--compare-to".into(), s(&table_gate)]);
-                inputs.push(table_gate.clone());
-            }
-            r.stage(
-                &format!("gate {ms}"),
-                "msnet-render",
-                &a,
-                &inputs,
-                "",
-                &[file.clone()],
-            )?;
-            sidecars.push(file.with_extension("json"));
-        }
-        Some(<[PathBuf; 3]>::try_from(sidecars).expect("three gate renders"))
+        Some(order3_renders(
+            &mut r,
+            &Sources {
+                scene: &scene_path,
+                table_dir: &table_dir,
+                weights: &weights,
+            },
+            "gate",
+            q.gate_spp,
+            GATE_SEED,
+        )?)
     } else {
         None
     };
@@ -616,6 +585,80 @@ pub fn run(o: &Options) -> Result<Outcome> {
         weights,
         scene: scene_path,
     })
+}
+
+/// Where the order ≥ 3 term comes from.
+pub struct Sources<'a> {
+    pub scene: &'a Path,
+    pub table_dir: &'a Path,
+    pub weights: &'a Path,
+}
+
+impl Sources<'_> {
+    /// msnet-render's flags for `--ms ms` (table, decoded or network).
+    pub fn ms_args(&self, ms: &str) -> Vec<String> {
+        let mut a = vec!["--ms".to_string(), ms.to_string()];
+        if ms != "network" {
+            a.extend(["--table".into(), self.table_dir.display().to_string()]);
+        }
+        if ms != "table" {
+            a.extend(["--weights".into(), self.weights.display().to_string()]);
+        }
+        a
+    }
+}
+
+/// Render the order-3+ term alone from the table, the decoded networks and the networks (in that order), all with
+/// the same seed and frames and with per-frame block sums: `renders/{prefix}-{ms}.exr`. Returns the sidecars.
+pub fn order3_renders(
+    r: &mut Runner,
+    src: &Sources,
+    prefix: &str,
+    spp: usize,
+    seed: u64,
+) -> Result<[PathBuf; 3]> {
+    let renders = r.out.join("renders");
+    let table_render = renders.join(format!("{prefix}-table.exr"));
+    let mut sidecars = Vec::new();
+    for ms in ["table", "decoded", "network"] {
+        let file = renders.join(format!("{prefix}-{ms}.exr"));
+        let mut a: Vec<String> = [
+            "--scene",
+            &src.scene.display().to_string(),
+            "--out",
+            &file.display().to_string(),
+            "--orders",
+            "3+",
+            "--spp",
+            &spp.to_string(),
+            "--seed",
+            &seed.to_string(),
+            "--block-stats",
+        ]
+        .iter()
+        .map(|v| v.to_string())
+        .collect();
+        a.extend(src.ms_args(ms));
+        let mut inputs = vec![
+            src.scene.to_path_buf(),
+            src.table_dir.join("table.json"),
+            src.weights.to_path_buf(),
+        ];
+        if ms != "table" {
+            a.extend(["--compare-to".into(), table_render.display().to_string()]);
+            inputs.push(table_render.clone());
+        }
+        r.stage(
+            &format!("{prefix} {ms}"),
+            "msnet-render",
+            &a,
+            &inputs,
+            "",
+            &[file.clone()],
+        )?;
+        sidecars.push(file.with_extension("json"));
+    }
+    Ok(<[PathBuf; 3]>::try_from(sidecars).expect("three renders"))
 }
 
 pub fn read_json(path: &Path) -> Result<Value> {

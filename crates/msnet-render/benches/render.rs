@@ -22,22 +22,15 @@ fn scene(size: u32) -> RenderScene {
 }
 
 fn model(g: &Grid) -> msnet_weights::CompactModel {
-    let mut state = 3u32;
-    msnet_weights::CompactModel::new(std::array::from_fn(|_| ChannelNet {
-        arch: PAPER_ARCHITECTURE,
-        norm: Normalization {
-            warp: InputWarp::SignedSqrt,
-            input_min: [g.rho.min(), g.z.min(), g.theta.min(), g.phi.min()].map(|v| v as f32),
-            input_max: [g.rho.max(), g.z.max(), g.theta.max(), g.phi.max()].map(|v| v as f32),
-            output_shift: -4.0,
-            output_scale: 2.0,
-        },
-        params: (0..PAPER_ARCHITECTURE.parameter_count())
-            .map(|_| {
-                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-                (state >> 8) as f32 / (1u32 << 24) as f32 - 0.5
-            })
-            .collect(),
+    let norm = Normalization {
+        warp: InputWarp::SignedSqrt,
+        input_min: [g.rho.min(), g.z.min(), g.theta.min(), g.phi.min()].map(|v| v as f32),
+        input_max: [g.rho.max(), g.z.max(), g.theta.max(), g.phi.max()].map(|v| v as f32),
+        output_shift: -4.0,
+        output_scale: 2.0,
+    };
+    msnet_weights::CompactModel::new(std::array::from_fn(|c| {
+        ChannelNet::pseudo_random(PAPER_ARCHITECTURE, norm, 0.5, 3 + c as u32)
     }))
     .unwrap()
 }

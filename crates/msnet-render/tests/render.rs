@@ -494,24 +494,17 @@ fn joint_and_uniform_vrl_sampling_agree() {
 /// Networks on the grid `g` (SignedSqrt inputs, J = exp(ln(0.02) + 0.5 y)), parameters ~ amplitude × U(−1, 1).
 fn networks_on(g: &Grid, amplitude: f32, seed: u32) -> msnet_weights::CompactModel {
     use msnet_weights::network::{ChannelNet, InputWarp, Normalization, PAPER_ARCHITECTURE};
-    let mut state = seed;
-    let nets = std::array::from_fn(|_| ChannelNet {
-        arch: PAPER_ARCHITECTURE,
-        norm: Normalization {
-            warp: InputWarp::SignedSqrt,
-            input_min: [g.rho.min(), g.z.min(), g.theta.min(), g.phi.min()].map(|v| v as f32),
-            input_max: [g.rho.max(), g.z.max(), g.theta.max(), g.phi.max()].map(|v| v as f32),
-            output_shift: 0.02_f32.ln(),
-            output_scale: 0.5,
-        },
-        params: (0..PAPER_ARCHITECTURE.parameter_count())
-            .map(|_| {
-                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-                amplitude * ((state >> 8) as f32 / (1u32 << 23) as f32 - 1.0)
-            })
-            .collect(),
-    });
-    msnet_weights::CompactModel::new(nets).unwrap()
+    let norm = Normalization {
+        warp: InputWarp::SignedSqrt,
+        input_min: [g.rho.min(), g.z.min(), g.theta.min(), g.phi.min()].map(|v| v as f32),
+        input_max: [g.rho.max(), g.z.max(), g.theta.max(), g.phi.max()].map(|v| v as f32),
+        output_shift: 0.02_f32.ln(),
+        output_scale: 0.5,
+    };
+    msnet_weights::CompactModel::new(std::array::from_fn(|c| {
+        ChannelNet::pseudo_random(PAPER_ARCHITECTURE, norm, amplitude, seed + c as u32)
+    }))
+    .unwrap()
 }
 
 #[test]

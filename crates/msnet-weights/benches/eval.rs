@@ -7,24 +7,17 @@ use msnet_weights::CompactModel;
 use msnet_weights::network::{ChannelNet, InputWarp, Normalization, PAPER_ARCHITECTURE};
 
 fn model() -> CompactModel {
-    let mut state = 1u32;
-    let nets = std::array::from_fn(|_| ChannelNet {
-        arch: PAPER_ARCHITECTURE,
-        norm: Normalization {
-            warp: InputWarp::SignedSqrt,
-            input_min: [0.0, -100.0, 0.0, 0.0],
-            input_max: [100.0, 100.0, 3.1416, 3.1416],
-            output_shift: -5.0,
-            output_scale: 3.0,
-        },
-        params: (0..PAPER_ARCHITECTURE.parameter_count())
-            .map(|_| {
-                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-                (state >> 8) as f32 / (1u32 << 24) as f32 - 0.5
-            })
-            .collect(),
-    });
-    CompactModel::new(nets).unwrap()
+    let norm = Normalization {
+        warp: InputWarp::SignedSqrt,
+        input_min: [0.0, -100.0, 0.0, 0.0],
+        input_max: [100.0, 100.0, 3.1416, 3.1416],
+        output_shift: -5.0,
+        output_scale: 3.0,
+    };
+    CompactModel::new(std::array::from_fn(|c| {
+        ChannelNet::pseudo_random(PAPER_ARCHITECTURE, norm, 0.5, 1 + c as u32)
+    }))
+    .unwrap()
 }
 
 fn bench(c: &mut Criterion) {

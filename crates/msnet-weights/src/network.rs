@@ -173,6 +173,24 @@ pub fn layers<T: Copy>(arch: Architecture, p: &[T]) -> Layers<'_, T> {
 pub const LANES: usize = 8;
 
 impl ChannelNet {
+    /// A network with deterministic pseudo-random parameters, uniform in [−amplitude, amplitude) (a 32-bit LCG
+    /// started at `seed`): for benchmarks and tests that need a network without training one.
+    pub fn pseudo_random(
+        arch: Architecture,
+        norm: Normalization,
+        amplitude: f32,
+        seed: u32,
+    ) -> Self {
+        let mut state = seed;
+        let params = (0..arch.parameter_count())
+            .map(|_| {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                amplitude * ((state >> 8) as f32 / (1u32 << 23) as f32 - 1.0)
+            })
+            .collect();
+        Self { arch, norm, params }
+    }
+
     /// The standardised network output y for already-normalised inputs (one query).
     pub fn forward_normalized(&self, x: [f32; INPUTS]) -> f32 {
         let l = layers(self.arch, &self.params);
