@@ -19,8 +19,8 @@ Tasks:
   pipeline [--material NAME|FILE] [--scene FILE] [--quality quick|default|paper] [--out DIR]
            [--seconds LIST] [--size N] [--reference-spp N | --reference-seconds S]
       Plans and runs every stage for one material and scene: precompute the order >= 3 table, train the
-      networks, render a long path-traced reference and, at equal wall-time budgets, path tracing, VRL + full
-      table, VRL + decoded networks and VRL + networks directly; then writes report.md, report.json and
+      networks, render a long path-traced reference and, at equal wall-time budgets, path tracing, VRLs for all
+      orders, VRL + full table, VRL + decoded networks and VRL + networks directly; then writes report.md, report.json and
       error_vs_time.svg. Stages a scene does not need are skipped (the plan says why); stages whose inputs are
       unchanged are not run again. Defaults: wholemilk, the embedded milk-sphere scene, --quality default,
       --out out/pipeline. --seconds 1,4,16,64 overrides the quality's time budgets, --size the image size,

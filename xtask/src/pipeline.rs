@@ -489,6 +489,18 @@ pub fn run(o: &Options) -> Result<Outcome> {
     let ms_args = |ms: &str| sources.ms_args(ms);
     let mut methods: Vec<(&str, Vec<String>)> = vec![("pt", vec!["--method".into(), "pt".into()])];
     if needs_ms {
+        // VRLs for all orders (Novák et al. 2012): the paper's comparison, no precomputation.
+        // One light path per frame: every path carries all its bounces as VRLs, so a frame of 64 would take
+        // minutes in an optically thick medium and overshoot the smallest time budget.
+        methods.push((
+            "vrl-all",
+            vec![
+                "--ms".into(),
+                "vrl".into(),
+                "--light-paths".into(),
+                "1".into(),
+            ],
+        ));
         for ms in ["table", "decoded", "network"] {
             let name = match ms {
                 "table" => "vrl+table",

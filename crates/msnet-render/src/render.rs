@@ -59,6 +59,9 @@ pub enum MsSource {
     Table(Box<Table>),
     /// The networks, evaluated per query batch.
     Network(Box<CompactModel>),
+    /// No precomputation: the light paths continue through the medium and every later segment is a VRL too
+    /// (Novák et al. 2012, VRLs for all orders). Unbiased for the bounded medium; the method the paper compares with.
+    Vrl,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -274,6 +277,69 @@ pub fn trace_light_paths(scene: &RenderScene, n: usize, rng: &mut Pcg64Mcg) -> V
     paths
 }
 
+/// The later segments of the light paths (for [`MsSource::Vrl`]): each path continues from its first segment by
+/// free flights and phase-sampled directions until it leaves the medium or hits a surface, one hero channel per
+/// path with the same path-level spectral MIS as the path tracer, Russian roulette after
+/// `max_depth_before_roulette` scatterings. Segment i carries the power that has scattered i times.
+pub fn continue_light_paths(
+    scene: &RenderScene,
+    paths: &[LightPath],
+    config: &RenderConfig,
+    rng: &mut Pcg64Mcg,
+) -> Vec<LightPath> {
+    let mut out = Vec::new();
+    for first in paths {
+        if first.power == [0.0; 3] {
+            continue;
+        }
+        let hero = (rng.random::<f64>() * 3.0).min(2.999) as usize;
+        let mut beta = SpectralThroughput::new(hero);
+        let mut seg = *first;
+        for depth in 0..100_000u32 {
+            let sigma = scene.sigma_t[hero];
+            if !(sigma > 0.0) {
+                break;
+            }
+            let s = -(1.0 - rng.random::<f64>()).ln() / sigma;
+            if s >= seg.length {
+                break;
+            }
+            beta.step(
+                std::array::from_fn(|k| scene.sigma_s[k] * (-scene.sigma_t[k] * s).exp()),
+                std::array::from_fn(|k| scene.sigma_t[k] * (-scene.sigma_t[k] * s).exp()),
+            );
+            let x = seg.origin + seg.dir * s;
+            let ph = scene.phase[hero].sample(seg.dir, [rng.random(), rng.random()]);
+            if !scene.phase_shared() {
+                let cos = ph.w_out.dot(seg.dir);
+                let p: Rgb = std::array::from_fn(|k| scene.phase[k].eval(cos));
+                beta.step(p, p);
+            }
+            continue_path(&mut beta, depth, config, rng);
+            if beta.is_zero() {
+                break;
+            }
+            let Some((_, t1)) = boundary_interval(&scene.boundary, x, ph.w_out) else {
+                break;
+            };
+            let blocked = scene.nearest_surface(x, ph.w_out, t1);
+            let value = beta.value();
+            seg = LightPath {
+                origin: x,
+                dir: ph.w_out,
+                length: blocked.map_or(t1, |b| b.0),
+                power: std::array::from_fn(|k| first.power[k] * value[k]),
+            };
+            out.push(seg);
+            if blocked.is_some() {
+                // What a surface reflects back into the medium is interreflection (the indirect term).
+                break;
+            }
+        }
+    }
+    out
+}
+
 fn pixel_rng(seed: u64, frame: usize, pixel: usize) -> Pcg64Mcg {
     Pcg64Mcg::seed_from_u64(msnet_medium::stream_seed(seed, frame as u64, pixel as u64))
 }
@@ -305,6 +371,14 @@ pub fn render(
         } else {
             Vec::new()
         };
+        let later = if config.method == Method::Vrl
+            && matches!(ms, MsSource::Vrl)
+            && config.terms.contains(&Term::Order3Plus)
+        {
+            continue_light_paths(scene, &paths, config, &mut rng)
+        } else {
+            Vec::new()
+        };
         let rows: Vec<(Vec<[Rgb; 5]>, [f64; 5])> = (0..h)
             .into_par_iter()
             .map(|y| {
@@ -324,6 +398,7 @@ pub fn render(
                             scene,
                             ms,
                             &paths,
+                            &later,
                             o,
                             d,
                             config,
@@ -633,6 +708,7 @@ fn fast(
     scene: &RenderScene,
     ms: &MsSource,
     paths: &[LightPath],
+    later: &[LightPath],
     o: DVec3,
     d: DVec3,
     config: &RenderConfig,
@@ -719,56 +795,26 @@ fn fast(
             if p.power == [0.0; 3] {
                 continue;
             }
-            let (u, pdf_u, s) = match config.vrl_sampling {
-                VrlSampling::Joint => {
-                    let (u, pdf_u) = sample_on_vrl(p, o, d, sigma_bar, rng);
-                    let y = p.origin + p.dir * u;
-                    let s =
-                        Mixture::new(o, d, t0, t1, sigma_bar, y).sample(rng.random(), rng.random());
-                    (u, pdf_u, s)
-                }
-                VrlSampling::Uniform => {
-                    let u = rng.random::<f64>() * p.length;
-                    let y = p.origin + p.dir * u;
-                    let e = crate::sampling::Equiangular::new(o, d, t0, t1, y);
-                    let t = e.sample(rng.random());
-                    (
-                        u,
-                        1.0 / p.length,
-                        crate::sampling::DistanceSample { t, pdf: e.pdf(t) },
-                    )
-                }
-            };
-            let y = p.origin + p.dir * u;
-            let x = o + d * s.t;
-            let r = x - y;
-            let d2 = r.length_squared();
-            if !(d2 > 0.0) {
-                continue;
+            if let Some(v) = vrl_estimate(scene, p, o, d, (t0, t1), config.vrl_sampling, rng) {
+                add(&mut out[Term::Order2.index()], v);
             }
-            let dist = d2.sqrt();
-            let w_yx = r / dist;
-            let ct = cam_t(s.t);
-            let v: Rgb = std::array::from_fn(|k| {
-                let st = scene.sigma_t[k];
-                p.power[k]
-                    * (-st * u).exp()
-                    * scene.sigma_s[k]
-                    * scene.phase[k].eval(p.dir.dot(w_yx))
-                    * (-st * dist).exp()
-                    / d2
-                    * scene.sigma_s[k]
-                    * scene.phase[k].eval(-w_yx.dot(d))
-                    * ct[k]
-                    / (pdf_u * s.pdf)
-            });
-            add(&mut out[Term::Order2.index()], finite(v));
         }
         secs[2] += clock.elapsed().as_secs_f64();
     }
 
+    // Order ≥ 3 by VRLs: every later segment of every light path lights the camera segment.
+    if wants(Term::Order3Plus) && matches!(ms, MsSource::Vrl) {
+        let clock = std::time::Instant::now();
+        for p in later {
+            if let Some(v) = vrl_estimate(scene, p, o, d, (t0, t1), config.vrl_sampling, rng) {
+                add(&mut out[Term::Order3Plus.index()], v);
+            }
+        }
+        secs[3] += clock.elapsed().as_secs_f64();
+    }
+
     // Order ≥ 3: every light path's entry is a dirac source; one sample per path along the camera segment.
-    if wants(Term::Order3Plus) && !matches!(ms, MsSource::None) {
+    if wants(Term::Order3Plus) && matches!(ms, MsSource::Table(_) | MsSource::Network(_)) {
         let clock = std::time::Instant::now();
         let w_out = -d;
         scratch.weight.clear();
@@ -821,7 +867,7 @@ fn fast(
                     }));
                     scratch.weight.push(weight);
                 }
-                MsSource::None => {}
+                MsSource::None | MsSource::Vrl => {}
             }
         }
         if let MsSource::Network(model) = ms
@@ -855,6 +901,63 @@ fn fast(
         secs[3] += clock.elapsed().as_secs_f64();
     }
     out
+}
+
+/// One sample of a VRL's light scattered once more on the camera segment [t0, t1] of the ray (o, d): the double
+/// integral over both segments with both phase functions, both transmittances and 1/d².
+fn vrl_estimate(
+    scene: &RenderScene,
+    p: &LightPath,
+    o: DVec3,
+    d: DVec3,
+    (t0, t1): (f64, f64),
+    sampling: VrlSampling,
+    rng: &mut Pcg64Mcg,
+) -> Option<Rgb> {
+    let sigma_bar = scene.mean_sigma_t();
+    let (u, pdf_u, s) = match sampling {
+        VrlSampling::Joint => {
+            let (u, pdf_u) = sample_on_vrl(p, o, d, sigma_bar, rng);
+            let y = p.origin + p.dir * u;
+            let s = Mixture::new(o, d, t0, t1, sigma_bar, y).sample(rng.random(), rng.random());
+            (u, pdf_u, s)
+        }
+        VrlSampling::Uniform => {
+            let u = rng.random::<f64>() * p.length;
+            let y = p.origin + p.dir * u;
+            let e = crate::sampling::Equiangular::new(o, d, t0, t1, y);
+            let t = e.sample(rng.random());
+            (
+                u,
+                1.0 / p.length,
+                crate::sampling::DistanceSample { t, pdf: e.pdf(t) },
+            )
+        }
+    };
+    let y = p.origin + p.dir * u;
+    let x = o + d * s.t;
+    let r = x - y;
+    let d2 = r.length_squared();
+    if !(d2 > 0.0) {
+        return None;
+    }
+    let dist = d2.sqrt();
+    let w_yx = r / dist;
+    let ct: Rgb = std::array::from_fn(|k| (-scene.sigma_t[k] * (s.t - t0)).exp());
+    let v: Rgb = std::array::from_fn(|k| {
+        let st = scene.sigma_t[k];
+        p.power[k]
+            * (-st * u).exp()
+            * scene.sigma_s[k]
+            * scene.phase[k].eval(p.dir.dot(w_yx))
+            * (-st * dist).exp()
+            / d2
+            * scene.sigma_s[k]
+            * scene.phase[k].eval(-w_yx.dot(d))
+            * ct[k]
+            / (pdf_u * s.pdf)
+    });
+    Some(finite(v))
 }
 
 /// A point on the VRL: half the time with density ∝ 1/√(h² + v² sin²θ) (the distance to the camera line, Novák et

@@ -668,3 +668,35 @@ fn scenes_the_pipeline_trims_still_match_the_path_tracer() {
         100.0 * o3 / o1
     );
 }
+
+#[test]
+fn vrls_for_all_orders_match_the_path_tracer_order_3_and_up() {
+    // At g = 0.8 both estimators are heavy-tailed here (frame sums up to 70× their median, measured), too much for a
+    // per-pixel z-test at test sizes; two seeds of 16 384 path-traced and 4 096 VRL frames gave image sums of
+    // 8.57 ± 0.04 and 8.59 ± 0.14.
+    for g in [0.0, 0.5] {
+        let s = scene(&medium(g), POINT, FLOOR, 16);
+        let pt = run(
+            &s,
+            Method::PathTrace,
+            &[Term::Order3Plus],
+            4096,
+            &MsSource::None,
+            71,
+        );
+        let vrl = run(
+            &s,
+            Method::Vrl,
+            &[Term::Order3Plus],
+            1024,
+            &MsSource::Vrl,
+            72,
+        );
+        z_test(
+            &pt,
+            &vrl,
+            Term::Order3Plus,
+            &format!("order 3+ by VRLs, g = {g}"),
+        );
+    }
+}

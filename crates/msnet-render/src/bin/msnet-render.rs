@@ -34,6 +34,8 @@ enum MsArg {
     Decoded,
     /// The networks evaluated directly, batched (--weights).
     Network,
+    /// No precomputation: every later segment of the light paths is a VRL too (VRLs for all orders).
+    Vrl,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -153,6 +155,7 @@ fn run(args: Args) -> Result<()> {
                 )?;
                 MsSource::Table(Box::new(decode_to_table(&model, &grids)))
             }
+            MsArg::Vrl => MsSource::Vrl,
             MsArg::Network => MsSource::Network(Box::new(CompactModel::read(
                 args.weights
                     .as_ref()
