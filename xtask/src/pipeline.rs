@@ -554,7 +554,7 @@ pub fn run(o: &Options) -> Result<Outcome> {
                 &[file.clone()],
             )?;
             let meta: Value = read_json(&file.with_extension("json"))?;
-            rows.push(json!({"method": name, "budget-s": budget, "frames": meta["frames"], "wall-time-s": meta["wall-time-s"], "rel-rmse": meta["rel-rmse"], "regions": meta["regions"], "terms": meta["terms"], "image": file.with_extension("png").file_name().map(|f| f.to_string_lossy().to_string())}));
+            rows.push(json!({"method": name, "budget-s": budget, "frames": meta["frames"], "wall-time-s": meta["wall-time-s"], "rel-rmse": meta["rel-rmse"], "rel-rmse-same-terms": meta["rel-rmse-same-terms"], "regions": meta["regions"], "terms": meta["terms"], "image": file.with_extension("png").file_name().map(|f| f.to_string_lossy().to_string())}));
         }
     }
 

@@ -76,24 +76,26 @@ pub fn write(i: &Input) -> Result<()> {
         }
     }
 
-    md.push_str("\n## Error against run time\n\nRelative RMSE against the long path-traced reference (which contains every term, the surface-medium interreflection included), after equal wall-time budgets.\n\n| method | budget (s) | frames | wall time (s) | rel. RMSE | per-term times (s) |\n|---|---|---|---|---|---|\n");
+    md.push_str("\n## Error against run time\n\nRelative RMSE after equal wall-time budgets against the long path-traced reference: against its full image (every term, the surface-medium interreflection included, which the fast methods do not compute), and against the sum of its images of the terms the method does compute (surface, orders 1, 2, 3+: the error of those terms alone).\n\n| method | budget (s) | frames | wall time (s) | rel. RMSE | rel. RMSE, same terms | per-term times (s) |\n|---|---|---|---|---|---|---|\n");
     for row in i.rows {
         let terms = row["terms"]
             .as_object()
             .map(|t| {
                 t.iter()
+                    .filter(|(_, v)| v["wall-time-s"].is_number())
                     .map(|(k, v)| format!("{k} {:.2}", f(&v["wall-time-s"])))
                     .collect::<Vec<_>>()
                     .join(", ")
             })
             .unwrap_or_default();
         md.push_str(&format!(
-            "| {} | {} | {} | {:.2} | {:.4} | {terms} |\n",
+            "| {} | {} | {} | {:.2} | {:.4} | {:.4} | {terms} |\n",
             row["method"].as_str().unwrap_or("?"),
             row["budget-s"],
             row["frames"],
             f(&row["wall-time-s"]),
-            f(&row["rel-rmse"])
+            f(&row["rel-rmse"]),
+            f(&row["rel-rmse-same-terms"])
         ));
     }
     md.push_str("\n![error against run time](error_vs_time.svg)\n");
@@ -124,8 +126,9 @@ pub fn write(i: &Input) -> Result<()> {
     md.push_str("\n| long path tracing |");
     for r in &at_largest {
         md.push_str(&format!(
-            " rel. RMSE {:.4}, {} frames |",
+            " rel. RMSE {:.4} ({:.4} on its own terms), {} frames |",
             f(&r["rel-rmse"]),
+            f(&r["rel-rmse-same-terms"]),
             r["frames"]
         ));
     }
@@ -172,21 +175,28 @@ fn decade_range(logs: &[f64]) -> (f64, f64) {
     (lo.floor(), hi.ceil().max(lo.floor() + 1.0))
 }
 
-/// A log-log plot of relative RMSE against wall time, one polyline per method, hand-written SVG.
+/// A log-log plot of relative RMSE against wall time, one colour per method: solid against the full reference,
+/// dashed against the reference's images of the method's own terms. Hand-written SVG.
 fn svg_plot(rows: &[Value]) -> String {
-    let pts: Vec<(String, f64, f64)> = rows
+    // (method, wall time, full error, same-terms error)
+    let pts: Vec<(String, f64, f64, Option<f64>)> = rows
         .iter()
         .filter_map(|r| {
             Some((
                 r["method"].as_str()?.to_string(),
                 r["wall-time-s"].as_f64()?.max(1e-3),
                 r["rel-rmse"].as_f64()?.max(1e-6),
+                r["rel-rmse-same-terms"].as_f64().map(|v| v.max(1e-6)),
             ))
         })
         .collect();
     let (w, h, m) = (640.0, 420.0, 60.0);
     let lx: Vec<f64> = pts.iter().map(|p| p.1.log10()).collect();
-    let ly: Vec<f64> = pts.iter().map(|p| p.2.log10()).collect();
+    let ly: Vec<f64> = pts
+        .iter()
+        .flat_map(|p| [Some(p.2), p.3].into_iter().flatten())
+        .map(f64::log10)
+        .collect();
     let (x0, x1) = decade_range(&lx);
     let (y0, y1) = decade_range(&ly);
     let px = |v: f64| m + (v.log10() - x0) / (x1 - x0) * (w - 2.0 * m);
@@ -210,22 +220,39 @@ fn svg_plot(rows: &[Value]) -> String {
             m - 6.0
         ));
     }
-    svg.push_str(&format!("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">wall time (s)</text>\n<text x=\"14\" y=\"{}\" transform=\"rotate(-90 14 {})\" text-anchor=\"middle\">relative RMSE</text>\n", w / 2.0, h - 12.0, h / 2.0, h / 2.0));
-    let colors = ["#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e"];
-    let mut methods: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    svg.push_str(&format!("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">wall time (s); dashed: against the reference's images of the method's own terms</text>\n<text x=\"14\" y=\"{}\" transform=\"rotate(-90 14 {})\" text-anchor=\"middle\">relative RMSE</text>\n", w / 2.0, h - 12.0, h / 2.0, h / 2.0));
+    let colors = [
+        "#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b",
+    ];
+    let mut methods: BTreeMap<String, Vec<(f64, f64, Option<f64>)>> = BTreeMap::new();
     for p in &pts {
-        methods.entry(p.0.clone()).or_default().push((p.1, p.2));
+        methods
+            .entry(p.0.clone())
+            .or_default()
+            .push((p.1, p.2, p.3));
     }
     for (i, (name, points)) in methods.iter().enumerate() {
-        let line: Vec<String> = points
-            .iter()
-            .map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1)))
-            .collect();
         let color = colors[i % colors.len()];
+        let line = |y: &dyn Fn(&(f64, f64, Option<f64>)) -> Option<f64>| -> String {
+            points
+                .iter()
+                .filter_map(|p| Some(format!("{:.1},{:.1}", px(p.0), py(y(p)?))))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
         svg.push_str(&format!(
             "<polyline fill=\"none\" stroke=\"{color}\" stroke-width=\"2\" points=\"{}\"/>\n",
-            line.join(" ")
+            line(&|p| Some(p.1))
         ));
+        if points
+            .iter()
+            .any(|p| p.2.is_some_and(|v| (v / p.1 - 1.0).abs() > 1e-9))
+        {
+            svg.push_str(&format!(
+                "<polyline fill=\"none\" stroke=\"{color}\" stroke-width=\"2\" stroke-dasharray=\"6 4\" points=\"{}\"/>\n",
+                line(&|p| p.2)
+            ));
+        }
         svg.push_str(&format!(
             "<text x=\"{}\" y=\"{}\" fill=\"{color}\">{name}</text>\n",
             w - m - 100.0,

@@ -674,7 +674,11 @@ impl SpectralThroughput {
     }
 }
 
-/// Russian roulette on the largest channel throughput after a few bounces (unbiased: survivors are reweighted).
+/// Russian roulette after a few bounces: survive with probability q = min(1, largest channel throughput) and
+/// divide by q (unbiased). Capping q below 1 instead (0.95, the first version) lets a path in a high-albedo medium
+/// survive hundreds of times with throughput ≈ 1 and grow by 1/0.95 each time: fireflies of 10⁴ and more in the
+/// 20-mfp thick sphere. With q ≤ 1 the throughput stays below the spectral-MIS bound of 3, and in a bounded
+/// medium every path still ends (it leaves).
 fn continue_path(
     beta: &mut SpectralThroughput,
     depth: u32,
@@ -684,7 +688,7 @@ fn continue_path(
     if depth < config.max_depth_before_roulette {
         return;
     }
-    let q = beta.value().iter().cloned().fold(0.0, f64::max).min(0.95);
+    let q = beta.value().iter().cloned().fold(0.0, f64::max).min(1.0);
     if !(q > 0.0) || rng.random::<f64>() >= q {
         beta.scale(0.0);
         return;

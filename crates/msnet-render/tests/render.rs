@@ -412,10 +412,10 @@ fn path_traced_order_1_matches_a_quadrature_of_the_single_scattering_integral() 
 #[test]
 fn a_non_absorbing_sphere_under_a_directional_light_loses_no_energy() {
     use rand::{RngExt, SeedableRng};
-    // α = 1 in every channel, three optical radii (0.5, 2, 5 mfp), anisotropic.
-    let sigma = [0.5, 2.0, 5.0];
+    // α = 1 in every channel, three optical radii (0.5, 2, 15 mfp: hundreds of bounces), anisotropic.
+    let sigma = [0.5, 2.0, 15.0];
     let text = r#"{"camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y_deg": 40, "width": 4, "height": 4},
-        "medium": {"sigma_s": [0.5, 2.0, 5.0], "sigma_a": [0, 0, 0], "g": 0.5, "boundary": {"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}},
+        "medium": {"sigma_s": [0.5, 2.0, 15.0], "sigma_a": [0, 0, 0], "g": 0.5, "boundary": {"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}},
         "lights": [{"type": "directional", "direction": [0.3, -1, 0.2], "irradiance": [1, 1, 1]}]}"#;
     let s = RenderScene::new(&parse_scene(text).unwrap());
     let config = RenderConfig {
@@ -462,6 +462,14 @@ fn a_non_absorbing_sphere_under_a_directional_light_loses_no_energy() {
         assert!(
             (scattered_out - expected).abs() < 4.0 * stderr,
             "σ = {sg}: energy not conserved"
+        );
+        // Russian roulette and the spectral weights keep every path's contribution bounded: 200 000 paths give a
+        // relative standard error below 2 % even at 15 mfp (measured 0.8 %; a roulette capped at 0.95 survival,
+        // which lets throughputs grow by 1/0.95 per bounce, gave 8.5 %).
+        assert!(
+            stderr < 0.02 * expected,
+            "σ = {sg}: relative standard error {:.3}",
+            stderr / expected
         );
     }
 }

@@ -204,7 +204,7 @@ fn run(args: Args) -> Result<()> {
         let var_path = args.out.with_extension(format!("{}.var.exr", t.name()));
         write_exr(&var_path, w, h, &var)?;
         let blocks = args.block_stats.then(|| &acc.block_frames[t as usize]);
-        term_info.insert(t.name().to_string(), json!({"block-frames": blocks, "file": path.file_name().map(|f| f.to_string_lossy().to_string()), "variance-file": var_path.file_name().map(|f| f.to_string_lossy().to_string()), "wall-time-s": acc.term_seconds[t as usize], "mean": acc.mean(t).iter().sum::<f64>() / (w * h * 3) as f64}));
+        term_info.insert(t.name().to_string(), json!({"block-frames": blocks, "file": path.file_name().map(|f| f.to_string_lossy().to_string()), "variance-file": var_path.file_name().map(|f| f.to_string_lossy().to_string()), "wall-time-s": (method == Method::Vrl).then_some(acc.term_seconds[t as usize]), "mean": acc.mean(t).iter().sum::<f64>() / (w * h * 3) as f64}));
     }
     let mut inputs = BTreeMap::new();
     inputs.insert(
@@ -231,33 +231,47 @@ fn run(args: Args) -> Result<()> {
         }
         Ok(data)
     };
-    let (rel_rmse, regions) = match &args.reference {
+    let (rel_rmse, rel_rmse_same_terms, regions) = match &args.reference {
         Some(r) => {
             let data = read_reference(r)?;
-            // Per region, the mean of the image and of each term against the reference's (where it wrote one).
+            // The reference's own images of the terms this render has (where it wrote them).
+            let mut ref_terms = BTreeMap::new();
+            for &t in &terms {
+                let ref_term = r.with_extension(format!("{}.exr", t.name()));
+                if ref_term.exists() {
+                    ref_terms.insert(t, read_reference(&ref_term)?);
+                }
+            }
+            // Against the sum of those: the error of what the method computes, without the terms it leaves out.
+            let same_terms = (ref_terms.len() == terms.len()).then(|| {
+                let mut sum = vec![0.0; total.len()];
+                for img in ref_terms.values() {
+                    sum.iter_mut().zip(img).for_each(|(a, b)| *a += b);
+                }
+                msnet_render::image::relative_rmse(&total, &sum)
+            });
+            // Per region, the mean of the image and of each term against the reference's.
             let pixels = msnet_render::regions::classify_pixels(&scene);
             let mut report = serde_json::Map::new();
             for region in [Region::Interior, Region::Silhouette] {
                 let (ours, n) = region_mean(&total, &pixels, region);
                 let (theirs, _) = region_mean(&data, &pixels, region);
                 let mut entry = json!({"pixels": n, "total": {"render": ours, "reference": theirs, "ratio": ours / theirs}});
-                for &t in &terms {
-                    let ref_term = r.with_extension(format!("{}.exr", t.name()));
-                    if ref_term.exists() {
-                        let (ours, _) = region_mean(&acc.mean(t), &pixels, region);
-                        let (theirs, _) = region_mean(&read_reference(&ref_term)?, &pixels, region);
-                        entry[t.name()] =
-                            json!({"render": ours, "reference": theirs, "ratio": ours / theirs});
-                    }
+                for (t, img) in &ref_terms {
+                    let (ours, _) = region_mean(&acc.mean(*t), &pixels, region);
+                    let (theirs, _) = region_mean(img, &pixels, region);
+                    entry[t.name()] =
+                        json!({"render": ours, "reference": theirs, "ratio": ours / theirs});
                 }
                 report.insert(region.name().into(), entry);
             }
             (
                 Some(msnet_render::image::relative_rmse(&total, &data)),
+                same_terms,
                 Some(report),
             )
         }
-        None => (None, None),
+        None => (None, None, None),
     };
     let rel_rmse_vs_compare = match &args.compare_to {
         Some(c) => Some(msnet_render::image::relative_rmse(
@@ -268,6 +282,7 @@ fn run(args: Args) -> Result<()> {
     };
     let sidecar = json!({
         "rel-rmse": rel_rmse,
+        "rel-rmse-same-terms": rel_rmse_same_terms,
         "rel-rmse-vs-compare": rel_rmse_vs_compare,
         "regions": regions,
         "format-version": msnet_artifacts::sidecar::FORMAT_VERSION,
