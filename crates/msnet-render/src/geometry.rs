@@ -4,7 +4,9 @@ use glam::DVec3;
 use msnet_artifacts::scene::{Boundary, CameraDesc};
 use msnet_medium::Frame;
 
-/// Interval of a ray's parameter inside the medium boundary, clipped to t ≥ 0; `None` when the ray misses it.
+/// Interval of a ray's parameter inside the medium boundary, clipped to t ≥ 0; `None` when the ray misses it or
+/// only grazes it: an interval shorter than 1e-12 of the boundary's size is a miss, so a ray leaving from a point
+/// on the boundary (rounded a hair inside) does not see a zero-length medium again and again.
 pub fn boundary_interval(boundary: &Boundary, o: DVec3, d: DVec3) -> Option<(f64, f64)> {
     match *boundary {
         Boundary::Sphere { center, radius } => {
@@ -18,10 +20,11 @@ pub fn boundary_interval(boundary: &Boundary, o: DVec3, d: DVec3) -> Option<(f64
             let s = disc.sqrt();
             // Numerically stable roots.
             let (t0, t1) = (-b - s, -b + s);
-            if t1 <= 0.0 {
+            let t0 = t0.max(0.0);
+            if t1 - t0 <= 1e-12 * radius {
                 return None;
             }
-            Some((t0.max(0.0), t1))
+            Some((t0, t1))
         }
         Boundary::Box { min, max } => {
             let (mut t0, mut t1) = (0.0_f64, f64::INFINITY);
@@ -41,7 +44,8 @@ pub fn boundary_interval(boundary: &Boundary, o: DVec3, d: DVec3) -> Option<(f64
                 t0 = t0.max(a);
                 t1 = t1.min(b);
             }
-            (t1 > t0).then_some((t0, t1))
+            let size = (0..3).map(|i| max[i] - min[i]).fold(0.0, f64::max);
+            (t1 - t0 > 1e-12 * size).then_some((t0, t1))
         }
     }
 }

@@ -489,7 +489,8 @@ pub fn path_trace(
     } else {
         0
     };
-    for depth in 0.. {
+    // Every iteration moves the path on; 100 000 of them is a path that cannot end (a guard, never reached in tests).
+    for depth in 0..100_000 {
         let surface = scene.nearest_surface(o, d, f64::INFINITY);
         let t_surf = surface.map_or(f64::INFINITY, |s| s.0);
         let mut scattered = false;
@@ -603,7 +604,7 @@ pub fn path_trace(
             break;
         }
         continue_path(&mut beta, depth, config, rng);
-        if beta.is_zero() || depth > 100_000 {
+        if beta.is_zero() {
             break;
         }
     }

@@ -708,3 +708,71 @@ fn vrls_for_all_orders_match_the_path_tracer_order_3_and_up() {
         );
     }
 }
+
+#[test]
+fn a_ray_leaving_from_the_boundary_sees_no_medium() {
+    use msnet_artifacts::scene::Boundary;
+    use msnet_render::geometry::boundary_interval;
+    let sphere = Boundary::Sphere {
+        center: [0.1, 0.2, 0.3],
+        radius: 0.7,
+    };
+    let cube = Boundary::Box {
+        min: [-1.0, -0.1, -1.0],
+        max: [1.0, 0.1, 1.0],
+    };
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(3);
+    for _ in 0..10_000 {
+        let d = msnet_medium::sample_uniform_sphere([rng.random(), rng.random()]);
+        // Exit points of rays from inside: leaving again from there must not find a (zero-length) medium, which
+        // would keep a path tracer stepping in place.
+        for (b, o) in [
+            (&sphere, DVec3::new(0.1, 0.2, 0.3)),
+            (&cube, DVec3::new(0.2, 0.0, -0.3)),
+        ] {
+            let (_, t1) = boundary_interval(b, o, d).unwrap();
+            assert!(
+                boundary_interval(b, o + d * t1, d).is_none(),
+                "{b:?} from {o} along {d}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_renderer_refuses_an_output_that_would_overwrite_its_scene() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("overwrite-guard");
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("milk.json");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fixtures/scenes/absorber.json"
+    ))
+    .unwrap();
+    std::fs::write(&scene, &text).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_msnet-render"))
+        .args([
+            "--scene",
+            scene.to_str().unwrap(),
+            "--method",
+            "pt",
+            "--spp",
+            "1",
+            "--out",
+        ])
+        .arg(dir.join("milk.exr"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("would overwrite") && stderr.contains("--scene"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(&scene).unwrap(),
+        text,
+        "the scene is intact"
+    );
+    assert!(!dir.join("milk.exr").exists());
+}

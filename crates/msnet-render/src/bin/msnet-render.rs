@@ -111,7 +111,44 @@ fn parse_terms(text: &str) -> Result<Vec<Term>> {
         .collect()
 }
 
+/// Refuse an --out whose files (FILE.exr, FILE.json, FILE.png, FILE.TERM.exr, FILE.TERM.var.exr) would overwrite
+/// an input: `--out scene.exr` would otherwise replace `scene.json` with the sidecar.
+fn check_outputs_spare_inputs(args: &Args) -> Result<()> {
+    let same = |a: &std::path::Path, b: &std::path::Path| {
+        a == b || matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+    };
+    let mut outputs = vec![
+        args.out.clone(),
+        args.out.with_extension("json"),
+        args.out.with_extension("png"),
+    ];
+    for t in TERMS {
+        outputs.push(args.out.with_extension(format!("{}.exr", t.name())));
+        outputs.push(args.out.with_extension(format!("{}.var.exr", t.name())));
+    }
+    let inputs = [
+        Some(("--scene", args.scene.clone())),
+        args.weights.clone().map(|w| ("--weights", w)),
+        args.reference.clone().map(|r| ("--reference", r)),
+        args.compare_to.clone().map(|c| ("--compare-to", c)),
+        args.table
+            .as_ref()
+            .map(|t| ("--table", table_dir(t).join(msnet_table::table::META_FILE))),
+    ];
+    for (flag, input) in inputs.iter().flatten() {
+        if let Some(o) = outputs.iter().find(|o| same(o, input)) {
+            bail!(
+                "--out {}: it would overwrite {} ({flag}); choose another output name",
+                args.out.display(),
+                o.display()
+            );
+        }
+    }
+    Ok(())
+}
+
 fn run(args: Args) -> Result<()> {
+    check_outputs_spare_inputs(&args)?;
     let loaded = load_scene(&args.scene)?;
     let scene = RenderScene::new(&loaded);
     let method = match args.method {
