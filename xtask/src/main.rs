@@ -5,7 +5,8 @@
 //! - `bless`: regenerates that stored reference (never edited by hand).
 //!
 //! It runs the binaries, not their libraries, so every stage stays usable alone; its own dependencies are few
-//! (the scene loader of `msnet-artifacts`, for the plan) so that it compiles in seconds.
+//! (the contract crates: `msnet-artifacts` for the scene loader and content hashes, `msnet-medium` for the
+//! presets) so that it compiles in seconds.
 
 mod gate;
 mod pipeline;

@@ -7,7 +7,8 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use msnet_artifacts::scene::Boundary;
 use serde_json::{Value, json};
-use sha2::{Digest, Sha256};
+
+use msnet_artifacts::{content_hash, file_hash};
 
 use crate::report;
 
@@ -170,19 +171,6 @@ pub fn workspace_root() -> PathBuf {
         .to_path_buf()
 }
 
-fn hash(bytes: &[u8]) -> String {
-    Sha256::digest(bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
-}
-
-fn file_hash(path: &Path) -> Result<String> {
-    Ok(hash(
-        &std::fs::read(path).with_context(|| format!("reading {}", path.display()))?,
-    ))
-}
-
 /// The stage binaries: `MSNET_BIN_DIR` if set (the tests use the binaries cargo test built), else built here.
 pub fn bin_dir() -> Result<PathBuf> {
     if let Some(dir) = std::env::var_os("MSNET_BIN_DIR") {
@@ -226,10 +214,10 @@ impl Runner {
         for i in inputs {
             stamp_key.push_str(&file_hash(i)?);
         }
-        let stamp_path = self
-            .out
-            .join(format!(".stamp-{}", name.replace([' ', '/', '+'], "_")));
-        let stamp = hash(stamp_key.as_bytes());
+        // Stage names hold spaces and '+'; their files do not.
+        let file_name = name.replace([' ', '/', '+'], "_");
+        let stamp_path = self.out.join(format!(".stamp-{file_name}"));
+        let stamp = content_hash(stamp_key.as_bytes());
         if outputs.iter().all(|o| o.exists())
             && std::fs::read_to_string(&stamp_path).ok().as_deref() == Some(stamp.as_str())
         {
@@ -239,9 +227,7 @@ impl Runner {
         }
         println!("  {name:<28} run: {binary} {}", args.join(" "));
         let start = Instant::now();
-        let log = self
-            .out
-            .join(format!("{}.log", name.replace([' ', '/', '+'], "_")));
+        let log = self.out.join(format!("{file_name}.log"));
         let output = Command::new(&exe)
             .args(args)
             .output()

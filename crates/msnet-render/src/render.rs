@@ -226,15 +226,7 @@ pub fn trace_light_paths(scene: &RenderScene, n: usize, rng: &mut Pcg64Mcg) -> V
                             4.0 * std::f64::consts::PI,
                         )
                     };
-                    let lit = match *light {
-                        Light::Spot {
-                            direction,
-                            cos_cutoff,
-                            ..
-                        } => dir.dot(direction) >= cos_cutoff,
-                        _ => true,
-                    };
-                    let p = if lit {
+                    let p = if light.emits_along(dir) {
                         intensity.map(|i| i * solid_angle / n as f64)
                     } else {
                         [0.0; 3]
@@ -292,41 +284,28 @@ pub fn continue_light_paths(
         if first.power == [0.0; 3] {
             continue;
         }
-        let hero = (rng.random::<f64>() * 3.0).min(2.999) as usize;
-        let mut beta = SpectralThroughput::new(hero);
+        let mut beta = SpectralThroughput::start(rng);
         let mut seg = *first;
         for depth in 0..100_000u32 {
-            let sigma = scene.sigma_t[hero];
-            if !(sigma > 0.0) {
-                break;
-            }
-            let s = -(1.0 - rng.random::<f64>()).ln() / sigma;
+            let s = beta.free_flight(scene, rng);
             if s >= seg.length {
                 break;
             }
-            beta.step(
-                std::array::from_fn(|k| scene.sigma_s[k] * (-scene.sigma_t[k] * s).exp()),
-                std::array::from_fn(|k| scene.sigma_t[k] * (-scene.sigma_t[k] * s).exp()),
-            );
+            beta.scatter_after(scene, s);
             let x = seg.origin + seg.dir * s;
-            let ph = scene.phase[hero].sample(seg.dir, [rng.random(), rng.random()]);
-            if !scene.phase_shared() {
-                let cos = ph.w_out.dot(seg.dir);
-                let p: Rgb = std::array::from_fn(|k| scene.phase[k].eval(cos));
-                beta.step(p, p);
-            }
+            let dir = beta.scatter_direction(scene, seg.dir, rng);
             continue_path(&mut beta, depth, config, rng);
             if beta.is_zero() {
                 break;
             }
-            let Some((_, t1)) = boundary_interval(&scene.boundary, x, ph.w_out) else {
+            let Some((_, t1)) = boundary_interval(&scene.boundary, x, dir) else {
                 break;
             };
-            let blocked = scene.nearest_surface(x, ph.w_out, t1);
+            let blocked = scene.nearest_surface(x, dir, t1);
             let value = beta.value();
             seg = LightPath {
                 origin: x,
-                dir: ph.w_out,
+                dir,
                 length: blocked.map_or(t1, |b| b.0),
                 power: std::array::from_fn(|k| first.power[k] * value[k]),
             };
@@ -418,8 +397,9 @@ pub fn render(
             for (x, v) in row.into_iter().enumerate() {
                 let block = (y * BLOCKS / h) * BLOCKS + x * BLOCKS / w;
                 for t in 0..5 {
-                    totals[t] += v[t].iter().sum::<f64>();
-                    blocks[t][block] += v[t].iter().sum::<f64>();
+                    let pixel_sum = v[t].iter().sum::<f64>();
+                    totals[t] += pixel_sum;
+                    blocks[t][block] += pixel_sum;
                     for c in 0..3 {
                         let k = (y * w + x) * 3 + c;
                         acc.sum[t][k] += v[t][c];
@@ -474,8 +454,7 @@ pub fn path_trace(
 ) -> [Rgb; 5] {
     let mut out = [[0.0; 3]; 5];
     // One hero channel samples the whole path; the other channels are weighted by path-level MIS.
-    let hero = (rng.random::<f64>() * 3.0).min(2.999) as usize;
-    let mut beta = SpectralThroughput::new(hero);
+    let mut beta = SpectralThroughput::start(rng);
     let mut scatterings = 0u32;
     let mut had_surface = false;
     let wants = |t: Term| config.terms.contains(&t);
@@ -498,18 +477,9 @@ pub fn path_trace(
             boundary_interval(&scene.boundary, o, d).filter(|&(t0, _)| t0 < t_surf)
         {
             let t_end = t1.min(t_surf);
-            let c = hero;
-            let sigma = scene.sigma_t[c];
-            let s = if sigma > 0.0 {
-                -(1.0 - rng.random::<f64>()).ln() / sigma
-            } else {
-                f64::INFINITY
-            };
+            let s = beta.free_flight(scene, rng);
             if t0 + s < t_end {
-                beta.step(
-                    std::array::from_fn(|k| scene.sigma_s[k] * (-scene.sigma_t[k] * s).exp()),
-                    std::array::from_fn(|k| scene.sigma_t[k] * (-scene.sigma_t[k] * s).exp()),
-                );
+                beta.scatter_after(scene, s);
                 o += d * (t0 + s);
                 scatterings += 1;
                 scattered = true;
@@ -532,14 +502,7 @@ pub fn path_trace(
                         add(&mut out[term.index()], finite(v));
                     }
                 }
-                // Continue along a direction sampled with the hero channel's phase function.
-                let s = scene.phase[c].sample(d, [rng.random(), rng.random()]);
-                if !scene.phase_shared() {
-                    let cos = s.w_out.dot(d);
-                    let p: Rgb = std::array::from_fn(|k| scene.phase[k].eval(cos));
-                    beta.step(p, p);
-                }
-                d = s.w_out;
+                d = beta.scatter_direction(scene, d, rng);
             } else {
                 let len = t_end - t0;
                 let tr: Rgb = std::array::from_fn(|k| (-scene.sigma_t[k] * len).exp());
@@ -628,12 +591,45 @@ struct SpectralThroughput {
 }
 
 impl SpectralThroughput {
-    fn new(hero: usize) -> Self {
+    /// A new path with a hero channel drawn uniformly.
+    fn start(rng: &mut Pcg64Mcg) -> Self {
         Self {
             f_over_p: [1.0; 3],
             ratio: [1.0; 3],
-            hero,
+            hero: (rng.random::<f64>() * 3.0).min(2.999) as usize,
         }
+    }
+
+    /// A free-flight distance from the hero channel's extinction (∞ in a channel that does not extinguish).
+    fn free_flight(&self, scene: &RenderScene, rng: &mut Pcg64Mcg) -> f64 {
+        let sigma = scene.sigma_t[self.hero];
+        if sigma > 0.0 {
+            -(1.0 - rng.random::<f64>()).ln() / sigma
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Weight a scattering event after a free flight of length `s`.
+    fn scatter_after(&mut self, scene: &RenderScene, s: f64) {
+        self.step(
+            std::array::from_fn(|k| scene.sigma_s[k] * (-scene.sigma_t[k] * s).exp()),
+            std::array::from_fn(|k| scene.sigma_t[k] * (-scene.sigma_t[k] * s).exp()),
+        );
+    }
+
+    /// A new direction after scattering from `d`, sampled with the hero channel's phase function (weighted by
+    /// the channels' phase functions when their g differ).
+    fn scatter_direction(&mut self, scene: &RenderScene, d: DVec3, rng: &mut Pcg64Mcg) -> DVec3 {
+        let w = scene.phase[self.hero]
+            .sample(d, [rng.random(), rng.random()])
+            .w_out;
+        if !scene.phase_shared() {
+            let cos = w.dot(d);
+            let p: Rgb = std::array::from_fn(|k| scene.phase[k].eval(cos));
+            self.step(p, p);
+        }
+        w
     }
 
     /// One sampling decision: per-channel contribution factors `f` and pdfs `p` (the hero's drew the sample).
@@ -800,7 +796,16 @@ fn fast(
             if p.power == [0.0; 3] {
                 continue;
             }
-            if let Some(v) = vrl_estimate(scene, p, o, d, (t0, t1), config.vrl_sampling, rng) {
+            if let Some(v) = vrl_estimate(
+                scene,
+                p,
+                o,
+                d,
+                (t0, t1),
+                sigma_bar,
+                config.vrl_sampling,
+                rng,
+            ) {
                 add(&mut out[Term::Order2.index()], v);
             }
         }
@@ -811,7 +816,16 @@ fn fast(
     if wants(Term::Order3Plus) && matches!(ms, MsSource::Vrl) {
         let clock = std::time::Instant::now();
         for p in later {
-            if let Some(v) = vrl_estimate(scene, p, o, d, (t0, t1), config.vrl_sampling, rng) {
+            if let Some(v) = vrl_estimate(
+                scene,
+                p,
+                o,
+                d,
+                (t0, t1),
+                sigma_bar,
+                config.vrl_sampling,
+                rng,
+            ) {
                 add(&mut out[Term::Order3Plus.index()], v);
             }
         }
@@ -909,17 +923,18 @@ fn fast(
 }
 
 /// One sample of a VRL's light scattered once more on the camera segment [t0, t1] of the ray (o, d): the double
-/// integral over both segments with both phase functions, both transmittances and 1/d².
+/// integral over both segments with both phase functions, both transmittances and 1/d². `sigma_bar` is the
+/// channels' mean extinction, which the distance samplers use.
 fn vrl_estimate(
     scene: &RenderScene,
     p: &LightPath,
     o: DVec3,
     d: DVec3,
     (t0, t1): (f64, f64),
+    sigma_bar: f64,
     sampling: VrlSampling,
     rng: &mut Pcg64Mcg,
 ) -> Option<Rgb> {
-    let sigma_bar = scene.mean_sigma_t();
     let (u, pdf_u, s) = match sampling {
         VrlSampling::Joint => {
             let (u, pdf_u) = sample_on_vrl(p, o, d, sigma_bar, rng);

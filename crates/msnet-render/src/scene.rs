@@ -38,6 +38,18 @@ pub struct LightSample {
 }
 
 impl Light {
+    /// Whether the light emits along the direction of travel `dir`: always, except outside a spot's cone.
+    pub fn emits_along(&self, dir: DVec3) -> bool {
+        match *self {
+            Light::Spot {
+                direction,
+                cos_cutoff,
+                ..
+            } => dir.dot(direction) >= cos_cutoff,
+            _ => true,
+        }
+    }
+
     pub fn sample_at(&self, x: DVec3) -> Option<LightSample> {
         match *self {
             Light::Point {
@@ -56,13 +68,7 @@ impl Light {
                 }
                 let distance = d2.sqrt();
                 let to_light = v / distance;
-                if let Light::Spot {
-                    direction,
-                    cos_cutoff,
-                    ..
-                } = *self
-                    && (-to_light).dot(direction) < cos_cutoff
-                {
+                if !self.emits_along(-to_light) {
                     return None;
                 }
                 Some(LightSample {

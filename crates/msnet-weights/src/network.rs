@@ -74,18 +74,25 @@ impl Normalization {
     /// Map a raw input to [−1, 1], in f64 (the trainer's precision; the kernels use the f32 `kernel_map`).
     #[inline]
     pub fn input_f64(&self, i: usize, x: f64) -> f64 {
-        let (lo, hi) = (self.input_min[i] as f64, self.input_max[i] as f64);
-        if self.warp == InputWarp::SignedSqrt && i < 2 {
-            let s = lo.abs().max(hi.abs());
-            let w = |v: f64| (v / s).signum() * (v / s).abs().sqrt();
-            let (wl, wh) = (w(lo), w(hi));
-            return 2.0 * (w(x) - wl) / (wh - wl) - 1.0;
-        }
-        2.0 * (x - lo) / (hi - lo) - 1.0
+        let (a, b, inv_scale) = self.affine(i);
+        a * warp(x, inv_scale) + b
     }
 
-    /// The input map as f32 coefficients for the evaluation kernels: input i is `a·w(x) + b` with
-    /// `w(x) = x` or `sign(x) √(|x| · inv_scale)`.
+    /// Input i as `a · w(x) + b` with `w(x) = x` (inv_scale = 0) or `sign(x) √(|x| · inv_scale)`: the one
+    /// definition of the input map, for the trainer (f64) and the kernels (f32).
+    fn affine(&self, i: usize) -> (f64, f64, f64) {
+        let (lo, hi) = (self.input_min[i] as f64, self.input_max[i] as f64);
+        let inv = if self.warp == InputWarp::SignedSqrt && i < 2 {
+            1.0 / lo.abs().max(hi.abs())
+        } else {
+            0.0
+        };
+        let (wl, wh) = (warp(lo, inv), warp(hi, inv));
+        let a = 2.0 / (wh - wl);
+        (a, -1.0 - wl * a, inv)
+    }
+
+    /// The input map as f32 coefficients for the evaluation kernels.
     fn kernel_map(&self) -> KernelMap {
         let mut m = KernelMap {
             a: [0.0; INPUTS],
@@ -93,20 +100,22 @@ impl Normalization {
             inv_scale: [0.0; INPUTS],
         };
         for i in 0..INPUTS {
-            let (lo, hi) = (self.input_min[i] as f64, self.input_max[i] as f64);
-            let (wl, wh, inv) = if self.warp == InputWarp::SignedSqrt && i < 2 {
-                let inv = 1.0 / lo.abs().max(hi.abs());
-                let w = |v: f64| (v * inv).signum() * (v * inv).abs().sqrt();
-                (w(lo), w(hi), inv)
-            } else {
-                (lo, hi, 0.0)
-            };
-            let a = 2.0 / (wh - wl);
+            let (a, b, inv) = self.affine(i);
             m.a[i] = a as f32;
-            m.b[i] = (-1.0 - wl * a) as f32;
+            m.b[i] = b as f32;
             m.inv_scale[i] = inv as f32;
         }
         m
+    }
+}
+
+/// The spatial warp of [`InputWarp::SignedSqrt`], `sign(x) √(|x| · inv_scale)`; the identity for inv_scale = 0.
+#[inline]
+fn warp(x: f64, inv_scale: f64) -> f64 {
+    if inv_scale != 0.0 {
+        (x.abs() * inv_scale).sqrt().copysign(x)
+    } else {
+        x
     }
 }
 

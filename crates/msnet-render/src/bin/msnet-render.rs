@@ -111,6 +111,16 @@ fn parse_terms(text: &str) -> Result<Vec<Term>> {
         .collect()
 }
 
+/// FILE.TERM.exr beside FILE.exr: a term's image (also how a reference's per-term images are found).
+fn term_path(image: &std::path::Path, t: Term) -> PathBuf {
+    image.with_extension(format!("{}.exr", t.name()))
+}
+
+/// FILE.TERM.var.exr: a term's per-pixel variance of the mean.
+fn variance_path(image: &std::path::Path, t: Term) -> PathBuf {
+    image.with_extension(format!("{}.var.exr", t.name()))
+}
+
 /// Refuse an --out whose files (FILE.exr, FILE.json, FILE.png, FILE.TERM.exr, FILE.TERM.var.exr) would overwrite
 /// an input: `--out scene.exr` would otherwise replace `scene.json` with the sidecar.
 fn check_outputs_spare_inputs(args: &Args) -> Result<()> {
@@ -123,8 +133,8 @@ fn check_outputs_spare_inputs(args: &Args) -> Result<()> {
         args.out.with_extension("png"),
     ];
     for t in TERMS {
-        outputs.push(args.out.with_extension(format!("{}.exr", t.name())));
-        outputs.push(args.out.with_extension(format!("{}.var.exr", t.name())));
+        outputs.push(term_path(&args.out, t));
+        outputs.push(variance_path(&args.out, t));
     }
     let inputs = [
         Some(("--scene", args.scene.clone())),
@@ -235,10 +245,10 @@ fn run(args: Args) -> Result<()> {
         if !terms.contains(&t) {
             continue;
         }
-        let path = args.out.with_extension(format!("{}.exr", t.name()));
+        let path = term_path(&args.out, t);
         write_exr(&path, w, h, &acc.mean(t))?;
         let var = acc.variance_of_mean(t);
-        let var_path = args.out.with_extension(format!("{}.var.exr", t.name()));
+        let var_path = variance_path(&args.out, t);
         write_exr(&var_path, w, h, &var)?;
         let blocks = args.block_stats.then(|| &acc.block_frames[t as usize]);
         term_info.insert(t.name().to_string(), json!({"block-frames": blocks, "file": path.file_name().map(|f| f.to_string_lossy().to_string()), "variance-file": var_path.file_name().map(|f| f.to_string_lossy().to_string()), "wall-time-s": (method == Method::Vrl).then_some(acc.term_seconds[t as usize]), "mean": acc.mean(t).iter().sum::<f64>() / (w * h * 3) as f64}));
@@ -274,7 +284,7 @@ fn run(args: Args) -> Result<()> {
             // The reference's own images of the terms this render has (where it wrote them).
             let mut ref_terms = BTreeMap::new();
             for &t in &terms {
-                let ref_term = r.with_extension(format!("{}.exr", t.name()));
+                let ref_term = term_path(r, t);
                 if ref_term.exists() {
                     ref_terms.insert(t, read_reference(&ref_term)?);
                 }
