@@ -789,46 +789,29 @@ fn fast(
         secs[1] += clock.elapsed().as_secs_f64();
     }
 
+    // What a set of VRLs scatters once more towards the camera along its segment: one sample per VRL.
+    let lit_by_vrls = |vrls: &[LightPath], rng: &mut Pcg64Mcg| -> Rgb {
+        let mut sum = [0.0; 3];
+        for p in vrls.iter().filter(|p| p.power != [0.0; 3]) {
+            let sampling = config.vrl_sampling;
+            if let Some(v) = vrl_estimate(scene, p, o, d, (t0, t1), sigma_bar, sampling, rng) {
+                add(&mut sum, v);
+            }
+        }
+        sum
+    };
+
     // Order 2: every VRL lights the camera segment; one joint sample per VRL.
     if wants(Term::Order2) {
         let clock = std::time::Instant::now();
-        for p in paths {
-            if p.power == [0.0; 3] {
-                continue;
-            }
-            if let Some(v) = vrl_estimate(
-                scene,
-                p,
-                o,
-                d,
-                (t0, t1),
-                sigma_bar,
-                config.vrl_sampling,
-                rng,
-            ) {
-                add(&mut out[Term::Order2.index()], v);
-            }
-        }
+        add(&mut out[Term::Order2.index()], lit_by_vrls(paths, rng));
         secs[2] += clock.elapsed().as_secs_f64();
     }
 
     // Order ≥ 3 by VRLs: every later segment of every light path lights the camera segment.
     if wants(Term::Order3Plus) && matches!(ms, MsSource::Vrl) {
         let clock = std::time::Instant::now();
-        for p in later {
-            if let Some(v) = vrl_estimate(
-                scene,
-                p,
-                o,
-                d,
-                (t0, t1),
-                sigma_bar,
-                config.vrl_sampling,
-                rng,
-            ) {
-                add(&mut out[Term::Order3Plus.index()], v);
-            }
-        }
+        add(&mut out[Term::Order3Plus.index()], lit_by_vrls(later, rng));
         secs[3] += clock.elapsed().as_secs_f64();
     }
 
