@@ -4,29 +4,31 @@ use std::path::Path;
 
 use msnet_artifacts::ArtifactError;
 
-/// Write a linear RGB image (interleaved, top-left first) as float32 EXR, atomically.
+/// Write a linear RGB image (interleaved, top-left first) as float32 EXR, atomically, byte for byte the same for
+/// the same pixels: RLE-compressed 64 × 64 tiles written in increasing order by one thread (the crate's default
+/// writes chunks in whatever order its threads finish them, so equal images gave different files).
 pub fn write_exr(
     path: &Path,
     width: usize,
     height: usize,
     rgb: &[f64],
 ) -> Result<(), ArtifactError> {
-    let tmp = path.with_extension("exr.tmp.exr");
-    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).map_err(|source| ArtifactError::Io {
-            path: parent.to_path_buf(),
-            source,
-        })?;
-    }
-    exr::prelude::write_rgb_file(&tmp, width, height, |x, y| {
+    use exr::prelude::*;
+    let channels = SpecificChannels::rgb(|Vec2(x, y)| {
         let k = (y * width + x) * 3;
         (rgb[k] as f32, rgb[k + 1] as f32, rgb[k + 2] as f32)
-    })
-    .map_err(|e| ArtifactError::invalid(path, format!("cannot write EXR: {e}")))?;
-    std::fs::rename(&tmp, path).map_err(|source| ArtifactError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    });
+    let encoding = Encoding {
+        line_order: LineOrder::Increasing,
+        ..Encoding::FAST_LOSSLESS
+    };
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    Image::from_encoded_channels((width, height), encoding, channels)
+        .write()
+        .non_parallel()
+        .to_buffered(&mut bytes)
+        .map_err(|e| ArtifactError::invalid(path, format!("cannot write EXR: {e}")))?;
+    msnet_artifacts::write_atomic(path, bytes.get_ref())
 }
 
 /// Read a float EXR written by [`write_exr`] (or any RGB EXR) into interleaved RGB.

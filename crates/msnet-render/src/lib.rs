@@ -1,21 +1,30 @@
 //! `msnet-render` renders a scene with a homogeneous medium (DESIGN.md §6).
 //!
+//! - [`terms`]: the image terms and the order bookkeeping, [`PerTerm`];
+//! - [`config`]: the method, where order ≥ 3 comes from, the VRL sampler, frames and budgets;
+//! - [`film`]: the accumulated per-term images, frame totals, block sums and their statistics;
+//! - [`integrator`]: the frame loop and one file per estimator (path tracer, light paths, the fast method's
+//!   surface, single-scattering, VRL and order ≥ 3 terms);
 //! - [`geometry`]: the boundary (sphere, box), planes, the pinhole camera;
 //! - [`scene`]: the renderer's scene and the queries all estimators share (transmittance, light at a point);
-//! - [`sampling`]: exponential, equiangular and mixture distance samplers;
-//! - [`render`]: the reference path tracer split by order, and the fast method: single scattering, Virtual Ray
-//!   Lights for order 2, and order ≥ 3 from a table, a decoded table or the networks;
+//! - [`sampling`]: distance samplers (exponential, equiangular, mixture) and direction/disk samplers;
 //! - [`image`]: EXR and PNG output and the relative RMSE of DESIGN.md §7;
 //! - [`regions`]: interior and silhouette pixels, for bias reported per region.
 //!
 //! It reads tables through `msnet-table` and networks through `msnet-weights`; it knows nothing of how they were made.
 
+pub mod config;
+pub mod film;
 pub mod geometry;
 pub mod image;
+pub mod integrator;
 pub mod regions;
-pub mod render;
 pub mod sampling;
 pub mod scene;
+pub mod terms;
 
-pub use render::{Accumulated, Method, MsSource, RenderConfig, TERMS, Term, VrlSampling, render};
+pub use config::{Method, MsSource, RenderConfig, VrlSampling};
+pub use film::{Accumulated, BLOCKS};
+pub use integrator::render;
 pub use scene::RenderScene;
+pub use terms::{PerTerm, TERMS, Term};

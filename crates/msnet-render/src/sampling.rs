@@ -113,6 +113,34 @@ impl Mixture {
     }
 }
 
+/// A direction in the cone of half-angle acos(`cos_max`) around +z, uniform in solid angle (local coordinates);
+/// its pdf is [`cone_pdf`].
+pub fn sample_uniform_cone(cos_max: f64, u: [f64; 2]) -> DVec3 {
+    let cos_t = 1.0 - u[0] * (1.0 - cos_max);
+    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+    let phi = 2.0 * std::f64::consts::PI * u[1];
+    DVec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t)
+}
+
+/// The solid angle of that cone: 2π(1 − cos_max); the pdf is its inverse.
+pub fn cone_solid_angle(cos_max: f64) -> f64 {
+    2.0 * std::f64::consts::PI * (1.0 - cos_max)
+}
+
+/// A point uniform on the disk of `radius` in the local xy plane; its pdf is 1/(π radius²).
+pub fn sample_uniform_disk(radius: f64, u: [f64; 2]) -> DVec3 {
+    let r = radius * u[0].sqrt();
+    let phi = 2.0 * std::f64::consts::PI * u[1];
+    DVec3::new(r * phi.cos(), r * phi.sin(), 0.0)
+}
+
+/// A direction on the hemisphere around +z with density cos θ / π (local coordinates).
+pub fn sample_cosine_hemisphere(u: [f64; 2]) -> DVec3 {
+    let r = u[0].sqrt();
+    let phi = 2.0 * std::f64::consts::PI * u[1];
+    DVec3::new(r * phi.cos(), r * phi.sin(), (1.0 - u[0]).max(0.0).sqrt())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -145,6 +173,27 @@ mod tests {
             assert!((0.5 - 1e-9..=4.0 + 1e-9).contains(&s), "{s}");
         }
         let dense = Exponential::new(0.0, 1.0, 1e4);
+        // Directions are unit and inside their domain; the cone's and disk's samples stay inside them.
+        for u in [[0.0, 0.0], [0.3, 0.7], [1.0 - 1e-16, 0.99]] {
+            let w = sample_cosine_hemisphere(u);
+            assert!((w.length() - 1.0).abs() < 1e-12 && w.z >= 0.0);
+            let c = sample_uniform_cone(0.8, u);
+            assert!((c.length() - 1.0).abs() < 1e-12 && c.z >= 0.8 - 1e-12);
+            assert!(sample_uniform_disk(2.0, u).length() <= 2.0);
+        }
+        // The cosine sampler's mean cos θ is 2/3 (its density is cos θ/π).
+        let n = 256;
+        let mean: f64 = (0..n * n)
+            .map(|k| {
+                sample_cosine_hemisphere([
+                    ((k / n) as f64 + 0.5) / n as f64,
+                    ((k % n) as f64 + 0.5) / n as f64,
+                ])
+                .z
+            })
+            .sum::<f64>()
+            / (n * n) as f64;
+        assert!((mean - 2.0 / 3.0).abs() < 1e-4, "{mean}");
         assert!(dense.sample(0.999_999).is_finite() && dense.pdf(1.0).is_finite());
     }
 }

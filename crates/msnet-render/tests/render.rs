@@ -47,9 +47,9 @@ fn run(
 fn z_test(a: &Accumulated, b: &Accumulated, term: Term, label: &str) {
     let (ma, va, mb, vb) = (
         a.mean(term),
-        a.variance_of_mean(term),
+        a.variance_of_mean(term).expect("two frames or more"),
         b.mean(term),
-        b.variance_of_mean(term),
+        b.variance_of_mean(term).expect("two frames or more"),
     );
     // Pixels where either estimate saw no sample with signal have no variance estimate (a rare event: e.g. a
     // grazing ray the path tracer never scattered on) and are left to the image-sum test below.
@@ -68,6 +68,7 @@ fn z_test(a: &Accumulated, b: &Accumulated, term: Term, label: &str) {
     let mean_z = z.iter().sum::<f64>() / z.len() as f64;
     let above4 = z.iter().filter(|v| v.abs() > 4.0).count();
     let ((sa, ea), (sb, eb)) = (a.image_sum(term), b.image_sum(term));
+    let (ea, eb) = (ea.expect("two frames"), eb.expect("two frames"));
     let ss = (ea * ea + eb * eb).sqrt();
     println!(
         "{label}: {} pixel-channels, mean z {mean_z:+.3}, mean |z| {mean_abs:.3}, |z| > 4: {above4}; image sums {sa:.5} vs {sb:.5} ± {ss:.5} (z = {:+.2})",
@@ -142,7 +143,7 @@ fn compare_with_path_tracer(
     );
     let fast = run(
         s,
-        Method::Vrl,
+        Method::Fast,
         &[term],
         frames[1],
         &MsSource::None,
@@ -153,7 +154,7 @@ fn compare_with_path_tracer(
 
 /// The same few frames with both methods, for the finiteness checks.
 fn both_methods(s: &RenderScene, terms: &[Term], seed: u64) -> [Accumulated; 2] {
-    [Method::PathTrace, Method::Vrl].map(|method| run(s, method, terms, 4, &MsSource::None, seed))
+    [Method::PathTrace, Method::Fast].map(|method| run(s, method, terms, 4, &MsSource::None, seed))
 }
 
 #[test]
@@ -219,9 +220,14 @@ fn order3_from_the_table_matches_the_path_tracer_deep_inside_a_large_medium() {
         &MsSource::None,
         8,
     );
-    let fast = run(&s, Method::Vrl, &[Term::Order3Plus], 256, &ms, 9);
+    let fast = run(&s, Method::Fast, &[Term::Order3Plus], 256, &ms, 9);
     let mean = |a: &Accumulated| a.mean(Term::Order3Plus).iter().sum::<f64>();
-    let var = |a: &Accumulated| a.variance_of_mean(Term::Order3Plus).iter().sum::<f64>();
+    let var = |a: &Accumulated| {
+        a.variance_of_mean(Term::Order3Plus)
+            .expect("two frames")
+            .iter()
+            .sum::<f64>()
+    };
     let (a, b) = (mean(&pt), mean(&fast));
     let sigma = (var(&pt) + var(&fast)).sqrt();
     println!(
@@ -339,7 +345,10 @@ fn path_traced_order_1_matches_a_quadrature_of_the_single_scattering_integral() 
             &MsSource::None,
             seed,
         );
-        let (mean, var) = (pt.mean(Term::Order1), pt.variance_of_mean(Term::Order1));
+        let (mean, var) = (
+            pt.mean(Term::Order1),
+            pt.variance_of_mean(Term::Order1).expect("two frames"),
+        );
         // The pixel's mean over its area: 8 × 8 sub-pixel positions (the path tracer jitters uniformly).
         let n = 8;
         let mut quad = vec![0.0; mean.len()];
@@ -436,9 +445,9 @@ fn a_non_absorbing_sphere_under_a_directional_light_loses_no_energy() {
         let (r, phi) = (u1.sqrt(), 2.0 * std::f64::consts::PI * u2);
         let f = msnet_medium::Frame::from_z(-normal);
         let d = f.to_world(DVec3::new(r * phi.cos(), r * phi.sin(), (1.0 - u1).sqrt()));
-        let out = msnet_render::render::path_trace(&s, normal * big_r, d, &config, &mut rng);
+        let out = msnet_render::integrator::path_trace(&s, normal * big_r, d, &config, &mut rng);
         for c in 0..3 {
-            let l = out[1][c] + out[2][c] + out[3][c];
+            let l = out[Term::Order1][c] + out[Term::Order2][c] + out[Term::Order3Plus][c];
             sum[c] += l;
             sum_sq[c] += l * l;
         }
@@ -521,8 +530,9 @@ fn table_decoded_and_network_sources_agree_where_the_network_is_exact() {
     // Every camera-ray point and light-path origin lie within 2 units (7.6 mfp) of each other: the grid covers it.
     let g = Grid::warped(10.0, -10.0, 10.0, [16, 24, 8, 4]);
     let grids = [g.clone(), g.clone(), g.clone()];
-    let order3 =
-        |ms: &MsSource| run(&s, Method::Vrl, &[Term::Order3Plus], 8, ms, 51).mean(Term::Order3Plus);
+    let order3 = |ms: &MsSource| {
+        run(&s, Method::Fast, &[Term::Order3Plus], 8, ms, 51).mean(Term::Order3Plus)
+    };
     // A constant network is exactly what its decoded table interpolates to.
     let constant = networks_on(&g, 0.0, 1);
     let decoded = MsSource::Table(Box::new(msnet_weights::decode_to_table(&constant, &grids)));
@@ -640,7 +650,7 @@ fn scenes_the_pipeline_trims_still_match_the_path_tracer() {
     for t in [Term::Order1, Term::Order2, Term::Order3Plus, Term::Indirect] {
         assert_eq!(pt.image_sum(t).0, 0.0, "{t:?} in a non-scattering medium");
     }
-    let fast = run(&s, Method::Vrl, &[Term::Surface], 64, &MsSource::None, 62);
+    let fast = run(&s, Method::Fast, &[Term::Surface], 64, &MsSource::None, 62);
     z_test(&pt, &fast, Term::Surface, "absorber, surface");
     // The thin slab: the plan keeps surface, 1 and 2; order 3+ must be as small as the plan's estimate says.
     let s = fixture("thin-slab", 24);
@@ -654,7 +664,7 @@ fn scenes_the_pipeline_trims_still_match_the_path_tracer() {
     );
     let fast = run(
         &s,
-        Method::Vrl,
+        Method::Fast,
         &[Term::Surface, Term::Order1, Term::Order2],
         1024,
         &MsSource::None,
@@ -665,6 +675,7 @@ fn scenes_the_pipeline_trims_still_match_the_path_tracer() {
     }
     let (o1, _) = pt.image_sum(Term::Order1);
     let (o3, e3) = pt.image_sum(Term::Order3Plus);
+    let e3 = e3.expect("two frames");
     println!(
         "thin slab: order 3+ / order 1 = {:.4} ± {:.4}",
         o3 / o1,
@@ -694,10 +705,10 @@ fn vrls_for_all_orders_match_the_path_tracer_order_3_and_up() {
         );
         let vrl = run(
             &s,
-            Method::Vrl,
+            Method::Fast,
             &[Term::Order3Plus],
             1024,
-            &MsSource::Vrl,
+            &MsSource::VrlAllOrders,
             72,
         );
         z_test(

@@ -140,6 +140,14 @@ impl Grid {
         ]
     }
 
+    /// The flat (θ, φ) bin of a direction, θ-major; angles past the last edge (rounding) go to the last bin.
+    #[inline]
+    pub fn direction_bin(&self, theta: f64, phi: f64) -> usize {
+        let it = self.theta.locate(theta).unwrap_or(self.theta.len() - 1);
+        let ip = self.phi.locate(phi).unwrap_or(self.phi.len() - 1);
+        it * self.phi.len() + ip
+    }
+
     pub fn spatial_cells(&self) -> usize {
         self.rho.len() * self.z.len()
     }
@@ -183,6 +191,14 @@ impl Grid {
             axis("phi", &axes.phi)?,
         )
     }
+}
+
+/// The one "zero outside" rule of a table's domain (DESIGN.md §3): a receiver at (ρ, z) is covered when
+/// ρ ≤ ρ_max and z_min ≤ z ≤ z_max (NaN is not covered). The table's lookup and the networks' branch in the
+/// renderer both use it, in f64 and f32.
+#[inline]
+pub fn covers<T: PartialOrd>(rho: T, z: T, rho_max: T, z_min: T, z_max: T) -> bool {
+    rho <= rho_max && z >= z_min && z <= z_max
 }
 
 /// The decay rate ν₀ (per mfp) of the far field of an isotropic point source with isotropic scattering:

@@ -37,12 +37,8 @@ impl ScatterKernel {
         let n_dir = n_theta * n_phi;
         let mut k = vec![0.0; n_dir * n_dir];
         let locate_dir = |w: DVec3| {
-            let it = grid
-                .theta
-                .locate(w.z.clamp(-1.0, 1.0).acos())
-                .unwrap_or(n_theta - 1);
-            let ip = grid.phi.locate(w.y.atan2(w.x).abs()).unwrap_or(n_phi - 1);
-            it * n_phi + ip
+            let (theta, phi) = crate::frame::folded_angles(w.x, w.y, w.z);
+            grid.direction_bin(theta, phi)
         };
         for it in 0..n_theta {
             let (c0, c1) = (

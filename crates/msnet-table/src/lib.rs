@@ -2,6 +2,7 @@
 //! `J(ρ, z, θ, φ)`, the in-scattered radiance of photons that have already scattered at least twice, per unit length
 //! and unit source power, in optical units, for a pencil source at the origin travelling along +z.
 //!
+//! - [`frame`]: the source-frame map (ρ, z, θ, φ) of a receiver relative to a pencil source, used by every stage;
 //! - [`grid`]: bin edges (non-uniform allowed), cell volumes and solid angles, the default extent rule;
 //! - [`precompute`]: the random walks (collision estimator, Russian roulette, batch-means standard errors,
 //!   deterministic for any thread count);
@@ -23,11 +24,13 @@
 //! assert!((e - exact_energy(0.5)).abs() < 5.0 * result.moments.energy_stderr[0]);
 //! ```
 
+pub mod frame;
 pub mod grid;
 pub mod kernel;
 pub mod precompute;
 pub mod table;
 
+pub use frame::SourceCoords;
 pub use grid::{Axis, Grid};
 pub use precompute::{PrecomputeConfig, PrecomputeError, Precomputed, precompute};
 pub use table::Table;

@@ -25,6 +25,7 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
 
+use crate::frame::SourceCoords;
 use crate::grid::Grid;
 use crate::kernel::ScatterKernel;
 use crate::table::Table;
@@ -394,7 +395,7 @@ impl<'a> Group<'a> {
             let dir_bin = if m.n_dir == 1 {
                 0
             } else {
-                *dir_bins[m.direction_key].get_or_insert_with(|| direction_bin(grid, pos, rho, dir))
+                *dir_bins[m.direction_key].get_or_insert_with(|| direction_bin(grid, pos, dir))
             };
             let index = (ir * grid.z.len() + iz) * m.n_dir + dir_bin;
             m.histogram[index].fetch_add((w * FIXED_SCALE).round() as u64, Ordering::Relaxed);
@@ -402,24 +403,12 @@ impl<'a> Group<'a> {
     }
 }
 
-/// The (θ, φ) bin of direction `dir` in the local frame (e_ρ, e_φ, e_z) at `pos`, φ folded into [0, π].
-/// On the axis (ρ = 0) the frame is undefined and the field does not depend on φ: φ = 0 is used.
+/// The (θ, φ) bin of direction `dir` in the local frame (e_ρ, e_φ, e_z) at `pos` of the canonical source (origin,
+/// +z), φ folded into [0, π]; on the axis φ = 0 ([`SourceCoords::new`] is the one definition of the map).
 #[inline]
-pub fn direction_bin(grid: &Grid, pos: DVec3, rho: f64, dir: DVec3) -> usize {
-    let n_phi = grid.phi.len();
-    let it = grid
-        .theta
-        .locate(dir.z.clamp(-1.0, 1.0).acos())
-        .unwrap_or(grid.theta.len() - 1);
-    let phi = if rho > 0.0 {
-        (pos.x * dir.y - pos.y * dir.x)
-            .atan2(pos.x * dir.x + pos.y * dir.y)
-            .abs()
-    } else {
-        0.0
-    };
-    let ip = grid.phi.locate(phi).unwrap_or(n_phi - 1);
-    it * n_phi + ip
+pub fn direction_bin(grid: &Grid, pos: DVec3, dir: DVec3) -> usize {
+    let c = SourceCoords::new(pos, DVec3::Z, dir);
+    grid.direction_bin(c.theta, c.phi)
 }
 
 /// Running sums over batches of one channel's J and J².

@@ -153,7 +153,7 @@ impl Table {
     /// centres and held constant between the outermost centres and the grid's edges. Zero outside the grid.
     pub fn lookup(&self, c: usize, rho: f64, z: f64, theta: f64, phi: f64) -> f64 {
         let g = &self.grids[c];
-        if !(rho <= g.rho.max() && z >= g.z.min() && z <= g.z.max()) {
+        if !crate::grid::covers(rho, z, g.rho.max(), g.z.min(), g.z.max()) {
             return 0.0;
         }
         let [_, n_z, n_t, n_p] = g.shape();

@@ -71,6 +71,19 @@ pub struct Normalization {
 }
 
 impl Normalization {
+    /// Whether the networks' table covered (ρ, z): outside it the renderer takes J = 0, as for the table
+    /// (`msnet_table::grid::covers`); a network extrapolates there and its value means nothing.
+    #[inline]
+    pub fn covers(&self, rho: f32, z: f32) -> bool {
+        msnet_table::grid::covers(
+            rho,
+            z,
+            self.input_max[0],
+            self.input_min[1],
+            self.input_max[1],
+        )
+    }
+
     /// Map a raw input to [−1, 1], in f64 (the trainer's precision; the kernels use the f32 `kernel_map`).
     #[inline]
     pub fn input_f64(&self, i: usize, x: f64) -> f64 {

@@ -163,14 +163,14 @@ fn run(args: Args) -> Result<()> {
     let scene = RenderScene::new(&loaded);
     let method = match args.method {
         MethodArg::Pt => Method::PathTrace,
-        MethodArg::Vrl => Method::Vrl,
+        MethodArg::Vrl => Method::Fast,
     };
     let mut terms = match &args.orders {
         Some(t) => parse_terms(t)?,
         None if method == Method::PathTrace => TERMS.to_vec(),
         None => vec![Term::Surface, Term::Order1, Term::Order2, Term::Order3Plus],
     };
-    if method == Method::Vrl && terms.contains(&Term::Indirect) {
+    if method == Method::Fast && terms.contains(&Term::Indirect) {
         bail!("--orders indirect: only the path tracer computes surface-medium interreflection");
     }
     let ms = if method == Method::PathTrace || !terms.contains(&Term::Order3Plus) {
@@ -202,7 +202,7 @@ fn run(args: Args) -> Result<()> {
                 )?;
                 MsSource::Table(Box::new(decode_to_table(&model, &grids)))
             }
-            MsArg::Vrl => MsSource::Vrl,
+            MsArg::Vrl => MsSource::VrlAllOrders,
             MsArg::Network => MsSource::Network(Box::new(CompactModel::read(
                 args.weights
                     .as_ref()
@@ -247,11 +247,17 @@ fn run(args: Args) -> Result<()> {
         }
         let path = term_path(&args.out, t);
         write_exr(&path, w, h, &acc.mean(t))?;
-        let var = acc.variance_of_mean(t);
-        let var_path = variance_path(&args.out, t);
-        write_exr(&var_path, w, h, &var)?;
-        let blocks = args.block_stats.then(|| &acc.block_frames[t as usize]);
-        term_info.insert(t.name().to_string(), json!({"block-frames": blocks, "file": path.file_name().map(|f| f.to_string_lossy().to_string()), "variance-file": var_path.file_name().map(|f| f.to_string_lossy().to_string()), "wall-time-s": (method == Method::Vrl).then_some(acc.term_seconds[t as usize]), "mean": acc.mean(t).iter().sum::<f64>() / (w * h * 3) as f64}));
+        // One frame has no spread to measure: no variance image then.
+        let var_path = match acc.variance_of_mean(t) {
+            Some(var) => {
+                let var_path = variance_path(&args.out, t);
+                write_exr(&var_path, w, h, &var)?;
+                Some(var_path)
+            }
+            None => None,
+        };
+        let blocks = args.block_stats.then(|| &acc.block_frames[t]);
+        term_info.insert(t.name().to_string(), json!({"block-frames": blocks, "file": path.file_name().map(|f| f.to_string_lossy().to_string()), "variance-file": var_path.as_ref().and_then(|p| p.file_name()).map(|f| f.to_string_lossy().to_string()), "wall-time-s": (method == Method::Fast).then_some(acc.term_seconds[t]), "mean": acc.mean(t).iter().sum::<f64>() / (w * h * 3) as f64}));
     }
     let mut inputs = BTreeMap::new();
     inputs.insert(

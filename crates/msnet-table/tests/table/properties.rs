@@ -76,21 +76,21 @@ fn phi_folding_is_mirror_symmetric() {
         // Mirror through the meridian plane (spanned by e_ρ and e_z): flip the e_φ component.
         let mirrored = dir - 2.0 * dir.dot(e_phi) * e_phi;
         assert_eq!(
-            direction_bin(&grid, pos, rho, dir),
-            direction_bin(&grid, pos, rho, mirrored)
+            direction_bin(&grid, pos, dir),
+            direction_bin(&grid, pos, mirrored)
         );
         // And the frame is the local one: rotating position and direction about z changes nothing.
         let rot = glam::DQuat::from_rotation_z(1.234);
         assert_eq!(
-            direction_bin(&grid, pos, rho, dir),
-            direction_bin(&grid, rot * pos, rho, rot * dir)
+            direction_bin(&grid, pos, dir),
+            direction_bin(&grid, rot * pos, rot * dir)
         );
     }
     // A direction along e_ρ has φ = 0, along −e_ρ φ = π.
     let pos = DVec3::new(0.0, 2.0, 0.0);
     let n_p = grid.phi.len();
-    assert_eq!(direction_bin(&grid, pos, 2.0, DVec3::Y) % n_p, 0);
-    assert_eq!(direction_bin(&grid, pos, 2.0, -DVec3::Y) % n_p, n_p - 1);
+    assert_eq!(direction_bin(&grid, pos, DVec3::Y) % n_p, 0);
+    assert_eq!(direction_bin(&grid, pos, -DVec3::Y) % n_p, n_p - 1);
 }
 
 #[test]

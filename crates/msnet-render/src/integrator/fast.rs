@@ -1,0 +1,153 @@
+//! The fast method for one camera ray: the surface it sees lit directly, then on its segment through the medium
+//! order 1 (single scattering), order 2 (the first segments of the light paths as VRLs) and order ≥ 3 (the later
+//! segments as VRLs, or the light paths' entry points as dirac sources of the precomputed solution). Each term's
+//! estimator lives in its own file; this one decides which run and times them.
+
+use std::time::Instant;
+
+use glam::DVec3;
+use rand_pcg::Pcg64Mcg;
+
+use super::add;
+use super::light_paths::LightPath;
+use super::order3::{NetworkScratch, order3_from_sources};
+use super::single::single_scattering;
+use super::surface::{add_direct_reflection, facing_normal};
+use super::vrl::lit_by_vrls;
+use crate::config::{MsSource, RenderConfig};
+use crate::geometry::boundary_interval;
+use crate::scene::{RenderScene, Rgb};
+use crate::terms::{PerTerm, Term};
+
+/// The part [t0, t1] of the camera ray o + t d inside the medium (and before the first surface).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct CameraSegment {
+    pub o: DVec3,
+    pub d: DVec3,
+    pub t0: f64,
+    pub t1: f64,
+}
+
+impl CameraSegment {
+    /// Transmittance per channel from the segment's entry to the point at ray parameter t.
+    #[inline]
+    pub fn transmittance(&self, scene: &RenderScene, t: f64) -> Rgb {
+        std::array::from_fn(|k| (-scene.sigma_t[k] * (t - self.t0)).exp())
+    }
+}
+
+/// What every camera ray of a frame shares: the scene, the configuration, J's source and the frame's light paths.
+pub(crate) struct FastFrame<'a> {
+    pub scene: &'a RenderScene,
+    pub ms: &'a MsSource,
+    pub config: &'a RenderConfig,
+    /// First in-medium segments (order-2 VRLs, order ≥ 3 dirac sources).
+    pub paths: &'a [LightPath],
+    /// Later segments (order ≥ 3 VRLs, for [`MsSource::VrlAllOrders`]).
+    pub later: &'a [LightPath],
+}
+
+/// Per-thread state of the fast method: buffers and the seconds spent per term.
+#[derive(Debug, Default)]
+pub(crate) struct FastScratch {
+    pub network: NetworkScratch,
+    pub seconds: PerTerm<f64>,
+}
+
+/// Run `f` if `term` is wanted, adding its value to `out[term]` and its time to `seconds[term]`.
+fn timed(
+    wanted: bool,
+    term: Term,
+    out: &mut PerTerm<Rgb>,
+    seconds: &mut PerTerm<f64>,
+    f: impl FnOnce() -> Rgb,
+) {
+    if wanted {
+        let clock = Instant::now();
+        let v = f();
+        add(&mut out[term], v);
+        seconds[term] += clock.elapsed().as_secs_f64();
+    }
+}
+
+impl FastFrame<'_> {
+    /// The fast method's terms for the camera ray (o, d).
+    pub fn radiance(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        rng: &mut Pcg64Mcg,
+        scratch: &mut FastScratch,
+    ) -> PerTerm<Rgb> {
+        let (scene, config) = (self.scene, self.config);
+        let mut out = PerTerm::<Rgb>::default();
+        let surface = scene.nearest_surface(o, d, f64::INFINITY);
+        let t_surf = surface.map_or(f64::INFINITY, |s| s.0);
+
+        // Surfaces seen directly, shadowed by the medium.
+        timed(
+            config.wants(Term::Surface),
+            Term::Surface,
+            &mut out,
+            &mut scratch.seconds,
+            || {
+                let mut v = [0.0; 3];
+                if let Some((t, i)) = surface {
+                    let plane = scene.planes[i];
+                    let cam_len = scene.length_in_medium(o, d, t);
+                    let tr = scene.sigma_t.map(|s| (-s * cam_len).exp());
+                    add_direct_reflection(
+                        &mut v,
+                        scene,
+                        &plane,
+                        o + d * t,
+                        facing_normal(&plane, d),
+                        tr,
+                    );
+                }
+                v
+            },
+        );
+        let Some((t0, t1)) = boundary_interval(&scene.boundary, o, d)
+            .filter(|&(t0, _)| t0 < t_surf)
+            .map(|(t0, t1)| (t0, t1.min(t_surf)))
+        else {
+            return out;
+        };
+        let seg = CameraSegment { o, d, t0, t1 };
+        let sigma_bar = scene.mean_sigma_t();
+        let sampling = config.vrl_sampling;
+        let seconds = &mut scratch.seconds;
+        timed(
+            config.wants(Term::Order1),
+            Term::Order1,
+            &mut out,
+            seconds,
+            || single_scattering(scene, &seg, sigma_bar, rng),
+        );
+        timed(
+            config.wants(Term::Order2),
+            Term::Order2,
+            &mut out,
+            seconds,
+            || lit_by_vrls(scene, self.paths, &seg, sigma_bar, sampling, rng),
+        );
+        let order3 = config.wants(Term::Order3Plus);
+        timed(
+            order3 && matches!(self.ms, MsSource::VrlAllOrders),
+            Term::Order3Plus,
+            &mut out,
+            seconds,
+            || lit_by_vrls(scene, self.later, &seg, sigma_bar, sampling, rng),
+        );
+        let network = &mut scratch.network;
+        timed(
+            order3 && self.ms.is_precomputed(),
+            Term::Order3Plus,
+            &mut out,
+            seconds,
+            || order3_from_sources(scene, self.ms, self.paths, &seg, sigma_bar, rng, network),
+        );
+        out
+    }
+}

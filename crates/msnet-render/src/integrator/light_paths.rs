@@ -1,0 +1,161 @@
+//! Light paths of the fast method: emitted from the lights into the medium ([`trace_light_paths`]; their first
+//! in-medium segment is a VRL of order 2 and their entry point a dirac source of the order ≥ 3 term), and
+//! continued through the medium for VRLs of every order ([`continue_light_paths`]).
+
+use glam::DVec3;
+use msnet_medium::{Frame, sample_uniform_sphere};
+use rand::RngExt;
+use rand_pcg::Pcg64Mcg;
+
+use super::throughput::{SpectralThroughput, continue_path};
+use crate::config::RenderConfig;
+use crate::geometry::{boundary_interval, bounding_sphere, inside};
+use crate::sampling::{cone_solid_angle, sample_uniform_cone, sample_uniform_disk};
+use crate::scene::{Light, RenderScene, Rgb};
+
+/// A light path's in-medium segment: a VRL, and (for the first one) the dirac source of the order ≥ 3 term.
+#[derive(Debug, Clone, Copy)]
+pub struct LightPath {
+    pub origin: DVec3,
+    pub dir: DVec3,
+    pub length: f64,
+    pub power: Rgb,
+}
+
+impl LightPath {
+    pub fn carries_power(&self) -> bool {
+        self.power != [0.0; 3]
+    }
+}
+
+/// An emitted ray toward the medium: origin, direction and the power it carries (for `n` rays per light).
+fn emit_toward_medium(
+    light: &Light,
+    center: DVec3,
+    radius: f64,
+    n: usize,
+    rng: &mut Pcg64Mcg,
+) -> (DVec3, DVec3, Rgb) {
+    match *light {
+        Light::Point {
+            position,
+            intensity,
+        }
+        | Light::Spot {
+            position,
+            intensity,
+            ..
+        } => {
+            let to_c = center - position;
+            let dist = to_c.length();
+            let (dir, solid_angle) = if dist > radius * 1.000_001 {
+                // Uniform in the cone that holds the bounding sphere.
+                let cos_max = (1.0 - (radius / dist).powi(2)).max(0.0).sqrt();
+                let local = sample_uniform_cone(cos_max, [rng.random(), rng.random()]);
+                (
+                    Frame::from_z(to_c / dist).to_world(local),
+                    cone_solid_angle(cos_max),
+                )
+            } else {
+                (
+                    sample_uniform_sphere([rng.random(), rng.random()]),
+                    4.0 * std::f64::consts::PI,
+                )
+            };
+            let p = if light.emits_along(dir) {
+                intensity.map(|i| i * solid_angle / n as f64)
+            } else {
+                [0.0; 3]
+            };
+            (position, dir, p)
+        }
+        Light::Directional {
+            direction,
+            irradiance,
+        } => {
+            // Uniform on the disk facing the light that covers the bounding sphere.
+            let f = Frame::from_z(direction);
+            let o = center - direction * (radius * 2.0 + 1.0)
+                + f.to_world(sample_uniform_disk(radius, [rng.random(), rng.random()]));
+            let area = std::f64::consts::PI * radius * radius;
+            (o, direction, irradiance.map(|e| e * area / n as f64))
+        }
+    }
+}
+
+/// Trace `n` paths per light from the lights into the medium. Paths whose first segment misses the medium or is
+/// blocked by a plane carry no power but still count in the normalisation.
+pub fn trace_light_paths(scene: &RenderScene, n: usize, rng: &mut Pcg64Mcg) -> Vec<LightPath> {
+    let (center, radius) = bounding_sphere(&scene.boundary);
+    let mut paths = Vec::with_capacity(n * scene.lights.len());
+    for light in &scene.lights {
+        for _ in 0..n {
+            let (origin, dir, power) = emit_toward_medium(light, center, radius, n, rng);
+            let Some((t0, t1)) = boundary_interval(&scene.boundary, origin, dir) else {
+                continue;
+            };
+            let start = if inside(&scene.boundary, origin) {
+                0.0
+            } else {
+                t0
+            };
+            if start > 0.0 && scene.nearest_surface(origin, dir, start).is_some() {
+                continue;
+            }
+            paths.push(LightPath {
+                origin: origin + dir * start,
+                dir,
+                length: t1 - start,
+                power,
+            });
+        }
+    }
+    paths
+}
+
+/// The later segments of the light paths (for [`crate::MsSource::VrlAllOrders`]): each path continues from its
+/// first segment by free flights and phase-sampled directions until it leaves the medium or hits a surface, one
+/// hero channel per path with the same path-level spectral MIS as the path tracer, Russian roulette after
+/// `max_depth_before_roulette` scatterings. Segment i carries the power that has scattered i times.
+pub fn continue_light_paths(
+    scene: &RenderScene,
+    paths: &[LightPath],
+    config: &RenderConfig,
+    rng: &mut Pcg64Mcg,
+) -> Vec<LightPath> {
+    let mut out = Vec::new();
+    for first in paths.iter().filter(|p| p.carries_power()) {
+        let mut beta = SpectralThroughput::start(rng);
+        let mut seg = *first;
+        for depth in 0..100_000u32 {
+            let s = beta.free_flight(scene, rng);
+            if s >= seg.length {
+                break;
+            }
+            beta.scatter_after(scene, s);
+            let x = seg.origin + seg.dir * s;
+            let dir = beta.scatter_direction(scene, seg.dir, rng);
+            continue_path(&mut beta, depth, config, rng);
+            if beta.is_zero() {
+                break;
+            }
+            let Some((_, t1)) = boundary_interval(&scene.boundary, x, dir) else {
+                break;
+            };
+            let blocked = scene.nearest_surface(x, dir, t1);
+            let value = beta.value();
+            seg = LightPath {
+                origin: x,
+                dir,
+                length: blocked.map_or(t1, |b| b.0),
+                power: std::array::from_fn(|k| first.power[k] * value[k]),
+            };
+            out.push(seg);
+            if blocked.is_some() {
+                // What a surface reflects back into the medium is interreflection (the indirect term).
+                break;
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,120 @@
+//! The estimators and the progressive frame loop. One estimator per file:
+//!
+//! - [`path`]: the reference path tracer, split by term;
+//! - [`throughput`]: the hero-channel spectral throughput and Russian roulette it and the light paths share;
+//! - [`light_paths`]: light paths of the fast method (emission, continuation through the medium);
+//! - [`fast`]: the fast method for one camera ray, calling [`surface`], [`single`], [`vrl`] and [`order3`].
+//!
+//! Every frame draws its own light paths (seeded by frame) and every pixel its own random stream (seeded by frame
+//! and pixel), so the image is the same for any thread count.
+
+pub mod fast;
+pub mod light_paths;
+pub mod order3;
+pub mod path;
+pub mod single;
+pub mod surface;
+pub mod throughput;
+pub mod vrl;
+
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use rayon::prelude::*;
+
+use crate::config::{Method, MsSource, RenderConfig};
+use crate::film::Accumulated;
+use crate::scene::{RenderScene, Rgb};
+use crate::terms::{PerTerm, Term};
+use fast::{FastFrame, FastScratch};
+pub use light_paths::{LightPath, continue_light_paths, trace_light_paths};
+pub use path::path_trace;
+
+fn add(into: &mut Rgb, v: Rgb) {
+    for c in 0..3 {
+        into[c] += v[c];
+    }
+}
+
+fn finite(v: Rgb) -> Rgb {
+    v.map(|x| if x.is_finite() { x } else { 0.0 })
+}
+
+fn pixel_rng(seed: u64, frame: usize, pixel: usize) -> Pcg64Mcg {
+    Pcg64Mcg::seed_from_u64(msnet_medium::stream_seed(seed, frame as u64, pixel as u64))
+}
+
+/// Render progressively: frame after frame until `frames` or the time budget. `progress` gets the frames done.
+pub fn render(
+    scene: &RenderScene,
+    ms: &MsSource,
+    config: &RenderConfig,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Accumulated {
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let mut acc = Accumulated::new(w, h);
+    let start = std::time::Instant::now();
+    for frame in 0..config.frames {
+        let mut rng = pixel_rng(config.seed, frame, usize::MAX);
+        let fast = config.method == Method::Fast;
+        let paths = if fast {
+            trace_light_paths(scene, config.light_paths, &mut rng)
+        } else {
+            Vec::new()
+        };
+        let later =
+            if fast && matches!(ms, MsSource::VrlAllOrders) && config.wants(Term::Order3Plus) {
+                continue_light_paths(scene, &paths, config, &mut rng)
+            } else {
+                Vec::new()
+            };
+        let frame_ctx = FastFrame {
+            scene,
+            ms,
+            config,
+            paths: &paths,
+            later: &later,
+        };
+        let rows: Vec<(Vec<PerTerm<Rgb>>, PerTerm<f64>)> = (0..h)
+            .into_par_iter()
+            .map(|y| {
+                let mut scratch = FastScratch::default();
+                let row = (0..w)
+                    .map(|x| {
+                        let mut rng = pixel_rng(config.seed, frame, y * w + x);
+                        let d = scene.camera.direction(
+                            x as f64 + rng.random::<f64>(),
+                            y as f64 + rng.random::<f64>(),
+                        );
+                        let o = scene.camera.origin;
+                        match config.method {
+                            Method::PathTrace => path_trace(scene, o, d, config, &mut rng),
+                            Method::Fast => frame_ctx.radiance(o, d, &mut rng, &mut scratch),
+                        }
+                    })
+                    .collect();
+                (row, scratch.seconds)
+            })
+            .collect();
+        for (_, secs) in &rows {
+            for (t, s) in secs.iter() {
+                acc.term_seconds[t] += s;
+            }
+        }
+        acc.add_frame(rows.into_iter().flat_map(|(row, _)| row));
+        progress(acc.frames);
+        if config
+            .time_budget
+            .is_some_and(|b| start.elapsed().as_secs_f64() >= b)
+        {
+            break;
+        }
+    }
+    acc.wall_time_s = start.elapsed().as_secs_f64();
+    // Thread-seconds to wall-seconds.
+    let busy: f64 = acc.term_seconds.values().sum();
+    if busy > 0.0 {
+        let scale = acc.wall_time_s / busy;
+        acc.term_seconds.0.iter_mut().for_each(|s| *s *= scale);
+    }
+    acc
+}

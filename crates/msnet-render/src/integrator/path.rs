@@ -1,0 +1,115 @@
+//! The brute-force reference: volumetric path tracing with next-event estimation at every medium scattering and
+//! every surface hit, one hero channel per path (see [`SpectralThroughput`]), contributions sorted by [`Term`].
+
+use glam::DVec3;
+use rand_pcg::Pcg64Mcg;
+
+use super::surface::{SURFACE_OFFSET, add_direct_reflection, cosine_bounce, facing_normal};
+use super::throughput::{SpectralThroughput, continue_path};
+use super::{add, finite};
+use crate::config::RenderConfig;
+use crate::geometry::boundary_interval;
+use crate::scene::{RenderScene, Rgb};
+use crate::terms::{PerTerm, Term};
+
+/// The last medium scattering that can still reach a wanted term (order 1 only needs one scattering).
+fn last_useful_scattering(config: &RenderConfig) -> u32 {
+    if config.wants(Term::Order3Plus) || config.wants(Term::Indirect) {
+        u32::MAX
+    } else if config.wants(Term::Order2) {
+        2
+    } else if config.wants(Term::Order1) {
+        1
+    } else {
+        0
+    }
+}
+
+/// One path from the camera ray (o, d), its contributions sorted by term.
+pub fn path_trace(
+    scene: &RenderScene,
+    mut o: DVec3,
+    mut d: DVec3,
+    config: &RenderConfig,
+    rng: &mut Pcg64Mcg,
+) -> PerTerm<Rgb> {
+    let mut out = PerTerm::<Rgb>::default();
+    // One hero channel samples the whole path; the other channels are weighted by path-level MIS.
+    let mut beta = SpectralThroughput::start(rng);
+    let mut scatterings = 0u32;
+    let mut had_surface = false;
+    let last_useful = last_useful_scattering(config);
+    // Every iteration moves the path on; 100 000 of them is a path that cannot end (a guard, never reached in tests).
+    for depth in 0..100_000 {
+        let surface = scene.nearest_surface(o, d, f64::INFINITY);
+        let t_surf = surface.map_or(f64::INFINITY, |s| s.0);
+        let mut scattered = false;
+        if let Some((t0, t1)) =
+            boundary_interval(&scene.boundary, o, d).filter(|&(t0, _)| t0 < t_surf)
+        {
+            let t_end = t1.min(t_surf);
+            let s = beta.free_flight(scene, rng);
+            if t0 + s < t_end {
+                beta.scatter_after(scene, s);
+                o += d * (t0 + s);
+                scatterings += 1;
+                scattered = true;
+                let term = Term::of_scattering(scatterings, had_surface);
+                // Next-event estimation to every light.
+                if config.wants(term) {
+                    let b = beta.value();
+                    for (to_light, value) in scene.incident(o) {
+                        let v: Rgb = std::array::from_fn(|k| {
+                            b[k] * scene.phase[k].eval(to_light.dot(d)) * value[k]
+                        });
+                        add(&mut out[term], finite(v));
+                    }
+                }
+                d = beta.scatter_direction(scene, d, rng);
+            } else {
+                let len = t_end - t0;
+                let tr: Rgb = std::array::from_fn(|k| (-scene.sigma_t[k] * len).exp());
+                beta.step(tr, tr);
+                if t_end < t_surf {
+                    // Left the medium before any surface: continue from the exit point.
+                    o += d * t_end;
+                    continue_path(&mut beta, depth, config, rng);
+                    if beta.is_zero() {
+                        break;
+                    }
+                    continue;
+                }
+            }
+        }
+        if !scattered {
+            let Some((t, i)) = surface else { break };
+            let plane = scene.planes[i];
+            o += d * t;
+            let n = facing_normal(&plane, d);
+            let term = if scatterings == 0 && !had_surface {
+                Term::Surface
+            } else {
+                Term::Indirect
+            };
+            if config.wants(term) {
+                add_direct_reflection(&mut out[term], scene, &plane, o, n, beta.value());
+            }
+            had_surface = true;
+            if !config.wants(Term::Indirect) {
+                break;
+            }
+            d = cosine_bounce(n, rng);
+            o += n * SURFACE_OFFSET;
+            // The cosine-weighted pdf is the same for every channel.
+            beta.step(plane.albedo, [1.0; 3]);
+        }
+        if scatterings >= last_useful {
+            break;
+        }
+        continue_path(&mut beta, depth, config, rng);
+        if beta.is_zero() {
+            break;
+        }
+    }
+    out
+}

@@ -1,0 +1,51 @@
+//! Order 1 of the fast method: single scattering on the camera segment with next-event estimation to every light
+//! (one distance sample per light: equiangular + exponential toward a point light, exponential for a directional
+//! one), exact transmittance to the medium's boundary.
+
+use rand::RngExt;
+use rand_pcg::Pcg64Mcg;
+
+use super::fast::CameraSegment;
+use super::{add, finite};
+use crate::sampling::{DistanceSample, Exponential, Mixture};
+use crate::scene::{Light, RenderScene, Rgb};
+
+/// One sample per light of the light scattered once toward the camera along `seg`.
+pub(crate) fn single_scattering(
+    scene: &RenderScene,
+    seg: &CameraSegment,
+    sigma_bar: f64,
+    rng: &mut Pcg64Mcg,
+) -> Rgb {
+    let mut out = [0.0; 3];
+    let (o, d) = (seg.o, seg.d);
+    for light in &scene.lights {
+        let sample = match *light {
+            Light::Point { position, .. } | Light::Spot { position, .. } => {
+                Mixture::new(o, d, seg.t0, seg.t1, sigma_bar, position)
+                    .sample(rng.random(), rng.random())
+            }
+            Light::Directional { .. } => {
+                let e = Exponential::new(seg.t0, seg.t1, sigma_bar);
+                let t = e.sample(rng.random());
+                DistanceSample { t, pdf: e.pdf(t) }
+            }
+        };
+        let x = o + d * sample.t;
+        if let Some(ls) = light.sample_at(x)
+            && let Some(tr) = scene.shadow_transmittance(x, &ls)
+        {
+            let ct = seg.transmittance(scene, sample.t);
+            let v: Rgb = std::array::from_fn(|k| {
+                ct[k]
+                    * scene.sigma_s[k]
+                    * scene.phase[k].eval(ls.to_light.dot(d))
+                    * tr[k]
+                    * ls.value[k]
+                    / sample.pdf
+            });
+            add(&mut out, finite(v));
+        }
+    }
+    out
+}
