@@ -6,7 +6,9 @@
 //! - [`precompute`]: the random walks (collision estimator, Russian roulette, batch-means standard errors,
 //!   deterministic for any thread count);
 //! - [`kernel`]: the direction-bin phase kernel that turns incoming-direction histograms into J;
-//! - [`table`]: the in-memory table, its three files, validation on read, and multilinear lookup.
+//! - [`table`]: the in-memory table, its three files, validation on read, and multilinear lookup;
+//! - [`boundary`]: the image-source boundary model's extrapolation distance, calibrated against an exact half-space
+//!   Monte Carlo.
 //!
 //! It knows nothing of networks, scenes or images. The binary `msnet-precompute` wraps it.
 //!
@@ -23,6 +25,7 @@
 //! assert!((e - exact_energy(0.5)).abs() < 5.0 * result.moments.energy_stderr[0]);
 //! ```
 
+pub mod boundary;
 pub mod grid;
 pub mod kernel;
 pub mod precompute;

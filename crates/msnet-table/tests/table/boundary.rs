@@ -1,0 +1,386 @@
+//! The boundary calibration: the half-space Monte Carlo against exact transport results (Chandrasekhar's H-function
+//! for the total reflectance, the closed-form single-scattering reflectance), and the image model's reflectance
+//! against an independent sum over the table's cells.
+//!
+//! Statistical tolerances are 5 standard errors (batch means with 15 degrees of freedom: the stderr itself is known
+//! to ±18 %, so 5 estimated σ is at least 4 true σ) plus the quadrature error of the reference (< 1e-9 here).
+
+use std::f64::consts::PI;
+
+use crate::common::{run, small_grid};
+use msnet_medium::HenyeyGreenstein;
+use msnet_table::Table;
+use msnet_table::boundary::{
+    CalibrationError, EXIT_COSINE_BINS, HalfSpaceError, K_MAX, calibrate_extrapolation,
+    calibrate_for_table, half_space_exitance, image_model_exitance,
+};
+
+const SIGMAS: f64 = 5.0;
+
+/// Gauss–Legendre nodes and weights on [0, 1] (Newton iteration on Pₙ).
+fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+    (0..n)
+        .map(|i| {
+            let mut x = (PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+            let mut dp = 1.0;
+            for _ in 0..100 {
+                let (mut p0, mut p1) = (1.0, x);
+                for k in 2..=n {
+                    let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
+                    p0 = p1;
+                    p1 = p2;
+                }
+                dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+                let step = p1 / dp;
+                x -= step;
+                if step.abs() < 1e-16 {
+                    break;
+                }
+            }
+            let w = 2.0 / ((1.0 - x * x) * dp * dp);
+            (0.5 * (1.0 + x), 0.5 * w)
+        })
+        .collect()
+}
+
+/// ∫ f over [a, b] with `pieces` equal panels of 16-point Gauss–Legendre.
+fn integrate(f: impl Fn(f64) -> f64, a: f64, b: f64, pieces: usize) -> f64 {
+    let gl = gauss_legendre(16);
+    let h = (b - a) / pieces as f64;
+    (0..pieces)
+        .map(|p| {
+            let a0 = a + p as f64 * h;
+            gl.iter().map(|&(x, w)| w * f(a0 + h * x)).sum::<f64>() * h
+        })
+        .sum()
+}
+
+/// Chandrasekhar's H(1) for isotropic scattering with albedo α, from
+/// 1/H(μ) = √(1 − α) + (α/2) ∫₀¹ μ' H(μ')/(μ + μ') dμ' on Gauss–Legendre nodes (Nyström), then the same formula at
+/// μ = 1. The plain iteration H ← 1/T[H] has the 2-cycle cH* ↔ H*/c at α = 1 (T is linear), so it would stall
+/// wherever it starts; the geometric mean H ← √(H / T[H]) removes that scaling mode exactly and converges.
+fn chandrasekhar_h1(albedo: f64) -> f64 {
+    let gl = gauss_legendre(96);
+    let s = (1.0 - albedo).sqrt();
+    let rhs = |mu: f64, h: &[f64]| {
+        s + 0.5
+            * albedo
+            * gl.iter()
+                .zip(h)
+                .map(|(&(m, w), &hm)| w * m * hm / (mu + m))
+                .sum::<f64>()
+    };
+    let mut h = vec![1.0; gl.len()];
+    for _ in 0..20_000 {
+        let next: Vec<f64> = gl
+            .iter()
+            .zip(&h)
+            .map(|(&(mu, _), &hm)| (hm / rhs(mu, &h)).sqrt())
+            .collect();
+        let change = next
+            .iter()
+            .zip(&h)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        h = next;
+        if change < 1e-14 {
+            break;
+        }
+    }
+    1.0 / rhs(1.0, &h)
+}
+
+/// Exact total reflectance of an isotropically scattering half-space for normal incidence: 1 − H(1)√(1 − α).
+fn exact_total_reflectance(albedo: f64) -> f64 {
+    1.0 - chandrasekhar_h1(albedo) * (1.0 - albedo).sqrt()
+}
+
+/// Exact single-scattering reflectance at normal incidence with HG(g): first collision at depth s ~ e^{−s}, scattered
+/// into exit cosine μ with density 2π p(−μ), escaping with e^{−s/μ}: R₁ = α ∫₀¹ 2π p(−μ) μ/(1 + μ) dμ
+/// (for g = 0: (α/2)(1 − ln 2)).
+fn exact_single_scattering(albedo: f64, g: f64) -> f64 {
+    let hg = HenyeyGreenstein::new(g).unwrap();
+    albedo * integrate(|mu| 2.0 * PI * hg.eval(-mu) * mu / (1.0 + mu), 0.0, 1.0, 64)
+}
+
+fn assert_within(what: &str, value: f64, exact: f64, stderr: f64, extra: f64) {
+    let tol = SIGMAS * stderr + extra;
+    assert!(
+        (value - exact).abs() <= tol,
+        "{what}: {value} vs exact {exact} (|diff| {:.3e} > {SIGMAS} σ + {extra:e} = {tol:.3e})",
+        (value - exact).abs()
+    );
+}
+
+#[test]
+fn h_function_reference_is_right() {
+    // Chandrasekhar (1960), table XI: H(1) = 2.9078 for conservative isotropic scattering.
+    let h1 = chandrasekhar_h1(1.0);
+    println!(
+        "H(1) = {h1} at α = 1, {} at 0.5, {} at 0.9",
+        chandrasekhar_h1(0.5),
+        chandrasekhar_h1(0.9)
+    );
+    assert!((h1 - 2.9078).abs() < 1e-4, "{h1}");
+    assert!((exact_single_scattering(0.8, 0.0) - 0.4 * (1.0 - 2.0_f64.ln())).abs() < 1e-13);
+    // α = 0: nothing is reflected.
+    assert!(exact_total_reflectance(0.0).abs() < 1e-14);
+}
+
+#[test]
+fn isotropic_half_space_matches_chandrasekhar_and_single_scattering() {
+    for (albedo, photons) in [(0.5, 1_000_000), (0.9, 1_000_000), (0.99, 400_000)] {
+        let e = half_space_exitance(albedo, 0.0, None, photons, 11).unwrap();
+        let total = exact_total_reflectance(albedo);
+        let r1 = 0.5 * albedo * (1.0 - 2.0_f64.ln());
+        println!(
+            "α = {albedo}: R = {:.5} ± {:.5} (exact {total:.5}), R1 = {:.5} ± {:.5} (exact {r1:.5}), R3 = {:.5} ± {:.5}",
+            e.total.mean,
+            e.total.stderr,
+            e.order1.mean,
+            e.order1.stderr,
+            e.order3_plus.mean,
+            e.order3_plus.stderr
+        );
+        assert_within(
+            "total reflectance",
+            e.total.mean,
+            total,
+            e.total.stderr,
+            1e-9,
+        );
+        assert_within(
+            "single scattering",
+            e.order1.mean,
+            r1,
+            e.order1.stderr,
+            1e-12,
+        );
+        assert_within(
+            "energy balance",
+            e.balance.mean,
+            1.0,
+            e.balance.stderr,
+            1e-12,
+        );
+        let by_cosine: f64 = e.order3_plus_by_cosine.iter().sum();
+        assert!((by_cosine - e.order3_plus.mean).abs() < 1e-12);
+        assert_eq!(e.order3_plus_by_cosine.len(), EXIT_COSINE_BINS);
+        assert_eq!(e.dropped.mean, 0.0);
+    }
+}
+
+#[test]
+fn anisotropic_single_scattering_and_ordering() {
+    for g in [0.9, -0.5] {
+        let e = half_space_exitance(0.9, g, None, 100_000, 12).unwrap();
+        let r1 = exact_single_scattering(0.9, g);
+        assert_within(
+            &format!("R1 at g = {g}"),
+            e.order1.mean,
+            r1,
+            e.order1.stderr,
+            1e-9,
+        );
+        assert_within(
+            "energy balance",
+            e.balance.mean,
+            1.0,
+            e.balance.stderr,
+            1e-12,
+        );
+    }
+    // Forward scattering sends the light deeper: less comes back at the same α.
+    let forward = half_space_exitance(0.99, 0.9, None, 50_000, 13).unwrap();
+    let isotropic = half_space_exitance(0.99, 0.0, None, 50_000, 13).unwrap();
+    let gap = isotropic.total.mean - forward.total.mean;
+    let sigma = forward.total.stderr.hypot(isotropic.total.stderr);
+    assert!(gap > SIGMAS * sigma, "gap {gap}, σ {sigma}");
+}
+
+#[test]
+fn kill_radius_extremes_and_determinism() {
+    // A kill radius drops weight; energy still balances, and α = 1 becomes finite.
+    let e = half_space_exitance(1.0, 0.0, Some(5.0), 20_000, 14).unwrap();
+    assert!(e.dropped.mean > 0.0 && e.absorbed.mean == 0.0);
+    assert_within(
+        "balance with kill radius",
+        e.balance.mean,
+        1.0,
+        e.balance.stderr,
+        1e-12,
+    );
+    assert!(e.total.mean.is_finite() && e.total.mean < 1.0);
+    assert_eq!(
+        half_space_exitance(1.0, 0.0, None, 1000, 1),
+        Err(HalfSpaceError::NoAbsorption(1.0))
+    );
+    assert!(matches!(
+        half_space_exitance(0.5, 0.0, Some(-1.0), 1000, 1),
+        Err(HalfSpaceError::InvalidKillRadius(_))
+    ));
+    assert!(matches!(
+        half_space_exitance(0.5, 1.0, None, 1000, 1),
+        Err(HalfSpaceError::AsymmetryOutOfRange(_))
+    ));
+    assert!(matches!(
+        half_space_exitance(1.5, 0.0, None, 1000, 1),
+        Err(HalfSpaceError::AlbedoOutOfRange(_))
+    ));
+    assert_eq!(
+        half_space_exitance(0.5, 0.0, None, 3, 1),
+        Err(HalfSpaceError::TooFewPhotons)
+    );
+    let zero = half_space_exitance(0.0, 0.0, None, 1000, 1).unwrap();
+    assert_eq!(zero.total.mean, 0.0);
+    assert_eq!(zero.order3_plus.relative_stderr(), 0.0);
+    assert_within("balance at α = 0", zero.balance.mean, 1.0, 0.0, 1e-12);
+
+    // The same numbers for any thread count (an odd photon count exercises the partial last chunk).
+    let with = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| half_space_exitance(0.95, 0.3, Some(20.0), 10_001, 15).unwrap())
+    };
+    assert_eq!(with(1), with(3));
+}
+
+/// A small α = 0.9, g = 0.5 table (direction-dependent, so the image's θ → π − θ mapping matters).
+fn small_table() -> Table {
+    let grid = small_grid(0.9, 0.5, [12, 16, 8, 4]);
+    run(0.9, 0.5, grid, 20_000, 21).table
+}
+
+/// The model's reflectance with no image, by an independent route: every real cell with z > 0 and θ > π/2, its value
+/// times ring area × 2Δφ × ∫∫ e^{−d/μ} dd dμ, the d integral in closed form (μ(e^{−d0/μ} − e^{−d1/μ})) and the
+/// μ integral by composite Gauss–Legendre (no exponential integrals, no breakpoint merging).
+fn no_image_sum(table: &Table, c: usize) -> f64 {
+    let g = &table.grids[c];
+    let [n_r, n_z, n_t, n_p] = g.shape();
+    let (rho, z, theta, phi) = (g.rho.edges(), g.z.edges(), g.theta.edges(), g.phi.edges());
+    let mut sum = 0.0;
+    for iz in 0..n_z {
+        let (d0, d1) = (z[iz], z[iz + 1]);
+        if d0 < 0.0 {
+            continue;
+        }
+        for it in 0..n_t {
+            let (m0, m1) = (-theta[it].cos(), -theta[it + 1].cos());
+            if m0 < -1e-12 {
+                continue;
+            }
+            let m0 = m0.max(0.0);
+            let w = integrate(|mu| mu * ((-d0 / mu).exp() - (-d1 / mu).exp()), m0, m1, 64);
+            for ir in 0..n_r {
+                let area = PI * (rho[ir + 1].powi(2) - rho[ir].powi(2));
+                for ip in 0..n_p {
+                    let j = table.cell(c, [ir, iz, it, ip]) as f64;
+                    sum += j * area * 2.0 * (phi[ip + 1] - phi[ip]) * w;
+                }
+            }
+        }
+    }
+    sum
+}
+
+#[test]
+fn image_model_without_image_is_the_plain_sum_and_grows_with_z_b() {
+    let table = small_table();
+    let reference = no_image_sum(&table, 0);
+    let far = image_model_exitance(&table, 0, 1e6).unwrap();
+    let none = image_model_exitance(&table, 0, f64::INFINITY).unwrap();
+    assert!(reference > 0.0);
+    assert!(
+        (far - reference).abs() < 1e-9 * reference,
+        "{far} vs {reference}"
+    );
+    assert_eq!(far, none);
+
+    let sigma_t_reduced = 1.0 - 0.9 * 0.5;
+    let values: Vec<f64> = [0.0, 0.1, 0.25, 0.5, 1.0, 2.0, K_MAX]
+        .iter()
+        .map(|k| image_model_exitance(&table, 0, k / sigma_t_reduced).unwrap())
+        .chain([far])
+        .collect();
+    println!("R3_model at k = 0, 0.1, 0.25, 0.5, 1, 2, 4, inf: {values:?}");
+    assert!(values[0] > 0.0);
+    assert!(
+        values.windows(2).all(|w| w[0] < w[1]),
+        "not increasing: {values:?}"
+    );
+    assert!(matches!(
+        image_model_exitance(&table, 0, -1.0),
+        Err(CalibrationError::InvalidExtrapolation(_))
+    ));
+    assert!(matches!(
+        image_model_exitance(&table, 0, f64::NAN),
+        Err(CalibrationError::InvalidExtrapolation(_))
+    ));
+    assert_eq!(
+        image_model_exitance(&table, 3, 1.0),
+        Err(CalibrationError::ChannelOutOfRange(3))
+    );
+}
+
+#[test]
+fn calibration_inverts_the_model_and_names_the_end_it_misses() {
+    let table = small_table();
+    let (albedo, g) = (0.9, 0.5);
+    let reduced = 1.0 - albedo * g;
+    let target = image_model_exitance(&table, 1, 0.7 / reduced).unwrap();
+    let cal = calibrate_extrapolation(&table, 1, albedo, g, target).unwrap();
+    assert!((cal.k - 0.7).abs() < 1e-6, "{cal:?}");
+    assert!((cal.z_b - 0.7 / reduced).abs() < 1e-6);
+    assert!(cal.residual.abs() < 1e-9 * target && cal.slope > 0.0);
+    assert_eq!(cal.k_stderr(), None);
+
+    let top = image_model_exitance(&table, 1, K_MAX / reduced).unwrap();
+    let bottom = image_model_exitance(&table, 1, 0.0).unwrap();
+    assert!(matches!(
+        calibrate_extrapolation(&table, 1, albedo, g, top * 1.01),
+        Err(CalibrationError::TargetAboveRange { channel: 1, .. })
+    ));
+    assert!(matches!(
+        calibrate_extrapolation(&table, 1, albedo, g, bottom * 0.99),
+        Err(CalibrationError::TargetBelowRange { channel: 1, .. })
+    ));
+    assert!(matches!(
+        calibrate_extrapolation(&table, 1, albedo, g, f64::NAN),
+        Err(CalibrationError::InvalidTarget { .. })
+    ));
+    assert!(matches!(
+        calibrate_extrapolation(&table, 0, albedo, 1.0, target),
+        Err(CalibrationError::InvalidMedium { .. })
+    ));
+    let empty = Table::zeros(table.grids.clone());
+    assert!(matches!(
+        calibrate_extrapolation(&empty, 0, 0.0, 0.0, 0.0),
+        Err(CalibrationError::Insensitive { .. })
+    ));
+}
+
+#[test]
+fn calibrate_for_table_runs_both_steps() {
+    let table = small_table();
+    let cal = calibrate_for_table(&table, [0.9; 3], [0.5; 3], [None; 3], 40_000, 31).unwrap();
+    for c in &cal {
+        let h = c.half_space.as_ref().unwrap();
+        println!(
+            "k = {:.4} ± {:.4}, R3 = {:.5} ± {:.5}",
+            c.k,
+            c.k_stderr().unwrap(),
+            h.order3_plus.mean,
+            h.order3_plus.stderr
+        );
+        assert!((0.0..=K_MAX).contains(&c.k) && c.residual.abs() < 1e-6 * c.target);
+        assert_eq!(c.target, h.order3_plus.mean);
+        assert!(c.k_stderr().unwrap().is_finite());
+    }
+    assert_eq!(cal[0].half_space, cal[2].half_space);
+    assert!(matches!(
+        calibrate_for_table(&table, [0.9, 1.0, 0.9], [0.5; 3], [None; 3], 1000, 1),
+        Err(CalibrationError::HalfSpace { channel: 1, .. })
+    ));
+}
