@@ -23,15 +23,15 @@ Tasks:
       networks, render a long path-traced reference and, at equal wall-time budgets, path tracing, VRLs for all
       orders, VRL + full table, VRL + decoded networks and VRL + networks directly; then writes report.md, report.json and
       error_vs_time.svg. Stages a scene does not need are skipped (the plan says why); stages whose inputs are
-      unchanged are not run again. Defaults: wholemilk, the embedded milk-sphere scene, --quality default,
+      unchanged are not run again. Defaults: the embedded thick sphere of whole milk (fixtures/scenes/thick-sphere-nofloor.json), --quality default,
       --out out/pipeline. --seconds 1,4,16,64 overrides the quality's time budgets, --size the image size,
       --reference-spp the reference's samples per pixel (--reference-seconds: its wall time instead).
   gate [--out DIR]
       Runs the quick pipeline on the embedded scene and checks its compressed renders (decoded, network) against
-      the full-table render, and the full-table render against fixtures/regression/quick-milk-sphere.json.
+      the full-table render, and the full-table render against fixtures/regression/quick-thick-sphere.json.
       Exits non-zero on a regression. Default --out: out/gate.
   bless [--out DIR]
-      Regenerates fixtures/regression/quick-milk-sphere.json from independent, longer renders of the same
+      Regenerates fixtures/regression/quick-thick-sphere.json from independent, longer renders of the same
       quick pipeline. Run it when a change is meant to move the figures, and commit the file.
 
 Environment: MSNET_BIN_DIR=DIR uses the stage binaries in DIR instead of building them (cargo build --release).";

@@ -12,7 +12,9 @@ use msnet_artifacts::{content_hash, file_hash};
 
 use crate::report;
 
-const DEFAULT_SCENE: &str = include_str!("../../fixtures/scenes/milk-sphere.json");
+/// The embedded default: an optically thick sphere of whole milk (8 mm radius, 20–30 mfp), no floor: a scene where
+/// the fast method is meant to win, and one whose every term it computes.
+const DEFAULT_SCENE: &str = include_str!("../../fixtures/scenes/thick-sphere-nofloor.json");
 const BINARIES: [(&str, &str); 4] = [
     ("msnet-table", "msnet-precompute"),
     ("msnet-train", "msnet-train"),
@@ -72,7 +74,7 @@ pub fn quality(name: &str) -> Result<Quality> {
 
 #[derive(Debug, Clone)]
 pub struct Options {
-    /// None: the embedded scene's default material (wholemilk), or the scene's own medium.
+    /// None: the scene's own medium (the embedded scene's is whole milk).
     pub material: Option<String>,
     pub scene: Option<PathBuf>,
     pub quality: String,
@@ -315,22 +317,22 @@ pub fn run(o: &Options) -> Result<Outcome> {
     let size = o.size.unwrap_or(q.size);
     scene["camera"]["width"] = json!(size);
     scene["camera"]["height"] = json!(size);
-    let material = match (&o.material, &o.scene) {
-        (Some(m), _) => Some(m.clone()),
-        (None, None) => Some("wholemilk".to_string()),
-        (None, Some(_)) => None,
-    };
+    let material = o.material.clone();
     if let Some(name) = &material {
-        // The embedded scene is milk-sized: a 1 mm sphere, in millimetres.
+        // A preset replaces the medium's coefficients at the scene's own scale (mm per scene unit; 1 if it has none).
         let m = scene["medium"]
             .as_object_mut()
             .context("the scene has no medium object")?;
+        let unit_mm = m
+            .get("scene_unit_mm")
+            .and_then(Value::as_f64)
+            .unwrap_or(1.0);
         for k in ["sigma_s", "sigma_a", "g", "material", "scene_unit_mm"] {
             m.remove(k);
         }
         if msnet_medium::PRESET_NAMES.contains(&name.as_str()) {
             m.insert("material".into(), json!(name));
-            m.insert("scene_unit_mm".into(), json!(1.0));
+            m.insert("scene_unit_mm".into(), json!(unit_mm));
         } else {
             // A material file: its coefficients (mm⁻¹) go into the scene, so its content is part of every stamp.
             let loaded = msnet_artifacts::load_material(name)?;
@@ -338,8 +340,14 @@ pub fn run(o: &Options) -> Result<Outcome> {
                 .material
                 .medium_per_mm()
                 .with_context(|| format!("material {name}"))?;
-            m.insert("sigma_s".into(), json!(medium.sigma_s()));
-            m.insert("sigma_a".into(), json!(medium.sigma_a()));
+            m.insert(
+                "sigma_s".into(),
+                json!(medium.sigma_s().map(|v| v * unit_mm)),
+            );
+            m.insert(
+                "sigma_a".into(),
+                json!(medium.sigma_a().map(|v| v * unit_mm)),
+            );
             m.insert("g".into(), json!(medium.g()));
         }
     }
@@ -374,7 +382,7 @@ pub fn run(o: &Options) -> Result<Outcome> {
         "xtask: plan for {} at {} quality, output in {}\n  {estimate_text}",
         o.scene
             .as_ref()
-            .map_or("the embedded milk sphere".into(), |p| p
+            .map_or("the embedded thick milk sphere".into(), |p| p
                 .display()
                 .to_string()),
         o.quality,
@@ -564,7 +572,10 @@ pub fn run(o: &Options) -> Result<Outcome> {
     report::write(&report::Input {
         out: &out,
         quality: &o.quality,
-        material: material.as_deref().unwrap_or("(the scene's own medium)"),
+        material: &material
+            .clone()
+            .or_else(|| scene["medium"]["material"].as_str().map(str::to_string))
+            .unwrap_or_else(|| "(the scene's own medium)".into()),
         plan: &r.plan,
         estimate: &estimate_text,
         rows: &rows,

@@ -92,6 +92,32 @@ pub struct TableMeta {
     /// or null for a true infinite medium.
     pub kill_radius: Vec<Option<f64>>,
     pub figures: TableFigures,
+    /// The boundary model's extrapolation constants, calibrated for this table (absent in tables written before
+    /// the calibration existed: the renderer then asks for a rerun of precompute).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boundary_calibration: Option<BoundaryCalibrationRecord>,
+}
+
+/// How the image-source boundary model's extrapolation distance z_b = k/σt′ was calibrated: k per channel such
+/// that the image-corrected table reproduces the order ≥ 3 exitance of an exact Monte Carlo simulation of a
+/// pencil beam entering an index-matched half-space at normal incidence.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct BoundaryCalibrationRecord {
+    /// What was matched, in words.
+    pub method: String,
+    /// Per channel: k, its standard error (from the reference's), and z_b in mfp (k/(1 − αg)).
+    pub k: [f64; 3],
+    pub k_stderr: [f64; 3],
+    pub z_b_mfp: [f64; 3],
+    /// The exact half-space order ≥ 3 exitance (fraction of the incident power) and its standard error.
+    pub reference_exitance: [f64; 3],
+    pub reference_stderr: [f64; 3],
+    /// What the infinite-medium model (no image) predicts for the same case, for comparison.
+    pub infinite_model_exitance: [f64; 3],
+    pub photons: u64,
+    pub seed: u64,
+    pub wall_time_s: f64,
 }
 
 pub const TABLE_QUANTITY: &str = "inscattered-radiance";
@@ -128,4 +154,7 @@ pub struct WeightsMeta {
     pub inputs_hash: String,
     pub inputs: BTreeMap<String, InputRef>,
     pub channels: Vec<ChannelFigures>,
+    /// The table's boundary calibration, carried with the networks so a render from the weights alone uses it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boundary_calibration: Option<BoundaryCalibrationRecord>,
 }

@@ -4,6 +4,7 @@
 use msnet_table::Table;
 use msnet_weights::CompactModel;
 
+use crate::scene::RenderScene;
 use crate::terms::Term;
 
 /// Where the fast method's order ≥ 3 term gets J.
@@ -25,6 +26,67 @@ impl MsSource {
     pub fn is_precomputed(&self) -> bool {
         matches!(self, MsSource::Table(_) | MsSource::Network(_))
     }
+}
+
+/// How the order ≥ 3 term from a precomputed infinite-medium solution accounts for the medium's boundary.
+///
+/// The image models subtract the field of a mirrored source (Eason et al. 1978 / Jensen et al. 2001 applied to the
+/// full transport table): `J ≈ max(0, J∞(x; p, ω) − J∞(x; p′, ω′))` with p′ = p + 2 z_b n̂ and ω′ = ω mirrored
+/// about the plane, where p is the light path's entry point, z_b = k/σt′ the extrapolation distance
+/// (σt′ = σs(1 − g) + σa) and k calibrated per channel by the precompute stage against an exact half-space
+/// simulation (table.json `boundary-calibration`). They differ in the plane's normal n̂.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BoundaryModel {
+    /// The paper's model: the infinite medium, no boundary (2–10× too bright in finite media).
+    Infinite,
+    /// The image about the (extrapolated) tangent plane at the entry point: n̂ = the boundary's normal there.
+    TangentImage { k: [f64; 3] },
+    /// The image about a plane through the entry point tilted so that the receiver sits at its true distance to
+    /// the boundary (after the modified tangent plane of Frisvad et al. 2014): equal to the tangent plane on a flat
+    /// boundary, better on curved ones and near edges.
+    TiltedImage { k: [f64; 3] },
+}
+
+impl BoundaryModel {
+    /// The name used on the command line and in image.json.
+    pub fn name(&self) -> &'static str {
+        match self {
+            BoundaryModel::Infinite => "infinite",
+            BoundaryModel::TangentImage { .. } => "tangent-image",
+            BoundaryModel::TiltedImage { .. } => "tilted-image",
+        }
+    }
+
+    /// The calibrated constants k per channel of an image model.
+    pub fn k(&self) -> Option<[f64; 3]> {
+        match *self {
+            BoundaryModel::Infinite => None,
+            BoundaryModel::TangentImage { k } | BoundaryModel::TiltedImage { k } => Some(k),
+        }
+    }
+}
+
+/// Where the order ≥ 3 term from a table or the networks takes its dirac sources.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SourceSampling {
+    /// The entry points of the frame's light paths (the paper's method): every pixel sums the same few hundred
+    /// sources, most of them far from it.
+    LightPaths,
+    /// Entry points sampled around each camera segment with a density that follows J's fall-off, connected to
+    /// the lights (BSSRDF-style importance sampling): this many (distance, entry point) pairs per pixel and frame.
+    Camera { samples: usize },
+}
+
+/// How the fast method computes orders 1 and 2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LowOrders {
+    /// The paper's: single scattering with next-event estimation (equiangular + exponential toward the light) and
+    /// the first segments of the light paths as Virtual Ray Lights for order 2.
+    Vrl,
+    /// Camera paths cut after their second scattering, next-event estimation at both (the path tracer's estimator
+    /// restricted to orders 1 and 2): in an optically thick medium a pixel sees only the few VRLs that pass within
+    /// a mean free path of it, while this estimator's cost and noise do not depend on the light paths.
+    Path,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -61,11 +123,28 @@ pub struct RenderConfig {
     /// Bounces before the path tracer's Russian roulette starts.
     pub max_depth_before_roulette: u32,
     pub vrl_sampling: VrlSampling,
+    /// The boundary model of the order ≥ 3 term from a table or the networks.
+    pub boundary: BoundaryModel,
+    /// Its dirac sources.
+    pub sources: SourceSampling,
+    /// How the fast method computes orders 1 and 2.
+    pub low_orders: LowOrders,
 }
 
 impl RenderConfig {
     pub fn wants(&self, t: Term) -> bool {
         self.terms.contains(&t)
+    }
+
+    /// The source sampling used in `scene`: camera-driven entry points need all light to enter through the
+    /// boundary, so a light inside the medium falls back to the light paths (which start at the light).
+    pub fn sources_for(&self, scene: &RenderScene) -> SourceSampling {
+        match self.sources {
+            SourceSampling::Camera { .. } if !scene.lights_outside_medium() => {
+                SourceSampling::LightPaths
+            }
+            s => s,
+        }
     }
 }
 
@@ -81,6 +160,9 @@ impl Default for RenderConfig {
             time_budget: None,
             max_depth_before_roulette: 8,
             vrl_sampling: VrlSampling::Joint,
+            boundary: BoundaryModel::Infinite,
+            sources: SourceSampling::LightPaths,
+            low_orders: LowOrders::Vrl,
         }
     }
 }

@@ -60,6 +60,41 @@ pub fn inside(boundary: &Boundary, p: DVec3) -> bool {
     }
 }
 
+/// Distance from a point inside the boundary to the nearest boundary point (0 on or outside it): for a box the
+/// nearest face, which also measures edges and corners correctly from inside.
+pub fn distance_to_boundary(boundary: &Boundary, p: DVec3) -> f64 {
+    match *boundary {
+        Boundary::Sphere { center, radius } => {
+            (radius - (p - DVec3::from(center)).length()).max(0.0)
+        }
+        Boundary::Box { min, max } => (0..3)
+            .map(|i| (p[i] - min[i]).min(max[i] - p[i]))
+            .fold(f64::INFINITY, f64::min)
+            .max(0.0),
+    }
+}
+
+/// The outward unit normal of the boundary at a point on (or near) it: for a box, the normal of the face nearest
+/// to the point (at an edge or a corner, the face it is nearest to by rounding: either is a valid choice).
+pub fn boundary_normal(boundary: &Boundary, p: DVec3) -> DVec3 {
+    match *boundary {
+        Boundary::Sphere { center, .. } => (p - DVec3::from(center)).normalize_or(DVec3::Z),
+        Boundary::Box { min, max } => {
+            let mut best = (f64::INFINITY, DVec3::Z);
+            for i in 0..3 {
+                let mut axis = DVec3::ZERO;
+                for (dist, sign) in [((p[i] - min[i]).abs(), -1.0), ((max[i] - p[i]).abs(), 1.0)] {
+                    if dist < best.0 {
+                        axis[i] = sign;
+                        best = (dist, axis);
+                    }
+                }
+            }
+            best.1
+        }
+    }
+}
+
 /// Bounding sphere of the boundary.
 pub fn bounding_sphere(boundary: &Boundary) -> (DVec3, f64) {
     match *boundary {
@@ -68,6 +103,35 @@ pub fn bounding_sphere(boundary: &Boundary) -> (DVec3, f64) {
             let (a, b) = (DVec3::from(min), DVec3::from(max));
             ((a + b) * 0.5, (b - a).length() * 0.5)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn distances_and_normals() {
+        let sphere = Boundary::Sphere {
+            center: [1.0, 0.0, 0.0],
+            radius: 2.0,
+        };
+        assert!((distance_to_boundary(&sphere, DVec3::new(1.5, 0.0, 0.0)) - 1.5).abs() < 1e-15);
+        assert_eq!(
+            distance_to_boundary(&sphere, DVec3::new(9.0, 0.0, 0.0)),
+            0.0
+        );
+        let n = boundary_normal(&sphere, DVec3::new(1.0, 2.0, 0.0));
+        assert!((n - DVec3::Y).length() < 1e-15);
+        let b = Boundary::Box {
+            min: [-1.0, -0.1, -1.0],
+            max: [1.0, 0.1, 1.0],
+        };
+        assert!((distance_to_boundary(&b, DVec3::new(0.9, 0.0, 0.0)) - 0.1).abs() < 1e-12);
+        assert!((distance_to_boundary(&b, DVec3::new(0.0, 0.05, 0.0)) - 0.05).abs() < 1e-12);
+        assert_eq!(boundary_normal(&b, DVec3::new(0.3, 0.1, 0.2)), DVec3::Y);
+        assert_eq!(boundary_normal(&b, DVec3::new(-1.0, 0.0, 0.2)), -DVec3::X);
+        assert_eq!(boundary_normal(&b, DVec3::new(0.2, -0.1, 0.5)), -DVec3::Y);
     }
 }
 

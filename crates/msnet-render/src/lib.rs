@@ -23,7 +23,9 @@ pub mod sampling;
 pub mod scene;
 pub mod terms;
 
-pub use config::{Method, MsSource, RenderConfig, VrlSampling};
+pub use config::{
+    BoundaryModel, LowOrders, Method, MsSource, RenderConfig, SourceSampling, VrlSampling,
+};
 pub use film::{Accumulated, BLOCKS};
 pub use integrator::render;
 pub use scene::RenderScene;

@@ -208,6 +208,16 @@ impl RenderScene {
         })
     }
 
+    /// Whether every light is outside the medium (so that all light enters through its boundary).
+    pub fn lights_outside_medium(&self) -> bool {
+        self.lights.iter().all(|l| match *l {
+            Light::Point { position, .. } | Light::Spot { position, .. } => {
+                !crate::geometry::inside(&self.boundary, position)
+            }
+            Light::Directional { .. } => true,
+        })
+    }
+
     pub fn mean_sigma_t(&self) -> f64 {
         self.sigma_t.iter().sum::<f64>() / 3.0
     }

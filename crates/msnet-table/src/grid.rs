@@ -219,6 +219,18 @@ pub fn asymptotic_decay_rate(albedo: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// The far-field decay rate κ (per mfp) of the order ≥ 3 field by the similarity relation: reduced albedo
+/// α′ = α(1 − g)/(1 − αg), reduced extinction 1 − αg, κ = (1 − αg) ν₀(α′). 0 for α = 1.
+pub fn similarity_decay_rate(albedo: f64, g: f64) -> f64 {
+    let reduced_t = 1.0 - albedo * g;
+    let reduced_albedo = if reduced_t > 0.0 {
+        albedo * (1.0 - g) / reduced_t
+    } else {
+        0.0
+    };
+    reduced_t * asymptotic_decay_rate(reduced_albedo)
+}
+
 /// The dynamic range the default extent keeps: J falls by this factor from 1 mfp to the edge of the grid.
 pub const EXTENT_DYNAMIC_RANGE: f64 = 1e6;
 /// Bounds on the default extent, in mfp.
@@ -229,13 +241,7 @@ pub const EXTENT_BOUNDS: (f64, f64) = (8.0, 2000.0);
 /// (reduced albedo α′ = α(1 − g)/(1 − αg), reduced extinction 1 − αg, κ = (1 − αg) ν₀(α′)), clamped to [`EXTENT_BOUNDS`].
 /// For α → 1, κ → 0 and the upper bound applies.
 pub fn default_extent(albedo: f64, g: f64) -> f64 {
-    let reduced_t = 1.0 - albedo * g;
-    let reduced_albedo = if reduced_t > 0.0 {
-        albedo * (1.0 - g) / reduced_t
-    } else {
-        0.0
-    };
-    let kappa = reduced_t * asymptotic_decay_rate(reduced_albedo);
+    let kappa = similarity_decay_rate(albedo, g);
     // Solve κ(r − 1) + ln r = ln(range) for r by bisection (the left side increases with r).
     let target = EXTENT_DYNAMIC_RANGE.ln();
     let (mut lo, mut hi) = (1.0_f64, EXTENT_BOUNDS.1);

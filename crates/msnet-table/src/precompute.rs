@@ -158,7 +158,10 @@ pub fn precompute(
                 .map(|k| {
                     let start = first + k * CHUNK as u64;
                     let end = (start + CHUNK as u64).min(first + per_batch);
-                    let chunk_id = start / CHUNK as u64;
+                    // A stream per (batch, chunk): `start / CHUNK` repeated streams across batches whenever
+                    // the photons per batch were not a multiple of CHUNK (1.6 % duplicate walks at 2·10⁵ photons,
+                    // which made the batch-means standard errors too small).
+                    let chunk_id = batch as u64 * n_chunks + k;
                     let mut rng = Pcg64Mcg::seed_from_u64(stream_seed(
                         config.seed,
                         group_index as u64,

@@ -10,7 +10,10 @@ use msnet_artifacts::scene::load_scene;
 use msnet_artifacts::{CODE_VERSION, file_hash, write_json_atomic};
 use msnet_render::image::{write_exr, write_png};
 use msnet_render::regions::{Region, region_mean};
-use msnet_render::{Method, MsSource, RenderConfig, RenderScene, TERMS, Term, VrlSampling, render};
+use msnet_render::{
+    BoundaryModel, LowOrders, Method, MsSource, RenderConfig, RenderScene, SourceSampling, TERMS,
+    Term, VrlSampling, render,
+};
 use msnet_table::Table;
 use msnet_table::table::table_dir;
 use msnet_weights::{CompactModel, decode_to_table};
@@ -36,6 +39,28 @@ enum MsArg {
     Network,
     /// No precomputation: every later segment of the light paths is a VRL too (VRLs for all orders).
     Vrl,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum BoundaryArg {
+    /// The paper's infinite-medium model (no boundary: too bright in finite media).
+    Infinite,
+    /// Image source about the extrapolated tangent plane at the light's entry point.
+    TangentImage,
+    /// Image source about a plane tilted to put the receiver at its true depth (the default).
+    TiltedImage,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum LowOrdersArg {
+    Path,
+    Vrl,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum SourcesArg {
+    Camera,
+    Light,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -79,6 +104,27 @@ struct Args {
     /// How the VRL estimator samples its pair of points: joint (Novák et al. 2012) or uniform (the cross-check).
     #[arg(long, value_enum, default_value = "joint")]
     vrl_sampling: VrlSamplingArg,
+    /// Boundary model of the order >= 3 term from a table or the networks. The image models take their
+    /// extrapolation constant k per channel from the table's calibration (table.json, or weights.json beside
+    /// --weights), computed by msnet-precompute against an exact half-space simulation.
+    #[arg(long, value_enum, default_value = "tilted-image")]
+    ms_boundary: BoundaryArg,
+    /// Override the calibrated k (z_b = k / sigma_t') with one value or three comma-separated values (R,G,B),
+    /// for studies of the model's sensitivity; the calibrated value is the one to render with.
+    #[arg(long)]
+    boundary_k: Option<String>,
+    /// Dirac sources of the order >= 3 term from a table or the networks: `camera` samples entry points around
+    /// every camera segment with a density that follows J's fall-off (low noise; the default), `light` takes the
+    /// entry points of the frame's light paths (the paper's method).
+    #[arg(long, value_enum, default_value = "camera")]
+    ms_sources: SourcesArg,
+    /// Camera-driven entry samples per pixel and frame (--ms-sources camera).
+    #[arg(long, default_value_t = 4)]
+    entry_samples: usize,
+    /// How the fast method computes orders 1 and 2: `path` traces camera paths cut after two scatterings (low
+    /// noise in optically thick media), `vrl` uses single scattering and Virtual Ray Lights (the paper's).
+    #[arg(long, value_enum, default_value = "path")]
+    low_orders: LowOrdersArg,
     /// Write each term's per-frame sums over 4 x 4 image blocks into the sidecar ("blocks"), for the regression gate.
     #[arg(long)]
     block_stats: bool,
@@ -157,6 +203,89 @@ fn check_outputs_spare_inputs(args: &Args) -> Result<()> {
     Ok(())
 }
 
+/// Mean of each channel of an RGB-interleaved image.
+fn channel_means(image: &[f64]) -> [f64; 3] {
+    let n = (image.len() / 3).max(1) as f64;
+    std::array::from_fn(|c| image.iter().skip(c).step_by(3).sum::<f64>() / n)
+}
+
+/// Parse `--boundary-k`: one value for every channel, or three.
+fn parse_k(text: &str) -> Result<[f64; 3]> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| {
+            format!("--boundary-k {text:?}: expected a number or three comma-separated numbers")
+        })?;
+    let k = match v.as_slice() {
+        [a] => [*a; 3],
+        [a, b, c] => [*a, *b, *c],
+        _ => bail!(
+            "--boundary-k {text:?}: expected one or three values, found {}",
+            v.len()
+        ),
+    };
+    if let Some(bad) = k.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+        bail!("--boundary-k {text:?}: {bad} is not a finite non-negative number");
+    }
+    Ok(k)
+}
+
+/// The boundary model of --ms-boundary, with k from --boundary-k or the table's calibration.
+fn boundary_model(args: &Args, ms: &MsSource) -> Result<BoundaryModel> {
+    if args.ms_boundary == BoundaryArg::Infinite || !ms.is_precomputed() {
+        return Ok(BoundaryModel::Infinite);
+    }
+    let k = match &args.boundary_k {
+        Some(text) => parse_k(text)?,
+        None => calibrated_k(args)?,
+    };
+    Ok(match args.ms_boundary {
+        BoundaryArg::TangentImage => BoundaryModel::TangentImage { k },
+        _ => BoundaryModel::TiltedImage { k },
+    })
+}
+
+/// The calibrated k: from weights.json beside --weights for the networks (decoded or direct), from the table's
+/// table.json for --ms table.
+fn calibrated_k(args: &Args) -> Result<[f64; 3]> {
+    let rerun = "rerun msnet-precompute (and msnet-train) to calibrate it, pass --boundary-k, or use --ms-boundary infinite";
+    match (args.ms, &args.weights, &args.table) {
+        (MsArg::Decoded | MsArg::Network, Some(w), _) => {
+            let path = w.with_file_name("weights.json");
+            let text = std::fs::read_to_string(&path).with_context(|| {
+                format!(
+                    "{}: cannot read the weights' sidecar for the boundary calibration",
+                    path.display()
+                )
+            })?;
+            let meta: msnet_artifacts::sidecar::WeightsMeta = serde_json::from_str(&text)
+                .with_context(|| format!("{}: not a weights.json", path.display()))?;
+            meta.boundary_calibration.map(|c| c.k).with_context(|| {
+                format!(
+                    "{}: no boundary-calibration (written before it existed); {rerun}",
+                    path.display()
+                )
+            })
+        }
+        (_, _, Some(t)) => {
+            let path = table_dir(t).join(msnet_table::table::META_FILE);
+            let meta = msnet_table::table::read_table_meta(&path)?;
+            meta.boundary_calibration.map(|c| c.k).with_context(|| {
+                format!(
+                    "{}: no boundary-calibration (written before it existed); {rerun}",
+                    path.display()
+                )
+            })
+        }
+        _ => bail!(
+            "--ms-boundary {:?}: no table or weights to read the calibration from; {rerun}",
+            args.ms_boundary
+        ),
+    }
+}
+
 fn run(args: Args) -> Result<()> {
     check_outputs_spare_inputs(&args)?;
     let loaded = load_scene(&args.scene)?;
@@ -224,6 +353,17 @@ fn run(args: Args) -> Result<()> {
             VrlSamplingArg::Joint => VrlSampling::Joint,
             VrlSamplingArg::Uniform => VrlSampling::Uniform,
         },
+        boundary: boundary_model(&args, &ms)?,
+        low_orders: match args.low_orders {
+            LowOrdersArg::Path => LowOrders::Path,
+            LowOrdersArg::Vrl => LowOrders::Vrl,
+        },
+        sources: match args.ms_sources {
+            SourcesArg::Light => SourceSampling::LightPaths,
+            SourcesArg::Camera => SourceSampling::Camera {
+                samples: args.entry_samples.max(1),
+            },
+        },
         ..RenderConfig::default()
     };
     let bar = ProgressBar::new(config.frames as u64).with_style(
@@ -257,7 +397,7 @@ fn run(args: Args) -> Result<()> {
             None => None,
         };
         let blocks = args.block_stats.then(|| &acc.block_frames[t]);
-        term_info.insert(t.name().to_string(), json!({"block-frames": blocks, "file": path.file_name().map(|f| f.to_string_lossy().to_string()), "variance-file": var_path.as_ref().and_then(|p| p.file_name()).map(|f| f.to_string_lossy().to_string()), "wall-time-s": (method == Method::Fast).then_some(acc.term_seconds[t]), "mean": acc.mean(t).iter().sum::<f64>() / (w * h * 3) as f64}));
+        term_info.insert(t.name().to_string(), json!({"block-frames": blocks, "file": path.file_name().map(|f| f.to_string_lossy().to_string()), "variance-file": var_path.as_ref().and_then(|p| p.file_name()).map(|f| f.to_string_lossy().to_string()), "wall-time-s": (method == Method::Fast).then_some(acc.term_seconds[t]), "mean": acc.mean(t).iter().sum::<f64>() / (w * h * 3) as f64, "mean-rgb": channel_means(&acc.mean(t))}));
     }
     let mut inputs = BTreeMap::new();
     inputs.insert(
@@ -341,6 +481,10 @@ fn run(args: Args) -> Result<()> {
         "format-version": msnet_artifacts::sidecar::FORMAT_VERSION,
         "method": format!("{:?}", args.method).to_lowercase(),
         "ms": format!("{:?}", args.ms).to_lowercase(),
+        "ms-boundary": config.boundary.name(),
+        "boundary-k": config.boundary.k(),
+        "low-orders": format!("{:?}", config.low_orders).to_lowercase(),
+        "ms-sources": match config.sources_for(&scene) { SourceSampling::LightPaths => "light".to_string(), SourceSampling::Camera { samples } => format!("camera x{samples}") },
         "width": w, "height": h,
         "frames": acc.frames,
         "light-paths-per-light": config.light_paths,

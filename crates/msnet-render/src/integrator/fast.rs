@@ -9,12 +9,16 @@ use glam::DVec3;
 use rand_pcg::Pcg64Mcg;
 
 use super::add;
+use super::entry_points::RadialProfile;
 use super::light_paths::LightPath;
-use super::order3::{NetworkScratch, order3_from_sources};
+use super::order3::{
+    ImagePlanes, NetworkScratch, order3_from_entry_samples, order3_from_light_paths,
+};
+use super::path::path_trace;
 use super::single::single_scattering;
 use super::surface::{add_direct_reflection, facing_normal};
 use super::vrl::lit_by_vrls;
-use crate::config::{MsSource, RenderConfig};
+use crate::config::{LowOrders, MsSource, RenderConfig, SourceSampling};
 use crate::geometry::boundary_interval;
 use crate::scene::{RenderScene, Rgb};
 use crate::terms::{PerTerm, Term};
@@ -45,6 +49,15 @@ pub(crate) struct FastFrame<'a> {
     pub paths: &'a [LightPath],
     /// Later segments (order ≥ 3 VRLs, for [`MsSource::VrlAllOrders`]).
     pub later: &'a [LightPath],
+    /// The boundary model's image planes (`None`: the infinite model).
+    pub images: Option<ImagePlanes>,
+    /// The radial profile of camera-driven entry points.
+    pub profile: RadialProfile,
+    /// Where the order ≥ 3 term takes its sources in this scene ([`RenderConfig::sources_for`]).
+    pub sources: SourceSampling,
+    /// For [`LowOrders::Path`]: the path tracer's configuration restricted to the wanted terms among orders 1
+    /// and 2 (`None` when neither is wanted).
+    pub low_order_config: Option<RenderConfig>,
 }
 
 /// Per-thread state of the fast method: buffers and the seconds spent per term.
@@ -118,20 +131,41 @@ impl FastFrame<'_> {
         let sigma_bar = scene.mean_sigma_t();
         let sampling = config.vrl_sampling;
         let seconds = &mut scratch.seconds;
-        timed(
-            config.wants(Term::Order1),
-            Term::Order1,
-            &mut out,
-            seconds,
-            || single_scattering(scene, &seg, sigma_bar, rng),
-        );
-        timed(
-            config.wants(Term::Order2),
-            Term::Order2,
-            &mut out,
-            seconds,
-            || lit_by_vrls(scene, self.paths, &seg, sigma_bar, sampling, rng),
-        );
+        match config.low_orders {
+            LowOrders::Vrl => {
+                timed(
+                    config.wants(Term::Order1),
+                    Term::Order1,
+                    &mut out,
+                    seconds,
+                    || single_scattering(scene, &seg, sigma_bar, rng),
+                );
+                timed(
+                    config.wants(Term::Order2),
+                    Term::Order2,
+                    &mut out,
+                    seconds,
+                    || lit_by_vrls(scene, self.paths, &seg, sigma_bar, sampling, rng),
+                );
+            }
+            LowOrders::Path => {
+                if let Some(low) = &self.low_order_config {
+                    let clock = Instant::now();
+                    let v = path_trace(scene, o, d, low, rng);
+                    // The path's two scatterings are timed together; the time is split by the terms' shares.
+                    let elapsed = clock.elapsed().as_secs_f64();
+                    let a = v[Term::Order1].iter().sum::<f64>();
+                    let b = v[Term::Order2].iter().sum::<f64>();
+                    let share = if a + b > 0.0 { a / (a + b) } else { 0.5 };
+                    for (t, w) in [(Term::Order1, share), (Term::Order2, 1.0 - share)] {
+                        if config.wants(t) {
+                            add(&mut out[t], v[t]);
+                            seconds[t] += elapsed * w;
+                        }
+                    }
+                }
+            }
+        }
         let order3 = config.wants(Term::Order3Plus);
         timed(
             order3 && matches!(self.ms, MsSource::VrlAllOrders),
@@ -141,12 +175,28 @@ impl FastFrame<'_> {
             || lit_by_vrls(scene, self.later, &seg, sigma_bar, sampling, rng),
         );
         let network = &mut scratch.network;
+        let images = self.images.as_ref();
         timed(
             order3 && self.ms.is_precomputed(),
             Term::Order3Plus,
             &mut out,
             seconds,
-            || order3_from_sources(scene, self.ms, self.paths, &seg, sigma_bar, rng, network),
+            || match self.sources {
+                SourceSampling::LightPaths => order3_from_light_paths(
+                    scene, self.ms, images, self.paths, &seg, sigma_bar, rng, network,
+                ),
+                SourceSampling::Camera { samples } => order3_from_entry_samples(
+                    scene,
+                    self.ms,
+                    images,
+                    &self.profile,
+                    samples,
+                    &seg,
+                    sigma_bar,
+                    rng,
+                    network,
+                ),
+            },
         );
         out
     }

@@ -9,7 +9,7 @@ use rand_pcg::Pcg64Mcg;
 
 use super::throughput::{SpectralThroughput, continue_path};
 use crate::config::RenderConfig;
-use crate::geometry::{boundary_interval, bounding_sphere, inside};
+use crate::geometry::{boundary_interval, boundary_normal, bounding_sphere, inside};
 use crate::sampling::{cone_solid_angle, sample_uniform_cone, sample_uniform_disk};
 use crate::scene::{Light, RenderScene, Rgb};
 
@@ -20,6 +20,9 @@ pub struct LightPath {
     pub dir: DVec3,
     pub length: f64,
     pub power: Rgb,
+    /// The boundary's outward normal where the path entered the medium (first segments of paths from lights
+    /// outside it); `None` for a path that starts inside the medium and for later segments.
+    pub entry_normal: Option<DVec3>,
 }
 
 impl LightPath {
@@ -102,11 +105,13 @@ pub fn trace_light_paths(scene: &RenderScene, n: usize, rng: &mut Pcg64Mcg) -> V
             if start > 0.0 && scene.nearest_surface(origin, dir, start).is_some() {
                 continue;
             }
+            let entry = origin + dir * start;
             paths.push(LightPath {
-                origin: origin + dir * start,
+                origin: entry,
                 dir,
                 length: t1 - start,
                 power,
+                entry_normal: (start > 0.0).then(|| boundary_normal(&scene.boundary, entry)),
             });
         }
     }
@@ -149,6 +154,7 @@ pub fn continue_light_paths(
                 dir,
                 length: blocked.map_or(t1, |b| b.0),
                 power: std::array::from_fn(|k| first.power[k] * value[k]),
+                entry_normal: None,
             };
             out.push(seg);
             if blocked.is_some() {

@@ -8,6 +8,7 @@
 //! Every frame draws its own light paths (seeded by frame) and every pixel its own random stream (seeded by frame
 //! and pixel), so the image is the same for any thread count.
 
+pub mod entry_points;
 pub mod fast;
 pub mod light_paths;
 pub mod order3;
@@ -43,6 +44,19 @@ fn pixel_rng(seed: u64, frame: usize, pixel: usize) -> Pcg64Mcg {
     Pcg64Mcg::seed_from_u64(msnet_medium::stream_seed(seed, frame as u64, pixel as u64))
 }
 
+/// The path tracer's configuration for the fast method's orders 1 and 2 ([`crate::LowOrders::Path`]).
+fn low_order_config(config: &RenderConfig) -> Option<RenderConfig> {
+    let terms: Vec<Term> = [Term::Order1, Term::Order2]
+        .into_iter()
+        .filter(|&t| config.wants(t))
+        .collect();
+    (!terms.is_empty()).then(|| RenderConfig {
+        method: Method::PathTrace,
+        terms,
+        ..config.clone()
+    })
+}
+
 /// Render progressively: frame after frame until `frames` or the time budget. `progress` gets the frames done.
 pub fn render(
     scene: &RenderScene,
@@ -67,12 +81,20 @@ pub fn render(
             } else {
                 Vec::new()
             };
+        let images = order3::ImagePlanes::new(scene, &config.boundary);
         let frame_ctx = FastFrame {
             scene,
             ms,
             config,
             paths: &paths,
             later: &later,
+            images,
+            profile: entry_points::RadialProfile::for_scene(
+                scene,
+                images.map_or(0.0, |i| i.mean_z_b()),
+            ),
+            sources: config.sources_for(scene),
+            low_order_config: low_order_config(config),
         };
         let rows: Vec<(Vec<PerTerm<Rgb>>, PerTerm<f64>)> = (0..h)
             .into_par_iter()

@@ -9,10 +9,11 @@ use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use msnet_artifacts::scene::load_scene;
 use msnet_artifacts::sidecar::{
-    FORMAT_VERSION, InputRef, MaterialRecord, TABLE_MIN_ORDER, TABLE_QUANTITY, TABLE_UNITS,
-    TableFigures, TableMeta,
+    BoundaryCalibrationRecord, FORMAT_VERSION, InputRef, MaterialRecord, TABLE_MIN_ORDER,
+    TABLE_QUANTITY, TABLE_UNITS, TableFigures, TableMeta,
 };
 use msnet_artifacts::{CODE_VERSION, content_hash, load_material};
+use msnet_table::boundary::{calibrate_for_table, image_model_exitance};
 use msnet_table::grid::{DEFAULT_RESOLUTION, EXTENT_DYNAMIC_RANGE, Grid, default_extent};
 use msnet_table::precompute::{PrecomputeConfig, exact_energy, precompute, progress_total};
 
@@ -43,6 +44,10 @@ struct Args {
     time_budget: Option<f64>,
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Photons of the exact half-space simulation that calibrates the boundary model's extrapolation distance
+    /// (0: no calibration; renders with an image boundary model then need --boundary-k).
+    #[arg(long, default_value_t = 50_000)]
+    calibration_photons: u64,
     /// Worker threads (default: all cores). The files do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
@@ -203,9 +208,10 @@ fn run(args: Args) -> Result<()> {
         figures.median_rel_stderr[c] =
             median_relative_stderr(result.table.channel(c), result.table.channel_stderr(c));
     }
+    let calibration = calibrate(&args, &result.table, albedo, g, kill_radius);
     let inputs_text = format!(
-        "{inputs:?} {resolution:?} {} {} {CODE_VERSION}",
-        result.photons, args.seed
+        "{inputs:?} {resolution:?} {} {} {} {CODE_VERSION}",
+        result.photons, args.seed, args.calibration_photons
     );
     let meta = TableMeta {
         format_version: FORMAT_VERSION,
@@ -234,6 +240,7 @@ fn run(args: Args) -> Result<()> {
         extent_rule,
         kill_radius: kill_radius.to_vec(),
         figures: figures.clone(),
+        boundary_calibration: calibration.clone(),
     };
     result.table.write(&args.out, &meta)?;
     let mb = result.table.values().len() as f64 * 4.0 / 1e6;
@@ -248,6 +255,77 @@ fn run(args: Args) -> Result<()> {
         100.0 * figures.median_rel_stderr[2],
     );
     Ok(())
+}
+
+/// Calibrate the image boundary model on the table (msnet_table::boundary), with a progress line; a failure is a
+/// warning (the table is still good for the infinite model).
+fn calibrate(
+    args: &Args,
+    table: &msnet_table::Table,
+    albedo: [f64; 3],
+    g: [f64; 3],
+    kill_radius: [Option<f64>; 3],
+) -> Option<BoundaryCalibrationRecord> {
+    if args.calibration_photons == 0 {
+        return None;
+    }
+    eprintln!(
+        "msnet-precompute: calibrating the boundary model: exact half-space simulation, {} photons per channel ...",
+        args.calibration_photons
+    );
+    let start = Instant::now();
+    // A seed apart from the table's walks (the module keys its streams apart too).
+    let seed = args.seed.wrapping_add(0x5EED);
+    match calibrate_for_table(
+        table,
+        albedo,
+        g,
+        kill_radius,
+        args.calibration_photons,
+        seed,
+    ) {
+        Ok(cal) => {
+            let wall = start.elapsed().as_secs_f64();
+            let record = BoundaryCalibrationRecord {
+                method: "k per channel such that the image-corrected table (z_b = k / sigma_t') reproduces the exact order >= 3 exitance of a pencil beam entering an index-matched half-space at normal incidence".into(),
+                k: cal.each_ref().map(|c| c.k),
+                k_stderr: cal.each_ref().map(|c| c.k_stderr().unwrap_or(0.0)),
+                z_b_mfp: cal.each_ref().map(|c| c.z_b),
+                reference_exitance: cal.each_ref().map(|c| c.target),
+                reference_stderr: cal.each_ref().map(|c| {
+                    c.half_space.as_ref().map_or(0.0, |h| h.order3_plus.stderr)
+                }),
+                infinite_model_exitance: std::array::from_fn(|c| {
+                    image_model_exitance(table, c, f64::INFINITY).unwrap_or(f64::NAN)
+                }),
+                photons: cal[0].half_space.as_ref().map_or(0, |h| h.photons),
+                seed,
+                wall_time_s: wall,
+            };
+            println!(
+                "msnet-precompute: boundary calibration in {wall:.1} s: k = {:.3} / {:.3} / {:.3} (z_b = {:.3} / {:.3} / {:.3} mfp); order >= 3 half-space exitance {:.4} / {:.4} / {:.4}, infinite model {:.3} / {:.3} / {:.3}",
+                record.k[0],
+                record.k[1],
+                record.k[2],
+                record.z_b_mfp[0],
+                record.z_b_mfp[1],
+                record.z_b_mfp[2],
+                record.reference_exitance[0],
+                record.reference_exitance[1],
+                record.reference_exitance[2],
+                record.infinite_model_exitance[0],
+                record.infinite_model_exitance[1],
+                record.infinite_model_exitance[2],
+            );
+            Some(record)
+        }
+        Err(e) => {
+            eprintln!(
+                "msnet-precompute: warning: boundary calibration failed ({e}); the table is written without it (image boundary models will need --boundary-k)"
+            );
+            None
+        }
+    }
 }
 
 /// Median of stderr/value over the cells above 10⁻³ of the channel's peak.

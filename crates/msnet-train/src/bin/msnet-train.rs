@@ -55,7 +55,7 @@ fn run(args: Args) -> Result<()> {
         args.emphasis
     );
     let dir = table_dir(&args.table);
-    let (table, _) = Table::read(&dir)?;
+    let (table, table_meta) = Table::read(&dir)?;
     let config = TrainConfig {
         iterations: args.iterations,
         batch: args.batch,
@@ -114,6 +114,7 @@ fn run(args: Args) -> Result<()> {
         ),
         inputs,
         channels: channels.clone(),
+        boundary_calibration: table_meta.boundary_calibration.clone(),
     };
     msnet_artifacts::write_atomic(&args.out.join("weights.msnn"), &bytes)?;
     write_json_atomic(&args.out.join("train_log.json"), &trained.logs)?;
