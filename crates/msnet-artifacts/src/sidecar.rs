@@ -110,6 +110,9 @@ pub struct BoundaryCalibrationRecord {
     pub k: [f64; 3],
     pub k_stderr: [f64; 3],
     pub z_b_mfp: [f64; 3],
+    /// Per channel: k pinned at an end of its range (the exact value lies outside what the model reaches).
+    #[serde(default)]
+    pub saturated: [bool; 3],
     /// The exact half-space order ≥ 3 exitance (fraction of the incident power) and its standard error.
     pub reference_exitance: [f64; 3],
     pub reference_stderr: [f64; 3],

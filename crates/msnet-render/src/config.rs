@@ -43,8 +43,11 @@ pub enum BoundaryModel {
     TangentImage { k: [f64; 3] },
     /// The image about a plane through the entry point tilted so that the receiver sits at its true distance to
     /// the boundary (after the modified tangent plane of Frisvad et al. 2014): equal to the tangent plane on a flat
-    /// boundary, better on curved ones and near edges.
+    /// boundary, better on curved ones.
     TiltedImage { k: [f64; 3] },
+    /// The default: the tilted image on a sphere; on a box, images about every face and every pair of adjacent
+    /// faces (inclusion–exclusion, exact for a right-angle wedge in diffusion theory), for edges and corners.
+    Images { k: [f64; 3] },
 }
 
 impl BoundaryModel {
@@ -54,6 +57,7 @@ impl BoundaryModel {
             BoundaryModel::Infinite => "infinite",
             BoundaryModel::TangentImage { .. } => "tangent-image",
             BoundaryModel::TiltedImage { .. } => "tilted-image",
+            BoundaryModel::Images { .. } => "images",
         }
     }
 
@@ -61,7 +65,9 @@ impl BoundaryModel {
     pub fn k(&self) -> Option<[f64; 3]> {
         match *self {
             BoundaryModel::Infinite => None,
-            BoundaryModel::TangentImage { k } | BoundaryModel::TiltedImage { k } => Some(k),
+            BoundaryModel::TangentImage { k }
+            | BoundaryModel::TiltedImage { k }
+            | BoundaryModel::Images { k } => Some(k),
         }
     }
 }

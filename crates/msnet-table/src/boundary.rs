@@ -215,6 +215,8 @@ pub struct Calibration {
     pub slope: f64,
     /// The half-space estimate the target came from, where this module computed it ([`calibrate_for_table`]).
     pub half_space: Option<ExitanceEstimate>,
+    /// k was pinned at an end of [0, K_MAX]: the target lies outside what the model reaches.
+    pub saturated: bool,
 }
 
 impl Calibration {
@@ -698,10 +700,35 @@ pub fn calibrate_extrapolation(
         residual: value - target,
         slope,
         half_space: None,
+        saturated: false,
     })
 }
 
-/// Both steps for every channel: the exact half-space order ≥ 3 reflectance of (α_c, g_c, kill radius_c) with
+/// The calibration pinned at the end `k` of the range, for a target outside it.
+fn saturated(
+    table: &Table,
+    c: usize,
+    albedo: f64,
+    g: f64,
+    target: f64,
+    k: f64,
+) -> Result<Calibration, CalibrationError> {
+    let reduced_extinction = 1.0 - albedo * g;
+    let model = image_model_exitance(table, c, k / reduced_extinction)?;
+    Ok(Calibration {
+        k,
+        z_b: k / reduced_extinction,
+        reduced_extinction,
+        target,
+        model,
+        residual: model - target,
+        slope: 0.0,
+        half_space: None,
+        saturated: true,
+    })
+}
+
+/// Both steps for every channel (a target outside the model's range pins k at the nearer end, `saturated`): the exact half-space order ≥ 3 reflectance of (α_c, g_c, kill radius_c) with
 /// `photons` photons, then [`calibrate_extrapolation`] on `table`'s channel c. Channels with the same inputs share
 /// one Monte Carlo run; all channels use the same `seed` (common random numbers across channels).
 pub fn calibrate_for_table(
@@ -723,7 +750,17 @@ pub fn calibrate_for_table(
                 .map_err(|source| CalibrationError::HalfSpace { channel: c, source })?,
         };
         let mut calibration =
-            calibrate_extrapolation(table, c, albedo[c], g[c], estimate.order3_plus.mean)?;
+            match calibrate_extrapolation(table, c, albedo[c], g[c], estimate.order3_plus.mean) {
+                // A target beyond what any k reaches: the nearest end is the best k (k = K_MAX is an image so
+                // far that it hardly subtracts: optically thin media, where order ≥ 3 barely sees the boundary).
+                Err(CalibrationError::TargetAboveRange { .. }) => {
+                    saturated(table, c, albedo[c], g[c], estimate.order3_plus.mean, K_MAX)?
+                }
+                Err(CalibrationError::TargetBelowRange { .. }) => {
+                    saturated(table, c, albedo[c], g[c], estimate.order3_plus.mean, 0.0)?
+                }
+                other => other?,
+            };
         calibration.half_space = Some(estimate.clone());
         estimates.push(estimate);
         out.push(calibration);

@@ -47,8 +47,10 @@ enum BoundaryArg {
     Infinite,
     /// Image source about the extrapolated tangent plane at the light's entry point.
     TangentImage,
-    /// Image source about a plane tilted to put the receiver at its true depth (the default).
+    /// Image source about a plane tilted to put the receiver at its true depth.
     TiltedImage,
+    /// The default: the tilted image on a sphere, images about every face and edge of a box.
+    Images,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -107,7 +109,7 @@ struct Args {
     /// Boundary model of the order >= 3 term from a table or the networks. The image models take their
     /// extrapolation constant k per channel from the table's calibration (table.json, or weights.json beside
     /// --weights), computed by msnet-precompute against an exact half-space simulation.
-    #[arg(long, value_enum, default_value = "tilted-image")]
+    #[arg(long, value_enum, default_value = "images")]
     ms_boundary: BoundaryArg,
     /// Override the calibrated k (z_b = k / sigma_t') with one value or three comma-separated values (R,G,B),
     /// for studies of the model's sensitivity; the calibrated value is the one to render with.
@@ -243,7 +245,8 @@ fn boundary_model(args: &Args, ms: &MsSource) -> Result<BoundaryModel> {
     };
     Ok(match args.ms_boundary {
         BoundaryArg::TangentImage => BoundaryModel::TangentImage { k },
-        _ => BoundaryModel::TiltedImage { k },
+        BoundaryArg::TiltedImage => BoundaryModel::TiltedImage { k },
+        _ => BoundaryModel::Images { k },
     })
 }
 

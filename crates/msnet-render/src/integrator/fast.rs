@@ -10,10 +10,9 @@ use rand_pcg::Pcg64Mcg;
 
 use super::add;
 use super::entry_points::RadialProfile;
+use super::images::ImagePlanes;
 use super::light_paths::LightPath;
-use super::order3::{
-    ImagePlanes, NetworkScratch, order3_from_entry_samples, order3_from_light_paths,
-};
+use super::order3::{NetworkScratch, order3_from_entry_samples, order3_from_light_paths};
 use super::path::path_trace;
 use super::single::single_scattering;
 use super::surface::{add_direct_reflection, facing_normal};

@@ -10,6 +10,7 @@
 
 pub mod entry_points;
 pub mod fast;
+pub mod images;
 pub mod light_paths;
 pub mod order3;
 pub mod path;
@@ -81,7 +82,7 @@ pub fn render(
             } else {
                 Vec::new()
             };
-        let images = order3::ImagePlanes::new(scene, &config.boundary);
+        let images = images::ImagePlanes::new(scene, &config.boundary);
         let frame_ctx = FastFrame {
             scene,
             ms,

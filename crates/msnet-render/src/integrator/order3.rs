@@ -3,18 +3,11 @@
 //! integrates `Φ · T(t) · σt³ J₁(frame(x_t), −ω_cam)` (DESIGN.md §2–3), with J from a table (full or decoded) or
 //! from the networks evaluated in batches.
 //!
-//! **Boundary.** With an image model ([`BoundaryModel`]) each source gets a mirrored partner per channel and the
-//! field is `max(0, J∞(real) − J∞(image))`, clamped per point and channel. The mirror plane passes through the
-//! extrapolated boundary, z_b = k/σt′ outside the entry point, with normal n̂:
-//! - tangent image: n̂ = n, the boundary's outward normal at the entry point p;
-//! - tilted image: with R = x − p, the plane through p that contains the direction t ⟂ R̂ nearest to n and
-//!   puts the receiver x at its true distance h_x to the boundary: s = clamp(h_x/|R|, 0, 1),
-//!   n̂ = normalize(√(1 − s²) t − s R̂), t = normalize(n − (n·R̂)R̂). On a flat boundary (h_x = −R·n) this is n
-//!   itself, so the calibration on a half-space holds for both. Falls back to n when R ∥ n or when the entry
-//!   direction would not point into the medium across the tilted plane (ω·n̂ ≥ 0).
-//!
-//! A source that does not enter through the boundary (a light inside the medium) keeps the infinite model.
-//! Outside the table's grid J is 0 (`msnet_table::grid::covers`), for the image as for the real source.
+//! **Boundary.** With an image model ([`crate::BoundaryModel`], [`super::images`]) each source that entered
+//! through the boundary gets signed mirror images per channel and the field is `max(0, J∞(real) + Σ ±J∞(image))`,
+//! clamped per point and channel. A source that does not enter through the boundary (a light inside the medium)
+//! keeps the infinite model. Outside the table's grid J is 0 (`msnet_table::grid::covers`), for every image as for
+//! the real source.
 
 use glam::DVec3;
 use rand::RngExt;
@@ -22,96 +15,32 @@ use rand_pcg::Pcg64Mcg;
 
 use super::entry_points::{RadialProfile, sample_entry_point};
 use super::fast::CameraSegment;
+use super::images::{ImagePlanes, SignedImages};
 use super::light_paths::LightPath;
 use super::surface::SURFACE_OFFSET;
 use super::{add, finite};
-use crate::config::{BoundaryModel, MsSource};
-use crate::geometry::distance_to_boundary;
+use crate::config::MsSource;
 use crate::sampling::{Exponential, Mixture};
 use crate::scene::{RenderScene, Rgb};
 use msnet_table::SourceCoords;
-
-/// Below this |n − (n·R̂)R̂| the tilted plane is undefined (the receiver lies on the normal) and n is used.
-const TILT_DEGENERATE: f64 = 1e-9;
 
 /// Per-ray buffers of the network branch, reused across the pixels of a row.
 #[derive(Debug, Default)]
 pub(crate) struct NetworkScratch {
     /// The sources of the current camera ray.
     pub sources: Vec<SourceQuery>,
-    /// Per light path: (ρ, z, θ, φ) per channel of the real source and of its image (ρ = ∞ when there is none),
-    /// and the sample's weight per channel.
+    /// The current source's signed images.
+    images: SignedImages,
+    /// Every J query of the ray, real sources and images: (ρ, z, θ, φ) per channel in optical units, with the
+    /// index of its source and its sign.
     queries: Vec<[[f32; 4]; 3]>,
-    images: Vec<[[f32; 4]; 3]>,
+    query_source: Vec<(u32, f32)>,
+    /// Per source: the estimator's weight and the signed sum of J being accumulated (one channel at a time).
     weight: Vec<Rgb>,
+    field: Vec<f64>,
     /// One channel's queries in structure-of-arrays form, and the networks' answers.
     cols: [Vec<f32>; 4],
     out: Vec<f32>,
-    out_image: Vec<f32>,
-}
-
-/// The boundary model resolved for a scene: extrapolation distances in scene units per channel.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct ImagePlanes {
-    z_b: Rgb,
-    tilted: bool,
-}
-
-impl ImagePlanes {
-    /// `None` for the infinite model. z_b = k/σt′ with σt′ = σt − g σs (scene units).
-    pub fn new(scene: &RenderScene, model: &BoundaryModel) -> Option<Self> {
-        let k = model.k()?;
-        let z_b = std::array::from_fn(|c| {
-            let reduced = scene.sigma_t[c] - scene.phase[c].g() * scene.sigma_s[c];
-            if reduced > 0.0 { k[c] / reduced } else { 0.0 }
-        });
-        Some(Self {
-            z_b,
-            tilted: matches!(model, BoundaryModel::TiltedImage { .. }),
-        })
-    }
-
-    /// The channels' mean extrapolation distance (scene units).
-    pub fn mean_z_b(&self) -> f64 {
-        self.z_b.iter().sum::<f64>() / 3.0
-    }
-
-    /// The mirror plane's unit normal for a source entering at `p` along `dir` through a boundary of outward
-    /// normal `n`, seen from the receiver `x` (see the module docs).
-    pub fn mirror_normal(
-        &self,
-        scene: &RenderScene,
-        p: DVec3,
-        dir: DVec3,
-        n: DVec3,
-        x: DVec3,
-    ) -> DVec3 {
-        if !self.tilted {
-            return n;
-        }
-        let r = x - p;
-        let len = r.length();
-        if !(len > 0.0) {
-            return n;
-        }
-        let r_hat = r / len;
-        let perp = n - r_hat * n.dot(r_hat);
-        let perp_len = perp.length();
-        if perp_len < TILT_DEGENERATE {
-            return n;
-        }
-        let s = (distance_to_boundary(&scene.boundary, x) / len).clamp(0.0, 1.0);
-        let tilted = (perp / perp_len * (1.0 - s * s).max(0.0).sqrt() - r_hat * s).normalize_or(n);
-        if dir.dot(tilted) >= 0.0 { n } else { tilted }
-    }
-
-    /// The image source of channel `c`: position and direction, mirrored about the plane at z_b outside `p`.
-    pub fn image(&self, c: usize, p: DVec3, dir: DVec3, normal: DVec3) -> (DVec3, DVec3) {
-        (
-            p + normal * (2.0 * self.z_b[c]),
-            dir - normal * (2.0 * dir.dot(normal)),
-        )
-    }
 }
 
 /// Table coordinates in optical units (× σt per channel) as the networks take them.
@@ -123,9 +52,6 @@ fn optical_query(c: &SourceCoords, sigma_t: f64) -> [f32; 4] {
         c.phi as f32,
     ]
 }
-
-/// A query that no grid covers: the networks' branch takes J = 0 for it.
-const NO_QUERY: [f32; 4] = [f32::INFINITY, 0.0, 0.0, 0.0];
 
 /// One dirac source seen from one receiver: the source's position, direction of travel and entry normal (for the
 /// image), the receiver, and the estimator's weight per channel (everything but J).
@@ -143,7 +69,7 @@ pub(crate) struct SourceQuery {
 pub(crate) fn order3_from_light_paths(
     scene: &RenderScene,
     ms: &MsSource,
-    images: Option<&ImagePlanes>,
+    planes: Option<&ImagePlanes>,
     paths: &[LightPath],
     seg: &CameraSegment,
     sigma_bar: f64,
@@ -165,7 +91,7 @@ pub(crate) fn order3_from_light_paths(
         });
     }
     let sources = std::mem::take(&mut scratch.sources);
-    let out = evaluate_sources(scene, ms, images, -d, &sources, scratch);
+    let out = evaluate_sources(scene, ms, planes, -d, &sources, scratch);
     scratch.sources = sources;
     out
 }
@@ -182,7 +108,7 @@ pub(crate) fn order3_from_light_paths(
 pub(crate) fn order3_from_entry_samples(
     scene: &RenderScene,
     ms: &MsSource,
-    images: Option<&ImagePlanes>,
+    planes: Option<&ImagePlanes>,
     profile: &RadialProfile,
     samples: usize,
     seg: &CameraSegment,
@@ -226,16 +152,17 @@ pub(crate) fn order3_from_entry_samples(
         }
     }
     let sources = std::mem::take(&mut scratch.sources);
-    let out = evaluate_sources(scene, ms, images, -d, &sources, scratch);
+    let out = evaluate_sources(scene, ms, planes, -d, &sources, scratch);
     scratch.sources = sources;
     out
 }
 
-/// Σ over `sources` of weight · J(x; source, w_out), with the boundary model's image subtracted per point.
+/// Σ over `sources` of weight · J(x; source, w_out), with the boundary model's images added per point (and the
+/// sum clamped at zero per point and channel).
 pub(crate) fn evaluate_sources(
     scene: &RenderScene,
     ms: &MsSource,
-    images: Option<&ImagePlanes>,
+    planes: Option<&ImagePlanes>,
     w_out: DVec3,
     sources: &[SourceQuery],
     scratch: &mut NetworkScratch,
@@ -243,45 +170,50 @@ pub(crate) fn evaluate_sources(
     let mut out = [0.0; 3];
     scratch.weight.clear();
     scratch.queries.clear();
-    scratch.images.clear();
-    for q in sources {
+    scratch.query_source.clear();
+    for (index, q) in sources.iter().enumerate() {
         let x = q.x;
         let c = SourceCoords::new(x - q.origin, q.dir, w_out);
-        // Per channel, the image's coordinates (when the model and the source have one).
-        let image: Option<[SourceCoords; 3]> = match (images, q.entry_normal) {
+        match (planes, q.entry_normal) {
             (Some(planes), Some(n)) => {
-                let normal = planes.mirror_normal(scene, q.origin, q.dir, n, x);
-                Some(std::array::from_fn(|k| {
-                    let (ip, iw) = planes.image(k, q.origin, q.dir, normal);
-                    SourceCoords::new(x - ip, iw, w_out)
-                }))
+                planes.images(scene, (q.origin, q.dir, n), x, &mut scratch.images)
             }
-            _ => None,
+            _ => scratch.images.clear(),
+        }
+        let image_coords = |per_channel: &[(DVec3, DVec3); 3], k: usize| {
+            let (ip, iw) = per_channel[k];
+            SourceCoords::new(x - ip, iw, w_out)
         };
         let weight = q.weight;
         match ms {
             MsSource::Table(table) => {
+                let images = &scratch.images;
                 let v: Rgb = std::array::from_fn(|k| {
                     let st = scene.sigma_t[k];
                     let look =
                         |c: &SourceCoords| table.lookup(k, st * c.rho, st * c.z, c.theta, c.phi);
-                    let j = match &image {
-                        Some(im) => (look(&c) - look(&im[k])).max(0.0),
-                        None => look(&c),
-                    };
+                    let mut j = look(&c);
+                    if !images.is_empty() {
+                        for (sign, per_channel) in images {
+                            j += sign * look(&image_coords(per_channel, k));
+                        }
+                        j = j.max(0.0);
+                    }
                     weight[k] * j
                 });
                 add(&mut out, finite(v));
             }
             MsSource::Network(_) => {
+                let src = index as u32;
                 scratch
                     .queries
                     .push(std::array::from_fn(|k| optical_query(&c, scene.sigma_t[k])));
-                if images.is_some() {
-                    scratch.images.push(std::array::from_fn(|k| match &image {
-                        Some(im) => optical_query(&im[k], scene.sigma_t[k]),
-                        None => NO_QUERY,
+                scratch.query_source.push((src, 1.0));
+                for (sign, per_channel) in &scratch.images {
+                    scratch.queries.push(std::array::from_fn(|k| {
+                        optical_query(&image_coords(per_channel, k), scene.sigma_t[k])
                     }));
+                    scratch.query_source.push((src, *sign as f32));
                 }
                 scratch.weight.push(weight);
             }
@@ -291,6 +223,7 @@ pub(crate) fn evaluate_sources(
     if let MsSource::Network(model) = ms
         && !scratch.queries.is_empty()
     {
+        let clamp = planes.is_some();
         for k in 0..3 {
             let net = &model.channels[k];
             evaluate_channel(
@@ -300,32 +233,22 @@ pub(crate) fn evaluate_sources(
                 &mut scratch.cols,
                 &mut scratch.out,
             );
-            let with_images = !scratch.images.is_empty();
-            if with_images {
-                evaluate_channel(
-                    net,
-                    &scratch.images,
-                    k,
-                    &mut scratch.cols,
-                    &mut scratch.out_image,
-                );
+            scratch.field.clear();
+            scratch.field.resize(scratch.weight.len(), 0.0);
+            for ((q, &j), &(src, sign)) in scratch
+                .queries
+                .iter()
+                .zip(&scratch.out)
+                .zip(&scratch.query_source)
+            {
+                // The networks are defined on their table's grid: zero outside it, as for the table.
+                if net.norm.covers(q[k][0], q[k][1]) {
+                    scratch.field[src as usize] += sign as f64 * j as f64;
+                }
             }
             let mut sum = 0.0;
-            for (q, &j) in scratch.out.iter().enumerate() {
-                let real = &scratch.queries[q][k];
-                // The networks are defined on their table's grid: zero outside it, as for the table.
-                let mut jv = if net.norm.covers(real[0], real[1]) {
-                    j as f64
-                } else {
-                    0.0
-                };
-                if with_images {
-                    let im = &scratch.images[q][k];
-                    if net.norm.covers(im[0], im[1]) {
-                        jv = (jv - scratch.out_image[q] as f64).max(0.0);
-                    }
-                }
-                sum += scratch.weight[q][k] * jv;
+            for (w, &f) in scratch.weight.iter().zip(&scratch.field) {
+                sum += w[k] * if clamp { f.max(0.0) } else { f };
             }
             if sum.is_finite() {
                 out[k] += sum;

@@ -291,6 +291,7 @@ fn calibrate(
                 k: cal.each_ref().map(|c| c.k),
                 k_stderr: cal.each_ref().map(|c| c.k_stderr().unwrap_or(0.0)),
                 z_b_mfp: cal.each_ref().map(|c| c.z_b),
+                saturated: cal.each_ref().map(|c| c.saturated),
                 reference_exitance: cal.each_ref().map(|c| c.target),
                 reference_stderr: cal.each_ref().map(|c| {
                     c.half_space.as_ref().map_or(0.0, |h| h.order3_plus.stderr)

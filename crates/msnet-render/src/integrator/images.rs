@@ -1,0 +1,277 @@
+//! The boundary models' image sources (see [`BoundaryModel`]): for a dirac source entering the medium at p along
+//! ω through a boundary of outward normal n, and a receiver x, the signed mirrored sources whose fields are added
+//! to the real one: `J ≈ max(0, J∞(x; p, ω) + Σ_i s_i J∞(x; p_i, ω_i))`, clamped per point and channel. Every
+//! mirror plane lies at the extrapolated boundary, z_b = k/σt′ outside the real one, k calibrated by the
+//! precompute stage (`msnet_table::boundary`).
+//!
+//! - **tangent image**: one image about the tangent plane at p (normal n);
+//! - **tilted image**: one image about the plane through p that contains the direction t ⟂ R̂ nearest to n and
+//!   puts the receiver at its true distance h_x to the boundary (after the modified tangent plane of Frisvad et
+//!   al. 2014): with R = x − p, s = clamp(h_x/|R|, 0, 1), n̂ = normalize(√(1 − s²) t − s R̂),
+//!   t = normalize(n − (n·R̂)R̂). On a flat boundary (h_x = −R·n) this is n itself, so the half-space calibration
+//!   holds for it. Falls back to n when R ∥ n or when ω would not enter across the tilted plane (ω·n̂ ≥ 0);
+//! - **images** (the default): the tilted image on a sphere; on a box, the images about all six faces (sign −) and
+//!   about every pair of adjacent faces (sign +): inclusion–exclusion, which is the exact method of images of a
+//!   right-angle wedge in diffusion theory and the first terms of the series for the whole box. Far from every
+//!   edge only the entry face's own image matters (the tangent image); near an edge or a corner the receiver's
+//!   faces are accounted for without a switch between them.
+
+use glam::DVec3;
+use msnet_artifacts::scene::Boundary;
+
+use crate::config::BoundaryModel;
+use crate::geometry::distance_to_boundary;
+use crate::scene::{RenderScene, Rgb};
+
+/// Below this |n − (n·R̂)R̂| the tilted plane is undefined (the receiver lies on the normal) and n is used.
+const TILT_DEGENERATE: f64 = 1e-9;
+
+/// How the mirror images of a source are placed (from the [`BoundaryModel`] and the boundary's shape).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum ImageRule {
+    Tangent,
+    Tilted,
+    BoxFaces { min: DVec3, max: DVec3 },
+}
+
+/// Signed image sources of one source, per channel: (sign, [(position, direction); 3]).
+pub(crate) type SignedImages = Vec<(f64, [(DVec3, DVec3); 3])>;
+
+/// The boundary model resolved for a scene: the rule and the extrapolation distances in scene units.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ImagePlanes {
+    z_b: Rgb,
+    rule: ImageRule,
+}
+
+/// `d` mirrored about the plane of unit normal `n`.
+fn mirror(d: DVec3, n: DVec3) -> DVec3 {
+    d - n * (2.0 * d.dot(n))
+}
+
+/// The unit vector along `axis` with sign `sign`.
+fn axis_vector(axis: usize, sign: f64) -> DVec3 {
+    let mut v = DVec3::ZERO;
+    v[axis] = sign;
+    v
+}
+
+impl ImagePlanes {
+    /// `None` for the infinite model. z_b = k/σt′ with σt′ = σt − g σs (scene units).
+    pub fn new(scene: &RenderScene, model: &BoundaryModel) -> Option<Self> {
+        let k = model.k()?;
+        let z_b = std::array::from_fn(|c| {
+            let reduced = scene.sigma_t[c] - scene.phase[c].g() * scene.sigma_s[c];
+            if reduced > 0.0 { k[c] / reduced } else { 0.0 }
+        });
+        let rule = match (model, scene.boundary) {
+            (BoundaryModel::TangentImage { .. }, _) => ImageRule::Tangent,
+            (BoundaryModel::Images { .. }, Boundary::Box { min, max }) => ImageRule::BoxFaces {
+                min: min.into(),
+                max: max.into(),
+            },
+            _ => ImageRule::Tilted,
+        };
+        Some(Self { z_b, rule })
+    }
+
+    /// The channels' mean extrapolation distance (scene units).
+    pub fn mean_z_b(&self) -> f64 {
+        self.z_b.iter().sum::<f64>() / 3.0
+    }
+
+    /// The signed images of a source entering at `p` along `dir` through a boundary of outward normal `n`, seen
+    /// from the receiver `x`, into `out` (cleared first).
+    pub fn images(
+        &self,
+        scene: &RenderScene,
+        (p, dir, n): (DVec3, DVec3, DVec3),
+        x: DVec3,
+        out: &mut SignedImages,
+    ) {
+        out.clear();
+        match self.rule {
+            ImageRule::Tangent => self.push_plane_image(p, dir, n, out),
+            ImageRule::Tilted => {
+                let normal = tilted_normal(scene, p, dir, n, x);
+                self.push_plane_image(p, dir, normal, out);
+            }
+            ImageRule::BoxFaces { min, max } => self.push_box_images(min, max, p, dir, x, out),
+        }
+    }
+
+    fn push_plane_image(&self, p: DVec3, dir: DVec3, normal: DVec3, out: &mut SignedImages) {
+        let w = mirror(dir, normal);
+        out.push((
+            -1.0,
+            std::array::from_fn(|c| (p + normal * (2.0 * self.z_b[c]), w)),
+        ));
+    }
+
+    fn push_box_images(
+        &self,
+        min: DVec3,
+        max: DVec3,
+        p: DVec3,
+        dir: DVec3,
+        x: DVec3,
+        out: &mut SignedImages,
+    ) {
+        // Faces: outward normal and the distances of p and of x inside the face's plane.
+        let faces: [(DVec3, f64, f64); 6] = std::array::from_fn(|f| {
+            let (axis, upper) = (f / 2, f % 2 == 1);
+            let depth = |q: DVec3| {
+                if upper {
+                    max[axis] - q[axis]
+                } else {
+                    q[axis] - min[axis]
+                }
+                .max(0.0)
+            };
+            (
+                axis_vector(axis, if upper { 1.0 } else { -1.0 }),
+                depth(p),
+                depth(x),
+            )
+        });
+        // The set of faces that bound the light here: the source's face and the receiver's two nearest faces.
+        let by = |of: fn(&(DVec3, f64, f64)) -> f64| {
+            let mut order: [usize; 6] = [0, 1, 2, 3, 4, 5];
+            order.sort_by(|&a, &b| of(&faces[a]).total_cmp(&of(&faces[b])));
+            order
+        };
+        let (source_order, receiver_order) = (by(|f| f.1), by(|f| f.2));
+        let mut set: Vec<usize> = Vec::with_capacity(3);
+        for f in [source_order[0], receiver_order[0], receiver_order[1]] {
+            if !set.contains(&f) {
+                set.push(f);
+            }
+        }
+        // Inclusion–exclusion over the subsets of mutually perpendicular faces (a parallel pair is not a wedge):
+        // sign (−1)^|subset|, the source mirrored about each face of the subset in turn.
+        for mask in 1u32..(1 << set.len()) {
+            let subset: Vec<usize> = (0..set.len())
+                .filter(|i| mask & (1 << i) != 0)
+                .map(|i| set[i])
+                .collect();
+            let perpendicular = subset.iter().enumerate().all(|(i, &f)| {
+                subset[i + 1..]
+                    .iter()
+                    .all(|&g| faces[f].0.dot(faces[g].0) == 0.0)
+            });
+            if !perpendicular {
+                continue;
+            }
+            let sign = if subset.len() % 2 == 1 { -1.0 } else { 1.0 };
+            let w = subset.iter().fold(dir, |w, &f| mirror(w, faces[f].0));
+            out.push((
+                sign,
+                std::array::from_fn(|c| {
+                    let z = self.z_b[c];
+                    let shift = subset.iter().fold(DVec3::ZERO, |acc, &f| {
+                        acc + faces[f].0 * (2.0 * (z + faces[f].1))
+                    });
+                    (p + shift, w)
+                }),
+            ));
+        }
+    }
+}
+
+/// The tilted plane's unit normal for a source entering at `p` along `dir` through a boundary of outward normal
+/// `n`, seen from the receiver `x` (module docs).
+fn tilted_normal(scene: &RenderScene, p: DVec3, dir: DVec3, n: DVec3, x: DVec3) -> DVec3 {
+    let r = x - p;
+    let len = r.length();
+    if !(len > 0.0) {
+        return n;
+    }
+    let r_hat = r / len;
+    let perp = n - r_hat * n.dot(r_hat);
+    let perp_len = perp.length();
+    if perp_len < TILT_DEGENERATE {
+        return n;
+    }
+    let s = (distance_to_boundary(&scene.boundary, x) / len).clamp(0.0, 1.0);
+    let tilted = (perp / perp_len * (1.0 - s * s).max(0.0).sqrt() - r_hat * s).normalize_or(n);
+    if dir.dot(tilted) >= 0.0 { n } else { tilted }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene(boundary: &str) -> RenderScene {
+        let json = format!(
+            r#"{{"camera": {{"origin": [0, 0, 5], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y_deg": 40, "width": 4, "height": 4}},
+            "medium": {{"sigma_s": [2.0, 3.0, 4.0], "sigma_a": [0.5, 0.5, 0.5], "g": 0.5, "boundary": {boundary}, "interface": "index_matched"}},
+            "lights": [{{"type": "point", "position": [2, 3, 2], "intensity": [1, 1, 1]}}]}}"#
+        );
+        RenderScene::new(&msnet_artifacts::scene::parse_scene(&json).unwrap())
+    }
+
+    #[test]
+    fn the_tilted_plane_is_the_tangent_plane_on_a_flat_face_and_tilts_on_a_sphere() {
+        let slab = scene(r#"{"shape": "box", "min": [-5, -1, -5], "max": [5, 1, 5]}"#);
+        let (p, dir, n) = (
+            DVec3::new(0.0, 1.0, 0.0),
+            DVec3::new(0.3, -0.9, 0.1).normalize(),
+            DVec3::Y,
+        );
+        for x in [
+            DVec3::new(0.5, 0.7, 0.2),
+            DVec3::new(-2.0, 0.2, 1.0),
+            DVec3::new(0.0, 0.0, 0.0),
+        ] {
+            assert!(
+                (tilted_normal(&slab, p, dir, n, x) - n).length() < 1e-12,
+                "{x}"
+            );
+        }
+        let sphere = scene(r#"{"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}"#);
+        let p = DVec3::Y;
+        let x = DVec3::new(0.7, 0.6, 0.0);
+        let t = tilted_normal(&sphere, p, -DVec3::Y, p, x);
+        assert!((t.length() - 1.0).abs() < 1e-12);
+        // The receiver sits at its true depth below the tilted plane through p.
+        let depth = -(x - p).dot(t);
+        assert!(
+            (depth - distance_to_boundary(&sphere.boundary, x)).abs() < 1e-12,
+            "{depth}"
+        );
+        // A direction that would not enter across the tilted plane falls back to n.
+        assert_eq!(tilted_normal(&sphere, p, -t * -1.0, p, x), p);
+    }
+
+    #[test]
+    fn box_images_are_mirrors_about_the_extrapolated_faces() {
+        let s = scene(r#"{"shape": "box", "min": [-1, -1, -1], "max": [1, 1, 1]}"#);
+        let model = BoundaryModel::Images { k: [0.5; 3] };
+        let planes = ImagePlanes::new(&s, &model).unwrap();
+        let (p, dir) = (
+            DVec3::new(0.2, 1.0, -0.3),
+            DVec3::new(0.1, -0.95, 0.2).normalize(),
+        );
+        let mut out = SignedImages::new();
+        planes.images(&s, (p, dir, DVec3::Y), DVec3::new(0.0, 0.5, 0.0), &mut out);
+        // The receiver is nearest to the entry face: one image.
+        assert_eq!(out.len(), 1);
+        planes.images(&s, (p, dir, DVec3::Y), DVec3::new(0.95, 0.5, 0.0), &mut out);
+        // Nearest to the side face +x: a right-angle wedge, three images.
+        assert_eq!(out.len(), 3);
+        assert_eq!(out.iter().filter(|i| i.0 < 0.0).count(), 2);
+        let z_b = planes.z_b[1];
+        // The entry face's image: 2 z_b above p, the direction's normal component reversed.
+        let top = out
+            .iter()
+            .find(|i| i.0 < 0.0 && (i.1[1].0 - p - DVec3::Y * 2.0 * z_b).length() < 1e-12);
+        let (_, w) = top.expect("the entry face's image").1[1];
+        assert!((w - DVec3::new(dir.x, -dir.y, dir.z)).length() < 1e-12);
+        // Every image lies outside the box, mirrored about a plane z_b outside a face.
+        for (_, per_channel) in &out {
+            let (q, w) = per_channel[0];
+            assert!(q.abs().max_element() > 1.0, "{q}");
+            assert!((w.length() - 1.0).abs() < 1e-12);
+        }
+    }
+}

@@ -1,0 +1,285 @@
+//! The boundary-aware order ≥ 3 term (`--ms-boundary`, `--ms-sources`): the camera-driven and light-driven
+//! estimators of the same model agree within their noise (two unbiased estimators of one integral); the table,
+//! decoded and network sources apply the same model; and the calibrated image model reproduces the path tracer's
+//! order ≥ 3 light in optically thick objects within the accuracy the issue sets for it (±15 % per channel,
+//! ±25 % per region), where the paper's infinite-medium model is several times too bright.
+
+use msnet_artifacts::scene::parse_scene;
+use msnet_render::{
+    Accumulated, BoundaryModel, Method, MsSource, RenderConfig, RenderScene, SourceSampling, Term,
+    render,
+};
+use msnet_table::Table;
+use msnet_table::boundary::calibrate_for_table;
+use msnet_table::grid::Grid;
+use msnet_table::precompute::{PrecomputeConfig, precompute};
+
+/// A fixture scene at `size` × `size` pixels, without its surfaces (the order ≥ 3 term does not see them).
+fn fixture(name: &str, size: u32) -> (RenderScene, msnet_artifacts::scene::LoadedScene) {
+    let text = std::fs::read_to_string(format!(
+        "{}/../../fixtures/scenes/{name}.json",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["camera"]["width"] = size.into();
+    v["camera"]["height"] = size.into();
+    let loaded = parse_scene(&v.to_string()).unwrap();
+    (RenderScene::new(&loaded), loaded)
+}
+
+/// The scene's table as msnet-precompute makes it (extent = the medium's diameter in mfp, walks ended beyond it)
+/// on a small grid, and its boundary calibration.
+fn table_for(loaded: &msnet_artifacts::scene::LoadedScene, photons: u64) -> (Table, [f64; 3]) {
+    let albedo = loaded.medium.albedo();
+    let g = loaded.medium.g();
+    let sigma_t = loaded.medium.sigma_t();
+    let diameter = loaded.scene.medium.boundary.diameter();
+    let extent: [f64; 3] = std::array::from_fn(|c| diameter * sigma_t[c]);
+    let config = PrecomputeConfig {
+        albedo,
+        g,
+        grids: extent.map(|e| Grid::warped(e, -e, e, [32, 50, 16, 8])),
+        kill_radius: extent.map(Some),
+        photons,
+        seed: 3,
+    };
+    let table = precompute(&config, &|_| {}).unwrap().table;
+    let cal = calibrate_for_table(&table, albedo, g, config.kill_radius, 40_000, 5).unwrap();
+    (table, cal.map(|c| c.k))
+}
+
+fn order3(
+    s: &RenderScene,
+    ms: &MsSource,
+    boundary: BoundaryModel,
+    sources: SourceSampling,
+    frames: usize,
+    seed: u64,
+) -> Accumulated {
+    let config = RenderConfig {
+        method: Method::Fast,
+        terms: vec![Term::Order3Plus],
+        frames,
+        seed,
+        boundary,
+        sources,
+        ..RenderConfig::default()
+    };
+    render(s, ms, &config, &|_| {})
+}
+
+fn path_traced_order3(s: &RenderScene, frames: usize) -> Accumulated {
+    let config = RenderConfig {
+        method: Method::PathTrace,
+        terms: vec![Term::Order3Plus],
+        frames,
+        seed: 77,
+        ..RenderConfig::default()
+    };
+    render(s, &MsSource::None, &config, &|_| {})
+}
+
+/// Per channel, the mean of the order ≥ 3 image and its standard error, from the per-pixel variances: valid for
+/// estimators whose pixels are independent (the path tracer, and the camera-driven sources, which share no light
+/// paths between pixels).
+fn channel_means(a: &Accumulated) -> [(f64, f64); 3] {
+    let n = (a.width * a.height) as f64;
+    let mean = a.mean(Term::Order3Plus);
+    let var = a
+        .variance_of_mean(Term::Order3Plus)
+        .expect("two frames or more");
+    std::array::from_fn(|c| {
+        let m = mean.iter().skip(c).step_by(3).sum::<f64>() / n;
+        let v = var.iter().skip(c).step_by(3).sum::<f64>() / (n * n);
+        (m, v.sqrt())
+    })
+}
+
+/// The ratio of two channel means and its standard error (first order).
+fn ratio((a, ea): (f64, f64), (b, eb): (f64, f64)) -> (f64, f64) {
+    let r = a / b;
+    (r, r * ((ea / a).powi(2) + (eb / b).powi(2)).sqrt())
+}
+
+#[test]
+fn camera_and_light_driven_sources_agree_for_every_boundary_model() {
+    for name in ["milk-sphere", "forward-box"] {
+        let (s, loaded) = fixture(name, 16);
+        let (table, k) = table_for(&loaded, 20_000);
+        let ms = MsSource::Table(Box::new(table));
+        for model in [
+            BoundaryModel::Infinite,
+            BoundaryModel::TangentImage { k },
+            BoundaryModel::TiltedImage { k },
+            BoundaryModel::Images { k },
+        ] {
+            let light = order3(&s, &ms, model, SourceSampling::LightPaths, 96, 11);
+            let camera = order3(
+                &s,
+                &ms,
+                model,
+                SourceSampling::Camera { samples: 4 },
+                96,
+                12,
+            );
+            let ((a, ea), (b, eb)) = (
+                light.image_sum(Term::Order3Plus),
+                camera.image_sum(Term::Order3Plus),
+            );
+            let sigma = (ea.unwrap().powi(2) + eb.unwrap().powi(2)).sqrt();
+            println!(
+                "{name}, {}: light-driven {a:.5}, camera-driven {b:.5} ± {sigma:.5} (z = {:+.2})",
+                model.name(),
+                (b - a) / sigma
+            );
+            assert!(
+                (a - b).abs() < 4.0 * sigma,
+                "{name}, {}: {a} vs {b} ± {sigma}",
+                model.name()
+            );
+        }
+    }
+}
+
+/// Objects below or near the thick limit (the 1 mm milk sphere, σt′ × diameter 5–7.6; the forward-scattering
+/// box, g = 0.9, under one transport mean free path thick): the image model at least halves the infinite
+/// model's |log(ratio)| to the path tracer, per channel (issue 12's limit for them).
+#[test]
+fn the_image_model_at_least_halves_the_infinite_models_error_in_small_and_forward_scattering_objects()
+ {
+    for name in ["milk-sphere", "forward-box"] {
+        let (s, loaded) = fixture(name, 16);
+        let (table, k) = table_for(&loaded, 40_000);
+        let ms = MsSource::Table(Box::new(table));
+        let pt = path_traced_order3(&s, 1024);
+        let camera = SourceSampling::Camera { samples: 4 };
+        let fast = order3(&s, &ms, BoundaryModel::Images { k }, camera, 256, 31);
+        let paper = order3(&s, &ms, BoundaryModel::Infinite, camera, 128, 32);
+        let (p, f, i) = (
+            channel_means(&pt),
+            channel_means(&fast),
+            channel_means(&paper),
+        );
+        for c in 0..3 {
+            let (r, e) = ratio(f[c], p[c]);
+            let (ri, _) = ratio(i[c], p[c]);
+            println!("{name} channel {c}: image model {r:.3} ± {e:.3}, infinite model {ri:.3}");
+            assert!(
+                r.ln().abs() <= 0.5 * ri.ln().abs() + 3.0 * e / r,
+                "{name} channel {c}: |ln {r}| is not half of |ln {ri}|"
+            );
+        }
+    }
+}
+
+/// The mean of the order ≥ 3 term over a region's pixels, fast / path-traced.
+fn region_ratio(
+    s: &RenderScene,
+    fast: &Accumulated,
+    pt: &Accumulated,
+    region: msnet_render::regions::Region,
+) -> f64 {
+    use msnet_render::regions::{classify_pixels, region_mean};
+    let pixels = classify_pixels(s);
+    region_mean(&fast.mean(Term::Order3Plus), &pixels, region).0
+        / region_mean(&pt.mean(Term::Order3Plus), &pixels, region).0
+}
+
+/// Thick objects (σt′ × diameter ≥ 5): the calibrated image model (the default: tilted image on the sphere, face
+/// and edge images on the box) within ±15 % of the path tracer per channel and ±25 % per region (the limits of
+/// issue 12), plus three standard errors of the comparison (per region: a 5 % allowance for the regions' noise);
+/// the paper's infinite model is far outside them (which makes the test able to fail).
+#[test]
+fn the_calibrated_image_model_matches_the_path_tracer_in_thick_objects() {
+    use msnet_render::regions::Region;
+    for name in ["thick-sphere", "thick-box"] {
+        let (s, loaded) = fixture(name, 24);
+        let (table, k) = table_for(&loaded, 40_000);
+        println!("{name}: calibrated k = {k:.3?}");
+        let ms = MsSource::Table(Box::new(table));
+        let pt = path_traced_order3(&s, 1024);
+        let camera = SourceSampling::Camera { samples: 4 };
+        let fast = order3(&s, &ms, BoundaryModel::Images { k }, camera, 256, 21);
+        let paper = order3(&s, &ms, BoundaryModel::Infinite, camera, 64, 22);
+        let (p, f, i) = (
+            channel_means(&pt),
+            channel_means(&fast),
+            channel_means(&paper),
+        );
+        for c in 0..3 {
+            let (r, e) = ratio(f[c], p[c]);
+            let (ri, _) = ratio(i[c], p[c]);
+            println!(
+                "  channel {c}: image model / path tracer = {r:.3} ± {e:.3}; infinite model {ri:.2}"
+            );
+            assert!(
+                (r - 1.0).abs() < 0.15 + 3.0 * e,
+                "{name} channel {c}: {r} ± {e}"
+            );
+            assert!(
+                ri > 2.0,
+                "{name} channel {c}: the infinite model should be far too bright ({ri})"
+            );
+        }
+        for region in [Region::Interior, Region::Silhouette] {
+            let r = region_ratio(&s, &fast, &pt, region);
+            println!("  {}: {r:.3}", region.name());
+            assert!(
+                (r - 1.0).abs() < 0.25 + 0.05,
+                "{name} {}: {r}",
+                region.name()
+            );
+        }
+    }
+}
+
+/// The table, decoded and network sources apply the same boundary model: a constant network and its decoded table
+/// give the same image under the image model with camera-driven sources (J_real − J_image vanishes where both are
+/// inside the grid, and the image is taken as zero outside it, for the table as for the networks).
+#[test]
+fn decoded_and_network_sources_apply_the_same_boundary_model() {
+    use msnet_weights::network::{ChannelNet, InputWarp, Normalization, PAPER_ARCHITECTURE};
+    let (s, _) = fixture("milk-sphere", 12);
+    let g = Grid::warped(6.0, -6.0, 6.0, [16, 24, 8, 4]);
+    let norm = Normalization {
+        warp: InputWarp::SignedSqrt,
+        input_min: [g.rho.min(), g.z.min(), g.theta.min(), g.phi.min()].map(|v| v as f32),
+        input_max: [g.rho.max(), g.z.max(), g.theta.max(), g.phi.max()].map(|v| v as f32),
+        output_shift: 0.02_f32.ln(),
+        output_scale: 0.5,
+    };
+    let model = msnet_weights::CompactModel::new(std::array::from_fn(|c| {
+        ChannelNet::pseudo_random(PAPER_ARCHITECTURE, norm, 0.0, 1 + c as u32)
+    }))
+    .unwrap();
+    let decoded = MsSource::Table(Box::new(msnet_weights::decode_to_table(
+        &model,
+        &[g.clone(), g.clone(), g],
+    )));
+    let direct = MsSource::Network(Box::new(model));
+    let k = [0.6; 3];
+    for (sources, model) in [
+        (SourceSampling::LightPaths, BoundaryModel::TiltedImage { k }),
+        (
+            SourceSampling::Camera { samples: 4 },
+            BoundaryModel::Images { k },
+        ),
+    ] {
+        let a = order3(&s, &decoded, model, sources, 4, 3).mean(Term::Order3Plus);
+        let b = order3(&s, &direct, model, sources, 4, 3).mean(Term::Order3Plus);
+        assert!(
+            b.iter().sum::<f64>() > 0.0,
+            "{sources:?}: the grid should not cover every image"
+        );
+        // Equal up to rounding: J_real − J_image of a constant field is exactly 0 for the network and a few ulps
+        // of J for the table's interpolation weights.
+        let scale = b.iter().cloned().fold(0.0, f64::max);
+        for (x, y) in a.iter().zip(&b) {
+            assert!(
+                (x - y).abs() <= 1e-9 * scale,
+                "{sources:?}: decoded {x} vs network {y}"
+            );
+        }
+    }
+}
