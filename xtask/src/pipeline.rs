@@ -264,15 +264,55 @@ impl Runner {
     }
 }
 
+/// msnet-render's flags for the paper's configuration of the fast method.
+pub const PAPER_FLAGS: [&str; 6] = [
+    "--ms-boundary",
+    "infinite",
+    "--ms-sources",
+    "light",
+    "--low-orders",
+    "vrl",
+];
+
+/// What the fast method will use for this scene and why (the renderer's own rules, stated in the plan).
+fn model_plan(loaded: &msnet_artifacts::scene::LoadedScene, chord: f64) -> String {
+    let sigma_t = loaded.medium.sigma_t();
+    let optical = sigma_t.iter().sum::<f64>() / 3.0 * chord;
+    let low = if optical >= 1.0 {
+        format!(
+            "camera paths cut after two scatterings (optical size sigma_t x mean chord = {optical:.2} mfp >= 1: measured 0.044 vs 0.89 relative RMSE for VRLs at 2 s on the thick sphere)"
+        )
+    } else {
+        format!(
+            "single scattering + VRLs (optical size {optical:.2} mfp < 1: VRLs measured lower noise on the thin slab, 0.063 vs 0.116 at 1 s)"
+        )
+    };
+    let shape = match loaded.scene.medium.boundary {
+        Boundary::Sphere { .. } => "a sphere: one image about the tilted tangent plane",
+        Boundary::Box { .. } => {
+            "a box: images about the entry face and the receiver's two nearest faces, and their wedges"
+        }
+    };
+    let lights_inside = loaded.scene.lights.iter().any(|l| match l {
+        msnet_artifacts::scene::LightDesc::Point { position, .. }
+        | msnet_artifacts::scene::LightDesc::Spot { position, .. } => {
+            loaded.scene.medium.boundary.contains(*position)
+        }
+        msnet_artifacts::scene::LightDesc::Directional { .. } => false,
+    });
+    let sources = if lights_inside {
+        "the light paths' entry points (a light inside the medium: camera-driven entry sampling needs all light to enter through the boundary)"
+    } else {
+        "entry points sampled around each camera segment (camera-driven, 4 per pixel and frame)"
+    };
+    format!(
+        "fast method: orders 1-2 by {low}; order >= 3 with the boundary-aware image model ({shape}; k calibrated by precompute against an exact half-space simulation, in table.json), sources: {sources}; exact first bounces (issue 12's candidate 3, K > 1) are not implemented: K = 1. The paper's model (infinite medium, light-path sources, VRLs) is rendered as paper+network for comparison."
+    )
+}
+
 /// Cauchy's mean chord of a convex body, 4V/S: the typical path length of light crossing it.
 pub fn mean_chord(boundary: &Boundary) -> f64 {
-    match *boundary {
-        Boundary::Sphere { radius, .. } => 4.0 / 3.0 * radius,
-        Boundary::Box { min, max } => {
-            let [a, b, c] = [0, 1, 2].map(|i| max[i] - min[i]);
-            4.0 * a * b * c / (2.0 * (a * b + b * c + c * a))
-        }
-    }
+    boundary.mean_chord()
 }
 
 /// The share of orders ≥ 3 relative to order 1, estimated as (α (1 − e^(−σt ℓ̄)))² for the worst channel: each
@@ -378,6 +418,11 @@ pub fn run(o: &Options) -> Result<Outcome> {
         100.0 * estimate,
         100.0 * MS_NEGLIGIBLE
     );
+    let estimate_text = if needs_ms {
+        format!("{estimate_text}\n\n{}", model_plan(&loaded, chord))
+    } else {
+        estimate_text
+    };
     println!(
         "xtask: plan for {} at {} quality, output in {}\n  {estimate_text}",
         o.scene
@@ -503,6 +548,11 @@ pub fn run(o: &Options) -> Result<Outcome> {
             };
             methods.push((name, ms_args(ms)));
         }
+        // The paper's method as published: the infinite-medium model from the light paths' entry points, single
+        // scattering and VRLs for orders 1 and 2.
+        let mut paper = ms_args("network");
+        paper.extend(PAPER_FLAGS.iter().map(|f| f.to_string()));
+        methods.push(("paper+network", paper));
     } else if scattering {
         methods.push(("vrl", vec!["--orders".into(), "surface,1,2".into()]));
         r.skip(
@@ -535,7 +585,7 @@ pub fn run(o: &Options) -> Result<Outcome> {
             ];
             a.extend(extra.iter().cloned());
             let mut inputs = vec![scene_path.clone(), reference.clone()];
-            if name.starts_with("vrl+") {
+            if name.starts_with("vrl+") || name.starts_with("paper+") {
                 inputs.push(table_dir.join("table.json"));
                 inputs.push(weights.clone());
             }
@@ -548,7 +598,7 @@ pub fn run(o: &Options) -> Result<Outcome> {
                 &[file.clone()],
             )?;
             let meta: Value = read_json(&file.with_extension("json"))?;
-            rows.push(json!({"method": name, "budget-s": budget, "frames": meta["frames"], "wall-time-s": meta["wall-time-s"], "rel-rmse": meta["rel-rmse"], "rel-rmse-same-terms": meta["rel-rmse-same-terms"], "regions": meta["regions"], "terms": meta["terms"], "image": file.with_extension("png").file_name().map(|f| f.to_string_lossy().to_string())}));
+            rows.push(json!({"method": name, "budget-s": budget, "frames": meta["frames"], "wall-time-s": meta["wall-time-s"], "rel-rmse": meta["rel-rmse"], "rel-rmse-same-terms": meta["rel-rmse-same-terms"], "rel-rmse-per-term": meta["rel-rmse-per-term"], "regions": meta["regions"], "ms-boundary": meta["ms-boundary"], "ms-sources": meta["ms-sources"], "low-orders": meta["low-orders"], "terms": meta["terms"], "image": file.with_extension("png").file_name().map(|f| f.to_string_lossy().to_string())}));
         }
     }
 

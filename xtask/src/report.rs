@@ -76,7 +76,8 @@ pub fn write(i: &Input) -> Result<()> {
         }
     }
 
-    md.push_str("\n## Error against run time\n\nRelative RMSE after equal wall-time budgets against the long path-traced reference: against its full image (every term, the surface-medium interreflection included, which the fast methods do not compute), and against the sum of its images of the terms the method does compute (surface, orders 1, 2, 3+: the error of those terms alone).\n\n| method | budget (s) | frames | wall time (s) | rel. RMSE | rel. RMSE, same terms | per-term times (s) |\n|---|---|---|---|---|---|---|\n");
+    let pt_fit = path_tracer_fit(i.rows);
+    md.push_str("\n## Error against run time\n\nRelative RMSE after equal wall-time budgets against the long path-traced reference: against its full image (every term, the surface-medium interreflection included, which the fast methods do not compute), and against the sum of its images of the terms the method does compute (surface, orders 1, 2, 3+: the error of those terms alone). The order-3+ column is that term alone against the reference's order-3+ image (noise and bias of the term's estimator). *PT time for this error*: the wall time path tracing needs for the same full-image error, from the fit e = a/√t to the path tracer's rows (a speed-up above the budget means the method is ahead).\n\n| method | budget (s) | frames | wall time (s) | rel. RMSE | rel. RMSE, same terms | order 3+ rel. RMSE | PT time for this error (s) | per-term times (s) |\n|---|---|---|---|---|---|---|---|---|\n");
     for row in i.rows {
         let terms = row["terms"]
             .as_object()
@@ -88,14 +89,17 @@ pub fn write(i: &Input) -> Result<()> {
                     .join(", ")
             })
             .unwrap_or_default();
+        let equal = pt_fit.map_or(f64::NAN, |a| (a / f(&row["rel-rmse"])).powi(2));
         md.push_str(&format!(
-            "| {} | {} | {} | {:.2} | {:.4} | {:.4} | {terms} |\n",
+            "| {} | {} | {} | {:.2} | {:.4} | {:.4} | {:.4} | {:.2} | {terms} |\n",
             row["method"].as_str().unwrap_or("?"),
             row["budget-s"],
             row["frames"],
             f(&row["wall-time-s"]),
             f(&row["rel-rmse"]),
-            f(&row["rel-rmse-same-terms"])
+            f(&row["rel-rmse-same-terms"]),
+            f(&row["rel-rmse-per-term"]["order3plus"]),
+            equal
         ));
     }
     md.push_str("\n![error against run time](error_vs_time.svg)\n");
@@ -153,6 +157,7 @@ pub fn write(i: &Input) -> Result<()> {
             ));
         }
     }
+    md.push_str(&order3_bias_section(i.out, &at_largest));
     std::fs::write(i.out.join("report.md"), md)?;
     std::fs::write(
         i.out.join("report.json"),
@@ -163,6 +168,51 @@ pub fn write(i: &Input) -> Result<()> {
     )?;
     std::fs::write(i.out.join("error_vs_time.svg"), svg_plot(i.rows))?;
     Ok(())
+}
+
+/// The path tracer's error model e = a/√t fitted to its rows (least squares in log space), or `None` without rows.
+fn path_tracer_fit(rows: &[Value]) -> Option<f64> {
+    let logs: Vec<f64> = rows
+        .iter()
+        .filter(|r| r["method"] == "pt")
+        .filter_map(|r| Some((r["rel-rmse"].as_f64()?, r["wall-time-s"].as_f64()?)))
+        .filter(|(e, t)| *e > 0.0 && *t > 0.0)
+        .map(|(e, t)| e.ln() + 0.5 * t.ln())
+        .collect();
+    (!logs.is_empty()).then(|| (logs.iter().sum::<f64>() / logs.len() as f64).exp())
+}
+
+/// Per method at the largest budget: the order-3+ term's mean per channel and per region against the reference's
+/// own order-3+ image, with the boundary model and sources each method used.
+fn order3_bias_section(out: &Path, rows: &[&Value]) -> String {
+    let reference = crate::pipeline::read_json(&out.join("renders/reference.json")).ok();
+    let Some(reference) = reference else {
+        return String::new();
+    };
+    let ref_rgb = &reference["terms"]["order3plus"]["mean-rgb"];
+    let mut md = String::from(
+        "\n## Order 3+ bias by channel and region\n\nThe order-3+ term's mean, method / path-traced reference, per channel over the image and per region (interior: the pixel's ray crosses ≥ 80 % of the longest chord; silhouette: ≤ 30 %), at the largest budget, with the boundary model and the sources each method used. Above 1: light that the bounded medium loses through its boundary and the model keeps.\n\n| method | boundary model | sources | orders 1-2 | R | G | B | interior | silhouette |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let Some(rgb) = r["terms"]["order3plus"]["mean-rgb"].as_array() else {
+            continue;
+        };
+        let ratio = |c: usize| f(&rgb[c]) / f(&ref_rgb[c]);
+        let g = &r["regions"];
+        md.push_str(&format!(
+            "| {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |\n",
+            r["method"].as_str().unwrap_or("?"),
+            r["ms-boundary"].as_str().unwrap_or("-"),
+            r["ms-sources"].as_str().unwrap_or("-"),
+            r["low-orders"].as_str().unwrap_or("-"),
+            ratio(0),
+            ratio(1),
+            ratio(2),
+            f(&g["interior"]["order3plus"]["ratio"]),
+            f(&g["silhouette"]["order3plus"]["ratio"]),
+        ));
+    }
+    md
 }
 
 /// Whole decades [floor(min), ceil(max)] covering log10 values, at least one decade wide ([0, 1] when empty).
@@ -222,7 +272,7 @@ fn svg_plot(rows: &[Value]) -> String {
     }
     svg.push_str(&format!("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">wall time (s); dashed: against the reference's images of the method's own terms</text>\n<text x=\"14\" y=\"{}\" transform=\"rotate(-90 14 {})\" text-anchor=\"middle\">relative RMSE</text>\n", w / 2.0, h - 12.0, h / 2.0, h / 2.0));
     let colors = [
-        "#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b",
+        "#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf",
     ];
     let mut methods: BTreeMap<String, Vec<(f64, f64, Option<f64>)>> = BTreeMap::new();
     for p in &pts {
@@ -251,6 +301,13 @@ fn svg_plot(rows: &[Value]) -> String {
             svg.push_str(&format!(
                 "<polyline fill=\"none\" stroke=\"{color}\" stroke-width=\"2\" stroke-dasharray=\"6 4\" points=\"{}\"/>\n",
                 line(&|p| p.2)
+            ));
+        }
+        for p in points {
+            svg.push_str(&format!(
+                "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"3\" fill=\"{color}\"/>\n",
+                px(p.0),
+                py(p.1)
             ));
         }
         svg.push_str(&format!(

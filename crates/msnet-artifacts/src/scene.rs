@@ -61,6 +61,27 @@ pub enum Boundary {
 }
 
 impl Boundary {
+    /// Whether a point lies strictly inside the medium.
+    pub fn contains(&self, p: [f64; 3]) -> bool {
+        match *self {
+            Boundary::Sphere { center, radius } => {
+                (0..3).map(|i| (p[i] - center[i]).powi(2)).sum::<f64>() < radius * radius
+            }
+            Boundary::Box { min, max } => (0..3).all(|i| p[i] > min[i] && p[i] < max[i]),
+        }
+    }
+
+    /// Cauchy's mean chord of the convex body, 4V/S: the typical path length of light crossing it.
+    pub fn mean_chord(&self) -> f64 {
+        match *self {
+            Boundary::Sphere { radius, .. } => 4.0 / 3.0 * radius,
+            Boundary::Box { min, max } => {
+                let [a, b, c] = [0, 1, 2].map(|i| max[i] - min[i]);
+                4.0 * a * b * c / (2.0 * (a * b + b * c + c * a))
+            }
+        }
+    }
+
     /// The largest distance between two points of the medium.
     pub fn diameter(&self) -> f64 {
         match *self {

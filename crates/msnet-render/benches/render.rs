@@ -4,11 +4,18 @@
 //! - `path_trace_128`: path-traced samples per second at 128 × 128 (one sample per pixel, every term);
 //! - `vrl_order2`: VRL evaluations per second (pixels × light paths, order 2 only);
 //! - `order3_table` / `order3_network`: order ≥ 3 queries per second (pixels × light paths, three channels each)
-//!   with the full table and with the networks evaluated directly, in the same run.
+//!   with the full table and with the networks evaluated directly, in the same run (the infinite model, light-path
+//!   sources: the paper's);
+//! - `order3_{table,network}_images`: the same with the default boundary model (one mirror source per query on
+//!   the sphere: two J evaluations and the tilted plane per query);
+//! - `order3_camera_{table,network}_{infinite,images}`: camera-driven sources, 256 entry samples per pixel
+//!   (a probe ray, a light connection and one query with its images each): entry samples per second.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use msnet_artifacts::scene::parse_scene;
-use msnet_render::{Method, MsSource, RenderConfig, RenderScene, TERMS, Term, render};
+use msnet_render::{
+    BoundaryModel, Method, MsSource, RenderConfig, RenderScene, SourceSampling, TERMS, Term, render,
+};
 use msnet_table::grid::Grid;
 use msnet_weights::network::{ChannelNet, InputWarp, Normalization, PAPER_ARCHITECTURE};
 
@@ -85,6 +92,34 @@ fn bench(c: &mut Criterion) {
     g.bench_function("order3_network", |b| {
         b.iter(|| render(&s, &network, &order3, &|_| {}))
     });
+    let k = [0.6; 3];
+    let images = RenderConfig {
+        boundary: BoundaryModel::Images { k },
+        ..order3.clone()
+    };
+    g.bench_function("order3_table_images", |b| {
+        b.iter(|| render(&s, &table, &images, &|_| {}))
+    });
+    g.bench_function("order3_network_images", |b| {
+        b.iter(|| render(&s, &network, &images, &|_| {}))
+    });
+    for (name, boundary) in [
+        ("infinite", BoundaryModel::Infinite),
+        ("images", BoundaryModel::Images { k }),
+    ] {
+        let camera = RenderConfig {
+            boundary,
+            sources: SourceSampling::Camera {
+                samples: light_paths,
+            },
+            ..order3.clone()
+        };
+        for (ms_name, ms) in [("table", &table), ("network", &network)] {
+            g.bench_function(format!("order3_camera_{ms_name}_{name}"), |b| {
+                b.iter(|| render(&s, ms, &camera, &|_| {}))
+            });
+        }
+    }
     g.finish();
 }
 

@@ -95,6 +95,20 @@ pub enum LowOrders {
     Path,
 }
 
+impl LowOrders {
+    /// The estimator with the lower noise at equal time for a scene, by its optical size σ̄t × mean chord (4V/S):
+    /// camera paths from one mean free path up, VRLs below. Measured (relative RMSE of orders 1 + 2 at equal
+    /// time, two seeds): thick sphere (≈ 35 mfp) 0.044 paths vs 0.89 VRLs at 2 s; 1 mm milk sphere (4.3 mfp)
+    /// 0.074 vs 0.30 at 1 s; thin slab (0.33 mfp) 0.116 vs 0.063 at 1 s.
+    pub fn for_scene(scene: &RenderScene) -> Self {
+        if scene.mean_sigma_t() * scene.boundary.mean_chord() >= 1.0 {
+            LowOrders::Path
+        } else {
+            LowOrders::Vrl
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
     /// Brute-force volumetric path tracing, split by order: the reference. It ignores any [`MsSource`].

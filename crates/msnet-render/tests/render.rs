@@ -185,6 +185,27 @@ fn vrls_match_the_path_tracer_order_2() {
     }
 }
 
+/// The fast method's camera-path estimator of orders 1 and 2 (`LowOrders::Path`) against the path tracer's terms,
+/// with independent seeds: the same estimator restricted to two scatterings must agree within noise.
+#[test]
+fn camera_paths_for_orders_1_and_2_match_the_path_tracer() {
+    let s = scene(&medium(0.8), POINT, FLOOR, 20);
+    let terms = [Term::Order1, Term::Order2];
+    let pt = run(&s, Method::PathTrace, &terms, 512, &MsSource::None, 61);
+    let config = RenderConfig {
+        method: Method::Fast,
+        terms: terms.to_vec(),
+        frames: 512,
+        seed: 62,
+        low_orders: msnet_render::LowOrders::Path,
+        ..RenderConfig::default()
+    };
+    let fast = render(&s, &MsSource::None, &config, &|_| {});
+    for t in terms {
+        z_test(&pt, &fast, t, &format!("camera paths, {}", t.name()));
+    }
+}
+
 #[test]
 fn surfaces_seen_directly_match() {
     let s = scene(&medium(0.0), POINT, FLOOR, 24);

@@ -55,6 +55,7 @@ enum BoundaryArg {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum LowOrdersArg {
+    Auto,
     Path,
     Vrl,
 }
@@ -124,8 +125,9 @@ struct Args {
     #[arg(long, default_value_t = 4)]
     entry_samples: usize,
     /// How the fast method computes orders 1 and 2: `path` traces camera paths cut after two scatterings (low
-    /// noise in optically thick media), `vrl` uses single scattering and Virtual Ray Lights (the paper's).
-    #[arg(long, value_enum, default_value = "path")]
+    /// noise in optically thick media), `vrl` uses single scattering and Virtual Ray Lights (the paper's; better
+    /// in optically thin media), `auto` picks by the medium's optical size (sigma_t x mean chord >= 1: path).
+    #[arg(long, value_enum, default_value = "auto")]
     low_orders: LowOrdersArg,
     /// Write each term's per-frame sums over 4 x 4 image blocks into the sidecar ("blocks"), for the regression gate.
     #[arg(long)]
@@ -358,6 +360,7 @@ fn run(args: Args) -> Result<()> {
         },
         boundary: boundary_model(&args, &ms)?,
         low_orders: match args.low_orders {
+            LowOrdersArg::Auto => LowOrders::for_scene(&scene),
             LowOrdersArg::Path => LowOrders::Path,
             LowOrdersArg::Vrl => LowOrders::Vrl,
         },
@@ -427,7 +430,7 @@ fn run(args: Args) -> Result<()> {
         }
         Ok(data)
     };
-    let (rel_rmse, rel_rmse_same_terms, regions) = match &args.reference {
+    let (rel_rmse, rel_rmse_same_terms, regions, term_rmse) = match &args.reference {
         Some(r) => {
             let data = read_reference(r)?;
             // The reference's own images of the terms this render has (where it wrote them).
@@ -461,13 +464,24 @@ fn run(args: Args) -> Result<()> {
                 }
                 report.insert(region.name().into(), entry);
             }
+            // Each term against the reference's own image of it: the error of that estimator alone.
+            let term_rmse: BTreeMap<&str, f64> = ref_terms
+                .iter()
+                .map(|(t, img)| {
+                    (
+                        t.name(),
+                        msnet_render::image::relative_rmse(&acc.mean(*t), img),
+                    )
+                })
+                .collect();
             (
                 Some(msnet_render::image::relative_rmse(&total, &data)),
                 same_terms,
                 Some(report),
+                Some(term_rmse),
             )
         }
-        None => (None, None, None),
+        None => (None, None, None, None),
     };
     let rel_rmse_vs_compare = match &args.compare_to {
         Some(c) => Some(msnet_render::image::relative_rmse(
@@ -476,18 +490,20 @@ fn run(args: Args) -> Result<()> {
         )),
         None => None,
     };
+    let fast = method == Method::Fast;
     let sidecar = json!({
         "rel-rmse": rel_rmse,
         "rel-rmse-same-terms": rel_rmse_same_terms,
         "rel-rmse-vs-compare": rel_rmse_vs_compare,
         "regions": regions,
+        "rel-rmse-per-term": term_rmse,
         "format-version": msnet_artifacts::sidecar::FORMAT_VERSION,
         "method": format!("{:?}", args.method).to_lowercase(),
         "ms": format!("{:?}", args.ms).to_lowercase(),
-        "ms-boundary": config.boundary.name(),
+        "ms-boundary": fast.then(|| config.boundary.name()),
         "boundary-k": config.boundary.k(),
-        "low-orders": format!("{:?}", config.low_orders).to_lowercase(),
-        "ms-sources": match config.sources_for(&scene) { SourceSampling::LightPaths => "light".to_string(), SourceSampling::Camera { samples } => format!("camera x{samples}") },
+        "low-orders": fast.then(|| format!("{:?}", config.low_orders).to_lowercase()),
+        "ms-sources": (fast && ms.is_precomputed()).then(|| match config.sources_for(&scene) { SourceSampling::LightPaths => "light".to_string(), SourceSampling::Camera { samples } => format!("camera x{samples}") }),
         "width": w, "height": h,
         "frames": acc.frames,
         "light-paths-per-light": config.light_paths,

@@ -245,7 +245,7 @@ mod tests {
 
     #[test]
     fn box_images_are_mirrors_about_the_extrapolated_faces() {
-        let s = scene(r#"{"shape": "box", "min": [-1, -1, -1], "max": [1, 1, 1]}"#);
+        let s = scene(r#"{"shape": "box", "min": [-5, -1, -5], "max": [5, 1, 5]}"#);
         let model = BoundaryModel::Images { k: [0.5; 3] };
         let planes = ImagePlanes::new(&s, &model).unwrap();
         let (p, dir) = (
@@ -253,13 +253,17 @@ mod tests {
             DVec3::new(0.1, -0.95, 0.2).normalize(),
         );
         let mut out = SignedImages::new();
-        planes.images(&s, (p, dir, DVec3::Y), DVec3::new(0.0, 0.5, 0.0), &mut out);
-        // The receiver is nearest to the entry face: one image.
-        assert_eq!(out.len(), 1);
-        planes.images(&s, (p, dir, DVec3::Y), DVec3::new(0.95, 0.5, 0.0), &mut out);
-        // Nearest to the side face +x: a right-angle wedge, three images.
-        assert_eq!(out.len(), 3);
-        assert_eq!(out.iter().filter(|i| i.0 < 0.0).count(), 2);
+        let count = |x: DVec3, out: &mut SignedImages| {
+            planes.images(&s, (p, dir, DVec3::Y), x, out);
+            (out.len(), out.iter().filter(|i| i.0 < 0.0).count())
+        };
+        // Mid-slab: the entry (top) face and the opposite face, parallel: two images, no wedge.
+        assert_eq!(count(DVec3::new(0.0, 0.5, 0.0), &mut out), (2, 2));
+        // Near a side face: a right-angle wedge with the top, two images and their double image.
+        assert_eq!(count(DVec3::new(4.9, 0.5, 0.0), &mut out), (3, 2));
+        // Near a corner: three mutually perpendicular faces, 3 + 3 + 1 images.
+        assert_eq!(count(DVec3::new(4.9, 0.5, 4.95), &mut out), (7, 4));
+        count(DVec3::new(0.0, 0.5, 0.0), &mut out);
         let z_b = planes.z_b[1];
         // The entry face's image: 2 z_b above p, the direction's normal component reversed.
         let top = out
@@ -267,11 +271,8 @@ mod tests {
             .find(|i| i.0 < 0.0 && (i.1[1].0 - p - DVec3::Y * 2.0 * z_b).length() < 1e-12);
         let (_, w) = top.expect("the entry face's image").1[1];
         assert!((w - DVec3::new(dir.x, -dir.y, dir.z)).length() < 1e-12);
-        // Every image lies outside the box, mirrored about a plane z_b outside a face.
-        for (_, per_channel) in &out {
-            let (q, w) = per_channel[0];
-            assert!(q.abs().max_element() > 1.0, "{q}");
-            assert!((w.length() - 1.0).abs() < 1e-12);
-        }
+        // The bottom face's image: mirrored about the plane z_b below the bottom face.
+        let bottom = p.y + 1.0 + z_b;
+        assert!(out.iter().any(|i| (i.1[1].0.y - (p.y - 2.0 * bottom)).abs() < 1e-12));
     }
 }
