@@ -471,7 +471,7 @@ pub fn run(o: &Options) -> Result<Outcome> {
             ],
             &[table_dir.join("table.json")],
             "",
-            &[weights.clone()],
+            std::slice::from_ref(&weights),
         )?;
         let tm: Value = read_json(&table_dir.join("table.json"))?;
         precompute_s = tm["wall-time-s"].as_f64();
@@ -516,9 +516,9 @@ pub fn run(o: &Options) -> Result<Outcome> {
         "reference",
         "msnet-render",
         &reference_args,
-        &[scene_path.clone()],
+        std::slice::from_ref(&scene_path),
         "",
-        &[reference.clone()],
+        std::slice::from_ref(&reference),
     )?;
     let sources = Sources {
         scene: &scene_path,
@@ -538,6 +538,8 @@ pub fn run(o: &Options) -> Result<Outcome> {
                 "vrl".into(),
                 "--light-paths".into(),
                 "1".into(),
+                "--low-orders".into(),
+                "vrl".into(),
             ],
         ));
         for ms in ["table", "decoded", "network"] {
@@ -595,7 +597,7 @@ pub fn run(o: &Options) -> Result<Outcome> {
                 &a,
                 &inputs,
                 "",
-                &[file.clone()],
+                std::slice::from_ref(&file),
             )?;
             let meta: Value = read_json(&file.with_extension("json"))?;
             rows.push(json!({"method": name, "budget-s": budget, "frames": meta["frames"], "wall-time-s": meta["wall-time-s"], "rel-rmse": meta["rel-rmse"], "rel-rmse-same-terms": meta["rel-rmse-same-terms"], "rel-rmse-per-term": meta["rel-rmse-per-term"], "regions": meta["regions"], "ms-boundary": meta["ms-boundary"], "ms-sources": meta["ms-sources"], "low-orders": meta["low-orders"], "terms": meta["terms"], "image": file.with_extension("png").file_name().map(|f| f.to_string_lossy().to_string())}));
@@ -713,7 +715,7 @@ pub fn order3_renders(
             &a,
             &inputs,
             "",
-            &[file.clone()],
+            std::slice::from_ref(&file),
         )?;
         sidecars.push(file.with_extension("json"));
     }

@@ -225,6 +225,9 @@ fn decade_range(logs: &[f64]) -> (f64, f64) {
     (lo.floor(), hi.ceil().max(lo.floor() + 1.0))
 }
 
+/// One point of a method's curve: wall time, error against the full reference, error on its own terms.
+type Point = (f64, f64, Option<f64>);
+
 /// A log-log plot of relative RMSE against wall time, one colour per method: solid against the full reference,
 /// dashed against the reference's images of the method's own terms. Hand-written SVG.
 fn svg_plot(rows: &[Value]) -> String {
@@ -283,7 +286,7 @@ fn svg_plot(rows: &[Value]) -> String {
     }
     for (i, (name, points)) in methods.iter().enumerate() {
         let color = colors[i % colors.len()];
-        let line = |y: &dyn Fn(&(f64, f64, Option<f64>)) -> Option<f64>| -> String {
+        let line = |y: &dyn Fn(&Point) -> Option<f64>| -> String {
             points
                 .iter()
                 .filter_map(|p| Some(format!("{:.1},{:.1}", px(p.0), py(y(p)?))))

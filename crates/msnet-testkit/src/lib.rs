@@ -108,6 +108,7 @@ pub fn chi2_from_counts(observed: &[f64], expected: &[f64]) -> Chi2Outcome {
 }
 
 fn adaptive_simpson(f: &dyn Fn(f64) -> f64, a: f64, b: f64, eps: f64, depth: u32) -> f64 {
+    #[allow(clippy::too_many_arguments)] // the recursion carries the interval, its three values and the whole estimate
     fn step(
         f: &dyn Fn(f64) -> f64,
         a: f64,

@@ -275,8 +275,8 @@ pub fn train_channel(
             } else {
                 data.train[rng.random_range(0..data.train.len())]
             };
-            for i in 0..INPUTS {
-                batch_x[i][s] = data.x[i][k];
+            for (column, data_column) in batch_x.iter_mut().zip(&data.x) {
+                column[s] = data_column[k];
             }
             batch_y[s] = data.y[k];
         }

@@ -48,9 +48,9 @@ impl Mlp {
         let mut a1 = vec![vec![0.0; n]; n1];
         for (j, a) in a1.iter_mut().enumerate() {
             a.fill(l.b1[j]);
-            for i in 0..INPUTS {
+            for (i, xi) in x.iter().enumerate().take(INPUTS) {
                 let w = l.w1[j * INPUTS + i];
-                for (av, &xv) in a.iter_mut().zip(&x[i][..n]) {
+                for (av, &xv) in a.iter_mut().zip(&xi[..n]) {
                     *av += w * xv;
                 }
             }

@@ -18,6 +18,8 @@ fn analytic_gradient_matches_central_differences() {
     mlp.loss_and_gradient(&x, &t, &mut grad);
     let mut scratch = vec![0.0; mlp.params.len()];
     let mut worst = 0.0_f64;
+    #[allow(clippy::needless_range_loop)]
+    // p indexes the parameter being perturbed and its gradient
     for p in 0..mlp.params.len() {
         let h = 1e-5;
         let mut plus = mlp.clone();

@@ -10,7 +10,7 @@ fn model() -> CompactModel {
     let norm = Normalization {
         warp: InputWarp::SignedSqrt,
         input_min: [0.0, -100.0, 0.0, 0.0],
-        input_max: [100.0, 100.0, 3.1416, 3.1416],
+        input_max: [100.0, 100.0, std::f32::consts::PI, std::f32::consts::PI],
         output_shift: -5.0,
         output_scale: 3.0,
     };

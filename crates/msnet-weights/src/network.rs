@@ -214,6 +214,7 @@ impl ChannelNet {
     }
 
     /// The standardised network output y for already-normalised inputs (one query).
+    #[allow(clippy::needless_range_loop)] // j indexes a weight row and the hidden unit together
     pub fn forward_normalized(&self, x: [f32; INPUTS]) -> f32 {
         let l = layers(self.arch, &self.params);
         let mut h1 = [0.0_f32; crate::format::MAX_HIDDEN];
@@ -301,6 +302,7 @@ impl ChannelNet {
     }
 
     #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // lane loops over fixed arrays: the form the compiler vectorises
     fn forward_lanes(&self, x: &[[f32; LANES]; INPUTS]) -> [f32; LANES] {
         let l = layers(self.arch, &self.params);
         let (h1n, h2n) = (self.arch.hidden1, self.arch.hidden2);
@@ -310,7 +312,7 @@ impl ChannelNet {
             let mut a = [l.b1[j]; LANES];
             for i in 0..INPUTS {
                 for lane in 0..LANES {
-                    a[lane] = w[i] * x[i][lane] + a[lane];
+                    a[lane] += w[i] * x[i][lane];
                 }
             }
             for lane in 0..LANES {
@@ -323,11 +325,11 @@ impl ChannelNet {
             let mut a = [l.b2[k]; LANES];
             for j in 0..h1n {
                 for lane in 0..LANES {
-                    a[lane] = w[j] * h1[j][lane] + a[lane];
+                    a[lane] += w[j] * h1[j][lane];
                 }
             }
             for lane in 0..LANES {
-                y[lane] = l.w3[k] * fast_tanh(a[lane]) + y[lane];
+                y[lane] += l.w3[k] * fast_tanh(a[lane]);
             }
         }
         y

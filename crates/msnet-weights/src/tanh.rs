@@ -12,6 +12,7 @@
 const CLAMP: f32 = 7.998_811_7;
 
 #[inline(always)]
+#[allow(clippy::excessive_precision)] // minimax coefficients, written as they were fitted
 pub fn fast_tanh(x: f32) -> f32 {
     let x = x.clamp(-CLAMP, CLAMP);
     let x2 = x * x;
@@ -33,6 +34,7 @@ const EXP_HI: f32 = 88.376_26;
 const EXP_LO: f32 = -87.336_55;
 
 #[inline(always)]
+#[allow(clippy::excessive_precision)] // minimax coefficients, written as they were fitted
 pub fn fast_exp(x: f32) -> f32 {
     let x = x.clamp(EXP_LO, EXP_HI);
     let n = (x * std::f32::consts::LOG2_E + 0.5).floor();

@@ -12,7 +12,12 @@ fn random_model(seed: u64) -> CompactModel {
         norm: Normalization {
             warp: InputWarp::SignedSqrt,
             input_min: [0.0, -50.0, 0.0, 0.0],
-            input_max: [50.0 + c as f32, 50.0, 3.14159, 3.14159],
+            input_max: [
+                50.0 + c as f32,
+                50.0,
+                std::f32::consts::PI,
+                std::f32::consts::PI,
+            ],
             output_shift: -3.0,
             output_scale: 2.5,
         },

@@ -58,10 +58,10 @@ impl RadialProfile {
     /// The profile for a scene's medium (decay rates per scene unit) and the boundary model's mean z_b.
     pub fn for_scene(scene: &RenderScene, z_b: f64) -> Self {
         let mut kappa = [0.0; 4];
-        for c in 0..3 {
+        for (c, k) in kappa.iter_mut().take(3).enumerate() {
             let st = scene.sigma_t[c];
             let albedo = if st > 0.0 { scene.sigma_s[c] / st } else { 0.0 };
-            kappa[c] = msnet_table::grid::similarity_decay_rate(albedo, scene.phase[c].g()) * st;
+            *k = msnet_table::grid::similarity_decay_rate(albedo, scene.phase[c].g()) * st;
         }
         kappa[3] = scene.mean_sigma_t() / 3.0;
         // A channel without absorption has no far-field decay: fall back to the near-field rate scaled down, so

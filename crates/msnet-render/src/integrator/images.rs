@@ -273,6 +273,9 @@ mod tests {
         assert!((w - DVec3::new(dir.x, -dir.y, dir.z)).length() < 1e-12);
         // The bottom face's image: mirrored about the plane z_b below the bottom face.
         let bottom = p.y + 1.0 + z_b;
-        assert!(out.iter().any(|i| (i.1[1].0.y - (p.y - 2.0 * bottom)).abs() < 1e-12));
+        assert!(
+            out.iter()
+                .any(|i| (i.1[1].0.y - (p.y - 2.0 * bottom)).abs() < 1e-12)
+        );
     }
 }

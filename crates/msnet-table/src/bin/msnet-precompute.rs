@@ -197,6 +197,7 @@ fn run(args: Args) -> Result<()> {
         events_per_second: result.scattering_events as f64 / wall,
         ..Default::default()
     };
+    #[allow(clippy::needless_range_loop)] // c indexes five per-channel arrays at once
     for c in 0..3 {
         figures.energy[c] = result.table.energy(c);
         figures.energy_stderr[c] = result.moments.energy_stderr[c];

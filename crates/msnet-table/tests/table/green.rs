@@ -147,7 +147,7 @@ fn exact_j(phi: &PointSourceFluence, c: f64, rho: f64, z: f64) -> f64 {
         t += 1.0;
     }
     breaks.push(end);
-    let integral: f64 = breaks.windows(2).map(|w| gauss(&f, w[0], w[1])).sum();
+    let integral: f64 = breaks.windows(2).map(|w| gauss(f, w[0], w[1])).sum();
     c * integral / (4.0 * PI)
 }
 
