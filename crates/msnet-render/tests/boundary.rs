@@ -4,7 +4,8 @@
 //! order ≥ 3 light in optically thick objects within the accuracy the issue sets for it (±15 % per channel,
 //! ±25 % per region), where the paper's infinite-medium model is several times too bright.
 
-use msnet_artifacts::scene::parse_scene;
+mod common;
+
 use msnet_render::{
     Accumulated, BoundaryModel, Method, MsSource, RenderConfig, RenderScene, SourceSampling, Term,
     render,
@@ -14,17 +15,9 @@ use msnet_table::boundary::calibrate_for_table;
 use msnet_table::grid::Grid;
 use msnet_table::precompute::{PrecomputeConfig, precompute};
 
-/// A fixture scene at `size` × `size` pixels, without its surfaces (the order ≥ 3 term does not see them).
+/// A fixture scene at `size` × `size` pixels, for rendering and with its medium.
 fn fixture(name: &str, size: u32) -> (RenderScene, msnet_artifacts::scene::LoadedScene) {
-    let text = std::fs::read_to_string(format!(
-        "{}/../../fixtures/scenes/{name}.json",
-        env!("CARGO_MANIFEST_DIR")
-    ))
-    .unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    v["camera"]["width"] = size.into();
-    v["camera"]["height"] = size.into();
-    let loaded = parse_scene(&v.to_string()).unwrap();
+    let loaded = common::fixture(name, size);
     (RenderScene::new(&loaded), loaded)
 }
 
@@ -149,27 +142,52 @@ fn camera_and_light_driven_sources_agree_for_every_boundary_model() {
 fn the_image_model_at_least_halves_the_infinite_models_error_in_small_and_forward_scattering_objects()
  {
     for name in ["milk-sphere", "forward-box"] {
-        let (s, loaded) = fixture(name, 16);
-        let (table, k) = table_for(&loaded, 40_000);
-        let ms = MsSource::Table(Box::new(table));
-        let pt = path_traced_order3(&s, 1024);
-        let camera = SourceSampling::Camera { samples: 4 };
-        let fast = order3(&s, &ms, BoundaryModel::Images { k }, camera, 256, 31);
-        let paper = order3(&s, &ms, BoundaryModel::Infinite, camera, 128, 32);
-        let (p, f, i) = (
-            channel_means(&pt),
-            channel_means(&fast),
-            channel_means(&paper),
-        );
-        for c in 0..3 {
-            let (r, e) = ratio(f[c], p[c]);
-            let (ri, _) = ratio(i[c], p[c]);
+        let cmp = Comparison::new(name, 16, 31);
+        for (c, (r, e, ri)) in cmp.channel_ratios().into_iter().enumerate() {
             println!("{name} channel {c}: image model {r:.3} ± {e:.3}, infinite model {ri:.3}");
             assert!(
                 r.ln().abs() <= 0.5 * ri.ln().abs() + 3.0 * e / r,
                 "{name} channel {c}: |ln {r}| is not half of |ln {ri}|"
             );
         }
+    }
+}
+
+/// A fixture rendered at `size` × `size` by the path tracer (order 3+), the default image model and the infinite
+/// model (both with camera-driven sources), from a table computed and calibrated for it.
+struct Comparison {
+    scene: RenderScene,
+    pt: Accumulated,
+    images: Accumulated,
+    infinite: Accumulated,
+}
+
+impl Comparison {
+    fn new(name: &str, size: u32, seed: u64) -> Self {
+        let (scene, loaded) = fixture(name, size);
+        let (table, k) = table_for(&loaded, 40_000);
+        println!("{name}: calibrated k = {k:.3?}");
+        let ms = MsSource::Table(Box::new(table));
+        let camera = SourceSampling::Camera { samples: 4 };
+        Self {
+            pt: path_traced_order3(&scene, 1024),
+            images: order3(&scene, &ms, BoundaryModel::Images { k }, camera, 256, seed),
+            infinite: order3(&scene, &ms, BoundaryModel::Infinite, camera, 128, seed + 1),
+            scene,
+        }
+    }
+
+    /// Per channel: (image model / path tracer, its standard error, infinite model / path tracer).
+    fn channel_ratios(&self) -> [(f64, f64, f64); 3] {
+        let (p, f, i) = (
+            channel_means(&self.pt),
+            channel_means(&self.images),
+            channel_means(&self.infinite),
+        );
+        std::array::from_fn(|c| {
+            let (r, e) = ratio(f[c], p[c]);
+            (r, e, ratio(i[c], p[c]).0)
+        })
     }
 }
 
@@ -194,22 +212,8 @@ fn region_ratio(
 fn the_calibrated_image_model_matches_the_path_tracer_in_thick_objects() {
     use msnet_render::regions::Region;
     for name in ["thick-sphere", "thick-box"] {
-        let (s, loaded) = fixture(name, 24);
-        let (table, k) = table_for(&loaded, 40_000);
-        println!("{name}: calibrated k = {k:.3?}");
-        let ms = MsSource::Table(Box::new(table));
-        let pt = path_traced_order3(&s, 1024);
-        let camera = SourceSampling::Camera { samples: 4 };
-        let fast = order3(&s, &ms, BoundaryModel::Images { k }, camera, 256, 21);
-        let paper = order3(&s, &ms, BoundaryModel::Infinite, camera, 64, 22);
-        let (p, f, i) = (
-            channel_means(&pt),
-            channel_means(&fast),
-            channel_means(&paper),
-        );
-        for c in 0..3 {
-            let (r, e) = ratio(f[c], p[c]);
-            let (ri, _) = ratio(i[c], p[c]);
+        let cmp = Comparison::new(name, 24, 21);
+        for (c, (r, e, ri)) in cmp.channel_ratios().into_iter().enumerate() {
             println!(
                 "  channel {c}: image model / path tracer = {r:.3} ± {e:.3}; infinite model {ri:.2}"
             );
@@ -223,7 +227,7 @@ fn the_calibrated_image_model_matches_the_path_tracer_in_thick_objects() {
             );
         }
         for region in [Region::Interior, Region::Silhouette] {
-            let r = region_ratio(&s, &fast, &pt, region);
+            let r = region_ratio(&cmp.scene, &cmp.images, &cmp.pt, region);
             println!("  {}: {r:.3}", region.name());
             assert!(
                 (r - 1.0).abs() < 0.25 + 0.05,

@@ -2,6 +2,8 @@
 //! (per-pixel z-tests with both estimates' noise), order ≥ 3 from a table where the infinite-medium approximation
 //! holds, and the extreme cases of DESIGN.md §8.
 
+mod common;
+
 use glam::DVec3;
 use msnet_artifacts::scene::parse_scene;
 use msnet_render::{Accumulated, Method, MsSource, RenderConfig, RenderScene, Term, render};
@@ -645,15 +647,7 @@ fn regions_split_the_sphere_into_interior_and_silhouette() {
 
 /// A fixture scene at a reduced size.
 fn fixture(name: &str, size: u32) -> RenderScene {
-    let text = std::fs::read_to_string(format!(
-        "{}/../../fixtures/scenes/{name}.json",
-        env!("CARGO_MANIFEST_DIR")
-    ))
-    .unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    v["camera"]["width"] = size.into();
-    v["camera"]["height"] = size.into();
-    RenderScene::new(&parse_scene(&v.to_string()).unwrap())
+    RenderScene::new(&common::fixture(name, size))
 }
 
 #[test]

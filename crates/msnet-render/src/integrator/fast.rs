@@ -12,7 +12,7 @@ use super::add;
 use super::entry_points::RadialProfile;
 use super::images::ImagePlanes;
 use super::light_paths::LightPath;
-use super::order3::{NetworkScratch, order3_from_entry_samples, order3_from_light_paths};
+use super::order3::{Field, NetworkScratch, order3_from_entry_samples, order3_from_light_paths};
 use super::path::path_trace;
 use super::single::single_scattering;
 use super::surface::{add_direct_reflection, facing_normal};
@@ -180,21 +180,26 @@ impl FastFrame<'_> {
             Term::Order3Plus,
             &mut out,
             seconds,
-            || match self.sources {
-                SourceSampling::LightPaths => order3_from_light_paths(
-                    scene, self.ms, images, self.paths, &seg, sigma_bar, rng, network,
-                ),
-                SourceSampling::Camera { samples } => order3_from_entry_samples(
+            || {
+                let field = Field {
                     scene,
-                    self.ms,
-                    images,
-                    &self.profile,
-                    samples,
-                    &seg,
-                    sigma_bar,
-                    rng,
-                    network,
-                ),
+                    ms: self.ms,
+                    planes: images,
+                };
+                match self.sources {
+                    SourceSampling::LightPaths => {
+                        order3_from_light_paths(&field, self.paths, &seg, sigma_bar, rng, network)
+                    }
+                    SourceSampling::Camera { samples } => order3_from_entry_samples(
+                        &field,
+                        &self.profile,
+                        samples,
+                        &seg,
+                        sigma_bar,
+                        rng,
+                        network,
+                    ),
+                }
             },
         );
         out

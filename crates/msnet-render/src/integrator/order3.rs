@@ -65,18 +65,15 @@ pub(crate) struct SourceQuery {
 }
 
 /// The order ≥ 3 light along `seg` from every light path's entry point (light-driven sources), with J from `ms`.
-#[allow(clippy::too_many_arguments)] // one per input of the estimator; bundling them would only rename them
 pub(crate) fn order3_from_light_paths(
-    scene: &RenderScene,
-    ms: &MsSource,
-    planes: Option<&ImagePlanes>,
+    field: &Field,
     paths: &[LightPath],
     seg: &CameraSegment,
     sigma_bar: f64,
     rng: &mut Pcg64Mcg,
     scratch: &mut NetworkScratch,
 ) -> Rgb {
-    let (o, d) = (seg.o, seg.d);
+    let (o, d, scene) = (seg.o, seg.d, field.scene);
     scratch.sources.clear();
     for p in paths.iter().filter(|p| p.carries_power()) {
         let s = Mixture::new(o, d, seg.t0, seg.t1, sigma_bar, p.origin)
@@ -90,10 +87,7 @@ pub(crate) fn order3_from_light_paths(
             weight: std::array::from_fn(|k| p.power[k] * ct[k] * scene.sigma_t[k].powi(3) / s.pdf),
         });
     }
-    let sources = std::mem::take(&mut scratch.sources);
-    let out = evaluate_sources(scene, ms, planes, -d, &sources, scratch);
-    scratch.sources = sources;
-    out
+    field.evaluate_collected(-d, scratch)
 }
 
 /// The order ≥ 3 light along `seg` from entry points sampled around the camera segment (camera-driven sources,
@@ -104,11 +98,8 @@ pub(crate) fn order3_from_light_paths(
 /// ```text
 /// L₃ ≈ (1/N) Σ T(t) σt³ E(p) cos θ_p J(x_t; p, ω_p, −ω_cam) / (pdf(t) pdf_A(p)).
 /// ```
-#[allow(clippy::too_many_arguments)] // one per input of the estimator; bundling them would only rename them
 pub(crate) fn order3_from_entry_samples(
-    scene: &RenderScene,
-    ms: &MsSource,
-    planes: Option<&ImagePlanes>,
+    field: &Field,
     profile: &RadialProfile,
     samples: usize,
     seg: &CameraSegment,
@@ -116,7 +107,7 @@ pub(crate) fn order3_from_entry_samples(
     rng: &mut Pcg64Mcg,
     scratch: &mut NetworkScratch,
 ) -> Rgb {
-    let (o, d) = (seg.o, seg.d);
+    let (o, d, scene) = (seg.o, seg.d, field.scene);
     scratch.sources.clear();
     let distance = Exponential::new(seg.t0, seg.t1, sigma_bar);
     for _ in 0..samples {
@@ -151,15 +142,39 @@ pub(crate) fn order3_from_entry_samples(
             });
         }
     }
-    let sources = std::mem::take(&mut scratch.sources);
-    let out = evaluate_sources(scene, ms, planes, -d, &sources, scratch);
-    scratch.sources = sources;
-    out
+    field.evaluate_collected(-d, scratch)
 }
 
-/// Σ over `sources` of weight · J(x; source, w_out), with the boundary model's images added per point (and the
-/// sum clamped at zero per point and channel).
-pub(crate) fn evaluate_sources(
+/// What both source estimators evaluate: the scene, where J comes from, and the boundary model's images.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Field<'a> {
+    pub scene: &'a RenderScene,
+    pub ms: &'a MsSource,
+    pub planes: Option<&'a ImagePlanes>,
+}
+
+impl Field<'_> {
+    /// [`Field::evaluate`] of the sources collected in `scratch.sources`.
+    fn evaluate_collected(&self, w_out: DVec3, scratch: &mut NetworkScratch) -> Rgb {
+        let sources = std::mem::take(&mut scratch.sources);
+        let out = self.evaluate(w_out, &sources, scratch);
+        scratch.sources = sources;
+        out
+    }
+
+    /// Σ over `sources` of weight · J(x; source, w_out), with the boundary model's images added per point (and
+    /// the sum clamped at zero per point and channel).
+    pub fn evaluate(
+        &self,
+        w_out: DVec3,
+        sources: &[SourceQuery],
+        scratch: &mut NetworkScratch,
+    ) -> Rgb {
+        evaluate_sources(self.scene, self.ms, self.planes, w_out, sources, scratch)
+    }
+}
+
+fn evaluate_sources(
     scene: &RenderScene,
     ms: &MsSource,
     planes: Option<&ImagePlanes>,
