@@ -20,8 +20,25 @@ use std::path::{Path, PathBuf};
 pub use io::{ArtifactError, content_hash, file_hash, read_json, write_atomic, write_json_atomic};
 use msnet_medium::Material;
 
-/// The code version recorded in every sidecar.
+/// The package version; [`code_version`] is what sidecars record.
 pub const CODE_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The code version recorded in every sidecar and hashed into every stage's inputs: the package version and the
+/// first 16 hex digits of the running executable's SHA-256, so it changes whenever the code that made an artifact
+/// does (a version number alone did not: 0.1.0 for every build). Falls back to the package version alone where
+/// the executable cannot be read.
+pub fn code_version() -> &'static str {
+    static VERSION: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    VERSION.get_or_init(|| {
+        let exe = std::env::current_exe()
+            .ok()
+            .and_then(|p| std::fs::read(p).ok());
+        match exe {
+            Some(bytes) => format!("{CODE_VERSION}+exe.{}", &content_hash(&bytes)[..16]),
+            None => CODE_VERSION.to_string(),
+        }
+    })
+}
 
 /// A material with where it came from and the hash of its text.
 #[derive(Debug, Clone)]

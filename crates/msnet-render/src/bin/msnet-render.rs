@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use msnet_artifacts::scene::load_scene;
-use msnet_artifacts::{CODE_VERSION, file_hash, write_json_atomic};
+use msnet_artifacts::{code_version, file_hash, write_json_atomic};
 use msnet_render::image::{write_exr, write_png};
 use msnet_render::regions::{Region, region_mean};
 use msnet_render::{
@@ -511,7 +511,7 @@ fn run(args: Args) -> Result<()> {
         "wall-time-s": acc.wall_time_s,
         "terms": term_info,
         "inputs": inputs,
-        "code-version": CODE_VERSION,
+        "code-version": code_version(),
     });
     write_json_atomic(&args.out.with_extension("json"), &sidecar)?;
     println!(

@@ -12,7 +12,7 @@ use msnet_artifacts::sidecar::{
     BoundaryCalibrationRecord, FORMAT_VERSION, InputRef, MaterialRecord, TABLE_MIN_ORDER,
     TABLE_QUANTITY, TABLE_UNITS, TableFigures, TableMeta,
 };
-use msnet_artifacts::{CODE_VERSION, content_hash, load_material};
+use msnet_artifacts::{code_version, content_hash, load_material};
 use msnet_table::boundary::{calibrate_for_table, image_model_exitance};
 use msnet_table::grid::{DEFAULT_RESOLUTION, EXTENT_DYNAMIC_RANGE, Grid, default_extent};
 use msnet_table::precompute::{PrecomputeConfig, exact_energy, precompute, progress_total};
@@ -210,10 +210,15 @@ fn run(args: Args) -> Result<()> {
             median_relative_stderr(result.table.channel(c), result.table.channel_stderr(c));
     }
     let calibration = calibrate(&args, &result.table, albedo, g, kill_radius);
-    let inputs_text = format!(
-        "{inputs:?} {resolution:?} {} {} {} {CODE_VERSION}",
-        result.photons, args.seed, args.calibration_photons
-    );
+    // Everything that determines the files, serialised stably (JSON of named fields, not Debug output).
+    let inputs_text = serde_json::to_string(&serde_json::json!({
+        "inputs": inputs,
+        "grid": resolution,
+        "photons": result.photons,
+        "seed": args.seed,
+        "calibration-photons": args.calibration_photons,
+        "code-version": code_version(),
+    }))?;
     let meta = TableMeta {
         format_version: FORMAT_VERSION,
         quantity: TABLE_QUANTITY.into(),
@@ -237,7 +242,7 @@ fn run(args: Args) -> Result<()> {
         wall_time_s: wall,
         inputs_hash: content_hash(inputs_text.as_bytes()),
         inputs,
-        code_version: CODE_VERSION.into(),
+        code_version: code_version().into(),
         extent_rule,
         kill_radius: kill_radius.to_vec(),
         figures: figures.clone(),

@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::Result;
 use clap::Parser;
 use msnet_artifacts::sidecar::{ChannelFigures, FORMAT_VERSION, InputRef, WeightsMeta};
-use msnet_artifacts::{CODE_VERSION, content_hash, file_hash, write_json_atomic};
+use msnet_artifacts::{code_version, content_hash, file_hash, write_json_atomic};
 use msnet_table::Table;
 use msnet_table::table::{META_FILE, table_dir};
 use msnet_train::{TrainConfig, train};
@@ -104,12 +104,23 @@ fn run(args: Args) -> Result<()> {
         learning_rate: config.learning_rate,
         seed: config.seed,
         wall_time_s: wall,
-        code_version: CODE_VERSION.into(),
+        code_version: code_version().into(),
+        // Every option that changes the weights, serialised stably (JSON of named fields, not Debug output).
         inputs_hash: content_hash(
-            format!(
-                "{inputs:?} {} {} {} {} {CODE_VERSION}",
-                config.iterations, config.batch, config.seed, config.emphasis
-            )
+            serde_json::to_string(&serde_json::json!({
+                "inputs": inputs,
+                "iterations": config.iterations,
+                "batch": config.batch,
+                "learning-rate": config.learning_rate,
+                "seed": config.seed,
+                "architecture": [config.arch.hidden1, config.arch.hidden2],
+                "warp": match config.warp {
+                    msnet_weights::network::InputWarp::Linear => "linear",
+                    msnet_weights::network::InputWarp::SignedSqrt => "signed-sqrt",
+                },
+                "emphasis": config.emphasis,
+                "code-version": code_version(),
+            }))?
             .as_bytes(),
         ),
         inputs,

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 use msnet_artifacts::sidecar::{FORMAT_VERSION, TableFigures, TableMeta, WeightsMeta};
-use msnet_artifacts::{CODE_VERSION, file_hash, read_json};
+use msnet_artifacts::{code_version, file_hash, read_json};
 use msnet_table::table::{grids_from_meta, read_table_meta};
 use msnet_weights::{CompactModel, decode_to_table};
 
@@ -135,7 +135,7 @@ fn run(args: Args) -> Result<()> {
                 },
             );
             meta.wall_time_s = wall;
-            meta.code_version = CODE_VERSION.into();
+            meta.code_version = code_version().into();
             meta.extent_rule = format!(
                 "decoded from {} on the grid of {}",
                 file.display(),
