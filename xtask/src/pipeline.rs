@@ -53,7 +53,7 @@ pub fn quality(name: &str) -> Result<Quality> {
         "default" => Quality {
             grid: "32x50x16x8",
             photons: 40_000,
-            iterations: 4_000,
+            iterations: 10_000,
             size: 64,
             reference_spp: 4096,
             seconds: &[1.0, 4.0, 16.0],

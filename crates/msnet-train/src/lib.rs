@@ -43,8 +43,12 @@ pub const LEARNING_RATE: f64 = 0.01;
 pub const VALIDATION_FRACTION: f64 = 0.3;
 /// Cells above the floor with stderr/value above this are excluded.
 pub const MAX_RELATIVE_STDERR: f64 = 1.0;
-/// Fraction of each batch drawn ∝ measure × J² instead of uniformly.
-pub const DEFAULT_EMPHASIS: f64 = 0.5;
+/// Fraction of each batch drawn ∝ measure × J² instead of uniformly. 0.9 rather than 0.5: on the thick milk
+/// sphere's table (10 000 iterations) the decoded table's linear rel. L2 fell from 6.4 / 4.4 / 6.6 % to
+/// 4.0 / 3.0 / 4.2 %, and the order-3+ render with the boundary image model (whose J_real − J_image amplifies
+/// the networks' relative error near the source about fivefold) moved from 0.21 to 0.13 relative RMSE against
+/// the full-table render. At 1.0 the far, dim cells go untrained (validation MSE of ln J 4–6).
+pub const DEFAULT_EMPHASIS: f64 = 0.9;
 /// Validation cells used for the loss curve (the final figures use all of them).
 const CURVE_VALIDATION_CELLS: usize = 8192;
 

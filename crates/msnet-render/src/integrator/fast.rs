@@ -127,81 +127,102 @@ impl FastFrame<'_> {
             return out;
         };
         let seg = CameraSegment { o, d, t0, t1 };
+        self.low_orders(&seg, rng, &mut out, &mut scratch.seconds);
+        self.order3(&seg, rng, &mut out, scratch);
+        out
+    }
+
+    /// Orders 1 and 2 on the camera segment, by the configured estimator.
+    fn low_orders(
+        &self,
+        seg: &CameraSegment,
+        rng: &mut Pcg64Mcg,
+        out: &mut PerTerm<Rgb>,
+        seconds: &mut PerTerm<f64>,
+    ) {
+        let (scene, config) = (self.scene, self.config);
         let sigma_bar = scene.mean_sigma_t();
-        let sampling = config.vrl_sampling;
-        let seconds = &mut scratch.seconds;
         match config.low_orders {
             LowOrders::Vrl => {
                 timed(
                     config.wants(Term::Order1),
                     Term::Order1,
-                    &mut out,
+                    out,
                     seconds,
-                    || single_scattering(scene, &seg, sigma_bar, rng),
+                    || single_scattering(scene, seg, sigma_bar, rng),
                 );
                 timed(
                     config.wants(Term::Order2),
                     Term::Order2,
-                    &mut out,
+                    out,
                     seconds,
-                    || lit_by_vrls(scene, self.paths, &seg, sigma_bar, sampling, rng),
+                    || lit_by_vrls(scene, self.paths, seg, sigma_bar, config.vrl_sampling, rng),
                 );
             }
             LowOrders::Path => {
-                if let Some(low) = &self.low_order_config {
-                    let clock = Instant::now();
-                    let v = path_trace(scene, o, d, low, rng);
-                    // The path's two scatterings are timed together; the time is split by the terms' shares.
-                    let elapsed = clock.elapsed().as_secs_f64();
-                    let a = v[Term::Order1].iter().sum::<f64>();
-                    let b = v[Term::Order2].iter().sum::<f64>();
-                    let share = if a + b > 0.0 { a / (a + b) } else { 0.5 };
-                    for (t, w) in [(Term::Order1, share), (Term::Order2, 1.0 - share)] {
-                        if config.wants(t) {
-                            add(&mut out[t], v[t]);
-                            seconds[t] += elapsed * w;
-                        }
+                let Some(low) = &self.low_order_config else {
+                    return;
+                };
+                let clock = Instant::now();
+                let v = path_trace(scene, seg.o, seg.d, low, rng);
+                // The path's two scatterings are timed together; the time is split by the terms' shares.
+                let elapsed = clock.elapsed().as_secs_f64();
+                let a = v[Term::Order1].iter().sum::<f64>();
+                let b = v[Term::Order2].iter().sum::<f64>();
+                let share = if a + b > 0.0 { a / (a + b) } else { 0.5 };
+                for (t, w) in [(Term::Order1, share), (Term::Order2, 1.0 - share)] {
+                    if config.wants(t) {
+                        add(&mut out[t], v[t]);
+                        seconds[t] += elapsed * w;
                     }
                 }
             }
         }
-        let order3 = config.wants(Term::Order3Plus);
+    }
+
+    /// Order ≥ 3 on the camera segment: the light paths' later segments as VRLs, or the precomputed solution from
+    /// light-driven or camera-driven sources.
+    fn order3(
+        &self,
+        seg: &CameraSegment,
+        rng: &mut Pcg64Mcg,
+        out: &mut PerTerm<Rgb>,
+        scratch: &mut FastScratch,
+    ) {
+        let (scene, config) = (self.scene, self.config);
+        if !config.wants(Term::Order3Plus) {
+            return;
+        }
+        let sigma_bar = scene.mean_sigma_t();
+        let (seconds, network) = (&mut scratch.seconds, &mut scratch.network);
+        let vrls = matches!(self.ms, MsSource::VrlAllOrders);
+        timed(vrls, Term::Order3Plus, out, seconds, || {
+            lit_by_vrls(scene, self.later, seg, sigma_bar, config.vrl_sampling, rng)
+        });
+        let field = Field {
+            scene,
+            ms: self.ms,
+            planes: self.images.as_ref(),
+        };
         timed(
-            order3 && matches!(self.ms, MsSource::VrlAllOrders),
+            self.ms.is_precomputed(),
             Term::Order3Plus,
-            &mut out,
+            out,
             seconds,
-            || lit_by_vrls(scene, self.later, &seg, sigma_bar, sampling, rng),
-        );
-        let network = &mut scratch.network;
-        let images = self.images.as_ref();
-        timed(
-            order3 && self.ms.is_precomputed(),
-            Term::Order3Plus,
-            &mut out,
-            seconds,
-            || {
-                let field = Field {
-                    scene,
-                    ms: self.ms,
-                    planes: images,
-                };
-                match self.sources {
-                    SourceSampling::LightPaths => {
-                        order3_from_light_paths(&field, self.paths, &seg, sigma_bar, rng, network)
-                    }
-                    SourceSampling::Camera { samples } => order3_from_entry_samples(
-                        &field,
-                        &self.profile,
-                        samples,
-                        &seg,
-                        sigma_bar,
-                        rng,
-                        network,
-                    ),
+            || match self.sources {
+                SourceSampling::LightPaths => {
+                    order3_from_light_paths(&field, self.paths, seg, sigma_bar, rng, network)
                 }
+                SourceSampling::Camera { samples } => order3_from_entry_samples(
+                    &field,
+                    &self.profile,
+                    samples,
+                    seg,
+                    sigma_bar,
+                    rng,
+                    network,
+                ),
             },
         );
-        out
     }
 }

@@ -238,36 +238,47 @@ fn evaluate_sources(
     if let MsSource::Network(model) = ms
         && !scratch.queries.is_empty()
     {
-        let clamp = planes.is_some();
-        for k in 0..3 {
-            let net = &model.channels[k];
-            evaluate_channel(
-                net,
-                &scratch.queries,
-                k,
-                &mut scratch.cols,
-                &mut scratch.out,
-            );
-            scratch.field.clear();
-            scratch.field.resize(scratch.weight.len(), 0.0);
-            for ((q, &j), &(src, sign)) in scratch
-                .queries
-                .iter()
-                .zip(&scratch.out)
-                .zip(&scratch.query_source)
-            {
-                // The networks are defined on their table's grid: zero outside it, as for the table.
-                if net.norm.covers(q[k][0], q[k][1]) {
-                    scratch.field[src as usize] += sign as f64 * j as f64;
-                }
+        add(&mut out, network_batch(model, planes.is_some(), scratch));
+    }
+    out
+}
+
+/// Σ over the sources collected in `scratch` of weight · J from the networks: every query (real sources and
+/// images) evaluated in one batch per channel, summed per source with its sign, clamped at 0 when `clamp`.
+fn network_batch(
+    model: &msnet_weights::CompactModel,
+    clamp: bool,
+    scratch: &mut NetworkScratch,
+) -> Rgb {
+    let mut out = [0.0; 3];
+    for (k, total) in out.iter_mut().enumerate() {
+        let net = &model.channels[k];
+        evaluate_channel(
+            net,
+            &scratch.queries,
+            k,
+            &mut scratch.cols,
+            &mut scratch.out,
+        );
+        scratch.field.clear();
+        scratch.field.resize(scratch.weight.len(), 0.0);
+        for ((q, &j), &(src, sign)) in scratch
+            .queries
+            .iter()
+            .zip(&scratch.out)
+            .zip(&scratch.query_source)
+        {
+            // The networks are defined on their table's grid: zero outside it, as for the table.
+            if net.norm.covers(q[k][0], q[k][1]) {
+                scratch.field[src as usize] += sign as f64 * j as f64;
             }
-            let mut sum = 0.0;
-            for (w, &f) in scratch.weight.iter().zip(&scratch.field) {
-                sum += w[k] * if clamp { f.max(0.0) } else { f };
-            }
-            if sum.is_finite() {
-                out[k] += sum;
-            }
+        }
+        let mut sum = 0.0;
+        for (w, &f) in scratch.weight.iter().zip(&scratch.field) {
+            sum += w[k] * if clamp { f.max(0.0) } else { f };
+        }
+        if sum.is_finite() {
+            *total = sum;
         }
     }
     out
