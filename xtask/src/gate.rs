@@ -52,9 +52,17 @@ fn block_frames(sidecar: &Value, path: &std::path::Path) -> Result<Vec<Vec<f64>>
         .collect()
 }
 
+/// Mean and standard error of the mean; below two samples the spread is unknown and the standard error infinite
+/// (it was computed as if there were two, which made one frame look exact).
 fn mean_and_se(samples: &[f64]) -> (f64, f64) {
-    let n = samples.len().max(2) as f64;
-    let mean = samples.iter().sum::<f64>() / samples.len().max(1) as f64;
+    let n = samples.len() as f64;
+    if samples.is_empty() {
+        return (0.0, f64::INFINITY);
+    }
+    let mean = samples.iter().sum::<f64>() / n;
+    if samples.len() < 2 {
+        return (mean, f64::INFINITY);
+    }
     let var = samples.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
     (mean, (var / n).sqrt())
 }
@@ -243,4 +251,18 @@ pub fn bless(args: &[String]) -> Result<()> {
     msnet_artifacts::write_json_atomic(&path, &reference)?;
     println!("xtask bless: wrote {}", path.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::mean_and_se;
+
+    #[test]
+    fn standard_error_needs_two_samples() {
+        assert_eq!(mean_and_se(&[3.0]), (3.0, f64::INFINITY));
+        // Two samples 1 and 3: mean 2, sample variance 2, standard error √(2/2) = 1.
+        let (m, se) = mean_and_se(&[1.0, 3.0]);
+        assert_eq!(m, 2.0);
+        assert!((se - 1.0).abs() < 1e-15);
+    }
 }
