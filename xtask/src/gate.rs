@@ -19,7 +19,11 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use serde_json::{Value, json};
 
-use crate::pipeline::{self, GATE_SEED, Options, Runner, read_json, workspace_root};
+use msnet_artifacts::sidecar::ImageMeta;
+
+use crate::pipeline::{
+    self, GATE_SEED, Options, Runner, read_image_meta, read_json, workspace_root,
+};
 
 /// The stored reference, relative to the workspace root.
 pub const REFERENCE: &str = "fixtures/regression/quick-thick-sphere.json";
@@ -36,20 +40,17 @@ pub struct Blocks {
     pub se: Vec<f64>,
 }
 
-fn block_frames(sidecar: &Value, path: &std::path::Path) -> Result<Vec<Vec<f64>>> {
-    let frames = sidecar["terms"]["order3plus"]["block-frames"]
-        .as_array()
-        .with_context(|| format!("{}: no terms.order3plus.block-frames", path.display()))?;
-    frames
-        .iter()
-        .map(|f| {
-            f.as_array()
-                .map(|b| b.iter().map(|v| v.as_f64().unwrap_or(f64::NAN)).collect())
-                .with_context(|| {
-                    format!("{}: a frame of block sums is not an array", path.display())
-                })
+fn block_frames(sidecar: &ImageMeta, path: &std::path::Path) -> Result<Vec<Vec<f64>>> {
+    sidecar
+        .terms
+        .get("order3plus")
+        .and_then(|t| t.block_frames.clone())
+        .with_context(|| {
+            format!(
+                "{}: no terms.order3plus.block-frames (rendered without --block-stats?)",
+                path.display()
+            )
         })
-        .collect()
 }
 
 /// Mean and standard error of the mean; below two samples the spread is unknown and the standard error infinite
@@ -124,7 +125,7 @@ fn from_json(v: &Value, what: &str) -> Result<Blocks> {
 fn current(gate: &[PathBuf; 3]) -> Result<[Blocks; 3]> {
     let frames: Vec<Vec<Vec<f64>>> = gate
         .iter()
-        .map(|p| block_frames(&read_json(p)?, p))
+        .map(|p| block_frames(&read_image_meta(p)?, p))
         .collect::<Result<_>>()?;
     Ok([
         block_means(&frames[0]),

@@ -599,8 +599,8 @@ pub fn run(o: &Options) -> Result<Outcome> {
                 "",
                 std::slice::from_ref(&file),
             )?;
-            let meta: Value = read_json(&file.with_extension("json"))?;
-            rows.push(json!({"method": name, "budget-s": budget, "frames": meta["frames"], "wall-time-s": meta["wall-time-s"], "rel-rmse": meta["rel-rmse"], "rel-rmse-same-terms": meta["rel-rmse-same-terms"], "rel-rmse-per-term": meta["rel-rmse-per-term"], "regions": meta["regions"], "ms-boundary": meta["ms-boundary"], "ms-sources": meta["ms-sources"], "low-orders": meta["low-orders"], "terms": meta["terms"], "image": file.with_extension("png").file_name().map(|f| f.to_string_lossy().to_string())}));
+            let meta = read_image_meta(&file.with_extension("json"))?;
+            rows.push(json!({"method": name, "budget-s": budget, "frames": meta.frames, "wall-time-s": meta.wall_time_s, "rel-rmse": meta.rel_rmse, "rel-rmse-same-terms": meta.rel_rmse_same_terms, "rel-rmse-per-term": meta.rel_rmse_per_term, "regions": meta.regions, "ms-boundary": meta.ms_boundary, "ms-sources": meta.ms_sources, "low-orders": meta.low_orders, "terms": meta.terms, "image": file.with_extension("png").file_name().map(|f| f.to_string_lossy().to_string())}));
         }
     }
 
@@ -720,6 +720,14 @@ pub fn order3_renders(
         sidecars.push(file.with_extension("json"));
     }
     Ok(<[PathBuf; 3]>::try_from(sidecars).expect("three renders"))
+}
+
+/// A render's `image.json`, through its struct: a missing or mistyped field is an error naming the file.
+pub fn read_image_meta(path: &Path) -> Result<msnet_artifacts::sidecar::ImageMeta> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a render's image.json", path.display()))
 }
 
 pub fn read_json(path: &Path) -> Result<Value> {

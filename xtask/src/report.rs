@@ -68,10 +68,10 @@ pub fn write(i: &Input) -> Result<()> {
     if let Some(gate) = i.gate {
         md.push_str("\n### Compressed against full-table renders (order 3+ only, same seed and samples)\n\n| source | relative RMSE against the full-table render |\n|---|---|\n");
         for (name, p) in ["decoded", "network"].iter().zip(&gate[1..]) {
-            let meta = crate::pipeline::read_json(p)?;
+            let meta = crate::pipeline::read_image_meta(p)?;
             md.push_str(&format!(
                 "| {name} | {:.4} |\n",
-                f(&meta["rel-rmse-vs-compare"])
+                meta.rel_rmse_vs_compare.unwrap_or(f64::NAN)
             ));
         }
     }
@@ -185,11 +185,14 @@ fn path_tracer_fit(rows: &[Value]) -> Option<f64> {
 /// Per method at the largest budget: the order-3+ term's mean per channel and per region against the reference's
 /// own order-3+ image, with the boundary model and sources each method used.
 fn order3_bias_section(out: &Path, rows: &[&Value]) -> String {
-    let reference = crate::pipeline::read_json(&out.join("renders/reference.json")).ok();
-    let Some(reference) = reference else {
+    let reference = crate::pipeline::read_image_meta(&out.join("renders/reference.json")).ok();
+    let Some(ref_rgb) = reference
+        .as_ref()
+        .and_then(|r| r.terms.get("order3plus"))
+        .map(|t| t.mean_rgb)
+    else {
         return String::new();
     };
-    let ref_rgb = &reference["terms"]["order3plus"]["mean-rgb"];
     let mut md = String::from(
         "\n## Order 3+ bias by channel and region\n\nThe order-3+ term's mean, method / path-traced reference, per channel over the image and per region (interior: the pixel's ray crosses ≥ 80 % of the longest chord; silhouette: ≤ 30 %), at the largest budget, with the boundary model and the sources each method used. Above 1: light that the bounded medium loses through its boundary and the model keeps.\n\n| method | boundary model | sources | orders 1-2 | R | G | B | interior | silhouette |\n|---|---|---|---|---|---|---|---|---|\n",
     );
@@ -197,7 +200,7 @@ fn order3_bias_section(out: &Path, rows: &[&Value]) -> String {
         let Some(rgb) = r["terms"]["order3plus"]["mean-rgb"].as_array() else {
             continue;
         };
-        let ratio = |c: usize| f(&rgb[c]) / f(&ref_rgb[c]);
+        let ratio = |c: usize| f(&rgb[c]) / ref_rgb[c];
         let g = &r["regions"];
         md.push_str(&format!(
             "| {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |\n",

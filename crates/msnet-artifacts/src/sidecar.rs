@@ -161,3 +161,75 @@ pub struct WeightsMeta {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub boundary_calibration: Option<BoundaryCalibrationRecord>,
 }
+
+/// One term of a render (`image.json` `terms.NAME`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct TermRecord {
+    /// Per frame, the term's sums over 4 × 4 image blocks (only with `--block-stats`).
+    pub block_frames: Option<Vec<Vec<f64>>>,
+    /// The term's EXR beside the image, and its per-pixel variance of the mean (none from a single frame).
+    pub file: Option<String>,
+    pub variance_file: Option<String>,
+    /// Seconds spent on the term (the fast method times its terms; the path tracer does not).
+    pub wall_time_s: Option<f64>,
+    /// Mean over pixels and channels, and per channel.
+    pub mean: f64,
+    pub mean_rgb: [f64; 3],
+}
+
+/// A region's mean against the reference's, for the whole image or one term.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct RatioRecord {
+    pub render: f64,
+    pub reference: f64,
+    /// render / reference; null where the reference is zero (a term the region does not have).
+    pub ratio: Option<f64>,
+}
+
+/// One image region (`image.json` `regions.NAME`): its pixel count, `total` and one entry per term.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct RegionRecord {
+    pub pixels: usize,
+    #[serde(flatten)]
+    pub ratios: BTreeMap<String, RatioRecord>,
+}
+
+/// `image.json`, the sidecar of a render.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct ImageMeta {
+    pub format_version: u32,
+    /// `pt` or `vrl` (the fast method), and where its order ≥ 3 term came from.
+    pub method: String,
+    pub ms: String,
+    /// The fast method's boundary model, its k, its orders-1–2 estimator and its order-3+ sources (null for pt).
+    pub ms_boundary: Option<String>,
+    pub boundary_k: Option<[f64; 3]>,
+    pub low_orders: Option<String>,
+    pub ms_sources: Option<String>,
+    pub width: usize,
+    pub height: usize,
+    pub frames: usize,
+    pub light_paths_per_light: usize,
+    pub seed: u64,
+    pub wall_time_s: f64,
+    pub terms: BTreeMap<String, TermRecord>,
+    /// Against `--reference`: the full image, the sum of the reference's images of this render's terms, each term
+    /// against the reference's own image of it (null where that image is all zero), and the regions' means.
+    pub rel_rmse: Option<f64>,
+    pub rel_rmse_same_terms: Option<f64>,
+    pub rel_rmse_per_term: Option<BTreeMap<String, Option<f64>>>,
+    pub regions: Option<BTreeMap<String, RegionRecord>>,
+    /// Against `--compare-to`.
+    pub rel_rmse_vs_compare: Option<f64>,
+    pub inputs: BTreeMap<String, InputRef>,
+    pub code_version: String,
+}
+
+/// The file name of a render's sidecar beside its image: `FILE.json` for `FILE.exr`.
+pub fn image_meta_path(image: &std::path::Path) -> std::path::PathBuf {
+    image.with_extension("json")
+}

@@ -7,6 +7,9 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use msnet_artifacts::scene::load_scene;
+use msnet_artifacts::sidecar::{
+    ImageMeta, InputRef, RatioRecord, RegionRecord, TermRecord, image_meta_path,
+};
 use msnet_artifacts::{code_version, file_hash, write_json_atomic};
 use msnet_render::image::{write_exr, write_png};
 use msnet_render::regions::{Region, region_mean};
@@ -17,7 +20,6 @@ use msnet_render::{
 use msnet_table::Table;
 use msnet_table::table::table_dir;
 use msnet_weights::{CompactModel, decode_to_table};
-use serde_json::json;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum MethodArg {
@@ -403,25 +405,32 @@ fn run(args: Args) -> Result<()> {
             None => None,
         };
         let blocks = args.block_stats.then(|| &acc.block_frames[t]);
-        term_info.insert(t.name().to_string(), json!({"block-frames": blocks, "file": path.file_name().map(|f| f.to_string_lossy().to_string()), "variance-file": var_path.as_ref().and_then(|p| p.file_name()).map(|f| f.to_string_lossy().to_string()), "wall-time-s": (method == Method::Fast).then_some(acc.term_seconds[t]), "mean": acc.mean(t).iter().sum::<f64>() / (w * h * 3) as f64, "mean-rgb": channel_means(&acc.mean(t))}));
+        let name_of = |p: &std::path::Path| p.file_name().map(|f| f.to_string_lossy().to_string());
+        let mean = acc.mean(t);
+        term_info.insert(
+            t.name().to_string(),
+            TermRecord {
+                block_frames: blocks.map(|b| b.iter().map(|f| f.to_vec()).collect()),
+                file: name_of(&path),
+                variance_file: var_path.as_deref().and_then(name_of),
+                wall_time_s: (method == Method::Fast).then_some(acc.term_seconds[t]),
+                mean: mean.iter().sum::<f64>() / (w * h * 3) as f64,
+                mean_rgb: channel_means(&mean),
+            },
+        );
     }
     let mut inputs = BTreeMap::new();
-    inputs.insert(
-        "scene",
-        json!({"path": args.scene.display().to_string(), "hash": loaded.hash}),
-    );
+    let input = |path: &std::path::Path, hash: String| InputRef {
+        path: path.display().to_string(),
+        hash,
+    };
+    inputs.insert("scene".to_string(), input(&args.scene, loaded.hash.clone()));
     if let Some(t) = &args.table {
         let p = table_dir(t).join(msnet_table::table::META_FILE);
-        inputs.insert(
-            "table",
-            json!({"path": p.display().to_string(), "hash": file_hash(&p)?}),
-        );
+        inputs.insert("table".to_string(), input(&p, file_hash(&p)?));
     }
     if let Some(wf) = &args.weights {
-        inputs.insert(
-            "weights",
-            json!({"path": wf.display().to_string(), "hash": file_hash(wf)?}),
-        );
+        inputs.insert("weights".to_string(), input(wf, file_hash(wf)?));
     }
     let read_reference = |r: &std::path::Path| -> Result<Vec<f64>> {
         let (rw, rh, data) = msnet_render::image::read_exr(r)?;
@@ -451,27 +460,36 @@ fn run(args: Args) -> Result<()> {
             });
             // Per region, the mean of the image and of each term against the reference's.
             let pixels = msnet_render::regions::classify_pixels(&scene);
-            let mut report = serde_json::Map::new();
+            let mut report = BTreeMap::new();
+            let ratio = |render: f64, reference: f64| RatioRecord {
+                render,
+                reference,
+                ratio: Some(render / reference).filter(|r| r.is_finite()),
+            };
             for region in [Region::Interior, Region::Silhouette] {
-                let (ours, n) = region_mean(&total, &pixels, region);
+                let (ours, pixel_count) = region_mean(&total, &pixels, region);
                 let (theirs, _) = region_mean(&data, &pixels, region);
-                let mut entry = json!({"pixels": n, "total": {"render": ours, "reference": theirs, "ratio": ours / theirs}});
+                let mut ratios = BTreeMap::new();
+                ratios.insert("total".to_string(), ratio(ours, theirs));
                 for (t, img) in &ref_terms {
                     let (ours, _) = region_mean(&acc.mean(*t), &pixels, region);
                     let (theirs, _) = region_mean(img, &pixels, region);
-                    entry[t.name()] =
-                        json!({"render": ours, "reference": theirs, "ratio": ours / theirs});
+                    ratios.insert(t.name().to_string(), ratio(ours, theirs));
                 }
-                report.insert(region.name().into(), entry);
+                report.insert(
+                    region.name().to_string(),
+                    RegionRecord {
+                        pixels: pixel_count,
+                        ratios,
+                    },
+                );
             }
             // Each term against the reference's own image of it: the error of that estimator alone.
-            let term_rmse: BTreeMap<&str, f64> = ref_terms
+            let term_rmse: BTreeMap<String, Option<f64>> = ref_terms
                 .iter()
                 .map(|(t, img)| {
-                    (
-                        t.name(),
-                        msnet_render::image::relative_rmse(&acc.mean(*t), img),
-                    )
+                    let e = msnet_render::image::relative_rmse(&acc.mean(*t), img);
+                    (t.name().to_string(), Some(e).filter(|e| e.is_finite()))
                 })
                 .collect();
             (
@@ -491,29 +509,33 @@ fn run(args: Args) -> Result<()> {
         None => None,
     };
     let fast = method == Method::Fast;
-    let sidecar = json!({
-        "rel-rmse": rel_rmse,
-        "rel-rmse-same-terms": rel_rmse_same_terms,
-        "rel-rmse-vs-compare": rel_rmse_vs_compare,
-        "regions": regions,
-        "rel-rmse-per-term": term_rmse,
-        "format-version": msnet_artifacts::sidecar::FORMAT_VERSION,
-        "method": format!("{:?}", args.method).to_lowercase(),
-        "ms": format!("{:?}", args.ms).to_lowercase(),
-        "ms-boundary": fast.then(|| config.boundary.name()),
-        "boundary-k": config.boundary.k(),
-        "low-orders": fast.then(|| format!("{:?}", config.low_orders).to_lowercase()),
-        "ms-sources": (fast && ms.is_precomputed()).then(|| match config.sources_for(&scene) { SourceSampling::LightPaths => "light".to_string(), SourceSampling::Camera { samples } => format!("camera x{samples}") }),
-        "width": w, "height": h,
-        "frames": acc.frames,
-        "light-paths-per-light": config.light_paths,
-        "seed": args.seed,
-        "wall-time-s": acc.wall_time_s,
-        "terms": term_info,
-        "inputs": inputs,
-        "code-version": code_version(),
-    });
-    write_json_atomic(&args.out.with_extension("json"), &sidecar)?;
+    let sidecar = ImageMeta {
+        format_version: msnet_artifacts::sidecar::FORMAT_VERSION,
+        method: format!("{:?}", args.method).to_lowercase(),
+        ms: format!("{:?}", args.ms).to_lowercase(),
+        ms_boundary: fast.then(|| config.boundary.name().to_string()),
+        boundary_k: config.boundary.k(),
+        low_orders: fast.then(|| format!("{:?}", config.low_orders).to_lowercase()),
+        ms_sources: (fast && ms.is_precomputed()).then(|| match config.sources_for(&scene) {
+            SourceSampling::LightPaths => "light".to_string(),
+            SourceSampling::Camera { samples } => format!("camera x{samples}"),
+        }),
+        width: w,
+        height: h,
+        frames: acc.frames,
+        light_paths_per_light: config.light_paths,
+        seed: args.seed,
+        wall_time_s: acc.wall_time_s,
+        terms: term_info,
+        rel_rmse,
+        rel_rmse_same_terms,
+        rel_rmse_per_term: term_rmse,
+        regions,
+        rel_rmse_vs_compare,
+        inputs,
+        code_version: code_version().to_string(),
+    };
+    write_json_atomic(&image_meta_path(&args.out), &sidecar)?;
     println!(
         "msnet-render: {} frames of {w}x{h} in {:.2} s -> {}",
         acc.frames,
