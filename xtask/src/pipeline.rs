@@ -473,10 +473,11 @@ pub fn run(o: &Options) -> Result<Outcome> {
             "",
             std::slice::from_ref(&weights),
         )?;
-        let tm: Value = read_json(&table_dir.join("table.json"))?;
-        precompute_s = tm["wall-time-s"].as_f64();
-        let wm: Value = read_json(&weights_dir.join("weights.json"))?;
-        train_s = wm["wall-time-s"].as_f64();
+        let tm: msnet_artifacts::sidecar::TableMeta = read_typed(&table_dir.join("table.json"))?;
+        precompute_s = Some(tm.wall_time_s);
+        let wm: msnet_artifacts::sidecar::WeightsMeta =
+            read_typed(&weights_dir.join("weights.json"))?;
+        train_s = Some(wm.wall_time_s);
     } else {
         let why = if scattering {
             format!("{estimate_text}: negligible")
@@ -724,10 +725,21 @@ pub fn order3_renders(
 
 /// A render's `image.json`, through its struct: a missing or mistyped field is an error naming the file.
 pub fn read_image_meta(path: &Path) -> Result<msnet_artifacts::sidecar::ImageMeta> {
+    read_typed(path)
+}
+
+/// A sidecar through its struct in msnet-artifacts (table.json, weights.json, image.json): a missing or mistyped
+/// field is an error naming the file and the field.
+pub fn read_typed<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a render's image.json", path.display()))
+    serde_json::from_str(&text).with_context(|| {
+        let kind = std::any::type_name::<T>()
+            .rsplit("::")
+            .next()
+            .unwrap_or("sidecar");
+        format!("{}: not a valid {kind}", path.display())
+    })
 }
 
 pub fn read_json(path: &Path) -> Result<Value> {

@@ -32,8 +32,8 @@ pub fn write(i: &Input) -> Result<()> {
     let weights_bytes = std::fs::metadata(i.weights_dir.join("weights.msnn"))
         .map(|m| m.len())
         .ok();
-    let weights_meta: Option<Value> =
-        crate::pipeline::read_json(&i.weights_dir.join("weights.json")).ok();
+    let weights_meta: Option<msnet_artifacts::sidecar::WeightsMeta> =
+        crate::pipeline::read_typed(&i.weights_dir.join("weights.json")).ok();
     let mut md = format!(
         "# msnet pipeline report\n\nmaterial `{}`, quality `{}`\n\n## Plan\n\n{}\n\n| stage | status |\n|---|---|\n",
         i.material, i.quality, i.estimate
@@ -55,13 +55,13 @@ pub fn write(i: &Input) -> Result<()> {
     }
     if let Some(w) = &weights_meta {
         md.push_str("\n| channel | validation MSE (ln J) | validation rel. L2 | decoded table rel. L2 |\n|---|---|---|---|\n");
-        for c in w["channels"].as_array().into_iter().flatten() {
+        for c in &w.channels {
             md.push_str(&format!(
                 "| {} | {:.3e} | {:.2} % | {:.2} % |\n",
-                c["channel"].as_str().unwrap_or("?"),
-                f(&c["validation-loss-log"]),
-                100.0 * f(&c["validation-rel-l2-linear"]),
-                100.0 * f(&c["table-rel-l2-linear"])
+                c.channel,
+                c.validation_loss_log,
+                100.0 * c.validation_rel_l2_linear,
+                100.0 * c.table_rel_l2_linear
             ));
         }
     }
