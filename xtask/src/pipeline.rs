@@ -264,6 +264,83 @@ impl Runner {
     }
 }
 
+/// What a scene needs (DESIGN.md §9), from its own coefficients and size.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Needs {
+    /// Whether the medium scatters at all (a pure absorber has only the surface term).
+    pub scattering: bool,
+    /// Cauchy's mean chord 4V/S (scene units).
+    pub chord: f64,
+    /// The estimated share of orders ≥ 3 relative to order 1 ([`order3_estimate`]).
+    pub order3_share: f64,
+    /// Whether the order ≥ 3 term (and so the table and networks) is needed: scattering and a share above
+    /// [`MS_NEGLIGIBLE`].
+    pub order3: bool,
+}
+
+/// The pure part of the plan: what the scene needs.
+pub fn scene_needs(loaded: &msnet_artifacts::scene::LoadedScene) -> Needs {
+    let scattering = loaded.medium.sigma_s().iter().any(|&v| v > 0.0);
+    let chord = mean_chord(&loaded.scene.medium.boundary);
+    let order3_share = order3_estimate(loaded.medium.albedo(), loaded.medium.sigma_t(), chord);
+    Needs {
+        scattering,
+        chord,
+        order3_share,
+        order3: scattering && order3_share >= MS_NEGLIGIBLE,
+    }
+}
+
+/// A render of the error-against-time series: its name and msnet-render flags.
+pub type Method = (&'static str, Vec<String>);
+/// A render left out, and why.
+pub type Skip = (&'static str, &'static str);
+
+/// The renders of the error-against-time series (name, msnet-render flags) and the renders left out with why,
+/// from what the scene needs; `ms_args` gives the flags of an order-3+ source (table, decoded, network).
+pub fn render_methods(
+    needs: &Needs,
+    ms_args: impl Fn(&str) -> Vec<String>,
+) -> (Vec<Method>, Vec<Skip>) {
+    let flags = |f: &[&str]| f.iter().map(|v| v.to_string()).collect::<Vec<_>>();
+    let mut methods = vec![("pt", flags(&["--method", "pt"]))];
+    let mut skips = Vec::new();
+    if needs.order3 {
+        // VRLs for all orders (Novák et al. 2012): the paper's comparison, no precomputation.
+        // One light path per frame: every path carries all its bounces as VRLs, so a frame of 64 would take
+        // minutes in an optically thick medium and overshoot the smallest time budget.
+        methods.push((
+            "vrl-all",
+            flags(&["--ms", "vrl", "--light-paths", "1", "--low-orders", "vrl"]),
+        ));
+        for (name, ms) in [
+            ("vrl+table", "table"),
+            ("vrl+decoded", "decoded"),
+            ("vrl+network", "network"),
+        ] {
+            methods.push((name, ms_args(ms)));
+        }
+        // The paper's method as published: the infinite-medium model from the light paths' entry points, single
+        // scattering and VRLs for orders 1 and 2.
+        let mut paper = ms_args("network");
+        paper.extend(PAPER_FLAGS.iter().map(|f| f.to_string()));
+        methods.push(("paper+network", paper));
+    } else if needs.scattering {
+        methods.push(("vrl", flags(&["--orders", "surface,1,2"])));
+        skips.push((
+            "vrl+table / decoded / network",
+            "orders >= 3 negligible: the fast method renders surfaces, orders 1 and 2 only",
+        ));
+    } else {
+        methods.push(("vrl", flags(&["--orders", "surface"])));
+        skips.push((
+            "vrl orders 1, 2, 3+",
+            "no scattering: the surface term seen through the absorber is all there is",
+        ));
+    }
+    (methods, skips)
+}
+
 /// msnet-render's flags for the paper's configuration of the fast method.
 pub const PAPER_FLAGS: [&str; 6] = [
     "--ms-boundary",
@@ -407,12 +484,13 @@ pub fn run(o: &Options) -> Result<Outcome> {
     let s = |p: &Path| p.display().to_string();
 
     // What the scene needs (DESIGN.md §9), from its own coefficients and size.
-    let sigma_t = loaded.medium.sigma_t();
-    let albedo = loaded.medium.albedo();
-    let scattering = loaded.medium.sigma_s().iter().any(|&v| v > 0.0);
-    let chord = mean_chord(&loaded.scene.medium.boundary);
-    let estimate = order3_estimate(albedo, sigma_t, chord);
-    let needs_ms = scattering && estimate >= MS_NEGLIGIBLE;
+    let needs = scene_needs(&loaded);
+    let (scattering, chord, estimate, needs_ms) = (
+        needs.scattering,
+        needs.chord,
+        needs.order3_share,
+        needs.order3,
+    );
     let estimate_text = format!(
         "orders >= 3 estimated at {:.2} % of order 1: (albedo (1 - exp(-sigma_t l)))^2 with the mean chord l = 4V/S = {chord:.3} scene units, worst channel (threshold {:.0} %)",
         100.0 * estimate,
@@ -527,47 +605,9 @@ pub fn run(o: &Options) -> Result<Outcome> {
         weights: &weights,
     };
     let ms_args = |ms: &str| sources.ms_args(ms);
-    let mut methods: Vec<(&str, Vec<String>)> = vec![("pt", vec!["--method".into(), "pt".into()])];
-    if needs_ms {
-        // VRLs for all orders (Novák et al. 2012): the paper's comparison, no precomputation.
-        // One light path per frame: every path carries all its bounces as VRLs, so a frame of 64 would take
-        // minutes in an optically thick medium and overshoot the smallest time budget.
-        methods.push((
-            "vrl-all",
-            vec![
-                "--ms".into(),
-                "vrl".into(),
-                "--light-paths".into(),
-                "1".into(),
-                "--low-orders".into(),
-                "vrl".into(),
-            ],
-        ));
-        for ms in ["table", "decoded", "network"] {
-            let name = match ms {
-                "table" => "vrl+table",
-                "decoded" => "vrl+decoded",
-                _ => "vrl+network",
-            };
-            methods.push((name, ms_args(ms)));
-        }
-        // The paper's method as published: the infinite-medium model from the light paths' entry points, single
-        // scattering and VRLs for orders 1 and 2.
-        let mut paper = ms_args("network");
-        paper.extend(PAPER_FLAGS.iter().map(|f| f.to_string()));
-        methods.push(("paper+network", paper));
-    } else if scattering {
-        methods.push(("vrl", vec!["--orders".into(), "surface,1,2".into()]));
-        r.skip(
-            "vrl+table / decoded / network",
-            "orders >= 3 negligible: the fast method renders surfaces, orders 1 and 2 only",
-        );
-    } else {
-        methods.push(("vrl", vec!["--orders".into(), "surface".into()]));
-        r.skip(
-            "vrl orders 1, 2, 3+",
-            "no scattering: the surface term seen through the absorber is all there is",
-        );
+    let (methods, skips) = render_methods(&needs, ms_args);
+    for (name, why) in skips {
+        r.skip(name, why);
     }
     let seconds = o.seconds.clone().unwrap_or_else(|| q.seconds.to_vec());
     let mut rows = Vec::new();
@@ -747,4 +787,73 @@ pub fn read_json(path: &Path) -> Result<Value> {
         &std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?,
     )
     .with_context(|| format!("{}: not valid JSON", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fixture(name: &str) -> msnet_artifacts::scene::LoadedScene {
+        msnet_artifacts::scene::load_scene(
+            &workspace_root().join(format!("fixtures/scenes/{name}.json")),
+        )
+        .unwrap()
+    }
+
+    fn names(needs: &Needs) -> Vec<&'static str> {
+        render_methods(needs, |ms| vec![ms.to_string()])
+            .0
+            .into_iter()
+            .map(|m| m.0)
+            .collect()
+    }
+
+    #[test]
+    fn an_absorber_needs_only_the_surface_term() {
+        let needs = scene_needs(&fixture("absorber"));
+        assert!(!needs.scattering && !needs.order3);
+        assert_eq!(names(&needs), ["pt", "vrl"]);
+        let (methods, skips) = render_methods(&needs, |ms| vec![ms.to_string()]);
+        assert_eq!(methods[1].1, ["--orders", "surface"]);
+        assert!(skips[0].1.contains("no scattering"));
+    }
+
+    #[test]
+    fn an_optically_thin_slab_skips_the_order_3_term() {
+        let needs = scene_needs(&fixture("thin-slab"));
+        assert!(needs.scattering && !needs.order3, "{needs:?}");
+        assert!(needs.order3_share < MS_NEGLIGIBLE);
+        let (methods, skips) = render_methods(&needs, |ms| vec![ms.to_string()]);
+        assert_eq!(
+            methods[1],
+            (
+                "vrl",
+                vec!["--orders".to_string(), "surface,1,2".to_string()]
+            )
+        );
+        assert!(skips[0].1.contains("negligible"));
+    }
+
+    #[test]
+    fn a_thick_object_gets_every_method_and_the_papers() {
+        for name in ["thick-sphere", "thick-box", "milk-sphere"] {
+            let needs = scene_needs(&fixture(name));
+            assert!(needs.order3, "{name}: {needs:?}");
+            assert_eq!(
+                names(&needs),
+                [
+                    "pt",
+                    "vrl-all",
+                    "vrl+table",
+                    "vrl+decoded",
+                    "vrl+network",
+                    "paper+network"
+                ]
+            );
+            let (methods, skips) = render_methods(&needs, |ms| vec![ms.to_string()]);
+            assert!(skips.is_empty());
+            assert_eq!(methods[5].1[0], "network");
+            assert!(methods[5].1.ends_with(&PAPER_FLAGS.map(String::from)));
+        }
+    }
 }
