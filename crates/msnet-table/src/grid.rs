@@ -4,6 +4,31 @@ use std::f64::consts::PI;
 
 use msnet_artifacts::sidecar::TableAxes;
 
+/// Why a set of bin edges is not a valid axis or grid. Messages name the axis and the offending values.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GridError {
+    #[error("an axis needs at least 2 edges, found {0}")]
+    TooFewEdges(usize),
+    #[error("edges must be finite and strictly increasing ({0} then {1})")]
+    NotIncreasing(f64, f64),
+    #[error("rho must start at 0, found {0}")]
+    RhoStart(f64),
+    #[error("z must start below 0 (light goes backwards too), found {0}")]
+    ZStart(f64),
+    #[error("{axis} must cover [0, pi], found [{min}, {max}]")]
+    AngleRange {
+        axis: &'static str,
+        min: f64,
+        max: f64,
+    },
+    #[error("axis {axis}: {source}")]
+    Axis {
+        axis: &'static str,
+        #[source]
+        source: Box<GridError>,
+    },
+}
+
 /// One axis given by its increasing bin edges.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Axis {
@@ -12,21 +37,15 @@ pub struct Axis {
 
 impl Axis {
     /// An axis from at least two strictly increasing finite edges.
-    pub fn new(edges: Vec<f64>) -> Result<Self, String> {
+    pub fn new(edges: Vec<f64>) -> Result<Self, GridError> {
         if edges.len() < 2 {
-            return Err(format!(
-                "an axis needs at least 2 edges, found {}",
-                edges.len()
-            ));
+            return Err(GridError::TooFewEdges(edges.len()));
         }
         if let Some(w) = edges
             .windows(2)
             .find(|w| !(w[0].is_finite() && w[1].is_finite() && w[0] < w[1]))
         {
-            return Err(format!(
-                "edges must be finite and strictly increasing ({} then {})",
-                w[0], w[1]
-            ));
+            return Err(GridError::NotIncreasing(w[0], w[1]));
         }
         Ok(Self { edges })
     }
@@ -88,23 +107,20 @@ pub const DEFAULT_RESOLUTION: [usize; 4] = [64, 100, 32, 16];
 
 impl Grid {
     /// Check the ranges the table's coordinates require.
-    pub fn new(rho: Axis, z: Axis, theta: Axis, phi: Axis) -> Result<Self, String> {
+    pub fn new(rho: Axis, z: Axis, theta: Axis, phi: Axis) -> Result<Self, GridError> {
         if rho.min() != 0.0 {
-            return Err(format!("rho must start at 0, found {}", rho.min()));
+            return Err(GridError::RhoStart(rho.min()));
         }
         if z.min() >= 0.0 {
-            return Err(format!(
-                "z must start below 0 (light goes backwards too), found {}",
-                z.min()
-            ));
+            return Err(GridError::ZStart(z.min()));
         }
         for (name, axis) in [("theta", &theta), ("phi", &phi)] {
             if axis.min() != 0.0 || (axis.max() - PI).abs() > 1e-9 {
-                return Err(format!(
-                    "{name} must cover [0, pi], found [{}, {}]",
-                    axis.min(),
-                    axis.max()
-                ));
+                return Err(GridError::AngleRange {
+                    axis: name,
+                    min: axis.min(),
+                    max: axis.max(),
+                });
             }
         }
         Ok(Self { rho, z, theta, phi })
@@ -180,9 +196,12 @@ impl Grid {
         }
     }
 
-    pub fn from_axes(axes: &TableAxes) -> Result<Self, String> {
-        let axis = |name: &str, e: &Vec<f64>| {
-            Axis::new(e.clone()).map_err(|m| format!("axis {name}: {m}"))
+    pub fn from_axes(axes: &TableAxes) -> Result<Self, GridError> {
+        let axis = |name: &'static str, e: &Vec<f64>| {
+            Axis::new(e.clone()).map_err(|source| GridError::Axis {
+                axis: name,
+                source: Box::new(source),
+            })
         };
         Self::new(
             axis("rho", &axes.rho)?,

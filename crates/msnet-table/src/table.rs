@@ -15,6 +15,19 @@ pub const TABLE_FILE: &str = "table.npy";
 pub const STDERR_FILE: &str = "table_stderr.npy";
 pub const META_FILE: &str = "table.json";
 
+/// Why values and grids do not make a table.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TableShapeError {
+    #[error("the channels' grids differ in shape")]
+    GridsDiffer,
+    #[error("expected {expected} values, found {values} and {stderr} standard errors")]
+    Length {
+        expected: usize,
+        values: usize,
+        stderr: usize,
+    },
+}
+
 /// In-scattered radiance of order ≥ 3 (DESIGN.md §3) per channel, as cell averages with their standard errors.
 /// Values are stored channel-major, then (ρ, z, θ, φ) in C order, as in `table.npy`.
 #[derive(Debug, Clone, PartialEq)]
@@ -40,17 +53,17 @@ impl Table {
         grids: [Grid; CHANNELS],
         values: Vec<f32>,
         stderr: Vec<f32>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, TableShapeError> {
         let n = grids[0].shape().iter().product::<usize>() * CHANNELS;
         if grids.iter().any(|g| g.shape() != grids[0].shape()) {
-            return Err("the channels' grids differ in shape".into());
+            return Err(TableShapeError::GridsDiffer);
         }
         if values.len() != n || stderr.len() != n {
-            return Err(format!(
-                "expected {n} values, found {} and {} standard errors",
-                values.len(),
-                stderr.len()
-            ));
+            return Err(TableShapeError::Length {
+                expected: n,
+                values: values.len(),
+                stderr: stderr.len(),
+            });
         }
         Ok(Self {
             grids,
