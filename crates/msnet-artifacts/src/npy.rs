@@ -67,13 +67,55 @@ pub fn read(path: &Path, expected_shape: Option<&[usize]>) -> Result<NpyArray, A
         path: path.to_path_buf(),
         source,
     })?;
-    decode(&bytes, expected_shape).map_err(|message| ArtifactError::invalid(path, message))
+    decode(&bytes, expected_shape).map_err(|e| ArtifactError::invalid(path, e.to_string()))
+}
+
+/// Why bytes are not the float32 `.npy` array expected. The messages name the value found and the limit.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NpyError {
+    #[error("not a .npy file (bad magic)")]
+    BadMagic,
+    #[error("unsupported .npy format version {0}")]
+    Version(u8),
+    #[error("header length {0} is larger than the file or than {MAX_HEADER_LEN} bytes")]
+    HeaderLength(usize),
+    #[error("header is not text")]
+    HeaderNotText,
+    #[error("header has no '{0}'")]
+    MissingKey(&'static str),
+    #[error("dtype {0}: expected '{DESCR}' (little-endian float32)")]
+    Dtype(String),
+    #[error("Fortran-order arrays are not supported")]
+    FortranOrder,
+    #[error("shape {0} is not a tuple")]
+    ShapeNotTuple(String),
+    #[error("shape {shape}: {entry} is not a size")]
+    ShapeEntry { shape: String, entry: String },
+    #[error("shape {0} has more than {MAX_DIMS} dimensions")]
+    TooManyDimensions(String),
+    #[error("shape {found:?}: expected {expected:?}")]
+    ShapeMismatch {
+        found: Vec<usize>,
+        expected: Vec<usize>,
+    },
+    #[error("shape overflows")]
+    ShapeOverflow,
+    #[error(
+        "shape {shape:?} needs {count} float32 values but the file holds {bytes} bytes of data"
+    )]
+    DataLength {
+        shape: Vec<usize>,
+        count: usize,
+        bytes: usize,
+    },
+    #[error("value {value} at flat index {index} is not finite")]
+    NotFinite { value: f32, index: usize },
 }
 
 /// Decode `.npy` bytes (see [`read`]).
-pub fn decode(bytes: &[u8], expected_shape: Option<&[usize]>) -> Result<NpyArray, String> {
+pub fn decode(bytes: &[u8], expected_shape: Option<&[usize]>) -> Result<NpyArray, NpyError> {
     if bytes.len() < 10 || &bytes[..6] != MAGIC {
-        return Err("not a .npy file (bad magic)".into());
+        return Err(NpyError::BadMagic);
     }
     let (header_len, header_start) = match bytes[6] {
         1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
@@ -81,48 +123,52 @@ pub fn decode(bytes: &[u8], expected_shape: Option<&[usize]>) -> Result<NpyArray
             u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
             12,
         ),
-        v => return Err(format!("unsupported .npy format version {v}")),
+        v => return Err(NpyError::Version(v)),
     };
     if header_len > MAX_HEADER_LEN || header_start + header_len > bytes.len() {
-        return Err(format!(
-            "header length {header_len} is larger than the file or than {MAX_HEADER_LEN} bytes"
-        ));
+        return Err(NpyError::HeaderLength(header_len));
     }
     let header = std::str::from_utf8(&bytes[header_start..header_start + header_len])
-        .map_err(|_| "header is not text")?;
-    let descr = dict_value(header, "descr").ok_or("header has no 'descr'")?;
+        .map_err(|_| NpyError::HeaderNotText)?;
+    let descr = dict_value(header, "descr").ok_or(NpyError::MissingKey("descr"))?;
     if descr.trim_matches('\'') != DESCR {
-        return Err(format!(
-            "dtype {descr}: expected '{DESCR}' (little-endian float32)"
-        ));
+        return Err(NpyError::Dtype(descr.to_string()));
     }
-    if dict_value(header, "fortran_order").ok_or("header has no 'fortran_order'")? != "False" {
-        return Err("Fortran-order arrays are not supported".into());
+    if dict_value(header, "fortran_order").ok_or(NpyError::MissingKey("fortran_order"))? != "False"
+    {
+        return Err(NpyError::FortranOrder);
     }
-    let shape_text = dict_value(header, "shape").ok_or("header has no 'shape'")?;
+    let shape_text = dict_value(header, "shape").ok_or(NpyError::MissingKey("shape"))?;
     let shape = parse_shape(shape_text)?;
     if let Some(expected) = expected_shape
         && shape != expected
     {
-        return Err(format!("shape {shape:?}: expected {expected:?}"));
+        return Err(NpyError::ShapeMismatch {
+            found: shape,
+            expected: expected.to_vec(),
+        });
     }
     let data_bytes = &bytes[header_start + header_len..];
     let count = shape
         .iter()
         .try_fold(1usize, |acc, &n| acc.checked_mul(n))
-        .ok_or("shape overflows")?;
+        .ok_or(NpyError::ShapeOverflow)?;
     if count.checked_mul(4) != Some(data_bytes.len()) {
-        return Err(format!(
-            "shape {shape:?} needs {count} float32 values but the file holds {} bytes of data",
-            data_bytes.len()
-        ));
+        return Err(NpyError::DataLength {
+            shape,
+            count,
+            bytes: data_bytes.len(),
+        });
     }
     let data: Vec<f32> = data_bytes
         .chunks_exact(4)
         .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
         .collect();
     if let Some(i) = data.iter().position(|v| !v.is_finite()) {
-        return Err(format!("value {} at flat index {i} is not finite", data[i]));
+        return Err(NpyError::NotFinite {
+            value: data[i],
+            index: i,
+        });
     }
     Ok(NpyArray { shape, data })
 }
@@ -148,23 +194,25 @@ fn dict_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
     None
 }
 
-fn parse_shape(text: &str) -> Result<Vec<usize>, String> {
+fn parse_shape(text: &str) -> Result<Vec<usize>, NpyError> {
     let inner = text
         .trim()
         .strip_prefix('(')
         .and_then(|t| t.strip_suffix(')'))
-        .ok_or_else(|| format!("shape {text} is not a tuple"))?;
+        .ok_or_else(|| NpyError::ShapeNotTuple(text.to_string()))?;
     let shape: Vec<usize> = inner
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
         .map(|s| {
-            s.parse::<usize>()
-                .map_err(|_| format!("shape {text}: {s} is not a size"))
+            s.parse::<usize>().map_err(|_| NpyError::ShapeEntry {
+                shape: text.to_string(),
+                entry: s.to_string(),
+            })
         })
         .collect::<Result<_, _>>()?;
     if shape.len() > MAX_DIMS {
-        return Err(format!("shape {text} has more than {MAX_DIMS} dimensions"));
+        return Err(NpyError::TooManyDimensions(text.to_string()));
     }
     Ok(shape)
 }
@@ -196,22 +244,30 @@ mod tests {
         assert!(
             decode(&good[..good.len() - 1], None)
                 .unwrap_err()
+                .to_string()
                 .contains("needs 4 float32")
         );
         assert!(
             decode(&good, Some(&[4]))
                 .unwrap_err()
+                .to_string()
                 .contains("expected [4]")
         );
         assert!(
             decode(b"\x93NUMPX\x01\x00\x00\x00", None)
                 .unwrap_err()
+                .to_string()
                 .contains("magic")
         );
         let mut nan = good.clone();
         let n = nan.len();
         nan[n - 4..].copy_from_slice(&f32::NAN.to_le_bytes());
-        assert!(decode(&nan, None).unwrap_err().contains("not finite"));
+        assert!(
+            decode(&nan, None)
+                .unwrap_err()
+                .to_string()
+                .contains("not finite")
+        );
         // Same-length edits of the header text keep the stored header length valid.
         let edit = |from: &str, to: &str| {
             assert_eq!(from.len(), to.len());
@@ -227,17 +283,20 @@ mod tests {
         assert!(
             decode(&huge, None)
                 .unwrap_err()
+                .to_string()
                 .contains("needs 99999999999999"),
             "a huge claimed shape is refused without allocating"
         );
         assert!(
             decode(&edit("<f4", "<f8"), None)
                 .unwrap_err()
+                .to_string()
                 .contains("dtype")
         );
         assert!(
             decode(&edit("False", "True,"), None)
                 .unwrap_err()
+                .to_string()
                 .contains("Fortran")
         );
     }

@@ -246,8 +246,8 @@ impl Table {
                     ),
                 ));
             }
-            let array =
-                npy::decode(&bytes, Some(&shape)).map_err(|m| ArtifactError::invalid(&path, m))?;
+            let array = npy::decode(&bytes, Some(&shape))
+                .map_err(|e| ArtifactError::invalid(&path, e.to_string()))?;
             if let Some(i) = array.data.iter().position(|&v| v < 0.0) {
                 return Err(ArtifactError::invalid(
                     &path,
