@@ -45,7 +45,7 @@ pub enum WeightsError {
     #[error("{extra} trailing bytes after the {expected} bytes the header describes")]
     TrailingBytes { expected: usize, extra: usize },
     #[error("unsupported architecture: {0}")]
-    Architecture(String),
+    Architecture(ArchitectureError),
     #[error("parameter count {found} does not match the architecture, which needs {expected}")]
     ParameterCount { expected: usize, found: usize },
     #[error(
@@ -80,9 +80,9 @@ impl CompactModel {
         let arch = channels[0].arch;
         for (c, net) in channels.iter().enumerate() {
             if net.arch != arch || net.norm.warp != channels[0].norm.warp {
-                return Err(WeightsError::Architecture(format!(
-                    "channel {c} differs from channel 0"
-                )));
+                return Err(WeightsError::Architecture(
+                    ArchitectureError::ChannelsDiffer(c),
+                ));
             }
             check_architecture(arch)?;
             if net.params.len() != arch.parameter_count() {
@@ -169,24 +169,23 @@ impl CompactModel {
         }
         let activation = u16::from_le_bytes([bytes[6], bytes[7]]);
         if activation != ACTIVATION_TANH {
-            return Err(WeightsError::Architecture(format!(
-                "activation code {activation} (only {ACTIVATION_TANH} = tanh is defined)"
+            return Err(WeightsError::Architecture(ArchitectureError::Activation(
+                activation,
             )));
         }
         let (channels, inputs, outputs) =
             (bytes[8] as usize, bytes[9] as usize, bytes[12] as usize);
         if (channels, inputs, outputs) != (CHANNELS, INPUTS, 1) {
-            return Err(WeightsError::Architecture(format!(
-                "{channels} channels of {inputs} inputs and {outputs} outputs (expected {CHANNELS} of {INPUTS} -> 1)"
-            )));
+            return Err(WeightsError::Architecture(ArchitectureError::Shape {
+                channels,
+                inputs,
+                outputs,
+            }));
         }
-        let warp = InputWarp::from_code(bytes[13]).ok_or_else(|| {
-            WeightsError::Architecture(format!("input warp code {} is not defined", bytes[13]))
-        })?;
+        let warp = InputWarp::from_code(bytes[13])
+            .ok_or_else(|| WeightsError::Architecture(ArchitectureError::Warp(bytes[13])))?;
         if bytes[14] != 0 || bytes[15] != 0 {
-            return Err(WeightsError::Architecture(
-                "reserved header bytes 14-15 are not zero".into(),
-            ));
+            return Err(WeightsError::Architecture(ArchitectureError::Reserved));
         }
         let arch = Architecture {
             hidden1: bytes[10] as usize,
@@ -247,10 +246,14 @@ impl CompactModel {
         for (c, net) in model.channels.iter().enumerate() {
             for i in 0..INPUTS {
                 if !(net.norm.input_max[i] > net.norm.input_min[i]) {
-                    return Err(WeightsError::Architecture(format!(
-                        "channel {c}: input {i} range [{}, {}] is empty",
-                        net.norm.input_min[i], net.norm.input_max[i]
-                    )));
+                    return Err(WeightsError::Architecture(
+                        ArchitectureError::EmptyInputRange {
+                            channel: c,
+                            input: i,
+                            min: net.norm.input_min[i],
+                            max: net.norm.input_max[i],
+                        },
+                    ));
                 }
             }
         }
@@ -279,12 +282,43 @@ pub fn encoded_len(arch: Architecture) -> usize {
     HEADER_LEN + 4 * (CHANNELS * NORM_FLOATS + CHANNELS * arch.parameter_count()) + CHECKSUM_LEN
 }
 
+/// What in a model's header or channels is not the architecture this crate evaluates.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ArchitectureError {
+    #[error("channel {0} differs from channel 0")]
+    ChannelsDiffer(usize),
+    #[error("activation code {0} (only {ACTIVATION_TANH} = tanh is defined)")]
+    Activation(u16),
+    #[error(
+        "{channels} channels of {inputs} inputs and {outputs} outputs (expected {CHANNELS} of {INPUTS} -> 1)"
+    )]
+    Shape {
+        channels: usize,
+        inputs: usize,
+        outputs: usize,
+    },
+    #[error("input warp code {0} is not defined")]
+    Warp(u8),
+    #[error("reserved header bytes 14-15 are not zero")]
+    Reserved,
+    #[error("{layer} has {units} hidden units (1..={MAX_HIDDEN} supported)")]
+    HiddenUnits { layer: &'static str, units: usize },
+    #[error("channel {channel}: input {input} range [{min}, {max}] is empty")]
+    EmptyInputRange {
+        channel: usize,
+        input: usize,
+        min: f32,
+        max: f32,
+    },
+}
+
 fn check_architecture(arch: Architecture) -> Result<(), WeightsError> {
-    for (name, h) in [("layer 1", arch.hidden1), ("layer 2", arch.hidden2)] {
-        if h == 0 || h > MAX_HIDDEN {
-            return Err(WeightsError::Architecture(format!(
-                "{name} has {h} hidden units (1..={MAX_HIDDEN} supported)"
-            )));
+    for (layer, units) in [("layer 1", arch.hidden1), ("layer 2", arch.hidden2)] {
+        if units == 0 || units > MAX_HIDDEN {
+            return Err(WeightsError::Architecture(ArchitectureError::HiddenUnits {
+                layer,
+                units,
+            }));
         }
     }
     Ok(())

@@ -148,7 +148,9 @@ fn rejects_hostile_architecture_without_allocating() {
     bytes[10] = 255;
     assert!(matches!(
         CompactModel::decode(&reseal(bytes)),
-        Err(WeightsError::Architecture(_))
+        Err(WeightsError::Architecture(
+            msnet_weights::ArchitectureError::HiddenUnits { units: 255, .. }
+        ))
     ));
     let mut bytes = random_model(1).encode();
     bytes[10] = 21;
