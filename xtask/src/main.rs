@@ -10,7 +10,9 @@
 
 mod gate;
 mod pipeline;
+mod plan;
 mod report;
+mod runner;
 
 use anyhow::Result;
 

@@ -1,0 +1,213 @@
+//! The pure part of the pipeline's plan (DESIGN.md §9): what a scene needs, which renders the error-against-time
+//! series makes and which it leaves out and why, and the fast method's choices as the plan states them. No IO.
+
+use msnet_artifacts::scene::{Boundary, LoadedScene};
+
+/// Orders ≥ 3 are left out when their estimated share of order 1 is below this (see [`order3_estimate`]).
+pub const MS_NEGLIGIBLE: f64 = 0.02;
+
+/// What a scene needs (DESIGN.md §9), from its own coefficients and size.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Needs {
+    /// Whether the medium scatters at all (a pure absorber has only the surface term).
+    pub scattering: bool,
+    /// Cauchy's mean chord 4V/S (scene units).
+    pub chord: f64,
+    /// The estimated share of orders ≥ 3 relative to order 1 ([`order3_estimate`]).
+    pub order3_share: f64,
+    /// Whether the order ≥ 3 term (and so the table and networks) is needed: scattering and a share above
+    /// [`MS_NEGLIGIBLE`].
+    pub order3: bool,
+}
+
+/// The pure part of the plan: what the scene needs.
+pub fn scene_needs(loaded: &LoadedScene) -> Needs {
+    let scattering = loaded.medium.sigma_s().iter().any(|&v| v > 0.0);
+    let chord = mean_chord(&loaded.scene.medium.boundary);
+    let order3_share = order3_estimate(loaded.medium.albedo(), loaded.medium.sigma_t(), chord);
+    Needs {
+        scattering,
+        chord,
+        order3_share,
+        order3: scattering && order3_share >= MS_NEGLIGIBLE,
+    }
+}
+
+/// A render of the error-against-time series: its name and msnet-render flags.
+pub type Method = (&'static str, Vec<String>);
+/// A render left out, and why.
+pub type Skip = (&'static str, &'static str);
+
+/// The renders of the error-against-time series (name, msnet-render flags) and the renders left out with why,
+/// from what the scene needs; `ms_args` gives the flags of an order-3+ source (table, decoded, network).
+pub fn render_methods(
+    needs: &Needs,
+    ms_args: impl Fn(&str) -> Vec<String>,
+) -> (Vec<Method>, Vec<Skip>) {
+    let flags = |f: &[&str]| f.iter().map(|v| v.to_string()).collect::<Vec<_>>();
+    let mut methods = vec![("pt", flags(&["--method", "pt"]))];
+    let mut skips = Vec::new();
+    if needs.order3 {
+        // VRLs for all orders (Novák et al. 2012): the paper's comparison, no precomputation.
+        // One light path per frame: every path carries all its bounces as VRLs, so a frame of 64 would take
+        // minutes in an optically thick medium and overshoot the smallest time budget.
+        methods.push((
+            "vrl-all",
+            flags(&["--ms", "vrl", "--light-paths", "1", "--low-orders", "vrl"]),
+        ));
+        for (name, ms) in [
+            ("vrl+table", "table"),
+            ("vrl+decoded", "decoded"),
+            ("vrl+network", "network"),
+        ] {
+            methods.push((name, ms_args(ms)));
+        }
+        // The paper's method as published: the infinite-medium model from the light paths' entry points, single
+        // scattering and VRLs for orders 1 and 2.
+        let mut paper = ms_args("network");
+        paper.extend(PAPER_FLAGS.iter().map(|f| f.to_string()));
+        methods.push(("paper+network", paper));
+    } else if needs.scattering {
+        methods.push(("vrl", flags(&["--orders", "surface,1,2"])));
+        skips.push((
+            "vrl+table / decoded / network",
+            "orders >= 3 negligible: the fast method renders surfaces, orders 1 and 2 only",
+        ));
+    } else {
+        methods.push(("vrl", flags(&["--orders", "surface"])));
+        skips.push((
+            "vrl orders 1, 2, 3+",
+            "no scattering: the surface term seen through the absorber is all there is",
+        ));
+    }
+    (methods, skips)
+}
+
+/// msnet-render's flags for the paper's configuration of the fast method.
+pub const PAPER_FLAGS: [&str; 6] = [
+    "--ms-boundary",
+    "infinite",
+    "--ms-sources",
+    "light",
+    "--low-orders",
+    "vrl",
+];
+
+/// What the fast method will use for this scene and why (the renderer's own rules, stated in the plan).
+pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
+    let sigma_t = loaded.medium.sigma_t();
+    let optical = sigma_t.iter().sum::<f64>() / 3.0 * chord;
+    let low = if optical >= 1.0 {
+        format!(
+            "camera paths cut after two scatterings (optical size sigma_t x mean chord = {optical:.2} mfp >= 1: measured 0.044 vs 0.89 relative RMSE for VRLs at 2 s on the thick sphere)"
+        )
+    } else {
+        format!(
+            "single scattering + VRLs (optical size {optical:.2} mfp < 1: VRLs measured lower noise on the thin slab, 0.063 vs 0.116 at 1 s)"
+        )
+    };
+    let shape = match loaded.scene.medium.boundary {
+        Boundary::Sphere { .. } => "a sphere: one image about the tilted tangent plane",
+        Boundary::Box { .. } => {
+            "a box: images about the entry face and the receiver's two nearest faces, and their wedges"
+        }
+    };
+    let lights_inside = loaded.scene.lights.iter().any(|l| match l {
+        msnet_artifacts::scene::LightDesc::Point { position, .. }
+        | msnet_artifacts::scene::LightDesc::Spot { position, .. } => {
+            loaded.scene.medium.boundary.contains(*position)
+        }
+        msnet_artifacts::scene::LightDesc::Directional { .. } => false,
+    });
+    let sources = if lights_inside {
+        "the light paths' entry points (a light inside the medium: camera-driven entry sampling needs all light to enter through the boundary)"
+    } else {
+        "entry points sampled around each camera segment (camera-driven, 4 per pixel and frame)"
+    };
+    format!(
+        "fast method: orders 1-2 by {low}; order >= 3 with the boundary-aware image model ({shape}; k calibrated by precompute against an exact half-space simulation, in table.json), sources: {sources}; exact first bounces (issue 12's candidate 3, K > 1) are not implemented: K = 1. The paper's model (infinite medium, light-path sources, VRLs) is rendered as paper+network for comparison."
+    )
+}
+
+/// Cauchy's mean chord of a convex body, 4V/S: the typical path length of light crossing it.
+pub fn mean_chord(boundary: &Boundary) -> f64 {
+    boundary.mean_chord()
+}
+
+/// The share of orders ≥ 3 relative to order 1, estimated as (α (1 − e^(−σt ℓ̄)))² for the worst channel: each
+/// further order needs the light to scatter once more (probability α) before leaving along a typical chord ℓ̄.
+pub fn order3_estimate(albedo: [f64; 3], sigma_t: [f64; 3], chord: f64) -> f64 {
+    (0..3)
+        .map(|c| (albedo[c] * (1.0 - (-sigma_t[c] * chord).exp())).powi(2))
+        .fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::workspace_root;
+
+    fn fixture(name: &str) -> msnet_artifacts::scene::LoadedScene {
+        msnet_artifacts::scene::load_scene(
+            &workspace_root().join(format!("fixtures/scenes/{name}.json")),
+        )
+        .unwrap()
+    }
+
+    fn names(needs: &Needs) -> Vec<&'static str> {
+        render_methods(needs, |ms| vec![ms.to_string()])
+            .0
+            .into_iter()
+            .map(|m| m.0)
+            .collect()
+    }
+
+    #[test]
+    fn an_absorber_needs_only_the_surface_term() {
+        let needs = scene_needs(&fixture("absorber"));
+        assert!(!needs.scattering && !needs.order3);
+        assert_eq!(names(&needs), ["pt", "vrl"]);
+        let (methods, skips) = render_methods(&needs, |ms| vec![ms.to_string()]);
+        assert_eq!(methods[1].1, ["--orders", "surface"]);
+        assert!(skips[0].1.contains("no scattering"));
+    }
+
+    #[test]
+    fn an_optically_thin_slab_skips_the_order_3_term() {
+        let needs = scene_needs(&fixture("thin-slab"));
+        assert!(needs.scattering && !needs.order3, "{needs:?}");
+        assert!(needs.order3_share < MS_NEGLIGIBLE);
+        let (methods, skips) = render_methods(&needs, |ms| vec![ms.to_string()]);
+        assert_eq!(
+            methods[1],
+            (
+                "vrl",
+                vec!["--orders".to_string(), "surface,1,2".to_string()]
+            )
+        );
+        assert!(skips[0].1.contains("negligible"));
+    }
+
+    #[test]
+    fn a_thick_object_gets_every_method_and_the_papers() {
+        for name in ["thick-sphere", "thick-box", "milk-sphere"] {
+            let needs = scene_needs(&fixture(name));
+            assert!(needs.order3, "{name}: {needs:?}");
+            assert_eq!(
+                names(&needs),
+                [
+                    "pt",
+                    "vrl-all",
+                    "vrl+table",
+                    "vrl+decoded",
+                    "vrl+network",
+                    "paper+network"
+                ]
+            );
+            let (methods, skips) = render_methods(&needs, |ms| vec![ms.to_string()]);
+            assert!(skips.is_empty());
+            assert_eq!(methods[5].1[0], "network");
+            assert!(methods[5].1.ends_with(&PAPER_FLAGS.map(String::from)));
+        }
+    }
+}
