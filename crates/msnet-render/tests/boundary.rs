@@ -116,11 +116,7 @@ fn camera_and_light_driven_sources_agree_for_every_boundary_model() {
                 96,
                 12,
             );
-            let ((a, ea), (b, eb)) = (
-                light.image_sum(Term::Order3Plus),
-                camera.image_sum(Term::Order3Plus),
-            );
-            let sigma = (ea.unwrap().powi(2) + eb.unwrap().powi(2)).sqrt();
+            let (a, b, sigma) = common::image_sums(&light, &camera, Term::Order3Plus);
             println!(
                 "{name}, {}: light-driven {a:.5}, camera-driven {b:.5} ± {sigma:.5} (z = {:+.2})",
                 model.name(),

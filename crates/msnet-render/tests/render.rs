@@ -69,9 +69,7 @@ fn z_test(a: &Accumulated, b: &Accumulated, term: Term, label: &str) {
     let mean_abs = z.iter().map(|v| v.abs()).sum::<f64>() / z.len() as f64;
     let mean_z = z.iter().sum::<f64>() / z.len() as f64;
     let above4 = z.iter().filter(|v| v.abs() > 4.0).count();
-    let ((sa, ea), (sb, eb)) = (a.image_sum(term), b.image_sum(term));
-    let (ea, eb) = (ea.expect("two frames"), eb.expect("two frames"));
-    let ss = (ea * ea + eb * eb).sqrt();
+    let (sa, sb, ss) = common::image_sums(a, b, term);
     println!(
         "{label}: {} pixel-channels, mean z {mean_z:+.3}, mean |z| {mean_abs:.3}, |z| > 4: {above4}; image sums {sa:.5} vs {sb:.5} ± {ss:.5} (z = {:+.2})",
         z.len(),

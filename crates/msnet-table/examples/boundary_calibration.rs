@@ -37,37 +37,12 @@ struct Args {
     lookup_points: usize,
 }
 
-/// Gauss–Legendre nodes and weights on [0, 1].
-fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
-    (0..n)
-        .map(|i| {
-            let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
-            let mut dp = 1.0;
-            for _ in 0..100 {
-                let (mut p0, mut p1) = (1.0, x);
-                for k in 2..=n {
-                    let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
-                    p0 = p1;
-                    p1 = p2;
-                }
-                dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
-                let step = p1 / dp;
-                x -= step;
-                if step.abs() < 1e-16 {
-                    break;
-                }
-            }
-            (0.5 * (1.0 + x), 1.0 / ((1.0 - x * x) * dp * dp))
-        })
-        .collect()
-}
-
 /// The image model's R3 with `Table::lookup` for both terms, by Gauss quadrature over every real cell with z > 0 and
 /// μ = −cos θ > 0 (ρ with 2πρ, d, μ, φ with 2 for the fold).
 fn lookup_model(table: &Table, c: usize, z_b: f64, n: usize) -> f64 {
     use rayon::prelude::*;
     let grid = &table.grids[c];
-    let gl = gauss_legendre(n);
+    let gl = msnet_testkit::gauss_legendre_unit(n);
     let (rho, z, theta, phi) = (
         grid.rho.edges(),
         grid.z.edges(),

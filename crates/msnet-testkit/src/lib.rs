@@ -4,6 +4,7 @@
 //!   `chi2.py`: histogram on (cos θ, φ) with an odd resolution, the density integrated per cell, cells with an
 //!   expected count below 5 pooled, and a p-value from the regularised incomplete gamma function.
 //! - [`sidak`]: the per-test significance that keeps a family of tests at an overall level.
+//! - [`gauss_legendre_unit`]: Gauss–Legendre nodes and weights on [0, 1], for reference quadratures.
 
 use std::f64::consts::PI;
 
@@ -209,8 +210,50 @@ pub fn ln_gamma(x: f64) -> f64 {
     0.5 * (2.0 * PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
 }
 
+/// Gauss–Legendre nodes and weights on [0, 1] (Newton iteration on Pₙ from Tricomi's initial guesses): exact for
+/// polynomials of degree up to 2n − 1.
+pub fn gauss_legendre_unit(n: usize) -> Vec<(f64, f64)> {
+    (0..n)
+        .map(|i| {
+            let mut x = (PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+            let mut dp = 1.0;
+            for _ in 0..100 {
+                let (mut p0, mut p1) = (1.0, x);
+                for k in 2..=n {
+                    let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
+                    p0 = p1;
+                    p1 = p2;
+                }
+                dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+                let step = p1 / dp;
+                x -= step;
+                if step.abs() < 1e-16 {
+                    break;
+                }
+            }
+            (0.5 * (1.0 + x), 1.0 / ((1.0 - x * x) * dp * dp))
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn gauss_legendre_is_exact_to_degree_2n_minus_1() {
+        for n in [1, 2, 5, 16] {
+            let rule = super::gauss_legendre_unit(n);
+            for degree in 0..2 * n {
+                let q: f64 = rule.iter().map(|(x, w)| w * x.powi(degree as i32)).sum();
+                let exact = 1.0 / (degree + 1) as f64;
+                assert!(
+                    (q - exact).abs() < 1e-13,
+                    "n = {n}, degree {degree}: {q} vs {exact}"
+                );
+            }
+        }
+    }
+
     use super::*;
 
     #[test]

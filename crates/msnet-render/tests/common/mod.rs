@@ -14,3 +14,18 @@ pub fn fixture(name: &str, size: u32) -> LoadedScene {
     v["camera"]["height"] = size.into();
     parse_scene(&v.to_string()).unwrap()
 }
+
+/// Compare two renders' image sums of `term` (the frames are independent, the pixels of one frame are not, so the
+/// error comes from the spread of whole frames): returns (sum a, sum b, combined standard error).
+pub fn image_sums(
+    a: &msnet_render::Accumulated,
+    b: &msnet_render::Accumulated,
+    term: msnet_render::Term,
+) -> (f64, f64, f64) {
+    let ((sa, ea), (sb, eb)) = (a.image_sum(term), b.image_sum(term));
+    let (ea, eb) = (
+        ea.expect("two frames or more"),
+        eb.expect("two frames or more"),
+    );
+    (sa, sb, (ea * ea + eb * eb).sqrt())
+}

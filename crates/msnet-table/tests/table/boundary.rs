@@ -17,35 +17,9 @@ use msnet_table::boundary::{
 
 const SIGMAS: f64 = 5.0;
 
-/// Gauss–Legendre nodes and weights on [0, 1] (Newton iteration on Pₙ).
-fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
-    (0..n)
-        .map(|i| {
-            let mut x = (PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
-            let mut dp = 1.0;
-            for _ in 0..100 {
-                let (mut p0, mut p1) = (1.0, x);
-                for k in 2..=n {
-                    let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
-                    p0 = p1;
-                    p1 = p2;
-                }
-                dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
-                let step = p1 / dp;
-                x -= step;
-                if step.abs() < 1e-16 {
-                    break;
-                }
-            }
-            let w = 2.0 / ((1.0 - x * x) * dp * dp);
-            (0.5 * (1.0 + x), 0.5 * w)
-        })
-        .collect()
-}
-
 /// ∫ f over [a, b] with `pieces` equal panels of 16-point Gauss–Legendre.
 fn integrate(f: impl Fn(f64) -> f64, a: f64, b: f64, pieces: usize) -> f64 {
-    let gl = gauss_legendre(16);
+    let gl = msnet_testkit::gauss_legendre_unit(16);
     let h = (b - a) / pieces as f64;
     (0..pieces)
         .map(|p| {
@@ -60,7 +34,7 @@ fn integrate(f: impl Fn(f64) -> f64, a: f64, b: f64, pieces: usize) -> f64 {
 /// μ = 1. The plain iteration H ← 1/T[H] has the 2-cycle cH* ↔ H*/c at α = 1 (T is linear), so it would stall
 /// wherever it starts; the geometric mean H ← √(H / T[H]) removes that scaling mode exactly and converges.
 fn chandrasekhar_h1(albedo: f64) -> f64 {
-    let gl = gauss_legendre(96);
+    let gl = msnet_testkit::gauss_legendre_unit(96);
     let s = (1.0 - albedo).sqrt();
     let rhs = |mu: f64, h: &[f64]| {
         s + 0.5
