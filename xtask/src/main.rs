@@ -25,7 +25,7 @@ Tasks:
       networks, render a long path-traced reference and, at equal wall-time budgets, path tracing, VRLs for all
       orders, VRL + full table, VRL + decoded networks and VRL + networks directly; then writes report.md, report.json and
       error_vs_time.svg. Stages a scene does not need are skipped (the plan says why); stages whose inputs are
-      unchanged are not run again. Defaults: the embedded thick sphere of whole milk (fixtures/scenes/thick-sphere-nofloor.json), --quality default,
+      unchanged are not run again. Defaults: the embedded thick sphere of whole milk on its floor (fixtures/scenes/thick-sphere.json), --quality default,
       --out out/pipeline. --seconds 1,4,16,64 overrides the quality's time budgets, --size the image size,
       --reference-spp the reference's samples per pixel (--reference-seconds: its wall time instead).
   gate [--out DIR]

@@ -11,7 +11,7 @@ pub use crate::runner::{Runner, bin_dir};
 
 /// The embedded default: an optically thick sphere of whole milk (8 mm radius, 20–30 mfp), no floor: a scene where
 /// the fast method is meant to win, and one whose every term it computes.
-const DEFAULT_SCENE: &str = include_str!("../../fixtures/scenes/thick-sphere-nofloor.json");
+const DEFAULT_SCENE: &str = include_str!("../../fixtures/scenes/thick-sphere.json");
 
 /// Seed of the gate renders (the blessed reference uses another: see `gate.rs`).
 pub const GATE_SEED: u64 = 7;

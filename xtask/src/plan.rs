@@ -18,6 +18,9 @@ pub struct Needs {
     /// Whether the order ≥ 3 term (and so the table and networks) is needed: scattering and a share above
     /// [`MS_NEGLIGIBLE`].
     pub order3: bool,
+    /// Whether light can pass between the planes and the medium or between two planes (the indirect term): a
+    /// plane and a scattering medium, or two planes.
+    pub indirect: bool,
 }
 
 /// The pure part of the plan: what the scene needs.
@@ -25,11 +28,13 @@ pub fn scene_needs(loaded: &LoadedScene) -> Needs {
     let scattering = loaded.medium.sigma_s().iter().any(|&v| v > 0.0);
     let chord = mean_chord(&loaded.scene.medium.boundary);
     let order3_share = order3_estimate(loaded.medium.albedo(), loaded.medium.sigma_t(), chord);
+    let planes = loaded.scene.surfaces.len();
     Needs {
         scattering,
         chord,
         order3_share,
         order3: scattering && order3_share >= MS_NEGLIGIBLE,
+        indirect: (scattering && planes > 0) || planes > 1,
     }
 }
 
@@ -68,13 +73,23 @@ pub fn render_methods(
         paper.extend(PAPER_FLAGS.iter().map(|f| f.to_string()));
         methods.push(("paper+network", paper));
     } else if needs.scattering {
-        methods.push(("vrl", flags(&["--orders", "surface,1,2"])));
+        let orders = if needs.indirect {
+            "surface,1,2,indirect"
+        } else {
+            "surface,1,2"
+        };
+        methods.push(("vrl", flags(&["--orders", orders])));
         skips.push((
             "vrl+table / decoded / network",
             "orders >= 3 negligible: the fast method renders surfaces, orders 1 and 2 only",
         ));
     } else {
-        methods.push(("vrl", flags(&["--orders", "surface"])));
+        let orders = if needs.indirect {
+            "surface,indirect"
+        } else {
+            "surface"
+        };
+        methods.push(("vrl", flags(&["--orders", orders])));
         skips.push((
             "vrl orders 1, 2, 3+",
             "no scattering: the surface term seen through the absorber is all there is",
@@ -83,8 +98,11 @@ pub fn render_methods(
     (methods, skips)
 }
 
-/// msnet-render's flags for the paper's configuration of the fast method.
-pub const PAPER_FLAGS: [&str; 6] = [
+/// msnet-render's flags for the paper's configuration of the fast method (which leaves out the light between the
+/// planes and the medium).
+pub const PAPER_FLAGS: [&str; 8] = [
+    "--orders",
+    "surface,1,2,3+",
     "--ms-boundary",
     "infinite",
     "--ms-sources",
@@ -182,7 +200,7 @@ mod tests {
             methods[1],
             (
                 "vrl",
-                vec!["--orders".to_string(), "surface,1,2".to_string()]
+                vec!["--orders".to_string(), "surface,1,2,indirect".to_string()]
             )
         );
         assert!(skips[0].1.contains("negligible"));

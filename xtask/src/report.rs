@@ -77,7 +77,7 @@ pub fn write(i: &Input) -> Result<()> {
     }
 
     let pt_fit = path_tracer_fit(i.rows);
-    md.push_str("\n## Error against run time\n\nRelative RMSE after equal wall-time budgets against the long path-traced reference: against its full image (every term, the surface-medium interreflection included, which the fast methods do not compute), and against the sum of its images of the terms the method does compute (surface, orders 1, 2, 3+: the error of those terms alone). The order-3+ column is that term alone against the reference's order-3+ image (noise and bias of the term's estimator). *PT time for this error*: the wall time path tracing needs for the same full-image error, from the fit e = a/√t to the path tracer's rows (a speed-up above the budget means the method is ahead).\n\n| method | budget (s) | frames | wall time (s) | rel. RMSE | rel. RMSE, same terms | order 3+ rel. RMSE | PT time for this error (s) | per-term times (s) |\n|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("\n## Error against run time\n\nRelative RMSE after equal wall-time budgets against the long path-traced reference: against its full image (every term, the light between the planes and the medium included), and against the sum of its images of the terms the method computes (the same for every method but paper+network, which leaves out the indirect term as the paper does). The order-3+ and indirect columns are each term alone against the reference's image of it (noise and bias of the term's estimator). *PT time for this error*: the wall time path tracing needs for the same full-image error, from the fit e = a/√t to the path tracer's rows (a speed-up above the budget means the method is ahead).\n\n| method | budget (s) | frames | wall time (s) | rel. RMSE | rel. RMSE, same terms | order 3+ rel. RMSE | indirect rel. RMSE | PT time for this error (s) | per-term times (s) |\n|---|---|---|---|---|---|---|---|---|---|\n");
     for row in i.rows {
         let terms = row["terms"]
             .as_object()
@@ -91,7 +91,7 @@ pub fn write(i: &Input) -> Result<()> {
             .unwrap_or_default();
         let equal = pt_fit.map_or(f64::NAN, |a| (a / f(&row["rel-rmse"])).powi(2));
         md.push_str(&format!(
-            "| {} | {} | {} | {:.2} | {:.4} | {:.4} | {:.4} | {:.2} | {terms} |\n",
+            "| {} | {} | {} | {:.2} | {:.4} | {:.4} | {:.4} | {:.4} | {:.2} | {terms} |\n",
             row["method"].as_str().unwrap_or("?"),
             row["budget-s"],
             row["frames"],
@@ -99,6 +99,7 @@ pub fn write(i: &Input) -> Result<()> {
             f(&row["rel-rmse"]),
             f(&row["rel-rmse-same-terms"]),
             f(&row["rel-rmse-per-term"]["order3plus"]),
+            f(&row["rel-rmse-per-term"]["indirect"]),
             equal
         ));
     }
@@ -157,7 +158,7 @@ pub fn write(i: &Input) -> Result<()> {
             ));
         }
     }
-    md.push_str(&order3_bias_section(i.out, &at_largest));
+    md.push_str(&term_bias_section(i.out, &at_largest));
     std::fs::write(i.out.join("report.md"), md)?;
     std::fs::write(
         i.out.join("report.json"),
@@ -182,38 +183,42 @@ fn path_tracer_fit(rows: &[Value]) -> Option<f64> {
     (!logs.is_empty()).then(|| (logs.iter().sum::<f64>() / logs.len() as f64).exp())
 }
 
-/// Per method at the largest budget: the order-3+ term's mean per channel and per region against the reference's
-/// own order-3+ image, with the boundary model and sources each method used.
-fn order3_bias_section(out: &Path, rows: &[&Value]) -> String {
-    let reference = crate::pipeline::read_image_meta(&out.join("renders/reference.json")).ok();
-    let Some(ref_rgb) = reference
-        .as_ref()
-        .and_then(|r| r.terms.get("order3plus"))
-        .map(|t| t.mean_rgb)
-    else {
+/// The terms whose bias the report gives per method: the ones the fast method estimates rather than shares with
+/// the path tracer (the surface term is the same estimator in both).
+const BIAS_TERMS: [&str; 4] = ["order1", "order2", "order3plus", "indirect"];
+
+/// Per method at the largest budget and per term: the term's mean per channel and per region against the
+/// reference's own image of that term, with the boundary model and sources each method used.
+fn term_bias_section(out: &Path, rows: &[&Value]) -> String {
+    let Ok(reference) = crate::pipeline::read_image_meta(&out.join("renders/reference.json")) else {
         return String::new();
     };
     let mut md = String::from(
-        "\n## Order 3+ bias by channel and region\n\nThe order-3+ term's mean, method / path-traced reference, per channel over the image and per region (interior: the pixel's ray crosses ≥ 80 % of the longest chord; silhouette: ≤ 30 %), at the largest budget, with the boundary model and the sources each method used. Above 1: light that the bounded medium loses through its boundary and the model keeps.\n\n| method | boundary model | sources | orders 1-2 | R | G | B | interior | silhouette |\n|---|---|---|---|---|---|---|---|---|\n",
+        "\n## Bias by term, channel and region\n\nEach term's mean, method / path-traced reference's own image of that term, per channel over the image and per region (interior: the pixel's ray crosses ≥ 80 % of the longest chord; silhouette: ≤ 30 %), at the largest budget, with the boundary model and the sources each method used. The ratios include each render's noise (compare the term's relative RMSE). For order 3+, above 1 is light that the bounded medium loses through its boundary and the model keeps; the indirect term is the light between the planes and the medium.\n\n| method | term | boundary model | sources | orders 1-2 | R | G | B | interior | silhouette |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
-    for r in rows {
-        let Some(rgb) = r["terms"]["order3plus"]["mean-rgb"].as_array() else {
-            continue;
-        };
-        let ratio = |c: usize| f(&rgb[c]) / ref_rgb[c];
-        let g = &r["regions"];
-        md.push_str(&format!(
-            "| {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |\n",
-            r["method"].as_str().unwrap_or("?"),
-            r["ms-boundary"].as_str().unwrap_or("-"),
-            r["ms-sources"].as_str().unwrap_or("-"),
-            r["low-orders"].as_str().unwrap_or("-"),
-            ratio(0),
-            ratio(1),
-            ratio(2),
-            f(&g["interior"]["order3plus"]["ratio"]),
-            f(&g["silhouette"]["order3plus"]["ratio"]),
-        ));
+    for r in rows.iter().filter(|r| r["method"] != "pt") {
+        for term in BIAS_TERMS {
+            let (Some(rgb), Some(ref_rgb)) = (
+                r["terms"][term]["mean-rgb"].as_array(),
+                reference.terms.get(term).map(|t| t.mean_rgb),
+            ) else {
+                continue;
+            };
+            let ratio = |c: usize| f(&rgb[c]) / ref_rgb[c];
+            let g = &r["regions"];
+            md.push_str(&format!(
+                "| {} | {term} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |\n",
+                r["method"].as_str().unwrap_or("?"),
+                r["ms-boundary"].as_str().unwrap_or("-"),
+                r["ms-sources"].as_str().unwrap_or("-"),
+                r["low-orders"].as_str().unwrap_or("-"),
+                ratio(0),
+                ratio(1),
+                ratio(2),
+                f(&g["interior"][term]["ratio"]),
+                f(&g["silhouette"][term]["ratio"]),
+            ));
+        }
     }
     md
 }

@@ -77,11 +77,14 @@ fn path_traced_order3(s: &RenderScene, frames: usize) -> Accumulated {
 /// estimators whose pixels are independent (the path tracer, and the camera-driven sources, which share no light
 /// paths between pixels).
 fn channel_means(a: &Accumulated) -> [(f64, f64); 3] {
+    term_channel_means(a, Term::Order3Plus)
+}
+
+/// [`channel_means`] of any term.
+fn term_channel_means(a: &Accumulated, term: Term) -> [(f64, f64); 3] {
     let n = (a.width * a.height) as f64;
-    let mean = a.mean(Term::Order3Plus);
-    let var = a
-        .variance_of_mean(Term::Order3Plus)
-        .expect("two frames or more");
+    let mean = a.mean(term);
+    let var = a.variance_of_mean(term).expect("two frames or more");
     std::array::from_fn(|c| {
         let m = mean.iter().skip(c).step_by(3).sum::<f64>() / n;
         let v = var.iter().skip(c).step_by(3).sum::<f64>() / (n * n);
@@ -280,6 +283,42 @@ fn decoded_and_network_sources_apply_the_same_boundary_model() {
                 (x - y).abs() <= 1e-9 * scale,
                 "{sources:?}: decoded {x} vs network {y}"
             );
+        }
+    }
+}
+
+/// The fast method's indirect term with J (the default: image model, camera-driven sources) on the fixtures with a
+/// floor: its part that scatters three times or more after leaving the floor carries the order ≥ 3 model's bias,
+/// so it is held to the same ±15 % per channel as order 3+ in thick objects, plus three standard errors.
+#[test]
+fn the_fast_indirect_term_with_the_table_matches_the_path_tracer_on_a_floor() {
+    for name in ["thick-sphere", "milk-sphere"] {
+        let (scene, loaded) = fixture(name, 16);
+        let (table, k) = table_for(&loaded, 40_000);
+        let ms = MsSource::Table(Box::new(table));
+        let render_indirect = |method, ms: &MsSource, frames, seed| {
+            let config = RenderConfig {
+                method,
+                terms: vec![Term::Indirect],
+                frames,
+                seed,
+                boundary: BoundaryModel::Images { k },
+                sources: SourceSampling::Camera { samples: 4 },
+                low_orders: msnet_render::LowOrders::for_scene(&scene),
+                ..RenderConfig::default()
+            };
+            render(&scene, ms, &config, &|_| {})
+        };
+        let pt = render_indirect(Method::PathTrace, &MsSource::None, 1024, 41);
+        let fast = render_indirect(Method::Fast, &ms, 128, 42);
+        let (p, f) = (
+            term_channel_means(&pt, Term::Indirect),
+            term_channel_means(&fast, Term::Indirect),
+        );
+        for c in 0..3 {
+            let (r, e) = ratio(f[c], p[c]);
+            println!("{name} indirect, channel {c}: fast / path tracer = {r:.3} ± {e:.3}");
+            assert!((r - 1.0).abs() < 0.15 + 3.0 * e, "{name} channel {c}: {r} ± {e}");
         }
     }
 }

@@ -733,6 +733,35 @@ fn vrls_for_all_orders_match_the_path_tracer_order_3_and_up() {
     }
 }
 
+/// The fast method's indirect term is unbiased when no part of it comes from J: with VRLs for every order, the
+/// plane's reflection of what the fast method sees (camera ray on the floor) and the camera walks to the floor (camera
+/// ray in the medium) sum to the path tracer's indirect term, per pixel and in the image sum.
+#[test]
+fn the_fast_indirect_term_matches_the_path_tracer_with_vrls_for_all_orders() {
+    for (label, s) in [
+        ("milk sphere on a floor", scene(&medium(0.0), POINT, FLOOR, 16)),
+        ("thin slab above a floor", fixture("thin-slab", 16)),
+    ] {
+        let pt = run(
+            &s,
+            Method::PathTrace,
+            &[Term::Indirect],
+            2048,
+            &MsSource::None,
+            81,
+        );
+        let fast = run(
+            &s,
+            Method::Fast,
+            &[Term::Indirect],
+            256,
+            &MsSource::VrlAllOrders,
+            82,
+        );
+        z_test(&pt, &fast, Term::Indirect, &format!("indirect, {label}"));
+    }
+}
+
 #[test]
 fn a_ray_leaving_from_the_boundary_sees_no_medium() {
     use msnet_artifacts::scene::Boundary;

@@ -98,7 +98,7 @@ struct Args {
     /// Light paths per light per frame (VRLs and order >= 3 sources).
     #[arg(long, default_value_t = 64)]
     light_paths: usize,
-    /// Comma-separated terms: surface, 1, 2, 3+, indirect (pt only). Default: all the method computes.
+    /// Comma-separated terms: surface, 1, 2, 3+, indirect. Default: all of them.
     #[arg(long)]
     orders: Option<String>,
     /// Stop after the frame that crosses this many seconds.
@@ -303,13 +303,13 @@ fn run(args: Args) -> Result<()> {
     };
     let mut terms = match &args.orders {
         Some(t) => parse_terms(t)?,
-        None if method == Method::PathTrace => TERMS.to_vec(),
-        None => vec![Term::Surface, Term::Order1, Term::Order2, Term::Order3Plus],
+        None => TERMS.to_vec(),
     };
-    if method == Method::Fast && terms.contains(&Term::Indirect) {
-        bail!("--orders indirect: only the path tracer computes surface-medium interreflection");
-    }
-    let ms = if method == Method::PathTrace || !terms.contains(&Term::Order3Plus) {
+    // The indirect term uses J too (light from the planes that scatters three times or more) where one is given;
+    // without order 3+ and without a table or weights it keeps to the light that scatters once or twice.
+    let j_given = args.table.is_some() || args.weights.is_some() || args.ms == MsArg::Vrl;
+    let needs_j = terms.contains(&Term::Order3Plus) || (terms.contains(&Term::Indirect) && j_given);
+    let ms = if method == Method::PathTrace || !needs_j {
         MsSource::None
     } else {
         match args.ms {

@@ -12,8 +12,10 @@ use super::add;
 use super::entry_points::RadialProfile;
 use super::images::ImagePlanes;
 use super::light_paths::LightPath;
-use super::order3::{Field, NetworkScratch, order3_from_entry_samples, order3_from_light_paths};
-use super::path::path_trace;
+use super::order3::{
+    Emitters, Field, NetworkScratch, order3_from_entry_samples, order3_from_light_paths,
+};
+use super::path::{PathLimits, walk};
 use super::single::single_scattering;
 use super::surface::{add_direct_reflection, facing_normal};
 use super::vrl::lit_by_vrls;
@@ -54,9 +56,6 @@ pub(crate) struct FastFrame<'a> {
     pub profile: RadialProfile,
     /// Where the order ≥ 3 term takes its sources in this scene ([`RenderConfig::sources_for`]).
     pub sources: SourceSampling,
-    /// For [`LowOrders::Path`]: the path tracer's configuration restricted to the wanted terms among orders 1
-    /// and 2 (`None` when neither is wanted).
-    pub low_order_config: Option<RenderConfig>,
 }
 
 /// Per-thread state of the fast method: buffers and the seconds spent per term.
@@ -64,6 +63,13 @@ pub(crate) struct FastFrame<'a> {
 pub(crate) struct FastScratch {
     pub network: NetworkScratch,
     pub seconds: PerTerm<f64>,
+}
+
+/// Entry points per camera segment for a ray after `bounces` plane bounces: the configured count for camera rays,
+/// one for the rays of the indirect term off a plane (each is averaged with many others over the plane's pixels,
+/// so more samples per ray buy less than more rays).
+pub(super) fn entry_samples(samples: usize, bounces: u32) -> usize {
+    if bounces == 0 { samples } else { 1 }
 }
 
 /// Run `f` if `term` is wanted, adding its value to `out[term]` and its time to `seconds[term]`.
@@ -91,14 +97,29 @@ impl FastFrame<'_> {
         rng: &mut Pcg64Mcg,
         scratch: &mut FastScratch,
     ) -> PerTerm<Rgb> {
-        let (scene, config) = (self.scene, self.config);
+        let want = PerTerm::from_fn(|t| self.config.wants(t));
+        self.trace(o, d, &want, 0, rng, scratch)
+    }
+
+    /// The `want`ed terms for the ray (o, d), which has already bounced off `bounces` planes (0 for a camera ray;
+    /// the indirect term traces the rays that leave a plane with every term wanted).
+    pub(super) fn trace(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        want: &PerTerm<bool>,
+        bounces: u32,
+        rng: &mut Pcg64Mcg,
+        scratch: &mut FastScratch,
+    ) -> PerTerm<Rgb> {
+        let scene = self.scene;
         let mut out = PerTerm::<Rgb>::default();
         let surface = scene.nearest_surface(o, d, f64::INFINITY);
         let t_surf = surface.map_or(f64::INFINITY, |s| s.0);
 
         // Surfaces seen directly, shadowed by the medium.
         timed(
-            config.wants(Term::Surface),
+            want[Term::Surface],
             Term::Surface,
             &mut out,
             &mut scratch.seconds,
@@ -120,15 +141,24 @@ impl FastFrame<'_> {
                 v
             },
         );
-        let Some((t0, t1)) = boundary_interval(&scene.boundary, o, d)
+        let seg = boundary_interval(&scene.boundary, o, d)
             .filter(|&(t0, _)| t0 < t_surf)
-            .map(|(t0, t1)| (t0, t1.min(t_surf)))
-        else {
-            return out;
-        };
-        let seg = CameraSegment { o, d, t0, t1 };
-        self.low_orders(&seg, rng, &mut out, &mut scratch.seconds);
-        self.order3(&seg, rng, &mut out, scratch);
+            .map(|(t0, t1)| CameraSegment {
+                o,
+                d,
+                t0,
+                t1: t1.min(t_surf),
+            });
+        if let Some(seg) = &seg {
+            self.low_orders(seg, want, rng, &mut out, &mut scratch.seconds);
+            self.order3(seg, want, bounces, rng, &mut out, scratch);
+        }
+        if want[Term::Indirect] && !scene.planes.is_empty() {
+            let clock = Instant::now();
+            let v = self.indirect((o, d), surface, seg.as_ref(), bounces, rng, scratch);
+            add(&mut out[Term::Indirect], v);
+            scratch.seconds[Term::Indirect] += clock.elapsed().as_secs_f64();
+        }
         out
     }
 
@@ -136,6 +166,7 @@ impl FastFrame<'_> {
     fn low_orders(
         &self,
         seg: &CameraSegment,
+        want: &PerTerm<bool>,
         rng: &mut Pcg64Mcg,
         out: &mut PerTerm<Rgb>,
         seconds: &mut PerTerm<f64>,
@@ -144,34 +175,34 @@ impl FastFrame<'_> {
         let sigma_bar = scene.mean_sigma_t();
         match config.low_orders {
             LowOrders::Vrl => {
-                timed(
-                    config.wants(Term::Order1),
-                    Term::Order1,
-                    out,
-                    seconds,
-                    || single_scattering(scene, seg, sigma_bar, rng),
-                );
-                timed(
-                    config.wants(Term::Order2),
-                    Term::Order2,
-                    out,
-                    seconds,
-                    || lit_by_vrls(scene, self.paths, seg, sigma_bar, config.vrl_sampling, rng),
-                );
+                timed(want[Term::Order1], Term::Order1, out, seconds, || {
+                    single_scattering(scene, seg, sigma_bar, rng)
+                });
+                timed(want[Term::Order2], Term::Order2, out, seconds, || {
+                    lit_by_vrls(scene, self.paths, seg, sigma_bar, config.vrl_sampling, rng)
+                });
             }
             LowOrders::Path => {
-                let Some(low) = &self.low_order_config else {
+                let wants = PerTerm::from_fn(|t| {
+                    matches!(t, Term::Order1 | Term::Order2) && want[t]
+                });
+                if !wants[Term::Order1] && !wants[Term::Order2] {
                     return;
+                }
+                let limits = PathLimits {
+                    wants,
+                    max_scatterings: u32::MAX,
+                    bounce_surfaces: false,
                 };
                 let clock = Instant::now();
-                let v = path_trace(scene, seg.o, seg.d, low, rng);
+                let (v, _) = walk(scene, seg.o, seg.d, config, &limits, rng);
                 // The path's two scatterings are timed together; the time is split by the terms' shares.
                 let elapsed = clock.elapsed().as_secs_f64();
                 let a = v[Term::Order1].iter().sum::<f64>();
                 let b = v[Term::Order2].iter().sum::<f64>();
                 let share = if a + b > 0.0 { a / (a + b) } else { 0.5 };
                 for (t, w) in [(Term::Order1, share), (Term::Order2, 1.0 - share)] {
-                    if config.wants(t) {
+                    if wants[t] {
                         add(&mut out[t], v[t]);
                         seconds[t] += elapsed * w;
                     }
@@ -185,12 +216,14 @@ impl FastFrame<'_> {
     fn order3(
         &self,
         seg: &CameraSegment,
+        want: &PerTerm<bool>,
+        bounces: u32,
         rng: &mut Pcg64Mcg,
         out: &mut PerTerm<Rgb>,
         scratch: &mut FastScratch,
     ) {
         let (scene, config) = (self.scene, self.config);
-        if !config.wants(Term::Order3Plus) {
+        if !want[Term::Order3Plus] {
             return;
         }
         let sigma_bar = scene.mean_sigma_t();
@@ -216,9 +249,9 @@ impl FastFrame<'_> {
                 SourceSampling::Camera { samples } => order3_from_entry_samples(
                     &field,
                     &self.profile,
-                    samples,
+                    entry_samples(samples, bounces),
+                    Emitters::Lights,
                     seg,
-                    sigma_bar,
                     rng,
                     network,
                 ),

@@ -11,6 +11,7 @@
 pub mod entry_points;
 pub mod fast;
 pub mod images;
+pub mod indirect;
 pub mod light_paths;
 pub mod order3;
 pub mod path;
@@ -45,17 +46,10 @@ fn pixel_rng(seed: u64, frame: usize, pixel: usize) -> Pcg64Mcg {
     Pcg64Mcg::seed_from_u64(msnet_medium::stream_seed(seed, frame as u64, pixel as u64))
 }
 
-/// The path tracer's configuration for the fast method's orders 1 and 2 ([`crate::LowOrders::Path`]).
-fn low_order_config(config: &RenderConfig) -> Option<RenderConfig> {
-    let terms: Vec<Term> = [Term::Order1, Term::Order2]
-        .into_iter()
-        .filter(|&t| config.wants(t))
-        .collect();
-    (!terms.is_empty()).then(|| RenderConfig {
-        method: Method::PathTrace,
-        terms,
-        ..config.clone()
-    })
+/// Whether the fast method needs the light paths' later segments (VRLs for orders ≥ 3): for the order ≥ 3 term,
+/// and for the indirect term, whose rays off the planes see every order.
+fn needs_later_segments(scene: &RenderScene, config: &RenderConfig) -> bool {
+    config.wants(Term::Order3Plus) || (config.wants(Term::Indirect) && !scene.planes.is_empty())
 }
 
 /// Render progressively: frame after frame until `frames` or the time budget. `progress` gets the frames done.
@@ -77,7 +71,7 @@ pub fn render(
             Vec::new()
         };
         let later =
-            if fast && matches!(ms, MsSource::VrlAllOrders) && config.wants(Term::Order3Plus) {
+            if fast && matches!(ms, MsSource::VrlAllOrders) && needs_later_segments(scene, config) {
                 continue_light_paths(scene, &paths, config, &mut rng)
             } else {
                 Vec::new()
@@ -95,7 +89,6 @@ pub fn render(
                 images.map_or(0.0, |i| i.mean_z_b()),
             ),
             sources: config.sources_for(scene),
-            low_order_config: low_order_config(config),
         };
         let rows: Vec<(Vec<PerTerm<Rgb>>, PerTerm<f64>)> = (0..h)
             .into_par_iter()

@@ -17,7 +17,7 @@ use super::entry_points::{RadialProfile, sample_entry_point};
 use super::fast::CameraSegment;
 use super::images::{ImagePlanes, SignedImages};
 use super::light_paths::LightPath;
-use super::surface::SURFACE_OFFSET;
+use super::surface::{SURFACE_OFFSET, add_direct_reflection, cosine_bounce, facing_normal};
 use super::{add, finite};
 use crate::config::MsSource;
 use crate::sampling::{Exponential, Mixture};
@@ -90,26 +90,44 @@ pub(crate) fn order3_from_light_paths(
     field.evaluate_collected(-d, scratch)
 }
 
+/// The light a plane reflects at a point (position, normal on the side looked from, plane index) besides its
+/// reflection of the lights: the indirect term's recursion.
+pub(crate) type PlaneReflection<'a> = &'a mut dyn FnMut(DVec3, DVec3, usize, &mut Pcg64Mcg) -> Rgb;
+
+/// Where the light that enters the medium at an entry point comes from.
+pub(crate) enum Emitters<'a> {
+    /// The scene's lights, connected by a shadow ray (the order ≥ 3 term).
+    Lights,
+    /// The planes, gathered by one cosine-weighted ray per entry point (the part of the indirect term that
+    /// scatters three times or more after its last surface bounce): their reflection of the lights, plus what
+    /// the function gives for the rest of their light.
+    Planes(PlaneReflection<'a>),
+}
+
 /// The order ≥ 3 light along `seg` from entry points sampled around the camera segment (camera-driven sources,
 /// [`super::entry_points`]): `samples` pairs of a distance on the segment (exponential in σ̄t) and an entry point
-/// around it, each connected to every light. Per pair and light the source is the light arriving at the entry
-/// point p, of flux density E·cos θ_p per unit boundary area, travelling along the light's direction:
+/// around it. Per pair the source is the light arriving at the entry point p, of flux density F(p) per unit
+/// boundary area, travelling along its direction ω_p:
 ///
 /// ```text
-/// L₃ ≈ (1/N) Σ T(t) σt³ E(p) cos θ_p J(x_t; p, ω_p, −ω_cam) / (pdf(t) pdf_A(p)).
+/// L₃ ≈ (1/N) Σ T(t) σt³ F(p) J(x_t; p, ω_p, −ω_cam) / (pdf(t) pdf_A(p)).
 /// ```
+///
+/// From the lights ([`Emitters::Lights`]) F = E cos θ_p per light. From the planes ([`Emitters::Planes`]) F is
+/// ∫ L_plane cos θ dω over the outer hemisphere, estimated by one cosine-weighted direction ω_i: F ≈ π L_plane(ω_i),
+/// with L_plane the plane's reflection of the lights (albedo/π Σ E cos), and ω_p = −ω_i.
 pub(crate) fn order3_from_entry_samples(
     field: &Field,
     profile: &RadialProfile,
     samples: usize,
+    mut emitters: Emitters,
     seg: &CameraSegment,
-    sigma_bar: f64,
     rng: &mut Pcg64Mcg,
     scratch: &mut NetworkScratch,
 ) -> Rgb {
     let (o, d, scene) = (seg.o, seg.d, field.scene);
     scratch.sources.clear();
-    let distance = Exponential::new(seg.t0, seg.t1, sigma_bar);
+    let distance = Exponential::new(seg.t0, seg.t1, scene.mean_sigma_t());
     for _ in 0..samples {
         let t = distance.sample(rng.random());
         let pdf_t = distance.pdf(t);
@@ -119,30 +137,62 @@ pub(crate) fn order3_from_entry_samples(
         };
         let ct = seg.transmittance(scene, t);
         let outside = entry.p + entry.normal * SURFACE_OFFSET;
-        for light in &scene.lights {
-            let Some(ls) = light.sample_at(outside) else {
-                continue;
-            };
-            let cos = ls.to_light.dot(entry.normal);
-            if !(cos > 0.0) {
-                continue;
-            }
-            let Some(tr) = scene.shadow_transmittance(outside, &ls) else {
-                continue;
-            };
-            let norm = cos / (pdf_t * entry.pdf_area * samples as f64);
+        let norm = 1.0 / (pdf_t * entry.pdf_area * samples as f64);
+        let mut push = |dir: DVec3, flux: Rgb| {
             scratch.sources.push(SourceQuery {
                 origin: entry.p,
-                dir: -ls.to_light,
+                dir,
                 entry_normal: Some(entry.normal),
                 x,
                 weight: std::array::from_fn(|k| {
-                    ls.value[k] * tr[k] * ct[k] * scene.sigma_t[k].powi(3) * norm
+                    flux[k] * ct[k] * scene.sigma_t[k].powi(3) * norm
                 }),
             });
+        };
+        match &mut emitters {
+            Emitters::Lights => {
+                for light in &scene.lights {
+                    let Some(ls) = light.sample_at(outside) else {
+                        continue;
+                    };
+                    let cos = ls.to_light.dot(entry.normal);
+                    if !(cos > 0.0) {
+                        continue;
+                    }
+                    let Some(tr) = scene.shadow_transmittance(outside, &ls) else {
+                        continue;
+                    };
+                    push(-ls.to_light, std::array::from_fn(|k| ls.value[k] * tr[k] * cos));
+                }
+            }
+            Emitters::Planes(rest) => {
+                if let Some((to_plane, radiance)) =
+                    plane_light(scene, outside, entry.normal, &mut **rest, rng)
+                {
+                    push(-to_plane, radiance.map(|l| std::f64::consts::PI * l));
+                }
+            }
         }
     }
     field.evaluate_collected(-d, scratch)
+}
+
+/// One cosine-weighted direction ω off the boundary point `outside` (outward normal `n`) and, if it meets a
+/// plane, the radiance the plane sends back along −ω: its reflection of the lights plus `rest`.
+fn plane_light(
+    scene: &RenderScene,
+    outside: DVec3,
+    n: DVec3,
+    rest: &mut dyn FnMut(DVec3, DVec3, usize, &mut Pcg64Mcg) -> Rgb,
+    rng: &mut Pcg64Mcg,
+) -> Option<(DVec3, Rgb)> {
+    let w = cosine_bounce(n, rng);
+    let (t, i) = scene.nearest_surface(outside, w, f64::INFINITY)?;
+    let plane = scene.planes[i];
+    let (y, facing) = (outside + w * t, facing_normal(&plane, w));
+    let mut radiance = rest(y, facing, i, rng);
+    add_direct_reflection(&mut radiance, scene, &plane, y, facing, [1.0; 3]);
+    Some((w, radiance))
 }
 
 /// What both source estimators evaluate: the scene, where J comes from, and the boundary model's images.

@@ -12,33 +12,84 @@ use crate::geometry::boundary_interval;
 use crate::scene::{RenderScene, Rgb};
 use crate::terms::{PerTerm, Term};
 
-/// The last medium scattering that can still reach a wanted term (order 1 only needs one scattering).
-fn last_useful_scattering(config: &RenderConfig) -> u32 {
-    if config.wants(Term::Order3Plus) || config.wants(Term::Indirect) {
-        u32::MAX
-    } else if config.wants(Term::Order2) {
-        2
-    } else if config.wants(Term::Order1) {
-        1
-    } else {
-        0
+/// What a path walk computes and where it stops: the path tracer walks until roulette ends it; the fast method
+/// walks camera paths for a few terms only (orders 1 and 2; the indirect light that reaches the camera after at
+/// most two scatterings).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PathLimits {
+    /// The terms the walk adds to.
+    pub wants: PerTerm<bool>,
+    /// A scattering beyond this count ends the walk before it contributes.
+    pub max_scatterings: u32,
+    /// Whether a surface hit continues the path (cosine bounce) or ends it after its direct reflection.
+    pub bounce_surfaces: bool,
+}
+
+impl PathLimits {
+    /// The path tracer's walk for the wanted terms: surfaces bounce only if the indirect term is wanted.
+    pub fn for_terms(wants: PerTerm<bool>) -> Self {
+        Self {
+            wants,
+            max_scatterings: u32::MAX,
+            bounce_surfaces: wants[Term::Indirect],
+        }
+    }
+
+    /// The last medium scattering that can still reach a wanted term (order 1 only needs one scattering).
+    fn last_useful_scattering(&self) -> u32 {
+        let w = &self.wants;
+        if w[Term::Order3Plus] || w[Term::Indirect] {
+            u32::MAX
+        } else if w[Term::Order2] {
+            2
+        } else if w[Term::Order1] {
+            1
+        } else {
+            0
+        }
     }
 }
 
 /// One path from the camera ray (o, d), its contributions sorted by term.
 pub fn path_trace(
     scene: &RenderScene,
-    mut o: DVec3,
-    mut d: DVec3,
+    o: DVec3,
+    d: DVec3,
     config: &RenderConfig,
     rng: &mut Pcg64Mcg,
 ) -> PerTerm<Rgb> {
+    let limits = PathLimits::for_terms(PerTerm::from_fn(|t| config.wants(t)));
+    walk(scene, o, d, config, &limits, rng).0
+}
+
+/// Where a walk that does not bounce off surfaces ended on one.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SurfaceStop {
+    /// The hit point, the plane's normal on the side the path came from, and the plane's index.
+    pub x: DVec3,
+    pub n: DVec3,
+    pub plane: usize,
+    /// The path's throughput up to the hit, and its medium scatterings.
+    pub throughput: Rgb,
+    pub scatterings: u32,
+}
+
+/// One path from (o, d) within `limits` (roulette from `config`): its contributions sorted by term, and where it
+/// stopped on a surface if `limits` does not bounce.
+pub(crate) fn walk(
+    scene: &RenderScene,
+    mut o: DVec3,
+    mut d: DVec3,
+    config: &RenderConfig,
+    limits: &PathLimits,
+    rng: &mut Pcg64Mcg,
+) -> (PerTerm<Rgb>, Option<SurfaceStop>) {
     let mut out = PerTerm::<Rgb>::default();
     // One hero channel samples the whole path; the other channels are weighted by path-level MIS.
     let mut beta = SpectralThroughput::start(rng);
     let mut scatterings = 0u32;
     let mut had_surface = false;
-    let last_useful = last_useful_scattering(config);
+    let last_useful = limits.last_useful_scattering();
     // Every iteration moves the path on; 100 000 of them is a path that cannot end (a guard, never reached in tests).
     for depth in 0..100_000 {
         let surface = scene.nearest_surface(o, d, f64::INFINITY);
@@ -50,13 +101,16 @@ pub fn path_trace(
             let t_end = t1.min(t_surf);
             let s = beta.free_flight(scene, rng);
             if t0 + s < t_end {
+                if scatterings >= limits.max_scatterings {
+                    break;
+                }
                 beta.scatter_after(scene, s);
                 o += d * (t0 + s);
                 scatterings += 1;
                 scattered = true;
                 let term = Term::of_scattering(scatterings, had_surface);
                 // Next-event estimation to every light.
-                if config.wants(term) {
+                if limits.wants[term] {
                     let b = beta.value();
                     for (to_light, value) in scene.incident(o) {
                         let v: Rgb = std::array::from_fn(|k| {
@@ -91,12 +145,19 @@ pub fn path_trace(
             } else {
                 Term::Indirect
             };
-            if config.wants(term) {
+            if limits.wants[term] {
                 add_direct_reflection(&mut out[term], scene, &plane, o, n, beta.value());
             }
             had_surface = true;
-            if !config.wants(Term::Indirect) {
-                break;
+            if !limits.bounce_surfaces {
+                let stop = SurfaceStop {
+                    x: o,
+                    n,
+                    plane: i,
+                    throughput: beta.value(),
+                    scatterings,
+                };
+                return (out, Some(stop));
             }
             d = cosine_bounce(n, rng);
             o += n * SURFACE_OFFSET;
@@ -111,5 +172,5 @@ pub fn path_trace(
             break;
         }
     }
-    out
+    (out, None)
 }

@@ -1,0 +1,177 @@
+//! The fast method's indirect term: light that passes between the planes and the medium, or bounces off two
+//! planes (the path tracer's `indirect`, DESIGN.md §2 and §6). Every such path is counted once, split by what the
+//! camera ray does first:
+//!
+//! 1. **The camera ray reaches a plane without scattering** (through the medium or past it): the plane reflects
+//!    the light that arrives at it by any way except straight from a light (that is the surface term). One
+//!    cosine-weighted direction ω from the shading point y, and along it everything the fast method computes for
+//!    a camera ray, every term included (so a plane lit by another plane, or by the medium's glow, counts):
+//!
+//!    ```text
+//!    L_ind ≈ T_cam(y) · albedo · Σ_terms L_fast(y, ω) / q,   ω ~ cos θ / π,
+//!    ```
+//!
+//!    (albedo/π · cos θ over the pdf cos θ/π is the albedo), with Russian roulette q = max albedo from the
+//!    second bounce on ([`MAX_PLANE_BOUNCES`] caps a path between parallel planes).
+//! 2. **The camera ray scatters in the medium first, then the light reaches it from a plane**:
+//!    - after one or two scatterings: a camera walk ([`super::path::walk`]) that stops at its third scattering
+//!      or at the first plane, where it adds the plane's reflection of the lights (the path tracer's own
+//!      estimator) and, by (1)'s recursion, the rest of the plane's light;
+//!    - after three or more: camera-driven entry points whose light comes from the planes
+//!      ([`Emitters::Planes`]), with J and the boundary model of the order ≥ 3 term. The plane's light there is
+//!      its reflection of the lights plus, for one entry point in N on average (Russian roulette, weight N), the
+//!      rest by (1)'s recursion: light that left the medium, bounced off the plane and came back (measured 5.3 ±
+//!      1.2 % of the indirect term of a 1 mm milk sphere on its floor). On rays that already left a plane that
+//!      rest is left out (a few per cent of a few per cent), and they take one entry point, not N. With VRLs for every order (no J) the
+//!      camera walk goes on to any number of scatterings instead, and the whole term is unbiased (tested against
+//!      the path tracer per pixel).
+//!
+//! **A departure from VRL renderers:** light paths do not bounce on planes. Emission is aimed at the medium's
+//! bounding sphere, so light paths reach only the planes' area in the medium's shadow, not the whole lit floor
+//! that shines into the medium; gathering from the camera side sees all of it.
+
+use glam::DVec3;
+use rand::RngExt;
+use rand_pcg::Pcg64Mcg;
+
+use super::add;
+use super::fast::{CameraSegment, FastFrame, FastScratch, entry_samples};
+use super::order3::{Emitters, Field, order3_from_entry_samples};
+use super::path::{PathLimits, walk};
+use super::surface::{SURFACE_OFFSET, cosine_bounce, facing_normal};
+use crate::config::{MsSource, SourceSampling};
+use crate::scene::Rgb;
+use crate::terms::{PerTerm, Term};
+
+/// Plane bounces after which a path between planes ends (roulette ends almost all of them before).
+pub const MAX_PLANE_BOUNCES: u32 = 8;
+
+/// Entry points per camera segment for the planes' light when the order ≥ 3 term takes its sources from the
+/// light paths (it has no entry-point count of its own then).
+const PLANE_ENTRY_SAMPLES: usize = 4;
+
+/// Camera-side scatterings that the camera walk of part (2) covers when J covers the rest.
+const WALK_SCATTERINGS: u32 = 2;
+
+impl FastFrame<'_> {
+    /// The indirect term for the ray (o, d): its first plane hit `surface` and its segment in the medium `seg`,
+    /// after `bounces` plane bounces.
+    pub(super) fn indirect(
+        &self,
+        (o, d): (DVec3, DVec3),
+        surface: Option<(f64, usize)>,
+        seg: Option<&CameraSegment>,
+        bounces: u32,
+        rng: &mut Pcg64Mcg,
+        scratch: &mut FastScratch,
+    ) -> Rgb {
+        let mut v = [0.0; 3];
+        if let Some(seg) = seg {
+            add(&mut v, self.planes_then_medium(seg, bounces, rng, scratch));
+        }
+        if let Some((t, i)) = surface {
+            let plane = &self.scene.planes[i];
+            let r = self.reflected(o + d * t, facing_normal(plane, d), i, bounces, rng, scratch);
+            let cam_len = self.scene.length_in_medium(o, d, t);
+            let sigma_t = self.scene.sigma_t;
+            add(&mut v, std::array::from_fn(|k| (-sigma_t[k] * cam_len).exp() * r[k]));
+        }
+        v
+    }
+
+    /// Part (2) of the module docs: light from the planes that scatters in the medium before reaching `seg`.
+    fn planes_then_medium(
+        &self,
+        seg: &CameraSegment,
+        bounces: u32,
+        rng: &mut Pcg64Mcg,
+        scratch: &mut FastScratch,
+    ) -> Rgb {
+        let scene = self.scene;
+        let precomputed = self.ms.is_precomputed();
+        let limits = PathLimits {
+            wants: PerTerm::from_fn(|t| t == Term::Indirect),
+            max_scatterings: if matches!(self.ms, MsSource::VrlAllOrders) {
+                u32::MAX
+            } else {
+                WALK_SCATTERINGS
+            },
+            bounce_surfaces: false,
+        };
+        let (walked, stop) = walk(scene, seg.o, seg.d, self.config, &limits, rng);
+        let mut v = walked[Term::Indirect];
+        if let Some(stop) = stop.filter(|s| s.scatterings > 0) {
+            // The plane's light other than its reflection of the lights (that is in `walked`).
+            let r = self.reflected(stop.x, stop.n, stop.plane, bounces, rng, scratch);
+            add(&mut v, std::array::from_fn(|k| stop.throughput[k] * r[k]));
+        }
+        if precomputed {
+            let samples = entry_samples(
+                match self.sources {
+                    SourceSampling::Camera { samples } => samples,
+                    SourceSampling::LightPaths => PLANE_ENTRY_SAMPLES,
+                },
+                bounces,
+            );
+            let field = Field {
+                scene,
+                ms: self.ms,
+                planes: self.images.as_ref(),
+            };
+            // The planes' light besides their reflection of the lights, for one entry point in `samples` on
+            // average (Russian roulette): a ray off the plane with every term is a whole camera ray's work. Only
+            // for camera rays: on rays that already left a plane it is a second-order share of a few per cent.
+            let survive = 1.0 / samples.max(1) as f64;
+            let mut rest = |y: DVec3, n: DVec3, i: usize, rng: &mut Pcg64Mcg| -> Rgb {
+                if bounces > 0 || rng.random::<f64>() >= survive {
+                    return [0.0; 3];
+                }
+                let r = self.reflected(y, n, i, bounces, rng, &mut FastScratch::default());
+                r.map(|v| v / survive)
+            };
+            add(
+                &mut v,
+                order3_from_entry_samples(
+                    &field,
+                    &self.profile,
+                    samples,
+                    Emitters::Planes(&mut rest),
+                    seg,
+                    rng,
+                    &mut scratch.network,
+                ),
+            );
+        }
+        v
+    }
+
+    /// What plane `i` reflects at `y` (normal `n` on the side looked from) of the light that reaches it other
+    /// than straight from a light: albedo × what the fast method sees along one cosine-weighted direction, every
+    /// term included, with Russian roulette from the second plane bounce of a path on.
+    fn reflected(
+        &self,
+        y: DVec3,
+        n: DVec3,
+        i: usize,
+        bounces: u32,
+        rng: &mut Pcg64Mcg,
+        scratch: &mut FastScratch,
+    ) -> Rgb {
+        let albedo = self.scene.planes[i].albedo;
+        let q = if bounces == 0 {
+            1.0
+        } else {
+            albedo.iter().cloned().fold(0.0, f64::max).min(1.0)
+        };
+        if bounces >= MAX_PLANE_BOUNCES || !(q > 0.0) || (q < 1.0 && rng.random::<f64>() >= q) {
+            return [0.0; 3];
+        }
+        let w = cosine_bounce(n, rng);
+        // Every term of the bounced ray is indirect light here; its time is this term's time.
+        let want = PerTerm::from_fn(|_| true);
+        let seconds = std::mem::take(&mut scratch.seconds);
+        let seen = self.trace(y + n * SURFACE_OFFSET, w, &want, bounces + 1, rng, scratch);
+        scratch.seconds = seconds;
+        std::array::from_fn(|k| albedo[k] * seen.values().map(|v| v[k]).sum::<f64>() / q)
+    }
+}
