@@ -111,6 +111,24 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_ray_offset_follows_the_scene_size_and_the_mean_free_path() {
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b;
+        // Unit-sized scenes of ordinary density (every fixture): the floor.
+        assert_eq!(ray_offset(6.0, 0.026), 1e-9);
+        // A large scene: proportional to its size.
+        assert!(close(ray_offset(1e4, f64::INFINITY), 1e-6));
+        // A dense medium: capped at 1e-6 of the mean free path.
+        assert!(close(ray_offset(1.0, 1e-4), 1e-10));
+        // Large and dense: the offset must still move a point at the scene's far end.
+        for size in [1e6, 1e8, 1e12] {
+            let e = ray_offset(size, 1e-4);
+            assert!(size + e > size, "{size}: {e}");
+        }
+        // Non-finite input falls back to a unit scene.
+        assert_eq!(ray_offset(f64::NAN, f64::INFINITY), 1e-9);
+    }
+
+    #[test]
     fn distances_and_normals() {
         let sphere = Boundary::Sphere {
             center: [1.0, 0.0, 0.0],
@@ -142,10 +160,29 @@ pub struct Plane {
     pub frame: Frame,
     pub half_size: f64,
     pub albedo: [f64; 3],
+    /// Hits closer than this are ignored: the scene's [`ray_offset`].
+    pub min_t: f64,
+}
+
+/// The scene's one ray-offset policy: how far a ray that leaves a surface starts off it, and the closest plane hit
+/// a ray takes. `scene_size` is the largest coordinate magnitude that matters (camera, medium, planes), `min_mfp`
+/// the shortest mean free path of the medium (infinite without one).
+///
+/// - 10⁻⁹ scene units for scenes up to 10 units across (every fixture scene: their images are unchanged by
+///   this policy), growing as 10⁻¹⁰ × the size beyond, about 10⁵ ulps above the coordinates' rounding;
+/// - at most 10⁻⁶ of the shortest mean free path, so a ray skips no medium worth a sample (at σt = 10⁴ per
+///   unit, DESIGN.md §8's densest, that is 10⁻¹⁰);
+/// - never below 64 ulps of the scene's coordinates, so that a ray cannot hit the surface it leaves; where this
+///   and the mean-free-path cap collide, geometry wins.
+pub fn ray_offset(scene_size: f64, min_mfp: f64) -> f64 {
+    let size = if scene_size.is_finite() { scene_size.abs() } else { 1.0 };
+    let by_size = (1e-10 * size).max(1e-9);
+    let capped = if min_mfp > 0.0 { by_size.min(1e-6 * min_mfp) } else { by_size };
+    capped.max(64.0 * f64::EPSILON * size)
 }
 
 impl Plane {
-    /// Ray parameter of the hit, if within (ε, t_max).
+    /// Ray parameter of the hit, if within ([`Plane::min_t`], t_max).
     pub fn hit(&self, o: DVec3, d: DVec3, t_max: f64) -> Option<f64> {
         let n = self.frame.z;
         let denom = d.dot(n);
@@ -153,7 +190,7 @@ impl Plane {
             return None;
         }
         let t = (self.point - o).dot(n) / denom;
-        if !(t > 1e-9 && t < t_max) {
+        if !(t > self.min_t && t < t_max) {
             return None;
         }
         let local = self.frame.to_local(o + d * t - self.point);

@@ -100,6 +100,8 @@ pub struct RenderScene {
     pub phase: [HenyeyGreenstein; 3],
     pub lights: Vec<Light>,
     pub planes: Vec<Plane>,
+    /// How far a ray that leaves a surface starts off it ([`crate::geometry::ray_offset`]).
+    pub ray_offset: f64,
 }
 
 impl RenderScene {
@@ -137,6 +139,18 @@ impl RenderScene {
                 },
             })
             .collect();
+        let sigma_t = medium.sigma_t();
+        let min_mfp = sigma_t
+            .iter()
+            .filter(|&&st| st > 0.0)
+            .map(|st| 1.0 / st)
+            .fold(f64::INFINITY, f64::min);
+        let (center, radius) = crate::geometry::bounding_sphere(&s.medium.boundary);
+        let mut size = DVec3::from(s.camera.origin).length().max(center.length() + radius);
+        for SurfaceDesc::Plane { point, size: side, .. } in &s.surfaces {
+            size = size.max(DVec3::from(*point).length() + side * 0.5);
+        }
+        let ray_offset = crate::geometry::ray_offset(size, min_mfp);
         let planes = s
             .surfaces
             .iter()
@@ -151,6 +165,7 @@ impl RenderScene {
                     frame: Frame::from_z(DVec3::from(*normal).normalize()),
                     half_size: size * 0.5,
                     albedo: *albedo,
+                    min_t: ray_offset,
                 },
             )
             .collect();
@@ -158,11 +173,12 @@ impl RenderScene {
             camera: Camera::new(&s.camera),
             boundary: s.medium.boundary,
             sigma_s: medium.sigma_s(),
-            sigma_t: medium.sigma_t(),
+            sigma_t,
             phase: std::array::from_fn(|c| medium.phase(c)),
             medium,
             lights,
             planes,
+            ray_offset,
         }
     }
 

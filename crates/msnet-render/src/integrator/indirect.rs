@@ -38,7 +38,7 @@ use super::add;
 use super::fast::{CameraSegment, FastFrame, FastScratch, entry_samples};
 use super::order3::{Emitters, Field, order3_from_entry_samples};
 use super::path::{PathLimits, walk};
-use super::surface::{SURFACE_OFFSET, cosine_bounce, facing_normal};
+use super::surface::{cosine_bounce, facing_normal};
 use crate::config::{MsSource, SourceSampling};
 use crate::scene::Rgb;
 use crate::terms::{PerTerm, Term};
@@ -170,7 +170,7 @@ impl FastFrame<'_> {
         // Every term of the bounced ray is indirect light here; its time is this term's time.
         let want = PerTerm::from_fn(|_| true);
         let seconds = std::mem::take(&mut scratch.seconds);
-        let seen = self.trace(y + n * SURFACE_OFFSET, w, &want, bounces + 1, rng, scratch);
+        let seen = self.trace(y + n * self.scene.ray_offset, w, &want, bounces + 1, rng, scratch);
         scratch.seconds = seconds;
         std::array::from_fn(|k| albedo[k] * seen.values().map(|v| v[k]).sum::<f64>() / q)
     }

@@ -17,7 +17,7 @@ use super::entry_points::{RadialProfile, sample_entry_point};
 use super::fast::CameraSegment;
 use super::images::{ImagePlanes, SignedImages};
 use super::light_paths::LightPath;
-use super::surface::{SURFACE_OFFSET, add_direct_reflection, cosine_bounce, facing_normal};
+use super::surface::{add_direct_reflection, cosine_bounce, facing_normal};
 use super::{add, finite};
 use crate::config::MsSource;
 use crate::sampling::{Exponential, Mixture};
@@ -136,7 +136,7 @@ pub(crate) fn order3_from_entry_samples(
             continue;
         };
         let ct = seg.transmittance(scene, t);
-        let outside = entry.p + entry.normal * SURFACE_OFFSET;
+        let outside = entry.p + entry.normal * scene.ray_offset;
         let norm = 1.0 / (pdf_t * entry.pdf_area * samples as f64);
         let mut push = |dir: DVec3, flux: Rgb| {
             scratch.sources.push(SourceQuery {

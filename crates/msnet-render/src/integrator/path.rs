@@ -4,7 +4,7 @@
 use glam::DVec3;
 use rand_pcg::Pcg64Mcg;
 
-use super::surface::{SURFACE_OFFSET, add_direct_reflection, cosine_bounce, facing_normal};
+use super::surface::{add_direct_reflection, cosine_bounce, facing_normal};
 use super::throughput::{SpectralThroughput, continue_path};
 use super::{add, finite};
 use crate::config::RenderConfig;
@@ -160,7 +160,7 @@ pub(crate) fn walk(
                 return (out, Some(stop));
             }
             d = cosine_bounce(n, rng);
-            o += n * SURFACE_OFFSET;
+            o += n * scene.ray_offset;
             // The cosine-weighted pdf is the same for every channel.
             beta.step(plane.albedo, [1.0; 3]);
         }

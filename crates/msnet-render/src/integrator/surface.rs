@@ -10,8 +10,6 @@ use crate::geometry::Plane;
 use crate::sampling::sample_cosine_hemisphere;
 use crate::scene::{RenderScene, Rgb};
 
-/// Offset of a shading point off its plane (scene units) before it looks for the lights.
-pub(crate) const SURFACE_OFFSET: f64 = 1e-9;
 
 /// The side of a plane that a ray travelling along `d` hits: the normal facing back against `d`.
 pub(crate) fn facing_normal(plane: &Plane, d: DVec3) -> DVec3 {
@@ -32,7 +30,7 @@ pub(crate) fn add_direct_reflection(
     n: DVec3,
     factor: Rgb,
 ) {
-    for (to_light, value) in scene.incident(x + n * SURFACE_OFFSET) {
+    for (to_light, value) in scene.incident(x + n * scene.ray_offset) {
         let cos = to_light.dot(n);
         if cos > 0.0 {
             let v: Rgb = std::array::from_fn(|k| {
