@@ -322,3 +322,43 @@ fn the_fast_indirect_term_with_the_table_matches_the_path_tracer_on_a_floor() {
         }
     }
 }
+
+/// Issue 13's limit for the 1 mm milk sphere on its floor: the fast method's whole image (every term, defaults
+/// but for the image size) within 10 % of the path tracer's per channel, plus three standard errors. The terms of
+/// one path are correlated, so the standard error of their sum is bounded by the sum of theirs (Cauchy–Schwarz).
+#[test]
+fn the_fast_methods_whole_image_of_the_milk_sphere_is_within_ten_percent() {
+    let (scene, loaded) = fixture("milk-sphere", 16);
+    let (table, k) = table_for(&loaded, 40_000);
+    let ms = MsSource::Table(Box::new(table));
+    let whole = |method, ms: &MsSource, frames, seed| {
+        let config = RenderConfig {
+            method,
+            terms: msnet_render::TERMS.to_vec(),
+            frames,
+            seed,
+            boundary: BoundaryModel::Images { k },
+            sources: SourceSampling::Camera { samples: 4 },
+            low_orders: msnet_render::LowOrders::for_scene(&scene),
+            ..RenderConfig::default()
+        };
+        let a = render(&scene, ms, &config, &|_| {});
+        let per_term: Vec<[(f64, f64); 3]> = msnet_render::TERMS
+            .iter()
+            .map(|&t| term_channel_means(&a, t))
+            .collect();
+        let channel: [(f64, f64); 3] = std::array::from_fn(|c| {
+            per_term
+                .iter()
+                .fold((0.0, 0.0), |(m, e), t| (m + t[c].0, e + t[c].1))
+        });
+        channel
+    };
+    let pt = whole(Method::PathTrace, &MsSource::None, 1024, 51);
+    let fast = whole(Method::Fast, &ms, 128, 52);
+    for c in 0..3 {
+        let (r, e) = ratio(fast[c], pt[c]);
+        println!("milk sphere whole image, channel {c}: fast / path tracer = {r:.3} ± {e:.3}");
+        assert!((r - 1.0).abs() < 0.10 + 3.0 * e, "channel {c}: {r} ± {e}");
+    }
+}
