@@ -114,7 +114,14 @@ fn main() -> Result<()> {
         let e = half_space_exitance(albedo[c], g[c], kill_radius[c], args.photons, args.seed)?;
         let mc_time = start.elapsed().as_secs_f64();
         let start = Instant::now();
-        let cal = calibrate_extrapolation(&table, c, albedo[c], g[c], e.order3_plus.mean);
+        let cal = calibrate_extrapolation(
+            &table,
+            c,
+            albedo[c],
+            g[c],
+            e.order3_plus.mean,
+            msnet_table::boundary::ModelRule::CellAverages,
+        );
         let fit_time = start.elapsed().as_secs_f64();
         let rel = e.order3_plus.relative_stderr();
         let needed = (e.photons as f64 * (rel / 0.005).powi(2)).ceil();

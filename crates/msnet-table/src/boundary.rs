@@ -56,11 +56,15 @@
 //! with the exponential integral `E₃` ([`exponential_integral`]), so the quadratic warp of the grid (tiny cells at
 //! `z = 0`, large ones far out) costs no accuracy. The `ρ` and `φ` cells are shared by both terms.
 //!
-//! **Limits.** The renderer interpolates the table multilinearly where this sums cell averages: the two agree to the
-//! table's interpolation error, which is largest near the source, where the default grid's cells are a fair
-//! fraction of z_b (for wholemilk's 234 mfp extent the first z cells are 0.15 and 0.44 mfp thick). Measured on
-//! wholemilk, k moved by ±0.015 between four grid resolutions and by about −0.02 with the lookup rule, against
-//! ±0.001 from the half-space Monte Carlo: the table, not this Monte Carlo, limits k. The table's walks score the
+//! **The renderer's rule.** The renderer interpolates the table multilinearly where the above sums cell averages:
+//! the two differ by the table's interpolation error, which is largest near the source, where the default grid's
+//! cells are a fair fraction of z_b (for wholemilk's 234 mfp extent the first z cells are 0.15 and 0.44 mfp
+//! thick). Measured on wholemilk, k moved by −0.011 to −0.036 with the lookup rule. So [`calibrate_for_table`]
+//! fits k with [`lookup_model_exitance`], the same integral with J from [`Table::lookup`] by Gauss quadrature; the
+//! exact cell-average integral stays as the tested reference of the integral's structure.
+//!
+//! **Limits.** k moved by ±0.015 between four grid resolutions, against ±0.001 from the half-space Monte Carlo:
+//! the table, not this Monte Carlo, limits k. The table's walks score the
 //! collision that first lies beyond the kill radius before they end; this Monte Carlo drops the photon there,
 //! so light scattered once in a ~1 mfp shell at r is in the table's J but not in the target (negligible for
 //! r ≫ 1). The calibration matches one number, the
@@ -533,6 +537,98 @@ pub fn image_model_exitance(table: &Table, c: usize, z_b: f64) -> Result<f64, Ca
     Ok(partial.iter().sum())
 }
 
+/// How the image model's reflectance evaluates J.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelRule {
+    /// The table's cell averages, integrated exactly ([`image_model_exitance`]).
+    CellAverages,
+    /// The renderer's multilinear [`Table::lookup`], by [`LOOKUP_POINTS`]-point Gauss–Legendre quadrature per
+    /// cell and axis ([`lookup_model_exitance`]): the rule the calibrated k is used with.
+    Lookup,
+}
+
+/// Gauss points per cell and axis of [`lookup_model_exitance`]. Measured on the default wholemilk table (32 × 50 ×
+/// 16 × 8): k with 2 points is 0.003–0.006 below k with 4 (about 0.3 % of the order ≥ 3 reflectance), in 2.2 s
+/// per channel against 17–34 s on two cores.
+pub const LOOKUP_POINTS: usize = 2;
+
+/// The image model's reflectance of [`image_model_exitance`], with J from the renderer's multilinear
+/// [`Table::lookup`] for both terms instead of the cell averages: Gauss quadrature over every real cell with
+/// z > 0 and μ = −cos θ > 0 (ρ with 2πρ, d, μ with e^{−d/μ}, φ with 2 for the fold), the clamp per point.
+pub fn lookup_model_exitance(table: &Table, c: usize, z_b: f64) -> Result<f64, CalibrationError> {
+    if c >= CHANNELS {
+        return Err(CalibrationError::ChannelOutOfRange(c));
+    }
+    if z_b.is_nan() || z_b < 0.0 {
+        return Err(CalibrationError::InvalidExtrapolation(z_b));
+    }
+    // Two-point Gauss–Legendre on [0, 1].
+    const _: () = assert!(LOOKUP_POINTS == 2);
+    let h = 0.5 / 3f64.sqrt();
+    let gl = [(0.5 - h, 0.5), (0.5 + h, 0.5)];
+    let grid = &table.grids[c];
+    let (rho, z, theta, phi) = (
+        grid.rho.edges(),
+        grid.z.edges(),
+        grid.theta.edges(),
+        grid.phi.edges(),
+    );
+    let sums: Vec<f64> = (0..grid.rho.len())
+        .into_par_iter()
+        .map(|ir| {
+            let mut sum = 0.0;
+            for iz in (0..grid.z.len()).filter(|&iz| z[iz] >= 0.0) {
+                for it in 0..grid.theta.len() {
+                    let (m0, m1) = ((-theta[it].cos()).max(0.0), -theta[it + 1].cos());
+                    if m1 <= m0 {
+                        continue;
+                    }
+                    for ip in 0..grid.phi.len() {
+                        for &(xr, wr) in &gl {
+                            let r = rho[ir] + (rho[ir + 1] - rho[ir]) * xr;
+                            let wr = wr * (rho[ir + 1] - rho[ir]) * 2.0 * PI * r;
+                            for &(xd, wd) in &gl {
+                                let d = z[iz] + (z[iz + 1] - z[iz]) * xd;
+                                let wd = wd * (z[iz + 1] - z[iz]);
+                                for &(xm, wm) in &gl {
+                                    let mu = m0 + (m1 - m0) * xm;
+                                    let wm = wm * (m1 - m0) * (-d / mu).exp();
+                                    for &(xp, wp) in &gl {
+                                        let p = phi[ip] + (phi[ip + 1] - phi[ip]) * xp;
+                                        let wp = wp * (phi[ip + 1] - phi[ip]) * 2.0;
+                                        let real = table.lookup(c, r, d, (-mu).acos(), p);
+                                        let image = if z_b.is_finite() {
+                                            table.lookup(c, r, -d - 2.0 * z_b, mu.acos(), p)
+                                        } else {
+                                            0.0
+                                        };
+                                        sum += wr * wd * wm * wp * (real - image).max(0.0);
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            sum
+        })
+        .collect();
+    Ok(sums.iter().sum())
+}
+
+/// The image model's reflectance by `rule`.
+pub fn model_exitance(
+    table: &Table,
+    c: usize,
+    z_b: f64,
+    rule: ModelRule,
+) -> Result<f64, CalibrationError> {
+    match rule {
+        ModelRule::CellAverages => image_model_exitance(table, c, z_b),
+        ModelRule::Lookup => lookup_model_exitance(table, c, z_b),
+    }
+}
+
 /// Sorted breakpoints → consecutive intervals, without slivers narrower than 1e-12 (rounding of cos(π − e)).
 fn pieces(mut breaks: Vec<f64>) -> Vec<(f64, f64)> {
     breaks.sort_by(f64::total_cmp);
@@ -632,6 +728,7 @@ pub fn calibrate_extrapolation(
     albedo: f64,
     g: f64,
     target: f64,
+    rule: ModelRule,
 ) -> Result<Calibration, CalibrationError> {
     if c >= CHANNELS {
         return Err(CalibrationError::ChannelOutOfRange(c));
@@ -649,7 +746,7 @@ pub fn calibrate_extrapolation(
     // σt' = 1 − α g ∈ (0, 2) for α ∈ [0, 1], |g| < 1.
     let reduced_extinction = 1.0 - albedo * g;
     let model = |k: f64| -> Result<f64, CalibrationError> {
-        let value = image_model_exitance(table, c, k / reduced_extinction)?;
+        let value = model_exitance(table, c, k / reduced_extinction, rule)?;
         if value.is_finite() {
             Ok(value)
         } else {
@@ -707,14 +804,13 @@ pub fn calibrate_extrapolation(
 /// The calibration pinned at the end `k` of the range, for a target outside it.
 fn saturated(
     table: &Table,
-    c: usize,
-    albedo: f64,
-    g: f64,
+    (c, albedo, g): (usize, f64, f64),
     target: f64,
     k: f64,
+    rule: ModelRule,
 ) -> Result<Calibration, CalibrationError> {
     let reduced_extinction = 1.0 - albedo * g;
-    let model = image_model_exitance(table, c, k / reduced_extinction)?;
+    let model = model_exitance(table, c, k / reduced_extinction, rule)?;
     Ok(Calibration {
         k,
         z_b: k / reduced_extinction,
@@ -729,7 +825,8 @@ fn saturated(
 }
 
 /// Both steps for every channel (a target outside the model's range pins k at the nearer end, `saturated`): the exact half-space order ≥ 3 reflectance of (α_c, g_c, kill radius_c) with
-/// `photons` photons, then [`calibrate_extrapolation`] on `table`'s channel c. Channels with the same inputs share
+/// `photons` photons, then [`calibrate_extrapolation`] on `table`'s channel c with the renderer's evaluation
+/// rule ([`ModelRule::Lookup`]: the k the renderer uses is fitted with the J it sees). Channels with the same inputs share
 /// one Monte Carlo run; all channels use the same `seed` (common random numbers across channels).
 pub fn calibrate_for_table(
     table: &Table,
@@ -749,18 +846,19 @@ pub fn calibrate_for_table(
             None => half_space_exitance(albedo[c], g[c], kill_radius[c], photons, seed)
                 .map_err(|source| CalibrationError::HalfSpace { channel: c, source })?,
         };
-        let mut calibration =
-            match calibrate_extrapolation(table, c, albedo[c], g[c], estimate.order3_plus.mean) {
-                // A target beyond what any k reaches: the nearest end is the best k (k = K_MAX is an image so
-                // far that it hardly subtracts: optically thin media, where order ≥ 3 barely sees the boundary).
-                Err(CalibrationError::TargetAboveRange { .. }) => {
-                    saturated(table, c, albedo[c], g[c], estimate.order3_plus.mean, K_MAX)?
-                }
-                Err(CalibrationError::TargetBelowRange { .. }) => {
-                    saturated(table, c, albedo[c], g[c], estimate.order3_plus.mean, 0.0)?
-                }
-                other => other?,
-            };
+        let target = estimate.order3_plus.mean;
+        let rule = ModelRule::Lookup;
+        let mut calibration = match calibrate_extrapolation(table, c, albedo[c], g[c], target, rule) {
+            // A target beyond what any k reaches: the nearest end is the best k (k = K_MAX is an image so far
+            // that it hardly subtracts: optically thin media, where order ≥ 3 barely sees the boundary).
+            Err(CalibrationError::TargetAboveRange { .. }) => {
+                saturated(table, (c, albedo[c], g[c]), target, K_MAX, rule)?
+            }
+            Err(CalibrationError::TargetBelowRange { .. }) => {
+                saturated(table, (c, albedo[c], g[c]), target, 0.0, rule)?
+            }
+            other => other?,
+        };
         calibration.half_space = Some(estimate.clone());
         estimates.push(estimate);
         out.push(calibration);

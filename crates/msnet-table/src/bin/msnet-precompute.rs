@@ -293,7 +293,7 @@ fn calibrate(
         Ok(cal) => {
             let wall = start.elapsed().as_secs_f64();
             let record = BoundaryCalibrationRecord {
-                method: "k per channel such that the image-corrected table (z_b = k / sigma_t') reproduces the exact order >= 3 exitance of a pencil beam entering an index-matched half-space at normal incidence".into(),
+                method: "k per channel such that the image-corrected table (z_b = k / sigma_t'), evaluated as the renderer does (multilinear lookup), reproduces the exact order >= 3 exitance of a pencil beam entering an index-matched half-space at normal incidence".into(),
                 k: cal.each_ref().map(|c| c.k),
                 k_stderr: cal.each_ref().map(|c| c.k_stderr().unwrap_or(0.0)),
                 z_b_mfp: cal.each_ref().map(|c| c.z_b),

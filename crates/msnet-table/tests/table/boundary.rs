@@ -12,7 +12,7 @@ use msnet_medium::HenyeyGreenstein;
 use msnet_table::Table;
 use msnet_table::boundary::{
     CalibrationError, EXIT_COSINE_BINS, HalfSpaceError, K_MAX, calibrate_extrapolation,
-    calibrate_for_table, half_space_exitance, image_model_exitance,
+    ModelRule, calibrate_for_table, half_space_exitance, image_model_exitance, lookup_model_exitance,
 };
 
 const SIGMAS: f64 = 5.0;
@@ -304,7 +304,7 @@ fn calibration_inverts_the_model_and_names_the_end_it_misses() {
     let (albedo, g) = (0.9, 0.5);
     let reduced = 1.0 - albedo * g;
     let target = image_model_exitance(&table, 1, 0.7 / reduced).unwrap();
-    let cal = calibrate_extrapolation(&table, 1, albedo, g, target).unwrap();
+    let cal = calibrate_extrapolation(&table, 1, albedo, g, target, ModelRule::CellAverages).unwrap();
     assert!((cal.k - 0.7).abs() < 1e-6, "{cal:?}");
     assert!((cal.z_b - 0.7 / reduced).abs() < 1e-6);
     assert!(cal.residual.abs() < 1e-9 * target && cal.slope > 0.0);
@@ -313,24 +313,24 @@ fn calibration_inverts_the_model_and_names_the_end_it_misses() {
     let top = image_model_exitance(&table, 1, K_MAX / reduced).unwrap();
     let bottom = image_model_exitance(&table, 1, 0.0).unwrap();
     assert!(matches!(
-        calibrate_extrapolation(&table, 1, albedo, g, top * 1.01),
+        calibrate_extrapolation(&table, 1, albedo, g, top * 1.01, ModelRule::CellAverages),
         Err(CalibrationError::TargetAboveRange { channel: 1, .. })
     ));
     assert!(matches!(
-        calibrate_extrapolation(&table, 1, albedo, g, bottom * 0.99),
+        calibrate_extrapolation(&table, 1, albedo, g, bottom * 0.99, ModelRule::CellAverages),
         Err(CalibrationError::TargetBelowRange { channel: 1, .. })
     ));
     assert!(matches!(
-        calibrate_extrapolation(&table, 1, albedo, g, f64::NAN),
+        calibrate_extrapolation(&table, 1, albedo, g, f64::NAN, ModelRule::CellAverages),
         Err(CalibrationError::InvalidTarget { .. })
     ));
     assert!(matches!(
-        calibrate_extrapolation(&table, 0, albedo, 1.0, target),
+        calibrate_extrapolation(&table, 0, albedo, 1.0, target, ModelRule::CellAverages),
         Err(CalibrationError::InvalidMedium { .. })
     ));
     let empty = Table::zeros(table.grids.clone());
     assert!(matches!(
-        calibrate_extrapolation(&empty, 0, 0.0, 0.0, 0.0),
+        calibrate_extrapolation(&empty, 0, 0.0, 0.0, 0.0, ModelRule::CellAverages),
         Err(CalibrationError::Insensitive { .. })
     ));
 }
@@ -356,5 +356,41 @@ fn calibrate_for_table_runs_both_steps() {
     assert!(matches!(
         calibrate_for_table(&table, [0.9, 1.0, 0.9], [0.5; 3], [None; 3], 1000, 1),
         Err(CalibrationError::HalfSpace { channel: 1, .. })
+    ));
+}
+
+/// The renderer's rule ([`lookup_model_exitance`]): on a table that is 1 in every cell, the lookup is 1 wherever
+/// the grid covers a point, so without an image the reflectance is the closed-form integral
+/// π ρ_max² · 2π · ∫₀¹ μ (1 − e^{−z_max/μ}) dμ (the μ integral by fine composite Gauss–Legendre). The two-point rule
+/// per cell integrates e^{−d/μ} across the first z cells, steep at grazing μ: 1 % allows for that.
+#[test]
+fn the_lookup_rule_integrates_a_constant_table_exactly_enough_and_inverts() {
+    let mut table = Table::zeros(small_table().grids.clone());
+    for c in 0..3 {
+        table.channel_mut(c).0.iter_mut().for_each(|v| *v = 1.0);
+    }
+    let g = &table.grids[0];
+    let (rho_max, z_max) = (g.rho.max(), g.z.max());
+    let mu_integral = integrate(|mu| mu * (1.0 - (-z_max / mu).exp()), 0.0, 1.0, 256);
+    let exact = std::f64::consts::PI * rho_max * rho_max * 2.0 * std::f64::consts::PI * mu_integral;
+    let none = lookup_model_exitance(&table, 0, f64::INFINITY).unwrap();
+    println!("constant table: lookup rule {none:.6}, closed form {exact:.6}");
+    assert!((none / exact - 1.0).abs() < 0.01, "{none} vs {exact}");
+
+    // Monotone in z_b, and calibration with the lookup rule inverts it.
+    let table = small_table();
+    let (albedo, gg) = (0.9, 0.5);
+    let reduced = 1.0 - albedo * gg;
+    let values: Vec<f64> = [0.0, 0.25, 0.5, 1.0, 2.0]
+        .iter()
+        .map(|k| lookup_model_exitance(&table, 1, k / reduced).unwrap())
+        .collect();
+    assert!(values.windows(2).all(|w| w[0] < w[1]), "{values:?}");
+    let target = lookup_model_exitance(&table, 1, 0.7 / reduced).unwrap();
+    let cal = calibrate_extrapolation(&table, 1, albedo, gg, target, ModelRule::Lookup).unwrap();
+    assert!((cal.k - 0.7).abs() < 1e-6, "{cal:?}");
+    assert!(matches!(
+        lookup_model_exitance(&table, 0, -1.0),
+        Err(CalibrationError::InvalidExtrapolation(_))
     ));
 }
