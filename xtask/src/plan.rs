@@ -2,6 +2,7 @@
 //! series makes and which it leaves out and why, and the fast method's choices as the plan states them. No IO.
 
 use msnet_artifacts::scene::{Boundary, LoadedScene};
+use msnet_medium::Rgb;
 
 /// Orders ≥ 3 are left out when their estimated share of order 1 is below this (see [`order3_estimate`]).
 pub const MS_NEGLIGIBLE: f64 = 0.02;
@@ -154,7 +155,7 @@ pub fn mean_chord(boundary: &Boundary) -> f64 {
 
 /// The share of orders ≥ 3 relative to order 1, estimated as (α (1 − e^(−σt ℓ̄)))² for the worst channel: each
 /// further order needs the light to scatter once more (probability α) before leaving along a typical chord ℓ̄.
-pub fn order3_estimate(albedo: [f64; 3], sigma_t: [f64; 3], chord: f64) -> f64 {
+pub fn order3_estimate(albedo: Rgb, sigma_t: Rgb, chord: f64) -> f64 {
     (0..3)
         .map(|c| (albedo[c] * (1.0 - (-sigma_t[c] * chord).exp())).powi(2))
         .fold(0.0, f64::max)

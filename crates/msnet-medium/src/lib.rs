@@ -27,6 +27,7 @@ mod material;
 mod medium;
 mod phase;
 mod random;
+mod rgb;
 
 pub use frame::Frame;
 pub use material::{GValue, Material, MaterialError, PRESET_NAMES};

@@ -70,7 +70,7 @@ pub enum GValue {
 impl GValue {
     pub fn per_channel(self) -> Rgb {
         match self {
-            GValue::All(g) => [g; 3],
+            GValue::All(g) => Rgb::splat(g),
             GValue::PerChannel(g) => g,
         }
     }

@@ -1,12 +1,10 @@
 use crate::phase::HenyeyGreenstein;
+pub use crate::rgb::Rgb;
 
 /// Number of colour channels (R, G, B) everywhere in msnet.
 pub const CHANNELS: usize = 3;
 /// Channel names, in storage order.
 pub const CHANNEL_NAMES: [&str; CHANNELS] = ["R", "G", "B"];
-
-/// One value per colour channel.
-pub type Rgb = [f64; CHANNELS];
 
 /// Why a set of coefficients is not a medium.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -50,7 +48,12 @@ pub struct OpticalMedium {
 }
 
 impl Medium {
-    pub fn new(sigma_s: Rgb, sigma_a: Rgb, g: Rgb) -> Result<Self, MediumError> {
+    pub fn new(
+        sigma_s: impl Into<Rgb>,
+        sigma_a: impl Into<Rgb>,
+        g: impl Into<Rgb>,
+    ) -> Result<Self, MediumError> {
+        let (sigma_s, sigma_a, g) = (sigma_s.into(), sigma_a.into(), g.into());
         for (field, values) in [("sigma_s", &sigma_s), ("sigma_a", &sigma_a)] {
             for (channel, &value) in values.iter().enumerate() {
                 if !value.is_finite() {
@@ -94,13 +97,13 @@ impl Medium {
 
     /// Extinction σt = σs + σa.
     pub fn sigma_t(&self) -> Rgb {
-        std::array::from_fn(|c| self.sigma_s[c] + self.sigma_a[c])
+        self.sigma_s + self.sigma_a
     }
 
     /// Single-scattering albedo σs/σt; 0 in a channel with σt = 0.
     pub fn albedo(&self) -> Rgb {
         let sigma_t = self.sigma_t();
-        std::array::from_fn(|c| {
+        Rgb::from_fn(|c| {
             if sigma_t[c] > 0.0 {
                 self.sigma_s[c] / sigma_t[c]
             } else {
@@ -132,8 +135,8 @@ impl Medium {
     /// become per scene unit with `factor` = millimetres per scene unit).
     pub fn scaled(&self, factor: f64) -> Result<Self, MediumError> {
         Self::new(
-            self.sigma_s.map(|s| s * factor),
-            self.sigma_a.map(|s| s * factor),
+            self.sigma_s * factor,
+            self.sigma_a * factor,
             self.g,
         )
     }

@@ -56,7 +56,7 @@ impl Accumulated {
     }
 
     /// Add one frame: per pixel (row-major) the value of every term, RGB.
-    pub fn add_frame(&mut self, pixels: impl Iterator<Item = PerTerm<[f64; 3]>>) {
+    pub fn add_frame(&mut self, pixels: impl Iterator<Item = PerTerm<msnet_medium::Rgb>>) {
         let (w, h) = (self.width, self.height);
         let mut totals = PerTerm::<f64>::default();
         let mut blocks = PerTerm([[0.0; BLOCKS * BLOCKS]; 5]);

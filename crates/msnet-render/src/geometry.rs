@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 use msnet_artifacts::scene::{Boundary, CameraDesc};
-use msnet_medium::Frame;
+use msnet_medium::{Frame, Rgb};
 
 /// Interval of a ray's parameter inside the medium boundary, clipped to t ≥ 0; `None` when the ray misses it or
 /// only grazes it: an interval shorter than 1e-12 of the boundary's size is a miss, so a ray leaving from a point
@@ -159,7 +159,7 @@ pub struct Plane {
     pub point: DVec3,
     pub frame: Frame,
     pub half_size: f64,
-    pub albedo: [f64; 3],
+    pub albedo: Rgb,
     /// Hits closer than this are ignored: the scene's [`ray_offset`].
     pub min_t: f64,
 }

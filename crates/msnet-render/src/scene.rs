@@ -7,7 +7,7 @@ use msnet_medium::{Frame, HenyeyGreenstein, Medium};
 
 use crate::geometry::{Camera, Plane, boundary_interval};
 
-pub type Rgb = [f64; 3];
+pub use msnet_medium::Rgb;
 
 /// A light source, in scene units.
 #[derive(Debug, Clone, Copy)]
@@ -117,7 +117,7 @@ impl RenderScene {
                     intensity,
                 } => Light::Point {
                     position: position.into(),
-                    intensity,
+                    intensity: intensity.into(),
                 },
                 LightDesc::Spot {
                     position,
@@ -128,14 +128,14 @@ impl RenderScene {
                     position: position.into(),
                     direction: DVec3::from(direction).normalize(),
                     cos_cutoff: cutoff_deg.to_radians().cos(),
-                    intensity,
+                    intensity: intensity.into(),
                 },
                 LightDesc::Directional {
                     direction,
                     irradiance,
                 } => Light::Directional {
                     direction: DVec3::from(direction).normalize(),
-                    irradiance,
+                    irradiance: irradiance.into(),
                 },
             })
             .collect();
@@ -164,7 +164,7 @@ impl RenderScene {
                     point: (*point).into(),
                     frame: Frame::from_z(DVec3::from(*normal).normalize()),
                     half_size: size * 0.5,
-                    albedo: *albedo,
+                    albedo: (*albedo).into(),
                     min_t: ray_offset,
                 },
             )
@@ -220,7 +220,7 @@ impl RenderScene {
         self.lights.iter().filter_map(move |l| {
             let ls = l.sample_at(x)?;
             let tr = self.shadow_transmittance(x, &ls)?;
-            Some((ls.to_light, std::array::from_fn(|c| ls.value[c] * tr[c])))
+            Some((ls.to_light, ls.value * tr))
         })
     }
 
@@ -232,6 +232,16 @@ impl RenderScene {
             }
             Light::Directional { .. } => true,
         })
+    }
+
+    /// The phase functions of the three channels at `cos θ`.
+    pub fn phase_eval(&self, cos: f64) -> Rgb {
+        Rgb::from_fn(|k| self.phase[k].eval(cos))
+    }
+
+    /// σt³ per channel: the Jacobian of the table's optical units (J per mfp³).
+    pub fn sigma_t_cubed(&self) -> Rgb {
+        self.sigma_t.map(|s| s.powi(3))
     }
 
     pub fn mean_sigma_t(&self) -> f64 {

@@ -24,8 +24,8 @@ fn fixture(name: &str, size: u32) -> (RenderScene, msnet_artifacts::scene::Loade
 /// The scene's table as msnet-precompute makes it (extent = the medium's diameter in mfp, walks ended beyond it)
 /// on a small grid, and its boundary calibration.
 fn table_for(loaded: &msnet_artifacts::scene::LoadedScene, photons: u64) -> (Table, [f64; 3]) {
-    let albedo = loaded.medium.albedo();
-    let g = loaded.medium.g();
+    let albedo = loaded.medium.albedo().0;
+    let g = loaded.medium.g().0;
     let sigma_t = loaded.medium.sigma_t();
     let diameter = loaded.scene.medium.boundary.diameter();
     let extent: [f64; 3] = std::array::from_fn(|c| diameter * sigma_t[c]);

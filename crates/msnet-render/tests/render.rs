@@ -220,7 +220,7 @@ fn order3_from_the_table_matches_the_path_tracer_deep_inside_a_large_medium() {
         "lights": [{"type": "point", "position": [1, 0, 0], "intensity": [1, 1, 1]}]}"#;
     let loaded = parse_scene(text).unwrap();
     let s = RenderScene::new(&loaded);
-    let albedo = loaded.medium.albedo();
+    let albedo = loaded.medium.albedo().0;
     let grids: [Grid; 3] =
         std::array::from_fn(|_| Grid::warped(40.0, -40.0, 40.0, [40, 60, 16, 8]));
     let config = PrecomputeConfig {

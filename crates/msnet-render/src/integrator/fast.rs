@@ -8,7 +8,6 @@ use std::time::Instant;
 use glam::DVec3;
 use rand_pcg::Pcg64Mcg;
 
-use super::add;
 use super::entry_points::RadialProfile;
 use super::images::ImagePlanes;
 use super::light_paths::LightPath;
@@ -37,7 +36,7 @@ impl CameraSegment {
     /// Transmittance per channel from the segment's entry to the point at ray parameter t.
     #[inline]
     pub fn transmittance(&self, scene: &RenderScene, t: f64) -> Rgb {
-        std::array::from_fn(|k| (-scene.sigma_t[k] * (t - self.t0)).exp())
+        scene.sigma_t.transmittance(t - self.t0)
     }
 }
 
@@ -83,7 +82,7 @@ fn timed(
     if wanted {
         let clock = Instant::now();
         let v = f();
-        add(&mut out[term], v);
+        out[term] += v;
         seconds[term] += clock.elapsed().as_secs_f64();
     }
 }
@@ -124,7 +123,7 @@ impl FastFrame<'_> {
             &mut out,
             &mut scratch.seconds,
             || {
-                let mut v = [0.0; 3];
+                let mut v = Rgb::ZERO;
                 if let Some((t, i)) = surface {
                     let plane = scene.planes[i];
                     let cam_len = scene.length_in_medium(o, d, t);
@@ -156,7 +155,7 @@ impl FastFrame<'_> {
         if want[Term::Indirect] && !scene.planes.is_empty() {
             let clock = Instant::now();
             let v = self.indirect((o, d), surface, seg.as_ref(), bounces, rng, scratch);
-            add(&mut out[Term::Indirect], v);
+            out[Term::Indirect] += v;
             scratch.seconds[Term::Indirect] += clock.elapsed().as_secs_f64();
         }
         out
@@ -203,7 +202,7 @@ impl FastFrame<'_> {
                 let share = if a + b > 0.0 { a / (a + b) } else { 0.5 };
                 for (t, w) in [(Term::Order1, share), (Term::Order2, 1.0 - share)] {
                     if wants[t] {
-                        add(&mut out[t], v[t]);
+                        out[t] += v[t];
                         seconds[t] += elapsed * w;
                     }
                 }

@@ -34,7 +34,6 @@ use glam::DVec3;
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
-use super::add;
 use super::fast::{CameraSegment, FastFrame, FastScratch, entry_samples};
 use super::order3::{Emitters, Field, order3_from_entry_samples};
 use super::path::{PathLimits, walk};
@@ -65,16 +64,16 @@ impl FastFrame<'_> {
         rng: &mut Pcg64Mcg,
         scratch: &mut FastScratch,
     ) -> Rgb {
-        let mut v = [0.0; 3];
+        let mut v = Rgb::ZERO;
         if let Some(seg) = seg {
-            add(&mut v, self.planes_then_medium(seg, bounces, rng, scratch));
+            v += self.planes_then_medium(seg, bounces, rng, scratch);
         }
         if let Some((t, i)) = surface {
             let plane = &self.scene.planes[i];
             let r = self.reflected(o + d * t, facing_normal(plane, d), i, bounces, rng, scratch);
             let cam_len = self.scene.length_in_medium(o, d, t);
             let sigma_t = self.scene.sigma_t;
-            add(&mut v, std::array::from_fn(|k| (-sigma_t[k] * cam_len).exp() * r[k]));
+            v += sigma_t.transmittance(cam_len) * r;
         }
         v
     }
@@ -103,7 +102,7 @@ impl FastFrame<'_> {
         if let Some(stop) = stop.filter(|s| s.scatterings > 0) {
             // The plane's light other than its reflection of the lights (that is in `walked`).
             let r = self.reflected(stop.x, stop.n, stop.plane, bounces, rng, scratch);
-            add(&mut v, std::array::from_fn(|k| stop.throughput[k] * r[k]));
+            v += stop.throughput * r;
         }
         if precomputed {
             let samples = entry_samples(
@@ -124,14 +123,12 @@ impl FastFrame<'_> {
             let survive = 1.0 / samples.max(1) as f64;
             let mut rest = |y: DVec3, n: DVec3, i: usize, rng: &mut Pcg64Mcg| -> Rgb {
                 if bounces > 0 || rng.random::<f64>() >= survive {
-                    return [0.0; 3];
+                    return Rgb::ZERO;
                 }
                 let r = self.reflected(y, n, i, bounces, rng, &mut FastScratch::default());
                 r.map(|v| v / survive)
             };
-            add(
-                &mut v,
-                order3_from_entry_samples(
+            v += order3_from_entry_samples(
                     &field,
                     &self.profile,
                     samples,
@@ -139,8 +136,7 @@ impl FastFrame<'_> {
                     seg,
                     rng,
                     &mut scratch.network,
-                ),
-            );
+                );
         }
         v
     }
@@ -164,7 +160,7 @@ impl FastFrame<'_> {
             albedo.iter().cloned().fold(0.0, f64::max).min(1.0)
         };
         if bounces >= MAX_PLANE_BOUNCES || !(q > 0.0) || (q < 1.0 && rng.random::<f64>() >= q) {
-            return [0.0; 3];
+            return Rgb::ZERO;
         }
         let w = cosine_bounce(n, rng);
         // Every term of the bounced ray is indirect light here; its time is this term's time.
@@ -172,6 +168,6 @@ impl FastFrame<'_> {
         let seconds = std::mem::take(&mut scratch.seconds);
         let seen = self.trace(y + n * self.scene.ray_offset, w, &want, bounces + 1, rng, scratch);
         scratch.seconds = seconds;
-        std::array::from_fn(|k| albedo[k] * seen.values().map(|v| v[k]).sum::<f64>() / q)
+        albedo * seen.values().copied().sum::<Rgb>() / q
     }
 }

@@ -27,7 +27,7 @@ pub struct LightPath {
 
 impl LightPath {
     pub fn carries_power(&self) -> bool {
-        self.power != [0.0; 3]
+        self.power != Rgb::ZERO
     }
 }
 
@@ -68,7 +68,7 @@ fn emit_toward_medium(
             let p = if light.emits_along(dir) {
                 intensity.map(|i| i * solid_angle / n as f64)
             } else {
-                [0.0; 3]
+                Rgb::ZERO
             };
             (position, dir, p)
         }
@@ -153,7 +153,7 @@ pub fn continue_light_paths(
                 origin: x,
                 dir,
                 length: blocked.map_or(t1, |b| b.0),
-                power: std::array::from_fn(|k| first.power[k] * value[k]),
+                power: first.power * value,
                 entry_normal: None,
             };
             out.push(seg);

@@ -32,16 +32,6 @@ use fast::{FastFrame, FastScratch};
 pub use light_paths::{LightPath, continue_light_paths, trace_light_paths};
 pub use path::path_trace;
 
-fn add(into: &mut Rgb, v: Rgb) {
-    for c in 0..3 {
-        into[c] += v[c];
-    }
-}
-
-fn finite(v: Rgb) -> Rgb {
-    v.map(|x| if x.is_finite() { x } else { 0.0 })
-}
-
 fn pixel_rng(seed: u64, frame: usize, pixel: usize) -> Pcg64Mcg {
     Pcg64Mcg::seed_from_u64(msnet_medium::stream_seed(seed, frame as u64, pixel as u64))
 }

@@ -18,7 +18,6 @@ use super::fast::CameraSegment;
 use super::images::{ImagePlanes, SignedImages};
 use super::light_paths::LightPath;
 use super::surface::{add_direct_reflection, cosine_bounce, facing_normal};
-use super::{add, finite};
 use crate::config::MsSource;
 use crate::sampling::{Exponential, Mixture};
 use crate::scene::{RenderScene, Rgb};
@@ -84,7 +83,7 @@ pub(crate) fn order3_from_light_paths(
             dir: p.dir,
             entry_normal: p.entry_normal,
             x: o + d * s.t,
-            weight: std::array::from_fn(|k| p.power[k] * ct[k] * scene.sigma_t[k].powi(3) / s.pdf),
+            weight: p.power * ct * scene.sigma_t_cubed() / s.pdf,
         });
     }
     field.evaluate_collected(-d, scratch)
@@ -144,9 +143,7 @@ pub(crate) fn order3_from_entry_samples(
                 dir,
                 entry_normal: Some(entry.normal),
                 x,
-                weight: std::array::from_fn(|k| {
-                    flux[k] * ct[k] * scene.sigma_t[k].powi(3) * norm
-                }),
+                weight: flux * ct * scene.sigma_t_cubed() * norm,
             });
         };
         match &mut emitters {
@@ -162,7 +159,7 @@ pub(crate) fn order3_from_entry_samples(
                     let Some(tr) = scene.shadow_transmittance(outside, &ls) else {
                         continue;
                     };
-                    push(-ls.to_light, std::array::from_fn(|k| ls.value[k] * tr[k] * cos));
+                    push(-ls.to_light, ls.value * tr * cos);
                 }
             }
             Emitters::Planes(rest) => {
@@ -191,7 +188,7 @@ fn plane_light(
     let plane = scene.planes[i];
     let (y, facing) = (outside + w * t, facing_normal(&plane, w));
     let mut radiance = rest(y, facing, i, rng);
-    add_direct_reflection(&mut radiance, scene, &plane, y, facing, [1.0; 3]);
+    add_direct_reflection(&mut radiance, scene, &plane, y, facing, Rgb::ONE);
     Some((w, radiance))
 }
 
@@ -232,7 +229,7 @@ fn evaluate_sources(
     sources: &[SourceQuery],
     scratch: &mut NetworkScratch,
 ) -> Rgb {
-    let mut out = [0.0; 3];
+    let mut out = Rgb::ZERO;
     scratch.weight.clear();
     scratch.queries.clear();
     scratch.query_source.clear();
@@ -253,7 +250,7 @@ fn evaluate_sources(
         match ms {
             MsSource::Table(table) => {
                 let images = &scratch.images;
-                let v: Rgb = std::array::from_fn(|k| {
+                let v: Rgb = Rgb::from_fn(|k| {
                     let st = scene.sigma_t[k];
                     let look =
                         |c: &SourceCoords| table.lookup(k, st * c.rho, st * c.z, c.theta, c.phi);
@@ -266,7 +263,7 @@ fn evaluate_sources(
                     }
                     weight[k] * j
                 });
-                add(&mut out, finite(v));
+                out += v.finite_or_zero();
             }
             MsSource::Network(_) => {
                 let src = index as u32;
@@ -288,7 +285,7 @@ fn evaluate_sources(
     if let MsSource::Network(model) = ms
         && !scratch.queries.is_empty()
     {
-        add(&mut out, network_batch(model, planes.is_some(), scratch));
+        out += network_batch(model, planes.is_some(), scratch);
     }
     out
 }
@@ -300,7 +297,7 @@ fn network_batch(
     clamp: bool,
     scratch: &mut NetworkScratch,
 ) -> Rgb {
-    let mut out = [0.0; 3];
+    let mut out = Rgb::ZERO;
     for (k, total) in out.iter_mut().enumerate() {
         let net = &model.channels[k];
         evaluate_channel(

@@ -6,7 +6,6 @@ use rand_pcg::Pcg64Mcg;
 
 use super::surface::{add_direct_reflection, cosine_bounce, facing_normal};
 use super::throughput::{SpectralThroughput, continue_path};
-use super::{add, finite};
 use crate::config::RenderConfig;
 use crate::geometry::boundary_interval;
 use crate::scene::{RenderScene, Rgb};
@@ -113,16 +112,14 @@ pub(crate) fn walk(
                 if limits.wants[term] {
                     let b = beta.value();
                     for (to_light, value) in scene.incident(o) {
-                        let v: Rgb = std::array::from_fn(|k| {
-                            b[k] * scene.phase[k].eval(to_light.dot(d)) * value[k]
-                        });
-                        add(&mut out[term], finite(v));
+                        let v = b * scene.phase_eval(to_light.dot(d)) * value;
+                        out[term] += v.finite_or_zero();
                     }
                 }
                 d = beta.scatter_direction(scene, d, rng);
             } else {
                 let len = t_end - t0;
-                let tr: Rgb = std::array::from_fn(|k| (-scene.sigma_t[k] * len).exp());
+                let tr = scene.sigma_t.transmittance(len);
                 beta.step(tr, tr);
                 if t_end < t_surf {
                     // Left the medium before any surface: continue from the exit point.
@@ -162,7 +159,7 @@ pub(crate) fn walk(
             d = cosine_bounce(n, rng);
             o += n * scene.ray_offset;
             // The cosine-weighted pdf is the same for every channel.
-            beta.step(plane.albedo, [1.0; 3]);
+            beta.step(plane.albedo, Rgb::ONE);
         }
         if scatterings >= last_useful {
             break;

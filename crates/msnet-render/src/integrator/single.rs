@@ -6,7 +6,6 @@ use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
 use super::fast::CameraSegment;
-use super::{add, finite};
 use crate::sampling::{DistanceSample, Exponential, Mixture};
 use crate::scene::{Light, RenderScene, Rgb};
 
@@ -17,7 +16,7 @@ pub(crate) fn single_scattering(
     sigma_bar: f64,
     rng: &mut Pcg64Mcg,
 ) -> Rgb {
-    let mut out = [0.0; 3];
+    let mut out = Rgb::ZERO;
     let (o, d) = (seg.o, seg.d);
     for light in &scene.lights {
         let sample = match *light {
@@ -36,15 +35,9 @@ pub(crate) fn single_scattering(
             && let Some(tr) = scene.shadow_transmittance(x, &ls)
         {
             let ct = seg.transmittance(scene, sample.t);
-            let v: Rgb = std::array::from_fn(|k| {
-                ct[k]
-                    * scene.sigma_s[k]
-                    * scene.phase[k].eval(ls.to_light.dot(d))
-                    * tr[k]
-                    * ls.value[k]
-                    / sample.pdf
-            });
-            add(&mut out, finite(v));
+            let v = ct * scene.sigma_s * scene.phase_eval(ls.to_light.dot(d)) * tr * ls.value
+                / sample.pdf;
+            out += v.finite_or_zero();
         }
     }
     out

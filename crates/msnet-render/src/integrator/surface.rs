@@ -33,10 +33,8 @@ pub(crate) fn add_direct_reflection(
     for (to_light, value) in scene.incident(x + n * scene.ray_offset) {
         let cos = to_light.dot(n);
         if cos > 0.0 {
-            let v: Rgb = std::array::from_fn(|k| {
-                factor[k] * plane.albedo[k] / std::f64::consts::PI * cos * value[k]
-            });
-            super::add(into, super::finite(v));
+            let v = factor * plane.albedo / std::f64::consts::PI * cos * value;
+            *into += v.finite_or_zero();
         }
     }
 }

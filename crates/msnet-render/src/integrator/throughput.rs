@@ -28,8 +28,8 @@ impl SpectralThroughput {
     /// A new path with a hero channel drawn uniformly.
     pub(crate) fn start(rng: &mut Pcg64Mcg) -> Self {
         Self {
-            f_over_p: [1.0; 3],
-            ratio: [1.0; 3],
+            f_over_p: Rgb::ONE,
+            ratio: Rgb::ONE,
             hero: (rng.random::<f64>() * 3.0).min(2.999) as usize,
         }
     }
@@ -47,8 +47,8 @@ impl SpectralThroughput {
     /// Weight a scattering event after a free flight of length `s`.
     pub(crate) fn scatter_after(&mut self, scene: &RenderScene, s: f64) {
         self.step(
-            std::array::from_fn(|k| scene.sigma_s[k] * (-scene.sigma_t[k] * s).exp()),
-            std::array::from_fn(|k| scene.sigma_t[k] * (-scene.sigma_t[k] * s).exp()),
+            scene.sigma_s * scene.sigma_t.transmittance(s),
+            scene.sigma_t * scene.sigma_t.transmittance(s),
         );
     }
 
@@ -65,7 +65,7 @@ impl SpectralThroughput {
             .w_out;
         if !scene.phase_shared() {
             let cos = w.dot(d);
-            let p: Rgb = std::array::from_fn(|k| scene.phase[k].eval(cos));
+            let p = scene.phase_eval(cos);
             self.step(p, p);
         }
         w
@@ -75,7 +75,7 @@ impl SpectralThroughput {
     pub(crate) fn step(&mut self, f: Rgb, p: Rgb) {
         let ph = p[self.hero];
         if !(ph > 0.0) {
-            self.f_over_p = [0.0; 3];
+            self.f_over_p = Rgb::ZERO;
             return;
         }
         for k in 0..3 {
@@ -88,21 +88,18 @@ impl SpectralThroughput {
                 self.ratio.iter_mut().for_each(|r| *r /= m);
                 self.f_over_p.iter_mut().for_each(|a| *a /= m);
             } else {
-                self.f_over_p = [0.0; 3];
+                self.f_over_p = Rgb::ZERO;
             }
         }
     }
 
     pub(crate) fn value(&self) -> Rgb {
         let mean = self.ratio.iter().sum::<f64>() / 3.0;
-        std::array::from_fn(|k| {
-            let v = self.f_over_p[k] / mean;
-            if v.is_finite() { v } else { 0.0 }
-        })
+        (self.f_over_p / mean).finite_or_zero()
     }
 
     pub(crate) fn is_zero(&self) -> bool {
-        self.f_over_p == [0.0; 3]
+        self.f_over_p == Rgb::ZERO
     }
 
     pub(crate) fn scale(&mut self, s: f64) {

@@ -8,7 +8,6 @@ use rand_pcg::Pcg64Mcg;
 
 use super::fast::CameraSegment;
 use super::light_paths::LightPath;
-use super::{add, finite};
 use crate::config::VrlSampling;
 use crate::sampling::{DistanceSample, Equiangular, Exponential, Mixture};
 use crate::scene::{RenderScene, Rgb};
@@ -22,10 +21,10 @@ pub(crate) fn lit_by_vrls(
     sampling: VrlSampling,
     rng: &mut Pcg64Mcg,
 ) -> Rgb {
-    let mut sum = [0.0; 3];
+    let mut sum = Rgb::ZERO;
     for p in vrls.iter().filter(|p| p.carries_power()) {
         if let Some(v) = vrl_estimate(scene, p, seg, sigma_bar, sampling, rng) {
-            add(&mut sum, v);
+            sum += v;
         }
     }
     sum
@@ -67,7 +66,7 @@ fn vrl_estimate(
     let dist = d2.sqrt();
     let w_yx = r / dist;
     let ct = seg.transmittance(scene, s.t);
-    let v: Rgb = std::array::from_fn(|k| {
+    let v: Rgb = Rgb::from_fn(|k| {
         let st = scene.sigma_t[k];
         p.power[k]
             * (-st * u).exp()
@@ -80,7 +79,7 @@ fn vrl_estimate(
             * ct[k]
             / (pdf_u * s.pdf)
     });
-    Some(finite(v))
+    Some(v.finite_or_zero())
 }
 
 /// A point on the VRL: half the time with density ∝ 1/√(h² + v² sin²θ) (the distance to the camera line, Novák et

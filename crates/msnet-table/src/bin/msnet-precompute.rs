@@ -129,8 +129,8 @@ fn run(args: Args) -> Result<()> {
             )
         }
     };
-    let albedo = medium.albedo();
-    let g = medium.g();
+    let albedo = medium.albedo().0;
+    let g = medium.g().0;
     let sigma_t = medium.sigma_t();
 
     // Extent per channel: the default rule, or no farther than the scene's medium reaches (its diameter in mfp).
@@ -228,8 +228,8 @@ fn run(args: Args) -> Result<()> {
             name: record,
             albedo,
             g,
-            sigma_s: medium.sigma_s(),
-            sigma_a: medium.sigma_a(),
+            sigma_s: medium.sigma_s().0,
+            sigma_a: medium.sigma_a().0,
             unit: if diameter.is_some() {
                 "1/scene-unit".into()
             } else {
