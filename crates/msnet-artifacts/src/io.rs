@@ -90,6 +90,24 @@ pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, ArtifactError> {
     })
 }
 
+/// An error and its causes on one line, `outer: cause: cause`, each message once. The crates' errors show their
+/// cause in their own message (`{path}: {source}`) *and* return it from `source()`, so printing the chain as is
+/// (anyhow's `{:#}`) repeated every IO and JSON message, a material's three times; a cause whose text the line
+/// already holds is left out.
+pub fn report(error: &(dyn std::error::Error + 'static)) -> String {
+    let mut line = error.to_string();
+    let mut cause = error.source();
+    while let Some(e) = cause {
+        let text = e.to_string();
+        if !line.contains(&text) {
+            line.push_str(": ");
+            line.push_str(&text);
+        }
+        cause = e.source();
+    }
+    line
+}
+
 /// SHA-256 of `bytes`, lower-case hex.
 pub fn content_hash(bytes: &[u8]) -> String {
     let digest = Sha256::digest(bytes);
@@ -126,6 +144,18 @@ mod tests {
         let err = read_json::<Vec<String>>(&path).unwrap_err().to_string();
         assert!(err.contains("a.json"), "{err}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn report_names_each_cause_once() {
+        let path = std::env::temp_dir().join(format!("msnet-report-{}.json", std::process::id()));
+        std::fs::write(&path, "{\"a\": ").unwrap();
+        let err = read_json::<Vec<i32>>(&path).unwrap_err();
+        let line = report(&err);
+        let serde_message = serde_json::from_str::<Vec<i32>>("{\"a\": ").unwrap_err().to_string();
+        assert_eq!(line.matches(&serde_message).count(), 1, "{line}");
+        assert!(line.starts_with(&path.display().to_string()), "{line}");
+        std::fs::remove_file(&path).unwrap();
     }
 
     #[test]

@@ -6,18 +6,26 @@
 //!   allocate (this is why msnet does not use `ndarray-npy`'s reader);
 //! - [`sidecar`]: the JSON sidecars (`table.json`, `weights.json`, `train_log.json`, `image.json`) as serde
 //!   structs with a `format-version`, shared by every stage and by `xtask`;
+//! - [`set`]: several files written as one set (staged in a folder, committed after a `READY` marker), so that
+//!   a killed writer leaves the previous set or the new one, never a mix, and no temporaries after the next run;
+//! - [`limits`]: the memory a stage may plan to use, checked before sizes from files or flags are allocated;
+//! - [`report`]: an error and its causes on one line, each message once (what the binaries print);
 //! - [`load_material`]: a material by preset name or by file path.
 //!
 //! It knows nothing of the physics beyond the material type it re-exports.
 
 pub mod io;
+pub mod limits;
 pub mod npy;
 pub mod scene;
+pub mod set;
 pub mod sidecar;
 
 use std::path::{Path, PathBuf};
 
-pub use io::{ArtifactError, content_hash, file_hash, read_json, write_atomic, write_json_atomic};
+pub use io::{
+    ArtifactError, content_hash, file_hash, read_json, report, write_atomic, write_json_atomic,
+};
 use msnet_medium::Material;
 
 /// The package version; [`code_version`] is what sidecars record.

@@ -233,3 +233,25 @@ pub struct ImageMeta {
 pub fn image_meta_path(image: &std::path::Path) -> std::path::PathBuf {
     image.with_extension("json")
 }
+
+/// Read a `weights.json` and check its `format-version` (a sidecar of another version may use its fields
+/// differently: it is refused, not guessed at).
+pub fn read_weights_meta(path: &std::path::Path) -> Result<WeightsMeta, crate::ArtifactError> {
+    let meta: WeightsMeta = crate::read_json(path)?;
+    check_format_version(path, meta.format_version)?;
+    Ok(meta)
+}
+
+/// The error for a sidecar whose `format-version` is not [`FORMAT_VERSION`].
+pub fn check_format_version(
+    path: &std::path::Path,
+    found: u32,
+) -> Result<(), crate::ArtifactError> {
+    if found != FORMAT_VERSION {
+        return Err(crate::ArtifactError::invalid(
+            path,
+            format!("field format-version: {found} is not the supported version {FORMAT_VERSION}"),
+        ));
+    }
+    Ok(())
+}

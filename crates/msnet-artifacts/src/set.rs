@@ -1,0 +1,243 @@
+//! File sets: several files of one stage that belong together (`table.npy`, `table_stderr.npy`, `table.json`),
+//! replaced as one so that a reader never mixes two runs and a killed writer never loses the previous set.
+//!
+//! **How.** The new files are staged in a folder `.staging-SET` inside the output folder (same filesystem), each
+//! written and synced; then a marker `READY` is written atomically into it, listing the files. From that moment
+//! the staged set is the current one: [`current_set_dir`] sends readers to the staging folder while it holds a
+//! `READY`. The files are then committed one by one (a hard link, or a copy where links are not available, to a
+//! temporary beside the target, renamed over it) and the staging folder is removed. So at every instant one
+//! complete set is readable:
+//!
+//! - killed while staging (before `READY`): the top-level files are the previous set, untouched; the incomplete
+//!   staging folder is removed by the next write of the set;
+//! - killed after `READY`: the staging folder is the new set; the next write of the set finishes the commit
+//!   (roll forward) before it starts its own.
+//!
+//! Stale temporaries of the older one-file-at-a-time writes (`.NAME.PID.tmp`) are removed by the next write too.
+
+use std::path::{Path, PathBuf};
+
+use crate::io::{ArtifactError, write_atomic};
+
+/// Prefix of the staging folder of a set.
+pub const STAGING_PREFIX: &str = ".staging-";
+/// The marker that makes a staged set complete; it lists the set's file names, one per line.
+pub const READY: &str = "READY";
+
+/// A point of [`write_set_with`] at which a test can stop the writer, as a kill would.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SetStep {
+    /// File `i` of the set is staged.
+    Staged(usize),
+    /// The `READY` marker is written.
+    Ready,
+    /// File `i` is in place at the top level.
+    Committed(usize),
+    /// The staging folder is gone.
+    Done,
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ArtifactError + '_ {
+    move |source| ArtifactError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// The staging folder of set `set` in `dir`.
+pub fn staging_dir(dir: &Path, set: &str) -> PathBuf {
+    dir.join(format!("{STAGING_PREFIX}{set}"))
+}
+
+/// Where the current files of a set are: the staging folder while it holds a complete staged set (a write was
+/// stopped after `READY`), `dir` otherwise.
+pub fn current_set_dir(dir: &Path, set: &str) -> PathBuf {
+    let staging = staging_dir(dir, set);
+    if staging.join(READY).is_file() {
+        staging
+    } else {
+        dir.to_path_buf()
+    }
+}
+
+/// Write `files` (name, bytes) into `dir` as one set (see the module docs).
+pub fn write_set(dir: &Path, set: &str, files: &[(&str, &[u8])]) -> Result<(), ArtifactError> {
+    write_set_with(dir, set, files, &mut |_| true)
+}
+
+/// [`write_set`], calling `proceed` after every step; when it returns false the writer stops there, leaving the
+/// folder as a kill at that point would (for the kill-at-every-step tests).
+pub fn write_set_with(
+    dir: &Path,
+    set: &str,
+    files: &[(&str, &[u8])],
+    proceed: &mut dyn FnMut(SetStep) -> bool,
+) -> Result<(), ArtifactError> {
+    for (name, _) in files {
+        if name.is_empty() || name.contains(['/', '\\', '\n']) || *name == READY {
+            return Err(ArtifactError::invalid(
+                &dir.join(name),
+                "not a plain file name for a set",
+            ));
+        }
+    }
+    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    recover_set(dir, set)?;
+    let staging = staging_dir(dir, set);
+    std::fs::create_dir(&staging).map_err(io_err(&staging))?;
+    for (i, (name, bytes)) in files.iter().enumerate() {
+        let path = staging.join(name);
+        let write = || -> std::io::Result<()> {
+            use std::io::Write;
+            let mut file = std::fs::File::create(&path)?;
+            file.write_all(bytes)?;
+            file.sync_all()
+        };
+        write().map_err(io_err(&path))?;
+        if !proceed(SetStep::Staged(i)) {
+            return Ok(());
+        }
+    }
+    let list: String = files.iter().map(|(n, _)| format!("{n}\n")).collect();
+    write_atomic(&staging.join(READY), list.as_bytes())?;
+    if !proceed(SetStep::Ready) {
+        return Ok(());
+    }
+    commit(dir, &staging, &mut |i| proceed(SetStep::Committed(i)))?;
+    let _ = proceed(SetStep::Done);
+    Ok(())
+}
+
+/// Finish or discard what an interrupted write of set `set` left in `dir`: a staged set with `READY` is
+/// committed, one without is removed, and stale temporaries of the set's files are deleted.
+pub fn recover_set(dir: &Path, set: &str) -> Result<(), ArtifactError> {
+    let staging = staging_dir(dir, set);
+    if staging.join(READY).is_file() {
+        commit(dir, &staging, &mut |_| true)?;
+    } else if staging.exists() {
+        std::fs::remove_dir_all(&staging).map_err(io_err(&staging))?;
+    }
+    Ok(())
+}
+
+/// Move a complete staged set into `dir`, file by file, then remove the staging folder. Each file is hard-linked
+/// (or copied) to a temporary beside its target and renamed over it, so the staged copy stays whole until the
+/// folder goes.
+fn commit(
+    dir: &Path,
+    staging: &Path,
+    proceed: &mut dyn FnMut(usize) -> bool,
+) -> Result<(), ArtifactError> {
+    let ready = staging.join(READY);
+    let list = std::fs::read_to_string(&ready).map_err(io_err(&ready))?;
+    let names: Vec<&str> = list.lines().filter(|l| !l.is_empty()).collect();
+    for (i, name) in names.iter().enumerate() {
+        let from = staging.join(name);
+        let to = dir.join(name);
+        let tmp = dir.join(format!(".{name}.commit.tmp"));
+        let _ = std::fs::remove_file(&tmp);
+        if std::fs::hard_link(&from, &tmp).is_err() {
+            std::fs::copy(&from, &tmp).map_err(io_err(&tmp))?;
+        }
+        std::fs::rename(&tmp, &to).map_err(io_err(&to))?;
+        if !proceed(i) {
+            return Ok(());
+        }
+    }
+    // Make the renames durable before the staged copies go.
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    std::fs::remove_dir_all(staging).map_err(io_err(staging))?;
+    remove_stale_temporaries(dir, &names);
+    Ok(())
+}
+
+/// Delete `.NAME.*.tmp` beside each of `names`: what a killed [`write_atomic`] of an earlier version left.
+fn remove_stale_temporaries(dir: &Path, names: &[&str]) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let file = entry.file_name().to_string_lossy().to_string();
+        if names
+            .iter()
+            .any(|n| file.starts_with(&format!(".{n}.")) && file.ends_with(".tmp"))
+        {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp(tag: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("msnet-set-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        dir
+    }
+
+    /// The files of the set as a reader finds them.
+    fn read(dir: &Path) -> Vec<Vec<u8>> {
+        let at = current_set_dir(dir, "t");
+        ["a", "b", "c"]
+            .iter()
+            .map(|n| std::fs::read(at.join(n)).unwrap_or_default())
+            .collect()
+    }
+
+    #[test]
+    fn a_kill_at_any_step_leaves_one_whole_set_and_the_next_write_cleans_up() {
+        let old: Vec<&[u8]> = vec![b"old-a", b"old-b", b"old-c"];
+        let new: Vec<&[u8]> = vec![b"new-a", b"new-b", b"new-c"];
+        let steps = [
+            SetStep::Staged(0),
+            SetStep::Staged(1),
+            SetStep::Staged(2),
+            SetStep::Ready,
+            SetStep::Committed(0),
+            SetStep::Committed(1),
+            SetStep::Committed(2),
+            SetStep::Done,
+        ];
+        for stop in steps {
+            let dir = temp("kill");
+            let set = |v: &[&'static [u8]]| -> Vec<(&'static str, &'static [u8])> {
+                vec![("a", v[0]), ("b", v[1]), ("c", v[2])]
+            };
+            write_set(&dir, "t", &set(&old)).unwrap();
+            // A stale temporary of the one-file writer.
+            std::fs::write(dir.join(".a.1234.tmp"), b"x").unwrap();
+            write_set_with(&dir, "t", &set(&new), &mut |s| s != stop).unwrap();
+            let seen = read(&dir);
+            let old_set: Vec<Vec<u8>> = old.iter().map(|b| b.to_vec()).collect();
+            let new_set: Vec<Vec<u8>> = new.iter().map(|b| b.to_vec()).collect();
+            let before_ready = matches!(stop, SetStep::Staged(_));
+            assert_eq!(
+                seen,
+                if before_ready { old_set } else { new_set.clone() },
+                "stopped at {stop:?}"
+            );
+            // The next write recovers, then writes; nothing temporary is left.
+            write_set(&dir, "t", &set(&new)).unwrap();
+            assert_eq!(read(&dir), new_set);
+            let mut left: Vec<String> = std::fs::read_dir(&dir)
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+                .collect();
+            left.sort();
+            assert_eq!(left, ["a", "b", "c"], "stopped at {stop:?}");
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+    }
+
+    #[test]
+    fn refuses_names_that_leave_the_folder() {
+        let dir = temp("names");
+        assert!(write_set(&dir, "t", &[("../x", b"1")]).is_err());
+        assert!(write_set(&dir, "t", &[(READY, b"1")]).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
