@@ -106,6 +106,53 @@ pub fn exact_z_moment(albedo: f64, g: f64) -> f64 {
         / (1.0 - g)
 }
 
+/// Bytes per cell and channel while computing: the table's value and standard error, the fixed-point histogram
+/// and the batch sums of J and J².
+pub const BYTES_PER_CELL: f64 = 32.0;
+
+/// Memory a computation of this resolution needs: [`BYTES_PER_CELL`] per cell and channel, plus one direction
+/// kernel of (θ bins × φ bins)² f64 per channel.
+pub fn memory_bytes(resolution: [usize; 4]) -> f64 {
+    let [r, z, t, p] = resolution.map(|n| n as f64);
+    CHANNELS as f64 * (BYTES_PER_CELL * r * z * t * p + 8.0 * (t * p).powi(2))
+}
+
+/// The expected number of scattering events of one walk for channel weights that end by absorption (albedo α:
+/// Russian roulette below [`ROULETTE_THRESHOLD`], then survival α per step) or by leaving a medium of radius
+/// `kill_radius` mfp (diffusion: ⟨r²⟩ ≈ 2n/(1 − g) after n events, so n ≈ R²(1 − g)/2, and at least R), whichever
+/// comes first, capped at [`MAX_SCATTERINGS`]. An estimate for sizing the work (within a factor of about two of
+/// what a run measures; tested), not a figure of the table.
+pub fn expected_events_per_walk(albedo: f64, g: f64, kill_radius: Option<f64>) -> f64 {
+    let absorption = if albedo < 1.0 {
+        let deterministic = if albedo > ROULETTE_THRESHOLD {
+            (ROULETTE_THRESHOLD.ln() / albedo.ln()).ceil()
+        } else {
+            1.0
+        };
+        deterministic + albedo / (1.0 - albedo)
+    } else {
+        f64::INFINITY
+    };
+    let leaving = kill_radius.map_or(f64::INFINITY, |r| r + r * r * (1.0 - g) / 2.0);
+    absorption.min(leaving).min(MAX_SCATTERINGS as f64).max(1.0)
+}
+
+/// The expected scattering events of a whole computation: photons (rounded up as [`precompute`] does) × the
+/// longest walk of each g-group (a walk serves every channel of its group and ends when the last one does).
+pub fn expected_events(config: &PrecomputeConfig) -> f64 {
+    let photons = config.photons.div_ceil(BATCHES as u64) as f64 * BATCHES as f64;
+    g_groups(&config.g)
+        .iter()
+        .map(|(g, channels)| {
+            channels
+                .iter()
+                .map(|&c| expected_events_per_walk(config.albedo[c], *g, config.kill_radius[c]))
+                .fold(0.0, f64::max)
+        })
+        .sum::<f64>()
+        * photons
+}
+
 /// Compute the table. `progress(done)` is called with the number of photons finished so far.
 pub fn precompute(
     config: &PrecomputeConfig,

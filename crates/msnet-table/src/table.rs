@@ -6,7 +6,7 @@ use msnet_artifacts::npy;
 use msnet_artifacts::sidecar::{
     FORMAT_VERSION, TABLE_MIN_ORDER, TABLE_QUANTITY, TABLE_UNITS, TableMeta,
 };
-use msnet_artifacts::{ArtifactError, content_hash, read_json, write_json_atomic};
+use msnet_artifacts::{ArtifactError, content_hash, read_json};
 use msnet_medium::CHANNELS;
 
 use crate::grid::Grid;
@@ -14,6 +14,31 @@ use crate::grid::Grid;
 pub const TABLE_FILE: &str = "table.npy";
 pub const STDERR_FILE: &str = "table_stderr.npy";
 pub const META_FILE: &str = "table.json";
+/// The name of the table's file set ([`msnet_artifacts::set`]): the folder `.staging-table` stages a write.
+pub const SET_NAME: &str = "table";
+/// Cells per channel a table may have: 2²⁶ (20 × the paper's 3.3 M; values and standard errors of three
+/// channels then take 1.6 GB). A grid from a file or a flag is checked against it, and against the memory
+/// the machine can spare, before anything of its size is allocated.
+pub const MAX_CELLS_PER_CHANNEL: usize = 1 << 26;
+/// Bytes of a `.npy` file beyond its data: the magic, version, length field and the longest header accepted.
+const NPY_OVERHEAD: u64 = 12 + npy::MAX_HEADER_LEN as u64;
+
+/// Check a table resolution before allocating it: cells per channel within [`MAX_CELLS_PER_CHANNEL`], and
+/// `bytes_per_cell` (per channel) × cells × 3 within [`msnet_artifacts::limits::memory_budget`]. `what` names
+/// the source of the resolution in the message (a flag or a file's field).
+pub fn check_resolution(what: &str, shape: [usize; 4], bytes_per_cell: f64) -> Result<(), String> {
+    let cells = shape.iter().map(|&n| n as f64).product::<f64>();
+    if !(cells <= MAX_CELLS_PER_CHANNEL as f64) {
+        return Err(format!(
+            "{what}: {}x{}x{}x{} = {cells:.3e} cells per channel, more than the limit {MAX_CELLS_PER_CHANNEL}",
+            shape[0], shape[1], shape[2], shape[3]
+        ));
+    }
+    msnet_artifacts::limits::check_memory(
+        &format!("{what}: {cells:.3e} cells per channel"),
+        cells * CHANNELS as f64 * bytes_per_cell,
+    )
+}
 
 /// Why values and grids do not make a table.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -196,9 +221,21 @@ impl Table {
         sum
     }
 
-    /// Write `table.npy`, `table_stderr.npy` and `table.json` into `dir`. Each file is written atomically; the sidecar
-    /// goes last and records the hashes of both arrays, so a reader can tell a mixed set apart.
+    /// Write `table.npy`, `table_stderr.npy` and `table.json` into `dir` as one file set
+    /// ([`msnet_artifacts::set`]): a kill at any point leaves the previous set or the new one readable, and the
+    /// next write removes what the killed one left. The sidecar records the hashes of both arrays, which
+    /// [`Table::read`] requires, so a set mixed by hand is refused too.
     pub fn write(&self, dir: &Path, meta: &TableMeta) -> Result<(), ArtifactError> {
+        self.write_with(dir, meta, &mut |_| true)
+    }
+
+    /// [`Table::write`], stopping where `proceed` returns false (see [`msnet_artifacts::set::write_set_with`]).
+    pub fn write_with(
+        &self,
+        dir: &Path,
+        meta: &TableMeta,
+        proceed: &mut dyn FnMut(msnet_artifacts::set::SetStep) -> bool,
+    ) -> Result<(), ArtifactError> {
         let shape = self.shape();
         let values = npy::encode(&shape, &self.values);
         let stderr = npy::encode(&shape, &self.stderr);
@@ -217,13 +254,28 @@ impl Table {
                 hash: content_hash(&stderr),
             },
         );
-        msnet_artifacts::write_atomic(&dir.join(TABLE_FILE), &values)?;
-        msnet_artifacts::write_atomic(&dir.join(STDERR_FILE), &stderr)?;
-        write_json_atomic(&dir.join(META_FILE), &meta)
+        let meta_path = dir.join(META_FILE);
+        let mut meta_text =
+            serde_json::to_string_pretty(&meta).map_err(|source| ArtifactError::Json {
+                path: meta_path.clone(),
+                source,
+            })?;
+        meta_text.push('\n');
+        msnet_artifacts::set::write_set_with(
+            dir,
+            SET_NAME,
+            &[
+                (TABLE_FILE, &values),
+                (STDERR_FILE, &stderr),
+                (META_FILE, meta_text.as_bytes()),
+            ],
+            proceed,
+        )
     }
 
     /// Read and validate a table folder: sidecar fields, axes, shapes, hashes, finiteness and sign.
     pub fn read(dir: &Path) -> Result<(Self, TableMeta), ArtifactError> {
+        let dir = &msnet_artifacts::set::current_set_dir(dir, SET_NAME);
         let meta_path = dir.join(META_FILE);
         let meta = read_table_meta(&meta_path)?;
         let grids = grids_from_meta(&meta, &meta_path)?;
@@ -232,13 +284,19 @@ impl Table {
         let mut arrays = Vec::new();
         for (key, file) in [("table.npy", TABLE_FILE), ("table_stderr.npy", STDERR_FILE)] {
             let path = dir.join(file);
+            // The integrity check is not optional: a sidecar without the hash is refused, not trusted.
+            let expected = meta.inputs.get(key).ok_or_else(|| {
+                ArtifactError::invalid(
+                    &meta_path,
+                    format!("field inputs.{key}: missing (the hash of {file}; the set cannot be checked)"),
+                )
+            })?;
+            check_array_file_length(&path, &shape)?;
             let bytes = std::fs::read(&path).map_err(|source| ArtifactError::Io {
                 path: path.clone(),
                 source,
             })?;
-            if let Some(expected) = meta.inputs.get(key)
-                && expected.hash != content_hash(&bytes)
-            {
+            if expected.hash != content_hash(&bytes) {
                 return Err(ArtifactError::invalid(
                     &path,
                     format!(
@@ -256,8 +314,9 @@ impl Table {
             }
             arrays.push(array.data);
         }
-        let stderr = arrays.pop().expect("two arrays");
-        let values = arrays.pop().expect("two arrays");
+        let (Some(stderr), Some(values)) = (arrays.pop(), arrays.pop()) else {
+            unreachable!("the loop above pushes two arrays")
+        };
         Ok((
             Self {
                 grids,
@@ -326,7 +385,53 @@ pub fn grids_from_meta(meta: &TableMeta, path: &Path) -> Result<[Grid; CHANNELS]
             "field axes: the channels' grids differ in shape",
         ));
     }
-    Ok(grids.try_into().expect("three grids"))
+    check_resolution("field axes", grids[0].shape(), TABLE_BYTES_PER_CELL)
+        .map_err(|m| ArtifactError::invalid(path, m))?;
+    let [r, g, b]: [Grid; CHANNELS] = match grids.try_into() {
+        Ok(three) => three,
+        Err(_) => unreachable!("axes.len() was checked to be {CHANNELS}"),
+    };
+    Ok([r, g, b])
+}
+
+/// Bytes per cell and channel of a table in memory: a float32 value and its standard error.
+pub const TABLE_BYTES_PER_CELL: f64 = 8.0;
+
+/// Check that an array file is no longer than a `.npy` of `shape` can be, before reading it into memory (a
+/// sidecar and its arrays are checked against each other first: a huge file beside a small grid is refused
+/// without being read).
+pub fn check_array_file_length(path: &Path, shape: &[usize]) -> Result<(), ArtifactError> {
+    let len = std::fs::metadata(path)
+        .map_err(|source| ArtifactError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?
+        .len();
+    let data = shape
+        .iter()
+        .fold(4u64, |acc, &n| acc.saturating_mul(n as u64));
+    if len > data + NPY_OVERHEAD || len < data {
+        return Err(ArtifactError::invalid(
+            path,
+            format!(
+                "{len} bytes, but the grid of {META_FILE} ({shape:?}) needs {data} bytes of float32 data plus a header of at most {NPY_OVERHEAD} bytes"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The table files beside a `table.json` that a stage uses only for its grid (`msnet-weights decode --like`,
+/// `msnet-render --ms decoded`): when `table.npy` is there, its length must agree with the grid, so a sidecar
+/// edited to a grid that its own data does not have is refused before the grid is allocated.
+pub fn check_grid_against_data(meta_path: &Path, grids: &[Grid; CHANNELS]) -> Result<(), ArtifactError> {
+    let dir = meta_path.parent().unwrap_or(Path::new("."));
+    let data = dir.join(TABLE_FILE);
+    if data.is_file() {
+        let [a, b, c, d] = grids[0].shape();
+        check_array_file_length(&data, &[CHANNELS, a, b, c, d])?;
+    }
+    Ok(())
 }
 
 /// Neighbouring cell indices and the fraction toward the second for multilinear interpolation between cell

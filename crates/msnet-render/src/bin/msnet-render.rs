@@ -57,33 +57,44 @@ enum BoundaryArg {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum LowOrdersArg {
+    /// `path` when the medium is optically large (sigma_t x mean chord >= 1), `vrl` otherwise.
     Auto,
+    /// Camera paths cut after two scatterings.
     Path,
+    /// Single scattering and Virtual Ray Lights.
     Vrl,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum SourcesArg {
+    /// Entry points sampled around each camera segment.
     Camera,
+    /// The entry points of the frame's light paths.
     Light,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum VrlSamplingArg {
+    /// Novák et al. 2012's joint sampling of the two points.
     Joint,
+    /// Uniform on the VRL, equiangular on the camera ray (the cross-check).
     Uniform,
 }
 
 /// Render a scene: writes FILE.exr (all terms), FILE.TERM.exr per term, FILE.json and FILE.png.
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(version)]
 struct Args {
+    /// The scene file (JSON, DESIGN.md §6).
     #[arg(long)]
     scene: PathBuf,
+    /// The image FILE.exr; FILE.json, FILE.png and FILE.TERM.exr go beside it. No output may replace an input.
     #[arg(long)]
     out: PathBuf,
+    /// Rendering method.
     #[arg(long, value_enum, default_value = "vrl")]
     method: MethodArg,
+    /// Where the fast method's order >= 3 term comes from.
     #[arg(long, value_enum, default_value = "table")]
     ms: MsArg,
     /// Table folder (for --ms table, and the grid for --ms decoded).
@@ -104,6 +115,7 @@ struct Args {
     /// Stop after the frame that crosses this many seconds.
     #[arg(long)]
     time_budget: Option<f64>,
+    /// Seed of every random stream (keyed by frame and pixel, not by thread).
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// How the VRL estimator samples its pair of points: joint (Novák et al. 2012) or uniform (the cross-check).

@@ -12,15 +12,18 @@ use msnet_artifacts::sidecar::{
     BoundaryCalibrationRecord, FORMAT_VERSION, InputRef, MaterialRecord, TABLE_MIN_ORDER,
     TABLE_QUANTITY, TABLE_UNITS, TableFigures, TableMeta,
 };
-use msnet_artifacts::{code_version, content_hash, load_material};
+use msnet_artifacts::{code_version, content_hash, load_material, report};
 use msnet_table::boundary::{calibrate_for_table, image_model_exitance};
 use msnet_table::grid::{DEFAULT_RESOLUTION, EXTENT_DYNAMIC_RANGE, Grid, default_extent};
-use msnet_table::precompute::{PrecomputeConfig, exact_energy, precompute, progress_total};
+use msnet_table::precompute::{
+    PrecomputeConfig, exact_energy, expected_events, expected_events_per_walk, memory_bytes,
+    precompute, progress_total,
+};
 
 /// Precompute the order >= 3 in-scattered radiance table J(rho, z, theta, phi) of a material by Monte Carlo in an
 /// infinite medium (optical units), and write table.npy, table_stderr.npy and table.json into --out.
 #[derive(Debug, Parser)]
-#[command(version, about, long_about = None)]
+#[command(version)]
 struct Args {
     /// A preset name (wholemilk, marble, lowfatmilk, ...) or a material JSON file.
     #[arg(long, default_value = "wholemilk")]
@@ -42,6 +45,7 @@ struct Args {
     /// The count used is recorded in table.json; pass it as --photons to reproduce the files exactly.
     #[arg(long)]
     time_budget: Option<f64>,
+    /// Seed of every random stream; the files depend only on it and the other flags, not on --threads.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Photons of the exact half-space simulation that calibrates the boundary model's extrapolation distance
@@ -51,11 +55,21 @@ struct Args {
     /// Worker threads (default: all cores). The files do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
+    /// Refuse to start when the estimated scattering events (photons x expected events per walk, from the
+    /// albedo, g and the scene's size in mfp) exceed this: an albedo near 1 in a dense medium makes every walk
+    /// millions of events long.
+    #[arg(long, default_value_t = DEFAULT_MAX_EVENTS)]
+    max_events: f64,
 }
+
+/// About 300 x the events of the default wholemilk table (3e8), an hour or more on a few cores.
+const DEFAULT_MAX_EVENTS: f64 = 1e11;
+/// Events the --time-budget pilot may simulate (a second or two), whatever the medium.
+const PILOT_EVENTS: f64 = 2e7;
 
 fn main() {
     if let Err(e) = run(Args::parse()) {
-        eprintln!("msnet-precompute: error: {e:#}");
+        eprintln!("msnet-precompute: error: {}", report(e.as_ref()));
         std::process::exit(1);
     }
 }
@@ -80,6 +94,18 @@ fn parse_grid(text: &str) -> Result<[usize; 4]> {
     if res.iter().any(|&n| n == 0 || n > 4096) || res[1] < 2 {
         bail!("--grid {text}: each size must be in 1..=4096 and z needs at least 2 bins");
     }
+    // Each size is in range; their product may still be absurd.
+    msnet_table::table::check_resolution(
+        &format!("--grid {text}"),
+        res,
+        msnet_table::precompute::BYTES_PER_CELL,
+    )
+    .map_err(anyhow::Error::msg)?;
+    msnet_artifacts::limits::check_memory(
+        &format!("--grid {text} (with its direction kernels)"),
+        memory_bytes(res),
+    )
+    .map_err(anyhow::Error::msg)?;
     Ok(res)
 }
 
@@ -90,6 +116,14 @@ fn run(args: Args) -> Result<()> {
             .build_global()?;
     }
     let resolution = parse_grid(&args.grid)?;
+    if !(args.max_events > 0.0) {
+        bail!("--max-events {}: must be a positive number", args.max_events);
+    }
+    if let Some(b) = args.time_budget
+        && !(b > 0.0 && b.is_finite())
+    {
+        bail!("--time-budget {b}: must be a positive number of seconds");
+    }
     let mut inputs = BTreeMap::new();
     let (record, medium, diameter) = match &args.scene {
         Some(path) => {
@@ -166,12 +200,19 @@ fn run(args: Args) -> Result<()> {
         photons: args.photons,
         seed: args.seed,
     };
+    // The work, estimated before any walk: long walks (albedo near 1 in a dense medium) are refused here, not an
+    // hour into the run.
+    let per_photon = expected_events(&PrecomputeConfig {
+        photons: 16,
+        ..config.clone()
+    }) / 16.0;
     if let Some(budget) = args.time_budget {
         let mut pilot = config.clone();
-        pilot.photons = 2048;
+        // A pilot of at most PILOT_EVENTS events (2048 photons unless the walks are long).
+        pilot.photons = ((PILOT_EVENTS / per_photon) as u64).clamp(16, 2048);
         let start = Instant::now();
         precompute(&pilot, &|_| {})?;
-        let rate = 2048.0 / start.elapsed().as_secs_f64().max(1e-6);
+        let rate = pilot.photons as f64 / start.elapsed().as_secs_f64().max(1e-6);
         config.photons = ((rate * budget) as u64).max(16 * 64);
         eprintln!(
             "msnet-precompute: pilot ran {rate:.0} photons/s; using {} photons for a {budget} s budget",
@@ -179,6 +220,31 @@ fn run(args: Args) -> Result<()> {
         );
     }
 
+    let events = expected_events(&config);
+    if !(events <= args.max_events) {
+        let longest = (0..3)
+            .map(|c| {
+                (
+                    c,
+                    expected_events_per_walk(albedo[c], g[c], kill_radius[c]),
+                )
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map_or((0, 0.0), |x| x);
+        let c = longest.0;
+        bail!(
+            "the table would take about {events:.2e} scattering events ({} photons x {:.2e} events per walk: channel {c} has albedo {}, g {}, {}), more than --max-events {:.1e}; use fewer --photons, a --time-budget, or raise --max-events",
+            config.photons,
+            longest.1,
+            albedo[c],
+            g[c],
+            match kill_radius[c] {
+                Some(r) => format!("the medium is {r:.3e} mfp across"),
+                None => "an infinite medium".to_string(),
+            },
+            args.max_events
+        );
+    }
     let total = progress_total(&config);
     let bar = ProgressBar::new(total).with_style(
         ProgressStyle::with_template(

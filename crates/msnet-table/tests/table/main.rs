@@ -3,6 +3,7 @@
 
 mod boundary;
 mod common;
+mod files;
 mod green;
 mod moments;
 mod properties;

@@ -163,3 +163,34 @@ fn extreme_albedos_finish_with_finite_tables_or_clear_errors() {
     assert!(p.table.values().iter().all(|v| v.is_finite()) && p.moments.energy[0].is_finite());
     assert!(p.moments.energy[0] > p.moments.energy[1]);
 }
+
+#[test]
+fn the_work_estimate_is_within_a_factor_of_two_of_the_measured_events() {
+    use msnet_table::precompute::expected_events;
+    for (albedo, g, kill) in [
+        (0.5_f64, 0.0, None),
+        (0.9, 0.0, None),
+        (0.99, 0.5, None),
+        (0.999, 0.9, None),
+        (1.0, 0.0, Some(10.0)),
+        (1.0, 0.8, Some(20.0)),
+        (0.999, 0.0, Some(8.0)),
+    ] {
+        let grid = small_grid(albedo.min(0.99), g, [4, 4, 2, 1]);
+        let config = PrecomputeConfig {
+            albedo: [albedo; 3],
+            g: [g; 3],
+            grids: [grid.clone(), grid.clone(), grid],
+            kill_radius: [kill; 3],
+            photons: 2_048,
+            seed: 9,
+        };
+        let estimate = expected_events(&config);
+        let measured = precompute(&config, &|_| {}).unwrap().scattering_events as f64;
+        let ratio = estimate / measured;
+        assert!(
+            (0.5..=2.0).contains(&ratio),
+            "albedo {albedo}, g {g}, kill {kill:?}: estimated {estimate:.3e}, measured {measured:.3e}"
+        );
+    }
+}

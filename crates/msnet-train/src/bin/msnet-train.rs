@@ -16,7 +16,7 @@ use msnet_weights::decode_to_table;
 /// Train one 4-20-20-1 tanh network per colour channel on ln J of a table (Adam, L2, 70/30 split) and write
 /// weights.msnn (1623 floats, 6636 bytes), weights.json and train_log.json into --out.
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(version)]
 struct Args {
     /// Folder holding table.npy, table_stderr.npy and table.json (or the table.json itself).
     #[arg(long)]
@@ -24,11 +24,13 @@ struct Args {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
+    /// Adam steps per channel.
     #[arg(long, default_value_t = msnet_train::DEFAULT_ITERATIONS)]
     iterations: usize,
     /// Cells per Adam step.
     #[arg(long, default_value_t = msnet_train::DEFAULT_BATCH)]
     batch: usize,
+    /// Seed of the initial weights, the 70/30 split and the batches.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Fraction of each batch drawn with probability ∝ cell measure × J² (the bright cells near the source,

@@ -11,7 +11,7 @@ use msnet_weights::{CompactModel, decode_to_table};
 
 /// Inspect, evaluate or decode an msnet weight file (weights.msnn).
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(version)]
 struct Args {
     #[command(subcommand)]
     command: Command,
@@ -20,20 +20,31 @@ struct Args {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Print the architecture, the parameter count and the training figures (from weights.json beside the file).
-    Inspect { file: PathBuf },
+    Inspect {
+        /// The weight file (weights.msnn).
+        file: PathBuf,
+    },
     /// Evaluate J of all three channels at one point (rho, z in mfp; theta, phi in radians).
     Eval {
+        /// The weight file (weights.msnn).
         file: PathBuf,
+        /// Distance from the beam axis, mfp (>= 0).
         rho: f32,
+        /// Depth along the beam, mfp.
         z: f32,
+        /// Polar angle of the direction, radians in [0, pi].
         theta: f32,
+        /// Azimuth of the direction, radians in [0, pi].
         phi: f32,
     },
     /// Rebuild a table on the grid of TABLE.json and write it (same formats as msnet-precompute) into --out.
     Decode {
+        /// The weight file (weights.msnn).
         file: PathBuf,
+        /// A table folder or its table.json: the grid to decode onto.
         #[arg(long)]
         like: PathBuf,
+        /// Output folder (must not be the folder of --like or of the weight file's table).
         #[arg(long)]
         out: PathBuf,
     },
