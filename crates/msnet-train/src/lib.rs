@@ -22,7 +22,7 @@
 pub mod mlp;
 
 use msnet_table::Table;
-use msnet_weights::CompactModel;
+use msnet_weights::{CompactModel, WeightsError};
 use msnet_weights::network::{
     Architecture, ChannelNet, INPUTS, InputWarp, Normalization, PAPER_ARCHITECTURE,
 };
@@ -99,6 +99,64 @@ pub struct ChannelLog {
     pub excluded_noisy_cells: usize,
     pub floor: f64,
     pub wall_time_s: f64,
+}
+
+/// Why a table cannot be trained on, or training did not give a valid model.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrainError {
+    #[error(
+        "channel {channel}: axis {axis} spans [{min:e}, {max:e}] mfp, which the float32 input map of the networks cannot normalise (the range must be finite and non-empty in float32)"
+    )]
+    AxisRange {
+        channel: &'static str,
+        axis: &'static str,
+        min: f64,
+        max: f64,
+    },
+    #[error(
+        "channel {channel}: {cells} usable cells; at least {MIN_CELLS} are needed for the 70/30 split"
+    )]
+    TooFewCells { channel: &'static str, cells: usize },
+    #[error("the trained networks are not a valid model: {0}")]
+    Model(WeightsError),
+}
+
+/// The fewest usable cells a channel can be trained on.
+pub const MIN_CELLS: usize = 4;
+
+const CHANNEL_NAMES: [&str; 3] = ["R", "G", "B"];
+
+/// Check, before any training, that every channel's grid can be normalised for float32 networks.
+pub fn check_table(table: &Table, warp: InputWarp) -> Result<(), TrainError> {
+    for (c, g) in table.grids.iter().enumerate() {
+        let ranges = [
+            ("rho", g.rho.min(), g.rho.max()),
+            ("z", g.z.min(), g.z.max()),
+            ("theta", g.theta.min(), g.theta.max()),
+            ("phi", g.phi.min(), g.phi.max()),
+        ];
+        let norm = Normalization {
+            warp,
+            input_min: ranges.map(|r| r.1 as f32),
+            input_max: ranges.map(|r| r.2 as f32),
+            output_shift: 0.0,
+            output_scale: 1.0,
+        };
+        let bad = (0..INPUTS).find(|&i| {
+            !(norm.input_min[i].is_finite()
+                && norm.input_max[i].is_finite()
+                && norm.input_max[i] > norm.input_min[i])
+        });
+        if let Some(i) = bad.or_else(|| norm.non_finite_input_map()) {
+            return Err(TrainError::AxisRange {
+                channel: CHANNEL_NAMES[c],
+                axis: ranges[i].0,
+                min: ranges[i].1,
+                max: ranges[i].2,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// The networks and the per-channel logs.
@@ -329,17 +387,33 @@ pub fn linear_rel_l2(net: &ChannelNet, data: &ChannelData, cells: &[usize]) -> f
     if den > 0.0 { (num / den).sqrt() } else { 0.0 }
 }
 
-/// Train all three channels (in parallel; each channel's result depends only on the seed).
-pub fn train(table: &Table, config: &TrainConfig) -> Trained {
-    let results: Vec<(ChannelNet, ChannelLog)> = (0..3)
+/// Train all three channels (in parallel; each channel's result depends only on the seed). The table is checked
+/// first ([`check_table`], and at least [`MIN_CELLS`] usable cells per channel); a model that comes out
+/// invalid (parameters that diverged, a normalisation out of range) is an error, not a panic.
+pub fn train(table: &Table, config: &TrainConfig) -> Result<Trained, TrainError> {
+    check_table(table, config.warp)?;
+    let data: Vec<ChannelData> = (0..3)
         .into_par_iter()
-        .map(|c| {
-            let data = channel_data(table, c, config.seed.wrapping_add(c as u64), config.warp);
-            train_channel(&data, config, c)
-        })
+        .map(|c| channel_data(table, c, config.seed.wrapping_add(c as u64), config.warp))
+        .collect();
+    for (c, d) in data.iter().enumerate() {
+        if d.train.len() + d.validation.len() < MIN_CELLS || d.train.is_empty() {
+            return Err(TrainError::TooFewCells {
+                channel: CHANNEL_NAMES[c],
+                cells: d.y.len(),
+            });
+        }
+    }
+    let results: Vec<(ChannelNet, ChannelLog)> = data
+        .par_iter()
+        .enumerate()
+        .map(|(c, d)| train_channel(d, config, c))
         .collect();
     let (nets, logs): (Vec<_>, Vec<_>) = results.into_iter().unzip();
-    let model = CompactModel::new(nets.try_into().expect("three channels"))
-        .expect("training keeps parameters finite");
-    Trained { model, logs }
+    let [r, g, b]: [ChannelNet; 3] = match nets.try_into() {
+        Ok(three) => three,
+        Err(_) => unreachable!("three channels were trained"),
+    };
+    let model = CompactModel::new([r, g, b]).map_err(TrainError::Model)?;
+    Ok(Trained { model, logs })
 }

@@ -84,7 +84,7 @@ fn training_recovers_a_smooth_function() {
         emphasis: 0.5,
         ..TrainConfig::default()
     };
-    let trained = train(&table, &config);
+    let trained = train(&table, &config).unwrap();
     for log in &trained.logs {
         println!(
             "{}: validation MSE(ln J) {:.2e}, linear rel. L2 {:.2} %",
@@ -101,7 +101,7 @@ fn training_recovers_a_smooth_function() {
         );
     }
     // Same seed, same weights.
-    assert_eq!(train(&table, &config).model, trained.model);
+    assert_eq!(train(&table, &config).unwrap().model, trained.model);
 }
 
 #[test]
@@ -126,4 +126,35 @@ fn empty_cells_get_the_floor_and_noisy_cells_are_left_out() {
         (min - floor_y).abs() < 1e-4,
         "empty cells sit at the floor: {min} vs {floor_y}"
     );
+}
+
+#[test]
+fn a_table_with_extreme_axis_scales_is_an_error_not_a_panic() {
+    let base = synthetic_table();
+    for (scale, axis) in [(1e40, "rho"), (1e-50, "rho"), (1e40, "z"), (1e-50, "z")] {
+        let mut axes = base.grids[0].to_axes();
+        let edges = if axis == "rho" { &mut axes.rho } else { &mut axes.z };
+        edges.iter_mut().for_each(|e| *e *= scale);
+        let grid = Grid::from_axes(&axes).unwrap();
+        let table = Table::from_parts(
+            [grid.clone(), grid.clone(), grid],
+            base.values().to_vec(),
+            base.stderr().to_vec(),
+        )
+        .unwrap();
+        let config = TrainConfig {
+            iterations: 2,
+            batch: 8,
+            ..TrainConfig::default()
+        };
+        let result = std::panic::catch_unwind(|| train(&table, &config));
+        let err = result
+            .unwrap_or_else(|_| panic!("{axis} x {scale}: training panicked"))
+            .err()
+            .unwrap_or_else(|| panic!("{axis} x {scale}: accepted"));
+        assert!(
+            matches!(err, msnet_train::TrainError::AxisRange { axis: a, .. } if a == axis),
+            "{axis} x {scale}: {err}"
+        );
+    }
 }

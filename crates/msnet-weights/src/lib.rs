@@ -54,7 +54,26 @@ pub enum WeightsError {
     Checksum { stored: u32, computed: u32 },
     #[error("{what} is not finite ({value})")]
     NotFinite { what: String, value: f32 },
+    #[error("channel {channel}: {what} {value} is outside {range}: no float32 table has such a log-domain normalisation")]
+    Normalization {
+        channel: &'static str,
+        what: &'static str,
+        value: f32,
+        range: String,
+    },
+    #[error("channel {channel}: input {input} range [{min}, {max}] makes the float32 input map overflow")]
+    InputMap {
+        channel: &'static str,
+        input: usize,
+        min: f32,
+        max: f32,
+    },
 }
+
+/// ln of the smallest positive float32 (a subnormal): no table value's log lies below it.
+pub const LN_J_MIN: f32 = -103.28;
+/// ln of the largest float32: no table value's log lies above it.
+pub const LN_J_MAX: f32 = 88.72;
 
 /// A weight file's error with its path.
 #[derive(Debug, thiserror::Error)]
@@ -92,6 +111,7 @@ impl CompactModel {
                 });
             }
             check_finite(net, c)?;
+            check_normalization(net, c)?;
         }
         Ok(Self { channels })
     }
@@ -214,7 +234,8 @@ impl CompactModel {
             });
         }
         let body = &bytes[..expected_len - CHECKSUM_LEN];
-        let stored = u32::from_le_bytes(bytes[expected_len - 4..].try_into().expect("4 bytes"));
+        let c = &bytes[expected_len - 4..];
+        let stored = u32::from_le_bytes([c[0], c[1], c[2], c[3]]);
         let computed = crc32(body);
         if stored != computed {
             return Err(WeightsError::Checksum { stored, computed });
@@ -242,22 +263,11 @@ impl CompactModel {
                 }
             })
             .collect();
-        let model = Self::new(nets.try_into().expect("three channels"))?;
-        for (c, net) in model.channels.iter().enumerate() {
-            for i in 0..INPUTS {
-                if !(net.norm.input_max[i] > net.norm.input_min[i]) {
-                    return Err(WeightsError::Architecture(
-                        ArchitectureError::EmptyInputRange {
-                            channel: c,
-                            input: i,
-                            min: net.norm.input_min[i],
-                            max: net.norm.input_max[i],
-                        },
-                    ));
-                }
-            }
-        }
-        Ok(model)
+        let [r, g, b]: [ChannelNet; CHANNELS] = match nets.try_into() {
+            Ok(three) => three,
+            Err(_) => unreachable!("the map above makes {CHANNELS} channels"),
+        };
+        Self::new([r, g, b])
     }
 
     pub fn read(path: &Path) -> Result<Self, WeightsFileError> {
@@ -348,6 +358,52 @@ fn check_finite(net: &ChannelNet, c: usize) -> Result<(), WeightsError> {
         return Err(WeightsError::NotFinite {
             what: format!("channel {name}: parameter {i}"),
             value: net.params[i],
+        });
+    }
+    Ok(())
+}
+
+/// The output map `ln J = shift + scale · y` of a table of float32 values: the shift (the mean of ln J) lies in
+/// [[`LN_J_MIN`], [`LN_J_MAX`]] and the scale (its spread) in (0, LN_J_MAX − LN_J_MIN]. A file outside these,
+/// with a valid checksum, would make every J the clamp of the exponential (10³⁸) and the render infinite.
+/// The input map must stay finite in float32 too.
+fn check_normalization(net: &ChannelNet, c: usize) -> Result<(), WeightsError> {
+    let channel = ["R", "G", "B"][c];
+    let n = &net.norm;
+    for i in 0..INPUTS {
+        if !(n.input_max[i] > n.input_min[i]) {
+            return Err(WeightsError::Architecture(
+                ArchitectureError::EmptyInputRange {
+                    channel: c,
+                    input: i,
+                    min: n.input_min[i],
+                    max: n.input_max[i],
+                },
+            ));
+        }
+    }
+    if !(LN_J_MIN..=LN_J_MAX).contains(&n.output_shift) {
+        return Err(WeightsError::Normalization {
+            channel,
+            what: "output shift",
+            value: n.output_shift,
+            range: format!("[{LN_J_MIN}, {LN_J_MAX}]"),
+        });
+    }
+    if !(n.output_scale > 0.0 && n.output_scale <= LN_J_MAX - LN_J_MIN) {
+        return Err(WeightsError::Normalization {
+            channel,
+            what: "output scale",
+            value: n.output_scale,
+            range: format!("(0, {}]", LN_J_MAX - LN_J_MIN),
+        });
+    }
+    if let Some(input) = n.non_finite_input_map() {
+        return Err(WeightsError::InputMap {
+            channel,
+            input,
+            min: n.input_min[input],
+            max: n.input_max[input],
         });
     }
     Ok(())

@@ -105,6 +105,16 @@ impl Normalization {
         (a, -1.0 - wl * a, inv)
     }
 
+    /// The first input whose map to [−1, 1] is not finite in float32 (a range so narrow, or so wide, that its
+    /// coefficients overflow), if any.
+    pub fn non_finite_input_map(&self) -> Option<usize> {
+        let m = self.kernel_map();
+        (0..INPUTS).find(|&i| {
+            !(m.a[i].is_finite() && m.b[i].is_finite() && m.inv_scale[i].is_finite())
+                || !(self.input_f64(i, self.input_min[i] as f64).is_finite())
+        })
+    }
+
     /// The input map as f32 coefficients for the evaluation kernels.
     fn kernel_map(&self) -> KernelMap {
         let mut m = KernelMap {

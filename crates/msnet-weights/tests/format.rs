@@ -195,3 +195,37 @@ fn rejects_nan_and_infinity() {
         );
     }
 }
+
+#[test]
+fn rejects_extreme_normalisation_with_a_valid_checksum() {
+    // Offsets of channel G's normalisation: input min ×4, input max ×4, shift, scale.
+    let norm = 20 + 40;
+    for (offset, value, expect) in [
+        (norm + 32, 1e30_f32, "output shift"),
+        (norm + 32, -200.0, "output shift"),
+        (norm + 36, 1e30, "output scale"),
+        (norm + 36, 0.0, "output scale"),
+        (norm + 36, -1.0, "output scale"),
+        // ρ's range [0, 1e-44]: the map's coefficient 2 / 1e-44 overflows float32.
+        (norm + 16, 1e-44, "input map"),
+    ] {
+        let mut bytes = random_model(4).encode();
+        bytes[offset..offset + 4].copy_from_slice(&value.to_le_bytes());
+        let e = CompactModel::decode(&reseal(bytes)).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                WeightsError::Normalization { .. } | WeightsError::InputMap { .. }
+            ),
+            "{value} at {offset}: {e}"
+        );
+        assert!(e.to_string().contains(expect) && e.to_string().contains("channel G"), "{e}");
+    }
+    // The accepted extremes still evaluate to finite values everywhere.
+    let mut bytes = random_model(4).encode();
+    bytes[norm + 32..norm + 36].copy_from_slice(&msnet_weights::LN_J_MAX.to_le_bytes());
+    let model = CompactModel::decode(&reseal(bytes)).unwrap();
+    for x in [[0.0, 0.0, 0.0, 0.0], [1e30, -1e30, 1e30, -1e30], [f32::MAX, f32::MIN, 0.0, 0.0]] {
+        assert!(model.eval(x).iter().all(|v| v.is_finite()), "{x:?}");
+    }
+}

@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::Result;
 use clap::Parser;
 use msnet_artifacts::sidecar::{ChannelFigures, FORMAT_VERSION, InputRef, WeightsMeta};
-use msnet_artifacts::{code_version, content_hash, file_hash, write_json_atomic};
+use msnet_artifacts::{code_version, content_hash, file_hash, report, write_json_atomic};
 use msnet_table::Table;
 use msnet_table::table::{META_FILE, table_dir};
 use msnet_train::{TrainConfig, train};
@@ -39,9 +39,14 @@ struct Args {
     emphasis: f64,
 }
 
+/// Forward and backward passes over this many cells per Adam step (iterations x batch) are refused beyond it.
+const MAX_CELL_STEPS: f64 = 1e10;
+/// Memory of one batch cell in one channel's training (inputs, targets, activations and their gradients, f64).
+const BYTES_PER_BATCH_CELL: f64 = 1024.0;
+
 fn main() {
     if let Err(e) = run(Args::parse()) {
-        eprintln!("msnet-train: error: {e:#}");
+        eprintln!("msnet-train: error: {}", report(e.as_ref()));
         std::process::exit(1);
     }
 }
@@ -51,6 +56,19 @@ fn run(args: Args) -> Result<()> {
         args.iterations > 0 && args.batch > 0,
         "--iterations and --batch must be positive"
     );
+    // Each flag is in range; their product may still be absurd.
+    let steps = args.iterations as f64 * args.batch as f64;
+    anyhow::ensure!(
+        steps <= MAX_CELL_STEPS,
+        "--iterations {} x --batch {} = {steps:.2e} cell evaluations per channel, more than the limit {MAX_CELL_STEPS:.0e} (1000 x the default, hours of training)",
+        args.iterations,
+        args.batch
+    );
+    msnet_artifacts::limits::check_memory(
+        &format!("--batch {}", args.batch),
+        args.batch as f64 * BYTES_PER_BATCH_CELL * 3.0,
+    )
+    .map_err(anyhow::Error::msg)?;
     anyhow::ensure!(
         (0.0..=1.0).contains(&args.emphasis),
         "--emphasis {} must lie in [0, 1]",
@@ -70,7 +88,8 @@ fn run(args: Args) -> Result<()> {
         config.iterations, config.batch
     );
     let start = Instant::now();
-    let trained = train(&table, &config);
+    let trained = train(&table, &config)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.join(META_FILE).display()))?;
     let wall = start.elapsed().as_secs_f64();
 
     // Compression quality of the table the networks decode to, against the full table.

@@ -2,11 +2,11 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use clap::{Parser, Subcommand};
-use msnet_artifacts::sidecar::{FORMAT_VERSION, TableFigures, TableMeta, WeightsMeta};
-use msnet_artifacts::{code_version, file_hash, read_json};
-use msnet_table::table::{grids_from_meta, read_table_meta};
+use msnet_artifacts::sidecar::{FORMAT_VERSION, TableFigures, TableMeta, read_weights_meta};
+use msnet_artifacts::{code_version, file_hash, report};
+use msnet_table::table::{check_grid_against_data, grids_from_meta, read_table_meta};
 use msnet_weights::{CompactModel, decode_to_table};
 
 /// Inspect, evaluate or decode an msnet weight file (weights.msnn).
@@ -52,9 +52,33 @@ enum Command {
 
 fn main() {
     if let Err(e) = run(Args::parse()) {
-        eprintln!("msnet-weights: error: {e:#}");
+        eprintln!("msnet-weights: error: {}", report(e.as_ref()));
         std::process::exit(1);
     }
+}
+
+/// Refuse an --out folder whose table files would replace an input: `decode --like T --out T` replaced the
+/// Monte Carlo table with the decoded one.
+fn refuse_overwriting_inputs(out: &std::path::Path, inputs: &[&std::path::Path]) -> Result<()> {
+    let same = |a: &std::path::Path, b: &std::path::Path| {
+        a == b || matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+    };
+    use msnet_table::table::{META_FILE, STDERR_FILE, TABLE_FILE};
+    for name in [TABLE_FILE, STDERR_FILE, META_FILE] {
+        let output = out.join(name);
+        for input in inputs {
+            // The input itself, or a table file beside it (the set --like belongs to).
+            let beside = input.parent().map(|p| p.join(name));
+            if same(&output, input) || beside.is_some_and(|b| b.exists() && same(&output, &b)) {
+                bail!(
+                    "--out {}: it would overwrite {} (an input of this command, or part of its table); choose another folder",
+                    out.display(),
+                    output.display()
+                );
+            }
+        }
+    }
+    Ok(())
 }
 
 fn run(args: Args) -> Result<()> {
@@ -87,7 +111,7 @@ fn run(args: Args) -> Result<()> {
             }
             let sidecar = file.with_file_name("weights.json");
             if sidecar.exists() {
-                let meta: WeightsMeta = read_json(&sidecar)?;
+                let meta = read_weights_meta(&sidecar)?;
                 println!(
                     "trained: {} iterations of {} cells, seed {}, {:.1} s",
                     meta.iterations, meta.batch, meta.seed, meta.wall_time_s
@@ -110,6 +134,14 @@ fn run(args: Args) -> Result<()> {
             theta,
             phi,
         } => {
+            for (name, v) in [("rho", rho), ("z", z), ("theta", theta), ("phi", phi)] {
+                if !v.is_finite() {
+                    bail!("{name} = {v}: the coordinates must be finite numbers");
+                }
+            }
+            if rho < 0.0 {
+                bail!("rho = {rho}: a distance from the axis is not negative");
+            }
             let model = CompactModel::read(&file)?;
             let j = model.eval([rho, z, theta, phi]);
             println!(
@@ -118,14 +150,16 @@ fn run(args: Args) -> Result<()> {
             );
         }
         Command::Decode { file, like, out } => {
-            let model = CompactModel::read(&file)?;
             let like_json = if like.is_dir() {
                 like.join(msnet_table::table::META_FILE)
             } else {
                 like
             };
+            refuse_overwriting_inputs(&out, &[&like_json, &file])?;
+            let model = CompactModel::read(&file)?;
             let template = read_table_meta(&like_json)?;
             let grids = grids_from_meta(&template, &like_json)?;
+            check_grid_against_data(&like_json, &grids)?;
             let start = std::time::Instant::now();
             let table = decode_to_table(&model, &grids);
             let wall = start.elapsed().as_secs_f64();
