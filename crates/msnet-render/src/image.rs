@@ -31,9 +31,78 @@ pub fn write_exr(
     msnet_artifacts::write_atomic(path, bytes.get_ref())
 }
 
-/// Read a float EXR written by [`write_exr`] (or any RGB EXR) into interleaved RGB.
+/// Read a float EXR written by [`write_exr`] (or any RGB EXR) into interleaved RGB. The header is checked
+/// before any pixel is read (see [`check_exr_header`]); every value must be finite.
 pub fn read_exr(path: &Path) -> Result<(usize, usize, Vec<f64>), ArtifactError> {
+    read_exr_checked(path, None)
+}
+
+/// [`read_exr`] of an image that must be `width` × `height` (a reference or comparison for a render of that
+/// size): a header of another size is refused before its pixels are allocated.
+pub fn read_exr_sized(
+    path: &Path,
+    width: usize,
+    height: usize,
+) -> Result<Vec<f64>, ArtifactError> {
+    read_exr_checked(path, Some((width, height))).map(|(_, _, data)| data)
+}
+
+/// Bytes per pixel of a read: the interleaved f64 RGB and the decoder's f32 RGBA block buffers.
+const EXR_READ_BYTES_PER_PIXEL: f64 = 40.0;
+
+/// Check an EXR's header against the file and the machine before reading pixels: the declared size against
+/// `expected`, the memory its pixels need against [`msnet_artifacts::limits::memory_budget`], and the chunk
+/// offset table (8 bytes per chunk, each chunk at least 8 more) — or, uncompressed, the whole pixel data —
+/// against the file's length. Returns the declared (width, height).
+pub fn check_exr_header(
+    path: &Path,
+    expected: Option<(usize, usize)>,
+) -> Result<(usize, usize), ArtifactError> {
+    let bad = |m: String| ArtifactError::invalid(path, m);
+    let len = std::fs::metadata(path)
+        .map_err(|source| ArtifactError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?
+        .len();
+    let meta = exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| bad(format!("cannot read EXR header: {e}")))?;
+    let header = meta
+        .headers
+        .first()
+        .ok_or_else(|| bad("EXR without a layer".into()))?;
+    let (w, h) = (header.layer_size.width(), header.layer_size.height());
+    if let Some((ew, eh)) = expected
+        && (w, h) != (ew, eh)
+    {
+        return Err(bad(format!("{w}x{h}, the image is {ew}x{eh}")));
+    }
+    msnet_artifacts::limits::check_memory(
+        &format!("an EXR of {w}x{h} pixels"),
+        w as f64 * h as f64 * EXR_READ_BYTES_PER_PIXEL,
+    )
+    .map_err(bad)?;
+    let chunks = header.chunk_count as f64;
+    let least = if header.compression == exr::compression::Compression::Uncompressed {
+        chunks * 16.0 + header.channels.bytes_per_pixel as f64 * w as f64 * h as f64
+    } else {
+        chunks * 16.0
+    };
+    if (len as f64) < least {
+        return Err(bad(format!(
+            "the header declares {w}x{h} pixels in {} chunks, which need at least {least} bytes; the file has {len}",
+            header.chunk_count
+        )));
+    }
+    Ok((w, h))
+}
+
+fn read_exr_checked(
+    path: &Path,
+    expected: Option<(usize, usize)>,
+) -> Result<(usize, usize, Vec<f64>), ArtifactError> {
     use exr::prelude::*;
+    check_exr_header(path, expected)?;
     let image = read_first_rgba_layer_from_file(
         path,
         |resolution, _| {
@@ -52,6 +121,18 @@ pub fn read_exr(path: &Path) -> Result<(usize, usize, Vec<f64>), ArtifactError> 
     )
     .map_err(|e| ArtifactError::invalid(path, format!("cannot read EXR: {e}")))?;
     let (w, h, data) = image.layer_data.channel_data.pixels;
+    if let Some(k) = data.iter().position(|v| !v.is_finite()) {
+        return Err(ArtifactError::invalid(
+            path,
+            format!(
+                "pixel ({}, {}) channel {} is {}: an image compared against must be finite",
+                (k / 3) % w.max(1),
+                (k / 3) / w.max(1),
+                ["R", "G", "B"][k % 3],
+                data[k]
+            ),
+        ));
+    }
     Ok((w, h, data))
 }
 

@@ -10,7 +10,7 @@ use msnet_artifacts::scene::load_scene;
 use msnet_artifacts::sidecar::{
     ImageMeta, InputRef, RatioRecord, RegionRecord, TermRecord, image_meta_path,
 };
-use msnet_artifacts::{code_version, file_hash, write_json_atomic};
+use msnet_artifacts::{code_version, file_hash, report, write_json_atomic};
 use msnet_render::image::{write_exr, write_png};
 use msnet_render::regions::{Region, region_mean};
 use msnet_render::{
@@ -157,7 +157,7 @@ struct Args {
 
 fn main() {
     if let Err(e) = run(Args::parse()) {
-        eprintln!("msnet-render: error: {e:#}");
+        eprintln!("msnet-render: error: {}", report(e.as_ref()));
         std::process::exit(1);
     }
 }
@@ -200,16 +200,25 @@ fn check_outputs_spare_inputs(args: &Args) -> Result<()> {
         outputs.push(term_path(&args.out, t));
         outputs.push(variance_path(&args.out, t));
     }
-    let inputs = [
-        Some(("--scene", args.scene.clone())),
-        args.weights.clone().map(|w| ("--weights", w)),
-        args.reference.clone().map(|r| ("--reference", r)),
-        args.compare_to.clone().map(|c| ("--compare-to", c)),
-        args.table
-            .as_ref()
-            .map(|t| ("--table", table_dir(t).join(msnet_table::table::META_FILE))),
-    ];
-    for (flag, input) in inputs.iter().flatten() {
+    let mut inputs = vec![("--scene", args.scene.clone())];
+    if let Some(w) = &args.weights {
+        inputs.push(("--weights", w.clone()));
+        inputs.push(("--weights (its sidecar)", w.with_file_name("weights.json")));
+    }
+    if let Some(r) = &args.reference {
+        inputs.push(("--reference", r.clone()));
+        inputs.extend(TERMS.map(|t| ("--reference (a term image)", term_path(r, t))));
+    }
+    if let Some(c) = &args.compare_to {
+        inputs.push(("--compare-to", c.clone()));
+    }
+    if let Some(t) = &args.table {
+        use msnet_table::table::{META_FILE, STDERR_FILE, TABLE_FILE};
+        for name in [META_FILE, TABLE_FILE, STDERR_FILE] {
+            inputs.push(("--table", table_dir(t).join(name)));
+        }
+    }
+    for (flag, input) in &inputs {
         if let Some(o) = outputs.iter().find(|o| same(o, input)) {
             bail!(
                 "--out {}: it would overwrite {} ({flag}); choose another output name",
@@ -273,14 +282,8 @@ fn calibrated_k(args: &Args) -> Result<[f64; 3]> {
     match (args.ms, &args.weights, &args.table) {
         (MsArg::Decoded | MsArg::Network, Some(w), _) => {
             let path = w.with_file_name("weights.json");
-            let text = std::fs::read_to_string(&path).with_context(|| {
-                format!(
-                    "{}: cannot read the weights' sidecar for the boundary calibration",
-                    path.display()
-                )
-            })?;
-            let meta: msnet_artifacts::sidecar::WeightsMeta = serde_json::from_str(&text)
-                .with_context(|| format!("{}: not a weights.json", path.display()))?;
+            let meta = msnet_artifacts::sidecar::read_weights_meta(&path)
+                .context("the weights' sidecar holds the boundary calibration")?;
             meta.boundary_calibration.map(|c| c.k).with_context(|| {
                 format!(
                     "{}: no boundary-calibration (written before it existed); {rerun}",
@@ -305,9 +308,104 @@ fn calibrated_k(args: &Args) -> Result<[f64; 3]> {
     }
 }
 
+/// Memory per pixel of a render: per-term sums and sums of squares, one frame's per-term values, the output
+/// images (total, per-term means and variances), f64.
+const BYTES_PER_PIXEL: f64 = 1024.0;
+/// Memory per light path of a frame (a segment and its bookkeeping).
+const BYTES_PER_LIGHT_PATH: f64 = 256.0;
+/// Without --time-budget, pixels x frames x (1 + light paths x lights) beyond this is refused: days of work.
+const MAX_WORK: f64 = 1e13;
+
+/// Check what the scene's resolution and the size flags imply before anything is allocated or traced.
+fn check_sizes(args: &Args, width: usize, height: usize, lights: usize) -> Result<()> {
+    let pixels = width as f64 * height as f64;
+    msnet_artifacts::limits::check_memory(
+        &format!("a {width}x{height} image"),
+        pixels * BYTES_PER_PIXEL,
+    )
+    .map_err(anyhow::Error::msg)?;
+    let paths = args.light_paths.max(1) as f64 * lights as f64;
+    msnet_artifacts::limits::check_memory(
+        &format!("--light-paths {} x {lights} lights", args.light_paths),
+        paths * BYTES_PER_LIGHT_PATH,
+    )
+    .map_err(anyhow::Error::msg)?;
+    if let Some(b) = args.time_budget
+        && !(b > 0.0 && b.is_finite())
+    {
+        bail!("--time-budget {b}: must be a positive number of seconds");
+    }
+    let per_pixel = 1.0 + paths + args.entry_samples as f64;
+    let work = pixels * args.spp.max(1) as f64 * per_pixel;
+    if args.time_budget.is_none() && !(work <= MAX_WORK) {
+        bail!(
+            "{width}x{height} pixels x --spp {} x (1 + --light-paths {} x {lights} lights + --entry-samples {}) = {work:.2e} samples, more than the limit {MAX_WORK:.0e} (days); lower them or give --time-budget",
+            args.spp,
+            args.light_paths,
+            args.entry_samples
+        );
+    }
+    Ok(())
+}
+
+/// The images a render is compared against, read and checked before the render (so a bad one fails before
+/// any output is replaced).
+struct References {
+    /// --reference and the reference's own images of this render's terms (where it wrote them).
+    reference: Option<(Vec<f64>, BTreeMap<Term, Vec<f64>>)>,
+    compare_to: Option<Vec<f64>>,
+}
+
+fn read_references(args: &Args, terms: &[Term], w: usize, h: usize) -> Result<References> {
+    let read = |p: &std::path::Path| msnet_render::image::read_exr_sized(p, w, h);
+    let reference = match &args.reference {
+        Some(r) => {
+            let data = read(r)?;
+            // A relative error needs a reference with light in it: an all-zero one has none to be relative to.
+            if !data.iter().any(|&v| v > 0.0) {
+                bail!(
+                    "--reference {}: every pixel is zero, so there is no relative error to measure against it",
+                    r.display()
+                );
+            }
+            let mut ref_terms = BTreeMap::new();
+            for &t in terms {
+                let ref_term = term_path(r, t);
+                if ref_term.exists() {
+                    ref_terms.insert(t, read(&ref_term)?);
+                }
+            }
+            Some((data, ref_terms))
+        }
+        None => None,
+    };
+    let compare_to = match &args.compare_to {
+        Some(c) => {
+            let data = read(c)?;
+            if !data.iter().any(|&v| v > 0.0) {
+                bail!(
+                    "--compare-to {}: every pixel is zero, so there is no relative error to measure against it",
+                    c.display()
+                );
+            }
+            Some(data)
+        }
+        None => None,
+    };
+    Ok(References {
+        reference,
+        compare_to,
+    })
+}
+
 fn run(args: Args) -> Result<()> {
     check_outputs_spare_inputs(&args)?;
     let loaded = load_scene(&args.scene)?;
+    let (width, height) = (
+        loaded.scene.camera.width as usize,
+        loaded.scene.camera.height as usize,
+    );
+    check_sizes(&args, width, height, loaded.scene.lights.len())?;
     let scene = RenderScene::new(&loaded);
     let method = match args.method {
         MethodArg::Pt => Method::PathTrace,
@@ -348,6 +446,7 @@ fn run(args: Args) -> Result<()> {
                     &msnet_table::table::read_table_meta(&meta_path)?,
                     &meta_path,
                 )?;
+                msnet_table::table::check_grid_against_data(&meta_path, &grids)?;
                 MsSource::Table(Box::new(decode_to_table(&model, &grids)))
             }
             MsArg::Vrl => MsSource::VrlAllOrders,
@@ -386,6 +485,7 @@ fn run(args: Args) -> Result<()> {
         },
         ..RenderConfig::default()
     };
+    let references = read_references(&args, &terms, width, height)?;
     let bar = ProgressBar::new(config.frames as u64).with_style(
         ProgressStyle::with_template(
             "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} frames, eta {eta}",
@@ -398,6 +498,19 @@ fn run(args: Args) -> Result<()> {
 
     let (w, h) = (acc.width, acc.height);
     let total = acc.total();
+    // A render is finite or it is an error: never an image of NaN or infinity with exit 0.
+    for &t in &terms {
+        let mean = acc.mean(t);
+        if let Some(k) = mean.iter().position(|v| !v.is_finite()) {
+            bail!(
+                "the {} term is {} at pixel ({}, {}); nothing was written",
+                t.name(),
+                mean[k],
+                (k / 3) % w,
+                (k / 3) / w
+            );
+        }
+    }
     write_exr(&args.out, w, h, &total)?;
     write_png(&args.out.with_extension("png"), w, h, &total)?;
     let mut term_info = BTreeMap::new();
@@ -444,24 +557,8 @@ fn run(args: Args) -> Result<()> {
     if let Some(wf) = &args.weights {
         inputs.insert("weights".to_string(), input(wf, file_hash(wf)?));
     }
-    let read_reference = |r: &std::path::Path| -> Result<Vec<f64>> {
-        let (rw, rh, data) = msnet_render::image::read_exr(r)?;
-        if (rw, rh) != (w, h) {
-            bail!("{}: {rw}x{rh}, the image is {w}x{h}", r.display());
-        }
-        Ok(data)
-    };
-    let (rel_rmse, rel_rmse_same_terms, regions, term_rmse) = match &args.reference {
-        Some(r) => {
-            let data = read_reference(r)?;
-            // The reference's own images of the terms this render has (where it wrote them).
-            let mut ref_terms = BTreeMap::new();
-            for &t in &terms {
-                let ref_term = term_path(r, t);
-                if ref_term.exists() {
-                    ref_terms.insert(t, read_reference(&ref_term)?);
-                }
-            }
+    let (rel_rmse, rel_rmse_same_terms, regions, term_rmse) = match references.reference {
+        Some((data, ref_terms)) => {
             // Against the sum of those: the error of what the method computes, without the terms it leaves out.
             let same_terms = (ref_terms.len() == terms.len()).then(|| {
                 let mut sum = vec![0.0; total.len()];
@@ -513,13 +610,9 @@ fn run(args: Args) -> Result<()> {
         }
         None => (None, None, None, None),
     };
-    let rel_rmse_vs_compare = match &args.compare_to {
-        Some(c) => Some(msnet_render::image::relative_rmse(
-            &total,
-            &read_reference(c)?,
-        )),
-        None => None,
-    };
+    let rel_rmse_vs_compare = references
+        .compare_to
+        .map(|c| msnet_render::image::relative_rmse(&total, &c));
     let fast = method == Method::Fast;
     let sidecar = ImageMeta {
         format_version: msnet_artifacts::sidecar::FORMAT_VERSION,
