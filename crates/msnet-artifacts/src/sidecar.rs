@@ -239,7 +239,26 @@ pub fn image_meta_path(image: &std::path::Path) -> std::path::PathBuf {
 pub fn read_weights_meta(path: &std::path::Path) -> Result<WeightsMeta, crate::ArtifactError> {
     let meta: WeightsMeta = crate::read_json(path)?;
     check_format_version(path, meta.format_version)?;
+    if let Some(c) = &meta.boundary_calibration {
+        c.check(path)?;
+    }
     Ok(meta)
+}
+
+impl BoundaryCalibrationRecord {
+    /// Check what a render uses: each k finite and non-negative (z_b = k/σt′ is a distance).
+    pub fn check(&self, path: &std::path::Path) -> Result<(), crate::ArtifactError> {
+        if let Some(c) = self.k.iter().position(|k| !(k.is_finite() && *k >= 0.0)) {
+            return Err(crate::ArtifactError::invalid(
+                path,
+                format!(
+                    "field boundary-calibration.k[{c}]: {} is not a finite non-negative number",
+                    self.k[c]
+                ),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The error for a sidecar whose `format-version` is not [`FORMAT_VERSION`].

@@ -356,6 +356,9 @@ pub fn read_table_meta(path: &Path) -> Result<TableMeta, ArtifactError> {
             meta.min_order
         )));
     }
+    if let Some(c) = &meta.boundary_calibration {
+        c.check(path)?;
+    }
     Ok(meta)
 }
 
