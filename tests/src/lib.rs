@@ -66,10 +66,12 @@ impl Tally {
             }
             Ok(Err(message)) => {
                 if message.trim().is_empty() {
-                    self.failures.push(format!("{label}: an empty error message"));
-                } else if let Some(missing) = must_name.iter().find(|n| !message.contains(*n)) {
                     self.failures
-                        .push(format!("{label}: the error does not name {missing:?}: {message}"));
+                        .push(format!("{label}: an empty error message"));
+                } else if let Some(missing) = must_name.iter().find(|n| !message.contains(*n)) {
+                    self.failures.push(format!(
+                        "{label}: the error does not name {missing:?}: {message}"
+                    ));
                 } else {
                     self.clean_errors += 1;
                 }
@@ -127,11 +129,18 @@ pub fn rng(seed: u64) -> Pcg64Mcg {
 }
 
 /// Byte-level mutations of a valid file, labelled.
-pub fn byte_mutations(bytes: &[u8], rng: &mut Pcg64Mcg, truncations: usize, flips: usize) -> Vec<(String, Vec<u8>)> {
+pub fn byte_mutations(
+    bytes: &[u8],
+    rng: &mut Pcg64Mcg,
+    truncations: usize,
+    flips: usize,
+) -> Vec<(String, Vec<u8>)> {
     let mut out = Vec::new();
     let n = bytes.len();
     // Truncation at evenly spread offsets, the empty file and one byte short included.
-    let mut offsets: Vec<usize> = (0..truncations).map(|i| i * n / truncations.max(1)).collect();
+    let mut offsets: Vec<usize> = (0..truncations)
+        .map(|i| i * n / truncations.max(1))
+        .collect();
     offsets.push(n.saturating_sub(1));
     offsets.dedup();
     for at in offsets {
@@ -307,8 +316,15 @@ pub fn bin_dir() -> &'static Path {
         let release = dir.file_name().is_some_and(|n| n == "release");
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let mut build = Command::new(cargo);
-        build.current_dir(workspace_root()).args(["build", "--quiet", "--bins"]);
-        for p in ["msnet-table", "msnet-train", "msnet-weights", "msnet-render"] {
+        build
+            .current_dir(workspace_root())
+            .args(["build", "--quiet", "--bins"]);
+        for p in [
+            "msnet-table",
+            "msnet-train",
+            "msnet-weights",
+            "msnet-render",
+        ] {
             build.args(["-p", p]);
         }
         if release {

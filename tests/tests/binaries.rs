@@ -1,1 +1,747 @@
-//! placeholder
+//! Malformed inputs and absurd flags through the stage binaries, each run under a memory limit and a timeout:
+//! a clean nonzero exit with a message naming the problem (printed once), or a finite valid result; never a
+//! panic, an abort or a hang. Also: inputs are checked before the first write, no output replaces an input, and
+//! a precompute killed at any moment leaves the old or the new table readable and nothing behind after the next.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use msnet_table::Table;
+use msnet_tests::{Outcome, Run, run_bin, temp_dir, workspace_root};
+
+const TIMEOUT: Duration = Duration::from_secs(60);
+
+/// Counts of binary runs by outcome, printed like the format tallies.
+struct Runs {
+    name: &'static str,
+    tried: usize,
+    clean_errors: usize,
+    successes: usize,
+    failures: Vec<String>,
+}
+
+impl Runs {
+    fn new(name: &'static str) -> Self {
+        Self {
+            name,
+            tried: 0,
+            clean_errors: 0,
+            successes: 0,
+            failures: vec![],
+        }
+    }
+
+    /// Run and require a clean error whose message contains every one of `names`, each message once.
+    fn error(&mut self, bin: &str, args: &[&str], names: &[&str]) -> Run {
+        let run = self.run(bin, args);
+        match run.outcome {
+            Outcome::CleanError => {
+                let lines: Vec<&str> = run
+                    .stderr
+                    .lines()
+                    .filter(|l| l.contains("error:"))
+                    .collect();
+                if let Some(missing) = names.iter().find(|n| !run.stderr.contains(*n)) {
+                    self.failures.push(format!(
+                        "{bin} {args:?}: the error does not name {missing:?}: {}",
+                        run.stderr
+                    ));
+                } else if lines.len() != 1 {
+                    self.failures.push(format!(
+                        "{bin} {args:?}: {} error lines: {}",
+                        lines.len(),
+                        run.stderr
+                    ));
+                } else if has_repeated_clause(lines[0]) {
+                    self.failures.push(format!(
+                        "{bin} {args:?}: a message printed twice: {}",
+                        lines[0]
+                    ));
+                } else {
+                    self.clean_errors += 1;
+                }
+            }
+            ref o => self.failures.push(format!(
+                "{bin} {args:?}: {o:?} instead of a clean error ({:.1} s): {}",
+                run.seconds, run.stderr
+            )),
+        }
+        run
+    }
+
+    /// Run and require success.
+    fn success(&mut self, bin: &str, args: &[&str]) -> Run {
+        let run = self.run(bin, args);
+        if run.outcome == Outcome::Success {
+            self.successes += 1;
+        } else {
+            self.failures
+                .push(format!("{bin} {args:?}: {:?}: {}", run.outcome, run.stderr));
+        }
+        run
+    }
+
+    fn run(&mut self, bin: &str, args: &[&str]) -> Run {
+        self.tried += 1;
+        run_bin(bin, args, TIMEOUT)
+    }
+
+    fn finish(self) {
+        println!(
+            "malformed-input binaries/{}: tried {}, clean errors {}, successes {}, failures {}",
+            self.name,
+            self.tried,
+            self.clean_errors,
+            self.successes,
+            self.failures.len()
+        );
+        assert!(self.failures.is_empty(), "{}", self.failures.join("\n"));
+    }
+}
+
+/// Whether a `: `-separated clause of at least 12 characters appears twice in an error line (an IO or JSON
+/// cause printed by its wrapper and again as the cause).
+fn has_repeated_clause(line: &str) -> bool {
+    let clauses: Vec<&str> = line
+        .split(": ")
+        .map(str::trim)
+        .filter(|c| c.len() >= 12)
+        .collect();
+    clauses
+        .iter()
+        .enumerate()
+        .any(|(i, c)| clauses[i + 1..].contains(c))
+}
+
+fn s(p: &Path) -> String {
+    p.display().to_string()
+}
+
+/// A small table (seed `seed`) in `dir`.
+fn precompute(runs: &mut Runs, dir: &Path, seed: &str) {
+    runs.success(
+        "msnet-precompute",
+        &[
+            "--out",
+            &s(dir),
+            "--grid",
+            "8x8x4x2",
+            "--photons",
+            "2000",
+            "--calibration-photons",
+            "2000",
+            "--seed",
+            seed,
+        ],
+    );
+}
+
+/// A tiny scene (`w`x`h`) from the thick-sphere fixture, written into `dir`.
+fn tiny_scene(dir: &Path, w: u64, h: u64) -> PathBuf {
+    let text = std::fs::read_to_string(workspace_root().join("fixtures/scenes/thick-sphere.json"))
+        .unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["camera"]["width"] = w.into();
+    v["camera"]["height"] = h.into();
+    let path = dir.join(format!("scene-{w}x{h}.json"));
+    std::fs::write(&path, v.to_string()).unwrap();
+    path
+}
+
+fn files_of(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .filter(|e| e.path().is_file())
+        .map(|e| {
+            (
+                e.file_name().to_string_lossy().to_string(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn help_shows_each_binarys_own_text() {
+    let mut runs = Runs::new("help");
+    for (bin, text) in [
+        ("msnet-precompute", "Precompute the order >= 3"),
+        ("msnet-train", "Train one 4-20-20-1"),
+        ("msnet-weights", "Inspect, evaluate or decode"),
+        ("msnet-render", "Render a scene"),
+    ] {
+        let run = runs.success(bin, &["--help"]);
+        assert!(run.stdout.contains(text), "{bin} --help:\n{}", run.stdout);
+        // Every flag has text of its own: on its line, or on the next (clap's layout for long help).
+        let lines: Vec<&str> = run.stdout.lines().collect();
+        for (i, line) in lines.iter().enumerate() {
+            let t = line.trim_start();
+            if !t.starts_with('-') || t.starts_with("-h") || t.starts_with("-V") {
+                continue;
+            }
+            let own = t.split_whitespace().count() > 2;
+            let next = lines.get(i + 1).map(|l| l.trim_start()).unwrap_or("");
+            let below = !next.is_empty() && !next.starts_with('-');
+            assert!(own || below, "{bin}: an undocumented flag: {line}");
+        }
+    }
+    runs.finish();
+}
+
+#[test]
+fn precompute_refuses_absurd_sizes_and_work_quickly() {
+    let dir = temp_dir("bin-precompute");
+    let out = dir.join("table");
+    let o = s(&out);
+    let mut runs = Runs::new("msnet-precompute");
+    for grid in ["4096x4096x4096x4096", "4096x4096x64x1", "64x100x512x512"] {
+        runs.error(
+            "msnet-precompute",
+            &["--out", &o, "--grid", grid, "--calibration-photons", "0"],
+            &["--grid", grid],
+        );
+    }
+    for grid in ["0x1x1x1", "8x1x4x2", "8x8x4", "axbxcxd", "8x8x4x99999"] {
+        runs.error(
+            "msnet-precompute",
+            &["--out", &o, "--grid", grid],
+            &["--grid"],
+        );
+    }
+    runs.error(
+        "msnet-precompute",
+        &["--out", &o, "--photons", "18446744073709551615"],
+        &["scattering events", "--max-events"],
+    );
+    for budget in ["-1", "NaN", "inf", "0"] {
+        let flag = format!("--time-budget={budget}");
+        runs.error(
+            "msnet-precompute",
+            &["--out", &o, &flag],
+            &["--time-budget"],
+        );
+    }
+    // Albedo within 1e-9 of 1 in a medium 2e6 mfp across: walks of ~1e9 events, refused from the estimate
+    // (with or without a time budget) instead of running for hours.
+    let scene = dir.join("dense.json");
+    std::fs::write(
+        &scene,
+        r#"{"camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y_deg": 40, "width": 8, "height": 8},
+            "medium": {"sigma_s": [1e6, 1e6, 1e6], "sigma_a": [1e-3, 1e-3, 1e-3], "g": 0.0,
+                       "boundary": {"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}},
+            "lights": [{"type": "point", "position": [2, 3, 2], "intensity": [1, 1, 1]}]}"#,
+    )
+    .unwrap();
+    for extra in [&[][..], &["--time-budget", "5"][..]] {
+        let mut args = vec![
+            "--out",
+            &o,
+            "--scene",
+            scene.to_str().unwrap(),
+            "--grid",
+            "8x8x4x2",
+            "--calibration-photons",
+            "0",
+        ];
+        args.extend_from_slice(extra);
+        let run = runs.error("msnet-precompute", &args, &["scattering events", "albedo"]);
+        assert!(run.seconds < 20.0, "took {:.1} s to refuse", run.seconds);
+    }
+    // Damaged material files: one message each, printed once.
+    let good = std::fs::read_to_string(workspace_root().join("fixtures/materials/wholemilk.json"))
+        .unwrap();
+    for (i, text) in [
+        good[..good.len() / 2].to_string(),
+        good.replace("\"g\": 0.0", "\"g\": 1.0"),
+        good.replace("2.55", "-2.55"),
+        good.replace("mm^-1", "m^-1"),
+        good.replace("\"sigma_a\"", "\"sigma_q\""),
+        "".to_string(),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let path = dir.join(format!("material{i}.json"));
+        std::fs::write(&path, text).unwrap();
+        runs.error(
+            "msnet-precompute",
+            &["--out", &o, "--material", &s(&path), "--grid", "8x8x4x2"],
+            &[&s(&path)],
+        );
+    }
+    runs.error(
+        "msnet-precompute",
+        &["--out", &o, "--material", &s(&dir.join("missing.json"))],
+        &["missing.json"],
+    );
+    assert!(!out.exists(), "a refused run wrote {}", out.display());
+    runs.finish();
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn precompute_killed_at_any_moment_leaves_the_old_or_the_new_table() {
+    let dir = temp_dir("bin-kill");
+    let out = dir.join("table");
+    let o = s(&out);
+    let args = |seed: &'static str| -> Vec<String> {
+        [
+            "--out",
+            &o,
+            "--grid",
+            "64x100x16x8",
+            "--photons",
+            "32",
+            "--calibration-photons",
+            "0",
+            "--seed",
+            seed,
+        ]
+        .iter()
+        .map(|a| a.to_string())
+        .collect()
+    };
+    let mut runs = Runs::new("msnet-precompute (killed)");
+    let a = args("2");
+    runs.success(
+        "msnet-precompute",
+        &a.iter().map(String::as_str).collect::<Vec<_>>(),
+    );
+    let new = Table::read(&out).unwrap().0;
+    let a = args("1");
+    runs.success(
+        "msnet-precompute",
+        &a.iter().map(String::as_str).collect::<Vec<_>>(),
+    );
+    let old = Table::read(&out).unwrap().0;
+    assert_ne!(old, new);
+    let new_args = args("2");
+    let mut saw = [0usize; 2];
+    for kill_ms in (0..400).step_by(15) {
+        // The old set, then a run of the new one killed after kill_ms.
+        let a = args("1");
+        let _ = run_bin(
+            "msnet-precompute",
+            &a.iter().map(String::as_str).collect::<Vec<_>>(),
+            TIMEOUT,
+        );
+        let _ = run_bin(
+            "msnet-precompute",
+            &new_args.iter().map(String::as_str).collect::<Vec<_>>(),
+            Duration::from_millis(kill_ms),
+        );
+        runs.tried += 1;
+        let (seen, _) =
+            Table::read(&out).unwrap_or_else(|e| panic!("killed after {kill_ms} ms: {e}"));
+        if seen == old {
+            saw[0] += 1;
+        } else if seen == new {
+            saw[1] += 1;
+        } else {
+            panic!("killed after {kill_ms} ms: a table that is neither the old nor the new one");
+        }
+        // The next run cleans up whatever the killed one left.
+        let _ = run_bin(
+            "msnet-precompute",
+            &new_args.iter().map(String::as_str).collect::<Vec<_>>(),
+            TIMEOUT,
+        );
+        let names: Vec<String> = files_of(&out).into_iter().map(|(n, _)| n).collect();
+        assert_eq!(
+            names,
+            ["table.json", "table.npy", "table_stderr.npy"],
+            "after a kill at {kill_ms} ms"
+        );
+        assert!(
+            std::fs::read_dir(&out).unwrap().count() == 3,
+            "a folder was left behind"
+        );
+        runs.successes += 1;
+    }
+    println!(
+        "killed precompute: old set seen {} times, new set {} times",
+        saw[0], saw[1]
+    );
+    assert!(
+        saw[0] > 0,
+        "no kill landed before the write finished: the test does not test"
+    );
+    runs.finish();
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn train_weights_and_render_refuse_bad_inputs_before_writing() {
+    let dir = temp_dir("bin-stages");
+    let mut runs = Runs::new("msnet-train, msnet-weights, msnet-render");
+    let table = dir.join("table");
+    precompute(&mut runs, &table, "1");
+    let t = s(&table);
+    let weights_dir = dir.join("weights");
+    let w_dir = s(&weights_dir);
+
+    // msnet-train: absurd flags, a table with extreme axes.
+    runs.error(
+        "msnet-train",
+        &[
+            "--table",
+            &t,
+            "--out",
+            &w_dir,
+            "--batch",
+            "18446744073709551615",
+        ],
+        &["--batch"],
+    );
+    runs.error(
+        "msnet-train",
+        &[
+            "--table",
+            &t,
+            "--out",
+            &w_dir,
+            "--iterations",
+            "1000000000",
+            "--batch",
+            "100000",
+        ],
+        &["--iterations", "--batch"],
+    );
+    runs.error(
+        "msnet-train",
+        &["--table", &t, "--out", &w_dir, "--emphasis", "NaN"],
+        &["--emphasis"],
+    );
+    let extreme = dir.join("extreme-table");
+    std::fs::create_dir_all(&extreme).unwrap();
+    for f in ["table.npy", "table_stderr.npy"] {
+        std::fs::copy(table.join(f), extreme.join(f)).unwrap();
+    }
+    let mut meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(table.join("table.json")).unwrap()).unwrap();
+    for c in 0..3 {
+        for e in meta["axes"][c]["rho"].as_array_mut().unwrap() {
+            *e = (e.as_f64().unwrap() * 1e40).into();
+        }
+    }
+    std::fs::write(extreme.join("table.json"), meta.to_string()).unwrap();
+    runs.error(
+        "msnet-train",
+        &[
+            "--table",
+            &s(&extreme),
+            "--out",
+            &w_dir,
+            "--iterations",
+            "5",
+            "--batch",
+            "16",
+        ],
+        &["table.json", "rho"],
+    );
+    assert!(!weights_dir.exists(), "a refused training wrote its folder");
+    runs.success(
+        "msnet-train",
+        &[
+            "--table",
+            &t,
+            "--out",
+            &w_dir,
+            "--iterations",
+            "100",
+            "--batch",
+            "64",
+        ],
+    );
+    let weights = weights_dir.join("weights.msnn");
+    let wf = s(&weights);
+
+    // msnet-weights: NaN arguments, a decode onto its own --like table, a grid that does not fit its data.
+    for args in [
+        ["NaN", "0", "1", "1"],
+        ["1", "inf", "1", "1"],
+        ["-1", "0", "1", "1"],
+        ["1", "0", "NaN", "1"],
+    ] {
+        let mut a = vec!["eval", wf.as_str(), "--"];
+        a.extend(args);
+        runs.error("msnet-weights", &a, &["="]);
+    }
+    let run = runs.success("msnet-weights", &["eval", &wf, "1", "0.5", "1", "1"]);
+    assert!(
+        !run.stdout.contains("NaN") && !run.stdout.contains("inf"),
+        "{}",
+        run.stdout
+    );
+    let before = files_of(&table);
+    runs.error(
+        "msnet-weights",
+        &["decode", &wf, "--like", &t, "--out", &t],
+        &["--out", "overwrite"],
+    );
+    runs.error(
+        "msnet-weights",
+        &[
+            "decode",
+            &wf,
+            "--like",
+            &s(&table.join("table.json")),
+            "--out",
+            &format!("{t}/."),
+        ],
+        &["--out"],
+    );
+    assert_eq!(
+        files_of(&table),
+        before,
+        "a refused decode changed the table"
+    );
+    let mut big = meta.clone();
+    for c in 0..3 {
+        big["axes"][c]["phi"] = serde_json::json!(
+            (0..=4000)
+                .map(|i| i as f64 * std::f64::consts::PI / 4000.0)
+                .collect::<Vec<_>>()
+        );
+    }
+    let big_dir = dir.join("big-like");
+    std::fs::create_dir_all(&big_dir).unwrap();
+    std::fs::copy(table.join("table.npy"), big_dir.join("table.npy")).unwrap();
+    std::fs::write(big_dir.join("table.json"), big.to_string()).unwrap();
+    runs.error(
+        "msnet-weights",
+        &[
+            "decode",
+            &wf,
+            "--like",
+            &s(&big_dir),
+            "--out",
+            &s(&dir.join("decoded")),
+        ],
+        &["table.npy", "bytes"],
+    );
+    // weights.json of another format version: refused where it is read.
+    let meta_path = weights_dir.join("weights.json");
+    let good_meta = std::fs::read_to_string(&meta_path).unwrap();
+    std::fs::write(
+        &meta_path,
+        good_meta.replace("\"format-version\": 1", "\"format-version\": 2"),
+    )
+    .unwrap();
+    runs.error(
+        "msnet-weights",
+        &["inspect", &wf],
+        &["weights.json", "format-version"],
+    );
+
+    // msnet-render: a first good render, then bad references that must leave it untouched.
+    let scene = tiny_scene(&dir, 12, 10);
+    let sc = s(&scene);
+    let render_dir = dir.join("render");
+    std::fs::create_dir_all(&render_dir).unwrap();
+    let out = render_dir.join("img.exr");
+    let o = s(&out);
+    let base = [
+        "--scene",
+        sc.as_str(),
+        "--out",
+        o.as_str(),
+        "--method",
+        "pt",
+        "--spp",
+        "2",
+    ];
+    runs.success("msnet-render", &base);
+    let rendered = files_of(&render_dir);
+    let refs = dir.join("refs");
+    std::fs::create_dir_all(&refs).unwrap();
+    let (w, h) = (12, 10);
+    let write = |name: &str, f: &dyn Fn(usize) -> f64| {
+        let p = refs.join(name);
+        let px: Vec<f64> = (0..w * h * 3).map(f).collect();
+        msnet_render::image::write_exr(&p, w, h, &px).unwrap();
+        p
+    };
+    let nan = write("nan.exr", &|i| if i == 17 { f64::NAN } else { 1.0 });
+    let inf = write("inf.exr", &|i| if i == 3 { f64::INFINITY } else { 1.0 });
+    let zero = write("zero.exr", &|_| 0.0);
+    let small = {
+        let p = refs.join("small.exr");
+        msnet_render::image::write_exr(&p, 4, 4, &[1.0; 48]).unwrap();
+        p
+    };
+    let huge = {
+        // The 12x10 reference with its data window declaring 60001 x 60001 pixels.
+        let good = write("good.exr", &|_| 1.0);
+        let mut b = std::fs::read(&good).unwrap();
+        let key = b"dataWindow\0box2i\0";
+        let at = b.windows(key.len()).position(|x| x == key).unwrap() + key.len() + 4;
+        b[at + 8..at + 12].copy_from_slice(&60_000i32.to_le_bytes());
+        b[at + 12..at + 16].copy_from_slice(&60_000i32.to_le_bytes());
+        let p = refs.join("huge.exr");
+        std::fs::write(&p, b).unwrap();
+        p
+    };
+    let truncated = {
+        let b = std::fs::read(refs.join("good.exr")).unwrap();
+        let p = refs.join("truncated.exr");
+        std::fs::write(&p, &b[..b.len() / 2]).unwrap();
+        p
+    };
+    for (reference, names) in [
+        (&nan, vec!["nan.exr", "NaN"]),
+        (&inf, vec!["inf.exr", "inf"]),
+        (&zero, vec!["zero.exr", "zero"]),
+        (&small, vec!["small.exr", "4x4"]),
+        (&huge, vec!["huge.exr", "60001x60001"]),
+        (&truncated, vec!["truncated.exr"]),
+        (&refs.join("missing.exr"), vec!["missing.exr"]),
+    ] {
+        for flag in ["--reference", "--compare-to"] {
+            let r = s(reference);
+            let mut a = base.to_vec();
+            a.extend([flag, r.as_str()]);
+            let run = runs.error(
+                "msnet-render",
+                &a,
+                &names.iter().map(|n| &**n).collect::<Vec<_>>(),
+            );
+            assert!(run.seconds < 20.0, "{flag} {r}: {:.1} s", run.seconds);
+        }
+    }
+    assert_eq!(
+        files_of(&render_dir),
+        rendered,
+        "a render with a bad reference replaced its outputs"
+    );
+    // Outputs that would replace an input.
+    for out in [
+        table.join("table.npy"),
+        table.join("table_stderr.npy"),
+        table.join("table.exr"),
+        weights_dir.join("weights.exr"),
+    ] {
+        let mut a = vec!["--scene", sc.as_str(), "--out"];
+        let os = s(&out);
+        a.push(&os);
+        a.extend([
+            "--ms",
+            "table",
+            "--table",
+            t.as_str(),
+            "--weights",
+            wf.as_str(),
+            "--spp",
+            "1",
+        ]);
+        runs.error("msnet-render", &a, &["--out", "overwrite"]);
+    }
+    assert_eq!(
+        files_of(&table),
+        before,
+        "a refused render changed the table"
+    );
+    // Sizes: at the validator's cap, and flags whose product is absurd.
+    let capped = tiny_scene(&dir, 16384, 16384);
+    runs.error(
+        "msnet-render",
+        &["--scene", &s(&capped), "--out", &o, "--method", "pt"],
+        &["16384x16384", "memory"],
+    );
+    runs.error(
+        "msnet-render",
+        &[
+            "--scene",
+            &sc,
+            "--out",
+            &o,
+            "--spp",
+            "18446744073709551615",
+            "--ms",
+            "none",
+        ],
+        &["--spp", "limit"],
+    );
+    runs.error(
+        "msnet-render",
+        &[
+            "--scene",
+            &sc,
+            "--out",
+            &o,
+            "--light-paths",
+            "18446744073709551615",
+            "--ms",
+            "none",
+        ],
+        &["--light-paths", "memory"],
+    );
+    runs.error(
+        "msnet-render",
+        &["--scene", &sc, "--out", &o, "--time-budget", "NaN"],
+        &["--time-budget"],
+    );
+    // Weights with a valid checksum and extreme normalisation; weights.json of another version.
+    let mut b = std::fs::read(&weights).unwrap();
+    b[20 + 32..20 + 36].copy_from_slice(&1e30_f32.to_le_bytes());
+    let n = b.len() - 4;
+    let crc = msnet_weights::format::crc32(&b[..n]);
+    b[n..].copy_from_slice(&crc.to_le_bytes());
+    let extreme_w = dir.join("extreme.msnn");
+    std::fs::write(&extreme_w, b).unwrap();
+    runs.error(
+        "msnet-render",
+        &[
+            "--scene",
+            &sc,
+            "--out",
+            &o,
+            "--ms",
+            "network",
+            "--weights",
+            &s(&extreme_w),
+            "--spp",
+            "1",
+        ],
+        &["extreme.msnn", "output shift"],
+    );
+    runs.error(
+        "msnet-render",
+        &[
+            "--scene",
+            &sc,
+            "--out",
+            &o,
+            "--ms",
+            "network",
+            "--weights",
+            &wf,
+            "--spp",
+            "1",
+        ],
+        &["weights.json", "format-version"],
+    );
+    std::fs::write(&meta_path, &good_meta).unwrap();
+    assert_eq!(
+        files_of(&render_dir),
+        rendered,
+        "a refused render replaced its outputs"
+    );
+    // And the good inputs still work: a finite render against a good reference.
+    let good = s(&refs.join("good.exr"));
+    let mut a = base.to_vec();
+    a.extend(["--reference", good.as_str()]);
+    runs.success("msnet-render", &a);
+    let sidecar: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(render_dir.join("img.json")).unwrap())
+            .unwrap();
+    assert!(
+        sidecar["rel-rmse"].as_f64().is_some_and(f64::is_finite),
+        "{sidecar}"
+    );
+    runs.finish();
+    std::fs::remove_dir_all(&dir).unwrap();
+}

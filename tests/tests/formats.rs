@@ -50,10 +50,16 @@ fn npy() {
         format!("{{'descr': '{descr}', 'fortran_order': {fortran}, 'shape': {shape}, }}")
     };
     for descr in ["<f8", ">f4", "|u1", "<i4", "<f2", "", "f4", "<f4'"] {
-        cases.push((format!("dtype {descr}"), npy_with_header(1, &header(descr, "False", "(3, 2, 4, 5)"), &data_bytes)));
+        cases.push((
+            format!("dtype {descr}"),
+            npy_with_header(1, &header(descr, "False", "(3, 2, 4, 5)"), &data_bytes),
+        ));
     }
     for fortran in ["True", "1", "", "None"] {
-        cases.push((format!("fortran_order {fortran}"), npy_with_header(1, &header("<f4", fortran, "(3, 2, 4, 5)"), &data_bytes)));
+        cases.push((
+            format!("fortran_order {fortran}"),
+            npy_with_header(1, &header("<f4", fortran, "(3, 2, 4, 5)"), &data_bytes),
+        ));
     }
     for s in [
         "(99999999999999999999,)",
@@ -73,18 +79,31 @@ fn npy() {
         "(a, b)",
         "(1e3,)",
     ] {
-        cases.push((format!("shape {s}"), npy_with_header(1, &header("<f4", "False", s), &data_bytes)));
+        cases.push((
+            format!("shape {s}"),
+            npy_with_header(1, &header("<f4", "False", s), &data_bytes),
+        ));
     }
     for v in [2u8, 3, 0, 4, 255] {
-        cases.push((format!("version {v}"), npy_with_header(v, &header("<f4", "False", "(3, 2, 4, 5)"), &data_bytes)));
+        cases.push((
+            format!("version {v}"),
+            npy_with_header(v, &header("<f4", "False", "(3, 2, 4, 5)"), &data_bytes),
+        ));
     }
     let mut huge_len = good.clone();
     huge_len[6] = 2;
     huge_len[8..12].copy_from_slice(&u32::MAX.to_le_bytes());
     cases.push(("version 2, header length u32::MAX".into(), huge_len));
     cases.push(("no keys".into(), npy_with_header(1, "{}", &data_bytes)));
-    cases.push(("not text".into(), npy_with_header(1, "\u{0}\u{1}\u{2}", &data_bytes)));
-    for (k, v) in [(7usize, f32::NAN), (0, f32::INFINITY), (119, f32::NEG_INFINITY)] {
+    cases.push((
+        "not text".into(),
+        npy_with_header(1, "\u{0}\u{1}\u{2}", &data_bytes),
+    ));
+    for (k, v) in [
+        (7usize, f32::NAN),
+        (0, f32::INFINITY),
+        (119, f32::NEG_INFINITY),
+    ] {
         let mut d = data.clone();
         d[k] = v;
         cases.push((format!("value {k} = {v}"), npy::encode(&shape, &d)));
@@ -100,7 +119,12 @@ fn npy() {
         }
     };
     for (label, bytes) in &cases {
-        tally.check(label, &[], || npy::decode(bytes, None).map_err(|e| e.to_string()), valid);
+        tally.check(
+            label,
+            &[],
+            || npy::decode(bytes, None).map_err(|e| e.to_string()),
+            valid,
+        );
         tally.check(
             &format!("{label} (expected shape)"),
             &[],
@@ -114,7 +138,12 @@ fn npy() {
         let path = dir.join(format!("case{i}.npy"));
         std::fs::write(&path, bytes).unwrap();
         let name = path.display().to_string();
-        tally.check(&format!("{label} (file)"), &[&name], || npy::read(&path, None).map_err(|e| e.to_string()), valid);
+        tally.check(
+            &format!("{label} (file)"),
+            &[&name],
+            || npy::read(&path, None).map_err(|e| e.to_string()),
+            valid,
+        );
     }
     std::fs::remove_dir_all(&dir).unwrap();
     tally.finish();
@@ -172,14 +201,26 @@ fn small_table() -> (Table, TableMeta) {
     let grid = small_grid();
     let n = 3 * grid.shape().iter().product::<usize>();
     let values: Vec<f32> = (0..n).map(|i| 1.0 + (i % 7) as f32).collect();
-    let table = Table::from_parts([grid.clone(), grid.clone(), grid.clone()], values, vec![0.01; n]).unwrap();
+    let table = Table::from_parts(
+        [grid.clone(), grid.clone(), grid.clone()],
+        values,
+        vec![0.01; n],
+    )
+    .unwrap();
     (table, table_meta(&grid))
 }
 
 fn valid_table(t: &(Table, TableMeta)) -> Result<(), String> {
     let v = t.0.values();
-    match v.iter().chain(t.0.stderr()).position(|x| !(x.is_finite() && *x >= 0.0)) {
-        Some(i) => Err(format!("value {i} is {}", v.get(i).copied().unwrap_or(f32::NAN))),
+    match v
+        .iter()
+        .chain(t.0.stderr())
+        .position(|x| !(x.is_finite() && *x >= 0.0))
+    {
+        Some(i) => Err(format!(
+            "value {i} is {}",
+            v.get(i).copied().unwrap_or(f32::NAN)
+        )),
         None => Ok(()),
     }
 }
@@ -206,7 +247,12 @@ fn table_json_and_its_arrays() {
     }
     for (label, text) in &texts {
         std::fs::write(dir.join(META_FILE), text).unwrap();
-        tally.check(label, &[&dir_name], || Table::read(&dir).map_err(|e| report(&e)), valid_table);
+        tally.check(
+            label,
+            &[&dir_name],
+            || Table::read(&dir).map_err(|e| report(&e)),
+            valid_table,
+        );
         // What decode and --ms decoded do with a table.json: its grid only, checked against its data.
         let meta_path = dir.join(META_FILE);
         tally.check(
@@ -214,13 +260,19 @@ fn table_json_and_its_arrays() {
             &[&dir_name],
             || {
                 let m = msnet_table::table::read_table_meta(&meta_path).map_err(|e| report(&e))?;
-                let grids = msnet_table::table::grids_from_meta(&m, &meta_path).map_err(|e| report(&e))?;
-                msnet_table::table::check_grid_against_data(&meta_path, &grids).map_err(|e| report(&e))?;
+                let grids =
+                    msnet_table::table::grids_from_meta(&m, &meta_path).map_err(|e| report(&e))?;
+                msnet_table::table::check_grid_against_data(&meta_path, &grids)
+                    .map_err(|e| report(&e))?;
                 Ok(grids)
             },
             |g| {
                 let cells = g[0].shape().iter().product::<usize>();
-                if cells <= msnet_table::table::MAX_CELLS_PER_CHANNEL { Ok(()) } else { Err(format!("{cells} cells")) }
+                if cells <= msnet_table::table::MAX_CELLS_PER_CHANNEL {
+                    Ok(())
+                } else {
+                    Err(format!("{cells} cells"))
+                }
             },
         );
     }
@@ -239,7 +291,12 @@ fn table_json_and_its_arrays() {
                 d["inputs"]["table.npy"]["hash"] = Value::from(content_hash(&bytes));
             }
             std::fs::write(dir.join(META_FILE), d.to_string()).unwrap();
-            tally.check(&format!("{label} (resealed {reseal})"), &[&dir_name], || Table::read(&dir).map_err(|e| report(&e)), valid_table);
+            tally.check(
+                &format!("{label} (resealed {reseal})"),
+                &[&dir_name],
+                || Table::read(&dir).map_err(|e| report(&e)),
+                valid_table,
+            );
         }
     }
     tally.finish();
@@ -253,11 +310,18 @@ fn model(seed: u64) -> CompactModel {
         norm: Normalization {
             warp: InputWarp::SignedSqrt,
             input_min: [0.0, -12.0, 0.0, 0.0],
-            input_max: [12.0 + c as f32, 12.0, std::f32::consts::PI, std::f32::consts::PI],
+            input_max: [
+                12.0 + c as f32,
+                12.0,
+                std::f32::consts::PI,
+                std::f32::consts::PI,
+            ],
             output_shift: -3.0,
             output_scale: 2.5,
         },
-        params: (0..PAPER_ARCHITECTURE.parameter_count()).map(|_| r.random_range(-1.0_f32..1.0)).collect(),
+        params: (0..PAPER_ARCHITECTURE.parameter_count())
+            .map(|_| r.random_range(-1.0_f32..1.0))
+            .collect(),
     });
     CompactModel::new(nets).unwrap()
 }
@@ -291,10 +355,24 @@ fn msnn() {
         }
     }
     for k in 0..30 {
-        for v in [f32::NAN, f32::INFINITY, 1e30, -1e30, 1e-44, 0.0, -0.0, f32::MAX, 100.0, -100.0] {
+        for v in [
+            f32::NAN,
+            f32::INFINITY,
+            1e30,
+            -1e30,
+            1e-44,
+            0.0,
+            -0.0,
+            f32::MAX,
+            100.0,
+            -100.0,
+        ] {
             let mut b = good.clone();
             b[20 + 4 * k..24 + 4 * k].copy_from_slice(&v.to_le_bytes());
-            cases.push((format!("normalisation float {k} = {v}, resealed"), reseal(b)));
+            cases.push((
+                format!("normalisation float {k} = {v}, resealed"),
+                reseal(b),
+            ));
         }
     }
     for k in (0..1623).step_by(37) {
@@ -309,19 +387,29 @@ fn msnn() {
     let grids = [grid.clone(), grid.clone(), grid];
     let mut tally = Tally::new(".msnn");
     for (label, bytes) in &cases {
-        tally.check(label, &[], || CompactModel::decode(bytes).map_err(|e| e.to_string()), |m| {
-            for x in [[0.0, 0.0, 0.0, 0.0], [3.0, -2.0, 1.0, 2.0], [1e6, -1e6, 3.1, 3.1], [11.9, 11.9, 0.0, 3.14]] {
-                let j = m.eval(x);
-                if !j.iter().all(|v| v.is_finite() && *v >= 0.0) {
-                    return Err(format!("J{x:?} = {j:?}"));
+        tally.check(
+            label,
+            &[],
+            || CompactModel::decode(bytes).map_err(|e| e.to_string()),
+            |m| {
+                for x in [
+                    [0.0, 0.0, 0.0, 0.0],
+                    [3.0, -2.0, 1.0, 2.0],
+                    [1e6, -1e6, 3.1, 3.1],
+                    [11.9, 11.9, 0.0, 3.0],
+                ] {
+                    let j = m.eval(x);
+                    if !j.iter().all(|v| v.is_finite() && *v >= 0.0) {
+                        return Err(format!("J{x:?} = {j:?}"));
+                    }
                 }
-            }
-            let t = msnet_weights::decode_to_table(m, &grids);
-            match t.values().iter().position(|v| !v.is_finite()) {
-                Some(i) => Err(format!("decoded cell {i} is {}", t.values()[i])),
-                None => Ok(()),
-            }
-        });
+                let t = msnet_weights::decode_to_table(m, &grids);
+                match t.values().iter().position(|v| !v.is_finite()) {
+                    Some(i) => Err(format!("decoded cell {i} is {}", t.values()[i])),
+                    None => Ok(()),
+                }
+            },
+        );
     }
     tally.finish();
 }
@@ -341,7 +429,13 @@ fn weights_json() {
         wall_time_s: 1.0,
         code_version: "test".into(),
         inputs_hash: "x".into(),
-        inputs: BTreeMap::from([("table.json".to_string(), InputRef { path: "t".into(), hash: "h".into() })]),
+        inputs: BTreeMap::from([(
+            "table.json".to_string(),
+            InputRef {
+                path: "t".into(),
+                hash: "h".into(),
+            },
+        )]),
         channels: vec![
             ChannelFigures {
                 channel: "R".into(),
@@ -365,12 +459,17 @@ fn weights_json() {
     let mut tally = Tally::new("weights.json");
     for (label, text) in &texts {
         std::fs::write(&path, text).unwrap();
-        tally.check(label, &[&name], || msnet_artifacts::sidecar::read_weights_meta(&path).map_err(|e| report(&e)), |m| {
-            match &m.boundary_calibration {
-                Some(c) if !c.k.iter().all(|k| k.is_finite() && *k >= 0.0) => Err(format!("boundary k {:?}", c.k)),
+        tally.check(
+            label,
+            &[&name],
+            || msnet_artifacts::sidecar::read_weights_meta(&path).map_err(|e| report(&e)),
+            |m| match &m.boundary_calibration {
+                Some(c) if !c.k.iter().all(|k| k.is_finite() && *k >= 0.0) => {
+                    Err(format!("boundary k {:?}", c.k))
+                }
                 _ => Ok(()),
-            }
-        });
+            },
+        );
     }
     std::fs::remove_dir_all(&dir).unwrap();
     tally.finish();
@@ -380,7 +479,10 @@ fn weights_json() {
 fn scene_json() {
     let mut r = rng(6);
     let scenes = msnet_tests::workspace_root().join("fixtures/scenes");
-    let mut files: Vec<_> = std::fs::read_dir(&scenes).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut files: Vec<_> = std::fs::read_dir(&scenes)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     files.sort();
     let dir = temp_dir("scenes");
     let mut tally = Tally::new("scene json");
@@ -392,7 +494,12 @@ fn scene_json() {
             texts.push((label, String::from_utf8_lossy(&bytes).to_string()));
         }
         // Sizes at and beyond the validator's caps.
-        for (w, h) in [(16384, 16384), (16384, 1), (16385, 1), (4_000_000_000u64, 1)] {
+        for (w, h) in [
+            (16384, 16384),
+            (16384, 1),
+            (16385, 1),
+            (4_000_000_000u64, 1),
+        ] {
             let mut d = doc.clone();
             d["camera"]["width"] = Value::from(w);
             d["camera"]["height"] = Value::from(h);
@@ -403,13 +510,18 @@ fn scene_json() {
             let path = dir.join(format!("scene{i}-{j}.json"));
             std::fs::write(&path, text).unwrap();
             let name = path.display().to_string();
-            tally.check(&label, &[&name], || msnet_artifacts::scene::load_scene(&path).map_err(|e| report(&e)), |s| {
-                let m = &s.medium;
-                all_finite("sigma_t", &m.sigma_t())?;
-                all_finite("albedo", &m.albedo())?;
-                let _ = msnet_render::RenderScene::new(s);
-                Ok(())
-            });
+            tally.check(
+                &label,
+                &[&name],
+                || msnet_artifacts::scene::load_scene(&path).map_err(|e| report(&e)),
+                |s| {
+                    let m = &s.medium;
+                    all_finite("sigma_t", &m.sigma_t())?;
+                    all_finite("albedo", &m.albedo())?;
+                    let _ = msnet_render::RenderScene::new(s);
+                    Ok(())
+                },
+            );
             let _ = std::fs::remove_file(&path);
         }
     }
@@ -434,18 +546,28 @@ fn material_json() {
             let path = dir.join(format!("m{i}-{j}.json"));
             std::fs::write(&path, text).unwrap();
             let file = path.display().to_string();
-            tally.check(&format!("{name}: {label}"), &[&file], || {
-                let loaded = load_material(&file).map_err(|e| report(&e))?;
-                loaded.material.medium_per_mm().map_err(|e| format!("{file}: {e}"))
-            }, |m| {
-                all_finite("sigma_t", &m.sigma_t())?;
-                let a = m.albedo();
-                let g = m.g();
-                if !(a.iter().all(|x| (0.0..=1.0).contains(x)) && g.iter().all(|x| *x > -1.0 && *x < 1.0)) {
-                    return Err(format!("albedo {a:?}, g {g:?}"));
-                }
-                Ok(())
-            });
+            tally.check(
+                &format!("{name}: {label}"),
+                &[&file],
+                || {
+                    let loaded = load_material(&file).map_err(|e| report(&e))?;
+                    loaded
+                        .material
+                        .medium_per_mm()
+                        .map_err(|e| format!("{file}: {e}"))
+                },
+                |m| {
+                    all_finite("sigma_t", &m.sigma_t())?;
+                    let a = m.albedo();
+                    let g = m.g();
+                    if !(a.iter().all(|x| (0.0..=1.0).contains(x))
+                        && g.iter().all(|x| *x > -1.0 && *x < 1.0))
+                    {
+                        return Err(format!("albedo {a:?}, g {g:?}"));
+                    }
+                    Ok(())
+                },
+            );
             let _ = std::fs::remove_file(&path);
         }
     }
@@ -474,7 +596,13 @@ fn exr() {
     let mut cases = byte_mutations(&good, &mut r, 120, 400);
     // Declared sizes: the data window's max corner set far out (60 001 x 60 001 pixels and beyond).
     if let Some(at) = attribute_value(&good, "dataWindow") {
-        for (x, y) in [(60_000i32, 60_000i32), (i32::MAX, i32::MAX), (-5, -5), (6, 60_000), (100_000_000, 0)] {
+        for (x, y) in [
+            (60_000i32, 60_000i32),
+            (i32::MAX, i32::MAX),
+            (-5, -5),
+            (6, 60_000),
+            (100_000_000, 0),
+        ] {
             let mut b = good.clone();
             b[at + 8..at + 12].copy_from_slice(&x.to_le_bytes());
             b[at + 12..at + 16].copy_from_slice(&y.to_le_bytes());
@@ -483,25 +611,42 @@ fn exr() {
     } else {
         panic!("the test image has no dataWindow attribute");
     }
-    for (k, v) in [(0usize, f64::NAN), (40, f64::INFINITY), (104, f64::NEG_INFINITY)] {
+    for (k, v) in [
+        (0usize, f64::NAN),
+        (40, f64::INFINITY),
+        (104, f64::NEG_INFINITY),
+    ] {
         let mut p = pixels.clone();
         p[k] = v;
         let path = dir.join("nonfinite.exr");
         msnet_render::image::write_exr(&path, w, h, &p).unwrap();
-        cases.push((format!("pixel value {k} = {v}"), std::fs::read(&path).unwrap()));
+        cases.push((
+            format!("pixel value {k} = {v}"),
+            std::fs::read(&path).unwrap(),
+        ));
     }
     let mut tally = Tally::new("EXR");
     for (i, (label, bytes)) in cases.iter().enumerate() {
         let path = dir.join(format!("case{i}.exr"));
         std::fs::write(&path, bytes).unwrap();
         let name = path.display().to_string();
-        tally.check(label, &[&name], || msnet_render::image::read_exr(&path).map_err(|e| report(&e)), |(rw, rh, d)| {
-            if d.len() != rw * rh * 3 {
-                return Err(format!("{rw}x{rh} with {} values", d.len()));
-            }
-            all_finite("pixel", d)
-        });
-        tally.check(&format!("{label} (sized)"), &[&name], || msnet_render::image::read_exr_sized(&path, w, h).map_err(|e| report(&e)), |d| all_finite("pixel", d));
+        tally.check(
+            label,
+            &[&name],
+            || msnet_render::image::read_exr(&path).map_err(|e| report(&e)),
+            |(rw, rh, d)| {
+                if d.len() != rw * rh * 3 {
+                    return Err(format!("{rw}x{rh} with {} values", d.len()));
+                }
+                all_finite("pixel", d)
+            },
+        );
+        tally.check(
+            &format!("{label} (sized)"),
+            &[&name],
+            || msnet_render::image::read_exr_sized(&path, w, h).map_err(|e| report(&e)),
+            |d| all_finite("pixel", d),
+        );
         let _ = std::fs::remove_file(&path);
     }
     std::fs::remove_dir_all(&dir).unwrap();

@@ -152,7 +152,9 @@ mod tests {
         std::fs::write(&path, "{\"a\": ").unwrap();
         let err = read_json::<Vec<i32>>(&path).unwrap_err();
         let line = report(&err);
-        let serde_message = serde_json::from_str::<Vec<i32>>("{\"a\": ").unwrap_err().to_string();
+        let serde_message = serde_json::from_str::<Vec<i32>>("{\"a\": ")
+            .unwrap_err()
+            .to_string();
         assert_eq!(line.matches(&serde_message).count(), 1, "{line}");
         assert!(line.starts_with(&path.display().to_string()), "{line}");
         std::fs::remove_file(&path).unwrap();

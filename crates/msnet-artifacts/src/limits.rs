@@ -14,7 +14,9 @@ pub fn memory_budget() -> u64 {
                 .find(|l| l.starts_with("MemAvailable:"))
                 .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
         })
-        .map_or(FALLBACK_MEMORY_BYTES, |kib| kib.saturating_mul(1024) / 4 * 3)
+        .map_or(FALLBACK_MEMORY_BYTES, |kib| {
+            kib.saturating_mul(1024) / 4 * 3
+        })
 }
 
 /// `Err` (a message naming `what`, the bytes and the budget) when `bytes` exceeds [`memory_budget`].

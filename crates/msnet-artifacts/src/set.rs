@@ -217,7 +217,11 @@ mod tests {
             let before_ready = matches!(stop, SetStep::Staged(_));
             assert_eq!(
                 seen,
-                if before_ready { old_set } else { new_set.clone() },
+                if before_ready {
+                    old_set
+                } else {
+                    new_set.clone()
+                },
                 "stopped at {stop:?}"
             );
             // The next write recovers, then writes; nothing temporary is left.

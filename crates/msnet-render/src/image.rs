@@ -39,11 +39,7 @@ pub fn read_exr(path: &Path) -> Result<(usize, usize, Vec<f64>), ArtifactError> 
 
 /// [`read_exr`] of an image that must be `width` × `height` (a reference or comparison for a render of that
 /// size): a header of another size is refused before its pixels are allocated.
-pub fn read_exr_sized(
-    path: &Path,
-    width: usize,
-    height: usize,
-) -> Result<Vec<f64>, ArtifactError> {
+pub fn read_exr_sized(path: &Path, width: usize, height: usize) -> Result<Vec<f64>, ArtifactError> {
     read_exr_checked(path, Some((width, height))).map(|(_, _, data)| data)
 }
 

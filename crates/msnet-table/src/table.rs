@@ -427,7 +427,10 @@ pub fn check_array_file_length(path: &Path, shape: &[usize]) -> Result<(), Artif
 /// The table files beside a `table.json` that a stage uses only for its grid (`msnet-weights decode --like`,
 /// `msnet-render --ms decoded`): when `table.npy` is there, its length must agree with the grid, so a sidecar
 /// edited to a grid that its own data does not have is refused before the grid is allocated.
-pub fn check_grid_against_data(meta_path: &Path, grids: &[Grid; CHANNELS]) -> Result<(), ArtifactError> {
+pub fn check_grid_against_data(
+    meta_path: &Path,
+    grids: &[Grid; CHANNELS],
+) -> Result<(), ArtifactError> {
     let dir = meta_path.parent().unwrap_or(Path::new("."));
     let data = dir.join(TABLE_FILE);
     if data.is_file() {

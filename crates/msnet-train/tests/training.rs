@@ -133,7 +133,11 @@ fn a_table_with_extreme_axis_scales_is_an_error_not_a_panic() {
     let base = synthetic_table();
     for (scale, axis) in [(1e40, "rho"), (1e-50, "rho"), (1e40, "z"), (1e-50, "z")] {
         let mut axes = base.grids[0].to_axes();
-        let edges = if axis == "rho" { &mut axes.rho } else { &mut axes.z };
+        let edges = if axis == "rho" {
+            &mut axes.rho
+        } else {
+            &mut axes.z
+        };
         edges.iter_mut().for_each(|e| *e *= scale);
         let grid = Grid::from_axes(&axes).unwrap();
         let table = Table::from_parts(

@@ -110,8 +110,10 @@ impl Normalization {
     pub fn non_finite_input_map(&self) -> Option<usize> {
         let m = self.kernel_map();
         (0..INPUTS).find(|&i| {
-            !(m.a[i].is_finite() && m.b[i].is_finite() && m.inv_scale[i].is_finite())
-                || !(self.input_f64(i, self.input_min[i] as f64).is_finite())
+            !(m.a[i].is_finite()
+                && m.b[i].is_finite()
+                && m.inv_scale[i].is_finite()
+                && self.input_f64(i, self.input_min[i] as f64).is_finite())
         })
     }
 

@@ -219,13 +219,20 @@ fn rejects_extreme_normalisation_with_a_valid_checksum() {
             ),
             "{value} at {offset}: {e}"
         );
-        assert!(e.to_string().contains(expect) && e.to_string().contains("channel G"), "{e}");
+        assert!(
+            e.to_string().contains(expect) && e.to_string().contains("channel G"),
+            "{e}"
+        );
     }
     // The accepted extremes still evaluate to finite values everywhere.
     let mut bytes = random_model(4).encode();
     bytes[norm + 32..norm + 36].copy_from_slice(&msnet_weights::LN_J_MAX.to_le_bytes());
     let model = CompactModel::decode(&reseal(bytes)).unwrap();
-    for x in [[0.0, 0.0, 0.0, 0.0], [1e30, -1e30, 1e30, -1e30], [f32::MAX, f32::MIN, 0.0, 0.0]] {
+    for x in [
+        [0.0, 0.0, 0.0, 0.0],
+        [1e30, -1e30, 1e30, -1e30],
+        [f32::MAX, f32::MIN, 0.0, 0.0],
+    ] {
         assert!(model.eval(x).iter().all(|v| v.is_finite()), "{x:?}");
     }
 }

@@ -352,9 +352,12 @@ fn check_sizes(args: &Args, width: usize, height: usize, lights: usize) -> Resul
 /// any output is replaced).
 struct References {
     /// --reference and the reference's own images of this render's terms (where it wrote them).
-    reference: Option<(Vec<f64>, BTreeMap<Term, Vec<f64>>)>,
+    reference: Option<(Vec<f64>, TermImages)>,
     compare_to: Option<Vec<f64>>,
 }
+
+/// Interleaved RGB images by term.
+type TermImages = BTreeMap<Term, Vec<f64>>;
 
 fn read_references(args: &Args, terms: &[Term], w: usize, h: usize) -> Result<References> {
     let read = |p: &std::path::Path| msnet_render::image::read_exr_sized(p, w, h);

@@ -66,6 +66,9 @@ struct Args {
 const DEFAULT_MAX_EVENTS: f64 = 1e11;
 /// Events the --time-budget pilot may simulate (a second or two), whatever the medium.
 const PILOT_EVENTS: f64 = 2e7;
+/// Scattering events per second that no machine this runs on exceeds (several times a fast multi-core rate): a
+/// --time-budget run whose smallest possible table needs more than budget x this is refused up front.
+const FASTEST_EVENTS_PER_SECOND: f64 = 2e8;
 
 fn main() {
     if let Err(e) = run(Args::parse()) {
@@ -117,7 +120,10 @@ fn run(args: Args) -> Result<()> {
     }
     let resolution = parse_grid(&args.grid)?;
     if !(args.max_events > 0.0) {
-        bail!("--max-events {}: must be a positive number", args.max_events);
+        bail!(
+            "--max-events {}: must be a positive number",
+            args.max_events
+        );
     }
     if let Some(b) = args.time_budget
         && !(b > 0.0 && b.is_finite())
@@ -207,6 +213,15 @@ fn run(args: Args) -> Result<()> {
         ..config.clone()
     }) / 16.0;
     if let Some(budget) = args.time_budget {
+        let smallest = per_photon * msnet_table::precompute::BATCHES as f64;
+        if smallest > budget * FASTEST_EVENTS_PER_SECOND {
+            bail!(
+                "--time-budget {budget}: even the smallest table ({} photons) takes about {smallest:.2e} scattering events ({per_photon:.2e} per walk: albedo {:?}, g {:?}), far beyond what {budget} s can hold",
+                msnet_table::precompute::BATCHES,
+                albedo,
+                g
+            );
+        }
         let mut pilot = config.clone();
         // A pilot of at most PILOT_EVENTS events (2048 photons unless the walks are long).
         pilot.photons = ((PILOT_EVENTS / per_photon) as u64).clamp(16, 2048);
@@ -223,12 +238,7 @@ fn run(args: Args) -> Result<()> {
     let events = expected_events(&config);
     if !(events <= args.max_events) {
         let longest = (0..3)
-            .map(|c| {
-                (
-                    c,
-                    expected_events_per_walk(albedo[c], g[c], kill_radius[c]),
-                )
-            })
+            .map(|c| (c, expected_events_per_walk(albedo[c], g[c], kill_radius[c])))
             .max_by(|a, b| a.1.total_cmp(&b.1))
             .map_or((0, 0.0), |x| x);
         let c = longest.0;

@@ -113,7 +113,8 @@ fn a_grid_that_does_not_fit_its_data_or_memory_is_refused_before_allocating() {
     });
     let e = Table::read(&dir).unwrap_err().to_string();
     assert!(
-        e.contains("field axes") && e.contains(&msnet_table::table::MAX_CELLS_PER_CHANNEL.to_string()),
+        e.contains("field axes")
+            && e.contains(&msnet_table::table::MAX_CELLS_PER_CHANNEL.to_string()),
         "{e}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
@@ -138,7 +139,11 @@ fn a_write_stopped_at_any_step_leaves_the_old_or_the_new_table_and_no_temporarie
         old.write(&dir, &meta).unwrap();
         new.write_with(&dir, &meta, &mut |s| s != stop).unwrap();
         let (seen, _) = Table::read(&dir).unwrap_or_else(|e| panic!("stopped at {stop:?}: {e}"));
-        let expected = if matches!(stop, SetStep::Staged(_)) { &old } else { &new };
+        let expected = if matches!(stop, SetStep::Staged(_)) {
+            &old
+        } else {
+            &new
+        };
         assert_eq!(&seen, expected, "stopped at {stop:?}");
         new.write(&dir, &meta).unwrap();
         assert_eq!(&Table::read(&dir).unwrap().0, &new);
@@ -147,7 +152,11 @@ fn a_write_stopped_at_any_step_leaves_the_old_or_the_new_table_and_no_temporarie
             .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
             .collect();
         left.sort();
-        assert_eq!(left, [META_FILE, TABLE_FILE, STDERR_FILE], "stopped at {stop:?}");
+        assert_eq!(
+            left,
+            [META_FILE, TABLE_FILE, STDERR_FILE],
+            "stopped at {stop:?}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
