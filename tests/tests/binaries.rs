@@ -730,6 +730,39 @@ fn train_weights_and_render_refuse_bad_inputs_before_writing() {
         rendered,
         "a refused render replaced its outputs"
     );
+    // VRLs in a medium too dense for them (sigma_t = 1e6: order 2 exactly 0, the path tracer's 0.0143): a
+    // finite render and a warning that says why, not a silent dark image.
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&scene).unwrap()).unwrap();
+    v["medium"] = serde_json::json!({"sigma_s": [1e6, 1e6, 1e6], "sigma_a": [0.0, 0.0, 0.0], "g": 0.0,
+        "boundary": {"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}});
+    let dense = dir.join("dense-scene.json");
+    std::fs::write(&dense, v.to_string()).unwrap();
+    let dense_out = s(&dir.join("dense").join("img.exr"));
+    let run = runs.success(
+        "msnet-render",
+        &[
+            "--scene",
+            &s(&dense),
+            "--out",
+            &dense_out,
+            "--method",
+            "vrl",
+            "--low-orders",
+            "vrl",
+            "--ms",
+            "none",
+            "--orders",
+            "2",
+            "--spp",
+            "2",
+        ],
+    );
+    assert!(
+        run.stderr.contains("warning: VRLs carry order 2"),
+        "{}",
+        run.stderr
+    );
     // And the good inputs still work: a finite render against a good reference.
     let good = s(&refs.join("good.exr"));
     let mut a = base.to_vec();

@@ -348,6 +348,35 @@ fn check_sizes(args: &Args, width: usize, height: usize, lights: usize) -> Resul
     Ok(())
 }
 
+/// σ̄t × mean chord beyond which VRLs cannot estimate the orders they carry. A VRL lights a camera ray only
+/// through light paths that enter the medium within about 1/σt of where the ray does, and light-driven paths
+/// almost never do: the estimate's expectation is right but its samples miss it (no arithmetic underflow; the
+/// products of transmittances are exact). Measured on an albedo-1 sphere of radius 1, 16 frames of 64 light
+/// paths, order 2 against the path tracer's 0.0143: σt = 1e2 (133 here) 0.008–0.019 over five seeds;
+/// 3e2 (400) 0.0006–0.0066; 1e3 3e-7–4e-4; 1e4 below 1e-20 but for one seed; 1e6 exactly 0.
+const VRL_OPTICAL_SIZE_LIMIT: f64 = 200.0;
+
+/// Warn where the configuration makes VRLs carry orders in a medium too dense for them.
+fn warn_where_vrls_collapse(scene: &RenderScene, config: &RenderConfig, ms: &MsSource) {
+    let optical = scene.mean_sigma_t() * scene.boundary.mean_chord();
+    if config.method != Method::Fast || !(optical > VRL_OPTICAL_SIZE_LIMIT) {
+        return;
+    }
+    let mut carried = Vec::new();
+    if config.low_orders == LowOrders::Vrl && config.terms.contains(&Term::Order2) {
+        carried.push("order 2 (--low-orders vrl)");
+    }
+    if matches!(ms, MsSource::VrlAllOrders) {
+        carried.push("orders >= 3 (--ms vrl)");
+    }
+    if !carried.is_empty() {
+        eprintln!(
+            "msnet-render: warning: VRLs carry {} in a medium {optical:.3e} mfp across (mean sigma_t x mean chord, above {VRL_OPTICAL_SIZE_LIMIT}): light paths almost never enter close enough to a camera ray to light it, so expect those terms far too dark; --low-orders path and a table (--ms table) estimate them here",
+            carried.join(" and ")
+        );
+    }
+}
+
 /// The images a render is compared against, read and checked before the render (so a bad one fails before
 /// any output is replaced).
 struct References {
@@ -488,6 +517,7 @@ fn run(args: Args) -> Result<()> {
         },
         ..RenderConfig::default()
     };
+    warn_where_vrls_collapse(&scene, &config, &ms);
     let references = read_references(&args, &terms, width, height)?;
     let bar = ProgressBar::new(config.frames as u64).with_style(
         ProgressStyle::with_template(
