@@ -70,12 +70,18 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ArtifactError> {
 
 /// Pretty-printed JSON, written atomically.
 pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), ArtifactError> {
+    write_atomic(path, &json_bytes(path, value)?)
+}
+
+/// The pretty-printed JSON text of `value` with a final newline, as every sidecar is written (`path` names the
+/// file in the error).
+pub fn json_bytes<T: Serialize>(path: &Path, value: &T) -> Result<Vec<u8>, ArtifactError> {
     let mut text = serde_json::to_string_pretty(value).map_err(|source| ArtifactError::Json {
         path: path.to_path_buf(),
         source,
     })?;
     text.push('\n');
-    write_atomic(path, text.as_bytes())
+    Ok(text.into_bytes())
 }
 
 /// Read and parse a JSON file; errors name the file, and serde's message names the field, line and column.

@@ -60,6 +60,26 @@ pub fn current_set_dir(dir: &Path, set: &str) -> PathBuf {
     }
 }
 
+/// The current version of `file`, a member of set `set` in its folder (see [`current_set_dir`]).
+pub fn resolve(file: &Path, set: &str) -> PathBuf {
+    match (file.parent(), file.file_name()) {
+        (Some(parent), Some(name)) => {
+            let dir = if parent.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                parent
+            };
+            let current = current_set_dir(dir, set);
+            if current == dir {
+                file.to_path_buf()
+            } else {
+                current.join(name)
+            }
+        }
+        _ => file.to_path_buf(),
+    }
+}
+
 /// Write `files` (name, bytes) into `dir` as one set (see the module docs).
 pub fn write_set(dir: &Path, set: &str, files: &[(&str, &[u8])]) -> Result<(), ArtifactError> {
     write_set_with(dir, set, files, &mut |_| true)

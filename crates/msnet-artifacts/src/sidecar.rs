@@ -234,9 +234,13 @@ pub fn image_meta_path(image: &std::path::Path) -> std::path::PathBuf {
     image.with_extension("json")
 }
 
+/// The file set of a training's outputs (`weights.msnn`, `train_log.json`, `weights.json`; [`crate::set`]).
+pub const WEIGHTS_SET: &str = "weights";
+
 /// Read a `weights.json` and check its `format-version` (a sidecar of another version may use its fields
 /// differently: it is refused, not guessed at).
 pub fn read_weights_meta(path: &std::path::Path) -> Result<WeightsMeta, crate::ArtifactError> {
+    let path = &crate::set::resolve(path, WEIGHTS_SET);
     let meta: WeightsMeta = crate::read_json(path)?;
     check_format_version(path, meta.format_version)?;
     if let Some(c) = &meta.boundary_calibration {

@@ -13,6 +13,16 @@ pub fn write_exr(
     height: usize,
     rgb: &[f64],
 ) -> Result<(), ArtifactError> {
+    msnet_artifacts::write_atomic(path, &encode_exr(path, width, height, rgb)?)
+}
+
+/// The bytes [`write_exr`] writes (`path` names the file in the error).
+pub fn encode_exr(
+    path: &Path,
+    width: usize,
+    height: usize,
+    rgb: &[f64],
+) -> Result<Vec<u8>, ArtifactError> {
     use exr::prelude::*;
     let channels = SpecificChannels::rgb(|Vec2(x, y)| {
         let k = (y * width + x) * 3;
@@ -28,7 +38,7 @@ pub fn write_exr(
         .non_parallel()
         .to_buffered(&mut bytes)
         .map_err(|e| ArtifactError::invalid(path, format!("cannot write EXR: {e}")))?;
-    msnet_artifacts::write_atomic(path, bytes.get_ref())
+    Ok(bytes.into_inner())
 }
 
 /// Read a float EXR written by [`write_exr`] (or any RGB EXR) into interleaved RGB. The header is checked
@@ -139,6 +149,16 @@ pub fn write_png(
     height: usize,
     rgb: &[f64],
 ) -> Result<(), ArtifactError> {
+    msnet_artifacts::write_atomic(path, &encode_png(path, width, height, rgb)?)
+}
+
+/// The bytes [`write_png`] writes (`path` names the file in the error).
+pub fn encode_png(
+    path: &Path,
+    width: usize,
+    height: usize,
+    rgb: &[f64],
+) -> Result<Vec<u8>, ArtifactError> {
     let mut lum: Vec<f64> = rgb
         .chunks(3)
         .map(|p| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2])
@@ -175,7 +195,7 @@ pub fn write_png(
             .write_image_data(&bytes)
             .map_err(|e| ArtifactError::invalid(path, format!("cannot write PNG: {e}")))?;
     }
-    msnet_artifacts::write_atomic(path, &out)
+    Ok(out)
 }
 
 /// Relative RMSE: √(mean over pixels and channels of (I − R)²) / mean(R).

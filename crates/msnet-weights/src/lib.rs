@@ -270,7 +270,10 @@ impl CompactModel {
         Self::new([r, g, b])
     }
 
+    /// Read a weight file (the current one of its set, when a training's write was interrupted after staging:
+    /// [`msnet_artifacts::set`]).
     pub fn read(path: &Path) -> Result<Self, WeightsFileError> {
+        let path = &msnet_artifacts::set::resolve(path, msnet_artifacts::sidecar::WEIGHTS_SET);
         let bytes = std::fs::read(path).map_err(|source| WeightsFileError::Io {
             path: path.to_path_buf(),
             source,

@@ -10,8 +10,8 @@ use msnet_artifacts::scene::load_scene;
 use msnet_artifacts::sidecar::{
     ImageMeta, InputRef, RatioRecord, RegionRecord, TermRecord, image_meta_path,
 };
-use msnet_artifacts::{code_version, file_hash, report, write_json_atomic};
-use msnet_render::image::{write_exr, write_png};
+use msnet_artifacts::{code_version, file_hash, json_bytes, report};
+use msnet_render::image::{encode_exr, encode_png};
 use msnet_render::regions::{Region, region_mean};
 use msnet_render::{
     BoundaryModel, LowOrders, Method, MsSource, RenderConfig, RenderScene, SourceSampling, TERMS,
@@ -227,6 +227,31 @@ fn check_outputs_spare_inputs(args: &Args) -> Result<()> {
             );
         }
     }
+    Ok(())
+}
+
+/// Write a render's files (all beside --out) as one set: a kill leaves the previous render's files or these,
+/// and the next render of the same --out finishes or removes what it left.
+fn write_outputs(out: &std::path::Path, outputs: &[(PathBuf, Vec<u8>)]) -> Result<()> {
+    let dir = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = |p: &std::path::Path| {
+        p.file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .with_context(|| format!("--out {}: not a file name", out.display()))
+    };
+    let names: Vec<String> = outputs
+        .iter()
+        .map(|(p, _)| name(p))
+        .collect::<Result<_>>()?;
+    let files: Vec<(&str, &[u8])> = names
+        .iter()
+        .zip(outputs)
+        .map(|(n, (_, b))| (n.as_str(), b.as_slice()))
+        .collect();
+    msnet_artifacts::set::write_set(&dir, &format!("render-{}", name(out)?), &files)?;
     Ok(())
 }
 
@@ -544,20 +569,23 @@ fn run(args: Args) -> Result<()> {
             );
         }
     }
-    write_exr(&args.out, w, h, &total)?;
-    write_png(&args.out.with_extension("png"), w, h, &total)?;
+    // Every output is encoded first and written at the end as one set (msnet_artifacts::set).
+    let mut outputs: Vec<(PathBuf, Vec<u8>)> =
+        vec![(args.out.clone(), encode_exr(&args.out, w, h, &total)?)];
+    let png = args.out.with_extension("png");
+    outputs.push((png.clone(), encode_png(&png, w, h, &total)?));
     let mut term_info = BTreeMap::new();
     for t in TERMS {
         if !terms.contains(&t) {
             continue;
         }
         let path = term_path(&args.out, t);
-        write_exr(&path, w, h, &acc.mean(t))?;
+        outputs.push((path.clone(), encode_exr(&path, w, h, &acc.mean(t))?));
         // One frame has no spread to measure: no variance image then.
         let var_path = match acc.variance_of_mean(t) {
             Some(var) => {
                 let var_path = variance_path(&args.out, t);
-                write_exr(&var_path, w, h, &var)?;
+                outputs.push((var_path.clone(), encode_exr(&var_path, w, h, &var)?));
                 Some(var_path)
             }
             None => None,
@@ -673,7 +701,9 @@ fn run(args: Args) -> Result<()> {
         inputs,
         code_version: code_version().to_string(),
     };
-    write_json_atomic(&image_meta_path(&args.out), &sidecar)?;
+    let meta_path = image_meta_path(&args.out);
+    outputs.push((meta_path.clone(), json_bytes(&meta_path, &sidecar)?));
+    write_outputs(&args.out, &outputs)?;
     println!(
         "msnet-render: {} frames of {w}x{h} in {:.2} s -> {}",
         acc.frames,

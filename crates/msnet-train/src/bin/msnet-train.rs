@@ -6,8 +6,9 @@ use std::time::Instant;
 
 use anyhow::Result;
 use clap::Parser;
+use msnet_artifacts::sidecar::WEIGHTS_SET;
 use msnet_artifacts::sidecar::{ChannelFigures, FORMAT_VERSION, InputRef, WeightsMeta};
-use msnet_artifacts::{code_version, content_hash, file_hash, report, write_json_atomic};
+use msnet_artifacts::{code_version, content_hash, file_hash, json_bytes, report};
 use msnet_table::Table;
 use msnet_table::table::{META_FILE, table_dir};
 use msnet_train::{TrainConfig, train};
@@ -148,9 +149,18 @@ fn run(args: Args) -> Result<()> {
         channels: channels.clone(),
         boundary_calibration: table_meta.boundary_calibration.clone(),
     };
-    msnet_artifacts::write_atomic(&args.out.join("weights.msnn"), &bytes)?;
-    write_json_atomic(&args.out.join("train_log.json"), &trained.logs)?;
-    write_json_atomic(&args.out.join("weights.json"), &meta)?;
+    // One set: a kill leaves the previous weights or these, never this file with that sidecar.
+    let log = json_bytes(&args.out.join("train_log.json"), &trained.logs)?;
+    let sidecar = json_bytes(&args.out.join("weights.json"), &meta)?;
+    msnet_artifacts::set::write_set(
+        &args.out,
+        WEIGHTS_SET,
+        &[
+            ("weights.msnn", &bytes),
+            ("train_log.json", &log),
+            ("weights.json", &sidecar),
+        ],
+    )?;
     println!(
         "msnet-train: {} parameters, {} bytes, trained in {wall:.1} s",
         meta.parameters, meta.bytes
