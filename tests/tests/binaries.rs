@@ -819,16 +819,21 @@ fn strip_wall_times(v: &mut serde_json::Value) {
 
 /// Run `old` to completion, then `new` killed at many moments: each time the set `names` in `dir` must be
 /// wholly the old or wholly the new one, and after the next complete run only the set's files may remain.
+/// A stage's output set: its folder, its set name and its files.
+struct Outputs<'a> {
+    dir: &'a Path,
+    set: &'a str,
+    names: &'a [&'a str],
+}
+
 fn killed_at_any_moment(
     runs: &mut Runs,
     bin: &str,
-    old: &[String],
-    new: &[String],
-    dir: &Path,
-    set: &str,
-    names: &[&str],
+    [old, new]: [&[String]; 2],
+    outputs: Outputs,
     step_ms: u64,
 ) {
+    let Outputs { dir, set, names } = outputs;
     runs.success(bin, &as_str(new));
     let new_files = current_files(dir, set, names);
     runs.success(bin, &as_str(old));
@@ -904,11 +909,12 @@ fn train_and_render_killed_at_any_moment_leave_the_old_or_the_new_outputs() {
     killed_at_any_moment(
         &mut runs,
         "msnet-train",
-        &train("1"),
-        &train("2"),
-        &weights,
-        "weights",
-        &["weights.msnn", "train_log.json", "weights.json"],
+        [&train("1"), &train("2")],
+        Outputs {
+            dir: &weights,
+            set: "weights",
+            names: &["weights.msnn", "train_log.json", "weights.json"],
+        },
         15,
     );
     let scene = tiny_scene(&dir, 48, 40);
@@ -941,11 +947,12 @@ fn train_and_render_killed_at_any_moment_leave_the_old_or_the_new_outputs() {
     killed_at_any_moment(
         &mut runs,
         "msnet-render",
-        &render("1"),
-        &render("2"),
-        &out,
-        "render-img.exr",
-        &names,
+        [&render("1"), &render("2")],
+        Outputs {
+            dir: &out,
+            set: "render-img.exr",
+            names: &names,
+        },
         25,
     );
     runs.finish();
