@@ -216,6 +216,16 @@ fn precompute_refuses_absurd_sizes_and_work_quickly() {
         &["--out", &o, "--photons", "18446744073709551615"],
         &["scattering events", "--max-events"],
     );
+    runs.error(
+        "msnet-precompute",
+        &["--out", &o, "--calibration-photons", "18446744073709551615"],
+        &["--calibration-photons", "--max-events"],
+    );
+    runs.error(
+        "msnet-precompute",
+        &["--out", &o, "--max-events", "NaN"],
+        &["--max-events"],
+    );
     for budget in ["-1", "NaN", "inf", "0"] {
         let flag = format!("--time-budget={budget}");
         runs.error(

@@ -236,6 +236,19 @@ fn run(args: Args) -> Result<()> {
     }
 
     let events = expected_events(&config);
+    // The boundary calibration's half-space walks end no later than the table's (they also leave through the
+    // surface): photons per channel x the table's walk length bounds them.
+    let calibration_events = args.calibration_photons as f64
+        * (0..3)
+            .map(|c| expected_events_per_walk(albedo[c], g[c], kill_radius[c]))
+            .sum::<f64>();
+    if !(calibration_events <= args.max_events) {
+        bail!(
+            "--calibration-photons {}: the boundary calibration would take up to {calibration_events:.2e} scattering events, more than --max-events {:.1e}; use fewer or raise --max-events",
+            args.calibration_photons,
+            args.max_events
+        );
+    }
     if !(events <= args.max_events) {
         let longest = (0..3)
             .map(|c| (c, expected_events_per_walk(albedo[c], g[c], kill_radius[c])))
