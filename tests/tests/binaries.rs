@@ -550,6 +550,26 @@ fn train_weights_and_render_refuse_bad_inputs_before_writing() {
     // msnet-render: a first good render, then bad references that must leave it untouched.
     let scene = tiny_scene(&dir, 12, 10);
     let sc = s(&scene);
+    // --ms decoded takes only the grid of --table: checked against that table's data before it is allocated.
+    let decoded_out = s(&dir.join("decoded-render").join("img.exr"));
+    runs.error(
+        "msnet-render",
+        &[
+            "--scene",
+            &sc,
+            "--out",
+            &decoded_out,
+            "--ms",
+            "decoded",
+            "--table",
+            &s(&big_dir),
+            "--weights",
+            &wf,
+            "--spp",
+            "1",
+        ],
+        &["table.npy", "bytes"],
+    );
     let render_dir = dir.join("render");
     std::fs::create_dir_all(&render_dir).unwrap();
     let out = render_dir.join("img.exr");
