@@ -284,6 +284,17 @@ pub fn train_channel(
     config: &TrainConfig,
     channel: usize,
 ) -> (ChannelNet, ChannelLog) {
+    train_channel_with_progress(data, config, channel, &|_| {})
+}
+
+/// [`train_channel`], calling `progress(n)` after every `log_every` iterations with the iterations done since
+/// the last call.
+pub fn train_channel_with_progress(
+    data: &ChannelData,
+    config: &TrainConfig,
+    channel: usize,
+    progress: &(dyn Fn(usize) + Sync),
+) -> (ChannelNet, ChannelLog) {
     let start = std::time::Instant::now();
     let mut rng =
         Pcg64Mcg::seed_from_u64(config.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ channel as u64);
@@ -348,6 +359,7 @@ pub fn train_channel(
         running += loss;
         running_n += 1;
         if it % config.log_every == 0 || it == config.iterations {
+            progress(it - log.iterations.last().copied().unwrap_or(0));
             log.iterations.push(it);
             log.train_loss.push(running / running_n as f64 * scale2);
             log.validation_loss
@@ -391,7 +403,19 @@ pub fn linear_rel_l2(net: &ChannelNet, data: &ChannelData, cells: &[usize]) -> f
 /// first ([`check_table`], and at least [`MIN_CELLS`] usable cells per channel); a model that comes out
 /// invalid (parameters that diverged, a normalisation out of range) is an error, not a panic.
 pub fn train(table: &Table, config: &TrainConfig) -> Result<Trained, TrainError> {
+    train_with_progress(table, config, &|_| {})
+}
+
+/// [`train`], calling `progress(done)` with the iterations finished so far, all channels together (3 ×
+/// `config.iterations` at the end).
+pub fn train_with_progress(
+    table: &Table,
+    config: &TrainConfig,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Trained, TrainError> {
     check_table(table, config.warp)?;
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let report = |n: usize| progress(done.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n);
     let data: Vec<ChannelData> = (0..3)
         .into_par_iter()
         .map(|c| channel_data(table, c, config.seed.wrapping_add(c as u64), config.warp))
@@ -407,7 +431,7 @@ pub fn train(table: &Table, config: &TrainConfig) -> Result<Trained, TrainError>
     let results: Vec<(ChannelNet, ChannelLog)> = data
         .par_iter()
         .enumerate()
-        .map(|(c, d)| train_channel(d, config, c))
+        .map(|(c, d)| train_channel_with_progress(d, config, c, &report))
         .collect();
     let (nets, logs): (Vec<_>, Vec<_>) = results.into_iter().unzip();
     let [r, g, b]: [ChannelNet; 3] = match nets.try_into() {

@@ -162,3 +162,22 @@ fn a_table_with_extreme_axis_scales_is_an_error_not_a_panic() {
         );
     }
 }
+
+#[test]
+fn progress_counts_every_iteration_of_every_channel() {
+    let table = synthetic_table();
+    let config = TrainConfig {
+        iterations: 250,
+        batch: 16,
+        log_every: 100,
+        ..TrainConfig::default()
+    };
+    let seen = std::sync::Mutex::new(Vec::new());
+    msnet_train::train_with_progress(&table, &config, &|done| seen.lock().unwrap().push(done))
+        .unwrap();
+    let mut seen = seen.into_inner().unwrap();
+    seen.sort();
+    // Three reports per channel (100, 200, 250), summing to 3 × 250.
+    assert_eq!(seen.len(), 9, "{seen:?}");
+    assert_eq!(seen.last(), Some(&750), "{seen:?}");
+}

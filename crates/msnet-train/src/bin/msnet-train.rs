@@ -6,12 +6,13 @@ use std::time::Instant;
 
 use anyhow::Result;
 use clap::Parser;
+use indicatif::{ProgressBar, ProgressStyle};
 use msnet_artifacts::sidecar::WEIGHTS_SET;
 use msnet_artifacts::sidecar::{ChannelFigures, FORMAT_VERSION, InputRef, WeightsMeta};
 use msnet_artifacts::{code_version, content_hash, file_hash, json_bytes, report};
 use msnet_table::Table;
 use msnet_table::table::{META_FILE, table_dir};
-use msnet_train::{TrainConfig, train};
+use msnet_train::{TrainConfig, train_with_progress};
 use msnet_weights::decode_to_table;
 
 /// Train one 4-20-20-1 tanh network per colour channel on ln J of a table (Adam, L2, 70/30 split) and write
@@ -89,8 +90,17 @@ fn run(args: Args) -> Result<()> {
         config.iterations, config.batch
     );
     let start = Instant::now();
-    let trained = train(&table, &config)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.join(META_FILE).display()))?;
+    let bar = ProgressBar::new(3 * config.iterations as u64).with_style(
+        ProgressStyle::with_template(
+            "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} iterations (3 channels), eta {eta}",
+        )
+        .expect("valid template"),
+    );
+    bar.set_prefix("train");
+    let trained = train_with_progress(&table, &config, &|done| bar.set_position(done as u64))
+        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.join(META_FILE).display()));
+    bar.finish_and_clear();
+    let trained = trained?;
     let wall = start.elapsed().as_secs_f64();
 
     // Compression quality of the table the networks decode to, against the full table.
