@@ -302,10 +302,14 @@ pub fn workspace_root() -> PathBuf {
 }
 
 /// The folder of the stage binaries of this profile, built (a no-op when `cargo test --workspace` has just
-/// built them) on first use.
+/// built them) on first use; `MSNET_BIN_DIR` names another folder instead (to run the suite against other
+/// builds, e.g. an older commit's, as xtask's tests do).
 pub fn bin_dir() -> &'static Path {
     static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     DIR.get_or_init(|| {
+        if let Some(dir) = std::env::var_os("MSNET_BIN_DIR") {
+            return PathBuf::from(dir);
+        }
         // target/<profile>/deps/<test> → target/<profile>.
         let exe = std::env::current_exe().expect("the test's path");
         let dir = exe

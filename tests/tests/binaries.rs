@@ -669,6 +669,11 @@ fn train_weights_and_render_refuse_bad_inputs_before_writing() {
         ]);
         runs.error("msnet-render", &a, &["--out", "overwrite"]);
     }
+    runs.error(
+        "msnet-render",
+        &["--scene", &sc, "--out", &t, "--spp", "1"],
+        &["--out", "a folder"],
+    );
     assert_eq!(
         files_of(&table),
         before,

@@ -188,6 +188,12 @@ fn variance_path(image: &std::path::Path, t: Term) -> PathBuf {
 /// Refuse an --out whose files (FILE.exr, FILE.json, FILE.png, FILE.TERM.exr, FILE.TERM.var.exr) would overwrite
 /// an input: `--out scene.exr` would otherwise replace `scene.json` with the sidecar.
 fn check_outputs_spare_inputs(args: &Args) -> Result<()> {
+    if args.out.is_dir() {
+        bail!(
+            "--out {}: a folder; give the image's file name (FILE.exr)",
+            args.out.display()
+        );
+    }
     let same = |a: &std::path::Path, b: &std::path::Path| {
         a == b || matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
     };
