@@ -226,6 +226,13 @@ fn precompute_refuses_absurd_sizes_and_work_quickly() {
         &["--out", &o, "--max-events", "NaN"],
         &["--max-events"],
     );
+    for threads in ["0", "1000000000"] {
+        runs.error(
+            "msnet-precompute",
+            &["--out", &o, "--threads", threads],
+            &["--threads"],
+        );
+    }
     for budget in ["-1", "NaN", "inf", "0"] {
         let flag = format!("--time-budget={budget}");
         runs.error(

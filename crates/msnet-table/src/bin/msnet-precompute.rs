@@ -62,6 +62,8 @@ struct Args {
     max_events: f64,
 }
 
+/// More worker threads than this is refused (each has its own stack; the files do not depend on the count).
+const MAX_THREADS: usize = 1024;
 /// About 300 x the events of the default wholemilk table (3e8), an hour or more on a few cores.
 const DEFAULT_MAX_EVENTS: f64 = 1e11;
 /// Events the --time-budget pilot may simulate (a second or two), whatever the medium.
@@ -114,6 +116,9 @@ fn parse_grid(text: &str) -> Result<[usize; 4]> {
 
 fn run(args: Args) -> Result<()> {
     if let Some(threads) = args.threads {
+        if !(1..=MAX_THREADS).contains(&threads) {
+            bail!("--threads {threads}: must be in 1..={MAX_THREADS}");
+        }
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build_global()?;
