@@ -123,9 +123,25 @@ pub fn all_finite<'a>(what: &str, values: impl IntoIterator<Item = &'a f64>) -> 
     }
 }
 
-/// The suite's random stream for one format.
+thread_local! {
+    static SCALE: std::cell::Cell<usize> = const { std::cell::Cell::new(1) };
+}
+
+/// Run `f` with every mutation count multiplied by `scale` (and other seeds), on this thread: the `--ignored`
+/// soak runs the format tests this way.
+pub fn with_scale(scale: usize, f: impl FnOnce()) {
+    let before = SCALE.with(|s| s.replace(scale.max(1)));
+    f();
+    SCALE.with(|s| s.set(before));
+}
+
+fn scale() -> usize {
+    SCALE.with(|s| s.get())
+}
+
+/// The suite's random stream for one format (another one under [`with_scale`]).
 pub fn rng(seed: u64) -> Pcg64Mcg {
-    Pcg64Mcg::seed_from_u64(seed)
+    Pcg64Mcg::seed_from_u64(seed ^ ((scale() as u64 - 1) << 32))
 }
 
 /// Byte-level mutations of a valid file, labelled.
@@ -135,6 +151,7 @@ pub fn byte_mutations(
     truncations: usize,
     flips: usize,
 ) -> Vec<(String, Vec<u8>)> {
+    let (truncations, flips) = (truncations * scale(), flips * scale());
     let mut out = Vec::new();
     let n = bytes.len();
     // Truncation at evenly spread offsets, the empty file and one byte short included.
@@ -215,6 +232,7 @@ fn pointers(value: &Value, prefix: String, out: &mut Vec<String>) {
 /// an unknown field added to each object and an element added to and removed from each array; `limit` of them
 /// drawn at random (all when there are fewer). Labels name the field.
 pub fn json_mutations(doc: &Value, rng: &mut Pcg64Mcg, limit: usize) -> Vec<(String, String)> {
+    let limit = limit * scale();
     let mut ptrs = Vec::new();
     pointers(doc, String::new(), &mut ptrs);
     let mut all: Vec<(String, String)> = Vec::new();
@@ -287,7 +305,11 @@ pub fn json_mutations(doc: &Value, rng: &mut Pcg64Mcg, limit: usize) -> Vec<(Str
 
 /// A fresh temporary folder for one test.
 pub fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("msnet-tests-{tag}-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "msnet-tests-{tag}-{}-x{}",
+        std::process::id(),
+        scale()
+    ));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("a temporary folder");
     dir

@@ -1,6 +1,7 @@
 //! Hundreds of seeded mutations per input format through the library loaders: each must give a clean error
 //! (naming the file, for the loaders that read one) or a finite, valid result; never a panic or a NaN. Each test
-//! prints its counts (`cargo test -p msnet-tests --release -- --nocapture`).
+//! prints its counts (`cargo test -p msnet-tests --release -- --nocapture`); `-- --ignored soak` runs ten times as
+//! many, with other seeds.
 
 use std::collections::BTreeMap;
 
@@ -651,4 +652,18 @@ fn exr() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
     tally.finish();
+}
+
+#[test]
+#[ignore = "soak: ten times the mutations of every format, other seeds (about a minute)"]
+fn soak() {
+    msnet_tests::with_scale(10, || {
+        npy();
+        table_json_and_its_arrays();
+        msnn();
+        weights_json();
+        scene_json();
+        material_json();
+        exr();
+    });
 }
