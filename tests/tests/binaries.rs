@@ -1000,3 +1000,161 @@ fn train_and_render_killed_at_any_moment_leave_the_old_or_the_new_outputs() {
     runs.finish();
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A sample of the format suite's mutations through the renderer itself: scenes, tables and weights it is given.
+#[test]
+fn mutated_inputs_through_the_renderer() {
+    let dir = temp_dir("bin-mutated");
+    let mut runs = Runs::new("msnet-render (mutated inputs)");
+    let mut rng = msnet_tests::rng(11);
+    let scene = tiny_scene(&dir, 8, 6);
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&scene).unwrap()).unwrap();
+    let mut outcomes = [0usize; 2];
+    let mut check = |runs: &mut Runs, label: &str, args: &[&str], out: &Path| {
+        let run = runs.run("msnet-render", args);
+        match run.outcome {
+            Outcome::CleanError
+                if run.stderr.lines().filter(|l| l.contains("error:")).count() == 1 =>
+            {
+                runs.clean_errors += 1;
+                outcomes[0] += 1;
+            }
+            Outcome::Success => {
+                let meta: serde_json::Value = serde_json::from_str(
+                    &std::fs::read_to_string(out.with_extension("json")).unwrap(),
+                )
+                .unwrap();
+                let finite = meta["terms"]
+                    .as_object()
+                    .unwrap()
+                    .values()
+                    .all(|t| t["mean"].as_f64().is_some_and(f64::is_finite));
+                if finite {
+                    runs.successes += 1;
+                    outcomes[1] += 1;
+                } else {
+                    runs.failures
+                        .push(format!("{label}: exit 0 with a non-finite term: {meta}"));
+                }
+            }
+            ref o => runs
+                .failures
+                .push(format!("{label}: {o:?}: {}", run.stderr)),
+        }
+    };
+    // Scenes.
+    for (i, (label, text)) in msnet_tests::json_mutations(&doc, &mut rng, 60)
+        .iter()
+        .enumerate()
+    {
+        let path = dir.join(format!("scene{i}.json"));
+        std::fs::write(&path, text).unwrap();
+        let out = dir.join(format!("r{i}.exr"));
+        check(
+            &mut runs,
+            &format!("scene {label}"),
+            &[
+                "--scene",
+                &s(&path),
+                "--out",
+                &s(&out),
+                "--method",
+                "pt",
+                "--spp",
+                "1",
+            ],
+            &out,
+        );
+    }
+    // Tables and weights given to the fast method.
+    let table = dir.join("table");
+    precompute(&mut runs, &table, "1");
+    let weights = dir.join("weights");
+    runs.success(
+        "msnet-train",
+        &[
+            "--table",
+            &s(&table),
+            "--out",
+            &s(&weights),
+            "--iterations",
+            "50",
+            "--batch",
+            "32",
+        ],
+    );
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(table.join("table.json")).unwrap()).unwrap();
+    for (i, (label, text)) in msnet_tests::json_mutations(&meta, &mut rng, 30)
+        .iter()
+        .enumerate()
+    {
+        let t = dir.join(format!("t{i}"));
+        std::fs::create_dir_all(&t).unwrap();
+        for f in ["table.npy", "table_stderr.npy"] {
+            std::fs::copy(table.join(f), t.join(f)).unwrap();
+        }
+        std::fs::write(t.join("table.json"), text).unwrap();
+        let out = dir.join(format!("t{i}.exr"));
+        check(
+            &mut runs,
+            &format!("table.json {label}"),
+            &[
+                "--scene",
+                &s(&scene),
+                "--out",
+                &s(&out),
+                "--ms",
+                "table",
+                "--table",
+                &s(&t),
+                "--spp",
+                "1",
+            ],
+            &out,
+        );
+    }
+    let good = std::fs::read(weights.join("weights.msnn")).unwrap();
+    for (i, (label, bytes)) in msnet_tests::byte_mutations(&good, &mut rng, 10, 20)
+        .iter()
+        .enumerate()
+    {
+        let w = dir.join(format!("w{i}"));
+        std::fs::create_dir_all(&w).unwrap();
+        std::fs::copy(weights.join("weights.json"), w.join("weights.json")).unwrap();
+        // Half of them resealed, so the checks past the checksum are reached.
+        let mut b = bytes.clone();
+        if i % 2 == 1 && b.len() >= 4 {
+            let n = b.len() - 4;
+            let crc = msnet_weights::format::crc32(&b[..n]);
+            b[n..].copy_from_slice(&crc.to_le_bytes());
+        }
+        std::fs::write(w.join("weights.msnn"), &b).unwrap();
+        let out = dir.join(format!("w{i}.exr"));
+        let wf = s(&w.join("weights.msnn"));
+        check(
+            &mut runs,
+            &format!(".msnn {label}"),
+            &[
+                "--scene",
+                &s(&scene),
+                "--out",
+                &s(&out),
+                "--ms",
+                "network",
+                "--weights",
+                &wf,
+                "--spp",
+                "1",
+            ],
+            &out,
+        );
+    }
+    println!(
+        "mutated inputs through msnet-render: {} clean errors, {} finite renders",
+        outcomes[0], outcomes[1]
+    );
+    runs.finish();
+    std::fs::remove_dir_all(&dir).unwrap();
+}
