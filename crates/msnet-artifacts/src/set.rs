@@ -53,11 +53,28 @@ pub fn staging_dir(dir: &Path, set: &str) -> PathBuf {
 /// stopped after `READY`), `dir` otherwise.
 pub fn current_set_dir(dir: &Path, set: &str) -> PathBuf {
     let staging = staging_dir(dir, set);
-    if staging.join(READY).is_file() {
+    if is_complete(&staging) {
         staging
     } else {
         dir.to_path_buf()
     }
+}
+
+/// Whether a staging folder holds `READY` and every file it lists (the writer never removes a staged file
+/// before the whole folder; one missing means someone else did, and the set cannot be committed).
+fn is_complete(staging: &Path) -> bool {
+    match std::fs::read_to_string(staging.join(READY)) {
+        Ok(list) => list
+            .lines()
+            .filter(|l| !l.is_empty())
+            .all(|n| plain_name(n) && staging.join(n).is_file()),
+        Err(_) => false,
+    }
+}
+
+/// A file name that stays in its folder (what a set's names must be, in a `READY` list too).
+fn plain_name(name: &str) -> bool {
+    !(name.is_empty() || name == "." || name == ".." || name.contains(['/', '\\', '\n', '\0']))
 }
 
 /// The current version of `file`, a member of set `set` in its folder (see [`current_set_dir`]).
@@ -94,7 +111,7 @@ pub fn write_set_with(
     proceed: &mut dyn FnMut(SetStep) -> bool,
 ) -> Result<(), ArtifactError> {
     for (name, _) in files {
-        if name.is_empty() || name.contains(['/', '\\', '\n']) || *name == READY {
+        if !plain_name(name) || *name == READY {
             return Err(ArtifactError::invalid(
                 &dir.join(name),
                 "not a plain file name for a set",
@@ -132,7 +149,7 @@ pub fn write_set_with(
 /// committed, one without is removed, and stale temporaries of the set's files are deleted.
 pub fn recover_set(dir: &Path, set: &str) -> Result<(), ArtifactError> {
     let staging = staging_dir(dir, set);
-    if staging.join(READY).is_file() {
+    if is_complete(&staging) {
         commit(dir, &staging, &mut |_| true)?;
     } else if staging.exists() {
         std::fs::remove_dir_all(&staging).map_err(io_err(&staging))?;
@@ -258,10 +275,37 @@ mod tests {
     }
 
     #[test]
+    fn a_staged_set_missing_a_file_is_discarded_not_committed() {
+        let dir = temp("incomplete");
+        write_set(&dir, "t", &[("a", b"old-a"), ("b", b"old-b")]).unwrap();
+        write_set_with(&dir, "t", &[("a", b"new-a"), ("b", b"new-b")], &mut |s| {
+            s != SetStep::Ready
+        })
+        .unwrap();
+        std::fs::remove_file(staging_dir(&dir, "t").join("b")).unwrap();
+        assert_eq!(current_set_dir(&dir, "t"), dir);
+        write_set(&dir, "t", &[("a", b"3"), ("b", b"3")]).unwrap();
+        assert_eq!(std::fs::read(dir.join("b")).unwrap(), b"3");
+        assert!(!staging_dir(&dir, "t").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn refuses_names_that_leave_the_folder() {
         let dir = temp("names");
         assert!(write_set(&dir, "t", &[("../x", b"1")]).is_err());
+        assert!(write_set(&dir, "t", &[("..", b"1")]).is_err());
         assert!(write_set(&dir, "t", &[(READY, b"1")]).is_err());
+        // A READY list edited to reach outside the folder is not a complete set: discarded, never committed.
+        write_set_with(&dir, "t", &[("a", b"1")], &mut |s| s != SetStep::Ready).unwrap();
+        let escape = format!("../msnet-set-escape-{}", std::process::id());
+        // staging/../NAME is dir/NAME, which exists; committing it would write dir/../NAME, outside.
+        std::fs::write(dir.join(&escape[3..]), b"x").unwrap();
+        std::fs::write(staging_dir(&dir, "t").join(READY), format!("a\n{escape}\n")).unwrap();
+        assert_eq!(current_set_dir(&dir, "t"), dir);
+        write_set(&dir, "t", &[("a", b"2")]).unwrap();
+        assert!(!dir.join(&escape).exists());
+        assert_eq!(std::fs::read(dir.join("a")).unwrap(), b"2");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
