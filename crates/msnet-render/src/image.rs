@@ -198,8 +198,10 @@ pub fn encode_png(
     Ok(out)
 }
 
-/// Relative RMSE: √(mean over pixels and channels of (I − R)²) / mean(R).
-pub fn relative_rmse(image: &[f64], reference: &[f64]) -> f64 {
+/// Relative RMSE: √(mean over pixels and channels of (I − R)²) / mean(R); `None` where the reference has no
+/// light (mean(R) ≤ 0: nothing to be relative to; it used to fall back to the absolute RMSE without saying so) or
+/// the figure is not finite.
+pub fn relative_rmse(image: &[f64], reference: &[f64]) -> Option<f64> {
     let n = reference.len() as f64;
     let mse = image
         .iter()
@@ -208,9 +210,17 @@ pub fn relative_rmse(image: &[f64], reference: &[f64]) -> f64 {
         .sum::<f64>()
         / n;
     let mean = reference.iter().sum::<f64>() / n;
-    if mean > 0.0 {
-        mse.sqrt() / mean
-    } else {
-        mse.sqrt()
+    Some(mse.sqrt() / mean).filter(|e| mean > 0.0 && e.is_finite())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn relative_rmse_has_no_value_against_a_dark_reference() {
+        assert_eq!(relative_rmse(&[2.0, 2.0], &[1.0, 1.0]), Some(1.0));
+        assert_eq!(relative_rmse(&[1.0, 1.0], &[0.0, 0.0]), None);
+        assert_eq!(relative_rmse(&[1.0, 1.0], &[-1.0, 0.5]), None);
     }
 }

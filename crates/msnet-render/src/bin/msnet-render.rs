@@ -627,13 +627,15 @@ fn run(args: Args) -> Result<()> {
     let (rel_rmse, rel_rmse_same_terms, regions, term_rmse) = match references.reference {
         Some((data, ref_terms)) => {
             // Against the sum of those: the error of what the method computes, without the terms it leaves out.
-            let same_terms = (ref_terms.len() == terms.len()).then(|| {
-                let mut sum = vec![0.0; total.len()];
-                for img in ref_terms.values() {
-                    sum.iter_mut().zip(img).for_each(|(a, b)| *a += b);
-                }
-                msnet_render::image::relative_rmse(&total, &sum)
-            });
+            let same_terms = (ref_terms.len() == terms.len())
+                .then(|| {
+                    let mut sum = vec![0.0; total.len()];
+                    for img in ref_terms.values() {
+                        sum.iter_mut().zip(img).for_each(|(a, b)| *a += b);
+                    }
+                    msnet_render::image::relative_rmse(&total, &sum)
+                })
+                .flatten();
             // Per region, the mean of the image and of each term against the reference's.
             let pixels = msnet_render::regions::classify_pixels(&scene);
             let mut report = BTreeMap::new();
@@ -665,11 +667,11 @@ fn run(args: Args) -> Result<()> {
                 .iter()
                 .map(|(t, img)| {
                     let e = msnet_render::image::relative_rmse(&acc.mean(*t), img);
-                    (t.name().to_string(), Some(e).filter(|e| e.is_finite()))
+                    (t.name().to_string(), e)
                 })
                 .collect();
             (
-                Some(msnet_render::image::relative_rmse(&total, &data)),
+                msnet_render::image::relative_rmse(&total, &data),
                 same_terms,
                 Some(report),
                 Some(term_rmse),
@@ -679,7 +681,7 @@ fn run(args: Args) -> Result<()> {
     };
     let rel_rmse_vs_compare = references
         .compare_to
-        .map(|c| msnet_render::image::relative_rmse(&total, &c));
+        .and_then(|c| msnet_render::image::relative_rmse(&total, &c));
     let fast = method == Method::Fast;
     let sidecar = ImageMeta {
         format_version: msnet_artifacts::sidecar::FORMAT_VERSION,
