@@ -70,12 +70,18 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ArtifactError> {
 
 /// Pretty-printed JSON, written atomically.
 pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), ArtifactError> {
+    write_atomic(path, &json_bytes(path, value)?)
+}
+
+/// The pretty-printed JSON text of `value` with a final newline, as every sidecar is written (`path` names the
+/// file in the error).
+pub fn json_bytes<T: Serialize>(path: &Path, value: &T) -> Result<Vec<u8>, ArtifactError> {
     let mut text = serde_json::to_string_pretty(value).map_err(|source| ArtifactError::Json {
         path: path.to_path_buf(),
         source,
     })?;
     text.push('\n');
-    write_atomic(path, text.as_bytes())
+    Ok(text.into_bytes())
 }
 
 /// Read and parse a JSON file; errors name the file, and serde's message names the field, line and column.
@@ -88,6 +94,24 @@ pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, ArtifactError> {
         path: path.to_path_buf(),
         source,
     })
+}
+
+/// An error and its causes on one line, `outer: cause: cause`, each message once. The crates' errors show their
+/// cause in their own message (`{path}: {source}`) *and* return it from `source()`, so printing the chain as is
+/// (anyhow's `{:#}`) repeated every IO and JSON message, a material's three times; a cause whose text the line
+/// already holds is left out.
+pub fn report(error: &(dyn std::error::Error + 'static)) -> String {
+    let mut line = error.to_string();
+    let mut cause = error.source();
+    while let Some(e) = cause {
+        let text = e.to_string();
+        if !line.contains(&text) {
+            line.push_str(": ");
+            line.push_str(&text);
+        }
+        cause = e.source();
+    }
+    line
 }
 
 /// SHA-256 of `bytes`, lower-case hex.
@@ -126,6 +150,20 @@ mod tests {
         let err = read_json::<Vec<String>>(&path).unwrap_err().to_string();
         assert!(err.contains("a.json"), "{err}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn report_names_each_cause_once() {
+        let path = std::env::temp_dir().join(format!("msnet-report-{}.json", std::process::id()));
+        std::fs::write(&path, "{\"a\": ").unwrap();
+        let err = read_json::<Vec<i32>>(&path).unwrap_err();
+        let line = report(&err);
+        let serde_message = serde_json::from_str::<Vec<i32>>("{\"a\": ")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(line.matches(&serde_message).count(), 1, "{line}");
+        assert!(line.starts_with(&path.display().to_string()), "{line}");
+        std::fs::remove_file(&path).unwrap();
     }
 
     #[test]

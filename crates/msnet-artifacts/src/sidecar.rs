@@ -233,3 +233,48 @@ pub struct ImageMeta {
 pub fn image_meta_path(image: &std::path::Path) -> std::path::PathBuf {
     image.with_extension("json")
 }
+
+/// The file set of a training's outputs (`weights.msnn`, `train_log.json`, `weights.json`; [`crate::set`]).
+pub const WEIGHTS_SET: &str = "weights";
+
+/// Read a `weights.json` and check its `format-version` (a sidecar of another version may use its fields
+/// differently: it is refused, not guessed at).
+pub fn read_weights_meta(path: &std::path::Path) -> Result<WeightsMeta, crate::ArtifactError> {
+    let path = &crate::set::resolve(path, WEIGHTS_SET);
+    let meta: WeightsMeta = crate::read_json(path)?;
+    check_format_version(path, meta.format_version)?;
+    if let Some(c) = &meta.boundary_calibration {
+        c.check(path)?;
+    }
+    Ok(meta)
+}
+
+impl BoundaryCalibrationRecord {
+    /// Check what a render uses: each k finite and non-negative (z_b = k/σt′ is a distance).
+    pub fn check(&self, path: &std::path::Path) -> Result<(), crate::ArtifactError> {
+        if let Some(c) = self.k.iter().position(|k| !(k.is_finite() && *k >= 0.0)) {
+            return Err(crate::ArtifactError::invalid(
+                path,
+                format!(
+                    "field boundary-calibration.k[{c}]: {} is not a finite non-negative number",
+                    self.k[c]
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The error for a sidecar whose `format-version` is not [`FORMAT_VERSION`].
+pub fn check_format_version(
+    path: &std::path::Path,
+    found: u32,
+) -> Result<(), crate::ArtifactError> {
+    if found != FORMAT_VERSION {
+        return Err(crate::ArtifactError::invalid(
+            path,
+            format!("field format-version: {found} is not the supported version {FORMAT_VERSION}"),
+        ));
+    }
+    Ok(())
+}

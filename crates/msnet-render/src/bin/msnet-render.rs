@@ -10,8 +10,8 @@ use msnet_artifacts::scene::load_scene;
 use msnet_artifacts::sidecar::{
     ImageMeta, InputRef, RatioRecord, RegionRecord, TermRecord, image_meta_path,
 };
-use msnet_artifacts::{code_version, file_hash, write_json_atomic};
-use msnet_render::image::{write_exr, write_png};
+use msnet_artifacts::{code_version, file_hash, json_bytes, report};
+use msnet_render::image::{encode_exr, encode_png};
 use msnet_render::regions::{Region, region_mean};
 use msnet_render::{
     BoundaryModel, LowOrders, Method, MsSource, RenderConfig, RenderScene, SourceSampling, TERMS,
@@ -57,33 +57,44 @@ enum BoundaryArg {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum LowOrdersArg {
+    /// `path` when the medium is optically large (sigma_t x mean chord >= 1), `vrl` otherwise.
     Auto,
+    /// Camera paths cut after two scatterings.
     Path,
+    /// Single scattering and Virtual Ray Lights.
     Vrl,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum SourcesArg {
+    /// Entry points sampled around each camera segment.
     Camera,
+    /// The entry points of the frame's light paths.
     Light,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum VrlSamplingArg {
+    /// Novák et al. 2012's joint sampling of the two points.
     Joint,
+    /// Uniform on the VRL, equiangular on the camera ray (the cross-check).
     Uniform,
 }
 
 /// Render a scene: writes FILE.exr (all terms), FILE.TERM.exr per term, FILE.json and FILE.png.
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(version)]
 struct Args {
+    /// The scene file (JSON, DESIGN.md §6).
     #[arg(long)]
     scene: PathBuf,
+    /// The image FILE.exr; FILE.json, FILE.png and FILE.TERM.exr go beside it. No output may replace an input.
     #[arg(long)]
     out: PathBuf,
+    /// Rendering method.
     #[arg(long, value_enum, default_value = "vrl")]
     method: MethodArg,
+    /// Where the fast method's order >= 3 term comes from.
     #[arg(long, value_enum, default_value = "table")]
     ms: MsArg,
     /// Table folder (for --ms table, and the grid for --ms decoded).
@@ -104,6 +115,7 @@ struct Args {
     /// Stop after the frame that crosses this many seconds.
     #[arg(long)]
     time_budget: Option<f64>,
+    /// Seed of every random stream (keyed by frame and pixel, not by thread).
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// How the VRL estimator samples its pair of points: joint (Novák et al. 2012) or uniform (the cross-check).
@@ -145,7 +157,7 @@ struct Args {
 
 fn main() {
     if let Err(e) = run(Args::parse()) {
-        eprintln!("msnet-render: error: {e:#}");
+        eprintln!("msnet-render: error: {}", report(e.as_ref()));
         std::process::exit(1);
     }
 }
@@ -176,6 +188,12 @@ fn variance_path(image: &std::path::Path, t: Term) -> PathBuf {
 /// Refuse an --out whose files (FILE.exr, FILE.json, FILE.png, FILE.TERM.exr, FILE.TERM.var.exr) would overwrite
 /// an input: `--out scene.exr` would otherwise replace `scene.json` with the sidecar.
 fn check_outputs_spare_inputs(args: &Args) -> Result<()> {
+    if args.out.is_dir() {
+        bail!(
+            "--out {}: a folder; give the image's file name (FILE.exr)",
+            args.out.display()
+        );
+    }
     let same = |a: &std::path::Path, b: &std::path::Path| {
         a == b || matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
     };
@@ -188,16 +206,25 @@ fn check_outputs_spare_inputs(args: &Args) -> Result<()> {
         outputs.push(term_path(&args.out, t));
         outputs.push(variance_path(&args.out, t));
     }
-    let inputs = [
-        Some(("--scene", args.scene.clone())),
-        args.weights.clone().map(|w| ("--weights", w)),
-        args.reference.clone().map(|r| ("--reference", r)),
-        args.compare_to.clone().map(|c| ("--compare-to", c)),
-        args.table
-            .as_ref()
-            .map(|t| ("--table", table_dir(t).join(msnet_table::table::META_FILE))),
-    ];
-    for (flag, input) in inputs.iter().flatten() {
+    let mut inputs = vec![("--scene", args.scene.clone())];
+    if let Some(w) = &args.weights {
+        inputs.push(("--weights", w.clone()));
+        inputs.push(("--weights (its sidecar)", w.with_file_name("weights.json")));
+    }
+    if let Some(r) = &args.reference {
+        inputs.push(("--reference", r.clone()));
+        inputs.extend(TERMS.map(|t| ("--reference (a term image)", term_path(r, t))));
+    }
+    if let Some(c) = &args.compare_to {
+        inputs.push(("--compare-to", c.clone()));
+    }
+    if let Some(t) = &args.table {
+        use msnet_table::table::{META_FILE, STDERR_FILE, TABLE_FILE};
+        for name in [META_FILE, TABLE_FILE, STDERR_FILE] {
+            inputs.push(("--table", table_dir(t).join(name)));
+        }
+    }
+    for (flag, input) in &inputs {
         if let Some(o) = outputs.iter().find(|o| same(o, input)) {
             bail!(
                 "--out {}: it would overwrite {} ({flag}); choose another output name",
@@ -206,6 +233,31 @@ fn check_outputs_spare_inputs(args: &Args) -> Result<()> {
             );
         }
     }
+    Ok(())
+}
+
+/// Write a render's files (all beside --out) as one set: a kill leaves the previous render's files or these,
+/// and the next render of the same --out finishes or removes what it left.
+fn write_outputs(out: &std::path::Path, outputs: &[(PathBuf, Vec<u8>)]) -> Result<()> {
+    let dir = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = |p: &std::path::Path| {
+        p.file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .with_context(|| format!("--out {}: not a file name", out.display()))
+    };
+    let names: Vec<String> = outputs
+        .iter()
+        .map(|(p, _)| name(p))
+        .collect::<Result<_>>()?;
+    let files: Vec<(&str, &[u8])> = names
+        .iter()
+        .zip(outputs)
+        .map(|(n, (_, b))| (n.as_str(), b.as_slice()))
+        .collect();
+    msnet_artifacts::set::write_set(&dir, &format!("render-{}", name(out)?), &files)?;
     Ok(())
 }
 
@@ -261,14 +313,8 @@ fn calibrated_k(args: &Args) -> Result<[f64; 3]> {
     match (args.ms, &args.weights, &args.table) {
         (MsArg::Decoded | MsArg::Network, Some(w), _) => {
             let path = w.with_file_name("weights.json");
-            let text = std::fs::read_to_string(&path).with_context(|| {
-                format!(
-                    "{}: cannot read the weights' sidecar for the boundary calibration",
-                    path.display()
-                )
-            })?;
-            let meta: msnet_artifacts::sidecar::WeightsMeta = serde_json::from_str(&text)
-                .with_context(|| format!("{}: not a weights.json", path.display()))?;
+            let meta = msnet_artifacts::sidecar::read_weights_meta(&path)
+                .context("the weights' sidecar holds the boundary calibration")?;
             meta.boundary_calibration.map(|c| c.k).with_context(|| {
                 format!(
                     "{}: no boundary-calibration (written before it existed); {rerun}",
@@ -293,9 +339,136 @@ fn calibrated_k(args: &Args) -> Result<[f64; 3]> {
     }
 }
 
+/// Memory per pixel of a render: per-term sums and sums of squares, one frame's per-term values, the output
+/// images (total, per-term means and variances), f64.
+const BYTES_PER_PIXEL: f64 = 1024.0;
+/// Memory per light path of a frame (a segment and its bookkeeping).
+const BYTES_PER_LIGHT_PATH: f64 = 256.0;
+/// Without --time-budget, pixels x frames x (1 + light paths x lights) beyond this is refused: days of work.
+const MAX_WORK: f64 = 1e13;
+
+/// Check what the scene's resolution and the size flags imply before anything is allocated or traced.
+fn check_sizes(args: &Args, width: usize, height: usize, lights: usize) -> Result<()> {
+    let pixels = width as f64 * height as f64;
+    msnet_artifacts::limits::check_memory(
+        &format!("a {width}x{height} image"),
+        pixels * BYTES_PER_PIXEL,
+    )
+    .map_err(anyhow::Error::msg)?;
+    let paths = args.light_paths.max(1) as f64 * lights as f64;
+    msnet_artifacts::limits::check_memory(
+        &format!("--light-paths {} x {lights} lights", args.light_paths),
+        paths * BYTES_PER_LIGHT_PATH,
+    )
+    .map_err(anyhow::Error::msg)?;
+    if let Some(b) = args.time_budget
+        && !(b > 0.0 && b.is_finite())
+    {
+        bail!("--time-budget {b}: must be a positive number of seconds");
+    }
+    let per_pixel = 1.0 + paths + args.entry_samples as f64;
+    let work = pixels * args.spp.max(1) as f64 * per_pixel;
+    if args.time_budget.is_none() && !(work <= MAX_WORK) {
+        bail!(
+            "{width}x{height} pixels x --spp {} x (1 + --light-paths {} x {lights} lights + --entry-samples {}) = {work:.2e} samples, more than the limit {MAX_WORK:.0e} (days); lower them or give --time-budget",
+            args.spp,
+            args.light_paths,
+            args.entry_samples
+        );
+    }
+    Ok(())
+}
+
+/// σ̄t × mean chord beyond which VRLs cannot estimate the orders they carry. A VRL lights a camera ray only
+/// through light paths that enter the medium within about 1/σt of where the ray does, and light-driven paths
+/// almost never do: the estimate's expectation is right but its samples miss it (no arithmetic underflow; the
+/// products of transmittances are exact). Measured on an albedo-1 sphere of radius 1, 16 frames of 64 light
+/// paths, order 2 against the path tracer's 0.0143: σt = 1e2 (133 here) 0.008–0.019 over five seeds;
+/// 3e2 (400) 0.0006–0.0066; 1e3 3e-7–4e-4; 1e4 below 1e-20 but for one seed; 1e6 exactly 0.
+const VRL_OPTICAL_SIZE_LIMIT: f64 = 200.0;
+
+/// Warn where the configuration makes VRLs carry orders in a medium too dense for them.
+fn warn_where_vrls_collapse(scene: &RenderScene, config: &RenderConfig, ms: &MsSource) {
+    let optical = scene.mean_sigma_t() * scene.boundary.mean_chord();
+    if config.method != Method::Fast || !(optical > VRL_OPTICAL_SIZE_LIMIT) {
+        return;
+    }
+    let mut carried = Vec::new();
+    if config.low_orders == LowOrders::Vrl && config.terms.contains(&Term::Order2) {
+        carried.push("order 2 (--low-orders vrl)");
+    }
+    if matches!(ms, MsSource::VrlAllOrders) {
+        carried.push("orders >= 3 (--ms vrl)");
+    }
+    if !carried.is_empty() {
+        eprintln!(
+            "msnet-render: warning: VRLs carry {} in a medium {optical:.3e} mfp across (mean sigma_t x mean chord, above {VRL_OPTICAL_SIZE_LIMIT}): light paths almost never enter close enough to a camera ray to light it, so expect those terms far too dark; --low-orders path and a table (--ms table) estimate them here",
+            carried.join(" and ")
+        );
+    }
+}
+
+/// The images a render is compared against, read and checked before the render (so a bad one fails before
+/// any output is replaced).
+struct References {
+    /// --reference and the reference's own images of this render's terms (where it wrote them).
+    reference: Option<(Vec<f64>, TermImages)>,
+    compare_to: Option<Vec<f64>>,
+}
+
+/// Interleaved RGB images by term.
+type TermImages = BTreeMap<Term, Vec<f64>>;
+
+fn read_references(args: &Args, terms: &[Term], w: usize, h: usize) -> Result<References> {
+    let read = |p: &std::path::Path| msnet_render::image::read_exr_sized(p, w, h);
+    let reference = match &args.reference {
+        Some(r) => {
+            let data = read(r)?;
+            // A relative error needs a reference with light in it: an all-zero one has none to be relative to.
+            if !data.iter().any(|&v| v > 0.0) {
+                bail!(
+                    "--reference {}: every pixel is zero, so there is no relative error to measure against it",
+                    r.display()
+                );
+            }
+            let mut ref_terms = BTreeMap::new();
+            for &t in terms {
+                let ref_term = term_path(r, t);
+                if ref_term.exists() {
+                    ref_terms.insert(t, read(&ref_term)?);
+                }
+            }
+            Some((data, ref_terms))
+        }
+        None => None,
+    };
+    let compare_to = match &args.compare_to {
+        Some(c) => {
+            let data = read(c)?;
+            if !data.iter().any(|&v| v > 0.0) {
+                bail!(
+                    "--compare-to {}: every pixel is zero, so there is no relative error to measure against it",
+                    c.display()
+                );
+            }
+            Some(data)
+        }
+        None => None,
+    };
+    Ok(References {
+        reference,
+        compare_to,
+    })
+}
+
 fn run(args: Args) -> Result<()> {
     check_outputs_spare_inputs(&args)?;
     let loaded = load_scene(&args.scene)?;
+    let (width, height) = (
+        loaded.scene.camera.width as usize,
+        loaded.scene.camera.height as usize,
+    );
+    check_sizes(&args, width, height, loaded.scene.lights.len())?;
     let scene = RenderScene::new(&loaded);
     let method = match args.method {
         MethodArg::Pt => Method::PathTrace,
@@ -336,6 +509,7 @@ fn run(args: Args) -> Result<()> {
                     &msnet_table::table::read_table_meta(&meta_path)?,
                     &meta_path,
                 )?;
+                msnet_table::table::check_grid_against_data(&meta_path, &grids)?;
                 MsSource::Table(Box::new(decode_to_table(&model, &grids)))
             }
             MsArg::Vrl => MsSource::VrlAllOrders,
@@ -374,6 +548,8 @@ fn run(args: Args) -> Result<()> {
         },
         ..RenderConfig::default()
     };
+    warn_where_vrls_collapse(&scene, &config, &ms);
+    let references = read_references(&args, &terms, width, height)?;
     let bar = ProgressBar::new(config.frames as u64).with_style(
         ProgressStyle::with_template(
             "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} frames, eta {eta}",
@@ -386,20 +562,36 @@ fn run(args: Args) -> Result<()> {
 
     let (w, h) = (acc.width, acc.height);
     let total = acc.total();
-    write_exr(&args.out, w, h, &total)?;
-    write_png(&args.out.with_extension("png"), w, h, &total)?;
+    // A render is finite or it is an error: never an image of NaN or infinity with exit 0.
+    for &t in &terms {
+        let mean = acc.mean(t);
+        if let Some(k) = mean.iter().position(|v| !v.is_finite()) {
+            bail!(
+                "the {} term is {} at pixel ({}, {}); nothing was written",
+                t.name(),
+                mean[k],
+                (k / 3) % w,
+                (k / 3) / w
+            );
+        }
+    }
+    // Every output is encoded first and written at the end as one set (msnet_artifacts::set).
+    let mut outputs: Vec<(PathBuf, Vec<u8>)> =
+        vec![(args.out.clone(), encode_exr(&args.out, w, h, &total)?)];
+    let png = args.out.with_extension("png");
+    outputs.push((png.clone(), encode_png(&png, w, h, &total)?));
     let mut term_info = BTreeMap::new();
     for t in TERMS {
         if !terms.contains(&t) {
             continue;
         }
         let path = term_path(&args.out, t);
-        write_exr(&path, w, h, &acc.mean(t))?;
+        outputs.push((path.clone(), encode_exr(&path, w, h, &acc.mean(t))?));
         // One frame has no spread to measure: no variance image then.
         let var_path = match acc.variance_of_mean(t) {
             Some(var) => {
                 let var_path = variance_path(&args.out, t);
-                write_exr(&var_path, w, h, &var)?;
+                outputs.push((var_path.clone(), encode_exr(&var_path, w, h, &var)?));
                 Some(var_path)
             }
             None => None,
@@ -432,32 +624,18 @@ fn run(args: Args) -> Result<()> {
     if let Some(wf) = &args.weights {
         inputs.insert("weights".to_string(), input(wf, file_hash(wf)?));
     }
-    let read_reference = |r: &std::path::Path| -> Result<Vec<f64>> {
-        let (rw, rh, data) = msnet_render::image::read_exr(r)?;
-        if (rw, rh) != (w, h) {
-            bail!("{}: {rw}x{rh}, the image is {w}x{h}", r.display());
-        }
-        Ok(data)
-    };
-    let (rel_rmse, rel_rmse_same_terms, regions, term_rmse) = match &args.reference {
-        Some(r) => {
-            let data = read_reference(r)?;
-            // The reference's own images of the terms this render has (where it wrote them).
-            let mut ref_terms = BTreeMap::new();
-            for &t in &terms {
-                let ref_term = term_path(r, t);
-                if ref_term.exists() {
-                    ref_terms.insert(t, read_reference(&ref_term)?);
-                }
-            }
+    let (rel_rmse, rel_rmse_same_terms, regions, term_rmse) = match references.reference {
+        Some((data, ref_terms)) => {
             // Against the sum of those: the error of what the method computes, without the terms it leaves out.
-            let same_terms = (ref_terms.len() == terms.len()).then(|| {
-                let mut sum = vec![0.0; total.len()];
-                for img in ref_terms.values() {
-                    sum.iter_mut().zip(img).for_each(|(a, b)| *a += b);
-                }
-                msnet_render::image::relative_rmse(&total, &sum)
-            });
+            let same_terms = (ref_terms.len() == terms.len())
+                .then(|| {
+                    let mut sum = vec![0.0; total.len()];
+                    for img in ref_terms.values() {
+                        sum.iter_mut().zip(img).for_each(|(a, b)| *a += b);
+                    }
+                    msnet_render::image::relative_rmse(&total, &sum)
+                })
+                .flatten();
             // Per region, the mean of the image and of each term against the reference's.
             let pixels = msnet_render::regions::classify_pixels(&scene);
             let mut report = BTreeMap::new();
@@ -489,11 +667,11 @@ fn run(args: Args) -> Result<()> {
                 .iter()
                 .map(|(t, img)| {
                     let e = msnet_render::image::relative_rmse(&acc.mean(*t), img);
-                    (t.name().to_string(), Some(e).filter(|e| e.is_finite()))
+                    (t.name().to_string(), e)
                 })
                 .collect();
             (
-                Some(msnet_render::image::relative_rmse(&total, &data)),
+                msnet_render::image::relative_rmse(&total, &data),
                 same_terms,
                 Some(report),
                 Some(term_rmse),
@@ -501,13 +679,9 @@ fn run(args: Args) -> Result<()> {
         }
         None => (None, None, None, None),
     };
-    let rel_rmse_vs_compare = match &args.compare_to {
-        Some(c) => Some(msnet_render::image::relative_rmse(
-            &total,
-            &read_reference(c)?,
-        )),
-        None => None,
-    };
+    let rel_rmse_vs_compare = references
+        .compare_to
+        .and_then(|c| msnet_render::image::relative_rmse(&total, &c));
     let fast = method == Method::Fast;
     let sidecar = ImageMeta {
         format_version: msnet_artifacts::sidecar::FORMAT_VERSION,
@@ -535,7 +709,9 @@ fn run(args: Args) -> Result<()> {
         inputs,
         code_version: code_version().to_string(),
     };
-    write_json_atomic(&image_meta_path(&args.out), &sidecar)?;
+    let meta_path = image_meta_path(&args.out);
+    outputs.push((meta_path.clone(), json_bytes(&meta_path, &sidecar)?));
+    write_outputs(&args.out, &outputs)?;
     println!(
         "msnet-render: {} frames of {w}x{h} in {:.2} s -> {}",
         acc.frames,

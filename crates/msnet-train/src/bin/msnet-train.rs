@@ -6,17 +6,19 @@ use std::time::Instant;
 
 use anyhow::Result;
 use clap::Parser;
+use indicatif::{ProgressBar, ProgressStyle};
+use msnet_artifacts::sidecar::WEIGHTS_SET;
 use msnet_artifacts::sidecar::{ChannelFigures, FORMAT_VERSION, InputRef, WeightsMeta};
-use msnet_artifacts::{code_version, content_hash, file_hash, write_json_atomic};
+use msnet_artifacts::{code_version, content_hash, file_hash, json_bytes, report};
 use msnet_table::Table;
 use msnet_table::table::{META_FILE, table_dir};
-use msnet_train::{TrainConfig, train};
+use msnet_train::{TrainConfig, train_with_progress};
 use msnet_weights::decode_to_table;
 
 /// Train one 4-20-20-1 tanh network per colour channel on ln J of a table (Adam, L2, 70/30 split) and write
 /// weights.msnn (1623 floats, 6636 bytes), weights.json and train_log.json into --out.
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(version)]
 struct Args {
     /// Folder holding table.npy, table_stderr.npy and table.json (or the table.json itself).
     #[arg(long)]
@@ -24,11 +26,13 @@ struct Args {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
+    /// Adam steps per channel.
     #[arg(long, default_value_t = msnet_train::DEFAULT_ITERATIONS)]
     iterations: usize,
     /// Cells per Adam step.
     #[arg(long, default_value_t = msnet_train::DEFAULT_BATCH)]
     batch: usize,
+    /// Seed of the initial weights, the 70/30 split and the batches.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Fraction of each batch drawn with probability ∝ cell measure × J² (the bright cells near the source,
@@ -37,9 +41,14 @@ struct Args {
     emphasis: f64,
 }
 
+/// Forward and backward passes over this many cells per Adam step (iterations x batch) are refused beyond it.
+const MAX_CELL_STEPS: f64 = 1e10;
+/// Memory of one batch cell in one channel's training (inputs, targets, activations and their gradients, f64).
+const BYTES_PER_BATCH_CELL: f64 = 1024.0;
+
 fn main() {
     if let Err(e) = run(Args::parse()) {
-        eprintln!("msnet-train: error: {e:#}");
+        eprintln!("msnet-train: error: {}", report(e.as_ref()));
         std::process::exit(1);
     }
 }
@@ -49,6 +58,19 @@ fn run(args: Args) -> Result<()> {
         args.iterations > 0 && args.batch > 0,
         "--iterations and --batch must be positive"
     );
+    // Each flag is in range; their product may still be absurd.
+    let steps = args.iterations as f64 * args.batch as f64;
+    anyhow::ensure!(
+        steps <= MAX_CELL_STEPS,
+        "--iterations {} x --batch {} = {steps:.2e} cell evaluations per channel, more than the limit {MAX_CELL_STEPS:.0e} (1000 x the default, hours of training)",
+        args.iterations,
+        args.batch
+    );
+    msnet_artifacts::limits::check_memory(
+        &format!("--batch {}", args.batch),
+        args.batch as f64 * BYTES_PER_BATCH_CELL * 3.0,
+    )
+    .map_err(anyhow::Error::msg)?;
     anyhow::ensure!(
         (0.0..=1.0).contains(&args.emphasis),
         "--emphasis {} must lie in [0, 1]",
@@ -68,7 +90,17 @@ fn run(args: Args) -> Result<()> {
         config.iterations, config.batch
     );
     let start = Instant::now();
-    let trained = train(&table, &config);
+    let bar = ProgressBar::new(3 * config.iterations as u64).with_style(
+        ProgressStyle::with_template(
+            "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} iterations (3 channels), eta {eta}",
+        )
+        .expect("valid template"),
+    );
+    bar.set_prefix("train");
+    let trained = train_with_progress(&table, &config, &|done| bar.set_position(done as u64))
+        .map_err(|e| anyhow::anyhow!("{}: {e}", dir.join(META_FILE).display()));
+    bar.finish_and_clear();
+    let trained = trained?;
     let wall = start.elapsed().as_secs_f64();
 
     // Compression quality of the table the networks decode to, against the full table.
@@ -127,9 +159,18 @@ fn run(args: Args) -> Result<()> {
         channels: channels.clone(),
         boundary_calibration: table_meta.boundary_calibration.clone(),
     };
-    msnet_artifacts::write_atomic(&args.out.join("weights.msnn"), &bytes)?;
-    write_json_atomic(&args.out.join("train_log.json"), &trained.logs)?;
-    write_json_atomic(&args.out.join("weights.json"), &meta)?;
+    // One set: a kill leaves the previous weights or these, never this file with that sidecar.
+    let log = json_bytes(&args.out.join("train_log.json"), &trained.logs)?;
+    let sidecar = json_bytes(&args.out.join("weights.json"), &meta)?;
+    msnet_artifacts::set::write_set(
+        &args.out,
+        WEIGHTS_SET,
+        &[
+            ("weights.msnn", &bytes),
+            ("train_log.json", &log),
+            ("weights.json", &sidecar),
+        ],
+    )?;
     println!(
         "msnet-train: {} parameters, {} bytes, trained in {wall:.1} s",
         meta.parameters, meta.bytes
