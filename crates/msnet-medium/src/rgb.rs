@@ -100,6 +100,14 @@ impl IntoIterator for Rgb {
     }
 }
 
+impl<'a> IntoIterator for &'a Rgb {
+    type Item = &'a f64;
+    type IntoIter = std::slice::Iter<'a, f64>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.0.iter()
+    }
+}
+
 impl Index<usize> for Rgb {
     type Output = f64;
     fn index(&self, c: usize) -> &f64 {
