@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use msnet_medium::{GValue, Material, Medium};
+use msnet_medium::{GValue, Material, MaterialError, Medium, MediumError};
 use serde::{Deserialize, Serialize};
 
 use crate::io::{ArtifactError, content_hash};
@@ -150,7 +150,7 @@ pub fn load_scene(path: &Path) -> Result<LoadedScene, ArtifactError> {
             path: path.to_path_buf(),
             source,
         },
-        SceneError::Invalid(m) => ArtifactError::invalid(path, m),
+        SceneError::Invalid(m) => ArtifactError::invalid(path, m.to_string()),
     })
 }
 
@@ -158,14 +158,74 @@ pub fn load_scene(path: &Path) -> Result<LoadedScene, ArtifactError> {
 pub enum SceneError {
     #[error(transparent)]
     Json(#[from] serde_json::Error),
+    #[error(transparent)]
+    Invalid(#[from] InvalidField),
+}
+
+/// A field of a scene that fails validation: its path in the file (e.g. `lights[0].intensity[1]`) and what is
+/// wrong with it.
+#[derive(Debug, thiserror::Error)]
+#[error("field {field}: {problem}")]
+pub struct InvalidField {
+    pub field: String,
+    pub problem: FieldProblem,
+}
+
+/// What is wrong with a scene field ([`InvalidField`]).
+#[derive(Debug, thiserror::Error)]
+pub enum FieldProblem {
+    #[error("{0} is not finite")]
+    NotFinite(f64),
+    #[error("negative value {0}")]
+    Negative(f64),
+    #[error("{0} must be positive")]
+    NotPositive(f64),
+    #[error("{0} is above 1")]
+    AboveOne(f64),
+    #[error("the zero vector {0:?} cannot be normalised")]
+    ZeroVector(V3),
+    #[error("equals camera.origin, so the camera looks nowhere")]
+    LooksNowhere,
+    #[error("parallel to the view direction")]
+    ParallelToView,
+    #[error("{value} is not in {range}")]
+    OutOfRange { value: f64, range: &'static str },
+    #[error("the image is {width}x{height}, it needs at least one pixel")]
+    NoPixels { width: u32, height: u32 },
+    #[error("{width}x{height} is larger than {limit} on a side")]
+    ImageTooLarge { width: u32, height: u32, limit: u32 },
+    #[error("{max} is not above min[{axis}] = {min}")]
+    NotAboveMin { axis: usize, min: f64, max: f64 },
+    #[error("dielectric (ior {0}) is not supported yet; use \"index_matched\"")]
+    Unsupported(f64),
+    #[error("required with medium.material")]
+    RequiredWithMaterial,
+    #[error("only used with medium.material")]
+    OnlyWithMaterial,
+    #[error("give either material (+ scene_unit_mm) or sigma_s and sigma_a, not both")]
+    BothMediumForms,
+    #[error("needs sigma_s and sigma_a, or material and scene_unit_mm")]
+    NoMediumForm,
     #[error("{0}")]
-    Invalid(String),
+    Material(MaterialError),
+    #[error("{0}")]
+    Medium(MediumError),
+}
+
+/// The largest image side a scene may ask for.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+
+fn invalid(field: impl Into<String>, problem: FieldProblem) -> InvalidField {
+    InvalidField {
+        field: field.into(),
+        problem,
+    }
 }
 
 /// Parse and validate a scene's text.
 pub fn parse_scene(text: &str) -> Result<LoadedScene, SceneError> {
     let scene: Scene = serde_json::from_str(text)?;
-    let medium = scene.validate().map_err(SceneError::Invalid)?;
+    let medium = scene.validate()?;
     Ok(LoadedScene {
         scene,
         medium,
@@ -173,35 +233,49 @@ pub fn parse_scene(text: &str) -> Result<LoadedScene, SceneError> {
     })
 }
 
-fn finite3(field: &str, v: V3) -> Result<(), String> {
+fn finite3(field: &str, v: V3) -> Result<(), InvalidField> {
     match v.iter().position(|x| !x.is_finite()) {
-        Some(i) => Err(format!("field {field}[{i}]: {} is not finite", v[i])),
+        Some(i) => Err(invalid(format!("{field}[{i}]"), FieldProblem::NotFinite(v[i]))),
         None => Ok(()),
     }
 }
 
-fn non_negative3(field: &str, v: V3) -> Result<(), String> {
+fn non_negative3(field: &str, v: V3) -> Result<(), InvalidField> {
     finite3(field, v)?;
     match v.iter().position(|&x| x < 0.0) {
-        Some(i) => Err(format!("field {field}[{i}]: negative value {}", v[i])),
+        Some(i) => Err(invalid(format!("{field}[{i}]"), FieldProblem::Negative(v[i]))),
         None => Ok(()),
     }
 }
 
-fn unit3(field: &str, v: V3) -> Result<(), String> {
+fn unit3(field: &str, v: V3) -> Result<(), InvalidField> {
     finite3(field, v)?;
     let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     if !(len > 1e-12) {
-        return Err(format!(
-            "field {field}: the zero vector {v:?} cannot be normalised"
-        ));
+        return Err(invalid(field, FieldProblem::ZeroVector(v)));
     }
     Ok(())
 }
 
+fn positive(field: &str, v: f64) -> Result<(), InvalidField> {
+    if v > 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(field, FieldProblem::NotPositive(v)))
+    }
+}
+
 impl Scene {
     /// Check every field; return the medium with coefficients per scene unit.
-    pub fn validate(&self) -> Result<Medium, String> {
+    pub fn validate(&self) -> Result<Medium, InvalidField> {
+        self.validate_camera()?;
+        let medium = self.validate_medium()?;
+        self.validate_lights()?;
+        self.validate_surfaces()?;
+        Ok(medium)
+    }
+
+    fn validate_camera(&self) -> Result<(), InvalidField> {
         let cam = &self.camera;
         finite3("camera.origin", cam.origin)?;
         finite3("camera.target", cam.target)?;
@@ -211,92 +285,112 @@ impl Scene {
             cam.target[1] - cam.origin[1],
             cam.target[2] - cam.origin[2],
         ];
-        unit3("camera.target", view).map_err(|_| {
-            "field camera.target: equals camera.origin, so the camera looks nowhere".to_string()
-        })?;
+        unit3("camera.target", view)
+            .map_err(|_| invalid("camera.target", FieldProblem::LooksNowhere))?;
         let cross = [
             view[1] * cam.up[2] - view[2] * cam.up[1],
             view[2] * cam.up[0] - view[0] * cam.up[2],
             view[0] * cam.up[1] - view[1] * cam.up[0],
         ];
-        unit3("camera.up", cross)
-            .map_err(|_| "field camera.up: parallel to the view direction".to_string())?;
+        unit3("camera.up", cross).map_err(|_| invalid("camera.up", FieldProblem::ParallelToView))?;
         if !(cam.fov_y_deg > 0.0 && cam.fov_y_deg < 180.0) {
-            return Err(format!(
-                "field camera.fov_y_deg: {} is not in (0, 180)",
-                cam.fov_y_deg
+            let range = "(0, 180)";
+            return Err(invalid(
+                "camera.fov_y_deg",
+                FieldProblem::OutOfRange {
+                    value: cam.fov_y_deg,
+                    range,
+                },
             ));
         }
-        if cam.width == 0 || cam.height == 0 {
-            return Err(format!(
-                "field camera.width/height: the image is {}x{}, it needs at least one pixel",
-                cam.width, cam.height
+        let (width, height) = (cam.width, cam.height);
+        if width == 0 || height == 0 {
+            return Err(invalid(
+                "camera.width/height",
+                FieldProblem::NoPixels { width, height },
             ));
         }
-        if cam.width > 16384 || cam.height > 16384 {
-            return Err(format!(
-                "field camera.width/height: {}x{} is larger than 16384 on a side",
-                cam.width, cam.height
+        if width > MAX_IMAGE_SIDE || height > MAX_IMAGE_SIDE {
+            return Err(invalid(
+                "camera.width/height",
+                FieldProblem::ImageTooLarge {
+                    width,
+                    height,
+                    limit: MAX_IMAGE_SIDE,
+                },
             ));
         }
+        Ok(())
+    }
 
+    fn validate_medium(&self) -> Result<Medium, InvalidField> {
         let m = &self.medium;
         match m.boundary {
             Boundary::Sphere { center, radius } => {
                 finite3("medium.boundary.center", center)?;
-                if !(radius > 0.0 && radius.is_finite()) {
-                    return Err(format!(
-                        "field medium.boundary.radius: {radius} must be positive"
-                    ));
-                }
+                positive("medium.boundary.radius", radius)?;
             }
             Boundary::Box { min, max } => {
                 finite3("medium.boundary.min", min)?;
                 finite3("medium.boundary.max", max)?;
-                if let Some(i) = (0..3).find(|&i| !(max[i] > min[i])) {
-                    return Err(format!(
-                        "field medium.boundary.max[{i}]: {} is not above min[{i}] = {}",
-                        max[i], min[i]
+                if let Some(axis) = (0..3).find(|&i| !(max[i] > min[i])) {
+                    return Err(invalid(
+                        format!("medium.boundary.max[{axis}]"),
+                        FieldProblem::NotAboveMin {
+                            axis,
+                            min: min[axis],
+                            max: max[axis],
+                        },
                     ));
                 }
             }
         }
         if let Interface::Dielectric(ior) = m.interface {
-            return Err(format!(
-                "field medium.interface: dielectric (ior {ior}) is not supported yet; use \"index_matched\""
-            ));
+            return Err(invalid("medium.interface", FieldProblem::Unsupported(ior)));
         }
-        let medium = match (&m.material, m.sigma_s, m.sigma_a) {
+        let medium_error = |e| invalid("medium", FieldProblem::Medium(e));
+        match (&m.material, m.sigma_s, m.sigma_a) {
             (Some(name), None, None) => {
-                let unit = m.scene_unit_mm.ok_or("field medium.scene_unit_mm: required with medium.material")?;
-                if !(unit > 0.0 && unit.is_finite()) {
-                    return Err(format!("field medium.scene_unit_mm: {unit} must be positive"));
-                }
-                let material = Material::preset(name).map_err(|e| format!("field medium.material: {e}"))?;
-                let mut medium = material.medium_per_scene_unit(unit).map_err(|e| format!("medium: {e}"))?;
+                let unit = m.scene_unit_mm.ok_or_else(|| {
+                    invalid("medium.scene_unit_mm", FieldProblem::RequiredWithMaterial)
+                })?;
+                positive("medium.scene_unit_mm", unit)?;
+                let material = Material::preset(name)
+                    .map_err(|e| invalid("medium.material", FieldProblem::Material(e)))?;
+                let mut medium = material
+                    .medium_per_scene_unit(unit)
+                    .map_err(medium_error)?;
                 if let Some(g) = m.g {
-                    medium = Medium::new(medium.sigma_s(), medium.sigma_a(), g.per_channel()).map_err(|e| format!("medium: {e}"))?;
+                    medium = Medium::new(medium.sigma_s(), medium.sigma_a(), g.per_channel())
+                        .map_err(medium_error)?;
                 }
-                medium
+                Ok(medium)
             }
             (None, Some(sigma_s), Some(sigma_a)) => {
                 if m.scene_unit_mm.is_some() {
-                    return Err("field medium.scene_unit_mm: only used with medium.material".into());
+                    return Err(invalid(
+                        "medium.scene_unit_mm",
+                        FieldProblem::OnlyWithMaterial,
+                    ));
                 }
-                Medium::new(sigma_s, sigma_a, m.g.unwrap_or(GValue::All(0.0)).per_channel()).map_err(|e| format!("medium: {e}"))?
+                let g = m.g.unwrap_or(GValue::All(0.0)).per_channel();
+                Medium::new(sigma_s, sigma_a, g).map_err(medium_error)
             }
-            (Some(_), _, _) => return Err("field medium: give either material (+ scene_unit_mm) or sigma_s and sigma_a, not both".into()),
-            _ => return Err("field medium: needs sigma_s and sigma_a, or material and scene_unit_mm".into()),
-        };
+            (Some(_), _, _) => Err(invalid("medium", FieldProblem::BothMediumForms)),
+            _ => Err(invalid("medium", FieldProblem::NoMediumForm)),
+        }
+    }
 
+    fn validate_lights(&self) -> Result<(), InvalidField> {
         for (i, light) in self.lights.iter().enumerate() {
+            let field = |name: &str| format!("lights[{i}].{name}");
             match *light {
                 LightDesc::Point {
                     position,
                     intensity,
                 } => {
-                    finite3(&format!("lights[{i}].position"), position)?;
-                    non_negative3(&format!("lights[{i}].intensity"), intensity)?;
+                    finite3(&field("position"), position)?;
+                    non_negative3(&field("intensity"), intensity)?;
                 }
                 LightDesc::Spot {
                     position,
@@ -304,12 +398,16 @@ impl Scene {
                     cutoff_deg,
                     intensity,
                 } => {
-                    finite3(&format!("lights[{i}].position"), position)?;
-                    unit3(&format!("lights[{i}].direction"), direction)?;
-                    non_negative3(&format!("lights[{i}].intensity"), intensity)?;
+                    finite3(&field("position"), position)?;
+                    unit3(&field("direction"), direction)?;
+                    non_negative3(&field("intensity"), intensity)?;
                     if !(cutoff_deg > 0.0 && cutoff_deg <= 180.0) {
-                        return Err(format!(
-                            "field lights[{i}].cutoff_deg: {cutoff_deg} is not in (0, 180]"
+                        return Err(invalid(
+                            field("cutoff_deg"),
+                            FieldProblem::OutOfRange {
+                                value: cutoff_deg,
+                                range: "(0, 180]",
+                            },
                         ));
                     }
                 }
@@ -317,11 +415,15 @@ impl Scene {
                     direction,
                     irradiance,
                 } => {
-                    unit3(&format!("lights[{i}].direction"), direction)?;
-                    non_negative3(&format!("lights[{i}].irradiance"), irradiance)?;
+                    unit3(&field("direction"), direction)?;
+                    non_negative3(&field("irradiance"), irradiance)?;
                 }
             }
         }
+        Ok(())
+    }
+
+    fn validate_surfaces(&self) -> Result<(), InvalidField> {
         for (i, surface) in self.surfaces.iter().enumerate() {
             let SurfaceDesc::Plane {
                 point,
@@ -329,20 +431,19 @@ impl Scene {
                 size,
                 albedo,
             } = *surface;
-            finite3(&format!("surfaces[{i}].point"), point)?;
-            unit3(&format!("surfaces[{i}].normal"), normal)?;
-            non_negative3(&format!("surfaces[{i}].albedo"), albedo)?;
+            let field = |name: &str| format!("surfaces[{i}].{name}");
+            finite3(&field("point"), point)?;
+            unit3(&field("normal"), normal)?;
+            non_negative3(&field("albedo"), albedo)?;
             if let Some(c) = albedo.iter().position(|&a| a > 1.0) {
-                return Err(format!(
-                    "field surfaces[{i}].albedo[{c}]: {} is above 1",
-                    albedo[c]
+                return Err(invalid(
+                    format!("surfaces[{i}].albedo[{c}]"),
+                    FieldProblem::AboveOne(albedo[c]),
                 ));
             }
-            if !(size > 0.0 && size.is_finite()) {
-                return Err(format!("field surfaces[{i}].size: {size} must be positive"));
-            }
+            positive(&field("size"), size)?;
         }
-        Ok(medium)
+        Ok(())
     }
 }
 
@@ -377,6 +478,39 @@ mod tests {
         );
         let s = parse_scene(&preset).unwrap();
         assert!((s.medium.sigma_s()[0] - 5.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn validation_errors_are_typed() {
+        let bad = GOOD.replace("\"intensity\": [30, 30, 30]", "\"intensity\": [30, -1, 30]");
+        match parse_scene(&bad) {
+            Err(SceneError::Invalid(InvalidField {
+                field,
+                problem: FieldProblem::Negative(v),
+            })) => assert_eq!((field.as_str(), v), ("lights[0].intensity[1]", -1.0)),
+            other => panic!("{other:?}"),
+        }
+        let big = GOOD.replace("\"width\": 128", "\"width\": 20000");
+        assert!(matches!(
+            parse_scene(&big),
+            Err(SceneError::Invalid(InvalidField {
+                problem: FieldProblem::ImageTooLarge { width: 20000, .. },
+                ..
+            }))
+        ));
+        let nowhere = GOOD.replace("\"target\": [0, -0.2, 0]", "\"target\": [0, 0.6, 5]");
+        let e = parse_scene(&nowhere).unwrap_err();
+        assert!(matches!(
+            e,
+            SceneError::Invalid(InvalidField {
+                problem: FieldProblem::LooksNowhere,
+                ..
+            })
+        ));
+        assert_eq!(
+            e.to_string(),
+            "field camera.target: equals camera.origin, so the camera looks nowhere"
+        );
     }
 
     #[test]
