@@ -19,15 +19,28 @@ pub fn memory_budget() -> u64 {
         })
 }
 
-/// `Err` (a message naming `what`, the bytes and the budget) when `bytes` exceeds [`memory_budget`].
-pub fn check_memory(what: &str, bytes: f64) -> Result<(), String> {
+/// A planned allocation above the memory budget: what asked for it, its size and the budget.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "{what} needs about {} of memory, more than the {} this machine can spare (3/4 of the available memory)",
+    human_bytes(*bytes),
+    human_bytes(*budget as f64)
+)]
+pub struct OverBudget {
+    pub what: String,
+    pub bytes: f64,
+    pub budget: u64,
+}
+
+/// `Err` (naming `what`, the bytes and the budget) when `bytes` exceeds [`memory_budget`] or is not a number.
+pub fn check_memory(what: &str, bytes: f64) -> Result<(), OverBudget> {
     let budget = memory_budget();
     if !(bytes <= budget as f64) {
-        return Err(format!(
-            "{what} needs about {} of memory, more than the {} this machine can spare (3/4 of the available memory)",
-            human_bytes(bytes),
-            human_bytes(budget as f64)
-        ));
+        return Err(OverBudget {
+            what: what.to_string(),
+            bytes,
+            budget,
+        });
     }
     Ok(())
 }
@@ -56,7 +69,9 @@ mod tests {
     fn absurd_sizes_are_refused_and_small_ones_pass() {
         assert!(check_memory("a table", 1e6).is_ok());
         let e = check_memory("a table", 1e20).unwrap_err();
-        assert!(e.contains("a table") && e.contains("100.0 EB"), "{e}");
+        assert_eq!((e.what.as_str(), e.bytes), ("a table", 1e20));
+        let message = e.to_string();
+        assert!(message.contains("a table") && message.contains("100.0 EB"), "{message}");
         assert!(check_memory("x", f64::NAN).is_err());
         assert!(check_memory("x", f64::INFINITY).is_err());
     }

@@ -87,7 +87,7 @@ pub fn check_exr_header(
         &format!("an EXR of {w}x{h} pixels"),
         w as f64 * h as f64 * EXR_READ_BYTES_PER_PIXEL,
     )
-    .map_err(bad)?;
+    .map_err(|e| bad(e.to_string()))?;
     let chunks = header.chunk_count as f64;
     let least = if header.compression == exr::compression::Compression::Uncompressed {
         chunks * 16.0 + header.channels.bytes_per_pixel as f64 * w as f64 * h as f64

@@ -26,18 +26,40 @@ const NPY_OVERHEAD: u64 = 12 + npy::MAX_HEADER_LEN as u64;
 /// Check a table resolution before allocating it: cells per channel within [`MAX_CELLS_PER_CHANNEL`], and
 /// `bytes_per_cell` (per channel) × cells × 3 within [`msnet_artifacts::limits::memory_budget`]. `what` names
 /// the source of the resolution in the message (a flag or a file's field).
-pub fn check_resolution(what: &str, shape: [usize; 4], bytes_per_cell: f64) -> Result<(), String> {
+pub fn check_resolution(
+    what: &str,
+    shape: [usize; 4],
+    bytes_per_cell: f64,
+) -> Result<(), ResolutionError> {
     let cells = shape.iter().map(|&n| n as f64).product::<f64>();
     if !(cells <= MAX_CELLS_PER_CHANNEL as f64) {
-        return Err(format!(
-            "{what}: {}x{}x{}x{} = {cells:.3e} cells per channel, more than the limit {MAX_CELLS_PER_CHANNEL}",
-            shape[0], shape[1], shape[2], shape[3]
-        ));
+        return Err(ResolutionError::TooManyCells {
+            what: what.to_string(),
+            shape,
+            cells,
+        });
     }
     msnet_artifacts::limits::check_memory(
         &format!("{what}: {cells:.3e} cells per channel"),
         cells * CHANNELS as f64 * bytes_per_cell,
-    )
+    )?;
+    Ok(())
+}
+
+/// Why a table resolution is refused before allocation ([`check_resolution`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ResolutionError {
+    #[error(
+        "{what}: {}x{}x{}x{} = {cells:.3e} cells per channel, more than the limit {MAX_CELLS_PER_CHANNEL}",
+        shape[0], shape[1], shape[2], shape[3]
+    )]
+    TooManyCells {
+        what: String,
+        shape: [usize; 4],
+        cells: f64,
+    },
+    #[error(transparent)]
+    Memory(#[from] msnet_artifacts::limits::OverBudget),
 }
 
 /// Why values and grids do not make a table.
@@ -389,7 +411,7 @@ pub fn grids_from_meta(meta: &TableMeta, path: &Path) -> Result<[Grid; CHANNELS]
         ));
     }
     check_resolution("field axes", grids[0].shape(), TABLE_BYTES_PER_CELL)
-        .map_err(|m| ArtifactError::invalid(path, m))?;
+        .map_err(|e| ArtifactError::invalid(path, e.to_string()))?;
     let [r, g, b]: [Grid; CHANNELS] = match grids.try_into() {
         Ok(three) => three,
         Err(_) => unreachable!("axes.len() was checked to be {CHANNELS}"),
