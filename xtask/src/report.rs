@@ -190,7 +190,8 @@ const BIAS_TERMS: [&str; 4] = ["order1", "order2", "order3plus", "indirect"];
 /// Per method at the largest budget and per term: the term's mean per channel and per region against the
 /// reference's own image of that term, with the boundary model and sources each method used.
 fn term_bias_section(out: &Path, rows: &[&Value]) -> String {
-    let Ok(reference) = crate::pipeline::read_image_meta(&out.join("renders/reference.json")) else {
+    let Ok(reference) = crate::pipeline::read_image_meta(&out.join("renders/reference.json"))
+    else {
         return String::new();
     };
     let mut md = String::from(

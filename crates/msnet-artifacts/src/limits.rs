@@ -71,7 +71,10 @@ mod tests {
         let e = check_memory("a table", 1e20).unwrap_err();
         assert_eq!((e.what.as_str(), e.bytes), ("a table", 1e20));
         let message = e.to_string();
-        assert!(message.contains("a table") && message.contains("100.0 EB"), "{message}");
+        assert!(
+            message.contains("a table") && message.contains("100.0 EB"),
+            "{message}"
+        );
         assert!(check_memory("x", f64::NAN).is_err());
         assert!(check_memory("x", f64::INFINITY).is_err());
     }

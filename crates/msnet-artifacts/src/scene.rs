@@ -235,7 +235,10 @@ pub fn parse_scene(text: &str) -> Result<LoadedScene, SceneError> {
 
 fn finite3(field: &str, v: V3) -> Result<(), InvalidField> {
     match v.iter().position(|x| !x.is_finite()) {
-        Some(i) => Err(invalid(format!("{field}[{i}]"), FieldProblem::NotFinite(v[i]))),
+        Some(i) => Err(invalid(
+            format!("{field}[{i}]"),
+            FieldProblem::NotFinite(v[i]),
+        )),
         None => Ok(()),
     }
 }
@@ -243,7 +246,10 @@ fn finite3(field: &str, v: V3) -> Result<(), InvalidField> {
 fn non_negative3(field: &str, v: V3) -> Result<(), InvalidField> {
     finite3(field, v)?;
     match v.iter().position(|&x| x < 0.0) {
-        Some(i) => Err(invalid(format!("{field}[{i}]"), FieldProblem::Negative(v[i]))),
+        Some(i) => Err(invalid(
+            format!("{field}[{i}]"),
+            FieldProblem::Negative(v[i]),
+        )),
         None => Ok(()),
     }
 }
@@ -292,7 +298,8 @@ impl Scene {
             view[2] * cam.up[0] - view[0] * cam.up[2],
             view[0] * cam.up[1] - view[1] * cam.up[0],
         ];
-        unit3("camera.up", cross).map_err(|_| invalid("camera.up", FieldProblem::ParallelToView))?;
+        unit3("camera.up", cross)
+            .map_err(|_| invalid("camera.up", FieldProblem::ParallelToView))?;
         if !(cam.fov_y_deg > 0.0 && cam.fov_y_deg < 180.0) {
             let range = "(0, 180)";
             return Err(invalid(
@@ -357,9 +364,7 @@ impl Scene {
                 positive("medium.scene_unit_mm", unit)?;
                 let material = Material::preset(name)
                     .map_err(|e| invalid("medium.material", FieldProblem::Material(e)))?;
-                let mut medium = material
-                    .medium_per_scene_unit(unit)
-                    .map_err(medium_error)?;
+                let mut medium = material.medium_per_scene_unit(unit).map_err(medium_error)?;
                 if let Some(g) = m.g {
                     medium = Medium::new(medium.sigma_s(), medium.sigma_a(), g.per_channel())
                         .map_err(medium_error)?;

@@ -134,11 +134,7 @@ impl Medium {
     /// The same medium with coefficients multiplied by `factor` (a change of length unit: coefficients given per mm
     /// become per scene unit with `factor` = millimetres per scene unit).
     pub fn scaled(&self, factor: f64) -> Result<Self, MediumError> {
-        Self::new(
-            self.sigma_s * factor,
-            self.sigma_a * factor,
-            self.g,
-        )
+        Self::new(self.sigma_s * factor, self.sigma_a * factor, self.g)
     }
 
     /// True when all three channels share one asymmetry, so one random walk can serve all of them.

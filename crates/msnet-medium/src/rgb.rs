@@ -236,7 +236,10 @@ mod tests {
     fn exp_transmittance_and_finite_or_zero() {
         let s = Rgb([0.0, 1.0, 1e6]);
         assert_eq!(s.transmittance(2.0), Rgb([1.0, (-2.0f64).exp(), 0.0]));
-        assert_eq!(Rgb([0.0, 1.0, -1.0]).exp(), Rgb([1.0, 1f64.exp(), (-1f64).exp()]));
+        assert_eq!(
+            Rgb([0.0, 1.0, -1.0]).exp(),
+            Rgb([1.0, 1f64.exp(), (-1f64).exp()])
+        );
         let bad = Rgb([f64::NAN, f64::INFINITY, 3.0]);
         assert_eq!(bad.finite_or_zero(), Rgb([0.0, 0.0, 3.0]));
         assert!(Rgb::ZERO.is_zero() && !Rgb::splat(1e-300).is_zero());

@@ -175,9 +175,17 @@ pub struct Plane {
 /// - never below 64 ulps of the scene's coordinates, so that a ray cannot hit the surface it leaves; where this
 ///   and the mean-free-path cap collide, geometry wins.
 pub fn ray_offset(scene_size: f64, min_mfp: f64) -> f64 {
-    let size = if scene_size.is_finite() { scene_size.abs() } else { 1.0 };
+    let size = if scene_size.is_finite() {
+        scene_size.abs()
+    } else {
+        1.0
+    };
     let by_size = (1e-10 * size).max(1e-9);
-    let capped = if min_mfp > 0.0 { by_size.min(1e-6 * min_mfp) } else { by_size };
+    let capped = if min_mfp > 0.0 {
+        by_size.min(1e-6 * min_mfp)
+    } else {
+        by_size
+    };
     capped.max(64.0 * f64::EPSILON * size)
 }
 

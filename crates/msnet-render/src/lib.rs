@@ -9,10 +9,12 @@
 //! - [`scene`]: the renderer's scene and the queries all estimators share (transmittance, light at a point);
 //! - [`sampling`]: distance samplers (exponential, equiangular, mixture) and direction/disk samplers;
 //! - [`image`]: EXR and PNG output and the relative RMSE of DESIGN.md §7;
-//! - [`regions`]: interior and silhouette pixels, for bias reported per region.
+//! - [`regions`]: interior and silhouette pixels, for bias reported per region;
+//! - [`analysis`]: a render against a reference (relative RMSE per image and term, means per region).
 //!
 //! It reads tables through `msnet-table` and networks through `msnet-weights`; it knows nothing of how they were made.
 
+pub mod analysis;
 pub mod config;
 pub mod film;
 pub mod geometry;

@@ -146,8 +146,13 @@ impl RenderScene {
             .map(|st| 1.0 / st)
             .fold(f64::INFINITY, f64::min);
         let (center, radius) = crate::geometry::bounding_sphere(&s.medium.boundary);
-        let mut size = DVec3::from(s.camera.origin).length().max(center.length() + radius);
-        for SurfaceDesc::Plane { point, size: side, .. } in &s.surfaces {
+        let mut size = DVec3::from(s.camera.origin)
+            .length()
+            .max(center.length() + radius);
+        for SurfaceDesc::Plane {
+            point, size: side, ..
+        } in &s.surfaces
+        {
             size = size.max(DVec3::from(*point).length() + side * 0.5);
         }
         let ray_offset = crate::geometry::ray_offset(size, min_mfp);

@@ -318,7 +318,10 @@ fn the_fast_indirect_term_with_the_table_matches_the_path_tracer_on_a_floor() {
         for c in 0..3 {
             let (r, e) = ratio(f[c], p[c]);
             println!("{name} indirect, channel {c}: fast / path tracer = {r:.3} ± {e:.3}");
-            assert!((r - 1.0).abs() < 0.15 + 3.0 * e, "{name} channel {c}: {r} ± {e}");
+            assert!(
+                (r - 1.0).abs() < 0.15 + 3.0 * e,
+                "{name} channel {c}: {r} ± {e}"
+            );
         }
     }
 }

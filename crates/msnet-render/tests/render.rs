@@ -739,7 +739,10 @@ fn vrls_for_all_orders_match_the_path_tracer_order_3_and_up() {
 #[test]
 fn the_fast_indirect_term_matches_the_path_tracer_with_vrls_for_all_orders() {
     for (label, s) in [
-        ("milk sphere on a floor", scene(&medium(0.0), POINT, FLOOR, 16)),
+        (
+            "milk sphere on a floor",
+            scene(&medium(0.0), POINT, FLOOR, 16),
+        ),
         ("thin slab above a floor", fixture("thin-slab", 16)),
     ] {
         let pt = run(

@@ -848,7 +848,8 @@ pub fn calibrate_for_table(
         };
         let target = estimate.order3_plus.mean;
         let rule = ModelRule::Lookup;
-        let mut calibration = match calibrate_extrapolation(table, c, albedo[c], g[c], target, rule) {
+        let mut calibration = match calibrate_extrapolation(table, c, albedo[c], g[c], target, rule)
+        {
             // A target beyond what any k reaches: the nearest end is the best k (k = K_MAX is an image so far
             // that it hardly subtracts: optically thin media, where order ≥ 3 barely sees the boundary).
             Err(CalibrationError::TargetAboveRange { .. }) => {

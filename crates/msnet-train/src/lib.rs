@@ -22,10 +22,10 @@
 pub mod mlp;
 
 use msnet_table::Table;
-use msnet_weights::{CompactModel, WeightsError};
 use msnet_weights::network::{
     Architecture, ChannelNet, INPUTS, InputWarp, Normalization, PAPER_ARCHITECTURE,
 };
+use msnet_weights::{CompactModel, WeightsError};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;

@@ -54,14 +54,18 @@ pub enum WeightsError {
     Checksum { stored: u32, computed: u32 },
     #[error("{what} is not finite ({value})")]
     NotFinite { what: String, value: f32 },
-    #[error("channel {channel}: {what} {value} is outside {range}: no float32 table has such a log-domain normalisation")]
+    #[error(
+        "channel {channel}: {what} {value} is outside {range}: no float32 table has such a log-domain normalisation"
+    )]
     Normalization {
         channel: &'static str,
         what: &'static str,
         value: f32,
         range: String,
     },
-    #[error("channel {channel}: input {input} range [{min}, {max}] makes the float32 input map overflow")]
+    #[error(
+        "channel {channel}: input {input} range [{min}, {max}] makes the float32 input map overflow"
+    )]
     InputMap {
         channel: &'static str,
         input: usize,

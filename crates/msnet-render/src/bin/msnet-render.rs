@@ -7,15 +7,13 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use msnet_artifacts::scene::load_scene;
-use msnet_artifacts::sidecar::{
-    ImageMeta, InputRef, RatioRecord, RegionRecord, TermRecord, image_meta_path,
-};
+use msnet_artifacts::sidecar::{ImageMeta, InputRef, TermRecord, image_meta_path};
 use msnet_artifacts::{code_version, file_hash, json_bytes, report};
+use msnet_render::analysis::{TermImages, compare};
 use msnet_render::image::{encode_exr, encode_png};
-use msnet_render::regions::{Region, region_mean};
 use msnet_render::{
-    BoundaryModel, LowOrders, Method, MsSource, RenderConfig, RenderScene, SourceSampling, TERMS,
-    Term, VrlSampling, render,
+    Accumulated, BoundaryModel, LowOrders, Method, MsSource, RenderConfig, RenderScene,
+    SourceSampling, TERMS, Term, VrlSampling, render,
 };
 use msnet_table::Table;
 use msnet_table::table::table_dir;
@@ -416,9 +414,6 @@ struct References {
     compare_to: Option<Vec<f64>>,
 }
 
-/// Interleaved RGB images by term.
-type TermImages = BTreeMap<Term, Vec<f64>>;
-
 fn read_references(args: &Args, terms: &[Term], w: usize, h: usize) -> Result<References> {
     let read = |p: &std::path::Path| msnet_render::image::read_exr_sized(p, w, h);
     let reference = match &args.reference {
@@ -461,6 +456,164 @@ fn read_references(args: &Args, terms: &[Term], w: usize, h: usize) -> Result<Re
     })
 }
 
+/// Where J comes from, from the flags: nothing for the path tracer, or when no term needs J.
+fn ms_source(args: &Args, method: Method, terms: &[Term]) -> Result<MsSource> {
+    // The indirect term uses J too (light from the planes that scatters three times or more) where one is given;
+    // without order 3+ and without a table or weights it keeps to the light that scatters once or twice.
+    let j_given = args.table.is_some() || args.weights.is_some() || args.ms == MsArg::Vrl;
+    let needs_j = terms.contains(&Term::Order3Plus) || (terms.contains(&Term::Indirect) && j_given);
+    if method == Method::PathTrace || !needs_j {
+        return Ok(MsSource::None);
+    }
+    Ok(match args.ms {
+        MsArg::None => MsSource::None,
+        MsArg::Table => {
+            let dir = args
+                .table
+                .as_ref()
+                .context("--ms table needs --table DIR")?;
+            MsSource::Table(Box::new(Table::read(&table_dir(dir))?.0))
+        }
+        MsArg::Decoded => {
+            let dir = args
+                .table
+                .as_ref()
+                .context("--ms decoded needs --table DIR (for its grid)")?;
+            let model = CompactModel::read(
+                args.weights
+                    .as_ref()
+                    .context("--ms decoded needs --weights FILE")?,
+            )?;
+            let meta_path = table_dir(dir).join(msnet_table::table::META_FILE);
+            let grids = msnet_table::table::grids_from_meta(
+                &msnet_table::table::read_table_meta(&meta_path)?,
+                &meta_path,
+            )?;
+            msnet_table::table::check_grid_against_data(&meta_path, &grids)?;
+            MsSource::Table(Box::new(decode_to_table(&model, &grids)))
+        }
+        MsArg::Vrl => MsSource::VrlAllOrders,
+        MsArg::Network => MsSource::Network(Box::new(CompactModel::read(
+            args.weights
+                .as_ref()
+                .context("--ms network needs --weights FILE")?,
+        )?)),
+    })
+}
+
+/// The renderer's configuration from the flags.
+fn render_config(
+    args: &Args,
+    scene: &RenderScene,
+    method: Method,
+    terms: &[Term],
+    ms: &MsSource,
+) -> Result<RenderConfig> {
+    Ok(RenderConfig {
+        method,
+        terms: terms.to_vec(),
+        frames: args.spp.max(1),
+        light_paths: args.light_paths.max(1),
+        seed: args.seed,
+        time_budget: args.time_budget,
+        vrl_sampling: match args.vrl_sampling {
+            VrlSamplingArg::Joint => VrlSampling::Joint,
+            VrlSamplingArg::Uniform => VrlSampling::Uniform,
+        },
+        boundary: boundary_model(args, ms)?,
+        low_orders: match args.low_orders {
+            LowOrdersArg::Auto => LowOrders::for_scene(scene),
+            LowOrdersArg::Path => LowOrders::Path,
+            LowOrdersArg::Vrl => LowOrders::Vrl,
+        },
+        sources: match args.ms_sources {
+            SourcesArg::Light => SourceSampling::LightPaths,
+            SourcesArg::Camera => SourceSampling::Camera {
+                samples: args.entry_samples.max(1),
+            },
+        },
+        ..RenderConfig::default()
+    })
+}
+
+/// A render is finite or it is an error: never an image of NaN or infinity with exit 0.
+fn check_finite(acc: &Accumulated, terms: &[Term]) -> Result<()> {
+    for &t in terms {
+        let mean = acc.mean(t);
+        if let Some(k) = mean.iter().position(|v| !v.is_finite()) {
+            bail!(
+                "the {} term is {} at pixel ({}, {}); nothing was written",
+                t.name(),
+                mean[k],
+                (k / 3) % acc.width,
+                (k / 3) / acc.width
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Each term's EXR (and variance EXR, from two frames on) queued in `outputs`, and its sidecar record.
+fn term_outputs(
+    args: &Args,
+    acc: &Accumulated,
+    terms: &[Term],
+    fast: bool,
+    outputs: &mut Vec<(PathBuf, Vec<u8>)>,
+) -> Result<BTreeMap<String, TermRecord>> {
+    let (w, h) = (acc.width, acc.height);
+    let name_of = |p: &std::path::Path| p.file_name().map(|f| f.to_string_lossy().to_string());
+    let mut records = BTreeMap::new();
+    for t in TERMS.into_iter().filter(|t| terms.contains(t)) {
+        let path = term_path(&args.out, t);
+        let mean = acc.mean(t);
+        outputs.push((path.clone(), encode_exr(&path, w, h, &mean)?));
+        // One frame has no spread to measure: no variance image then.
+        let var_path = match acc.variance_of_mean(t) {
+            Some(var) => {
+                let var_path = variance_path(&args.out, t);
+                outputs.push((var_path.clone(), encode_exr(&var_path, w, h, &var)?));
+                Some(var_path)
+            }
+            None => None,
+        };
+        let blocks = args.block_stats.then(|| &acc.block_frames[t]);
+        records.insert(
+            t.name().to_string(),
+            TermRecord {
+                block_frames: blocks.map(|b| b.iter().map(|f| f.to_vec()).collect()),
+                file: name_of(&path),
+                variance_file: var_path.as_deref().and_then(name_of),
+                wall_time_s: fast.then_some(acc.term_seconds[t]),
+                mean: mean.iter().sum::<f64>() / (w * h * 3) as f64,
+                mean_rgb: channel_means(&mean),
+            },
+        );
+    }
+    Ok(records)
+}
+
+/// The inputs a render read, with their hashes.
+fn input_records(args: &Args, scene_hash: &str) -> Result<BTreeMap<String, InputRef>> {
+    let mut inputs = BTreeMap::new();
+    let input = |path: &std::path::Path, hash: String| InputRef {
+        path: path.display().to_string(),
+        hash,
+    };
+    inputs.insert(
+        "scene".to_string(),
+        input(&args.scene, scene_hash.to_string()),
+    );
+    if let Some(t) = &args.table {
+        let p = table_dir(t).join(msnet_table::table::META_FILE);
+        inputs.insert("table".to_string(), input(&p, file_hash(&p)?));
+    }
+    if let Some(wf) = &args.weights {
+        inputs.insert("weights".to_string(), input(wf, file_hash(wf)?));
+    }
+    Ok(inputs)
+}
+
 fn run(args: Args) -> Result<()> {
     check_outputs_spare_inputs(&args)?;
     let loaded = load_scene(&args.scene)?;
@@ -478,76 +631,11 @@ fn run(args: Args) -> Result<()> {
         Some(t) => parse_terms(t)?,
         None => TERMS.to_vec(),
     };
-    // The indirect term uses J too (light from the planes that scatters three times or more) where one is given;
-    // without order 3+ and without a table or weights it keeps to the light that scatters once or twice.
-    let j_given = args.table.is_some() || args.weights.is_some() || args.ms == MsArg::Vrl;
-    let needs_j = terms.contains(&Term::Order3Plus) || (terms.contains(&Term::Indirect) && j_given);
-    let ms = if method == Method::PathTrace || !needs_j {
-        MsSource::None
-    } else {
-        match args.ms {
-            MsArg::None => MsSource::None,
-            MsArg::Table => {
-                let dir = args
-                    .table
-                    .as_ref()
-                    .context("--ms table needs --table DIR")?;
-                MsSource::Table(Box::new(Table::read(&table_dir(dir))?.0))
-            }
-            MsArg::Decoded => {
-                let dir = args
-                    .table
-                    .as_ref()
-                    .context("--ms decoded needs --table DIR (for its grid)")?;
-                let model = CompactModel::read(
-                    args.weights
-                        .as_ref()
-                        .context("--ms decoded needs --weights FILE")?,
-                )?;
-                let meta_path = table_dir(dir).join(msnet_table::table::META_FILE);
-                let grids = msnet_table::table::grids_from_meta(
-                    &msnet_table::table::read_table_meta(&meta_path)?,
-                    &meta_path,
-                )?;
-                msnet_table::table::check_grid_against_data(&meta_path, &grids)?;
-                MsSource::Table(Box::new(decode_to_table(&model, &grids)))
-            }
-            MsArg::Vrl => MsSource::VrlAllOrders,
-            MsArg::Network => MsSource::Network(Box::new(CompactModel::read(
-                args.weights
-                    .as_ref()
-                    .context("--ms network needs --weights FILE")?,
-            )?)),
-        }
-    };
+    let ms = ms_source(&args, method, &terms)?;
     if matches!(ms, MsSource::None) {
         terms.retain(|&t| t != Term::Order3Plus || method == Method::PathTrace);
     }
-    let config = RenderConfig {
-        method,
-        terms: terms.clone(),
-        frames: args.spp.max(1),
-        light_paths: args.light_paths.max(1),
-        seed: args.seed,
-        time_budget: args.time_budget,
-        vrl_sampling: match args.vrl_sampling {
-            VrlSamplingArg::Joint => VrlSampling::Joint,
-            VrlSamplingArg::Uniform => VrlSampling::Uniform,
-        },
-        boundary: boundary_model(&args, &ms)?,
-        low_orders: match args.low_orders {
-            LowOrdersArg::Auto => LowOrders::for_scene(&scene),
-            LowOrdersArg::Path => LowOrders::Path,
-            LowOrdersArg::Vrl => LowOrders::Vrl,
-        },
-        sources: match args.ms_sources {
-            SourcesArg::Light => SourceSampling::LightPaths,
-            SourcesArg::Camera => SourceSampling::Camera {
-                samples: args.entry_samples.max(1),
-            },
-        },
-        ..RenderConfig::default()
-    };
+    let config = render_config(&args, &scene, method, &terms, &ms)?;
     warn_where_vrls_collapse(&scene, &config, &ms);
     let references = read_references(&args, &terms, width, height)?;
     let bar = ProgressBar::new(config.frames as u64).with_style(
@@ -559,130 +647,23 @@ fn run(args: Args) -> Result<()> {
     bar.set_prefix("render");
     let acc = render(&scene, &ms, &config, &|f| bar.set_position(f as u64));
     bar.finish_and_clear();
+    check_finite(&acc, &terms)?;
 
     let (w, h) = (acc.width, acc.height);
     let total = acc.total();
-    // A render is finite or it is an error: never an image of NaN or infinity with exit 0.
-    for &t in &terms {
-        let mean = acc.mean(t);
-        if let Some(k) = mean.iter().position(|v| !v.is_finite()) {
-            bail!(
-                "the {} term is {} at pixel ({}, {}); nothing was written",
-                t.name(),
-                mean[k],
-                (k / 3) % w,
-                (k / 3) / w
-            );
-        }
-    }
+    let fast = method == Method::Fast;
     // Every output is encoded first and written at the end as one set (msnet_artifacts::set).
     let mut outputs: Vec<(PathBuf, Vec<u8>)> =
         vec![(args.out.clone(), encode_exr(&args.out, w, h, &total)?)];
     let png = args.out.with_extension("png");
     outputs.push((png.clone(), encode_png(&png, w, h, &total)?));
-    let mut term_info = BTreeMap::new();
-    for t in TERMS {
-        if !terms.contains(&t) {
-            continue;
-        }
-        let path = term_path(&args.out, t);
-        outputs.push((path.clone(), encode_exr(&path, w, h, &acc.mean(t))?));
-        // One frame has no spread to measure: no variance image then.
-        let var_path = match acc.variance_of_mean(t) {
-            Some(var) => {
-                let var_path = variance_path(&args.out, t);
-                outputs.push((var_path.clone(), encode_exr(&var_path, w, h, &var)?));
-                Some(var_path)
-            }
-            None => None,
-        };
-        let blocks = args.block_stats.then(|| &acc.block_frames[t]);
-        let name_of = |p: &std::path::Path| p.file_name().map(|f| f.to_string_lossy().to_string());
-        let mean = acc.mean(t);
-        term_info.insert(
-            t.name().to_string(),
-            TermRecord {
-                block_frames: blocks.map(|b| b.iter().map(|f| f.to_vec()).collect()),
-                file: name_of(&path),
-                variance_file: var_path.as_deref().and_then(name_of),
-                wall_time_s: (method == Method::Fast).then_some(acc.term_seconds[t]),
-                mean: mean.iter().sum::<f64>() / (w * h * 3) as f64,
-                mean_rgb: channel_means(&mean),
-            },
-        );
-    }
-    let mut inputs = BTreeMap::new();
-    let input = |path: &std::path::Path, hash: String| InputRef {
-        path: path.display().to_string(),
-        hash,
-    };
-    inputs.insert("scene".to_string(), input(&args.scene, loaded.hash.clone()));
-    if let Some(t) = &args.table {
-        let p = table_dir(t).join(msnet_table::table::META_FILE);
-        inputs.insert("table".to_string(), input(&p, file_hash(&p)?));
-    }
-    if let Some(wf) = &args.weights {
-        inputs.insert("weights".to_string(), input(wf, file_hash(wf)?));
-    }
-    let (rel_rmse, rel_rmse_same_terms, regions, term_rmse) = match references.reference {
-        Some((data, ref_terms)) => {
-            // Against the sum of those: the error of what the method computes, without the terms it leaves out.
-            let same_terms = (ref_terms.len() == terms.len())
-                .then(|| {
-                    let mut sum = vec![0.0; total.len()];
-                    for img in ref_terms.values() {
-                        sum.iter_mut().zip(img).for_each(|(a, b)| *a += b);
-                    }
-                    msnet_render::image::relative_rmse(&total, &sum)
-                })
-                .flatten();
-            // Per region, the mean of the image and of each term against the reference's.
-            let pixels = msnet_render::regions::classify_pixels(&scene);
-            let mut report = BTreeMap::new();
-            let ratio = |render: f64, reference: f64| RatioRecord {
-                render,
-                reference,
-                ratio: Some(render / reference).filter(|r| r.is_finite()),
-            };
-            for region in [Region::Interior, Region::Silhouette] {
-                let (ours, pixel_count) = region_mean(&total, &pixels, region);
-                let (theirs, _) = region_mean(&data, &pixels, region);
-                let mut ratios = BTreeMap::new();
-                ratios.insert("total".to_string(), ratio(ours, theirs));
-                for (t, img) in &ref_terms {
-                    let (ours, _) = region_mean(&acc.mean(*t), &pixels, region);
-                    let (theirs, _) = region_mean(img, &pixels, region);
-                    ratios.insert(t.name().to_string(), ratio(ours, theirs));
-                }
-                report.insert(
-                    region.name().to_string(),
-                    RegionRecord {
-                        pixels: pixel_count,
-                        ratios,
-                    },
-                );
-            }
-            // Each term against the reference's own image of it: the error of that estimator alone.
-            let term_rmse: BTreeMap<String, Option<f64>> = ref_terms
-                .iter()
-                .map(|(t, img)| {
-                    let e = msnet_render::image::relative_rmse(&acc.mean(*t), img);
-                    (t.name().to_string(), e)
-                })
-                .collect();
-            (
-                msnet_render::image::relative_rmse(&total, &data),
-                same_terms,
-                Some(report),
-                Some(term_rmse),
-            )
-        }
-        None => (None, None, None, None),
-    };
+    let term_info = term_outputs(&args, &acc, &terms, fast, &mut outputs)?;
+    let comparison = references
+        .reference
+        .map(|(data, ref_terms)| compare(&scene, &acc, &total, &terms, &data, &ref_terms));
     let rel_rmse_vs_compare = references
         .compare_to
         .and_then(|c| msnet_render::image::relative_rmse(&total, &c));
-    let fast = method == Method::Fast;
     let sidecar = ImageMeta {
         format_version: msnet_artifacts::sidecar::FORMAT_VERSION,
         method: format!("{:?}", args.method).to_lowercase(),
@@ -701,12 +682,12 @@ fn run(args: Args) -> Result<()> {
         seed: args.seed,
         wall_time_s: acc.wall_time_s,
         terms: term_info,
-        rel_rmse,
-        rel_rmse_same_terms,
-        rel_rmse_per_term: term_rmse,
-        regions,
+        rel_rmse: comparison.as_ref().and_then(|c| c.rel_rmse),
+        rel_rmse_same_terms: comparison.as_ref().and_then(|c| c.rel_rmse_same_terms),
+        rel_rmse_per_term: comparison.as_ref().map(|c| c.per_term.clone()),
+        regions: comparison.map(|c| c.regions),
         rel_rmse_vs_compare,
-        inputs,
+        inputs: input_records(&args, &loaded.hash)?,
         code_version: code_version().to_string(),
     };
     let meta_path = image_meta_path(&args.out);

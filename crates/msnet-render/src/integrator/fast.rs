@@ -182,9 +182,8 @@ impl FastFrame<'_> {
                 });
             }
             LowOrders::Path => {
-                let wants = PerTerm::from_fn(|t| {
-                    matches!(t, Term::Order1 | Term::Order2) && want[t]
-                });
+                let wants =
+                    PerTerm::from_fn(|t| matches!(t, Term::Order1 | Term::Order2) && want[t]);
                 if !wants[Term::Order1] && !wants[Term::Order2] {
                     return;
                 }

@@ -72,7 +72,10 @@ impl ImagePlanes {
             },
             _ => ImageRule::Tilted,
         };
-        Some(Self { z_b: Rgb(z_b), rule })
+        Some(Self {
+            z_b: Rgb(z_b),
+            rule,
+        })
     }
 
     /// The channels' mean extrapolation distance (scene units).

@@ -129,14 +129,14 @@ impl FastFrame<'_> {
                 r.map(|v| v / survive)
             };
             v += order3_from_entry_samples(
-                    &field,
-                    &self.profile,
-                    samples,
-                    Emitters::Planes(&mut rest),
-                    seg,
-                    rng,
-                    &mut scratch.network,
-                );
+                &field,
+                &self.profile,
+                samples,
+                Emitters::Planes(&mut rest),
+                seg,
+                rng,
+                &mut scratch.network,
+            );
         }
         v
     }
@@ -166,7 +166,14 @@ impl FastFrame<'_> {
         // Every term of the bounced ray is indirect light here; its time is this term's time.
         let want = PerTerm::from_fn(|_| true);
         let seconds = std::mem::take(&mut scratch.seconds);
-        let seen = self.trace(y + n * self.scene.ray_offset, w, &want, bounces + 1, rng, scratch);
+        let seen = self.trace(
+            y + n * self.scene.ray_offset,
+            w,
+            &want,
+            bounces + 1,
+            rng,
+            scratch,
+        );
         scratch.seconds = seconds;
         albedo * seen.values().copied().sum::<Rgb>() / q
     }

@@ -60,12 +60,14 @@ pub fn render(
         } else {
             Vec::new()
         };
-        let later =
-            if fast && matches!(ms, MsSource::VrlAllOrders) && needs_later_segments(scene, config) {
-                continue_light_paths(scene, &paths, config, &mut rng)
-            } else {
-                Vec::new()
-            };
+        let later = if fast
+            && matches!(ms, MsSource::VrlAllOrders)
+            && needs_later_segments(scene, config)
+        {
+            continue_light_paths(scene, &paths, config, &mut rng)
+        } else {
+            Vec::new()
+        };
         let images = images::ImagePlanes::new(scene, &config.boundary);
         let frame_ctx = FastFrame {
             scene,

@@ -10,7 +10,6 @@ use crate::geometry::Plane;
 use crate::sampling::sample_cosine_hemisphere;
 use crate::scene::{RenderScene, Rgb};
 
-
 /// The side of a plane that a ray travelling along `d` hits: the normal facing back against `d`.
 pub(crate) fn facing_normal(plane: &Plane, d: DVec3) -> DVec3 {
     if plane.frame.z.dot(d) < 0.0 {

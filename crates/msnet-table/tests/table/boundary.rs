@@ -11,8 +11,8 @@ use crate::common::{run, small_grid};
 use msnet_medium::HenyeyGreenstein;
 use msnet_table::Table;
 use msnet_table::boundary::{
-    CalibrationError, EXIT_COSINE_BINS, HalfSpaceError, K_MAX, calibrate_extrapolation,
-    ModelRule, calibrate_for_table, half_space_exitance, image_model_exitance, lookup_model_exitance,
+    CalibrationError, EXIT_COSINE_BINS, HalfSpaceError, K_MAX, ModelRule, calibrate_extrapolation,
+    calibrate_for_table, half_space_exitance, image_model_exitance, lookup_model_exitance,
 };
 
 const SIGMAS: f64 = 5.0;
@@ -304,7 +304,8 @@ fn calibration_inverts_the_model_and_names_the_end_it_misses() {
     let (albedo, g) = (0.9, 0.5);
     let reduced = 1.0 - albedo * g;
     let target = image_model_exitance(&table, 1, 0.7 / reduced).unwrap();
-    let cal = calibrate_extrapolation(&table, 1, albedo, g, target, ModelRule::CellAverages).unwrap();
+    let cal =
+        calibrate_extrapolation(&table, 1, albedo, g, target, ModelRule::CellAverages).unwrap();
     assert!((cal.k - 0.7).abs() < 1e-6, "{cal:?}");
     assert!((cal.z_b - 0.7 / reduced).abs() < 1e-6);
     assert!(cal.residual.abs() < 1e-9 * target && cal.slope > 0.0);
