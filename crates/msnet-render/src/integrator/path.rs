@@ -75,6 +75,7 @@ pub(crate) struct SurfaceStop {
 
 /// One path from (o, d) within `limits` (roulette from `config`): its contributions sorted by term, and where it
 /// stopped on a surface if `limits` does not bounce.
+/// (96 lines: one loop over the path's events, kept whole; split, its state would travel through every piece.)
 pub(crate) fn walk(
     scene: &RenderScene,
     mut o: DVec3,
