@@ -1,0 +1,313 @@
+//! The flags of `msnet-render` and their translation into the library's types (terms, the source of J, the
+//! boundary model and its k, the render configuration).
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, ValueEnum};
+use msnet_render::{
+    BoundaryModel, LowOrders, Method, MsSource, RenderConfig, RenderScene, SourceSampling, Term,
+    VrlSampling,
+};
+use msnet_table::Table;
+use msnet_table::table::table_dir;
+use msnet_weights::{CompactModel, decode_to_table};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum MethodArg {
+    /// Brute-force volumetric path tracing (the reference), split by order.
+    Pt,
+    /// Single scattering + Virtual Ray Lights + order >= 3 from --ms.
+    Vrl,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum MsArg {
+    /// Leave the order >= 3 term out.
+    None,
+    /// The full table (--table).
+    Table,
+    /// A table decoded from the networks (--weights) on the grid of --table.
+    Decoded,
+    /// The networks evaluated directly, batched (--weights).
+    Network,
+    /// No precomputation: every later segment of the light paths is a VRL too (VRLs for all orders).
+    Vrl,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum BoundaryArg {
+    /// The paper's infinite-medium model (no boundary: too bright in finite media).
+    Infinite,
+    /// Image source about the extrapolated tangent plane at the light's entry point.
+    TangentImage,
+    /// Image source about a plane tilted to put the receiver at its true depth.
+    TiltedImage,
+    /// The default: the tilted image on a sphere, images about every face and edge of a box.
+    Images,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum LowOrdersArg {
+    /// `path` when the medium is optically large (sigma_t x mean chord >= 1), `vrl` otherwise.
+    Auto,
+    /// Camera paths cut after two scatterings.
+    Path,
+    /// Single scattering and Virtual Ray Lights.
+    Vrl,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum SourcesArg {
+    /// Entry points sampled around each camera segment.
+    Camera,
+    /// The entry points of the frame's light paths.
+    Light,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum VrlSamplingArg {
+    /// Novák et al. 2012's joint sampling of the two points.
+    Joint,
+    /// Uniform on the VRL, equiangular on the camera ray (the cross-check).
+    Uniform,
+}
+
+/// Render a scene: writes FILE.exr (all terms), FILE.TERM.exr per term, FILE.json and FILE.png.
+#[derive(Debug, Parser)]
+#[command(version)]
+pub(crate) struct Args {
+    /// The scene file (JSON, DESIGN.md §6).
+    #[arg(long)]
+    pub(crate) scene: PathBuf,
+    /// The image FILE.exr; FILE.json, FILE.png and FILE.TERM.exr go beside it. No output may replace an input.
+    #[arg(long)]
+    pub(crate) out: PathBuf,
+    /// Rendering method.
+    #[arg(long, value_enum, default_value = "vrl")]
+    pub(crate) method: MethodArg,
+    /// Where the fast method's order >= 3 term comes from.
+    #[arg(long, value_enum, default_value = "table")]
+    pub(crate) ms: MsArg,
+    /// Table folder (for --ms table, and the grid for --ms decoded).
+    #[arg(long)]
+    pub(crate) table: Option<PathBuf>,
+    /// Weight file (for --ms decoded and --ms network).
+    #[arg(long)]
+    pub(crate) weights: Option<PathBuf>,
+    /// Frames (samples per pixel); each frame traces a new set of light paths.
+    #[arg(long, default_value_t = 16)]
+    pub(crate) spp: usize,
+    /// Light paths per light per frame (VRLs and order >= 3 sources).
+    #[arg(long, default_value_t = 64)]
+    pub(crate) light_paths: usize,
+    /// Comma-separated terms: surface, 1, 2, 3+, indirect. Default: all of them.
+    #[arg(long)]
+    pub(crate) orders: Option<String>,
+    /// Stop after the frame that crosses this many seconds.
+    #[arg(long)]
+    pub(crate) time_budget: Option<f64>,
+    /// Seed of every random stream (keyed by frame and pixel, not by thread).
+    #[arg(long, default_value_t = 1)]
+    pub(crate) seed: u64,
+    /// How the VRL estimator samples its pair of points: joint (Novák et al. 2012) or uniform (the cross-check).
+    #[arg(long, value_enum, default_value = "joint")]
+    pub(crate) vrl_sampling: VrlSamplingArg,
+    /// Boundary model of the order >= 3 term from a table or the networks. The image models take their
+    /// extrapolation constant k per channel from the table's calibration (table.json, or weights.json beside
+    /// --weights), computed by msnet-precompute against an exact half-space simulation.
+    #[arg(long, value_enum, default_value = "images")]
+    pub(crate) ms_boundary: BoundaryArg,
+    /// Override the calibrated k (z_b = k / sigma_t') with one value or three comma-separated values (R,G,B),
+    /// for studies of the model's sensitivity; the calibrated value is the one to render with.
+    #[arg(long)]
+    pub(crate) boundary_k: Option<String>,
+    /// Dirac sources of the order >= 3 term from a table or the networks: `camera` samples entry points around
+    /// every camera segment with a density that follows J's fall-off (low noise; the default), `light` takes the
+    /// entry points of the frame's light paths (the paper's method).
+    #[arg(long, value_enum, default_value = "camera")]
+    pub(crate) ms_sources: SourcesArg,
+    /// Camera-driven entry samples per pixel and frame (--ms-sources camera).
+    #[arg(long, default_value_t = 4)]
+    pub(crate) entry_samples: usize,
+    /// How the fast method computes orders 1 and 2: `path` traces camera paths cut after two scatterings (low
+    /// noise in optically thick media), `vrl` uses single scattering and Virtual Ray Lights (the paper's; better
+    /// in optically thin media), `auto` picks by the medium's optical size (sigma_t x mean chord >= 1: path).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub(crate) low_orders: LowOrdersArg,
+    /// Write each term's per-frame sums over 4 x 4 image blocks into the sidecar ("blocks"), for the regression gate.
+    #[arg(long)]
+    pub(crate) block_stats: bool,
+    /// Another render of the same scene (EXR): the relative RMSE of this image against it goes into the sidecar
+    /// ("rel-rmse-vs-compare"), e.g. a decoded-network render against the full-table one.
+    #[arg(long)]
+    pub(crate) compare_to: Option<PathBuf>,
+    /// A reference EXR: the relative RMSE of the image against it goes into the sidecar (DESIGN.md §7).
+    #[arg(long)]
+    pub(crate) reference: Option<PathBuf>,
+}
+
+pub(crate) fn parse_terms(text: &str) -> Result<Vec<Term>> {
+    text.split(',')
+        .map(|t| match t.trim() {
+            "surface" => Ok(Term::Surface),
+            "1" => Ok(Term::Order1),
+            "2" => Ok(Term::Order2),
+            "3+" => Ok(Term::Order3Plus),
+            "indirect" => Ok(Term::Indirect),
+            other => bail!("--orders: unknown term {other:?} (use surface, 1, 2, 3+, indirect)"),
+        })
+        .collect()
+}
+
+/// Parse `--boundary-k`: one value for every channel, or three.
+pub(crate) fn parse_k(text: &str) -> Result<[f64; 3]> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| {
+            format!("--boundary-k {text:?}: expected a number or three comma-separated numbers")
+        })?;
+    let k = match v.as_slice() {
+        [a] => [*a; 3],
+        [a, b, c] => [*a, *b, *c],
+        _ => bail!(
+            "--boundary-k {text:?}: expected one or three values, found {}",
+            v.len()
+        ),
+    };
+    if let Some(bad) = k.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+        bail!("--boundary-k {text:?}: {bad} is not a finite non-negative number");
+    }
+    Ok(k)
+}
+
+/// The boundary model of --ms-boundary, with k from --boundary-k or the table's calibration.
+pub(crate) fn boundary_model(args: &Args, ms: &MsSource) -> Result<BoundaryModel> {
+    if args.ms_boundary == BoundaryArg::Infinite || !ms.is_precomputed() {
+        return Ok(BoundaryModel::Infinite);
+    }
+    let k = match &args.boundary_k {
+        Some(text) => parse_k(text)?,
+        None => calibrated_k(args)?,
+    };
+    Ok(match args.ms_boundary {
+        BoundaryArg::TangentImage => BoundaryModel::TangentImage { k },
+        BoundaryArg::TiltedImage => BoundaryModel::TiltedImage { k },
+        _ => BoundaryModel::Images { k },
+    })
+}
+
+/// The calibrated k: from weights.json beside --weights for the networks (decoded or direct), from the table's
+/// table.json for --ms table.
+pub(crate) fn calibrated_k(args: &Args) -> Result<[f64; 3]> {
+    let rerun = "rerun msnet-precompute (and msnet-train) to calibrate it, pass --boundary-k, or use --ms-boundary infinite";
+    match (args.ms, &args.weights, &args.table) {
+        (MsArg::Decoded | MsArg::Network, Some(w), _) => {
+            let path = w.with_file_name("weights.json");
+            let meta = msnet_artifacts::sidecar::read_weights_meta(&path)
+                .context("the weights' sidecar holds the boundary calibration")?;
+            meta.boundary_calibration.map(|c| c.k).with_context(|| {
+                format!(
+                    "{}: no boundary-calibration (written before it existed); {rerun}",
+                    path.display()
+                )
+            })
+        }
+        (_, _, Some(t)) => {
+            let path = table_dir(t).join(msnet_table::table::META_FILE);
+            let meta = msnet_table::table::read_table_meta(&path)?;
+            meta.boundary_calibration.map(|c| c.k).with_context(|| {
+                format!(
+                    "{}: no boundary-calibration (written before it existed); {rerun}",
+                    path.display()
+                )
+            })
+        }
+        _ => bail!(
+            "--ms-boundary {:?}: no table or weights to read the calibration from; {rerun}",
+            args.ms_boundary
+        ),
+    }
+}
+
+/// Where J comes from, from the flags: nothing for the path tracer, or when no term needs J.
+pub(crate) fn ms_source(args: &Args, method: Method, terms: &[Term]) -> Result<MsSource> {
+    // The indirect term uses J too (light from the planes that scatters three times or more) where one is given;
+    // without order 3+ and without a table or weights it keeps to the light that scatters once or twice.
+    let j_given = args.table.is_some() || args.weights.is_some() || args.ms == MsArg::Vrl;
+    let needs_j = terms.contains(&Term::Order3Plus) || (terms.contains(&Term::Indirect) && j_given);
+    if method == Method::PathTrace || !needs_j {
+        return Ok(MsSource::None);
+    }
+    Ok(match args.ms {
+        MsArg::None => MsSource::None,
+        MsArg::Table => {
+            let dir = args
+                .table
+                .as_ref()
+                .context("--ms table needs --table DIR")?;
+            MsSource::Table(Box::new(Table::read(&table_dir(dir))?.0))
+        }
+        MsArg::Decoded => {
+            let dir = args
+                .table
+                .as_ref()
+                .context("--ms decoded needs --table DIR (for its grid)")?;
+            let model = CompactModel::read(
+                args.weights
+                    .as_ref()
+                    .context("--ms decoded needs --weights FILE")?,
+            )?;
+            let meta_path = table_dir(dir).join(msnet_table::table::META_FILE);
+            let grids = msnet_table::table::grids_from_meta(
+                &msnet_table::table::read_table_meta(&meta_path)?,
+                &meta_path,
+            )?;
+            msnet_table::table::check_grid_against_data(&meta_path, &grids)?;
+            MsSource::Table(Box::new(decode_to_table(&model, &grids)))
+        }
+        MsArg::Vrl => MsSource::VrlAllOrders,
+        MsArg::Network => MsSource::Network(Box::new(CompactModel::read(
+            args.weights
+                .as_ref()
+                .context("--ms network needs --weights FILE")?,
+        )?)),
+    })
+}
+
+/// The renderer's configuration from the flags.
+pub(crate) fn render_config(
+    args: &Args,
+    scene: &RenderScene,
+    method: Method,
+    terms: &[Term],
+    ms: &MsSource,
+) -> Result<RenderConfig> {
+    Ok(RenderConfig {
+        method,
+        terms: terms.to_vec(),
+        frames: args.spp.max(1),
+        light_paths: args.light_paths.max(1),
+        seed: args.seed,
+        time_budget: args.time_budget,
+        vrl_sampling: match args.vrl_sampling {
+            VrlSamplingArg::Joint => VrlSampling::Joint,
+            VrlSamplingArg::Uniform => VrlSampling::Uniform,
+        },
+        boundary: boundary_model(args, ms)?,
+        low_orders: match args.low_orders {
+            LowOrdersArg::Auto => LowOrders::for_scene(scene),
+            LowOrdersArg::Path => LowOrders::Path,
+            LowOrdersArg::Vrl => LowOrders::Vrl,
+        },
+        sources: match args.ms_sources {
+            SourcesArg::Light => SourceSampling::LightPaths,
+            SourcesArg::Camera => SourceSampling::Camera {
+                samples: args.entry_samples.max(1),
+            },
+        },
+        ..RenderConfig::default()
+    })
+}

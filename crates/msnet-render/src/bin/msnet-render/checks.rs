@@ -1,0 +1,208 @@
+//! What `msnet-render` checks before it renders or writes: outputs that would replace inputs, sizes the flags
+//! and the scene imply, references, VRLs where they collapse, and a finite result.
+
+use std::collections::BTreeMap;
+
+use anyhow::{Result, bail};
+use msnet_render::analysis::TermImages;
+use msnet_render::{
+    Accumulated, LowOrders, Method, MsSource, RenderConfig, RenderScene, TERMS, Term,
+};
+use msnet_table::table::table_dir;
+
+use crate::args::*;
+use crate::outputs::*;
+
+/// Refuse an --out whose files (FILE.exr, FILE.json, FILE.png, FILE.TERM.exr, FILE.TERM.var.exr) would overwrite
+/// an input: `--out scene.exr` would otherwise replace `scene.json` with the sidecar.
+pub(crate) fn check_outputs_spare_inputs(args: &Args) -> Result<()> {
+    if args.out.is_dir() {
+        bail!(
+            "--out {}: a folder; give the image's file name (FILE.exr)",
+            args.out.display()
+        );
+    }
+    let same = |a: &std::path::Path, b: &std::path::Path| {
+        a == b || matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+    };
+    let mut outputs = vec![
+        args.out.clone(),
+        args.out.with_extension("json"),
+        args.out.with_extension("png"),
+    ];
+    for t in TERMS {
+        outputs.push(term_path(&args.out, t));
+        outputs.push(variance_path(&args.out, t));
+    }
+    let mut inputs = vec![("--scene", args.scene.clone())];
+    if let Some(w) = &args.weights {
+        inputs.push(("--weights", w.clone()));
+        inputs.push(("--weights (its sidecar)", w.with_file_name("weights.json")));
+    }
+    if let Some(r) = &args.reference {
+        inputs.push(("--reference", r.clone()));
+        inputs.extend(TERMS.map(|t| ("--reference (a term image)", term_path(r, t))));
+    }
+    if let Some(c) = &args.compare_to {
+        inputs.push(("--compare-to", c.clone()));
+    }
+    if let Some(t) = &args.table {
+        use msnet_table::table::{META_FILE, STDERR_FILE, TABLE_FILE};
+        for name in [META_FILE, TABLE_FILE, STDERR_FILE] {
+            inputs.push(("--table", table_dir(t).join(name)));
+        }
+    }
+    for (flag, input) in &inputs {
+        if let Some(o) = outputs.iter().find(|o| same(o, input)) {
+            bail!(
+                "--out {}: it would overwrite {} ({flag}); choose another output name",
+                args.out.display(),
+                o.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Memory per pixel of a render: per-term sums and sums of squares, one frame's per-term values, the output
+/// images (total, per-term means and variances), f64.
+pub(crate) const BYTES_PER_PIXEL: f64 = 1024.0;
+
+/// Memory per light path of a frame (a segment and its bookkeeping).
+pub(crate) const BYTES_PER_LIGHT_PATH: f64 = 256.0;
+
+/// Without --time-budget, pixels x frames x (1 + light paths x lights) beyond this is refused: days of work.
+pub(crate) const MAX_WORK: f64 = 1e13;
+
+/// Check what the scene's resolution and the size flags imply before anything is allocated or traced.
+pub(crate) fn check_sizes(args: &Args, width: usize, height: usize, lights: usize) -> Result<()> {
+    let pixels = width as f64 * height as f64;
+    msnet_artifacts::limits::check_memory(
+        &format!("a {width}x{height} image"),
+        pixels * BYTES_PER_PIXEL,
+    )
+    .map_err(anyhow::Error::msg)?;
+    let paths = args.light_paths.max(1) as f64 * lights as f64;
+    msnet_artifacts::limits::check_memory(
+        &format!("--light-paths {} x {lights} lights", args.light_paths),
+        paths * BYTES_PER_LIGHT_PATH,
+    )
+    .map_err(anyhow::Error::msg)?;
+    if let Some(b) = args.time_budget
+        && !(b > 0.0 && b.is_finite())
+    {
+        bail!("--time-budget {b}: must be a positive number of seconds");
+    }
+    let per_pixel = 1.0 + paths + args.entry_samples as f64;
+    let work = pixels * args.spp.max(1) as f64 * per_pixel;
+    if args.time_budget.is_none() && !(work <= MAX_WORK) {
+        bail!(
+            "{width}x{height} pixels x --spp {} x (1 + --light-paths {} x {lights} lights + --entry-samples {}) = {work:.2e} samples, more than the limit {MAX_WORK:.0e} (days); lower them or give --time-budget",
+            args.spp,
+            args.light_paths,
+            args.entry_samples
+        );
+    }
+    Ok(())
+}
+
+/// σ̄t × mean chord beyond which VRLs cannot estimate the orders they carry. A VRL lights a camera ray only
+/// through light paths that enter the medium within about 1/σt of where the ray does, and light-driven paths
+/// almost never do: the estimate's expectation is right but its samples miss it (no arithmetic underflow; the
+/// products of transmittances are exact). Measured on an albedo-1 sphere of radius 1, 16 frames of 64 light
+/// paths, order 2 against the path tracer's 0.0143: σt = 1e2 (133 here) 0.008–0.019 over five seeds;
+/// 3e2 (400) 0.0006–0.0066; 1e3 3e-7–4e-4; 1e4 below 1e-20 but for one seed; 1e6 exactly 0.
+pub(crate) const VRL_OPTICAL_SIZE_LIMIT: f64 = 200.0;
+
+/// Warn where the configuration makes VRLs carry orders in a medium too dense for them.
+pub(crate) fn warn_where_vrls_collapse(scene: &RenderScene, config: &RenderConfig, ms: &MsSource) {
+    let optical = scene.mean_sigma_t() * scene.boundary.mean_chord();
+    if config.method != Method::Fast || !(optical > VRL_OPTICAL_SIZE_LIMIT) {
+        return;
+    }
+    let mut carried = Vec::new();
+    if config.low_orders == LowOrders::Vrl && config.terms.contains(&Term::Order2) {
+        carried.push("order 2 (--low-orders vrl)");
+    }
+    if matches!(ms, MsSource::VrlAllOrders) {
+        carried.push("orders >= 3 (--ms vrl)");
+    }
+    if !carried.is_empty() {
+        eprintln!(
+            "msnet-render: warning: VRLs carry {} in a medium {optical:.3e} mfp across (mean sigma_t x mean chord, above {VRL_OPTICAL_SIZE_LIMIT}): light paths almost never enter close enough to a camera ray to light it, so expect those terms far too dark; --low-orders path and a table (--ms table) estimate them here",
+            carried.join(" and ")
+        );
+    }
+}
+
+/// The images a render is compared against, read and checked before the render (so a bad one fails before
+/// any output is replaced).
+pub(crate) struct References {
+    /// --reference and the reference's own images of this render's terms (where it wrote them).
+    pub(crate) reference: Option<(Vec<f64>, TermImages)>,
+    pub(crate) compare_to: Option<Vec<f64>>,
+}
+
+pub(crate) fn read_references(
+    args: &Args,
+    terms: &[Term],
+    w: usize,
+    h: usize,
+) -> Result<References> {
+    let read = |p: &std::path::Path| msnet_render::image::read_exr_sized(p, w, h);
+    let reference = match &args.reference {
+        Some(r) => {
+            let data = read(r)?;
+            // A relative error needs a reference with light in it: an all-zero one has none to be relative to.
+            if !data.iter().any(|&v| v > 0.0) {
+                bail!(
+                    "--reference {}: every pixel is zero, so there is no relative error to measure against it",
+                    r.display()
+                );
+            }
+            let mut ref_terms = BTreeMap::new();
+            for &t in terms {
+                let ref_term = term_path(r, t);
+                if ref_term.exists() {
+                    ref_terms.insert(t, read(&ref_term)?);
+                }
+            }
+            Some((data, ref_terms))
+        }
+        None => None,
+    };
+    let compare_to = match &args.compare_to {
+        Some(c) => {
+            let data = read(c)?;
+            if !data.iter().any(|&v| v > 0.0) {
+                bail!(
+                    "--compare-to {}: every pixel is zero, so there is no relative error to measure against it",
+                    c.display()
+                );
+            }
+            Some(data)
+        }
+        None => None,
+    };
+    Ok(References {
+        reference,
+        compare_to,
+    })
+}
+
+/// A render is finite or it is an error: never an image of NaN or infinity with exit 0.
+pub(crate) fn check_finite(acc: &Accumulated, terms: &[Term]) -> Result<()> {
+    for &t in terms {
+        let mean = acc.mean(t);
+        if let Some(k) = mean.iter().position(|v| !v.is_finite()) {
+            bail!(
+                "the {} term is {} at pixel ({}, {}); nothing was written",
+                t.name(),
+                mean[k],
+                (k / 3) % acc.width,
+                (k / 3) / acc.width
+            );
+        }
+    }
+    Ok(())
+}
