@@ -4,6 +4,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
+use plotters::prelude::*;
 use serde_json::{Value, json};
 
 pub struct Input<'a> {
@@ -167,7 +168,7 @@ pub fn write(i: &Input) -> Result<()> {
             "precompute-s": i.precompute_s, "train-s": i.train_s, "table-bytes": table_bytes,
             "weights-bytes": weights_bytes, "weights": weights_meta, "error-vs-time": i.rows}))?,
     )?;
-    std::fs::write(i.out.join("error_vs_time.svg"), svg_plot(i.rows))?;
+    std::fs::write(i.out.join("error_vs_time.svg"), svg_plot(i.rows)?)?;
     Ok(())
 }
 
@@ -224,110 +225,107 @@ fn term_bias_section(out: &Path, rows: &[&Value]) -> String {
     md
 }
 
-/// Whole decades [floor(min), ceil(max)] covering log10 values, at least one decade wide ([0, 1] when empty).
-fn decade_range(logs: &[f64]) -> (f64, f64) {
+/// Whole decades [10^floor(min), 10^ceil(max)] covering positive values, at least one decade wide ([1, 10] when
+/// there are none).
+fn decade_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let logs: Vec<f64> = values.filter(|v| *v > 0.0).map(f64::log10).collect();
     let lo = logs.iter().cloned().fold(f64::INFINITY, f64::min);
     let hi = logs.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
     if !lo.is_finite() || !hi.is_finite() {
-        return (0.0, 1.0);
+        return (1.0, 10.0);
     }
-    (lo.floor(), hi.ceil().max(lo.floor() + 1.0))
+    (
+        10f64.powf(lo.floor()),
+        10f64.powf(hi.ceil().max(lo.floor() + 1.0)),
+    )
 }
 
 /// One point of a method's curve: wall time, error against the full reference, error on its own terms.
 type Point = (f64, f64, Option<f64>);
 
-/// A log-log plot of relative RMSE against wall time, one colour per method: solid against the full reference,
-/// dashed against the reference's images of the method's own terms. Hand-written SVG.
-fn svg_plot(rows: &[Value]) -> String {
-    // (method, wall time, full error, same-terms error)
-    let pts: Vec<(String, f64, f64, Option<f64>)> = rows
-        .iter()
-        .filter_map(|r| {
-            Some((
-                r["method"].as_str()?.to_string(),
-                r["wall-time-s"].as_f64()?.max(1e-3),
-                r["rel-rmse"].as_f64()?.max(1e-6),
-                r["rel-rmse-same-terms"].as_f64().map(|v| v.max(1e-6)),
-            ))
-        })
-        .collect();
-    let (w, h, m) = (640.0, 420.0, 60.0);
-    let lx: Vec<f64> = pts.iter().map(|p| p.1.log10()).collect();
-    let ly: Vec<f64> = pts
-        .iter()
-        .flat_map(|p| [Some(p.2), p.3].into_iter().flatten())
-        .map(f64::log10)
-        .collect();
-    let (x0, x1) = decade_range(&lx);
-    let (y0, y1) = decade_range(&ly);
-    let px = |v: f64| m + (v.log10() - x0) / (x1 - x0) * (w - 2.0 * m);
-    let py = |v: f64| h - m - (v.log10() - y0) / (y1 - y0) * (h - 2.0 * m);
-    let mut svg = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<rect x=\"{m}\" y=\"{m}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"black\"/>\n",
-        w - 2.0 * m,
-        h - 2.0 * m
-    );
-    for e in (x0 as i32)..=(x1 as i32) {
-        let x = px(10f64.powi(e));
-        svg.push_str(&format!(
-            "<text x=\"{x}\" y=\"{}\" text-anchor=\"middle\">1e{e}</text>\n",
-            h - m + 16.0
-        ));
-    }
-    for e in (y0 as i32)..=(y1 as i32) {
-        let y = py(10f64.powi(e));
-        svg.push_str(&format!(
-            "<text x=\"{}\" y=\"{y}\" text-anchor=\"end\">1e{e}</text>\n",
-            m - 6.0
-        ));
-    }
-    svg.push_str(&format!("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">wall time (s); dashed: against the reference's images of the method's own terms</text>\n<text x=\"14\" y=\"{}\" transform=\"rotate(-90 14 {})\" text-anchor=\"middle\">relative RMSE</text>\n", w / 2.0, h - 12.0, h / 2.0, h / 2.0));
-    let colors = [
-        "#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf",
-    ];
-    let mut methods: BTreeMap<String, Vec<(f64, f64, Option<f64>)>> = BTreeMap::new();
-    for p in &pts {
-        methods
-            .entry(p.0.clone())
-            .or_default()
-            .push((p.1, p.2, p.3));
-    }
-    for (i, (name, points)) in methods.iter().enumerate() {
-        let color = colors[i % colors.len()];
-        let line = |y: &dyn Fn(&Point) -> Option<f64>| -> String {
-            points
-                .iter()
-                .filter_map(|p| Some(format!("{:.1},{:.1}", px(p.0), py(y(p)?))))
-                .collect::<Vec<_>>()
-                .join(" ")
+/// A log-log plot of relative RMSE against wall time with plotters, one colour per method, a marker per budget:
+/// solid against the full reference, dashed against the reference's images of the method's own terms (drawn
+/// only where they differ).
+fn svg_plot(rows: &[Value]) -> Result<String> {
+    let mut methods: BTreeMap<String, Vec<Point>> = BTreeMap::new();
+    for r in rows {
+        let (Some(name), Some(t), Some(e)) = (
+            r["method"].as_str(),
+            r["wall-time-s"].as_f64(),
+            r["rel-rmse"].as_f64(),
+        ) else {
+            continue;
         };
-        svg.push_str(&format!(
-            "<polyline fill=\"none\" stroke=\"{color}\" stroke-width=\"2\" points=\"{}\"/>\n",
-            line(&|p| Some(p.1))
-        ));
-        if points
-            .iter()
-            .any(|p| p.2.is_some_and(|v| (v / p.1 - 1.0).abs() > 1e-9))
-        {
-            svg.push_str(&format!(
-                "<polyline fill=\"none\" stroke=\"{color}\" stroke-width=\"2\" stroke-dasharray=\"6 4\" points=\"{}\"/>\n",
-                line(&|p| p.2)
-            ));
-        }
-        for p in points {
-            svg.push_str(&format!(
-                "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"3\" fill=\"{color}\"/>\n",
-                px(p.0),
-                py(p.1)
-            ));
-        }
-        svg.push_str(&format!(
-            "<text x=\"{}\" y=\"{}\" fill=\"{color}\">{name}</text>\n",
-            w - m - 100.0,
-            m + 16.0 + 14.0 * i as f64
-        ));
+        let same = r["rel-rmse-same-terms"].as_f64().map(|v| v.max(1e-6));
+        methods
+            .entry(name.to_string())
+            .or_default()
+            .push((t.max(1e-3), e.max(1e-6), same));
     }
-    svg.push_str("</svg>\n");
-    svg
+    let all = || methods.values().flatten();
+    let (x0, x1) = decade_range(all().map(|p| p.0));
+    let (y0, y1) = decade_range(all().flat_map(|p| [Some(p.1), p.2]).flatten());
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (720, 460)).into_drawing_area();
+        let plot_error = |e: &dyn std::fmt::Display| anyhow::anyhow!("error_vs_time.svg: {e}");
+        root.fill(&WHITE).map_err(|e| plot_error(&e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .margin(16)
+            .x_label_area_size(40)
+            .y_label_area_size(64)
+            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .map_err(|e| plot_error(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc(
+                "wall time (s); dashed: against the reference's images of the method's own terms",
+            )
+            .y_desc("relative RMSE")
+            .x_label_formatter(&|v| format!("{v}"))
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .draw()
+            .map_err(|e| plot_error(&e))?;
+        for (i, (name, points)) in methods.iter().enumerate() {
+            let color = Palette99::pick(i).to_rgba();
+            chart
+                .draw_series(LineSeries::new(
+                    points.iter().map(|p| (p.0, p.1)),
+                    color.stroke_width(2),
+                ))
+                .map_err(|e| plot_error(&e))?
+                .label(name.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+            chart
+                .draw_series(
+                    points
+                        .iter()
+                        .map(|p| Circle::new((p.0, p.1), 3, color.filled())),
+                )
+                .map_err(|e| plot_error(&e))?;
+            let differs = points
+                .iter()
+                .any(|p| p.2.is_some_and(|v| (v / p.1 - 1.0).abs() > 1e-9));
+            if differs {
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        points.iter().filter_map(|p| Some((p.0, p.2?))),
+                        6,
+                        4,
+                        color.stroke_width(2),
+                    ))
+                    .map_err(|e| plot_error(&e))?;
+            }
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| plot_error(&e))?;
+        root.present().map_err(|e| plot_error(&e))?;
+    }
+    Ok(svg)
 }
