@@ -315,8 +315,8 @@ pub fn run(o: &Options) -> Result<Outcome> {
         )?;
         let tm: msnet_artifacts::sidecar::TableMeta = read_typed(&table_dir.join("table.json"))?;
         precompute_s = Some(tm.wall_time_s);
-        let wm: msnet_artifacts::sidecar::WeightsMeta =
-            read_typed(&weights_dir.join("weights.json"))?;
+        // Through msnet-artifacts' reader: the format version is checked and a staged set resolved.
+        let wm = msnet_artifacts::sidecar::read_weights_meta(&weights_dir.join("weights.json"))?;
         train_s = Some(wm.wall_time_s);
     } else {
         let why = if scattering {

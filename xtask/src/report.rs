@@ -33,8 +33,8 @@ pub fn write(i: &Input) -> Result<()> {
     let weights_bytes = std::fs::metadata(i.weights_dir.join("weights.msnn"))
         .map(|m| m.len())
         .ok();
-    let weights_meta: Option<msnet_artifacts::sidecar::WeightsMeta> =
-        crate::pipeline::read_typed(&i.weights_dir.join("weights.json")).ok();
+    let weights_meta =
+        msnet_artifacts::sidecar::read_weights_meta(&i.weights_dir.join("weights.json")).ok();
     let mut md = format!(
         "# msnet pipeline report\n\nmaterial `{}`, quality `{}`\n\n## Plan\n\n{}\n\n| stage | status |\n|---|---|\n",
         i.material, i.quality, i.estimate
