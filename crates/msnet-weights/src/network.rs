@@ -331,19 +331,54 @@ impl ChannelNet {
                 h1[j][lane] = fast_tanh(a[lane]);
             }
         }
+        // The second layer several units at a time: one accumulator per unit, so that independent FMA chains
+        // run side by side instead of one chain of `hidden1` dependent FMAs per unit (latency-bound). Each unit
+        // still sums its terms in the same order, and y adds the units in order: the same result to the bit.
         let mut y = [l.b3; LANES];
-        for k in 0..h2n {
-            let w = &l.w2[k * h1n..(k + 1) * h1n];
-            let mut a = [l.b2[k]; LANES];
-            for j in 0..h1n {
-                for lane in 0..LANES {
-                    a[lane] += w[j] * h1[j][lane];
-                }
-            }
-            for lane in 0..LANES {
-                y[lane] += l.w3[k] * fast_tanh(a[lane]);
-            }
+        let mut k0 = 0;
+        while k0 + 8 <= h2n {
+            second_layer_units::<8>(&l, &h1, h1n, k0, &mut y);
+            k0 += 8;
+        }
+        if k0 + 4 <= h2n {
+            second_layer_units::<4>(&l, &h1, h1n, k0, &mut y);
+            k0 += 4;
+        }
+        while k0 < h2n {
+            second_layer_units::<1>(&l, &h1, h1n, k0, &mut y);
+            k0 += 1;
         }
         y
+    }
+}
+
+/// Second-layer units k0 .. k0 + U for a lane group: their pre-activations from the first layer's outputs `h1`
+/// (U independent accumulators), then `y += w3[k] tanh(a_k)` in unit order.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // lane loops over fixed arrays: the form the compiler vectorises
+fn second_layer_units<const U: usize>(
+    l: &Layers<'_, f32>,
+    h1: &[[f32; LANES]],
+    h1n: usize,
+    k0: usize,
+    y: &mut [f32; LANES],
+) {
+    let mut acc = [[0.0_f32; LANES]; U];
+    for u in 0..U {
+        acc[u] = [l.b2[k0 + u]; LANES];
+    }
+    for j in 0..h1n {
+        let hj = &h1[j];
+        for u in 0..U {
+            let w = l.w2[(k0 + u) * h1n + j];
+            for lane in 0..LANES {
+                acc[u][lane] += w * hj[lane];
+            }
+        }
+    }
+    for u in 0..U {
+        for lane in 0..LANES {
+            y[lane] += l.w3[k0 + u] * fast_tanh(acc[u][lane]);
+        }
     }
 }
