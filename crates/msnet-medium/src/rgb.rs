@@ -16,77 +16,92 @@ impl Rgb {
     pub const ONE: Rgb = Rgb([1.0; CHANNELS]);
 
     /// The same value in every channel.
+    #[inline]
     pub const fn splat(v: f64) -> Rgb {
         Rgb([v; CHANNELS])
     }
 
     /// Channel c's value from `f(c)`.
+    #[inline]
     pub fn from_fn(f: impl FnMut(usize) -> f64) -> Rgb {
         Rgb(std::array::from_fn(f))
     }
 
     /// `f` applied to every channel.
+    #[inline]
     pub fn map(self, f: impl FnMut(f64) -> f64) -> Rgb {
         Rgb(self.0.map(f))
     }
 
     /// e^x per channel.
+    #[inline]
     pub fn exp(self) -> Rgb {
         self.map(f64::exp)
     }
 
     /// Transmittance e^{−σt·length} per channel of the extinction `self` over `length`.
+    #[inline]
     pub fn transmittance(self, length: f64) -> Rgb {
         self.map(|s| (-s * length).exp())
     }
 
     /// The largest channel.
+    #[inline]
     pub fn max_channel(self) -> f64 {
         self.0.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
     }
 
     /// The sum of the channels.
+    #[inline]
     pub fn sum(self) -> f64 {
         self.0.iter().sum()
     }
 
     /// The mean of the channels.
+    #[inline]
     pub fn mean(self) -> f64 {
         self.sum() / CHANNELS as f64
     }
 
     /// Every channel zero.
+    #[inline]
     pub fn is_zero(self) -> bool {
         self == Rgb::ZERO
     }
 
     /// Non-finite channels (NaN, ±∞) replaced by 0: what an estimator adds when one sample overflowed.
+    #[inline]
     pub fn finite_or_zero(self) -> Rgb {
         self.map(|v| if v.is_finite() { v } else { 0.0 })
     }
 
+    #[inline]
     pub fn iter(&self) -> std::slice::Iter<'_, f64> {
         self.0.iter()
     }
 
+    #[inline]
     pub fn iter_mut(&mut self) -> std::slice::IterMut<'_, f64> {
         self.0.iter_mut()
     }
 }
 
 impl From<[f64; CHANNELS]> for Rgb {
+    #[inline]
     fn from(v: [f64; CHANNELS]) -> Rgb {
         Rgb(v)
     }
 }
 
 impl From<Rgb> for [f64; CHANNELS] {
+    #[inline]
     fn from(v: Rgb) -> [f64; CHANNELS] {
         v.0
     }
 }
 
 impl PartialEq<[f64; CHANNELS]> for Rgb {
+    #[inline]
     fn eq(&self, o: &[f64; CHANNELS]) -> bool {
         self.0 == *o
     }
@@ -95,6 +110,7 @@ impl PartialEq<[f64; CHANNELS]> for Rgb {
 impl IntoIterator for Rgb {
     type Item = f64;
     type IntoIter = std::array::IntoIter<f64, CHANNELS>;
+    #[inline]
     fn into_iter(self) -> Self::IntoIter {
         self.0.into_iter()
     }
@@ -103,6 +119,7 @@ impl IntoIterator for Rgb {
 impl<'a> IntoIterator for &'a Rgb {
     type Item = &'a f64;
     type IntoIter = std::slice::Iter<'a, f64>;
+    #[inline]
     fn into_iter(self) -> Self::IntoIter {
         self.0.iter()
     }
@@ -110,12 +127,14 @@ impl<'a> IntoIterator for &'a Rgb {
 
 impl Index<usize> for Rgb {
     type Output = f64;
+    #[inline]
     fn index(&self, c: usize) -> &f64 {
         &self.0[c]
     }
 }
 
 impl IndexMut<usize> for Rgb {
+    #[inline]
     fn index_mut(&mut self, c: usize) -> &mut f64 {
         &mut self.0[c]
     }
@@ -123,12 +142,14 @@ impl IndexMut<usize> for Rgb {
 
 impl Add for Rgb {
     type Output = Rgb;
+    #[inline]
     fn add(self, o: Rgb) -> Rgb {
         Rgb::from_fn(|c| self.0[c] + o.0[c])
     }
 }
 
 impl AddAssign for Rgb {
+    #[inline]
     fn add_assign(&mut self, o: Rgb) {
         for c in 0..CHANNELS {
             self.0[c] += o.0[c];
@@ -138,6 +159,7 @@ impl AddAssign for Rgb {
 
 impl Sub for Rgb {
     type Output = Rgb;
+    #[inline]
     fn sub(self, o: Rgb) -> Rgb {
         Rgb::from_fn(|c| self.0[c] - o.0[c])
     }
@@ -145,6 +167,7 @@ impl Sub for Rgb {
 
 impl Neg for Rgb {
     type Output = Rgb;
+    #[inline]
     fn neg(self) -> Rgb {
         self.map(|v| -v)
     }
@@ -153,6 +176,7 @@ impl Neg for Rgb {
 /// Per-channel product.
 impl Mul for Rgb {
     type Output = Rgb;
+    #[inline]
     fn mul(self, o: Rgb) -> Rgb {
         Rgb::from_fn(|c| self.0[c] * o.0[c])
     }
@@ -160,6 +184,7 @@ impl Mul for Rgb {
 
 impl Mul<f64> for Rgb {
     type Output = Rgb;
+    #[inline]
     fn mul(self, s: f64) -> Rgb {
         self.map(|v| v * s)
     }
@@ -167,18 +192,21 @@ impl Mul<f64> for Rgb {
 
 impl Mul<Rgb> for f64 {
     type Output = Rgb;
+    #[inline]
     fn mul(self, v: Rgb) -> Rgb {
         v.map(|x| self * x)
     }
 }
 
 impl MulAssign<f64> for Rgb {
+    #[inline]
     fn mul_assign(&mut self, s: f64) {
         self.0.iter_mut().for_each(|v| *v *= s);
     }
 }
 
 impl MulAssign for Rgb {
+    #[inline]
     fn mul_assign(&mut self, o: Rgb) {
         for c in 0..CHANNELS {
             self.0[c] *= o.0[c];
@@ -188,6 +216,7 @@ impl MulAssign for Rgb {
 
 impl Div<f64> for Rgb {
     type Output = Rgb;
+    #[inline]
     fn div(self, s: f64) -> Rgb {
         self.map(|v| v / s)
     }
@@ -196,12 +225,14 @@ impl Div<f64> for Rgb {
 /// Per-channel quotient.
 impl Div for Rgb {
     type Output = Rgb;
+    #[inline]
     fn div(self, o: Rgb) -> Rgb {
         Rgb::from_fn(|c| self.0[c] / o.0[c])
     }
 }
 
 impl std::iter::Sum for Rgb {
+    #[inline]
     fn sum<I: Iterator<Item = Rgb>>(iter: I) -> Rgb {
         iter.fold(Rgb::ZERO, |a, b| a + b)
     }

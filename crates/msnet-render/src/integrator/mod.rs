@@ -36,6 +36,10 @@ fn pixel_rng(seed: u64, frame: usize, pixel: usize) -> Pcg64Mcg {
     Pcg64Mcg::seed_from_u64(msnet_medium::stream_seed(seed, frame as u64, pixel as u64))
 }
 
+/// One pixel in this many has its terms timed (17: coprime with the usual image widths, so the timed pixels
+/// spread over the image instead of lining up in columns).
+const TIMED_PIXEL_STRIDE: usize = 17;
+
 /// Whether the fast method needs the light paths' later segments (VRLs for orders ≥ 3): for the order ≥ 3 term,
 /// and for the indirect term, whose rays off the planes see every order.
 fn needs_later_segments(scene: &RenderScene, config: &RenderConfig) -> bool {
@@ -89,6 +93,7 @@ pub fn render(
                 let row = (0..w)
                     .map(|x| {
                         let mut rng = pixel_rng(config.seed, frame, y * w + x);
+                        scratch.seconds.on = (y * w + x) % TIMED_PIXEL_STRIDE == 0;
                         let d = scene.camera.direction(
                             x as f64 + rng.random::<f64>(),
                             y as f64 + rng.random::<f64>(),
@@ -100,7 +105,7 @@ pub fn render(
                         }
                     })
                     .collect();
-                (row, scratch.seconds)
+                (row, scratch.seconds.seconds)
             })
             .collect();
         for (_, secs) in &rows {
