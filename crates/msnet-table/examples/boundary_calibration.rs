@@ -37,62 +37,10 @@ struct Args {
     lookup_points: usize,
 }
 
-/// The image model's R3 with `Table::lookup` for both terms, by Gauss quadrature over every real cell with z > 0 and
-/// μ = −cos θ > 0 (ρ with 2πρ, d, μ, φ with 2 for the fold).
+/// The image model's R3 with `Table::lookup` for both terms, by `n`-point Gauss quadrature per cell and axis.
 fn lookup_model(table: &Table, c: usize, z_b: f64, n: usize) -> f64 {
-    use rayon::prelude::*;
-    let grid = &table.grids[c];
     let gl = msnet_testkit::gauss_legendre_unit(n);
-    let (rho, z, theta, phi) = (
-        grid.rho.edges(),
-        grid.z.edges(),
-        grid.theta.edges(),
-        grid.phi.edges(),
-    );
-    let sums: Vec<f64> = (0..grid.rho.len())
-        .into_par_iter()
-        .map(|ir| {
-            let mut sum = 0.0;
-            for iz in 0..grid.z.len() {
-                if z[iz] < 0.0 {
-                    continue;
-                }
-                for it in 0..grid.theta.len() {
-                    let (m0, m1) = ((-theta[it].cos()).max(0.0), -theta[it + 1].cos());
-                    if m1 <= 0.0 {
-                        continue;
-                    }
-                    for ip in 0..grid.phi.len() {
-                        for &(xr, wr) in &gl {
-                            let r = rho[ir] + (rho[ir + 1] - rho[ir]) * xr;
-                            let wr = wr * (rho[ir + 1] - rho[ir]) * 2.0 * std::f64::consts::PI * r;
-                            for &(xd, wd) in &gl {
-                                let d = z[iz] + (z[iz + 1] - z[iz]) * xd;
-                                let wd = wd * (z[iz + 1] - z[iz]);
-                                for &(xm, wm) in &gl {
-                                    let mu = m0 + (m1 - m0) * xm;
-                                    let wm = wm * (m1 - m0) * (-d / mu).exp();
-                                    for &(xp, wp) in &gl {
-                                        let p = phi[ip] + (phi[ip + 1] - phi[ip]) * xp;
-                                        let wp = wp * (phi[ip + 1] - phi[ip]) * 2.0;
-                                        let real = table.lookup(c, r, d, (-mu).acos(), p);
-                                        let image = if z_b.is_finite() {
-                                            table.lookup(c, r, -d - 2.0 * z_b, mu.acos(), p)
-                                        } else {
-                                            0.0
-                                        };
-                                        sum += wr * wd * wm * wp * (real - image).max(0.0);
-                                    }
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-            sum
-        })
-        .collect();
-    sums.iter().sum()
+    msnet_table::boundary::lookup_model_exitance_with(table, c, z_b, &gl).unwrap_or(f64::NAN)
 }
 
 fn main() -> Result<()> {

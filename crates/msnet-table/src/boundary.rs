@@ -556,16 +556,26 @@ pub const LOOKUP_POINTS: usize = 2;
 /// [`Table::lookup`] for both terms instead of the cell averages: Gauss quadrature over every real cell with
 /// z > 0 and μ = −cos θ > 0 (ρ with 2πρ, d, μ with e^{−d/μ}, φ with 2 for the fold), the clamp per point.
 pub fn lookup_model_exitance(table: &Table, c: usize, z_b: f64) -> Result<f64, CalibrationError> {
+    // Two-point Gauss–Legendre on [0, 1].
+    const _: () = assert!(LOOKUP_POINTS == 2);
+    let h = 0.5 / 3f64.sqrt();
+    lookup_model_exitance_with(table, c, z_b, &[(0.5 - h, 0.5), (0.5 + h, 0.5)])
+}
+
+/// [`lookup_model_exitance`] with another quadrature rule on [0, 1] (nodes, weights) per cell and axis: for
+/// checking the convergence of the default two-point rule.
+pub fn lookup_model_exitance_with(
+    table: &Table,
+    c: usize,
+    z_b: f64,
+    gl: &[(f64, f64)],
+) -> Result<f64, CalibrationError> {
     if c >= CHANNELS {
         return Err(CalibrationError::ChannelOutOfRange(c));
     }
     if z_b.is_nan() || z_b < 0.0 {
         return Err(CalibrationError::InvalidExtrapolation(z_b));
     }
-    // Two-point Gauss–Legendre on [0, 1].
-    const _: () = assert!(LOOKUP_POINTS == 2);
-    let h = 0.5 / 3f64.sqrt();
-    let gl = [(0.5 - h, 0.5), (0.5 + h, 0.5)];
     let grid = &table.grids[c];
     let (rho, z, theta, phi) = (
         grid.rho.edges(),
@@ -584,16 +594,16 @@ pub fn lookup_model_exitance(table: &Table, c: usize, z_b: f64) -> Result<f64, C
                         continue;
                     }
                     for ip in 0..grid.phi.len() {
-                        for &(xr, wr) in &gl {
+                        for &(xr, wr) in gl {
                             let r = rho[ir] + (rho[ir + 1] - rho[ir]) * xr;
                             let wr = wr * (rho[ir + 1] - rho[ir]) * 2.0 * PI * r;
-                            for &(xd, wd) in &gl {
+                            for &(xd, wd) in gl {
                                 let d = z[iz] + (z[iz + 1] - z[iz]) * xd;
                                 let wd = wd * (z[iz + 1] - z[iz]);
-                                for &(xm, wm) in &gl {
+                                for &(xm, wm) in gl {
                                     let mu = m0 + (m1 - m0) * xm;
                                     let wm = wm * (m1 - m0) * (-d / mu).exp();
-                                    for &(xp, wp) in &gl {
+                                    for &(xp, wp) in gl {
                                         let p = phi[ip] + (phi[ip + 1] - phi[ip]) * xp;
                                         let wp = wp * (phi[ip + 1] - phi[ip]) * 2.0;
                                         let real = table.lookup(c, r, d, (-mu).acos(), p);
