@@ -174,7 +174,7 @@ impl FastFrame<'_> {
                 t1: t1.min(t_surf),
             });
         if let Some(seg) = &seg {
-            self.low_orders(seg, want, rng, &mut out, &mut scratch.seconds);
+            self.low_orders(seg, want, bounces, rng, &mut out, &mut scratch.seconds);
             self.order3(seg, want, bounces, rng, &mut out, scratch);
         }
         if want[Term::Indirect] && !scene.planes.is_empty() {
@@ -186,18 +186,26 @@ impl FastFrame<'_> {
         out
     }
 
-    /// Orders 1 and 2 on the camera segment, by the configured estimator.
+    /// Orders 1 and 2 on the camera segment, by the configured estimator; rays that left a plane (`bounces` > 0)
+    /// always take a camera walk: one walk costs what one VRL evaluation costs, while the VRL estimator loops
+    /// over every light path of the frame, and each such ray is averaged with many others anyway.
     fn low_orders(
         &self,
         seg: &CameraSegment,
         want: &PerTerm<bool>,
+        bounces: u32,
         rng: &mut Pcg64Mcg,
         out: &mut PerTerm<Rgb>,
         seconds: &mut TermTimes,
     ) {
         let (scene, config) = (self.scene, self.config);
         let sigma_bar = scene.mean_sigma_t();
-        match config.low_orders {
+        let estimator = if bounces > 0 {
+            LowOrders::Path
+        } else {
+            config.low_orders
+        };
+        match estimator {
             LowOrders::Vrl => {
                 timed(want[Term::Order1], Term::Order1, out, seconds, || {
                     single_scattering(scene, seg, sigma_bar, rng)
