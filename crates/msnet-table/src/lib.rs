@@ -4,12 +4,12 @@
 //!
 //! - [`frame`]: the source-frame map (ρ, z, θ, φ) of a receiver relative to a pencil source, used by every stage;
 //! - [`grid`]: bin edges (non-uniform allowed), cell volumes and solid angles, the default extent rule;
-//! - [`precompute`]: the random walks (collision estimator, Russian roulette, batch-means standard errors,
+//! - [`precompute`](mod@precompute): the random walks (collision estimator, Russian roulette, batch-means standard errors,
 //!   deterministic for any thread count);
 //! - [`kernel`]: the direction-bin phase kernel that turns incoming-direction histograms into J;
 //! - [`table`]: the in-memory table, its three files, validation on read, and multilinear lookup;
 //! - [`boundary`]: the image-source boundary model's extrapolation distance, calibrated against an exact half-space
-//!   Monte Carlo.
+//!   Monte Carlo (`half_space`), the model's reflectance with the renderer's lookup (`model`).
 //!
 //! It knows nothing of networks, scenes or images. The binary `msnet-precompute` wraps it.
 //!

@@ -1,0 +1,194 @@
+//! The exact half-space Monte Carlo: the calibration's target (module docs of [`super`]).
+
+use glam::DVec3;
+use msnet_medium::{HenyeyGreenstein, stream_seed};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use rayon::prelude::*;
+
+use super::*;
+use crate::precompute::{BATCHES, CHUNK, MAX_SCATTERINGS, ROULETTE_THRESHOLD};
+
+/// Exact analog Monte Carlo of a unit-power pencil beam entering the index-matched half-space `z > 0` at the origin
+/// along `+z`: the power leaving through `z = 0` after exactly 1, 2 and ≥ 3 scatterings (module docs).
+/// `kill_radius` in mfp: photons colliding farther than that from the entry point are dropped.
+pub fn half_space_exitance(
+    albedo: f64,
+    g: f64,
+    kill_radius: Option<f64>,
+    photons: u64,
+    seed: u64,
+) -> Result<ExitanceEstimate, HalfSpaceError> {
+    if !(0.0..=1.0).contains(&albedo) {
+        return Err(HalfSpaceError::AlbedoOutOfRange(albedo));
+    }
+    let hg = HenyeyGreenstein::new(g).map_err(|_| HalfSpaceError::AsymmetryOutOfRange(g))?;
+    let kill_radius_sq = match kill_radius {
+        None => f64::INFINITY,
+        Some(r) if r > 0.0 => r * r,
+        Some(r) => return Err(HalfSpaceError::InvalidKillRadius(r)),
+    };
+    if albedo >= 1.0 && !kill_radius_sq.is_finite() {
+        return Err(HalfSpaceError::NoAbsorption(albedo));
+    }
+    if photons < BATCHES as u64 {
+        return Err(HalfSpaceError::TooFewPhotons);
+    }
+    let per_batch = photons.div_ceil(BATCHES as u64);
+    let chunks_per_batch = per_batch.div_ceil(CHUNK as u64);
+    let walker = HalfSpaceWalker {
+        albedo,
+        hg,
+        kill_radius_sq,
+    };
+
+    // Every chunk of every batch in parallel, each with its own stream keyed by (batch, chunk), collected in order.
+    let tallies: Vec<ExitTally> = (0..BATCHES as u64 * chunks_per_batch)
+        .into_par_iter()
+        .map(|index| {
+            let (batch, k) = (index / chunks_per_batch, index % chunks_per_batch);
+            let start = k * CHUNK as u64;
+            let end = (start + CHUNK as u64).min(per_batch);
+            let mut rng = Pcg64Mcg::seed_from_u64(stream_seed(seed, HALF_SPACE_STREAM + batch, k));
+            let mut tally = ExitTally::default();
+            for _ in start..end {
+                walker.walk(&mut rng, &mut tally);
+            }
+            tally
+        })
+        .collect();
+
+    // Batch means, reduced in order.
+    let mut batches = Vec::with_capacity(BATCHES);
+    let mut total = ExitTally::default();
+    for chunk in tallies.chunks(chunks_per_batch as usize) {
+        let mut batch = ExitTally::default();
+        for t in chunk {
+            batch.add(t);
+        }
+        total.add(&batch);
+        batches.push(batch.scaled(1.0 / per_batch as f64));
+    }
+    let estimate = |f: &dyn Fn(&ExitTally) -> f64| mean_and_stderr(batches.iter().map(f));
+    let n = (per_batch * BATCHES as u64) as f64;
+    Ok(ExitanceEstimate {
+        order1: estimate(&|t| t.order[0]),
+        order2: estimate(&|t| t.order[1]),
+        order3_plus: estimate(&|t| t.order[2]),
+        total: estimate(&|t| t.order.iter().sum()),
+        absorbed: estimate(&|t| t.absorbed),
+        dropped: estimate(&|t| t.dropped),
+        balance: estimate(&|t| t.order.iter().sum::<f64>() + t.absorbed + t.dropped),
+        order3_plus_by_cosine: total.by_cosine.map(|v| v / n),
+        photons: per_batch * BATCHES as u64,
+        scattering_events: total.events,
+    })
+}
+
+struct HalfSpaceWalker {
+    albedo: f64,
+    hg: HenyeyGreenstein,
+    kill_radius_sq: f64,
+}
+
+impl HalfSpaceWalker {
+    /// One photon from the origin along +z until it leaves through z = 0, is dropped, or roulette ends it.
+    fn walk(&self, rng: &mut Pcg64Mcg, tally: &mut ExitTally) {
+        let mut pos = DVec3::ZERO;
+        let mut dir = DVec3::Z;
+        let mut weight = 1.0_f64;
+        let mut scatterings = 0u32;
+        loop {
+            // Sample the distance to the next collision (σt = 1); 1 − u ∈ (0, 1] keeps the log finite.
+            let t = -(1.0 - rng.random::<f64>()).ln();
+            // Leave through the surface: the flight crosses z = 0 (never for the unscattered photon, dir = +z).
+            if pos.z + dir.z * t < 0.0 {
+                tally.exit(scatterings, weight, -dir.z);
+                return;
+            }
+            pos += dir * t;
+            tally.events += 1;
+            if pos.length_squared() > self.kill_radius_sq {
+                tally.dropped += weight;
+                return;
+            }
+            // Scatter: the photon survives with weight α, the rest is absorbed.
+            scatterings += 1;
+            tally.absorbed += weight * (1.0 - self.albedo);
+            weight *= self.albedo;
+            if weight <= 0.0 {
+                return;
+            }
+            if scatterings >= MAX_SCATTERINGS {
+                tally.dropped += weight;
+                return;
+            }
+            if weight < ROULETTE_THRESHOLD {
+                let survive = weight / ROULETTE_THRESHOLD;
+                if rng.random::<f64>() >= survive {
+                    return;
+                }
+                weight /= survive;
+            }
+            dir = self.hg.sample(dir, [rng.random(), rng.random()]).w_out;
+        }
+    }
+}
+
+/// Weights leaving per order (1, 2, ≥ 3), absorbed and dropped, per chunk or batch.
+#[derive(Debug, Clone, Default)]
+struct ExitTally {
+    order: [f64; 3],
+    by_cosine: [f64; EXIT_COSINE_BINS],
+    absorbed: f64,
+    dropped: f64,
+    events: u64,
+}
+
+impl ExitTally {
+    fn exit(&mut self, scatterings: u32, weight: f64, mu: f64) {
+        match scatterings {
+            0 => {}
+            1 => self.order[0] += weight,
+            2 => self.order[1] += weight,
+            _ => {
+                self.order[2] += weight;
+                let bin = ((mu * EXIT_COSINE_BINS as f64) as usize).min(EXIT_COSINE_BINS - 1);
+                self.by_cosine[bin] += weight;
+            }
+        }
+    }
+
+    fn add(&mut self, o: &ExitTally) {
+        for (a, b) in self.order.iter_mut().zip(o.order) {
+            *a += b;
+        }
+        for (a, b) in self.by_cosine.iter_mut().zip(o.by_cosine) {
+            *a += b;
+        }
+        self.absorbed += o.absorbed;
+        self.dropped += o.dropped;
+        self.events += o.events;
+    }
+
+    fn scaled(&self, s: f64) -> Self {
+        Self {
+            order: self.order.map(|v| v * s),
+            by_cosine: self.by_cosine.map(|v| v * s),
+            absorbed: self.absorbed * s,
+            dropped: self.dropped * s,
+            events: self.events,
+        }
+    }
+}
+
+fn mean_and_stderr(values: impl Iterator<Item = f64>) -> Estimate {
+    let v: Vec<f64> = values.collect();
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    Estimate {
+        mean,
+        stderr: (var / n).sqrt(),
+    }
+}
