@@ -1,6 +1,10 @@
 //! Helpers shared by the renderer's test binaries.
 
+// Each test binary compiles this module and uses a subset of it.
+#![allow(dead_code)]
+
 use msnet_artifacts::scene::{LoadedScene, parse_scene};
+use msnet_render::{Accumulated, Method, MsSource, RenderConfig, RenderScene, Term, render};
 
 /// A fixture scene (`fixtures/scenes/NAME.json`) at `size` × `size` pixels.
 pub fn fixture(name: &str, size: u32) -> LoadedScene {
@@ -28,4 +32,39 @@ pub fn image_sums(
         eb.expect("two frames or more"),
     );
     (sa, sb, (ea * ea + eb * eb).sqrt())
+}
+
+pub fn scene(medium: &str, lights: &str, extra: &str, size: u32) -> RenderScene {
+    let text = format!(
+        r#"{{"camera": {{"origin": [0, 0.6, 5], "target": [0, -0.2, 0], "up": [0, 1, 0], "fov_y_deg": 40, "width": {size}, "height": {size}}},
+            "medium": {medium}, "lights": [{lights}] {extra}}}"#
+    );
+    RenderScene::new(&parse_scene(&text).unwrap())
+}
+
+pub const POINT: &str = r#"{"type": "point", "position": [2, 3, 2], "intensity": [30, 30, 30]}"#;
+pub const FLOOR: &str = r#", "surfaces": [{"shape": "plane", "point": [0, -1, 0], "normal": [0, 1, 0], "size": 10, "albedo": [0.5, 0.5, 0.5]}]"#;
+
+pub fn medium(g: f64) -> String {
+    format!(
+        r#"{{"sigma_s": [2.55, 3.21, 3.77], "sigma_a": [0.0011, 0.0024, 0.014], "g": {g}, "boundary": {{"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}}}}"#
+    )
+}
+
+pub fn run(
+    scene: &RenderScene,
+    method: Method,
+    terms: &[Term],
+    frames: usize,
+    ms: &MsSource,
+    seed: u64,
+) -> Accumulated {
+    let config = RenderConfig {
+        method,
+        terms: terms.to_vec(),
+        frames,
+        seed,
+        ..RenderConfig::default()
+    };
+    render(scene, ms, &config, &|_| {})
 }
