@@ -55,6 +55,8 @@ pub(crate) struct FastFrame<'a> {
     pub profile: RadialProfile,
     /// Where the order ≥ 3 term takes its sources in this scene ([`RenderConfig::sources_for`]).
     pub sources: SourceSampling,
+    /// The terms the configuration asks for (looked up once per frame, not per ray).
+    pub want: PerTerm<bool>,
 }
 
 /// Per-thread state of the fast method: buffers and the seconds spent per term.
@@ -62,6 +64,9 @@ pub(crate) struct FastFrame<'a> {
 pub(crate) struct FastScratch {
     pub network: NetworkScratch,
     pub seconds: TermTimes,
+    /// The buffers of the indirect term's rays off a plane that start while `network` holds a camera ray's
+    /// sources (created on first use, then reused).
+    pub nested: Option<Box<FastScratch>>,
 }
 
 /// Seconds spent per term, measured on the pixels whose `on` is set (a systematic sample: reading the clock
@@ -121,8 +126,7 @@ impl FastFrame<'_> {
         rng: &mut Pcg64Mcg,
         scratch: &mut FastScratch,
     ) -> PerTerm<Rgb> {
-        let want = PerTerm::from_fn(|t| self.config.wants(t));
-        self.trace(o, d, &want, 0, rng, scratch)
+        self.trace(o, d, &self.want, 0, rng, scratch)
     }
 
     /// The `want`ed terms for the ray (o, d), which has already bounced off `bounces` planes (0 for a camera ray;

@@ -121,11 +121,12 @@ impl FastFrame<'_> {
             // average (Russian roulette): a ray off the plane with every term is a whole camera ray's work. Only
             // for camera rays: on rays that already left a plane it is a second-order share of a few per cent.
             let survive = 1.0 / samples.max(1) as f64;
+            let nested = scratch.nested.get_or_insert_with(Default::default);
             let mut rest = |y: DVec3, n: DVec3, i: usize, rng: &mut Pcg64Mcg| -> Rgb {
                 if bounces > 0 || rng.random::<f64>() >= survive {
                     return Rgb::ZERO;
                 }
-                let r = self.reflected(y, n, i, bounces, rng, &mut FastScratch::default());
+                let r = self.reflected(y, n, i, bounces, rng, nested);
                 r.map(|v| v / survive)
             };
             v += order3_from_entry_samples(

@@ -85,6 +85,7 @@ pub fn render(
                 images.map_or(0.0, |i| i.mean_z_b()),
             ),
             sources: config.sources_for(scene),
+            want: PerTerm::from_fn(|t| config.wants(t)),
         };
         let rows: Vec<(Vec<PerTerm<Rgb>>, PerTerm<f64>)> = (0..h)
             .into_par_iter()
