@@ -121,6 +121,17 @@ pub fn content_hash(bytes: &[u8]) -> String {
 }
 
 /// SHA-256 of a file's bytes.
+/// A file's length in bytes, an IO error naming the file if it cannot be read: what loaders check sizes against
+/// before they read.
+pub fn file_len(path: &Path) -> Result<u64, ArtifactError> {
+    std::fs::metadata(path)
+        .map(|m| m.len())
+        .map_err(|source| ArtifactError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+}
+
 pub fn file_hash(path: &Path) -> Result<String, ArtifactError> {
     let bytes = std::fs::read(path).map_err(|source| ArtifactError::Io {
         path: path.to_path_buf(),

@@ -24,7 +24,7 @@ pub mod sidecar;
 use std::path::{Path, PathBuf};
 
 pub use io::{
-    ArtifactError, content_hash, file_hash, json_bytes, read_json, report, write_atomic,
+    ArtifactError, content_hash, file_hash, file_len, json_bytes, read_json, report, write_atomic,
     write_json_atomic,
 };
 use msnet_medium::Material;

@@ -65,12 +65,7 @@ pub fn check_exr_header(
     expected: Option<(usize, usize)>,
 ) -> Result<(usize, usize), ArtifactError> {
     let bad = |m: String| ArtifactError::invalid(path, m);
-    let len = std::fs::metadata(path)
-        .map_err(|source| ArtifactError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?
-        .len();
+    let len = msnet_artifacts::file_len(path)?;
     let meta = exr::meta::MetaData::read_from_file(path, false)
         .map_err(|e| bad(format!("cannot read EXR header: {e}")))?;
     let header = meta

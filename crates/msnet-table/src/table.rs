@@ -426,12 +426,7 @@ pub const TABLE_BYTES_PER_CELL: f64 = 8.0;
 /// sidecar and its arrays are checked against each other first: a huge file beside a small grid is refused
 /// without being read).
 pub fn check_array_file_length(path: &Path, shape: &[usize]) -> Result<(), ArtifactError> {
-    let len = std::fs::metadata(path)
-        .map_err(|source| ArtifactError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?
-        .len();
+    let len = msnet_artifacts::file_len(path)?;
     let data = shape
         .iter()
         .fold(4u64, |acc, &n| acc.saturating_mul(n as u64));
