@@ -189,6 +189,8 @@ fn calibration() -> BoundaryCalibrationRecord {
         k_stderr: [0.01; 3],
         z_b_mfp: [0.7; 3],
         saturated: [false; 3],
+        tilt_blend: [0.1; 3],
+        exit_position_error: None,
         reference_exitance: [0.1; 3],
         reference_stderr: [0.001; 3],
         infinite_model_exitance: [0.2; 3],

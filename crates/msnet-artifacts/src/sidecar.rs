@@ -113,6 +113,14 @@ pub struct BoundaryCalibrationRecord {
     /// Per channel: k pinned at an end of its range (the exact value lies outside what the model reaches).
     #[serde(default)]
     pub saturated: [bool; 3],
+    /// Per channel: how far the sphere's mirror plane takes its tilt back toward the entry point's normal (0: the
+    /// tilted plane; fitted only by the sphere's calibration, 0 elsewhere and in tables written before it).
+    #[serde(default)]
+    pub tilt_blend: [f64; 3],
+    /// The sphere's calibration: per channel, the light-weighted RMS of ln(model / exact) over the exit-position
+    /// bins at the chosen (k, blend), and with the tilted plane alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exit_position_error: Option<[[f64; 2]; 3]>,
     /// The exact half-space order ≥ 3 exitance (fraction of the incident power) and its standard error.
     pub reference_exitance: [f64; 3],
     pub reference_stderr: [f64; 3],
@@ -208,6 +216,9 @@ pub struct ImageMeta {
     /// The fast method's boundary model, its k, its orders-1–2 estimator and its order-3+ sources (null for pt).
     pub ms_boundary: Option<String>,
     pub boundary_k: Option<[f64; 3]>,
+    /// The sphere's tilt blend per channel, where it is not 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tilt_blend: Option<[f64; 3]>,
     pub low_orders: Option<String>,
     pub ms_sources: Option<String>,
     pub width: usize,
@@ -258,6 +269,19 @@ impl BoundaryCalibrationRecord {
                 format!(
                     "field boundary-calibration.k[{c}]: {} is not a finite non-negative number",
                     self.k[c]
+                ),
+            ));
+        }
+        if let Some(c) = self
+            .tilt_blend
+            .iter()
+            .position(|b| !(b.is_finite() && (0.0..=1.0).contains(b)))
+        {
+            return Err(crate::ArtifactError::invalid(
+                path,
+                format!(
+                    "field boundary-calibration.tilt-blend[{c}]: {} is not a number in [0, 1]",
+                    self.tilt_blend[c]
                 ),
             ));
         }

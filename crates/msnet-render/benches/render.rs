@@ -94,7 +94,7 @@ fn bench(c: &mut Criterion) {
     });
     let k = [0.6; 3];
     let images = RenderConfig {
-        boundary: BoundaryModel::Images { k },
+        boundary: BoundaryModel::Images { k, blend: [0.0; 3] },
         ..order3.clone()
     };
     g.bench_function("order3_table_images", |b| {
@@ -105,7 +105,7 @@ fn bench(c: &mut Criterion) {
     });
     for (name, boundary) in [
         ("infinite", BoundaryModel::Infinite),
-        ("images", BoundaryModel::Images { k }),
+        ("images", BoundaryModel::Images { k, blend: [0.0; 3] }),
     ] {
         let camera = RenderConfig {
             boundary,

@@ -34,7 +34,8 @@ impl MsSource {
 /// full transport table): `J ≈ max(0, J∞(x; p, ω) − J∞(x; p′, ω′))` with p′ = p + 2 z_b n̂ and ω′ = ω mirrored
 /// about the plane, where p is the light path's entry point, z_b = k/σt′ the extrapolation distance
 /// (σt′ = σs(1 − g) + σa) and k calibrated per channel by the precompute stage against an exact half-space
-/// simulation (table.json `boundary-calibration`). They differ in the plane's normal n̂.
+/// simulation (table.json `boundary-calibration`: a half-space, or on a sphere the sphere itself, which also fits
+/// the tilt blend). They differ in the plane's normal n̂.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum BoundaryModel {
     /// The paper's model: the infinite medium, no boundary (2–10× too bright in finite media).
@@ -43,11 +44,12 @@ pub enum BoundaryModel {
     TangentImage { k: [f64; 3] },
     /// The image about a plane through the entry point tilted so that the receiver sits at its true distance to
     /// the boundary (after the modified tangent plane of Frisvad et al. 2014): equal to the tangent plane on a flat
-    /// boundary, better on curved ones.
-    TiltedImage { k: [f64; 3] },
+    /// boundary, better on curved ones. `blend` per channel takes part of the tilt back toward the entry point's
+    /// normal (`msnet_table::boundary::blended_plane_normal`; fitted with k by the sphere's calibration, else 0).
+    TiltedImage { k: [f64; 3], blend: [f64; 3] },
     /// The default: the tilted image on a sphere; on a box, images about every face and every pair of adjacent
     /// faces (inclusion–exclusion, exact for a right-angle wedge in diffusion theory), for edges and corners.
-    Images { k: [f64; 3] },
+    Images { k: [f64; 3], blend: [f64; 3] },
 }
 
 impl BoundaryModel {
@@ -66,8 +68,16 @@ impl BoundaryModel {
         match *self {
             BoundaryModel::Infinite => None,
             BoundaryModel::TangentImage { k }
-            | BoundaryModel::TiltedImage { k }
-            | BoundaryModel::Images { k } => Some(k),
+            | BoundaryModel::TiltedImage { k, .. }
+            | BoundaryModel::Images { k, .. } => Some(k),
+        }
+    }
+
+    /// The tilt blend per channel of a model with a tilted plane (zeros for the others).
+    pub fn blend(&self) -> [f64; 3] {
+        match *self {
+            BoundaryModel::TiltedImage { blend, .. } | BoundaryModel::Images { blend, .. } => blend,
+            BoundaryModel::Infinite | BoundaryModel::TangentImage { .. } => [0.0; 3],
         }
     }
 }

@@ -6,12 +6,13 @@
 
 mod common;
 
+use msnet_artifacts::scene::Boundary;
 use msnet_render::{
     Accumulated, BoundaryModel, Method, MsSource, RenderConfig, RenderScene, SourceSampling, Term,
     render,
 };
 use msnet_table::Table;
-use msnet_table::boundary::calibrate_for_table;
+use msnet_table::boundary::{Canonical, calibrate_for_table};
 use msnet_table::grid::Grid;
 use msnet_table::precompute::{PrecomputeConfig, precompute};
 
@@ -22,8 +23,9 @@ fn fixture(name: &str, size: u32) -> (RenderScene, msnet_artifacts::scene::Loade
 }
 
 /// The scene's table as msnet-precompute makes it (extent = the medium's diameter in mfp, walks ended beyond it)
-/// on a small grid, and its boundary calibration.
-fn table_for(loaded: &msnet_artifacts::scene::LoadedScene, photons: u64) -> (Table, [f64; 3]) {
+/// on a small grid, and its boundary calibration as msnet-precompute makes it (on a sphere, the sphere's: k and
+/// the tilt blend; on a box, the half-space's k), as the default image model.
+fn table_for(loaded: &msnet_artifacts::scene::LoadedScene, photons: u64) -> (Table, BoundaryModel) {
     let albedo = loaded.medium.albedo().0;
     let g = loaded.medium.g().0;
     let sigma_t = loaded.medium.sigma_t();
@@ -38,8 +40,17 @@ fn table_for(loaded: &msnet_artifacts::scene::LoadedScene, photons: u64) -> (Tab
         seed: 3,
     };
     let table = precompute(&config, &|_| {}).unwrap().table;
-    let cal = calibrate_for_table(&table, albedo, g, config.kill_radius, 40_000, 5).unwrap();
-    (table, cal.map(|c| c.k))
+    let cases = std::array::from_fn(|c| match loaded.scene.medium.boundary {
+        Boundary::Sphere { radius, .. } => Canonical::Sphere {
+            radius: radius * sigma_t[c],
+        },
+        Boundary::Box { .. } => Canonical::HalfSpace {
+            kill_radius: config.kill_radius[c],
+        },
+    });
+    let cal = calibrate_for_table(&table, albedo, g, cases, 40_000, 5).unwrap();
+    let (k, blend) = (cal.each_ref().map(|c| c.k), cal.each_ref().map(|c| c.blend));
+    (table, BoundaryModel::Images { k, blend })
 }
 
 fn order3(
@@ -102,13 +113,14 @@ fn ratio((a, ea): (f64, f64), (b, eb): (f64, f64)) -> (f64, f64) {
 fn camera_and_light_driven_sources_agree_for_every_boundary_model() {
     for name in ["milk-sphere", "forward-box"] {
         let (s, loaded) = fixture(name, 16);
-        let (table, k) = table_for(&loaded, 20_000);
+        let (table, images) = table_for(&loaded, 20_000);
+        let (k, blend) = (images.k().unwrap(), images.blend());
         let ms = MsSource::Table(Box::new(table));
         for model in [
             BoundaryModel::Infinite,
             BoundaryModel::TangentImage { k },
-            BoundaryModel::TiltedImage { k },
-            BoundaryModel::Images { k },
+            BoundaryModel::TiltedImage { k, blend },
+            images,
         ] {
             let light = order3(&s, &ms, model, SourceSampling::LightPaths, 96, 11);
             let camera = order3(
@@ -164,13 +176,17 @@ struct Comparison {
 impl Comparison {
     fn new(name: &str, size: u32, seed: u64) -> Self {
         let (scene, loaded) = fixture(name, size);
-        let (table, k) = table_for(&loaded, 40_000);
-        println!("{name}: calibrated k = {k:.3?}");
+        let (table, images) = table_for(&loaded, 40_000);
+        println!(
+            "{name}: calibrated k = {:.3?}, tilt blend {:.3?}",
+            images.k().unwrap(),
+            images.blend()
+        );
         let ms = MsSource::Table(Box::new(table));
         let camera = SourceSampling::Camera { samples: 4 };
         Self {
             pt: path_traced_order3(&scene, 1024),
-            images: order3(&scene, &ms, BoundaryModel::Images { k }, camera, 256, seed),
+            images: order3(&scene, &ms, images, camera, 256, seed),
             infinite: order3(&scene, &ms, BoundaryModel::Infinite, camera, 128, seed + 1),
             scene,
         }
@@ -203,14 +219,16 @@ fn region_ratio(
         / region_mean(&pt.mean(Term::Order3Plus), &pixels, region).0
 }
 
-/// Thick objects (σt′ × diameter ≥ 5): the calibrated image model (the default: tilted image on the sphere, face
-/// and edge images on the box) within ±15 % of the path tracer per channel and ±25 % per region (the limits of
-/// issue 12), plus three standard errors of the comparison (per region: a 5 % allowance for the regions' noise);
-/// the paper's infinite model is far outside them (which makes the test able to fail).
+/// Thick objects (σt′ × diameter ≥ 5): the calibrated image model (the default: the tilted image on the sphere,
+/// with the sphere's calibration of k and the tilt blend; face and edge images on the box) within ±15 % of the
+/// path tracer per channel and ±25 % per region (the limits of issue 12), plus three standard errors of the
+/// comparison (per region: a 5 % allowance for the regions' noise); the paper's infinite model is far outside
+/// them (which makes the test able to fail). The 1 mm milk sphere (σt′ × diameter 5.1–7.6) failed them with the
+/// half-space calibration (+16 %, silhouette +27 %).
 #[test]
 fn the_calibrated_image_model_matches_the_path_tracer_in_thick_objects() {
     use msnet_render::regions::Region;
-    for name in ["thick-sphere", "thick-box"] {
+    for name in ["thick-sphere", "thick-box", "milk-sphere"] {
         let cmp = Comparison::new(name, 24, 21);
         for (c, (r, e, ri)) in cmp.channel_ratios().into_iter().enumerate() {
             println!(
@@ -263,10 +281,13 @@ fn decoded_and_network_sources_apply_the_same_boundary_model() {
     let direct = MsSource::Network(Box::new(model));
     let k = [0.6; 3];
     for (sources, model) in [
-        (SourceSampling::LightPaths, BoundaryModel::TiltedImage { k }),
+        (
+            SourceSampling::LightPaths,
+            BoundaryModel::TiltedImage { k, blend: [0.0; 3] },
+        ),
         (
             SourceSampling::Camera { samples: 4 },
-            BoundaryModel::Images { k },
+            BoundaryModel::Images { k, blend: [0.0; 3] },
         ),
     ] {
         let a = order3(&s, &decoded, model, sources, 4, 3).mean(Term::Order3Plus);
@@ -294,7 +315,7 @@ fn decoded_and_network_sources_apply_the_same_boundary_model() {
 fn the_fast_indirect_term_with_the_table_matches_the_path_tracer_on_a_floor() {
     for name in ["thick-sphere", "milk-sphere"] {
         let (scene, loaded) = fixture(name, 16);
-        let (table, k) = table_for(&loaded, 40_000);
+        let (table, images) = table_for(&loaded, 40_000);
         let ms = MsSource::Table(Box::new(table));
         let render_indirect = |method, ms: &MsSource, frames, seed| {
             let config = RenderConfig {
@@ -302,7 +323,7 @@ fn the_fast_indirect_term_with_the_table_matches_the_path_tracer_on_a_floor() {
                 terms: vec![Term::Indirect],
                 frames,
                 seed,
-                boundary: BoundaryModel::Images { k },
+                boundary: images,
                 sources: SourceSampling::Camera { samples: 4 },
                 low_orders: msnet_render::LowOrders::for_scene(&scene),
                 ..RenderConfig::default()
@@ -332,7 +353,7 @@ fn the_fast_indirect_term_with_the_table_matches_the_path_tracer_on_a_floor() {
 #[test]
 fn the_fast_methods_whole_image_of_the_milk_sphere_is_within_ten_percent() {
     let (scene, loaded) = fixture("milk-sphere", 16);
-    let (table, k) = table_for(&loaded, 40_000);
+    let (table, images) = table_for(&loaded, 40_000);
     let ms = MsSource::Table(Box::new(table));
     let whole = |method, ms: &MsSource, frames, seed| {
         let config = RenderConfig {
@@ -340,7 +361,7 @@ fn the_fast_methods_whole_image_of_the_milk_sphere_is_within_ten_percent() {
             terms: msnet_render::TERMS.to_vec(),
             frames,
             seed,
-            boundary: BoundaryModel::Images { k },
+            boundary: images,
             sources: SourceSampling::Camera { samples: 4 },
             low_orders: msnet_render::LowOrders::for_scene(&scene),
             ..RenderConfig::default()

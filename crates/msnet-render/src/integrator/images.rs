@@ -9,7 +9,10 @@
 //!   puts the receiver at its true distance h_x to the boundary (after the modified tangent plane of Frisvad et
 //!   al. 2014): with R = x − p, s = clamp(h_x/|R|, 0, 1), n̂ = normalize(√(1 − s²) t − s R̂),
 //!   t = normalize(n − (n·R̂)R̂). On a flat boundary (h_x = −R·n) this is n itself, so the half-space calibration
-//!   holds for it. Falls back to n when R ∥ n or when ω would not enter across the tilted plane (ω·n̂ ≥ 0);
+//!   holds for it. Falls back to n when R ∥ n or when ω would not enter across the tilted plane (ω·n̂ ≥ 0).
+//!   With a tilt blend b (per channel, fitted with k by the sphere's calibration), n̂ becomes
+//!   normalize(n̂ + b (n − n̂)): part of the tilt taken back, which moves the image away from receivers far from
+//!   the entry point. The geometry is `msnet_table::boundary`'s, so the calibration integrates the same model;
 //! - **images** (the default): the tilted image on a sphere; on a box, the images about all six faces (sign −) and
 //!   about every pair of adjacent faces (sign +): inclusion–exclusion, which is the exact method of images of a
 //!   right-angle wedge in diffusion theory and the first terms of the series for the whole box. Far from every
@@ -19,12 +22,11 @@
 use glam::DVec3;
 use msnet_artifacts::scene::Boundary;
 
+use msnet_table::boundary::{blended_plane_normal, mirror, tilted_plane_normal};
+
 use crate::config::BoundaryModel;
 use crate::geometry::distance_to_boundary;
 use crate::scene::{RenderScene, Rgb};
-
-/// Below this |n − (n·R̂)R̂| the tilted plane is undefined (the receiver lies on the normal) and n is used.
-const TILT_DEGENERATE: f64 = 1e-9;
 
 /// How the mirror images of a source are placed (from the [`BoundaryModel`] and the boundary's shape).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,12 +43,9 @@ pub(crate) type SignedImages = Vec<(f64, [(DVec3, DVec3); 3])>;
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct ImagePlanes {
     z_b: Rgb,
+    /// Per channel: the tilted plane's blend back toward the entry normal (0: the tilted plane itself).
+    blend: [f64; 3],
     rule: ImageRule,
-}
-
-/// `d` mirrored about the plane of unit normal `n`.
-fn mirror(d: DVec3, n: DVec3) -> DVec3 {
-    d - n * (2.0 * d.dot(n))
 }
 
 /// The unit vector along `axis` with sign `sign`.
@@ -74,6 +73,7 @@ impl ImagePlanes {
         };
         Some(Self {
             z_b: Rgb(z_b),
+            blend: model.blend(),
             rule,
         })
     }
@@ -96,8 +96,21 @@ impl ImagePlanes {
         match self.rule {
             ImageRule::Tangent => self.push_plane_image(p, dir, n, out),
             ImageRule::Tilted => {
-                let normal = tilted_normal(scene, p, dir, n, x);
-                self.push_plane_image(p, dir, normal, out);
+                let tilted = tilted_normal(scene, p, dir, n, x);
+                if self.blend == [0.0; 3] {
+                    self.push_plane_image(p, dir, tilted, out);
+                } else {
+                    let normals = self.blend.map(|b| blended_plane_normal(tilted, n, dir, b));
+                    out.push((
+                        -1.0,
+                        std::array::from_fn(|c| {
+                            (
+                                p + normals[c] * (2.0 * self.z_b[c]),
+                                mirror(dir, normals[c]),
+                            )
+                        }),
+                    ));
+                }
             }
             ImageRule::BoxFaces { min, max } => self.push_box_images(min, max, p, dir, x, out),
         }
@@ -182,22 +195,10 @@ impl ImagePlanes {
 }
 
 /// The tilted plane's unit normal for a source entering at `p` along `dir` through a boundary of outward normal
-/// `n`, seen from the receiver `x` (module docs).
+/// `n`, seen from the receiver `x` (module docs): `msnet_table::boundary::tilted_plane_normal` with the receiver's
+/// distance to this scene's boundary.
 fn tilted_normal(scene: &RenderScene, p: DVec3, dir: DVec3, n: DVec3, x: DVec3) -> DVec3 {
-    let r = x - p;
-    let len = r.length();
-    if !(len > 0.0) {
-        return n;
-    }
-    let r_hat = r / len;
-    let perp = n - r_hat * n.dot(r_hat);
-    let perp_len = perp.length();
-    if perp_len < TILT_DEGENERATE {
-        return n;
-    }
-    let s = (distance_to_boundary(&scene.boundary, x) / len).clamp(0.0, 1.0);
-    let tilted = (perp / perp_len * (1.0 - s * s).max(0.0).sqrt() - r_hat * s).normalize_or(n);
-    if dir.dot(tilted) >= 0.0 { n } else { tilted }
+    tilted_plane_normal(p, dir, n, x, distance_to_boundary(&scene.boundary, x))
 }
 
 #[cfg(test)]
@@ -247,9 +248,42 @@ mod tests {
     }
 
     #[test]
+    fn the_tilt_blend_moves_the_sphere_image_from_the_tilted_plane_to_the_tangent_plane() {
+        let sphere = scene(r#"{"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}"#);
+        let (p, dir, x) = (DVec3::Y, -DVec3::Y, DVec3::new(0.7, 0.6, 0.0));
+        let image_for = |blend: f64| {
+            let model = BoundaryModel::Images {
+                k: [0.5; 3],
+                blend: [blend; 3],
+            };
+            let planes = ImagePlanes::new(&sphere, &model).unwrap();
+            let mut out = SignedImages::new();
+            planes.images(&sphere, (p, dir, p), x, &mut out);
+            assert_eq!(out.len(), 1);
+            (out[0].1[1], planes.z_b[1])
+        };
+        let tilted = tilted_normal(&sphere, p, dir, p, x);
+        let ((at0, w0), z_b) = image_for(0.0);
+        assert!((at0 - (p + tilted * 2.0 * z_b)).length() < 1e-12);
+        assert!((w0 - mirror(dir, tilted)).length() < 1e-12);
+        // Blend 1: the tangent plane at p (normal n = p on the unit sphere), the direction reversed.
+        let ((at1, w1), _) = image_for(1.0);
+        assert!((at1 - (p + p * 2.0 * z_b)).length() < 1e-12);
+        assert!((w1 - DVec3::Y).length() < 1e-12);
+        // In between, the normal turns monotonically from the tilted one to n.
+        let ((at_half, _), _) = image_for(0.5);
+        let normal_half = (at_half - p) / (2.0 * z_b);
+        assert!((normal_half.length() - 1.0).abs() < 1e-12);
+        assert!(normal_half.dot(p) > tilted.dot(p) && normal_half.dot(p) < 1.0);
+    }
+
+    #[test]
     fn box_images_are_mirrors_about_the_extrapolated_faces() {
         let s = scene(r#"{"shape": "box", "min": [-5, -1, -5], "max": [5, 1, 5]}"#);
-        let model = BoundaryModel::Images { k: [0.5; 3] };
+        let model = BoundaryModel::Images {
+            k: [0.5; 3],
+            blend: [0.0; 3],
+        };
         let planes = ImagePlanes::new(&s, &model).unwrap();
         let (p, dir) = (
             DVec3::new(0.2, 1.0, -0.3),

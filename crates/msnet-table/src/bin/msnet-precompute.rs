@@ -7,13 +7,13 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
-use msnet_artifacts::scene::load_scene;
+use msnet_artifacts::scene::{Boundary, load_scene};
 use msnet_artifacts::sidecar::{
     BoundaryCalibrationRecord, FORMAT_VERSION, InputRef, MaterialRecord, TABLE_MIN_ORDER,
     TABLE_QUANTITY, TABLE_UNITS, TableFigures, TableMeta,
 };
 use msnet_artifacts::{code_version, content_hash, load_material, report};
-use msnet_table::boundary::{calibrate_for_table, image_model_exitance};
+use msnet_table::boundary::{Canonical, ModelRule, calibrate_for_table, canonical_model_exitance};
 use msnet_table::grid::{DEFAULT_RESOLUTION, EXTENT_DYNAMIC_RANGE, Grid, default_extent};
 use msnet_table::precompute::{
     PrecomputeConfig, exact_energy, expected_events, expected_events_per_walk, memory_bytes,
@@ -48,10 +48,15 @@ struct Args {
     /// Seed of every random stream; the files depend only on it and the other flags, not on --threads.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Photons of the exact half-space simulation that calibrates the boundary model's extrapolation distance
+    /// Photons of the exact simulation (half-space or sphere) that calibrates the boundary model's extrapolation distance
     /// (0: no calibration; renders with an image boundary model then need --boundary-k).
     #[arg(long, default_value_t = 50_000)]
     calibration_photons: u64,
+    /// The calibration's canonical problem: `auto` takes a sphere of the scene's radius when --scene's medium is
+    /// a sphere (the renderer's tilted-plane image on that sphere is what is matched), and the half-space
+    /// otherwise; `half-space` always takes the half-space (the calibration before spheres had their own)
+    #[arg(long, value_enum, default_value = "auto")]
+    calibration_case: CalibrationCase,
     /// Worker threads (default: all cores). The files do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
@@ -136,7 +141,7 @@ fn run(args: Args) -> Result<()> {
         bail!("--time-budget {b}: must be a positive number of seconds");
     }
     let mut inputs = BTreeMap::new();
-    let (record, medium, diameter) = match &args.scene {
+    let (record, medium, diameter, sphere_radius) = match &args.scene {
         Some(path) => {
             let scene = load_scene(path)?;
             inputs.insert(
@@ -152,10 +157,15 @@ fn run(args: Args) -> Result<()> {
                 .material
                 .clone()
                 .unwrap_or_else(|| "scene-medium".into());
+            let sphere_radius = match scene.scene.medium.boundary {
+                Boundary::Sphere { radius, .. } => Some(radius),
+                Boundary::Box { .. } => None,
+            };
             (
                 name,
                 scene.medium,
                 Some(scene.scene.medium.boundary.diameter()),
+                sphere_radius,
             )
         }
         None => {
@@ -170,6 +180,7 @@ fn run(args: Args) -> Result<()> {
             (
                 loaded.material.name.clone(),
                 loaded.material.medium_per_mm()?,
+                None,
                 None,
             )
         }
@@ -303,7 +314,18 @@ fn run(args: Args) -> Result<()> {
         figures.median_rel_stderr[c] =
             median_relative_stderr(result.table.channel(c), result.table.channel_stderr(c));
     }
-    let calibration = calibrate(&args, &result.table, albedo, g, kill_radius);
+    // The canonical problem of the calibration: the scene's sphere (in mfp per channel) where the medium is one
+    // and --calibration-case allows it, the half-space with the table's kill radius otherwise.
+    let cases: [Canonical; 3] =
+        std::array::from_fn(|c| match (args.calibration_case, sphere_radius) {
+            (CalibrationCase::Auto, Some(r)) => Canonical::Sphere {
+                radius: r * sigma_t[c],
+            },
+            _ => Canonical::HalfSpace {
+                kill_radius: kill_radius[c],
+            },
+        });
+    let calibration = calibrate(&args, &result.table, albedo, g, cases);
     // Everything that determines the files, serialised stably (JSON of named fields, not Debug output).
     let inputs_text = serde_json::to_string(&serde_json::json!({
         "inputs": inputs,
@@ -364,47 +386,70 @@ fn calibrate(
     table: &msnet_table::Table,
     albedo: [f64; 3],
     g: [f64; 3],
-    kill_radius: [Option<f64>; 3],
+    cases: [Canonical; 3],
 ) -> Option<BoundaryCalibrationRecord> {
     if args.calibration_photons == 0 {
         return None;
     }
+    let sphere = match cases[0] {
+        Canonical::Sphere { .. } => true,
+        Canonical::HalfSpace { .. } => false,
+    };
+    let canonical = if sphere {
+        "a sphere of the scene's radius"
+    } else {
+        "an index-matched half-space"
+    };
     eprintln!(
-        "msnet-precompute: calibrating the boundary model: exact half-space simulation, {} photons per channel ...",
+        "msnet-precompute: calibrating the boundary model: exact simulation of {canonical}, {} photons per channel ...",
         args.calibration_photons
     );
     let start = Instant::now();
     // A seed apart from the table's walks (the module keys its streams apart too).
     let seed = args.seed.wrapping_add(0x5EED);
-    match calibrate_for_table(
-        table,
-        albedo,
-        g,
-        kill_radius,
-        args.calibration_photons,
-        seed,
-    ) {
+    match calibrate_for_table(table, albedo, g, cases, args.calibration_photons, seed) {
         Ok(cal) => {
             let wall = start.elapsed().as_secs_f64();
             let record = BoundaryCalibrationRecord {
-                method: "k per channel such that the image-corrected table (z_b = k / sigma_t'), evaluated as the renderer does (multilinear lookup), reproduces the exact order >= 3 exitance of a pencil beam entering an index-matched half-space at normal incidence".into(),
+                method: if sphere {
+                    format!(
+                        "k per channel such that the table with the tilted-plane image (z_b = k / sigma_t'), evaluated as the renderer does on a sphere (multilinear lookup), reproduces the exact order >= 3 exitance of a pencil beam entering an index-matched sphere of the scene's radius ({:.4} / {:.4} / {:.4} mfp) at normal incidence",
+                        radius_of(cases[0]),
+                        radius_of(cases[1]),
+                        radius_of(cases[2])
+                    )
+                } else {
+                    "k per channel such that the image-corrected table (z_b = k / sigma_t'), evaluated as the renderer does (multilinear lookup), reproduces the exact order >= 3 exitance of a pencil beam entering an index-matched half-space at normal incidence".into()
+                },
                 k: cal.each_ref().map(|c| c.k),
                 k_stderr: cal.each_ref().map(|c| c.k_stderr().unwrap_or(0.0)),
                 z_b_mfp: cal.each_ref().map(|c| c.z_b),
                 saturated: cal.each_ref().map(|c| c.saturated),
-                reference_exitance: cal.each_ref().map(|c| c.target),
-                reference_stderr: cal.each_ref().map(|c| {
-                    c.half_space.as_ref().map_or(0.0, |h| h.order3_plus.stderr)
+                tilt_blend: cal.each_ref().map(|c| c.blend),
+                exit_position_error: sphere.then(|| {
+                    cal.each_ref()
+                        .map(|c| c.position_error.map_or([f64::NAN; 2], |(a, b)| [a, b]))
                 }),
+                reference_exitance: cal.each_ref().map(|c| c.target),
+                reference_stderr: cal
+                    .each_ref()
+                    .map(|c| c.half_space.as_ref().map_or(0.0, |h| h.order3_plus.stderr)),
                 infinite_model_exitance: std::array::from_fn(|c| {
-                    image_model_exitance(table, c, f64::INFINITY).unwrap_or(f64::NAN)
+                    canonical_model_exitance(
+                        table,
+                        c,
+                        f64::INFINITY,
+                        cases[c],
+                        ModelRule::CellAverages,
+                    )
+                    .unwrap_or(f64::NAN)
                 }),
                 photons: cal[0].half_space.as_ref().map_or(0, |h| h.photons),
                 seed,
                 wall_time_s: wall,
             };
             println!(
-                "msnet-precompute: boundary calibration in {wall:.1} s: k = {:.3} / {:.3} / {:.3} (z_b = {:.3} / {:.3} / {:.3} mfp); order >= 3 half-space exitance {:.4} / {:.4} / {:.4}, infinite model {:.3} / {:.3} / {:.3}",
+                "msnet-precompute: boundary calibration in {wall:.1} s: k = {:.3} / {:.3} / {:.3} (z_b = {:.3} / {:.3} / {:.3} mfp); exact order >= 3 exitance {:.4} / {:.4} / {:.4}, infinite model {:.3} / {:.3} / {:.3}",
                 record.k[0],
                 record.k[1],
                 record.k[2],
@@ -418,6 +463,20 @@ fn calibrate(
                 record.infinite_model_exitance[1],
                 record.infinite_model_exitance[2],
             );
+            if let Some(e) = record.exit_position_error {
+                println!(
+                    "msnet-precompute: sphere calibration: tilt blend {:.3} / {:.3} / {:.3}; exit-position error (RMS of ln model/exact) {:.3} / {:.3} / {:.3}, with the tilted plane alone {:.3} / {:.3} / {:.3}",
+                    record.tilt_blend[0],
+                    record.tilt_blend[1],
+                    record.tilt_blend[2],
+                    e[0][0],
+                    e[1][0],
+                    e[2][0],
+                    e[0][1],
+                    e[1][1],
+                    e[2][1],
+                );
+            }
             Some(record)
         }
         Err(e) => {
@@ -426,6 +485,21 @@ fn calibrate(
             );
             None
         }
+    }
+}
+
+/// The --calibration-case choices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum CalibrationCase {
+    Auto,
+    HalfSpace,
+}
+
+/// The sphere radius of a canonical case (mfp), 0 for the half-space.
+fn radius_of(case: Canonical) -> f64 {
+    match case {
+        Canonical::Sphere { radius } => radius,
+        Canonical::HalfSpace { .. } => 0.0,
     }
 }
 

@@ -1,4 +1,5 @@
-//! The exact half-space Monte Carlo: the calibration's target (module docs of [`super`]).
+//! The exact Monte Carlo of the canonical problems, the calibration's targets (module docs of [`super`]): a pencil
+//! beam entering an index-matched half-space, or a sphere, at normal incidence.
 
 use glam::DVec3;
 use msnet_medium::{HenyeyGreenstein, stream_seed};
@@ -19,6 +20,47 @@ pub fn half_space_exitance(
     photons: u64,
     seed: u64,
 ) -> Result<ExitanceEstimate, HalfSpaceError> {
+    canonical_exitance(
+        albedo,
+        g,
+        Canonical::HalfSpace { kill_radius },
+        photons,
+        seed,
+    )
+}
+
+/// Exact analog Monte Carlo of a unit-power pencil beam entering an index-matched sphere of radius `radius` (mfp) at
+/// its pole along the inward normal: the power leaving through the sphere after exactly 1, 2 and ≥ 3 scatterings
+/// (the exit cosine is taken against the outward normal at the exit point). The same walk as
+/// [`half_space_exitance`]; a photon that leaves the sphere is gone (the medium is convex), so no kill radius is
+/// needed, even at α = 1.
+pub fn sphere_exitance(
+    albedo: f64,
+    g: f64,
+    radius: f64,
+    photons: u64,
+    seed: u64,
+) -> Result<ExitanceEstimate, HalfSpaceError> {
+    canonical_exitance(albedo, g, Canonical::Sphere { radius }, photons, seed)
+}
+
+/// The exact Monte Carlo of either canonical problem.
+pub fn canonical_exitance(
+    albedo: f64,
+    g: f64,
+    case: Canonical,
+    photons: u64,
+    seed: u64,
+) -> Result<ExitanceEstimate, HalfSpaceError> {
+    let (kill_radius, sphere_radius) = match case {
+        Canonical::HalfSpace { kill_radius } => (kill_radius, None),
+        Canonical::Sphere { radius } => {
+            if !(radius > 0.0 && radius.is_finite()) {
+                return Err(HalfSpaceError::InvalidSphereRadius(radius));
+            }
+            (Some(2.0 * radius * (1.0 + 1e-9)), Some(radius))
+        }
+    };
     if !(0.0..=1.0).contains(&albedo) {
         return Err(HalfSpaceError::AlbedoOutOfRange(albedo));
     }
@@ -40,6 +82,7 @@ pub fn half_space_exitance(
         albedo,
         hg,
         kill_radius_sq,
+        sphere_radius,
     };
 
     // Every chunk of every batch in parallel, each with its own stream keyed by (batch, chunk), collected in order.
@@ -80,6 +123,7 @@ pub fn half_space_exitance(
         dropped: estimate(&|t| t.dropped),
         balance: estimate(&|t| t.order.iter().sum::<f64>() + t.absorbed + t.dropped),
         order3_plus_by_cosine: total.by_cosine.map(|v| v / n),
+        order3_plus_by_position: total.by_position.map(|v| v / n),
         photons: per_batch * BATCHES as u64,
         scattering_events: total.events,
     })
@@ -89,10 +133,12 @@ struct HalfSpaceWalker {
     albedo: f64,
     hg: HenyeyGreenstein,
     kill_radius_sq: f64,
+    /// `Some(R)`: the medium is the sphere of radius R centred at (0, 0, R), not the half-space z > 0.
+    sphere_radius: Option<f64>,
 }
 
 impl HalfSpaceWalker {
-    /// One photon from the origin along +z until it leaves through z = 0, is dropped, or roulette ends it.
+    /// One photon from the origin along +z until it leaves the medium, is dropped, or roulette ends it.
     fn walk(&self, rng: &mut Pcg64Mcg, tally: &mut ExitTally) {
         let mut pos = DVec3::ZERO;
         let mut dir = DVec3::Z;
@@ -101,10 +147,31 @@ impl HalfSpaceWalker {
         loop {
             // Sample the distance to the next collision (σt = 1); 1 − u ∈ (0, 1] keeps the log finite.
             let t = -(1.0 - rng.random::<f64>()).ln();
-            // Leave through the surface: the flight crosses z = 0 (never for the unscattered photon, dir = +z).
-            if pos.z + dir.z * t < 0.0 {
-                tally.exit(scatterings, weight, -dir.z);
-                return;
+            // Leave through the surface: the flight crosses z = 0 (never for the unscattered photon, dir = +z);
+            // or, for the sphere (convex), its end lies outside.
+            match self.sphere_radius {
+                None => {
+                    if pos.z + dir.z * t < 0.0 {
+                        tally.exit(scatterings, weight, -dir.z);
+                        return;
+                    }
+                }
+                Some(r) => {
+                    let q = pos - DVec3::new(0.0, 0.0, r);
+                    let end = q + dir * t;
+                    if end.length_squared() > r * r {
+                        // The exit point q + s dir, |q + s dir| = r: its outward normal gives the exit cosine.
+                        let b = q.dot(dir);
+                        let s = -b + (b * b - (q.length_squared() - r * r)).max(0.0).sqrt();
+                        let exit = q + dir * s;
+                        let mu = (exit.dot(dir) / r).clamp(0.0, 1.0);
+                        tally.exit(scatterings, weight, mu);
+                        if scatterings >= 3 {
+                            tally.by_position[exit_position_bin(-exit.z / r)] += weight;
+                        }
+                        return;
+                    }
+                }
             }
             pos += dir * t;
             tally.events += 1;
@@ -140,6 +207,7 @@ impl HalfSpaceWalker {
 struct ExitTally {
     order: [f64; 3],
     by_cosine: [f64; EXIT_COSINE_BINS],
+    by_position: [f64; EXIT_POSITION_BINS],
     absorbed: f64,
     dropped: f64,
     events: u64,
@@ -166,6 +234,9 @@ impl ExitTally {
         for (a, b) in self.by_cosine.iter_mut().zip(o.by_cosine) {
             *a += b;
         }
+        for (a, b) in self.by_position.iter_mut().zip(o.by_position) {
+            *a += b;
+        }
         self.absorbed += o.absorbed;
         self.dropped += o.dropped;
         self.events += o.events;
@@ -175,6 +246,7 @@ impl ExitTally {
         Self {
             order: self.order.map(|v| v * s),
             by_cosine: self.by_cosine.map(|v| v * s),
+            by_position: self.by_position.map(|v| v * s),
             absorbed: self.absorbed * s,
             dropped: self.dropped * s,
             events: self.events,

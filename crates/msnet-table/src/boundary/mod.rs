@@ -15,6 +15,15 @@
 //! so it is fitted here: [`calibrate_extrapolation`] chooses `k ∈ [0, K_MAX]` so that the model's order ≥ 3
 //! reflectance of the canonical problem below equals the exact one.
 //!
+//! **The sphere.** Where the scene's medium is a sphere, the canonical problem is that sphere (radius in mfp per
+//! channel) and the model is the renderer's on it, the tilted-plane image ([`mod@sphere`] has the geometry and the
+//! integral). The tilted plane alone gets the total right with one k but not where the light leaves: on the 1 mm
+//! milk sphere it put 9 % too much light near the entry point and 27 % too little at the antipode, and the
+//! rendered order ≥ 3 term came out 12 % too bright. [`calibrate_sphere`] therefore fits two constants per
+//! channel: the blend b that takes part of the plane's tilt back toward the entry normal, chosen so that the
+//! model's exitance over ten equal-area bins of the exit point matches the exact one's best, and k so that the
+//! totals agree exactly. Normal incidence only: oblique entry is not part of the fit.
+//!
 //! **The canonical problem.** A unit-power pencil beam enters an index-matched half-space `z > 0` at the origin
 //! along `+z` (normal incidence; no Fresnel reflection, a photon that crosses `z = 0` is gone).
 //! [`half_space_exitance`] computes, by an exact analog Monte Carlo, the power that leaves through `z = 0` after
@@ -86,8 +95,8 @@ pub const K_MAX: f64 = 4.0;
 pub const EXIT_COSINE_BINS: usize = 10;
 /// Key of the half-space walks' random streams, apart from the table's (which use the g-group index 0..3).
 const HALF_SPACE_STREAM: u64 = 1 << 32;
-/// The bisection stops when the bracket on k is this narrow.
-const K_TOLERANCE: f64 = 1e-9;
+/// The bisection stops when the bracket on k is this narrow (k's Monte Carlo error is ~1e-3).
+const K_TOLERANCE: f64 = 1e-6;
 /// Half-width of the secant for dR3/dk: wide enough to step over the kinks of the piecewise-constant cells.
 const SLOPE_STEP: f64 = 0.05;
 
@@ -131,6 +140,9 @@ pub struct ExitanceEstimate {
     /// `order3_plus` split over [`EXIT_COSINE_BINS`] equal bins of the exit cosine μ (fractions of the incident
     /// power, summing to `order3_plus.mean`).
     pub order3_plus_by_cosine: [f64; EXIT_COSINE_BINS],
+    /// The sphere only (zeros for the half-space): `order3_plus` split over the [`EXIT_POSITION_BINS`] equal-area
+    /// bins of the exit point's angle from the entry pole.
+    pub order3_plus_by_position: [f64; EXIT_POSITION_BINS],
     /// Photons used (rounded up to a multiple of [`BATCHES`]).
     pub photons: u64,
     pub scattering_events: u64,
@@ -151,6 +163,16 @@ pub enum HalfSpaceError {
     InvalidKillRadius(f64),
     #[error("photons must be at least {BATCHES}")]
     TooFewPhotons,
+    #[error("sphere radius {0} mfp must be positive and finite")]
+    InvalidSphereRadius(f64),
+}
+
+/// The canonical problem a channel's k is calibrated on: a pencil beam at normal incidence into an index-matched
+/// half-space (with the table's kill radius, mfp) or into a sphere of the scene's radius (mfp).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Canonical {
+    HalfSpace { kill_radius: Option<f64> },
+    Sphere { radius: f64 },
 }
 
 /// Why the model cannot be evaluated or calibrated.
@@ -211,10 +233,17 @@ pub struct Calibration {
     pub residual: f64,
     /// dR3_model/dk at `k`: the secant over k ± 0.05 (clipped to [0, K_MAX]).
     pub slope: f64,
-    /// The half-space estimate the target came from, where this module computed it ([`calibrate_for_table`]).
+    /// The exact estimate of the canonical problem (half-space or sphere) the target came from, where this
+    /// module computed it ([`calibrate_for_table`]).
     pub half_space: Option<ExitanceEstimate>,
     /// k was pinned at an end of [0, K_MAX]: the target lies outside what the model reaches.
     pub saturated: bool,
+    /// The tilt blend of the mirror plane ([`blended_plane_normal`]): 0 except where the sphere's calibration
+    /// fitted it.
+    pub blend: f64,
+    /// The sphere's calibration: the light-weighted RMS of ln(model / exact) over the exit-position bins, at the
+    /// chosen (k, blend), and what it was with blend 0 (the tilted plane alone, k refitted to the total).
+    pub position_error: Option<(f64, f64)>,
 }
 
 impl Calibration {
@@ -228,11 +257,17 @@ impl Calibration {
 
 mod half_space;
 mod model;
+mod sphere;
 
-pub use half_space::half_space_exitance;
+pub use half_space::{canonical_exitance, half_space_exitance, sphere_exitance};
 pub use model::{
     LOOKUP_POINTS, ModelRule, exponential_integral, exponential_weight, image_model_exitance,
     lookup_model_exitance, lookup_model_exitance_with, model_exitance,
+};
+pub use sphere::{
+    EXIT_POSITION_BINS, SPHERE_QUADRATURE, SphereQuadrature, blended_plane_normal,
+    exit_position_bin, mirror, sphere_model_exitance, sphere_model_exitance_by_position,
+    tilted_plane_normal,
 };
 
 // ---------------------------------------------------------------------------------------------------------------
@@ -261,13 +296,192 @@ pub fn calibrate_extrapolation(
             g,
         });
     }
+    calibrate_with(c, albedo, g, target, |z_b| {
+        model_exitance(table, c, z_b, rule)
+    })
+}
+
+/// [`calibrate_extrapolation`] for the canonical problem `case`: the half-space with `rule`, or the sphere with
+/// its tilted-image lookup model ([`sphere_model_exitance`]).
+pub fn calibrate_canonical(
+    table: &Table,
+    c: usize,
+    (albedo, g): (f64, f64),
+    case: Canonical,
+    target: f64,
+    rule: ModelRule,
+) -> Result<Calibration, CalibrationError> {
+    match case {
+        Canonical::HalfSpace { .. } => calibrate_extrapolation(table, c, albedo, g, target, rule),
+        Canonical::Sphere { radius } => calibrate_with(c, albedo, g, target, |z_b| {
+            sphere_model_exitance(table, c, z_b, radius)
+        }),
+    }
+}
+
+/// Blends tried by [`calibrate_sphere`] before its refinement: 0, 0.1, …, [`BLEND_MAX`].
+const BLEND_STEP: f64 = 0.1;
+/// The sphere's search solves k for the total to this width (the final k is bisected to [`K_TOLERANCE`]).
+const SPHERE_K_TOLERANCE: f64 = 1e-5;
+/// The largest blend searched (1 would be the tangent plane, far too bright on a sphere: measured 1.4× on the
+/// 1 mm milk sphere's canonical exitance).
+pub const BLEND_MAX: f64 = 0.6;
+/// Golden-section steps refining the best blend within ± [`BLEND_STEP`].
+const BLEND_REFINEMENTS: usize = 6;
+
+/// The sphere's two constants for channel `c`: for each blend, k so that the model's total order ≥ 3 exitance
+/// equals the exact one (`exact.order3_plus`), and of those the blend whose exitance over the exit-position bins
+/// is closest to the exact one's (light-weighted RMS of the log ratio). The tilted plane alone (blend 0) gets
+/// the total right but puts too much light near the entry point and too little far from it (measured on the
+/// 1 mm milk sphere: +9 % in the first bin, −27 % at the antipode); taking part of the tilt back moves the far
+/// receivers' image away.
+pub fn calibrate_sphere(
+    table: &Table,
+    c: usize,
+    (albedo, g): (f64, f64),
+    radius: f64,
+    exact: &ExitanceEstimate,
+) -> Result<Calibration, CalibrationError> {
+    let target = exact.order3_plus.mean;
+    let shares = exact.order3_plus_by_position;
+    let quadrature = SphereQuadrature::new(table, c, radius)?;
+    let reduced_extinction = 1.0 - albedo * g;
+    let total = |k: f64, blend: f64| -> Result<f64, CalibrationError> {
+        Ok(quadrature
+            .exitance_by_position(k / reduced_extinction, blend)?
+            .iter()
+            .sum())
+    };
+    let (lowest, highest) = (total(0.0, 0.0)?, total(K_MAX, 0.0)?);
+    if !(lowest <= target && target <= highest) {
+        // Out of the tilted plane's reach: the plain calibration says which end (and the caller saturates).
+        return calibrate_with(c, albedo, g, target, |z_b| {
+            Ok(quadrature.exitance_by_position(z_b, 0.0)?.iter().sum())
+        });
+    }
+    // The exit-position error of a blend, with k solved for the total (Illinois regula falsi: the model's total
+    // grows smoothly with k).
+    let error_of = |blend: f64| -> Result<(f64, f64), CalibrationError> {
+        let (mut a, mut b) = (0.0, K_MAX);
+        let (mut fa, mut fb) = (total(a, blend)? - target, total(b, blend)? - target);
+        if fa > 0.0 || fb < 0.0 {
+            return Ok((f64::NAN, f64::INFINITY));
+        }
+        let mut side = 0;
+        for _ in 0..60 {
+            let k = (a * fb - b * fa) / (fb - fa);
+            let fk = total(k, blend)? - target;
+            if fk < 0.0 {
+                (a, fa) = (k, fk);
+                if side == -1 {
+                    fb *= 0.5;
+                }
+                side = -1;
+            } else {
+                (b, fb) = (k, fk);
+                if side == 1 {
+                    fa *= 0.5;
+                }
+                side = 1;
+            }
+            if b - a < SPHERE_K_TOLERANCE || fk.abs() <= 1e-9 * target {
+                break;
+            }
+        }
+        let k = (a * fb - b * fa) / (fb - fa);
+        let bins = quadrature.exitance_by_position(k / reduced_extinction, blend)?;
+        Ok((k, position_error(&bins, &shares)))
+    };
+    let steps = (BLEND_MAX / BLEND_STEP).round() as usize;
+    let tilted_alone = error_of(0.0)?.1;
+    let (mut best_blend, mut best_error) = (0.0, tilted_alone);
+    for i in 1..=steps {
+        let blend = i as f64 * BLEND_STEP;
+        let error = error_of(blend)?.1;
+        if error < best_error {
+            (best_blend, best_error) = (blend, error);
+        }
+    }
+    // Golden-section refinement on [blend − step, blend + step] ∩ [0, BLEND_MAX].
+    let phi = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut a, mut b) = (
+        (best_blend - BLEND_STEP).max(0.0),
+        (best_blend + BLEND_STEP).min(BLEND_MAX),
+    );
+    let (mut x1, mut x2) = (b - phi * (b - a), a + phi * (b - a));
+    let (mut e1, mut e2) = (error_of(x1)?.1, error_of(x2)?.1);
+    for _ in 0..BLEND_REFINEMENTS {
+        if e1 < e2 {
+            (b, x2, e2) = (x2, x1, e1);
+            x1 = b - phi * (b - a);
+            e1 = error_of(x1)?.1;
+        } else {
+            (a, x1, e1) = (x1, x2, e2);
+            x2 = a + phi * (b - a);
+            e2 = error_of(x2)?.1;
+        }
+    }
+    let (blend, error) = if e1.min(e2) < best_error {
+        if e1 < e2 { (x1, e1) } else { (x2, e2) }
+    } else {
+        (best_blend, best_error)
+    };
+    // The record: k for that blend by the bisection every calibration uses (with its slope for k's error).
+    let mut calibration = calibrate_with(c, albedo, g, target, |z_b| {
+        Ok(quadrature.exitance_by_position(z_b, blend)?.iter().sum())
+    })?;
+    calibration.blend = blend;
+    calibration.position_error = Some((error, tilted_alone));
+    Ok(calibration)
+}
+
+/// Light-weighted RMS of ln(model / exact) over the bins (`exact` as fractions of the incident power); a bin where
+/// either is not positive counts with ln ratio 1 (far off).
+fn position_error(model: &[f64; EXIT_POSITION_BINS], exact: &[f64; EXIT_POSITION_BINS]) -> f64 {
+    let total: f64 = exact.iter().sum();
+    if !(total > 0.0) {
+        return f64::INFINITY;
+    }
+    let sum: f64 = model
+        .iter()
+        .zip(exact)
+        .map(|(&m, &e)| {
+            let ln = if m > 0.0 && e > 0.0 {
+                (m / e).ln()
+            } else {
+                1.0
+            };
+            e / total * ln * ln
+        })
+        .sum();
+    sum.sqrt()
+}
+
+/// The bisection of [`calibrate_extrapolation`] on any model reflectance `model_of(z_b)`.
+fn calibrate_with(
+    c: usize,
+    albedo: f64,
+    g: f64,
+    target: f64,
+    model_of: impl Fn(f64) -> Result<f64, CalibrationError>,
+) -> Result<Calibration, CalibrationError> {
+    if c >= CHANNELS {
+        return Err(CalibrationError::ChannelOutOfRange(c));
+    }
+    if !((0.0..=1.0).contains(&albedo) && g.is_finite() && g.abs() < 1.0) {
+        return Err(CalibrationError::InvalidMedium {
+            channel: c,
+            albedo,
+            g,
+        });
+    }
     if !(target.is_finite() && target >= 0.0) {
         return Err(CalibrationError::InvalidTarget { channel: c, target });
     }
     // σt' = 1 − α g ∈ (0, 2) for α ∈ [0, 1], |g| < 1.
     let reduced_extinction = 1.0 - albedo * g;
     let model = |k: f64| -> Result<f64, CalibrationError> {
-        let value = model_exitance(table, c, k / reduced_extinction, rule)?;
+        let value = model_of(k / reduced_extinction)?;
         if value.is_finite() {
             Ok(value)
         } else {
@@ -319,19 +533,36 @@ pub fn calibrate_extrapolation(
         slope,
         half_space: None,
         saturated: false,
+        blend: 0.0,
+        position_error: None,
     })
+}
+
+/// The model reflectance of channel `c` for the canonical problem `case` at extrapolation distance `z_b`.
+pub fn canonical_model_exitance(
+    table: &Table,
+    c: usize,
+    z_b: f64,
+    case: Canonical,
+    rule: ModelRule,
+) -> Result<f64, CalibrationError> {
+    match case {
+        Canonical::HalfSpace { .. } => model_exitance(table, c, z_b, rule),
+        Canonical::Sphere { radius } => sphere_model_exitance(table, c, z_b, radius),
+    }
 }
 
 /// The calibration pinned at the end `k` of the range, for a target outside it.
 fn saturated(
     table: &Table,
     (c, albedo, g): (usize, f64, f64),
+    case: Canonical,
     target: f64,
     k: f64,
-    rule: ModelRule,
 ) -> Result<Calibration, CalibrationError> {
     let reduced_extinction = 1.0 - albedo * g;
-    let model = model_exitance(table, c, k / reduced_extinction, rule)?;
+    let model =
+        canonical_model_exitance(table, c, k / reduced_extinction, case, ModelRule::Lookup)?;
     Ok(Calibration {
         k,
         z_b: k / reduced_extinction,
@@ -342,42 +573,57 @@ fn saturated(
         slope: 0.0,
         half_space: None,
         saturated: true,
+        blend: 0.0,
+        position_error: None,
     })
 }
 
-/// Both steps for every channel (a target outside the model's range pins k at the nearer end, `saturated`): the exact half-space order ≥ 3 reflectance of (α_c, g_c, kill radius_c) with
-/// `photons` photons, then [`calibrate_extrapolation`] on `table`'s channel c with the renderer's evaluation
-/// rule ([`ModelRule::Lookup`]: the k the renderer uses is fitted with the J it sees). Channels with the same inputs share
-/// one Monte Carlo run; all channels use the same `seed` (common random numbers across channels).
+/// Both steps for every channel (a target outside the model's range pins k at the nearer end, `saturated`): the
+/// exact order ≥ 3 reflectance of channel c's canonical problem `cases[c]` (the half-space with its kill radius, or
+/// the scene's sphere) for (α_c, g_c) with `photons` photons ([`canonical_exitance`]), then the bisection on
+/// `table`'s channel c with the renderer's evaluation rule ([`ModelRule::Lookup`] on the half-space, the
+/// tilted-image lookup on the sphere: the k the renderer uses is fitted with the J and the images it sees).
+/// Channels with the same inputs share one Monte Carlo run; all channels use the same `seed` (common random
+/// numbers across channels).
 pub fn calibrate_for_table(
     table: &Table,
     albedo: [f64; CHANNELS],
     g: [f64; CHANNELS],
-    kill_radius: [Option<f64>; CHANNELS],
+    cases: [Canonical; CHANNELS],
     photons: u64,
     seed: u64,
 ) -> Result<[Calibration; CHANNELS], CalibrationError> {
     let mut estimates: Vec<ExitanceEstimate> = Vec::with_capacity(CHANNELS);
     let mut out = Vec::with_capacity(CHANNELS);
     for c in 0..CHANNELS {
-        let same = (0..c)
-            .find(|&o| albedo[o] == albedo[c] && g[o] == g[c] && kill_radius[o] == kill_radius[c]);
+        let same = (0..c).find(|&o| albedo[o] == albedo[c] && g[o] == g[c] && cases[o] == cases[c]);
         let estimate = match same {
             Some(o) => estimates[o].clone(),
-            None => half_space_exitance(albedo[c], g[c], kill_radius[c], photons, seed)
+            None => canonical_exitance(albedo[c], g[c], cases[c], photons, seed)
                 .map_err(|source| CalibrationError::HalfSpace { channel: c, source })?,
         };
         let target = estimate.order3_plus.mean;
-        let rule = ModelRule::Lookup;
-        let mut calibration = match calibrate_extrapolation(table, c, albedo[c], g[c], target, rule)
-        {
+        let fitted = match cases[c] {
+            Canonical::Sphere { radius } => {
+                calibrate_sphere(table, c, (albedo[c], g[c]), radius, &estimate)
+            }
+            Canonical::HalfSpace { .. } => calibrate_canonical(
+                table,
+                c,
+                (albedo[c], g[c]),
+                cases[c],
+                target,
+                ModelRule::Lookup,
+            ),
+        };
+        let mut calibration = match fitted {
             // A target beyond what any k reaches: the nearest end is the best k (k = K_MAX is an image so far
             // that it hardly subtracts: optically thin media, where order ≥ 3 barely sees the boundary).
             Err(CalibrationError::TargetAboveRange { .. }) => {
-                saturated(table, (c, albedo[c], g[c]), target, K_MAX, rule)?
+                saturated(table, (c, albedo[c], g[c]), cases[c], target, K_MAX)?
             }
             Err(CalibrationError::TargetBelowRange { .. }) => {
-                saturated(table, (c, albedo[c], g[c]), target, 0.0, rule)?
+                saturated(table, (c, albedo[c], g[c]), cases[c], target, 0.0)?
             }
             other => other?,
         };

@@ -11,9 +11,12 @@ use crate::common::{run, small_grid};
 use msnet_medium::HenyeyGreenstein;
 use msnet_table::Table;
 use msnet_table::boundary::{
-    CalibrationError, EXIT_COSINE_BINS, HalfSpaceError, K_MAX, ModelRule, calibrate_extrapolation,
-    calibrate_for_table, half_space_exitance, image_model_exitance, lookup_model_exitance,
+    BLEND_MAX, CalibrationError, Canonical, EXIT_COSINE_BINS, EXIT_POSITION_BINS, ExitanceEstimate,
+    HalfSpaceError, K_MAX, ModelRule, calibrate_extrapolation, calibrate_for_table,
+    calibrate_sphere, half_space_exitance, image_model_exitance, lookup_model_exitance,
+    sphere_exitance, sphere_model_exitance, sphere_model_exitance_by_position,
 };
+use msnet_table::grid::Grid;
 
 const SIGMAS: f64 = 5.0;
 
@@ -339,7 +342,15 @@ fn calibration_inverts_the_model_and_names_the_end_it_misses() {
 #[test]
 fn calibrate_for_table_runs_both_steps() {
     let table = small_table();
-    let cal = calibrate_for_table(&table, [0.9; 3], [0.5; 3], [None; 3], 40_000, 31).unwrap();
+    let cal = calibrate_for_table(
+        &table,
+        [0.9; 3],
+        [0.5; 3],
+        [Canonical::HalfSpace { kill_radius: None }; 3],
+        40_000,
+        31,
+    )
+    .unwrap();
     for c in &cal {
         let h = c.half_space.as_ref().unwrap();
         println!(
@@ -355,7 +366,14 @@ fn calibrate_for_table_runs_both_steps() {
     }
     assert_eq!(cal[0].half_space, cal[2].half_space);
     assert!(matches!(
-        calibrate_for_table(&table, [0.9, 1.0, 0.9], [0.5; 3], [None; 3], 1000, 1),
+        calibrate_for_table(
+            &table,
+            [0.9, 1.0, 0.9],
+            [0.5; 3],
+            [Canonical::HalfSpace { kill_radius: None }; 3],
+            1000,
+            1
+        ),
         Err(CalibrationError::HalfSpace { channel: 1, .. })
     ));
 }
@@ -394,4 +412,119 @@ fn the_lookup_rule_integrates_a_constant_table_exactly_enough_and_inverts() {
         lookup_model_exitance(&table, 0, -1.0),
         Err(CalibrationError::InvalidExtrapolation(_))
     ));
+}
+
+/// The sphere's Monte Carlo against the half-space's: on a sphere of 10⁴ mfp radius at α = 0.9 the light that
+/// leaves after 1, 2 and ≥ 3 scatterings does so within a few tens of mfp of the entry point, where the surface
+/// departs from its tangent plane by under 0.05 mfp, so both agree within their combined errors (at 40 mfp the
+/// curvature already adds 8 % to order 3+); the balance holds; the exit-position bins add up to the order ≥ 3
+/// exitance; and spheres of 40 and 1 mfp let more light out than the half-space.
+#[test]
+fn the_sphere_monte_carlo_tends_to_the_half_space_and_balances() {
+    let (albedo, g) = (0.9, 0.5);
+    let half = half_space_exitance(albedo, g, None, 40_000, 41).unwrap();
+    let sphere = sphere_exitance(albedo, g, 1e4, 40_000, 42).unwrap();
+    for (name, a, b) in [
+        ("order 1", half.order1, sphere.order1),
+        ("order 2", half.order2, sphere.order2),
+        ("order 3+", half.order3_plus, sphere.order3_plus),
+    ] {
+        let sigma = (a.stderr.powi(2) + b.stderr.powi(2)).sqrt();
+        println!(
+            "{name}: half-space {:.5} ± {:.5}, sphere {:.5} ± {:.5}",
+            a.mean, a.stderr, b.mean, b.stderr
+        );
+        assert!((a.mean - b.mean).abs() < SIGMAS * sigma, "{name}");
+    }
+    for e in [&half, &sphere] {
+        assert!(
+            (e.balance.mean - 1.0).abs() < SIGMAS * e.balance.stderr + 1e-12,
+            "{:?}",
+            e.balance
+        );
+    }
+    let binned: f64 = sphere.order3_plus_by_position.iter().sum();
+    assert!((binned - sphere.order3_plus.mean).abs() < 1e-9);
+    assert_eq!(half.order3_plus_by_position, [0.0; EXIT_POSITION_BINS]);
+    let total = |e: &ExitanceEstimate| e.total.mean;
+    for radius in [40.0, 1.0] {
+        let small = sphere_exitance(albedo, g, radius, 40_000, 43).unwrap();
+        assert!(total(&small) > total(&half) + SIGMAS * (small.total.stderr + half.total.stderr));
+    }
+    // α = 1 needs no kill radius in a sphere: every photon leaves, e^{−2R} of them unscattered along the
+    // diameter (not counted in `total`, which starts at one scattering).
+    let lossless = sphere_exitance(1.0, 0.0, 2.0, 4_000, 44).unwrap();
+    assert!(lossless.absorbed.mean == 0.0 && lossless.dropped.mean == 0.0);
+    let scattered = 1.0 - (-4.0f64).exp();
+    assert!(
+        (lossless.total.mean - scattered).abs() < SIGMAS * lossless.total.stderr,
+        "{:?} vs {scattered}",
+        lossless.total
+    );
+    assert!(matches!(
+        sphere_exitance(albedo, g, 0.0, 1000, 1),
+        Err(HalfSpaceError::InvalidSphereRadius(_))
+    ));
+}
+
+/// The sphere's model integral on a table that is 1 wherever its grid covers a point, without an image: then
+/// R3 = ∫_sphere dV ∫_4π e^{−s(x, w)} dω, which by the ray-tube identity dV dω = μ dA dω dt over the surface is
+/// 4πR² · 2π ∫₀¹ μ (1 − e^{−2Rμ}) dμ = 8π²R² [1/2 − (1 − e^{−a}(1 + a))/a²], a = 2R (the chord at exit cosine μ is
+/// 2Rμ). The quadrature cuts z at the sphere exactly and takes one midpoint per direction cell (16 × 8 here) for
+/// a smooth escape factor: 1 % allows for that rule's error.
+#[test]
+fn the_sphere_model_integrates_a_constant_table_in_closed_form() {
+    let radius = 1.5;
+    let grid = Grid::warped(2.0 * radius, -2.0 * radius, 2.0 * radius, [16, 40, 16, 8]);
+    let mut table = Table::zeros([grid.clone(), grid.clone(), grid]);
+    for c in 0..3 {
+        table.channel_mut(c).0.iter_mut().for_each(|v| *v = 1.0);
+    }
+    let a = 2.0 * radius;
+    let exact = 8.0 * PI * PI * radius * radius * (0.5 - (1.0 - (-a).exp() * (1.0 + a)) / (a * a));
+    let model = sphere_model_exitance(&table, 0, f64::INFINITY, radius).unwrap();
+    println!(
+        "constant table on a sphere of {radius} mfp: quadrature {model:.5}, closed form {exact:.5}"
+    );
+    assert!((model / exact - 1.0).abs() < 0.01, "{model} vs {exact}");
+    // An image subtracts (clamped at 0 per point), the more the nearer it is.
+    let near = sphere_model_exitance(&table, 0, 0.1, radius).unwrap();
+    let far = sphere_model_exitance(&table, 0, 10.0, radius).unwrap();
+    assert!(near <= far && far <= model, "{near} {far} {model}");
+    assert!(matches!(
+        sphere_model_exitance(&table, 0, -1.0, radius),
+        Err(CalibrationError::InvalidExtrapolation(_))
+    ));
+}
+
+/// The sphere's calibration on a 1 mm milk-like sphere (3.2 mfp, α = 0.999, isotropic): the fitted (k, blend)
+/// reproduces the exact total order ≥ 3 exitance, and the exit distribution over the sphere much better than the
+/// tilted plane alone (measured: an RMS log error of 0.02 against 0.10; asserted: under half).
+#[test]
+fn the_sphere_calibration_matches_the_total_and_the_exit_distribution() {
+    let (albedo, g, radius) = (0.999, 0.0, 3.2);
+    let extent = 2.0 * radius;
+    let config = msnet_table::precompute::PrecomputeConfig {
+        albedo: [albedo; 3],
+        g: [g; 3],
+        grids: std::array::from_fn(|_| Grid::warped(extent, -extent, extent, [32, 50, 16, 8])),
+        kill_radius: [Some(extent); 3],
+        photons: 20_000,
+        seed: 45,
+    };
+    let table = msnet_table::precompute::precompute(&config, &|_| {})
+        .unwrap()
+        .table;
+    let exact = sphere_exitance(albedo, g, radius, 40_000, 46).unwrap();
+    let cal = calibrate_sphere(&table, 0, (albedo, g), radius, &exact).unwrap();
+    let (error, tilted_alone) = cal.position_error.unwrap();
+    println!(
+        "k = {:.4}, blend = {:.4}, exit-position error {error:.4} (tilted plane alone {tilted_alone:.4})",
+        cal.k, cal.blend
+    );
+    assert!(cal.residual.abs() < 1e-6 * cal.target, "{cal:?}");
+    assert!(cal.blend > 0.0 && cal.blend <= BLEND_MAX);
+    assert!(error < 0.5 * tilted_alone, "{error} vs {tilted_alone}");
+    let bins = sphere_model_exitance_by_position(&table, 0, (cal.z_b, cal.blend), radius).unwrap();
+    assert!((bins.iter().sum::<f64>() - cal.model).abs() < 1e-9 * cal.model);
 }

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, ValueEnum};
+use msnet_artifacts::sidecar::BoundaryCalibrationRecord;
 use msnet_render::{
     BoundaryModel, LowOrders, Method, MsSource, RenderConfig, RenderScene, SourceSampling, Term,
     VrlSampling,
@@ -115,13 +116,19 @@ pub(crate) struct Args {
     pub(crate) vrl_sampling: VrlSamplingArg,
     /// Boundary model of the order >= 3 term from a table or the networks. The image models take their
     /// extrapolation constant k per channel from the table's calibration (table.json, or weights.json beside
-    /// --weights), computed by msnet-precompute against an exact half-space simulation.
+    /// --weights), computed by msnet-precompute against an exact simulation: of the scene's sphere (which also
+    /// fits the tilted plane's blend) or of a half-space.
     #[arg(long, value_enum, default_value = "images")]
     pub(crate) ms_boundary: BoundaryArg,
     /// Override the calibrated k (z_b = k / sigma_t') with one value or three comma-separated values (R,G,B),
     /// for studies of the model's sensitivity; the calibrated value is the one to render with.
     #[arg(long)]
     pub(crate) boundary_k: Option<String>,
+    /// Override the calibrated tilt blend of the sphere's mirror plane (0: the tilted plane; 1: the tangent
+    /// plane) with one value or three comma-separated values (R,G,B). Default: the calibration's (0 where it
+    /// fitted none: boxes, and tables written before the sphere's calibration).
+    #[arg(long)]
+    pub(crate) tilt_blend: Option<String>,
     /// Dirac sources of the order >= 3 term from a table or the networks: `camera` samples entry points around
     /// every camera segment with a density that follows J's fall-off (low noise; the default), `light` takes the
     /// entry points of the frame's light paths (the paper's method).
@@ -160,23 +167,28 @@ pub(crate) fn parse_terms(text: &str) -> Result<Vec<Term>> {
         .collect()
 }
 
-/// Parse `--boundary-k`: one value for every channel, or three.
-pub(crate) fn parse_k(text: &str) -> Result<[f64; 3]> {
+/// Parse a per-channel flag: one value for every channel, or three comma-separated (R,G,B).
+fn parse_three(flag: &str, text: &str) -> Result<[f64; 3]> {
     let v: Vec<f64> = text
         .split(',')
         .map(|t| t.trim().parse::<f64>())
         .collect::<Result<_, _>>()
         .with_context(|| {
-            format!("--boundary-k {text:?}: expected a number or three comma-separated numbers")
+            format!("{flag} {text:?}: expected a number or three comma-separated numbers")
         })?;
-    let k = match v.as_slice() {
-        [a] => [*a; 3],
-        [a, b, c] => [*a, *b, *c],
+    match v.as_slice() {
+        [a] => Ok([*a; 3]),
+        [a, b, c] => Ok([*a, *b, *c]),
         _ => bail!(
-            "--boundary-k {text:?}: expected one or three values, found {}",
+            "{flag} {text:?}: expected one or three values, found {}",
             v.len()
         ),
-    };
+    }
+}
+
+/// Parse `--boundary-k`: one value for every channel, or three.
+pub(crate) fn parse_k(text: &str) -> Result<[f64; 3]> {
+    let k = parse_three("--boundary-k", text)?;
     if let Some(bad) = k.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
         bail!("--boundary-k {text:?}: {bad} is not a finite non-negative number");
     }
@@ -188,27 +200,43 @@ pub(crate) fn boundary_model(args: &Args, ms: &MsSource) -> Result<BoundaryModel
     if args.ms_boundary == BoundaryArg::Infinite || !ms.is_precomputed() {
         return Ok(BoundaryModel::Infinite);
     }
+    // Needed unless both constants are given; with --boundary-k alone a table without one still renders.
+    let calibrated = match (&args.boundary_k, &args.tilt_blend) {
+        (Some(_), Some(_)) => None,
+        (Some(_), None) => calibration(args).ok(),
+        (None, _) => Some(calibration(args)?),
+    };
     let k = match &args.boundary_k {
         Some(text) => parse_k(text)?,
-        None => calibrated_k(args)?,
+        None => calibrated.as_ref().map_or([0.0; 3], |c| c.k),
+    };
+    let blend = match &args.tilt_blend {
+        Some(text) => {
+            let b = parse_three("--tilt-blend", text)?;
+            if let Some(bad) = b.iter().find(|x| !(0.0..=1.0).contains(*x)) {
+                bail!("--tilt-blend {text:?}: {bad} is not in [0, 1]");
+            }
+            b
+        }
+        None => calibrated.as_ref().map_or([0.0; 3], |c| c.tilt_blend),
     };
     Ok(match args.ms_boundary {
         BoundaryArg::TangentImage => BoundaryModel::TangentImage { k },
-        BoundaryArg::TiltedImage => BoundaryModel::TiltedImage { k },
-        _ => BoundaryModel::Images { k },
+        BoundaryArg::TiltedImage => BoundaryModel::TiltedImage { k, blend },
+        _ => BoundaryModel::Images { k, blend },
     })
 }
 
-/// The calibrated k: from weights.json beside --weights for the networks (decoded or direct), from the table's
-/// table.json for --ms table.
-pub(crate) fn calibrated_k(args: &Args) -> Result<[f64; 3]> {
+/// The boundary calibration: from weights.json beside --weights for the networks (decoded or direct), from the
+/// table's table.json for --ms table.
+pub(crate) fn calibration(args: &Args) -> Result<BoundaryCalibrationRecord> {
     let rerun = "rerun msnet-precompute (and msnet-train) to calibrate it, pass --boundary-k, or use --ms-boundary infinite";
     match (args.ms, &args.weights, &args.table) {
         (MsArg::Decoded | MsArg::Network, Some(w), _) => {
             let path = w.with_file_name("weights.json");
             let meta = msnet_artifacts::sidecar::read_weights_meta(&path)
                 .context("the weights' sidecar holds the boundary calibration")?;
-            meta.boundary_calibration.map(|c| c.k).with_context(|| {
+            meta.boundary_calibration.with_context(|| {
                 format!(
                     "{}: no boundary-calibration (written before it existed); {rerun}",
                     path.display()
@@ -218,7 +246,7 @@ pub(crate) fn calibrated_k(args: &Args) -> Result<[f64; 3]> {
         (_, _, Some(t)) => {
             let path = table_dir(t).join(msnet_table::table::META_FILE);
             let meta = msnet_table::table::read_table_meta(&path)?;
-            meta.boundary_calibration.map(|c| c.k).with_context(|| {
+            meta.boundary_calibration.with_context(|| {
                 format!(
                     "{}: no boundary-calibration (written before it existed); {rerun}",
                     path.display()

@@ -84,6 +84,11 @@ fn run(args: Args) -> Result<()> {
         ms: format!("{:?}", args.ms).to_lowercase(),
         ms_boundary: fast.then(|| config.boundary.name().to_string()),
         boundary_k: config.boundary.k(),
+        tilt_blend: config
+            .boundary
+            .k()
+            .map(|_| config.boundary.blend())
+            .filter(|b| *b != [0.0; 3]),
         low_orders: fast.then(|| format!("{:?}", config.low_orders).to_lowercase()),
         ms_sources: (fast && ms.is_precomputed()).then(|| match config.sources_for(&scene) {
             SourceSampling::LightPaths => "light".to_string(),

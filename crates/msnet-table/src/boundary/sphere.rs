@@ -1,0 +1,287 @@
+//! The canonical sphere: the tilted-plane image the renderer uses on spheres, and the order ≥ 3 exitance it
+//! predicts for a pencil beam entering a sphere at normal incidence (module docs of [`super`]).
+//!
+//! **The tilted plane** (after the modified tangent plane of Frisvad et al. 2014): for a source entering at p along
+//! ω through a boundary of outward normal n, and a receiver x at distance h_x from the boundary, the mirror plane
+//! passes through p and contains the direction t ⟂ R̂ nearest to n, tilted so that x lies at its true distance
+//! h_x below it: with R = x − p, s = clamp(h_x/|R|, 0, 1), n̂ = normalize(√(1 − s²) t − s R̂),
+//! t = normalize(n − (n·R̂)R̂). On a flat boundary (h_x = −R·n) this is n itself. It falls back to n when R ∥ n
+//! or when ω would not enter across the tilted plane (ω·n̂ ≥ 0). The image source sits at p + 2 z_b n̂ with ω
+//! mirrored about n̂.
+//!
+//! **The sphere's exitance.** The source enters at the origin along +z into the sphere of radius R centred at
+//! (0, 0, R) — the table's own frame, so a receiver at table coordinates (ρ, z, θ, φ) is the point (ρ, 0, z) with
+//! the direction (sin θ cos φ, sin θ sin φ, cos θ), and the problem is symmetric about the z axis. Light scattered
+//! at x into w leaves the sphere unattenuated with probability e^{−s(x, w)}, s the distance to the sphere along w
+//! (every direction leaves a convex medium), so, as for the half-space,
+//!
+//! ```text
+//! R3_sphere = ∫_sphere dV ∫_4π dω max(0, J(x; 0, z, w) − J(x; p', ω', w)) e^{−s(x, w)}
+//! ```
+//!
+//! with dV = 2πρ dρ dz over the meridian half-disk and dω = d(cos θ) dφ, 2 dφ over the folded φ ∈ [0, π]. The
+//! quadrature follows the table's cells: two Gauss points per ρ cell (cut at R) and per z cell (cut at the
+//! chord R ± √(R² − ρ²), so the sphere's surface costs no accuracy), one midpoint per θ cell (in cos θ) and per
+//! φ cell. J is the renderer's multilinear lookup for both terms, as in [`super::lookup_model_exitance`].
+
+use std::f64::consts::PI;
+
+use glam::DVec3;
+use msnet_medium::CHANNELS;
+use rayon::prelude::*;
+
+use super::*;
+use crate::frame::SourceCoords;
+use crate::table::Table;
+
+/// Below this |n − (n·R̂)R̂| the tilted plane is undefined (the receiver lies on the normal) and n is used.
+const TILT_DEGENERATE: f64 = 1e-9;
+
+/// `d` mirrored about the plane of unit normal `n`.
+#[inline]
+pub fn mirror(d: DVec3, n: DVec3) -> DVec3 {
+    d - n * (2.0 * d.dot(n))
+}
+
+/// The tilted mirror plane's unit normal for a source entering at `p` along `dir` through a boundary of outward
+/// normal `n`, seen from the receiver `x` at distance `h_x` from the boundary (module docs).
+#[inline]
+pub fn tilted_plane_normal(p: DVec3, dir: DVec3, n: DVec3, x: DVec3, h_x: f64) -> DVec3 {
+    let r = x - p;
+    let len = r.length();
+    if !(len > 0.0) {
+        return n;
+    }
+    let r_hat = r / len;
+    let perp = n - r_hat * n.dot(r_hat);
+    let perp_len = perp.length();
+    if perp_len < TILT_DEGENERATE {
+        return n;
+    }
+    let s = (h_x / len).clamp(0.0, 1.0);
+    let tilted = (perp / perp_len * (1.0 - s * s).max(0.0).sqrt() - r_hat * s).normalize_or(n);
+    if dir.dot(tilted) >= 0.0 { n } else { tilted }
+}
+
+/// The mirror plane's normal with the tilt taken back by the fraction `blend` ∈ [0, 1] toward the entry point's
+/// normal `n`: normalize(n̂ + blend (n − n̂)), n̂ = `tilted`; `blend` = 0 is the tilted plane, 1 the tangent plane.
+/// Falls back to n when `dir` would not enter across the plane. The blend is the second constant the sphere's
+/// calibration fits (module docs): the tilted plane alone puts the image too close to receivers far from the
+/// entry point.
+#[inline]
+pub fn blended_plane_normal(tilted: DVec3, n: DVec3, dir: DVec3, blend: f64) -> DVec3 {
+    if blend == 0.0 {
+        return tilted;
+    }
+    let b = (tilted + (n - tilted) * blend).normalize_or(n);
+    if dir.dot(b) >= 0.0 { n } else { b }
+}
+
+/// Equal-area bins of the exit point's position on the canonical sphere: bin i holds the light leaving where
+/// cos ψ ∈ (1 − 2(i + 1)/N, 1 − 2i/N], ψ the angle of the exit point from the entry pole about the centre.
+pub const EXIT_POSITION_BINS: usize = 10;
+
+/// The [`EXIT_POSITION_BINS`] bin of an exit point with cos ψ = `cos_psi`.
+#[inline]
+pub fn exit_position_bin(cos_psi: f64) -> usize {
+    (((1.0 - cos_psi) * 0.5 * EXIT_POSITION_BINS as f64) as usize).min(EXIT_POSITION_BINS - 1)
+}
+
+/// The order ≥ 3 exitance that the tilted-image model with extrapolation distance `z_b` (mfp; `+inf`: no image)
+/// predicts for a pencil beam entering a sphere of radius `radius` (mfp) at normal incidence, from channel `c` of
+/// `table` by the renderer's lookup (module docs).
+pub fn sphere_model_exitance(
+    table: &Table,
+    c: usize,
+    z_b: f64,
+    radius: f64,
+) -> Result<f64, CalibrationError> {
+    Ok(
+        sphere_model_exitance_by_position(table, c, (z_b, 0.0), radius)?
+            .iter()
+            .sum(),
+    )
+}
+
+/// [`sphere_model_exitance`] with the plane's tilt blended back by `blend` ([`blended_plane_normal`]), split
+/// over the [`EXIT_POSITION_BINS`] bins of the exit point (the point where w leaves the sphere).
+pub fn sphere_model_exitance_by_position(
+    table: &Table,
+    c: usize,
+    (z_b, blend): (f64, f64),
+    radius: f64,
+) -> Result<[f64; EXIT_POSITION_BINS], CalibrationError> {
+    SphereQuadrature::new(table, c, radius)?.exitance_by_position(z_b, blend)
+}
+
+/// Quadrature resolution (ρ, z, θ, φ cells) of the sphere's model integral: the table's own grid where it is
+/// coarser, else this grid with the table's extent and warp, so that the calibration's cost does not grow with
+/// the table (the default 64 × 100 × 32 × 16 would take 16 times as long for k within ±0.01 of it).
+pub const SPHERE_QUADRATURE: [usize; 4] = [32, 50, 16, 8];
+
+/// The sphere's model integral with everything that does not depend on (z_b, blend) computed once: the nodes,
+/// their weights, the real source's J, the escape probability and the exit bin (module docs).
+#[derive(Debug)]
+pub struct SphereQuadrature<'a> {
+    table: &'a Table,
+    c: usize,
+    /// Per spatial node: position, tilted-plane normal (blend 0), and the range of its direction entries.
+    nodes: Vec<(DVec3, DVec3, std::ops::Range<usize>)>,
+    /// Per (node, direction) with J > 0: direction, J, weight × escape probability, exit bin.
+    entries: Vec<(DVec3, f64, f64, usize)>,
+}
+
+impl<'a> SphereQuadrature<'a> {
+    pub fn new(table: &'a Table, c: usize, radius: f64) -> Result<Self, CalibrationError> {
+        if c >= CHANNELS {
+            return Err(CalibrationError::ChannelOutOfRange(c));
+        }
+        if !(radius > 0.0 && radius.is_finite()) {
+            return Err(CalibrationError::HalfSpace {
+                channel: c,
+                source: HalfSpaceError::InvalidSphereRadius(radius),
+            });
+        }
+        let table_grid = &table.grids[c];
+        let resolution = std::array::from_fn(|i| table_grid.shape()[i].min(SPHERE_QUADRATURE[i]));
+        let grid = crate::grid::Grid::warped(
+            table_grid.rho.max(),
+            table_grid.z.min(),
+            table_grid.z.max(),
+            resolution,
+        );
+        let (rho, z, theta, phi) = (
+            grid.rho.edges(),
+            grid.z.edges(),
+            grid.theta.edges(),
+            grid.phi.edges(),
+        );
+        let h = 0.5 / 3f64.sqrt();
+        let gauss = [(0.5 - h, 0.5), (0.5 + h, 0.5)];
+        // Direction nodes: one midpoint per (θ, φ) cell, in cos θ and φ, weight Δcos θ · 2Δφ (the fold).
+        let directions: Vec<(DVec3, f64, f64, f64)> = (0..grid.theta.len())
+            .flat_map(|it| (0..grid.phi.len()).map(move |ip| (it, ip)))
+            .map(|(it, ip)| {
+                let (u0, u1) = (theta[it + 1].cos(), theta[it].cos());
+                let u = 0.5 * (u0 + u1);
+                let f = 0.5 * (phi[ip] + phi[ip + 1]);
+                let sin = (1.0 - u * u).max(0.0).sqrt();
+                (
+                    DVec3::new(sin * f.cos(), sin * f.sin(), u),
+                    u.clamp(-1.0, 1.0).acos(),
+                    f,
+                    (u1 - u0) * 2.0 * (phi[ip + 1] - phi[ip]),
+                )
+            })
+            .collect();
+        let center = DVec3::new(0.0, 0.0, radius);
+        // Spatial nodes (ρ with 2πρ, z cut to the chord), in order.
+        let mut spatial = Vec::new();
+        for ir in 0..grid.rho.len() {
+            let (r0, r1) = (rho[ir], rho[ir + 1].min(radius));
+            if r1 <= r0 {
+                continue;
+            }
+            for &(xr, wr) in &gauss {
+                let r = r0 + (r1 - r0) * xr;
+                let wr = wr * (r1 - r0) * 2.0 * PI * r;
+                let half_chord = (radius * radius - r * r).max(0.0).sqrt();
+                let (lo, hi) = (radius - half_chord, radius + half_chord);
+                for iz in 0..grid.z.len() {
+                    let (z0, z1) = (z[iz].max(lo), z[iz + 1].min(hi));
+                    if z1 <= z0 {
+                        continue;
+                    }
+                    for &(xd, wd) in &gauss {
+                        spatial
+                            .push((DVec3::new(r, 0.0, z0 + (z1 - z0) * xd), wr * wd * (z1 - z0)));
+                    }
+                }
+            }
+        }
+        type Entries = Vec<(DVec3, f64, f64, usize)>;
+        let per_node: Vec<(DVec3, DVec3, Entries)> = spatial
+            .par_iter()
+            .map(|&(x, weight)| {
+                let q = x - center;
+                let h_x = (radius - q.length()).max(0.0);
+                let tilted = tilted_plane_normal(DVec3::ZERO, DVec3::Z, -DVec3::Z, x, h_x);
+                let q2 = q.length_squared() - radius * radius;
+                let list = directions
+                    .iter()
+                    .filter_map(|&(w, w_theta, w_phi, ww)| {
+                        let real = table.lookup(c, x.x, x.z, w_theta, w_phi);
+                        (real > 0.0).then(|| {
+                            let b = q.dot(w);
+                            let s = -b + (b * b - q2).max(0.0).sqrt();
+                            let exit = q + w * s;
+                            (
+                                w,
+                                real,
+                                weight * ww * (-s).exp(),
+                                exit_position_bin(-exit.z / radius),
+                            )
+                        })
+                    })
+                    .collect();
+                (x, tilted, list)
+            })
+            .collect();
+        let mut nodes = Vec::with_capacity(per_node.len());
+        let mut entries = Vec::new();
+        for (x, tilted, list) in per_node {
+            let start = entries.len();
+            entries.extend(list);
+            nodes.push((x, tilted, start..entries.len()));
+        }
+        Ok(Self {
+            table,
+            c,
+            nodes,
+            entries,
+        })
+    }
+
+    /// The model's exitance per exit-position bin with extrapolation distance `z_b` (mfp; `+inf`: no image) and
+    /// tilt blend `blend`. The clamp max(0, J − J_image) acts per point, as in the renderer.
+    pub fn exitance_by_position(
+        &self,
+        z_b: f64,
+        blend: f64,
+    ) -> Result<[f64; EXIT_POSITION_BINS], CalibrationError> {
+        if z_b.is_nan() || z_b < 0.0 {
+            return Err(CalibrationError::InvalidExtrapolation(z_b));
+        }
+        let (table, c) = (self.table, self.c);
+        let sums: Vec<[f64; EXIT_POSITION_BINS]> = self
+            .nodes
+            .par_iter()
+            .map(|(x, tilted, range)| {
+                let mut sum = [0.0; EXIT_POSITION_BINS];
+                let entries = &self.entries[range.clone()];
+                if !z_b.is_finite() {
+                    for &(_, j, weight, bin) in entries {
+                        sum[bin] += weight * j;
+                    }
+                    return sum;
+                }
+                let n_hat = blended_plane_normal(*tilted, -DVec3::Z, DVec3::Z, blend);
+                let (p_img, w_img) = (n_hat * (2.0 * z_b), mirror(DVec3::Z, n_hat));
+                let rel = *x - p_img;
+                for &(w, j, weight, bin) in entries {
+                    let ic = SourceCoords::new(rel, w_img, w);
+                    let image = table.lookup(c, ic.rho, ic.z, ic.theta, ic.phi);
+                    sum[bin] += weight * (j - image).max(0.0);
+                }
+                sum
+            })
+            .collect();
+        let mut out = [0.0; EXIT_POSITION_BINS];
+        for part in &sums {
+            for (o, v) in out.iter_mut().zip(part) {
+                *o += v;
+            }
+        }
+        Ok(out)
+    }
+}
