@@ -126,9 +126,11 @@ pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
         )
     };
     let shape = match loaded.scene.medium.boundary {
-        Boundary::Sphere { .. } => "a sphere: one image about the tilted tangent plane",
+        Boundary::Sphere { .. } => {
+            "a sphere: one image about the tilted tangent plane; k and the tilt blend calibrated by precompute against an exact simulation of this sphere (total and exit distribution), in table.json"
+        }
         Boundary::Box { .. } => {
-            "a box: images about the entry face and the receiver's two nearest faces, and their wedges"
+            "a box: images about the entry face and the receiver's two nearest faces, and their wedges; k calibrated by precompute against an exact half-space simulation, in table.json"
         }
     };
     let lights_inside = loaded.scene.lights.iter().any(|l| match l {
@@ -144,7 +146,7 @@ pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
         "entry points sampled around each camera segment (camera-driven, 4 per pixel and frame)"
     };
     format!(
-        "fast method: orders 1-2 by {low}; order >= 3 with the boundary-aware image model ({shape}; k calibrated by precompute against an exact half-space simulation, in table.json), sources: {sources}; exact first bounces (issue 12's candidate 3, K > 1) are not implemented: K = 1. The paper's model (infinite medium, light-path sources, VRLs) is rendered as paper+network for comparison."
+        "fast method: orders 1-2 by {low}; order >= 3 with the boundary-aware image model ({shape}), sources: {sources}; exact first bounces (issue 12's candidate 3, K > 1) are not implemented: K = 1. The paper's model (infinite medium, light-path sources, VRLs) is rendered as paper+network for comparison."
     )
 }
 

@@ -124,6 +124,9 @@ pub fn canonical_exitance(
         balance: estimate(&|t| t.order.iter().sum::<f64>() + t.absorbed + t.dropped),
         order3_plus_by_cosine: total.by_cosine.map(|v| v / n),
         order3_plus_by_position: total.by_position.map(|v| v / n),
+        order3_plus_by_position_stderr: std::array::from_fn(|i| {
+            estimate(&|t| t.by_position[i]).stderr
+        }),
         photons: per_batch * BATCHES as u64,
         scattering_events: total.events,
     })

@@ -143,6 +143,8 @@ pub struct ExitanceEstimate {
     /// The sphere only (zeros for the half-space): `order3_plus` split over the [`EXIT_POSITION_BINS`] equal-area
     /// bins of the exit point's angle from the entry pole.
     pub order3_plus_by_position: [f64; EXIT_POSITION_BINS],
+    /// The standard errors of `order3_plus_by_position`.
+    pub order3_plus_by_position_stderr: [f64; EXIT_POSITION_BINS],
     /// Photons used (rounded up to a multiple of [`BATCHES`]).
     pub photons: u64,
     pub scattering_events: u64,
@@ -326,12 +328,16 @@ const SPHERE_K_TOLERANCE: f64 = 1e-5;
 /// The largest blend searched (1 would be the tangent plane, far too bright on a sphere: measured 1.4× on the
 /// 1 mm milk sphere's canonical exitance).
 pub const BLEND_MAX: f64 = 0.6;
+/// The blend must bring the exit-position error to at most this fraction of the tilted plane's (see
+/// [`calibrate_sphere`]).
+pub const BLEND_GAIN: f64 = 0.5;
 /// Golden-section steps refining the best blend within ± [`BLEND_STEP`].
 const BLEND_REFINEMENTS: usize = 6;
 
 /// The sphere's two constants for channel `c`: for each blend, k so that the model's total order ≥ 3 exitance
 /// equals the exact one (`exact.order3_plus`), and of those the blend whose exitance over the exit-position bins
-/// is closest to the exact one's (light-weighted RMS of the log ratio). The tilted plane alone (blend 0) gets
+/// is closest to the exact one's (light-weighted RMS of the log ratio), if it halves the tilted plane's error
+/// ([`BLEND_GAIN`]; else blend 0). The tilted plane alone (blend 0) gets
 /// the total right but puts too much light near the entry point and too little far from it (measured on the
 /// 1 mm milk sphere: +9 % in the first bin, −27 % at the antipode); taking part of the tilt back moves the far
 /// receivers' image away.
@@ -421,11 +427,20 @@ pub fn calibrate_sphere(
             e2 = error_of(x2)?.1;
         }
     }
-    let (blend, error) = if e1.min(e2) < best_error {
+    let (mut blend, mut error) = if e1.min(e2) < best_error {
         if e1 < e2 { (x1, e1) } else { (x2, e2) }
     } else {
         (best_blend, best_error)
     };
+    // The blend corrects one known error of the tilted plane, its far field. It is kept only where it removes at
+    // least half of the shape error (the error was that far field, not the table's resolution or noise, which a
+    // blend can only trade against k: measured on a 16 x 24 x 8 x 4 table of the thick sphere, 0.44 -> 0.32 with a
+    // red order 3+ 12 % too dark) and beats the tilted plane by more than the exact bins' own noise could fake;
+    // otherwise the parameter-free tilted plane stays (thick spheres, where it is already right).
+    let noise = position_noise(&shares, &exact.order3_plus_by_position_stderr);
+    if !(error < tilted_alone - noise && error <= BLEND_GAIN * tilted_alone) {
+        (blend, error) = (0.0, tilted_alone);
+    }
     // The record: k for that blend by the bisection every calibration uses (with its slope for k's error).
     let mut calibration = calibrate_with(c, albedo, g, target, |z_b| {
         Ok(quadrature.exitance_by_position(z_b, blend)?.iter().sum())
@@ -433,6 +448,22 @@ pub fn calibrate_sphere(
     calibration.blend = blend;
     calibration.position_error = Some((error, tilted_alone));
     Ok(calibration)
+}
+
+/// The light-weighted RMS of ln(model / exact) that the exact bins' Monte Carlo errors alone would give:
+/// √(Σ wᵢ (σᵢ/eᵢ)²), wᵢ = eᵢ/Σe.
+fn position_noise(exact: &[f64; EXIT_POSITION_BINS], stderr: &[f64; EXIT_POSITION_BINS]) -> f64 {
+    let total: f64 = exact.iter().sum();
+    if !(total > 0.0) {
+        return 0.0;
+    }
+    exact
+        .iter()
+        .zip(stderr)
+        .filter(|(e, _)| **e > 0.0)
+        .map(|(e, s)| e / total * (s / e).powi(2))
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// Light-weighted RMS of ln(model / exact) over the bins (`exact` as fractions of the incident power); a bin where
