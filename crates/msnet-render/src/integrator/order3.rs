@@ -10,6 +10,7 @@
 //! the real source.
 
 use glam::DVec3;
+use msnet_medium::HenyeyGreenstein;
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
@@ -163,10 +164,10 @@ pub(crate) fn order3_from_entry_samples(
                 }
             }
             Emitters::Planes(rest) => {
-                if let Some((to_plane, radiance)) =
-                    plane_light(scene, outside, entry.normal, &mut **rest, rng)
+                if let Some((to_plane, flux)) =
+                    plane_light(scene, (outside, entry.normal), x, &mut **rest, rng)
                 {
-                    push(-to_plane, radiance.map(|l| std::f64::consts::PI * l));
+                    push(-to_plane, flux);
                 }
             }
         }
@@ -174,23 +175,54 @@ pub(crate) fn order3_from_entry_samples(
     field.evaluate_collected(-d, scratch)
 }
 
-/// One cosine-weighted direction ω off the boundary point `outside` (outward normal `n`) and, if it meets a
-/// plane, the radiance the plane sends back along −ω: its reflection of the lights plus `rest`.
+/// The flux density F = ∫ L_plane cos θ dω that the planes send into the boundary point `outside` (outward
+/// normal `n`), estimated along one direction ω, with the direction: the radiance the plane met along ω sends
+/// back along −ω (its reflection of the lights plus `rest`), times cos θ / pdf(ω).
+///
+/// ω is cosine-weighted, or, in a forward-scattering medium (mean g > 0), drawn with probability
+/// q = min(g, [`FORWARD_LOBE_MAX`]) from a Henyey–Greenstein lobe of that g about the direction away from the
+/// receiver `x`, so that the light arriving along −ω travels toward x, where J of a forward-scattering medium is
+/// peaked. One-sample MIS with the balance heuristic: pdf = q p_HG + (1 − q) cos θ/π, so the estimate stays
+/// unbiased (a lobe direction into the medium carries nothing). For g ≤ 0 it is the cosine rule alone (F = π L),
+/// with the same random numbers as before the lobe existed.
 fn plane_light(
     scene: &RenderScene,
-    outside: DVec3,
-    n: DVec3,
+    (outside, n): (DVec3, DVec3),
+    x: DVec3,
     rest: &mut dyn FnMut(DVec3, DVec3, usize, &mut Pcg64Mcg) -> Rgb,
     rng: &mut Pcg64Mcg,
 ) -> Option<(DVec3, Rgb)> {
-    let w = cosine_bounce(n, rng);
+    let g = scene.phase.iter().map(|p| p.g()).sum::<f64>() / 3.0;
+    let lobe_probability = g.clamp(0.0, FORWARD_LOBE_MAX);
+    let (w, weight) = if lobe_probability > 0.0 {
+        let lobe = HenyeyGreenstein::new(g).ok()?;
+        let axis = (outside - x).normalize_or(n);
+        let w = if rng.random::<f64>() < lobe_probability {
+            lobe.sample(axis, [rng.random(), rng.random()]).w_out
+        } else {
+            cosine_bounce(n, rng)
+        };
+        let cos = w.dot(n);
+        if !(cos > 0.0) {
+            return None;
+        }
+        let pdf = lobe_probability * lobe.eval(w.dot(axis))
+            + (1.0 - lobe_probability) * cos * std::f64::consts::FRAC_1_PI;
+        (w, cos / pdf)
+    } else {
+        (cosine_bounce(n, rng), std::f64::consts::PI)
+    };
     let (t, i) = scene.nearest_surface(outside, w, f64::INFINITY)?;
     let plane = scene.planes[i];
     let (y, facing) = (outside + w * t, facing_normal(&plane, w));
     let mut radiance = rest(y, facing, i, rng);
     add_direct_reflection(&mut radiance, scene, &plane, y, facing, Rgb::ONE);
-    Some((w, radiance))
+    Some((w, radiance * weight))
 }
+
+/// The largest probability of [`plane_light`]'s forward lobe: some cosine-weighted directions always remain, so
+/// the mixture's pdf covers the whole hemisphere.
+const FORWARD_LOBE_MAX: f64 = 0.9;
 
 /// What both source estimators evaluate: the scene, where J comes from, and the boundary model's images.
 #[derive(Debug, Clone, Copy)]
@@ -346,4 +378,58 @@ fn evaluate_channel(
     out.resize(queries.len(), 0.0);
     let [a, b, c, e] = &*cols;
     net.eval_batch([a, b, c, e], out);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn slab_over_a_floor(g: f64) -> RenderScene {
+        let json = format!(
+            r#"{{"camera": {{"origin": [0, 3, 5], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y_deg": 40, "width": 4, "height": 4}},
+            "medium": {{"sigma_s": [2.0, 3.0, 4.0], "sigma_a": [0.1, 0.1, 0.1], "g": {g}, "boundary": {{"shape": "box", "min": [-50, 0, -50], "max": [50, 1, 50]}}, "interface": "index_matched"}},
+            "lights": [{{"type": "point", "position": [0.2, -0.5, 0.1], "intensity": [1, 2, 3]}}],
+            "surfaces": [{{"shape": "plane", "point": [0, -1, 0], "normal": [0, 1, 0], "size": 100, "albedo": [0.5, 0.5, 0.5]}}]}}"#
+        );
+        RenderScene::new(&msnet_artifacts::scene::parse_scene(&json).unwrap())
+    }
+
+    /// The flux density from the floor into a point of the slab's underside, by the cosine rule (g = 0) and by the
+    /// forward lobe mixed with it (g = 0.9, receiver above): two unbiased estimators of the same integral (the
+    /// floor's light does not depend on g), so their means agree within 4 standard errors per channel.
+    #[test]
+    fn the_forward_lobe_and_the_cosine_rule_estimate_the_same_flux_from_a_plane() {
+        let (outside, n, x) = (
+            DVec3::new(0.3, -1e-9, 0.2),
+            -DVec3::Y,
+            DVec3::new(0.8, 0.4, 0.1),
+        );
+        let estimate = |g: f64, seed: u64| {
+            let scene = slab_over_a_floor(g);
+            let mut rng = Pcg64Mcg::seed_from_u64(seed);
+            let mut none = |_: DVec3, _: DVec3, _: usize, _: &mut Pcg64Mcg| Rgb::ZERO;
+            let count = 200_000;
+            let (mut sum, mut sum_sq) = (Rgb::ZERO, Rgb::ZERO);
+            for _ in 0..count {
+                let f = plane_light(&scene, (outside, n), x, &mut none, &mut rng)
+                    .map_or(Rgb::ZERO, |(_, f)| f);
+                sum += f;
+                sum_sq += f * f;
+            }
+            let mean = sum / count as f64;
+            let var = sum_sq / count as f64 - mean * mean;
+            (mean, Rgb::from_fn(|c| (var[c] / count as f64).sqrt()))
+        };
+        let (cosine, e_cosine) = estimate(0.0, 1);
+        let (lobe, e_lobe) = estimate(0.9, 2);
+        for c in 0..3 {
+            let sigma = (e_cosine[c].powi(2) + e_lobe[c].powi(2)).sqrt();
+            println!(
+                "channel {c}: cosine {:.5} ± {:.5}, forward lobe {:.5} ± {:.5}",
+                cosine[c], e_cosine[c], lobe[c], e_lobe[c]
+            );
+            assert!(cosine[c] > 0.0 && (cosine[c] - lobe[c]).abs() < 4.0 * sigma);
+        }
+    }
 }
