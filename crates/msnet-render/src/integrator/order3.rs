@@ -10,7 +10,6 @@
 //! the real source.
 
 use glam::DVec3;
-use msnet_medium::HenyeyGreenstein;
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
@@ -18,7 +17,7 @@ use super::entry_points::{RadialProfile, sample_entry_point};
 use super::fast::CameraSegment;
 use super::images::{ImagePlanes, SignedImages};
 use super::light_paths::LightPath;
-use super::surface::{add_direct_reflection, cosine_bounce, facing_normal};
+use super::surface::{add_direct_reflection, facing_normal, gather_direction};
 use crate::config::MsSource;
 use crate::sampling::{Exponential, Mixture};
 use crate::scene::{RenderScene, Rgb};
@@ -176,15 +175,10 @@ pub(crate) fn order3_from_entry_samples(
 }
 
 /// The flux density F = ∫ L_plane cos θ dω that the planes send into the boundary point `outside` (outward
-/// normal `n`), estimated along one direction ω, with the direction: the radiance the plane met along ω sends
-/// back along −ω (its reflection of the lights plus `rest`), times cos θ / pdf(ω).
-///
-/// ω is cosine-weighted, or, in a forward-scattering medium (mean g > 0), drawn with probability
-/// q = min(g, [`FORWARD_LOBE_MAX`]) from a Henyey–Greenstein lobe of that g about the direction away from the
-/// receiver `x`, so that the light arriving along −ω travels toward x, where J of a forward-scattering medium is
-/// peaked. One-sample MIS with the balance heuristic: pdf = q p_HG + (1 − q) cos θ/π, so the estimate stays
-/// unbiased (a lobe direction into the medium carries nothing). For g ≤ 0 it is the cosine rule alone (F = π L),
-/// with the same random numbers as before the lobe existed.
+/// normal `n`), estimated along one direction ω, with the direction: π × the radiance the plane met along ω sends
+/// back along −ω (its reflection of the lights plus `rest`), for a cosine-weighted ω. In a forward-scattering
+/// medium ω comes from [`gather_direction`] with a lobe about the direction away from the receiver `x`, so that
+/// the light arriving along −ω travels toward x, where J is peaked.
 fn plane_light(
     scene: &RenderScene,
     (outside, n): (DVec3, DVec3),
@@ -192,37 +186,15 @@ fn plane_light(
     rest: &mut dyn FnMut(DVec3, DVec3, usize, &mut Pcg64Mcg) -> Rgb,
     rng: &mut Pcg64Mcg,
 ) -> Option<(DVec3, Rgb)> {
-    let g = scene.phase.iter().map(|p| p.g()).sum::<f64>() / 3.0;
-    let lobe_probability = g.clamp(0.0, FORWARD_LOBE_MAX);
-    let (w, weight) = if lobe_probability > 0.0 {
-        let lobe = HenyeyGreenstein::new(g).ok()?;
-        let axis = (outside - x).normalize_or(n);
-        let w = if rng.random::<f64>() < lobe_probability {
-            lobe.sample(axis, [rng.random(), rng.random()]).w_out
-        } else {
-            cosine_bounce(n, rng)
-        };
-        let cos = w.dot(n);
-        if !(cos > 0.0) {
-            return None;
-        }
-        let pdf = lobe_probability * lobe.eval(w.dot(axis))
-            + (1.0 - lobe_probability) * cos * std::f64::consts::FRAC_1_PI;
-        (w, cos / pdf)
-    } else {
-        (cosine_bounce(n, rng), std::f64::consts::PI)
-    };
+    let axis = (outside - x).normalize_or(n);
+    let (w, factor) = gather_direction(scene, n, &[axis], rng)?;
     let (t, i) = scene.nearest_surface(outside, w, f64::INFINITY)?;
     let plane = scene.planes[i];
     let (y, facing) = (outside + w * t, facing_normal(&plane, w));
     let mut radiance = rest(y, facing, i, rng);
     add_direct_reflection(&mut radiance, scene, &plane, y, facing, Rgb::ONE);
-    Some((w, radiance * weight))
+    Some((w, radiance * (std::f64::consts::PI * factor)))
 }
-
-/// The largest probability of [`plane_light`]'s forward lobe: some cosine-weighted directions always remain, so
-/// the mixture's pdf covers the whole hemisphere.
-const FORWARD_LOBE_MAX: f64 = 0.9;
 
 /// What both source estimators evaluate: the scene, where J comes from, and the boundary model's images.
 #[derive(Debug, Clone, Copy)]

@@ -1,5 +1,6 @@
 //! Diffuse planes: the light a plane reflects from the lights (shared by the path tracer and the fast method's
-//! surface term), and the cosine-weighted bounce of a path.
+//! surface term), the cosine-weighted bounce of a path, and the fast method's gathering direction with forward
+//! lobes for forward-scattering media.
 
 use glam::DVec3;
 use msnet_medium::Frame;
@@ -42,4 +43,42 @@ pub(crate) fn add_direct_reflection(
 /// BRDF's albedo/π × cos θ over the pdf cos θ/π), the same for every channel's pdf.
 pub(crate) fn cosine_bounce(n: DVec3, rng: &mut Pcg64Mcg) -> DVec3 {
     Frame::from_z(n).to_world(sample_cosine_hemisphere([rng.random(), rng.random()]))
+}
+
+/// The largest probability of [`gather_direction`]'s forward lobes: some cosine-weighted directions always
+/// remain, so the mixture's pdf covers the whole hemisphere.
+pub(crate) const FORWARD_LOBE_MAX: f64 = 0.9;
+
+/// A direction off a diffuse point (normal `n`) for gathering the light of a forward-scattering medium, whose
+/// light arrives in narrow lobes: with probability q = min(g, [`FORWARD_LOBE_MAX`]) (g the medium's mean
+/// asymmetry) from a Henyey–Greenstein lobe of that g about one of `axes` chosen uniformly, else cosine-weighted.
+/// One-sample MIS with the balance heuristic, pdf = q/|axes| Σ p_HG(ω·a) + (1 − q) cos θ/π, so the estimate stays
+/// unbiased: returns ω and the factor cos θ/(π pdf) that turns the cosine rule's estimate into this one (1 for
+/// the cosine rule), or `None` for a lobe direction below the surface (it carries nothing). For g ≤ 0 or no axes
+/// it is [`cosine_bounce`] with the same random numbers.
+pub(crate) fn gather_direction(
+    scene: &RenderScene,
+    n: DVec3,
+    axes: &[DVec3],
+    rng: &mut Pcg64Mcg,
+) -> Option<(DVec3, f64)> {
+    let g = scene.phase.iter().map(|p| p.g()).sum::<f64>() / 3.0;
+    let q = g.clamp(0.0, FORWARD_LOBE_MAX);
+    if !(q > 0.0) || axes.is_empty() {
+        return Some((cosine_bounce(n, rng), 1.0));
+    }
+    let lobe = msnet_medium::HenyeyGreenstein::new(g).ok()?;
+    let w = if rng.random::<f64>() < q {
+        let axis = axes[((rng.random::<f64>() * axes.len() as f64) as usize).min(axes.len() - 1)];
+        lobe.sample(axis, [rng.random(), rng.random()]).w_out
+    } else {
+        cosine_bounce(n, rng)
+    };
+    let cos = w.dot(n);
+    if !(cos > 0.0) {
+        return None;
+    }
+    let lobes = axes.iter().map(|a| lobe.eval(w.dot(*a))).sum::<f64>() / axes.len() as f64;
+    let pdf = q * lobes + (1.0 - q) * cos * std::f64::consts::FRAC_1_PI;
+    Some((w, cos * std::f64::consts::FRAC_1_PI / pdf))
 }
