@@ -2,7 +2,8 @@
 //! `4 → 20 → 20 → 1` (one per colour channel), 1623 float32 parameters, 6 636 bytes on disk.
 //!
 //! - [`format`]: the `.msnn` byte layout and its constants;
-//! - [`network`]: one channel's network, its parameter order, single and batched (AVX2 when available) evaluation;
+//! - [`network`]: one channel's network, its parameter order, batched evaluation (AVX-512 or AVX2 + FMA when the
+//!   CPU has them, detected at run time; a single query is a batch of one);
 //! - [`CompactModel`]: all three channels, encode/decode with every rejection a hostile or damaged file needs;
 //! - [`decode_to_table`]: evaluate the networks at the cell centres of any grid, giving an `msnet_table::Table`.
 //!
@@ -20,6 +21,7 @@
 //! ```
 
 pub mod format;
+mod lanes;
 pub mod network;
 pub mod tanh;
 

@@ -8,7 +8,9 @@
 //! to [−1, 1]; the network's output y gives
 //! `J = exp(shift + scale · y)`.
 
-use crate::tanh::{fast_exp, fast_tanh};
+use crate::format::MAX_HIDDEN;
+use crate::lanes::{Lanes, Simd};
+use crate::tanh::{fast_exp_with, fast_tanh_with};
 
 /// Layer widths of one channel's network.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -203,8 +205,7 @@ pub fn layers<T: Copy>(arch: Architecture, p: &[T]) -> Layers<'_, T> {
     }
 }
 
-/// Lanes evaluated together by the batch kernel.
-pub const LANES: usize = 8;
+pub use crate::lanes::LANES;
 
 impl ChannelNet {
     /// A network with deterministic pseudo-random parameters, uniform in [−amplitude, amplitude) (a 32-bit LCG
@@ -225,37 +226,39 @@ impl ChannelNet {
         Self { arch, norm, params }
     }
 
-    /// The standardised network output y for already-normalised inputs (one query).
-    #[allow(clippy::needless_range_loop)] // j indexes a weight row and the hidden unit together
+    /// The standardised network output y for already-normalised inputs (one query): the batch kernel with one
+    /// query, so that it agrees with [`ChannelNet::forward_normalized_batch`] to the bit.
     pub fn forward_normalized(&self, x: [f32; INPUTS]) -> f32 {
-        let l = layers(self.arch, &self.params);
-        let mut h1 = [0.0_f32; crate::format::MAX_HIDDEN];
-        for j in 0..self.arch.hidden1 {
-            let w = &l.w1[j * INPUTS..(j + 1) * INPUTS];
-            h1[j] = fast_tanh(l.b1[j] + w[0] * x[0] + w[1] * x[1] + w[2] * x[2] + w[3] * x[3]);
-        }
-        let mut y = l.b3;
-        for k in 0..self.arch.hidden2 {
-            let w = &l.w2[k * self.arch.hidden1..(k + 1) * self.arch.hidden1];
-            let mut a = l.b2[k];
-            for j in 0..self.arch.hidden1 {
-                a += w[j] * h1[j];
-            }
-            y += l.w3[k] * fast_tanh(a);
-        }
-        y
+        let mut y = [0.0_f32];
+        self.forward_normalized_batch(x.each_ref().map(std::slice::from_ref), &mut y);
+        y[0]
     }
 
-    /// J at raw coordinates (ρ, z, θ, φ). The same arithmetic as [`ChannelNet::eval_batch`] (f32 input map,
-    /// [`fast_exp`]), so the two agree to rounding.
+    /// The standardised outputs y for a batch of already-normalised inputs (structure of arrays, as
+    /// [`ChannelNet::eval_batch`]).
+    pub fn forward_normalized_batch(&self, inputs: [&[f32]; INPUTS], out: &mut [f32]) {
+        self.dispatch::<false>(inputs, out);
+    }
+
+    /// J at raw coordinates (ρ, z, θ, φ): the batch kernel with one query (the same arithmetic as
+    /// [`ChannelNet::eval_batch`], to the bit).
     pub fn eval(&self, x: [f32; INPUTS]) -> f32 {
-        let map = self.norm.kernel_map();
-        let n = std::array::from_fn(|i| map.apply(i, x[i]));
-        fast_exp(self.norm.output_shift + self.norm.output_scale * self.forward_normalized(n))
+        let mut j = [0.0_f32];
+        self.eval_batch(x.each_ref().map(std::slice::from_ref), &mut j);
+        j[0]
     }
 
     /// J for a batch in structure-of-arrays form: `inputs[i][q]` is input i of query q; results go to `out[q]`.
     pub fn eval_batch(&self, inputs: [&[f32]; INPUTS], out: &mut [f32]) {
+        self.dispatch::<true>(inputs, out);
+    }
+
+    /// The kernel for this CPU, detected at run time (the build targets baseline x86-64): with AVX-512F sixteen
+    /// queries per register, with AVX2 and FMA eight, both with every `a · b + c` one fused multiply-add;
+    /// otherwise eight lanes of plain arithmetic. A query's result does not depend on its group or lane, and the
+    /// two fused kernels agree to the bit; the plain kernel rounds differently (by ~1e-7 relative). On one
+    /// machine the result is always the same.
+    fn dispatch<const RAW: bool>(&self, inputs: [&[f32]; INPUTS], out: &mut [f32]) {
         let n = out.len();
         assert!(
             inputs.iter().all(|s| s.len() == n),
@@ -263,122 +266,304 @@ impl ChannelNet {
         );
         #[cfg(target_arch = "x86_64")]
         {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports the feature the function is compiled for (checked just above).
+                unsafe { self.batch_avx512::<RAW>(inputs, out) };
+                return;
+            }
             if std::arch::is_x86_feature_detected!("avx2")
                 && std::arch::is_x86_feature_detected!("fma")
             {
                 // SAFETY: the CPU supports the features the function is compiled for (checked just above).
-                unsafe { self.eval_batch_avx2(inputs, out) };
+                unsafe { self.batch_avx2_fma::<RAW>(inputs, out) };
                 return;
             }
         }
-        self.eval_batch_portable(inputs, out);
+        self.batch::<Lanes, RAW>(inputs, out);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    unsafe fn batch_avx512<const RAW: bool>(&self, inputs: [&[f32]; INPUTS], out: &mut [f32]) {
+        self.batch::<crate::lanes::Avx512, RAW>(inputs, out);
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn eval_batch_avx2(&self, inputs: [&[f32]; INPUTS], out: &mut [f32]) {
-        self.eval_batch_portable(inputs, out);
+    unsafe fn batch_avx2_fma<const RAW: bool>(&self, inputs: [&[f32]; INPUTS], out: &mut [f32]) {
+        self.batch::<crate::lanes::Avx2, RAW>(inputs, out);
+    }
+
+    /// The batch loop, lane group by lane group. `RAW`: inputs are raw coordinates (apply the input map, return
+    /// J); otherwise they are normalised and y is returned.
+    #[inline(always)]
+    fn batch<V: Simd, const RAW: bool>(&self, inputs: [&[f32]; INPUTS], out: &mut [f32]) {
+        let (h1n, h2n) = (self.arch.hidden1, self.arch.hidden2);
+        // The paper's widths as constants: the compiler unrolls the layers and drops the bounds checks.
+        const P: Architecture = PAPER_ARCHITECTURE;
+        if (h1n, h2n) == (P.hidden1, P.hidden2) {
+            self.batch_widths::<V, RAW, { P.hidden1 }>(P.hidden1, P.hidden2, inputs, out);
+        } else {
+            self.batch_widths::<V, RAW, MAX_HIDDEN>(h1n, h2n, inputs, out);
+        }
     }
 
     #[inline(always)]
-    fn eval_batch_portable(&self, inputs: [&[f32]; INPUTS], out: &mut [f32]) {
+    fn batch_widths<V: Simd, const RAW: bool, const CAP: usize>(
+        &self,
+        h1n: usize,
+        h2n: usize,
+        inputs: [&[f32]; INPUTS],
+        out: &mut [f32],
+    ) {
         let n = out.len();
+        let arch = Architecture {
+            hidden1: h1n,
+            hidden2: h2n,
+        };
+        let l = layers(arch, &self.params);
         let map = self.norm.kernel_map();
-        let (shift, scale) = (self.norm.output_shift, self.norm.output_scale);
+        let (shift, scale) = (
+            V::splat(self.norm.output_shift),
+            V::splat(self.norm.output_scale),
+        );
         let mut start = 0;
         while start < n {
-            let len = LANES.min(n - start);
-            let mut x = [[0.0_f32; LANES]; INPUTS];
-            for (i, xi) in x.iter_mut().enumerate() {
-                if len == LANES {
-                    let src: &[f32; LANES] = inputs[i][start..start + LANES]
-                        .try_into()
-                        .expect("a full lane group");
-                    for lane in 0..LANES {
-                        xi[lane] = map.apply(i, src[lane]);
+            let len = V::N.min(n - start);
+            // A group's inputs, mapped; the last, partial group is padded with zeros.
+            let mut buf = [[0.0_f32; MAX_LANES]; INPUTS];
+            for (i, b) in buf.iter_mut().enumerate() {
+                let src = &inputs[i][start..start + len];
+                if RAW {
+                    for (d, &v) in b.iter_mut().zip(src) {
+                        *d = map.apply(i, v);
                     }
                 } else {
-                    for lane in 0..len {
-                        xi[lane] = map.apply(i, inputs[i][start + lane]);
-                    }
+                    b[..len].copy_from_slice(src);
                 }
             }
-            let y = self.forward_lanes(&x);
-            let mut j = [0.0_f32; LANES];
-            for lane in 0..LANES {
-                j[lane] = fast_exp(shift + scale * y[lane]);
+            let x = buf.each_ref().map(|b| V::load(b));
+            let mut y = forward_group::<V, CAP>(&l, h1n, h2n, &x);
+            if RAW {
+                y = fast_exp_with(scale.madd(y, shift));
             }
-            out[start..start + len].copy_from_slice(&j[..len]);
+            if len == V::N {
+                y.store(&mut out[start..start + len]);
+            } else {
+                let mut tmp = [0.0_f32; MAX_LANES];
+                y.store(&mut tmp);
+                out[start..start + len].copy_from_slice(&tmp[..len]);
+            }
             start += len;
         }
     }
+}
 
-    #[inline(always)]
-    #[allow(clippy::needless_range_loop)] // lane loops over fixed arrays: the form the compiler vectorises
-    fn forward_lanes(&self, x: &[[f32; LANES]; INPUTS]) -> [f32; LANES] {
-        let l = layers(self.arch, &self.params);
-        let (h1n, h2n) = (self.arch.hidden1, self.arch.hidden2);
-        let mut h1 = [[0.0_f32; LANES]; crate::format::MAX_HIDDEN];
-        for j in 0..h1n {
-            let w = &l.w1[j * INPUTS..(j + 1) * INPUTS];
-            let mut a = [l.b1[j]; LANES];
-            for i in 0..INPUTS {
-                for lane in 0..LANES {
-                    a[lane] += w[i] * x[i][lane];
-                }
-            }
-            for lane in 0..LANES {
-                h1[j][lane] = fast_tanh(a[lane]);
-            }
+/// The widest group any kernel uses.
+const MAX_LANES: usize = 16;
+
+/// One lane group through the network: y for `V::N` normalised queries. `CAP` ≥ h₁ sizes the first layer's
+/// outputs.
+#[inline(always)]
+fn forward_group<V: Simd, const CAP: usize>(
+    l: &Layers<'_, f32>,
+    h1n: usize,
+    h2n: usize,
+    x: &[V; INPUTS],
+) -> V {
+    let mut h1 = [V::splat(0.0); CAP];
+    for (j, h) in h1.iter_mut().enumerate().take(h1n) {
+        let w = &l.w1[j * INPUTS..(j + 1) * INPUTS];
+        let mut a = V::splat(l.b1[j]);
+        for i in 0..INPUTS {
+            a = V::splat(w[i]).madd(x[i], a);
         }
-        // The second layer several units at a time: one accumulator per unit, so that independent FMA chains
-        // run side by side instead of one chain of `hidden1` dependent FMAs per unit (latency-bound). Each unit
-        // still sums its terms in the same order, and y adds the units in order: the same result to the bit.
-        let mut y = [l.b3; LANES];
-        let mut k0 = 0;
-        while k0 + 8 <= h2n {
-            second_layer_units::<8>(&l, &h1, h1n, k0, &mut y);
-            k0 += 8;
-        }
-        if k0 + 4 <= h2n {
-            second_layer_units::<4>(&l, &h1, h1n, k0, &mut y);
-            k0 += 4;
-        }
-        while k0 < h2n {
-            second_layer_units::<1>(&l, &h1, h1n, k0, &mut y);
-            k0 += 1;
-        }
-        y
+        *h = fast_tanh_with(a);
     }
+    // The second layer several units at a time: one accumulator per unit, so that independent FMA chains run
+    // side by side instead of one chain of `hidden1` dependent FMAs per unit (latency-bound). Each unit sums
+    // its terms in order, and y adds the units in order, whatever the blocking.
+    let h1 = &h1[..h1n];
+    let mut y = V::splat(l.b3);
+    let mut k0 = 0;
+    while k0 + 8 <= h2n {
+        second_layer_units::<V, 8>(l, h1, k0, &mut y);
+        k0 += 8;
+    }
+    if k0 + 4 <= h2n {
+        second_layer_units::<V, 4>(l, h1, k0, &mut y);
+        k0 += 4;
+    }
+    while k0 < h2n {
+        second_layer_units::<V, 1>(l, h1, k0, &mut y);
+        k0 += 1;
+    }
+    y
 }
 
 /// Second-layer units k0 .. k0 + U for a lane group: their pre-activations from the first layer's outputs `h1`
 /// (U independent accumulators), then `y += w3[k] tanh(a_k)` in unit order.
 #[inline(always)]
-#[allow(clippy::needless_range_loop)] // lane loops over fixed arrays: the form the compiler vectorises
-fn second_layer_units<const U: usize>(
+fn second_layer_units<V: Simd, const U: usize>(
     l: &Layers<'_, f32>,
-    h1: &[[f32; LANES]],
-    h1n: usize,
+    h1: &[V],
     k0: usize,
-    y: &mut [f32; LANES],
+    y: &mut V,
 ) {
-    let mut acc = [[0.0_f32; LANES]; U];
-    for u in 0..U {
-        acc[u] = [l.b2[k0 + u]; LANES];
+    let h1n = h1.len();
+    let w2 = &l.w2[k0 * h1n..(k0 + U) * h1n];
+    let w3 = &l.w3[k0..k0 + U];
+    let mut acc: [V; U] = std::array::from_fn(|u| V::splat(l.b2[k0 + u]));
+    for (j, &hj) in h1.iter().enumerate() {
+        for (u, a) in acc.iter_mut().enumerate() {
+            *a = V::splat(w2[u * h1n + j]).madd(hj, *a);
+        }
     }
-    for j in 0..h1n {
-        let hj = &h1[j];
-        for u in 0..U {
-            let w = l.w2[(k0 + u) * h1n + j];
-            for lane in 0..LANES {
-                acc[u][lane] += w * hj[lane];
+    for (a, &w) in acc.into_iter().zip(w3) {
+        *y = V::splat(w).madd(fast_tanh_with(a), *y);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn norm() -> Normalization {
+        Normalization {
+            warp: InputWarp::SignedSqrt,
+            input_min: [0.0, -60.0, 0.0, 0.0],
+            input_max: [60.0, 60.0, std::f32::consts::PI, std::f32::consts::PI],
+            output_shift: -6.0,
+            output_scale: 3.5,
+        }
+    }
+
+    /// The network in f64 with exact tanh and exp (the trainer's arithmetic) on the f32 parameters.
+    fn reference(net: &ChannelNet, x: [f32; INPUTS]) -> f64 {
+        let p: Vec<f64> = net.params.iter().map(|&v| v as f64).collect();
+        let l = layers(net.arch, &p);
+        let n: [f64; INPUTS] = std::array::from_fn(|i| net.norm.input_f64(i, x[i] as f64));
+        let h1: Vec<f64> = (0..net.arch.hidden1)
+            .map(|j| {
+                (l.b1[j]
+                    + (0..INPUTS)
+                        .map(|i| l.w1[j * INPUTS + i] * n[i])
+                        .sum::<f64>())
+                .tanh()
+            })
+            .collect();
+        let mut y = l.b3;
+        for k in 0..net.arch.hidden2 {
+            let a = l.b2[k]
+                + (0..net.arch.hidden1)
+                    .map(|j| l.w2[k * net.arch.hidden1 + j] * h1[j])
+                    .sum::<f64>();
+            y += l.w3[k] * a.tanh();
+        }
+        (net.norm.output_shift as f64 + net.norm.output_scale as f64 * y).exp()
+    }
+
+    fn queries(n: usize) -> [Vec<f32>; INPUTS] {
+        let mut state = 7_u32;
+        let mut next = move || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 8) as f32 / (1u32 << 24) as f32
+        };
+        std::array::from_fn(|i| {
+            (0..n)
+                .map(|_| match i {
+                    0 => 60.0 * next(),
+                    1 => 120.0 * next() - 60.0,
+                    _ => std::f32::consts::PI * next(),
+                })
+                .collect()
+        })
+    }
+
+    /// A kernel evaluating J for a batch.
+    type Kernel = fn(&ChannelNet, [&[f32]; INPUTS], &mut [f32]);
+
+    /// Every kernel this CPU can run, by name.
+    fn kernels() -> Vec<(&'static str, Kernel)> {
+        let mut k: Vec<(&'static str, Kernel)> =
+            vec![("portable", |n, x, o| n.batch::<Lanes, true>(x, o))];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: checked just above.
+                k.push(("avx2+fma", |n, x, o| unsafe {
+                    n.batch_avx2_fma::<true>(x, o)
+                }));
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: checked just above.
+                k.push(("avx512f", |n, x, o| unsafe { n.batch_avx512::<true>(x, o) }));
+            }
+        }
+        k
+    }
+
+    /// The f32 kernels against the f64 network with exact tanh and exp, for weights of a trained network's size
+    /// (±0.5) and larger (±1.5, pre-activations well into saturation), and a width other than the paper's.
+    #[test]
+    fn every_kernel_matches_the_f64_network() {
+        let x = queries(1003);
+        for (arch, amplitude, seed) in [
+            (PAPER_ARCHITECTURE, 0.5, 1),
+            (PAPER_ARCHITECTURE, 1.5, 2),
+            (
+                Architecture {
+                    hidden1: 13,
+                    hidden2: 7,
+                },
+                1.0,
+                3,
+            ),
+        ] {
+            let net = ChannelNet::pseudo_random(arch, norm(), amplitude, seed);
+            let exact: Vec<f64> = (0..x[0].len())
+                .map(|q| reference(&net, std::array::from_fn(|i| x[i][q])))
+                .collect();
+            for (name, kernel) in kernels() {
+                let mut out = vec![0.0_f32; x[0].len()];
+                kernel(&net, [&x[0], &x[1], &x[2], &x[3]], &mut out);
+                let worst = out
+                    .iter()
+                    .zip(&exact)
+                    .map(|(&j, &e)| (j as f64 / e - 1.0).abs())
+                    .fold(0.0, f64::max);
+                println!("{name}, {arch:?}, ±{amplitude}: max rel. error of J {worst:.2e}");
+                // f32 arithmetic on ~500 terms and ln J spread ×3.5: a few 1e-6.
+                assert!(worst < 2e-5, "{name} {arch:?}: {worst:e}");
             }
         }
     }
-    for u in 0..U {
-        for lane in 0..LANES {
-            y[lane] += l.w3[k0 + u] * fast_tanh(acc[u][lane]);
+
+    /// The fused kernels (AVX2 and AVX-512) give the same bits, and every kernel's result for a query does not
+    /// depend on the batch it is in (group position, padding of the last group).
+    #[test]
+    fn kernels_agree_across_widths_and_batch_positions() {
+        let x = queries(45);
+        let net = ChannelNet::pseudo_random(PAPER_ARCHITECTURE, norm(), 0.7, 5);
+        let mut fused: Option<Vec<u32>> = None;
+        for (name, kernel) in kernels() {
+            let mut all = vec![0.0_f32; 45];
+            kernel(&net, [&x[0], &x[1], &x[2], &x[3]], &mut all);
+            for q in [0, 7, 8, 9, 17, 44] {
+                let mut one = [0.0_f32];
+                let single: [&[f32]; INPUTS] = std::array::from_fn(|i| &x[i][q..q + 1]);
+                kernel(&net, single, &mut one);
+                assert_eq!(one[0].to_bits(), all[q].to_bits(), "{name}: query {q}");
+            }
+            if name != "portable" {
+                let bits: Vec<u32> = all.iter().map(|v| v.to_bits()).collect();
+                match &fused {
+                    None => fused = Some(bits),
+                    Some(f) => assert_eq!(f, &bits, "{name} differs from the other fused kernel"),
+                }
+            }
         }
     }
 }

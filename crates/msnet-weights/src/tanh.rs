@@ -8,25 +8,35 @@
 //!
 //! Both accuracies are measured by the tests below.
 
+use crate::lanes::Simd;
+
 /// Beyond ±this, tanh(x) rounds to ±1 in f32.
 const CLAMP: f32 = 7.998_811_7;
 
 #[inline(always)]
-#[allow(clippy::excessive_precision)] // minimax coefficients, written as they were fitted
 pub fn fast_tanh(x: f32) -> f32 {
+    fast_tanh_with(x)
+}
+
+/// [`fast_tanh`] on any of the kernels' number types (for [`crate::lanes::Simd`] types that fuse `a · b + c`,
+/// rounded once per step).
+#[inline(always)]
+#[allow(clippy::excessive_precision)] // minimax coefficients, written as they were fitted
+pub(crate) fn fast_tanh_with<T: Simd>(x: T) -> T {
+    let c = T::splat;
     let x = x.clamp(-CLAMP, CLAMP);
-    let x2 = x * x;
-    let p = x2 * -2.760_768_5e-16 + 2.000_187_9e-13;
-    let p = x2 * p + -8.604_672e-11;
-    let p = x2 * p + 5.122_297e-8;
-    let p = x2 * p + 1.485_722_4e-5;
-    let p = x2 * p + 6.372_619_3e-4;
-    let p = x2 * p + 4.893_524_6e-3;
-    let p = x * p;
-    let q = x2 * 1.198_258_4e-6 + 1.185_347e-4;
-    let q = x2 * q + 2.268_434_6e-3;
-    let q = x2 * q + 4.893_525e-3;
-    p / q
+    let x2 = x.mul(x);
+    let p = x2.madd(c(-2.760_768_5e-16), c(2.000_187_9e-13));
+    let p = x2.madd(p, c(-8.604_672e-11));
+    let p = x2.madd(p, c(5.122_297e-8));
+    let p = x2.madd(p, c(1.485_722_4e-5));
+    let p = x2.madd(p, c(6.372_619_3e-4));
+    let p = x2.madd(p, c(4.893_524_6e-3));
+    let p = x.mul(p);
+    let q = x2.madd(c(1.198_258_4e-6), c(1.185_347e-4));
+    let q = x2.madd(q, c(2.268_434_6e-3));
+    let q = x2.madd(q, c(4.893_525e-3));
+    p.div(q)
 }
 
 /// The largest and smallest arguments whose exp is a normal f32.
@@ -34,24 +44,31 @@ const EXP_HI: f32 = 88.376_26;
 const EXP_LO: f32 = -87.336_55;
 
 #[inline(always)]
-#[allow(clippy::excessive_precision)] // minimax coefficients, written as they were fitted
 pub fn fast_exp(x: f32) -> f32 {
+    fast_exp_with(x)
+}
+
+/// [`fast_exp`] on any of the kernels' number types.
+#[inline(always)]
+#[allow(clippy::excessive_precision)] // minimax coefficients, written as they were fitted
+pub(crate) fn fast_exp_with<T: Simd>(x: T) -> T {
+    let c = T::splat;
     let x = x.clamp(EXP_LO, EXP_HI);
-    let n = (x * std::f32::consts::LOG2_E + 0.5).floor();
+    let n = x.madd(c(std::f32::consts::LOG2_E), c(0.5)).floor();
     // x − n ln 2, with ln 2 split so that n · C1 is exact.
-    let r = x - n * 0.693_359_4 - n * -2.121_944_4e-4;
-    let p = r * 1.987_569_1e-4 + 1.398_199_9e-3;
-    let p = r * p + 8.333_452e-3;
-    let p = r * p + 4.166_579_6e-2;
-    let p = r * p + 1.666_666_5e-1;
-    let p = r * p + 5.000_000_1e-1;
-    let y = p * r * r + r + 1.0;
-    // n lies in [−126, 128]; at 128 split the scale in two so that the exponent field stays valid.
-    let n = n as i32;
-    let half = n / 2;
-    let s1 = f32::from_bits(((half + 127) as u32) << 23);
-    let s2 = f32::from_bits(((n - half + 127) as u32) << 23);
-    y * s1 * s2
+    let r = n.madd(c(-0.693_359_4), x);
+    let r = n.madd(c(2.121_944_4e-4), r);
+    let p = r.madd(c(1.987_569_1e-4), c(1.398_199_9e-3));
+    let p = r.madd(p, c(8.333_452e-3));
+    let p = r.madd(p, c(4.166_579_6e-2));
+    let p = r.madd(p, c(1.666_666_5e-1));
+    let p = r.madd(p, c(5.000_000_1e-1));
+    let y = p.mul(r).madd(r, r).add(c(1.0));
+    // n lies in [−126, 128]; split the scale 2ⁿ in two so that each exponent field stays valid (the products
+    // by powers of two are exact).
+    let half = n.mul(c(0.5)).floor();
+    let rest = n.add(half.mul(c(-1.0)));
+    y.mul(half.pow2i()).mul(rest.pow2i())
 }
 
 #[cfg(test)]
