@@ -170,8 +170,9 @@ pub struct Trained {
 #[derive(Debug, Clone)]
 pub struct ChannelData {
     pub norm: Normalization,
-    /// `x[i][k]`: input i of usable cell k, in [−1, 1].
-    pub x: [Vec<f64>; INPUTS],
+    /// `x[k][i]`: input i of usable cell k, in [−1, 1] (one row per cell: a batch gathers a cell's inputs from
+    /// one cache line rather than four arrays).
+    pub x: Vec<[f64; INPUTS]>,
     /// Standardised ln J.
     pub y: Vec<f64>,
     /// Table value and cell measure of each usable cell.
@@ -202,7 +203,7 @@ pub fn channel_data(table: &Table, c: usize, seed: u64, warp: InputWarp) -> Chan
     } else {
         1e-30
     };
-    let mut x: [Vec<f64>; INPUTS] = Default::default();
+    let mut x: Vec<[f64; INPUTS]> = Vec::new();
     let (mut ln_y, mut value, mut measure) = (Vec::new(), Vec::new(), Vec::new());
     let (mut floored, mut excluded) = (0, 0);
     let ranges = [
@@ -237,9 +238,7 @@ pub fn channel_data(table: &Table, c: usize, seed: u64, warp: InputWarp) -> Chan
                         g.theta.center(it),
                         g.phi.center(ip),
                     ];
-                    for i in 0..INPUTS {
-                        x[i].push(norm.input_f64(i, raw[i]));
-                    }
+                    x.push(std::array::from_fn(|i| norm.input_f64(i, raw[i])));
                     ln_y.push(v.max(floor).ln());
                     value.push(v);
                     measure.push(measures[k]);
@@ -325,12 +324,12 @@ pub fn train_channel_with_progress(
         wall_time_s: 0.0,
     };
     // Cumulative L2 weights of the training cells, for the emphasised part of each batch.
-    let mut cumulative = Vec::with_capacity(data.train.len());
-    let mut total = 0.0;
-    for &k in &data.train {
-        total += data.measure[k] * data.value[k] * data.value[k];
-        cumulative.push(total);
-    }
+    let cumulative = Cumulative::new(
+        data.train
+            .iter()
+            .map(|&k| data.measure[k] * data.value[k] * data.value[k]),
+    );
+    let total = cumulative.total();
     let emphasised = if total > 0.0 && total.is_finite() {
         ((config.emphasis.clamp(0.0, 1.0) * config.batch as f64).round() as usize).min(config.batch)
     } else {
@@ -342,18 +341,17 @@ pub fn train_channel_with_progress(
         for s in 0..config.batch {
             let k = if s < emphasised {
                 let u = rng.random::<f64>() * total;
-                data.train[cumulative
-                    .partition_point(|&c| c <= u)
-                    .min(data.train.len() - 1)]
+                data.train[cumulative.find(u).min(data.train.len() - 1)]
             } else {
                 data.train[rng.random_range(0..data.train.len())]
             };
-            for (column, data_column) in batch_x.iter_mut().zip(&data.x) {
-                column[s] = data_column[k];
+            let row = &data.x[k];
+            for (column, &v) in batch_x.iter_mut().zip(row) {
+                column[s] = v;
             }
             batch_y[s] = data.y[k];
         }
-        let loss = mlp.loss_and_gradient(&batch_x, &batch_y, &mut grad);
+        let loss = mlp.loss_and_gradient_chunked(&batch_x, &batch_y, &mut grad);
         adam.set_learning_rate(learning_rate_at(config, it));
         adam.step(&mut mlp.params, &grad);
         running += loss;
@@ -379,6 +377,67 @@ pub fn train_channel_with_progress(
     (net, log)
 }
 
+/// Running sums of cell weights, and the cell a uniform draw in [0, total) falls in: [`Cumulative::find`] is
+/// `partition_point(|&c| c <= u)` on the sums (the same index, bit for bit), started from a guide table of
+/// equal-width buckets of u instead of a binary search over millions of sums (one cache miss per step).
+#[derive(Debug, Clone)]
+pub struct Cumulative {
+    sums: Vec<f64>,
+    /// `guide[b]`: the first index whose sum exceeds b · total / buckets.
+    guide: Vec<u32>,
+    scale: f64,
+}
+
+impl Cumulative {
+    pub fn new(weights: impl Iterator<Item = f64>) -> Self {
+        let mut total = 0.0;
+        let sums: Vec<f64> = weights
+            .map(|w| {
+                total += w;
+                total
+            })
+            .collect();
+        let buckets = sums.len().max(1);
+        let scale = if total > 0.0 && total.is_finite() {
+            buckets as f64 / total
+        } else {
+            0.0
+        };
+        let mut guide = Vec::with_capacity(buckets + 1);
+        let mut i = 0;
+        for b in 0..=buckets {
+            let edge = b as f64 * (total / buckets as f64);
+            while i < sums.len() && sums[i] <= edge {
+                i += 1;
+            }
+            guide.push(i as u32);
+        }
+        Self { sums, guide, scale }
+    }
+
+    /// The sum of every weight.
+    pub fn total(&self) -> f64 {
+        self.sums.last().copied().unwrap_or(0.0)
+    }
+
+    /// The first index whose running sum exceeds `u` (`sums.len()` if none).
+    #[inline]
+    pub fn find(&self, u: f64) -> usize {
+        let below = |i: usize| self.sums[i] <= u;
+        let b = (u * self.scale) as usize;
+        if b + 1 < self.guide.len() {
+            let (lo, hi) = (self.guide[b] as usize, self.guide[b + 1] as usize);
+            // The bucket's edges are rounded: accept its range only where it provably holds the answer.
+            let lo_ok = lo == 0 || below(lo - 1);
+            let hi_ok = hi == self.sums.len() || !below(hi);
+            if lo_ok && hi_ok {
+                return lo + self.sums[lo..hi].partition_point(|&c| c <= u);
+            }
+        }
+        self.sums.partition_point(|&c| c <= u)
+    }
+}
+
 /// The schedule: the paper's 0.01 at the start, cosine-decayed to 1 % of it at the last iteration. A constant
 /// rate leaves the final weights wherever the last noisy Adam step put them (measured: the validation loss of the
 /// smooth-function test jumps by ×4 between neighbouring checkpoints at a constant 0.01).
@@ -390,11 +449,18 @@ pub fn learning_rate_at(config: &TrainConfig, iteration: usize) -> f64 {
 /// Relative L2 error in the linear domain, weighted by cell measure: √(Σ m (J_N − J)²) / √(Σ m J²).
 pub fn linear_rel_l2(net: &ChannelNet, data: &ChannelData, cells: &[usize]) -> f64 {
     let (mut num, mut den) = (0.0, 0.0);
-    for &k in cells {
-        let y = net.forward_normalized(std::array::from_fn(|i| data.x[i][k] as f32)) as f64;
-        let j_net = (data.norm.output_shift as f64 + data.norm.output_scale as f64 * y).exp();
-        num += data.measure[k] * (j_net - data.value[k]).powi(2);
-        den += data.measure[k] * data.value[k].powi(2);
+    let mut y = Vec::new();
+    for chunk in cells.chunks(4096) {
+        let x: [Vec<f32>; INPUTS] =
+            std::array::from_fn(|i| chunk.iter().map(|&k| data.x[k][i] as f32).collect());
+        y.resize(chunk.len(), 0.0);
+        net.forward_normalized_batch(x.each_ref().map(|c| c.as_slice()), &mut y);
+        for (&k, &y) in chunk.iter().zip(&y) {
+            let j_net =
+                (data.norm.output_shift as f64 + data.norm.output_scale as f64 * y as f64).exp();
+            num += data.measure[k] * (j_net - data.value[k]).powi(2);
+            den += data.measure[k] * data.value[k].powi(2);
+        }
     }
     if den > 0.0 { (num / den).sqrt() } else { 0.0 }
 }
@@ -440,4 +506,40 @@ pub fn train_with_progress(
     };
     let model = CompactModel::new([r, g, b]).map_err(TrainError::Model)?;
     Ok(Trained { model, logs })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The guide table finds the binary search's index for every draw, including the bucket edges, zero
+    /// weights (runs of equal sums) and weights spanning 30 orders of magnitude.
+    #[test]
+    fn cumulative_find_is_the_binary_search() {
+        let mut rng = Pcg64Mcg::seed_from_u64(11);
+        for n in [1, 2, 7, 1000, 50_000] {
+            let weights: Vec<f64> = (0..n)
+                .map(|i| match i % 5 {
+                    0 => 0.0,
+                    1 => 10f64.powf(rng.random_range(-30.0..0.0)),
+                    _ => rng.random::<f64>(),
+                })
+                .collect();
+            let c = Cumulative::new(weights.iter().copied());
+            let total = c.total();
+            let mut draws: Vec<f64> = (0..20_000).map(|_| rng.random::<f64>() * total).collect();
+            draws.extend((0..=n).map(|b| b as f64 * (total / n as f64)));
+            draws.extend(c.sums.iter().copied());
+            draws.extend([0.0, total, f64::MIN_POSITIVE, total * (1.0 - f64::EPSILON)]);
+            for u in draws {
+                assert_eq!(
+                    c.find(u),
+                    c.sums.partition_point(|&s| s <= u),
+                    "n {n}, u {u:e}"
+                );
+            }
+        }
+        assert_eq!(Cumulative::new(std::iter::empty()).find(0.0), 0);
+        assert_eq!(Cumulative::new([0.0, 0.0].into_iter()).find(0.0), 2);
+    }
 }

@@ -8,6 +8,11 @@ use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
 use crate::ChannelData;
+use rayon::prelude::*;
+
+/// Samples per chunk of [`Mlp::loss_and_gradient_chunked`] (a fixed size, so that the sums do not depend on
+/// the thread count).
+pub const CHUNK: usize = 256;
 
 /// A network's parameters in f64 plus scratch space for a batch.
 #[derive(Debug, Clone)]
@@ -35,12 +40,13 @@ impl Mlp {
 
     /// Standardised outputs for a batch (`x[i][s]`).
     pub fn forward(&self, x: &[Vec<f64>; INPUTS]) -> Vec<f64> {
-        self.forward_cached(x, x[0].len()).2
+        self.forward_cached(x.each_ref().map(|c| c.as_slice()), x[0].len())
+            .2
     }
 
     fn forward_cached(
         &self,
-        x: &[Vec<f64>; INPUTS],
+        x: [&[f64]; INPUTS],
         n: usize,
     ) -> (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<f64>) {
         let l = layers(self.arch, &self.params);
@@ -54,7 +60,7 @@ impl Mlp {
                     *av += w * xv;
                 }
             }
-            a.iter_mut().for_each(|v| *v = v.tanh());
+            a.iter_mut().for_each(|v| *v = tanh(*v));
         }
         let mut a2 = vec![vec![0.0; n]; n2];
         for (k, a) in a2.iter_mut().enumerate() {
@@ -65,7 +71,7 @@ impl Mlp {
                     *av += w * hv;
                 }
             }
-            a.iter_mut().for_each(|v| *v = v.tanh());
+            a.iter_mut().for_each(|v| *v = tanh(*v));
         }
         let mut y = vec![l.b3; n];
         for (k, h) in a2.iter().enumerate() {
@@ -85,6 +91,49 @@ impl Mlp {
         grad: &mut [f64],
     ) -> f64 {
         let n = target.len();
+        self.squared_error_and_gradient(x.each_ref().map(|c| c.as_slice()), target, n, grad)
+            / n as f64
+    }
+
+    /// [`Mlp::loss_and_gradient`] with the batch cut into chunks of [`CHUNK`] samples evaluated in parallel
+    /// and their gradients summed in chunk order: the same result for any number of threads.
+    pub fn loss_and_gradient_chunked(
+        &self,
+        x: &[Vec<f64>; INPUTS],
+        target: &[f64],
+        grad: &mut [f64],
+    ) -> f64 {
+        let n = target.len();
+        let parts: Vec<(f64, Vec<f64>)> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let r = c * CHUNK..((c + 1) * CHUNK).min(n);
+                let mut g = vec![0.0; grad.len()];
+                let xs = x.each_ref().map(|col| &col[r.clone()]);
+                let e = self.squared_error_and_gradient(xs, &target[r], n, &mut g);
+                (e, g)
+            })
+            .collect();
+        grad.fill(0.0);
+        let mut sum = 0.0;
+        for (e, g) in parts {
+            sum += e;
+            for (a, b) in grad.iter_mut().zip(&g) {
+                *a += b;
+            }
+        }
+        sum / n as f64
+    }
+
+    /// Σ (y − t)² over `target` and its gradient divided by `n` (the whole batch's size), written to `grad`.
+    fn squared_error_and_gradient(
+        &self,
+        x: [&[f64]; INPUTS],
+        target: &[f64],
+        batch: usize,
+        grad: &mut [f64],
+    ) -> f64 {
+        let n = target.len();
         let (h1, h2, y) = self.forward_cached(x, n);
         let l = layers(self.arch, &self.params);
         let (n1, n2) = (self.arch.hidden1, self.arch.hidden2);
@@ -96,14 +145,13 @@ impl Mlp {
         let dy: Vec<f64> = y
             .iter()
             .zip(target)
-            .map(|(y, t)| 2.0 * (y - t) / n as f64)
+            .map(|(y, t)| 2.0 * (y - t) / batch as f64)
             .collect();
         let loss = y
             .iter()
             .zip(target)
             .map(|(y, t)| (y - t).powi(2))
-            .sum::<f64>()
-            / n as f64;
+            .sum::<f64>();
         grad[o_b3] = dy.iter().sum();
         // Layer 3 and back through tanh of layer 2: dz2[k][s] = dy[s] w3[k] (1 − h2²).
         let mut dz2 = vec![vec![0.0; n]; n2];
@@ -146,7 +194,7 @@ impl Mlp {
         let mut total = 0.0;
         for chunk in cells.chunks(4096) {
             let x: [Vec<f64>; INPUTS] =
-                std::array::from_fn(|i| chunk.iter().map(|&k| data.x[i][k]).collect());
+                std::array::from_fn(|i| chunk.iter().map(|&k| data.x[k][i]).collect());
             let y = self.forward(&x);
             total += y
                 .iter()
@@ -156,6 +204,37 @@ impl Mlp {
         }
         total / cells.len() as f64
     }
+}
+
+/// tanh in f64 without a branch or a libm call, so that the layers' loops vectorise: Cephes' `tanh` (a rational
+/// function below |x| = 0.625, `1 − 2 / (e^{2|x|} + 1)` above, with Cephes' `exp`), both arms computed and one
+/// selected. Within a few ulp of `f64::tanh` (measured by the test below); libm's tanh was 40 % of training.
+#[inline(always)]
+#[allow(clippy::excessive_precision)] // Cephes' coefficients as published
+pub fn tanh(x: f64) -> f64 {
+    let a = x.abs();
+    // Small |x|: x + x³ P(x²) / Q(x²).
+    let s = x * x;
+    let p = (-9.643_991_794_250_522_386_28e-1 * s - 9.928_772_310_019_185_865_64e1) * s
+        - 1.614_687_684_417_084_479_52e3;
+    let q = ((s + 1.128_116_784_916_329_314_02e2) * s + 2.235_488_390_601_004_485_83e3) * s
+        + 4.844_063_053_251_254_860_48e3;
+    let small = x + x * s * (p / q);
+    // Large |x|: e^{2|x|} for 2|x| in [1.25, 40] (tanh(20) rounds to 1), by Cephes' exp.
+    let t = 2.0 * a.clamp(0.625, 20.0);
+    let n = (t * std::f64::consts::LOG2_E + 0.5) as i32 as f64; // t > 0: truncation is floor
+    let r = t - n * 6.931_457_519_531_25e-1 - n * 1.428_606_820_309_417_232_12e-6;
+    let rr = r * r;
+    let px = r
+        * ((1.261_771_930_748_105_908_78e-4 * rr + 3.029_944_077_074_419_613_00e-2) * rr
+            + 9.999_999_999_999_999_999_10e-1);
+    let qx = ((3.001_985_051_386_644_550_42e-6 * rr + 2.524_483_403_496_841_041_92e-3) * rr
+        + 2.272_655_482_081_550_287_66e-1)
+        * rr
+        + 2.000_000_000_000_000_000_09;
+    let e = (1.0 + 2.0 * px / (qx - px)) * f64::from_bits(((n as i64 + 1023) as u64) << 52);
+    let large = (1.0 - 2.0 / (e + 1.0)).copysign(x);
+    if a < 0.625 { small } else { large }
 }
 
 /// Adam (Kingma & Ba 2015) with β₁ = 0.9, β₂ = 0.999, ε = 10⁻⁸, bias-corrected.
@@ -196,5 +275,39 @@ impl Adam {
             *v = B2 * *v + (1.0 - B2) * g * g;
             *p -= self.lr * (*m / c1) / ((*v / c2).sqrt() + 1e-8);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn tanh_matches_libm() {
+        let mut worst = 0.0_f64;
+        for i in -400_000..=400_000 {
+            let x = i as f64 * 6.1e-5 + 1e-9;
+            let (a, b) = (super::tanh(x), x.tanh());
+            worst = worst.max((a - b).abs() / b.abs().max(f64::MIN_POSITIVE));
+        }
+        println!("max rel. error against libm tanh: {worst:.2e}");
+        assert!(worst < 1e-15, "{worst:e}");
+        for x in [
+            0.0,
+            -0.0,
+            1e-300,
+            0.625,
+            -0.625,
+            19.9,
+            20.0,
+            1e3,
+            -1e300,
+            f64::MAX,
+        ] {
+            let (a, b) = (super::tanh(x), x.tanh());
+            assert!(
+                (a - b).abs() <= 4.0 * f64::EPSILON * b.abs(),
+                "{x}: {a} vs {b}"
+            );
+        }
+        assert!(super::tanh(f64::NAN).is_nan());
     }
 }

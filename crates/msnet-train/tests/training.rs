@@ -181,3 +181,42 @@ fn progress_counts_every_iteration_of_every_channel() {
     assert_eq!(seen.len(), 9, "{seen:?}");
     assert_eq!(seen.last(), Some(&750), "{seen:?}");
 }
+
+#[test]
+fn the_weights_do_not_depend_on_the_thread_count() {
+    let table = synthetic_table();
+    let config = TrainConfig {
+        iterations: 300,
+        batch: 700, // three chunks, the last one partial
+        seed: 6,
+        ..TrainConfig::default()
+    };
+    let with = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| train(&table, &config).unwrap().model)
+    };
+    let one = with(1);
+    assert_eq!(one, with(2));
+    assert_eq!(one, with(5));
+}
+
+#[test]
+fn the_chunked_gradient_is_the_whole_batch_gradient() {
+    let mut rng = Pcg64Mcg::seed_from_u64(10);
+    let mlp = Mlp::init(PAPER_ARCHITECTURE, &mut rng);
+    let n = 3 * msnet_train::mlp::CHUNK + 17;
+    let x: [Vec<f64>; INPUTS] =
+        std::array::from_fn(|_| (0..n).map(|_| rng.random_range(-1.0..1.0)).collect());
+    let t: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
+    let (mut whole, mut chunked) = (vec![0.0; mlp.params.len()], vec![0.0; mlp.params.len()]);
+    let a = mlp.loss_and_gradient(&x, &t, &mut whole);
+    let b = mlp.loss_and_gradient_chunked(&x, &t, &mut chunked);
+    assert!((a - b).abs() <= 1e-13 * a, "{a} vs {b}");
+    let scale = whole.iter().fold(0.0_f64, |m, g| m.max(g.abs()));
+    for (p, (g, h)) in whole.iter().zip(&chunked).enumerate() {
+        assert!((g - h).abs() <= 1e-12 * scale, "parameter {p}: {g} vs {h}");
+    }
+}
