@@ -80,6 +80,16 @@ fn bench(c: &mut Criterion) {
         b.iter(|| msnet_weights::decode_to_table(&model, &grids))
     });
     d.finish();
+    let mut k = c.benchmark_group("checksum");
+    let bytes = model.encode();
+    k.throughput(Throughput::Bytes(bytes.len() as u64));
+    k.bench_function("crc32fast_weight_file", |b| {
+        b.iter(|| msnet_weights::format::crc32(std::hint::black_box(&bytes)))
+    });
+    k.bench_function("crc32_bitwise_weight_file", |b| {
+        b.iter(|| msnet_weights::format::crc32_bitwise(std::hint::black_box(&bytes)))
+    });
+    k.finish();
 }
 
 criterion_group!(benches, bench);

@@ -34,8 +34,14 @@ pub const MAX_HIDDEN: usize = 64;
 /// Bytes of the trailing checksum.
 pub const CHECKSUM_LEN: usize = 4;
 
-/// CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320), bitwise: the files are a few kilobytes.
+/// CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320), by `crc32fast` (table-driven or carry-less multiply).
 pub fn crc32(bytes: &[u8]) -> u32 {
+    crc32fast::hash(bytes)
+}
+
+/// The bitwise definition, kept as the test's reference (and as the baseline of the checksum bench).
+#[doc(hidden)]
+pub fn crc32_bitwise(bytes: &[u8]) -> u32 {
     let mut crc = 0xFFFF_FFFF_u32;
     for &b in bytes {
         crc ^= b as u32;
@@ -55,5 +61,30 @@ mod tests {
     #[test]
     fn crc32_check_value() {
         assert_eq!(super::crc32(b"123456789"), 0xCBF4_3926);
+        assert_eq!(super::crc32_bitwise(b"123456789"), 0xCBF4_3926);
+        assert_eq!(super::crc32(b""), 0);
+    }
+
+    /// crc32fast gives the bitwise definition's value for every length up to a weight file's and beyond (its
+    /// fast paths start at 64 and 128 bytes) and for every alignment.
+    #[test]
+    fn crc32fast_equals_the_bitwise_crc() {
+        let mut state = 1_u32;
+        let bytes: Vec<u8> = (0..9000)
+            .map(|_| {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                (state >> 24) as u8
+            })
+            .collect();
+        for len in (0..300).chain([6632, 6636, 9000 - 3]) {
+            for start in 0..3 {
+                let b = &bytes[start..start + len];
+                assert_eq!(
+                    super::crc32(b),
+                    super::crc32_bitwise(b),
+                    "length {len}, offset {start}"
+                );
+            }
+        }
     }
 }
