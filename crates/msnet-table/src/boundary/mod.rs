@@ -95,8 +95,8 @@ pub const K_MAX: f64 = 4.0;
 pub const EXIT_COSINE_BINS: usize = 10;
 /// Key of the half-space walks' random streams, apart from the table's (which use the g-group index 0..3).
 const HALF_SPACE_STREAM: u64 = 1 << 32;
-/// The bisection stops when the bracket on k is this narrow (k's Monte Carlo error is ~1e-3).
-const K_TOLERANCE: f64 = 1e-6;
+/// The bisection stops when the bracket on k is this narrow.
+const K_TOLERANCE: f64 = 1e-9;
 /// Half-width of the secant for dR3/dk: wide enough to step over the kinks of the piecewise-constant cells.
 const SLOPE_STEP: f64 = 0.05;
 
