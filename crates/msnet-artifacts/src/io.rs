@@ -27,6 +27,10 @@ pub enum ArtifactError {
     },
     #[error("{path}: {message}")]
     Invalid { path: PathBuf, message: String },
+    #[error(
+        "{path}: another process is writing this set of files (it holds this lock file); wait for it to finish, or give this run another --out"
+    )]
+    Busy { path: PathBuf },
 }
 
 impl ArtifactError {

@@ -14,6 +14,12 @@
 //!   (roll forward) before it starts its own.
 //!
 //! Stale temporaries of the older one-file-at-a-time writes (`.NAME.PID.tmp`) are removed by the next write too.
+//!
+//! **One writer at a time.** A write holds an exclusive advisory lock (`flock`) on `.lock-SET` in the folder from
+//! its recovery step to its end, and removes the file when it is done. A second writer of the same set fails at
+//! once with [`ArtifactError::Busy`] instead of deleting the first one's staging folder. A writer that dies
+//! releases the lock with its process (the kernel drops it); the file it leaves is taken over and removed by the
+//! next write.
 
 use std::path::{Path, PathBuf};
 
@@ -23,6 +29,10 @@ use crate::io::{ArtifactError, write_atomic};
 pub const STAGING_PREFIX: &str = ".staging-";
 /// The marker that makes a staged set complete; it lists the set's file names, one per line.
 pub const READY: &str = "READY";
+/// Prefix of the lock file that one writer of a set holds.
+pub const LOCK_PREFIX: &str = ".lock-";
+/// Attempts at taking the lock when the file is removed under us by the writer that held it.
+const LOCK_ATTEMPTS: usize = 16;
 
 /// A point of [`write_set_with`] at which a test can stop the writer, as a kill would.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -77,6 +87,20 @@ fn plain_name(name: &str) -> bool {
     !(name.is_empty() || name == "." || name == ".." || name.contains(['/', '\\', '\n', '\0']))
 }
 
+/// Whether `path` still names the file `file` has open (it was not removed and recreated since).
+#[cfg(unix)]
+fn still_at(file: &std::fs::File, path: &Path) -> Result<bool, ArtifactError> {
+    use std::os::unix::fs::MetadataExt;
+    let held = file.metadata().map_err(io_err(path))?;
+    Ok(std::fs::metadata(path).is_ok_and(|now| now.ino() == held.ino() && now.dev() == held.dev()))
+}
+
+/// Without inode numbers the check is skipped (a lock taken on a just-removed file is then possible).
+#[cfg(not(unix))]
+fn still_at(_file: &std::fs::File, _path: &Path) -> Result<bool, ArtifactError> {
+    Ok(true)
+}
+
 /// The current version of `file`, a member of set `set` in its folder (see [`current_set_dir`]).
 pub fn resolve(file: &Path, set: &str) -> PathBuf {
     match (file.parent(), file.file_name()) {
@@ -119,6 +143,7 @@ pub fn write_set_with(
         }
     }
     std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let lock = lock_set(dir, set)?;
     recover_set(dir, set)?;
     let staging = staging_dir(dir, set);
     std::fs::create_dir(&staging).map_err(io_err(&staging))?;
@@ -141,8 +166,53 @@ pub fn write_set_with(
         return Ok(());
     }
     commit(dir, &staging, &mut |i| proceed(SetStep::Committed(i)))?;
+    lock.release();
     let _ = proceed(SetStep::Done);
     Ok(())
+}
+
+/// The lock one writer of set `set` in `dir` holds (module docs); dropped without [`SetLock::release`] (an
+/// error, or a stop that stands for a kill) it leaves its file for the next writer to take over.
+#[derive(Debug)]
+pub struct SetLock {
+    path: PathBuf,
+    file: std::fs::File,
+}
+
+impl SetLock {
+    /// Remove the lock file while still holding the lock, then let it go.
+    pub fn release(self) {
+        let _ = std::fs::remove_file(&self.path);
+        drop(self.file);
+    }
+}
+
+/// Take the exclusive lock of set `set` in `dir`, or fail with [`ArtifactError::Busy`] if another writer holds
+/// it. The file may be removed by the writer that held it between our open and our lock: then the lock is on a
+/// file nobody else will open, and we try again on the path's new file.
+pub fn lock_set(dir: &Path, set: &str) -> Result<SetLock, ArtifactError> {
+    let path = dir.join(format!("{LOCK_PREFIX}{set}"));
+    for _ in 0..LOCK_ATTEMPTS {
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .map_err(io_err(&path))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(ArtifactError::Busy { path });
+            }
+            Err(std::fs::TryLockError::Error(source)) => {
+                return Err(ArtifactError::Io { path, source });
+            }
+        }
+        if still_at(&file, &path)? {
+            return Ok(SetLock { path, file });
+        }
+    }
+    Err(ArtifactError::Busy { path })
 }
 
 /// Finish or discard what an interrupted write of set `set` left in `dir`: a staged set with `READY` is
@@ -272,6 +342,35 @@ mod tests {
             assert_eq!(left, ["a", "b", "c"], "stopped at {stop:?}");
             std::fs::remove_dir_all(&dir).unwrap();
         }
+    }
+
+    #[test]
+    fn a_second_writer_is_refused_while_the_first_holds_the_lock_and_a_dead_ones_lock_is_taken_over()
+     {
+        let dir = temp("lock");
+        write_set(&dir, "t", &[("a", b"1")]).unwrap();
+        // A writer in the middle of its write (another open file description: flock treats it as another
+        // process).
+        let held = lock_set(&dir, "t").unwrap();
+        match write_set(&dir, "t", &[("a", b"2")]) {
+            Err(ArtifactError::Busy { path }) => assert!(path.ends_with(".lock-t")),
+            other => panic!("expected Busy, got {other:?}"),
+        }
+        assert_eq!(std::fs::read(dir.join("a")).unwrap(), b"1");
+        // Another set in the same folder is not blocked.
+        write_set(&dir, "u", &[("b", b"1")]).unwrap();
+        // The holder dies without removing its file (drop = the kernel releasing a dead process's lock).
+        drop(held);
+        assert!(dir.join(".lock-t").exists());
+        write_set(&dir, "t", &[("a", b"3")]).unwrap();
+        assert_eq!(std::fs::read(dir.join("a")).unwrap(), b"3");
+        let mut left: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .collect();
+        left.sort();
+        assert_eq!(left, ["a", "b"]);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
