@@ -1,4 +1,9 @@
 //! Checked `.npy` IO for little-endian float32 arrays in C order (NumPy format 1.0 on write; 1.0, 2.0 and 3.0 on read).
+//!
+//! The bytes are written and read by `ndarray-npy`; this module parses and checks the header itself first (magic,
+//! version, header length, dtype, order, shape, and the data length against the shape), because the crate's reader
+//! allocates whatever a header declares: a corrupt or hostile header would otherwise be an out-of-memory abort,
+//! not an error that names the file.
 
 use std::path::Path;
 
@@ -20,38 +25,14 @@ pub struct NpyArray {
     pub data: Vec<f32>,
 }
 
-/// Encode an array as `.npy` bytes.
+/// Encode an array as `.npy` bytes (NumPy format 1.0, by `ndarray-npy`).
 pub fn encode(shape: &[usize], data: &[f32]) -> Vec<u8> {
-    assert_eq!(
-        shape.iter().product::<usize>(),
-        data.len(),
-        "shape does not match the data length"
-    );
-    let shape_text = match shape {
-        [n] => format!("({n},)"),
-        _ => format!(
-            "({})",
-            shape
-                .iter()
-                .map(|n| n.to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-    };
-    let mut header =
-        format!("{{'descr': '{DESCR}', 'fortran_order': False, 'shape': {shape_text}, }}");
-    // Pad so that the data starts on a 64-byte boundary, ending with a newline.
-    let unpadded = MAGIC.len() + 2 + 2 + header.len() + 1;
-    header.push_str(&" ".repeat((64 - unpadded % 64) % 64));
-    header.push('\n');
-    let mut bytes = Vec::with_capacity(MAGIC.len() + 4 + header.len() + data.len() * 4);
-    bytes.extend_from_slice(MAGIC);
-    bytes.extend_from_slice(&[1, 0]);
-    bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
-    bytes.extend_from_slice(header.as_bytes());
-    for v in data {
-        bytes.extend_from_slice(&v.to_le_bytes());
-    }
+    use ndarray_npy::WriteNpyExt;
+    let view = ndarray::ArrayView::from_shape(ndarray::IxDyn(shape), data)
+        .expect("shape does not match the data length");
+    let mut bytes = Vec::with_capacity(128 + data.len() * 4);
+    view.write_npy(&mut bytes)
+        .expect("writing float32 values into memory cannot fail");
     bytes
 }
 
@@ -110,6 +91,8 @@ pub enum NpyError {
     },
     #[error("value {value} at flat index {index} is not finite")]
     NotFinite { value: f32, index: usize },
+    #[error("the .npy reader refused the file: {0}")]
+    Reader(String),
 }
 
 /// Decode `.npy` bytes (see [`read`]).
@@ -160,10 +143,9 @@ pub fn decode(bytes: &[u8], expected_shape: Option<&[usize]>) -> Result<NpyArray
             bytes: data_bytes.len(),
         });
     }
-    let data: Vec<f32> = data_bytes
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect();
+    // Everything a header can claim is checked above, so `ndarray-npy` (which allocates what the header says)
+    // only ever reads a file whose data is already known to be there.
+    let data = read_checked(bytes)?;
     if let Some(i) = data.iter().position(|v| !v.is_finite()) {
         return Err(NpyError::NotFinite {
             value: data[i],
@@ -171,6 +153,21 @@ pub fn decode(bytes: &[u8], expected_shape: Option<&[usize]>) -> Result<NpyArray
         });
     }
     Ok(NpyArray { shape, data })
+}
+
+/// The values of a `.npy` file whose header, dtype, order, shape and data length [`decode`] has checked, read by
+/// `ndarray-npy` in C order.
+fn read_checked(bytes: &[u8]) -> Result<Vec<f32>, NpyError> {
+    use ndarray_npy::ReadNpyExt;
+    let array =
+        ndarray::ArrayD::<f32>::read_npy(bytes).map_err(|e| NpyError::Reader(e.to_string()))?;
+    let (data, offset) = array.into_raw_vec_and_offset();
+    match offset {
+        Some(0) | None => Ok(data),
+        Some(_) => Err(NpyError::Reader(
+            "the array's data does not start at its first element".into(),
+        )),
+    }
 }
 
 /// The text of `'key': value` in a Python dict literal, up to the next top-level comma.
@@ -279,7 +276,7 @@ mod tests {
             bytes[at..at + from.len()].copy_from_slice(to.as_bytes());
             bytes
         };
-        let huge = edit("(2, 2), }       ", "(99999999999999)");
+        let huge = edit("(2, 2)}         ", "(99999999999999)");
         assert!(
             decode(&huge, None)
                 .unwrap_err()
