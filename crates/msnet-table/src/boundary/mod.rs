@@ -288,16 +288,6 @@ pub fn calibrate_extrapolation(
     target: f64,
     rule: ModelRule,
 ) -> Result<Calibration, CalibrationError> {
-    if c >= CHANNELS {
-        return Err(CalibrationError::ChannelOutOfRange(c));
-    }
-    if !((0.0..=1.0).contains(&albedo) && g.is_finite() && g.abs() < 1.0) {
-        return Err(CalibrationError::InvalidMedium {
-            channel: c,
-            albedo,
-            g,
-        });
-    }
     calibrate_with(c, albedo, g, target, |z_b| {
         model_exitance(table, c, z_b, rule)
     })
