@@ -349,7 +349,7 @@ pub fn calibrate_sphere(
             .sum())
     };
     let (lowest, highest) = (total(0.0, 0.0)?, total(K_MAX, 0.0)?);
-    if !(lowest <= target && target <= highest) {
+    if !(lowest <= target && target <= highest && lowest < highest) {
         // Out of the tilted plane's reach: the plain calibration says which end (and the caller saturates).
         return calibrate_with(c, albedo, g, target, |z_b| {
             Ok(quadrature.exitance_by_position(z_b, 0.0)?.iter().sum())
@@ -360,11 +360,15 @@ pub fn calibrate_sphere(
     let error_of = |blend: f64| -> Result<(f64, f64), CalibrationError> {
         let (mut a, mut b) = (0.0, K_MAX);
         let (mut fa, mut fb) = (total(a, blend)? - target, total(b, blend)? - target);
-        if fa > 0.0 || fb < 0.0 {
+        // A blend whose range misses the target, or that does not depend on k, cannot match the total.
+        if fa > 0.0 || fb < 0.0 || !(fb > fa) {
             return Ok((f64::NAN, f64::INFINITY));
         }
         let mut side = 0;
         for _ in 0..60 {
+            if !(fb > fa) {
+                break;
+            }
             let k = (a * fb - b * fa) / (fb - fa);
             let fk = total(k, blend)? - target;
             if fk < 0.0 {
@@ -384,7 +388,11 @@ pub fn calibrate_sphere(
                 break;
             }
         }
-        let k = (a * fb - b * fa) / (fb - fa);
+        let k = if fb > fa {
+            (a * fb - b * fa) / (fb - fa)
+        } else {
+            0.5 * (a + b)
+        };
         let bins = quadrature.exitance_by_position(k / reduced_extinction, blend)?;
         Ok((k, position_error(&bins, &shares)))
     };

@@ -528,3 +528,52 @@ fn the_sphere_calibration_matches_the_total_and_the_exit_distribution() {
     let bins = sphere_model_exitance_by_position(&table, 0, (cal.z_b, cal.blend), radius).unwrap();
     assert!((bins.iter().sum::<f64>() - cal.model).abs() < 1e-9 * cal.model);
 }
+
+/// Extreme spheres (DESIGN.md §8): optically tiny (0.05 mfp) and huge (10⁴ mfp) radii, albedo near 0 and exactly 1,
+/// strong forward scattering: the sphere's calibration ends with finite constants in range (saturated where the
+/// target is out of the model's reach) or a typed error, never a panic or a non-finite value.
+#[test]
+fn the_sphere_calibration_of_extreme_spheres_is_finite_or_a_clear_error() {
+    for (albedo, g, radius) in [
+        (0.01, 0.0, 1.0_f64),
+        (0.9, 0.0, 0.05),
+        (0.9, 0.0, 1e4),
+        (1.0, 0.0, 2.0),
+        (0.99, 0.95, 3.0),
+    ] {
+        let extent = (2.0 * radius).clamp(1.0, 200.0);
+        let config = msnet_table::precompute::PrecomputeConfig {
+            albedo: [albedo; 3],
+            g: [g; 3],
+            grids: std::array::from_fn(|_| Grid::warped(extent, -extent, extent, [12, 16, 8, 4])),
+            kill_radius: [Some(extent); 3],
+            photons: 2_000,
+            seed: 47,
+        };
+        let table = msnet_table::precompute::precompute(&config, &|_| {})
+            .unwrap()
+            .table;
+        let cases = [Canonical::Sphere { radius }; 3];
+        match calibrate_for_table(&table, [albedo; 3], [g; 3], cases, 2_000, 48) {
+            Ok(cal) => {
+                for c in &cal {
+                    println!(
+                        "albedo {albedo}, g {g}, radius {radius}: k {:.4}, blend {:.3}, saturated {}",
+                        c.k, c.blend, c.saturated
+                    );
+                    assert!((0.0..=K_MAX).contains(&c.k) && (0.0..=BLEND_MAX).contains(&c.blend));
+                    assert!(c.model.is_finite() && c.target.is_finite());
+                }
+            }
+            Err(e) => {
+                println!("albedo {albedo}, g {g}, radius {radius}: {e}");
+                // Only a medium whose order ≥ 3 light the table does not resolve at all may fail, and it says so
+                // (before the fix, the search divided by a zero slope and reported z_b = NaN).
+                assert!(
+                    albedo < 0.1 && matches!(e, CalibrationError::Insensitive { .. }),
+                    "{e}"
+                );
+            }
+        }
+    }
+}
