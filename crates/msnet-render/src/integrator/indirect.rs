@@ -19,9 +19,13 @@
 //!      estimator) and, by (1)'s recursion, the rest of the plane's light;
 //!    - after three or more: camera-driven entry points whose light comes from the planes
 //!      ([`Emitters::Planes`]), with J and the boundary model of the order ≥ 3 term. The plane's light there is
-//!      its reflection of the lights plus, for one entry point in N on average (Russian roulette, weight N), the
-//!      rest by (1)'s recursion: light that left the medium, bounced off the plane and came back (measured 5.3 ±
-//!      1.2 % of the indirect term of a 1 mm milk sphere on its floor). On rays that already left a plane that
+//!      its reflection of the lights plus, for every entry point, the rest by (1)'s recursion: light that left
+//!      the medium, bounced off the plane and came back (measured 5.3 ± 1.2 % of the indirect term of a 1 mm milk
+//!      sphere on its floor; 22 % under the forward box). It was Russian roulette, one entry point in N with
+//!      weight N: that multiplied a heavy-tailed estimate by N. In the forward box (g = 0.9) the indirect term's
+//!      relative RMSE at 4 s, over six seeds, has the median 2.75 (2.22–3.91) without it against 4.57 (2.58–9.26)
+//!      with it; on the thick and milk spheres and the thin slab it costs 10–15 % of the frames for the same
+//!      error (two seeds each). On rays that already left a plane that
 //!      rest is left out (a few per cent of a few per cent), and they take one entry point, not N. With VRLs for every order (no J) the
 //!      camera walk goes on to any number of scatterings instead, and the whole term is unbiased (tested against
 //!      the path tracer per pixel).
@@ -117,17 +121,15 @@ impl FastFrame<'_> {
                 ms: self.ms,
                 planes: self.images.as_ref(),
             };
-            // The planes' light besides their reflection of the lights, for one entry point in `samples` on
-            // average (Russian roulette): a ray off the plane with every term is a whole camera ray's work. Only
-            // for camera rays: on rays that already left a plane it is a second-order share of a few per cent.
-            let survive = 1.0 / samples.max(1) as f64;
+            // The planes' light besides their reflection of the lights, for every entry point (module docs: a
+            // roulette here made the estimate heavy-tailed). Only for camera rays: on rays that already left a
+            // plane it is a second-order share of a few per cent.
             let nested = scratch.nested.get_or_insert_with(Default::default);
             let mut rest = |y: DVec3, n: DVec3, i: usize, rng: &mut Pcg64Mcg| -> Rgb {
-                if bounces > 0 || rng.random::<f64>() >= survive {
+                if bounces > 0 {
                     return Rgb::ZERO;
                 }
-                let r = self.reflected(y, n, i, bounces, rng, nested);
-                r.map(|v| v / survive)
+                self.reflected(y, n, i, bounces, rng, nested)
             };
             v += order3_from_entry_samples(
                 &field,
