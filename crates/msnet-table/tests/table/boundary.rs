@@ -497,24 +497,35 @@ fn the_sphere_model_integrates_a_constant_table_in_closed_form() {
     ));
 }
 
+/// A table of one medium for every channel as msnet-precompute makes it for a sphere scene: extent and kill radius
+/// = the sphere's diameter in mfp.
+fn sphere_table(
+    (albedo, g): (f64, f64),
+    extent: f64,
+    resolution: [usize; 4],
+    photons: u64,
+    seed: u64,
+) -> Table {
+    let config = msnet_table::precompute::PrecomputeConfig {
+        albedo: [albedo; 3],
+        g: [g; 3],
+        grids: std::array::from_fn(|_| Grid::warped(extent, -extent, extent, resolution)),
+        kill_radius: [Some(extent); 3],
+        photons,
+        seed,
+    };
+    msnet_table::precompute::precompute(&config, &|_| {})
+        .unwrap()
+        .table
+}
+
 /// The sphere's calibration on a 1 mm milk-like sphere (3.2 mfp, α = 0.999, isotropic): the fitted (k, blend)
 /// reproduces the exact total order ≥ 3 exitance, and the exit distribution over the sphere much better than the
 /// tilted plane alone (measured: an RMS log error of 0.02 against 0.10; asserted: under half).
 #[test]
 fn the_sphere_calibration_matches_the_total_and_the_exit_distribution() {
     let (albedo, g, radius) = (0.999, 0.0, 3.2);
-    let extent = 2.0 * radius;
-    let config = msnet_table::precompute::PrecomputeConfig {
-        albedo: [albedo; 3],
-        g: [g; 3],
-        grids: std::array::from_fn(|_| Grid::warped(extent, -extent, extent, [32, 50, 16, 8])),
-        kill_radius: [Some(extent); 3],
-        photons: 20_000,
-        seed: 45,
-    };
-    let table = msnet_table::precompute::precompute(&config, &|_| {})
-        .unwrap()
-        .table;
+    let table = sphere_table((albedo, g), 2.0 * radius, [32, 50, 16, 8], 20_000, 45);
     let exact = sphere_exitance(albedo, g, radius, 40_000, 46).unwrap();
     let cal = calibrate_sphere(&table, 0, (albedo, g), radius, &exact).unwrap();
     let (error, tilted_alone) = cal.position_error.unwrap();
@@ -542,17 +553,7 @@ fn the_sphere_calibration_of_extreme_spheres_is_finite_or_a_clear_error() {
         (0.99, 0.95, 3.0),
     ] {
         let extent = (2.0 * radius).clamp(1.0, 200.0);
-        let config = msnet_table::precompute::PrecomputeConfig {
-            albedo: [albedo; 3],
-            g: [g; 3],
-            grids: std::array::from_fn(|_| Grid::warped(extent, -extent, extent, [12, 16, 8, 4])),
-            kill_radius: [Some(extent); 3],
-            photons: 2_000,
-            seed: 47,
-        };
-        let table = msnet_table::precompute::precompute(&config, &|_| {})
-            .unwrap()
-            .table;
+        let table = sphere_table((albedo, g), extent, [12, 16, 8, 4], 2_000, 47);
         let cases = [Canonical::Sphere { radius }; 3];
         match calibrate_for_table(&table, [albedo; 3], [g; 3], cases, 2_000, 48) {
             Ok(cal) => {
