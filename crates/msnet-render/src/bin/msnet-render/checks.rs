@@ -135,6 +135,44 @@ pub(crate) fn warn_where_vrls_collapse(scene: &RenderScene, config: &RenderConfi
     }
 }
 
+/// Albedo above which a medium counts as non-absorbing for [`warn_where_order3_is_unreliable`].
+pub(crate) const NEAR_LOSSLESS_ALBEDO: f64 = 0.999;
+/// Optical size (σ̄t × mean chord) above which a near-lossless medium's order ≥ 3 term is unreliable.
+pub(crate) const NEAR_LOSSLESS_OPTICAL_SIZE: f64 = 50.0;
+
+/// Warn where order ≥ 3 from a table or the networks is known to be unreliable: a medium that hardly absorbs and
+/// is many mean free paths across. There J falls off like 1/r and the image model subtracts two nearly equal
+/// fields, so its result follows the table's noise. Measured on an albedo-1 sphere of 100 mfp radius, 16²: the
+/// image model at 0.83, 0.91, 1.05 and 1.43 of the path tracer for four tables (2 000–8 000 photons, different
+/// seeds); the paper's infinite model at 46× (456× at 1 000 mfp).
+pub(crate) fn warn_where_order3_is_unreliable(
+    scene: &RenderScene,
+    config: &RenderConfig,
+    ms: &MsSource,
+) {
+    if config.method != Method::Fast
+        || !ms.is_precomputed()
+        || !config.terms.contains(&Term::Order3Plus)
+    {
+        return;
+    }
+    let albedo = (0..3)
+        .map(|c| scene.sigma_s[c] / scene.sigma_t[c])
+        .filter(|a| a.is_finite())
+        .fold(0.0, f64::max);
+    let optical = scene.mean_sigma_t() * scene.boundary.mean_chord();
+    if albedo > NEAR_LOSSLESS_ALBEDO && optical > NEAR_LOSSLESS_OPTICAL_SIZE {
+        let model = if config.boundary.k().is_some() {
+            "the image model subtracts two nearly equal fields there, so the term follows the table's noise (measured 0.83-1.43 of the path tracer across four tables of an albedo-1 sphere 100 mfp in radius)"
+        } else {
+            "the infinite model keeps all of that light in the medium (measured 46x the path tracer's at 100 mfp radius, 456x at 1000)"
+        };
+        eprintln!(
+            "msnet-render: warning: order >= 3 in a medium of albedo {albedo:.5} that is {optical:.3e} mfp across (mean sigma_t x mean chord, above {NEAR_LOSSLESS_OPTICAL_SIZE} at albedo above {NEAR_LOSSLESS_ALBEDO}) is unreliable: {model}; the path tracer (--method pt) is the reference"
+        );
+    }
+}
+
 /// The images a render is compared against, read and checked before the render (so a bad one fails before
 /// any output is replaced).
 pub(crate) struct References {

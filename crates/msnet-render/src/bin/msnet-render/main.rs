@@ -51,6 +51,7 @@ fn run(args: Args) -> Result<()> {
     }
     let config = render_config(&args, &scene, method, &terms, &ms)?;
     warn_where_vrls_collapse(&scene, &config, &ms);
+    warn_where_order3_is_unreliable(&scene, &config, &ms);
     let references = read_references(&args, &terms, width, height)?;
     let bar = ProgressBar::new(config.frames as u64).with_style(
         ProgressStyle::with_template(
