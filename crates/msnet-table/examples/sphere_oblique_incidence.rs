@@ -1,0 +1,161 @@
+//! The calibrated boundary model at oblique incidence: a pencil beam entering the canonical sphere at its pole at
+//! an angle θᵢ from the inward normal, the exact order ≥ 3 exitance (analog Monte Carlo) against what the
+//! renderer's tilted-image model with the table's calibrated (k, blend) predicts (a Monte Carlo integral of
+//! ∫_sphere dV ∫_4π dω max(0, J − J_image) e^{−s}). The calibration itself is fitted at normal incidence only; this
+//! shows how far the model holds off it.
+//!
+//! ```text
+//! cargo run --release -p msnet-table --example sphere_oblique_incidence -- --table /tmp/milk --radius 1
+//! ```
+
+use std::f64::consts::PI;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use glam::DVec3;
+use msnet_medium::HenyeyGreenstein;
+use msnet_table::Table;
+use msnet_table::boundary::{blended_plane_normal, mirror, tilted_plane_normal};
+use msnet_table::frame::SourceCoords;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+
+#[derive(Debug, Parser)]
+struct Args {
+    /// A table folder written by msnet-precompute --scene for a sphere.
+    #[arg(long)]
+    table: PathBuf,
+    /// The sphere's radius in scene units.
+    #[arg(long)]
+    radius: f64,
+    /// The channel (0, 1, 2).
+    #[arg(long, default_value_t = 1)]
+    channel: usize,
+    /// Exact photons per angle.
+    #[arg(long, default_value_t = 200_000)]
+    photons: u64,
+    /// Model samples per angle.
+    #[arg(long, default_value_t = 4_000_000)]
+    samples: u64,
+}
+
+/// Order ≥ 3 power leaving the sphere (centre (0, 0, R)) for a unit pencil beam entering at the origin along `d`.
+fn exact(albedo: f64, hg: &HenyeyGreenstein, radius: f64, d: DVec3, photons: u64) -> (f64, f64) {
+    let center = DVec3::new(0.0, 0.0, radius);
+    let mut rng = Pcg64Mcg::seed_from_u64(11);
+    let (mut sum, mut sum_sq) = (0.0, 0.0);
+    for _ in 0..photons {
+        let (mut pos, mut dir, mut w, mut scatterings) = (DVec3::ZERO, d, 1.0_f64, 0u32);
+        let mut out = 0.0;
+        loop {
+            let t = -(1.0 - rng.random::<f64>()).ln();
+            if (pos + dir * t - center).length_squared() > radius * radius {
+                if scatterings >= 3 {
+                    out = w;
+                }
+                break;
+            }
+            pos += dir * t;
+            scatterings += 1;
+            w *= albedo;
+            if w < 1e-3 {
+                if rng.random::<f64>() > 0.1 {
+                    break;
+                }
+                w *= 10.0;
+            }
+            dir = hg.sample(dir, [rng.random(), rng.random()]).w_out;
+        }
+        sum += out;
+        sum_sq += out * out;
+    }
+    let n = photons as f64;
+    let mean = sum / n;
+    (mean, ((sum_sq / n - mean * mean) / n).sqrt())
+}
+
+/// The model's order ≥ 3 exitance for the same beam, by Monte Carlo over x (distance from the entry point uniform
+/// in [0, 2R], direction uniform) and w (uniform), with common random numbers across angles.
+fn model(
+    table: &Table,
+    c: usize,
+    radius: f64,
+    d: DVec3,
+    (z_b, blend): (f64, f64),
+    samples: u64,
+) -> f64 {
+    let center = DVec3::new(0.0, 0.0, radius);
+    let n = -DVec3::Z;
+    let mut rng = Pcg64Mcg::seed_from_u64(13);
+    let mut sum = 0.0;
+    for _ in 0..samples {
+        let u: [f64; 5] = std::array::from_fn(|_| rng.random());
+        let r = u[0] * 2.0 * radius;
+        let x = sphere_direction(u[1], u[2]) * r;
+        let q = x - center;
+        if q.length_squared() >= radius * radius {
+            continue;
+        }
+        let w = sphere_direction(u[3], u[4]);
+        let pdf = 1.0 / (4.0 * PI * r * r * 2.0 * radius) / (4.0 * PI);
+        let real = {
+            let s = SourceCoords::new(x, d, w);
+            table.lookup(c, s.rho, s.z, s.theta, s.phi)
+        };
+        if real <= 0.0 {
+            continue;
+        }
+        let h_x = (radius - q.length()).max(0.0);
+        let tilted = tilted_plane_normal(DVec3::ZERO, d, n, x, h_x);
+        let normal = blended_plane_normal(tilted, n, d, blend);
+        let image = {
+            let s = SourceCoords::new(x - normal * (2.0 * z_b), mirror(d, normal), w);
+            table.lookup(c, s.rho, s.z, s.theta, s.phi)
+        };
+        let b = q.dot(w);
+        let s = -b
+            + (b * b - (q.length_squared() - radius * radius))
+                .max(0.0)
+                .sqrt();
+        sum += (real - image).max(0.0) * (-s).exp() / pdf;
+    }
+    sum / samples as f64
+}
+
+fn sphere_direction(u: f64, v: f64) -> DVec3 {
+    let z = 1.0 - 2.0 * u;
+    let s = (1.0 - z * z).max(0.0).sqrt();
+    let phi = 2.0 * PI * v;
+    DVec3::new(s * phi.cos(), s * phi.sin(), z)
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let (table, meta) = Table::read(&args.table)?;
+    let cal = meta
+        .boundary_calibration
+        .context("the table has no boundary calibration")?;
+    let c = args.channel.min(2);
+    let m = &meta.material;
+    let sigma_t = m.sigma_s[c] + m.sigma_a[c];
+    let radius = args.radius * sigma_t;
+    let (albedo, g) = (m.albedo[c], m.g[c]);
+    let hg = HenyeyGreenstein::new(g)?;
+    let z_b = cal.k[c] / (1.0 - albedo * g);
+    println!(
+        "channel {c}: sphere {radius:.3} mfp, albedo {albedo:.5}, g {g}, k {:.4}, blend {:.3}",
+        cal.k[c], cal.tilt_blend[c]
+    );
+    println!("  cos(incidence)   exact ± stderr        model    model / exact");
+    for mu in [1.0, 0.8, 0.6, 0.4, 0.2, 0.1] {
+        let d = DVec3::new((1.0 - mu * mu as f64).sqrt(), 0.0, mu);
+        let (e, se) = exact(albedo, &hg, radius, d, args.photons);
+        let f = model(&table, c, radius, d, (z_b, cal.tilt_blend[c]), args.samples);
+        println!(
+            "  {mu:>5.2}            {e:.4} ± {se:.4}     {f:.4}   {:.3}",
+            f / e
+        );
+    }
+    Ok(())
+}
