@@ -148,8 +148,8 @@ fn main() -> Result<()> {
         cal.k[c], cal.tilt_blend[c]
     );
     println!("  cos(incidence)   exact ± stderr        model    model / exact");
-    for mu in [1.0, 0.8, 0.6, 0.4, 0.2, 0.1] {
-        let d = DVec3::new((1.0 - mu * mu as f64).sqrt(), 0.0, mu);
+    for mu in [1.0_f64, 0.8, 0.6, 0.4, 0.2, 0.1] {
+        let d = DVec3::new((1.0_f64 - mu * mu).sqrt(), 0.0, mu);
         let (e, se) = exact(albedo, &hg, radius, d, args.photons);
         let f = model(&table, c, radius, d, (z_b, cal.tilt_blend[c]), args.samples);
         println!(
