@@ -38,6 +38,10 @@ struct Args {
     /// Model samples per angle.
     #[arg(long, default_value_t = 4_000_000)]
     samples: u64,
+    /// Also print, per angle, the k that would match that angle's exact total (bisection on a quarter of the
+    /// samples, common random numbers).
+    #[arg(long)]
+    fit_k: bool,
 }
 
 /// Order ≥ 3 power leaving the sphere (centre (0, 0, R)) for a unit pencil beam entering at the origin along `d`.
@@ -156,6 +160,22 @@ fn main() -> Result<()> {
             "  {mu:>5.2}            {e:.4} ± {se:.4}     {f:.4}   {:.3}",
             f / e
         );
+        if args.fit_k {
+            let (mut lo, mut hi) = (0.0_f64, 4.0_f64);
+            for _ in 0..14 {
+                let mid = 0.5 * (lo + hi);
+                let v = model(
+                    &table,
+                    c,
+                    radius,
+                    d,
+                    (mid / (1.0 - albedo * g), cal.tilt_blend[c]),
+                    args.samples / 4,
+                );
+                if v < e { lo = mid } else { hi = mid }
+            }
+            println!("      k for this angle: {:.4}", 0.5 * (lo + hi));
+        }
     }
     Ok(())
 }
