@@ -54,6 +54,12 @@ pub fn write(i: &Input) -> Result<()> {
             "- networks: {b} bytes (1623 floats), trained in {t:.1} s\n"
         ));
     }
+    if let Some(c) = weights_meta
+        .as_ref()
+        .and_then(|w| w.boundary_calibration.as_ref())
+    {
+        md.push_str(&boundary_calibration_line(c));
+    }
     if let Some(w) = &weights_meta {
         md.push_str("\n| channel | validation MSE (ln J) | validation rel. L2 | decoded table rel. L2 |\n|---|---|---|---|\n");
         for c in &w.channels {
@@ -328,4 +334,29 @@ fn svg_plot(rows: &[Value]) -> Result<String> {
         root.present().map_err(|e| plot_error(&e))?;
     }
     Ok(svg)
+}
+
+/// The boundary model's calibrated constants (from weights.json, a copy of table.json's), as one report line.
+fn boundary_calibration_line(c: &msnet_artifacts::sidecar::BoundaryCalibrationRecord) -> String {
+    let three = |v: [f64; 3], digits: usize| {
+        v.iter()
+            .map(|x| format!("{x:.digits$}"))
+            .collect::<Vec<_>>()
+            .join(" / ")
+    };
+    let mut line = format!(
+        "- boundary calibration: k = {} (R / G / B; z_b = k / sigma_t'), exact order 3+ exitance matched {}",
+        three(c.k, 3),
+        three(c.reference_exitance, 4)
+    );
+    if let Some(e) = c.exit_position_error {
+        line.push_str(&format!(
+            "; on the scene's sphere: tilt blend {}, exit-position error (RMS ln model/exact) {} against {} for the tilted plane alone",
+            three(c.tilt_blend, 3),
+            three(e.map(|p| p[0]), 3),
+            three(e.map(|p| p[1]), 3)
+        ));
+    }
+    line.push('\n');
+    line
 }
