@@ -1,5 +1,6 @@
-//! The canonical sphere: the tilted-plane image the renderer uses on spheres, and the order ≥ 3 exitance it
-//! predicts for a pencil beam entering a sphere at normal incidence (module docs of [`super`]).
+//! The canonical sphere: the tilted-plane image the renderer uses on spheres, the order ≥ 3 exitance it
+//! predicts for a pencil beam entering a sphere at normal incidence, and the fit of its two constants (k and
+//! the tilt blend) against the exact sphere ([`calibrate_sphere`]; module docs of [`super`]).
 //!
 //! **The tilted plane** (after the modified tangent plane of Frisvad et al. 2014): for a source entering at p along
 //! ω through a boundary of outward normal n, and a receiver x at distance h_x from the boundary, the mirror plane
@@ -284,4 +285,179 @@ impl<'a> SphereQuadrature<'a> {
         }
         Ok(out)
     }
+}
+
+/// Blends tried by [`calibrate_sphere`] before its refinement: 0, 0.1, …, [`BLEND_MAX`].
+const BLEND_STEP: f64 = 0.1;
+/// The sphere's search solves k for the total to this width (the final k is bisected to [`K_TOLERANCE`]).
+const SPHERE_K_TOLERANCE: f64 = 1e-5;
+/// The largest blend searched (1 would be the tangent plane, far too bright on a sphere: measured 1.4× on the
+/// 1 mm milk sphere's canonical exitance).
+pub const BLEND_MAX: f64 = 0.6;
+/// The blend must bring the exit-position error to at most this fraction of the tilted plane's (see
+/// [`calibrate_sphere`]).
+pub const BLEND_GAIN: f64 = 0.5;
+/// Golden-section steps refining the best blend within ± [`BLEND_STEP`].
+const BLEND_REFINEMENTS: usize = 6;
+
+/// The sphere's two constants for channel `c`: for each blend, k so that the model's total order ≥ 3 exitance
+/// equals the exact one (`exact.order3_plus`), and of those the blend whose exitance over the exit-position bins
+/// is closest to the exact one's (light-weighted RMS of the log ratio), if it halves the tilted plane's error
+/// ([`BLEND_GAIN`]; else blend 0). The tilted plane alone (blend 0) gets
+/// the total right but puts too much light near the entry point and too little far from it (measured on the
+/// 1 mm milk sphere: +9 % in the first bin, −27 % at the antipode); taking part of the tilt back moves the far
+/// receivers' image away.
+pub fn calibrate_sphere(
+    table: &Table,
+    c: usize,
+    (albedo, g): (f64, f64),
+    radius: f64,
+    exact: &ExitanceEstimate,
+) -> Result<Calibration, CalibrationError> {
+    let target = exact.order3_plus.mean;
+    let shares = exact.order3_plus_by_position;
+    let quadrature = SphereQuadrature::new(table, c, radius)?;
+    let reduced_extinction = 1.0 - albedo * g;
+    let total = |k: f64, blend: f64| -> Result<f64, CalibrationError> {
+        Ok(quadrature
+            .exitance_by_position(k / reduced_extinction, blend)?
+            .iter()
+            .sum())
+    };
+    let (lowest, highest) = (total(0.0, 0.0)?, total(K_MAX, 0.0)?);
+    if !(lowest <= target && target <= highest && lowest < highest) {
+        // Out of the tilted plane's reach: the plain calibration says which end (and the caller saturates).
+        return calibrate_with(c, albedo, g, target, |z_b| {
+            Ok(quadrature.exitance_by_position(z_b, 0.0)?.iter().sum())
+        });
+    }
+    // The exit-position error of a blend, with k solved for the total (Illinois regula falsi: the model's total
+    // grows smoothly with k).
+    let error_of = |blend: f64| -> Result<(f64, f64), CalibrationError> {
+        let (mut a, mut b) = (0.0, K_MAX);
+        let (mut fa, mut fb) = (total(a, blend)? - target, total(b, blend)? - target);
+        // A blend whose range misses the target, or that does not depend on k, cannot match the total.
+        if fa > 0.0 || fb < 0.0 || !(fb > fa) {
+            return Ok((f64::NAN, f64::INFINITY));
+        }
+        let mut side = 0;
+        for _ in 0..60 {
+            if !(fb > fa) {
+                break;
+            }
+            let k = (a * fb - b * fa) / (fb - fa);
+            let fk = total(k, blend)? - target;
+            if fk < 0.0 {
+                (a, fa) = (k, fk);
+                if side == -1 {
+                    fb *= 0.5;
+                }
+                side = -1;
+            } else {
+                (b, fb) = (k, fk);
+                if side == 1 {
+                    fa *= 0.5;
+                }
+                side = 1;
+            }
+            if b - a < SPHERE_K_TOLERANCE || fk.abs() <= 1e-9 * target {
+                break;
+            }
+        }
+        let k = if fb > fa {
+            (a * fb - b * fa) / (fb - fa)
+        } else {
+            0.5 * (a + b)
+        };
+        let bins = quadrature.exitance_by_position(k / reduced_extinction, blend)?;
+        Ok((k, position_error(&bins, &shares)))
+    };
+    let steps = (BLEND_MAX / BLEND_STEP).round() as usize;
+    let tilted_alone = error_of(0.0)?.1;
+    let (mut best_blend, mut best_error) = (0.0, tilted_alone);
+    for i in 1..=steps {
+        let blend = i as f64 * BLEND_STEP;
+        let error = error_of(blend)?.1;
+        if error < best_error {
+            (best_blend, best_error) = (blend, error);
+        }
+    }
+    // Golden-section refinement on [blend − step, blend + step] ∩ [0, BLEND_MAX].
+    let phi = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut a, mut b) = (
+        (best_blend - BLEND_STEP).max(0.0),
+        (best_blend + BLEND_STEP).min(BLEND_MAX),
+    );
+    let (mut x1, mut x2) = (b - phi * (b - a), a + phi * (b - a));
+    let (mut e1, mut e2) = (error_of(x1)?.1, error_of(x2)?.1);
+    for _ in 0..BLEND_REFINEMENTS {
+        if e1 < e2 {
+            (b, x2, e2) = (x2, x1, e1);
+            x1 = b - phi * (b - a);
+            e1 = error_of(x1)?.1;
+        } else {
+            (a, x1, e1) = (x1, x2, e2);
+            x2 = a + phi * (b - a);
+            e2 = error_of(x2)?.1;
+        }
+    }
+    let (mut blend, mut error) = if e1.min(e2) < best_error {
+        if e1 < e2 { (x1, e1) } else { (x2, e2) }
+    } else {
+        (best_blend, best_error)
+    };
+    // The blend corrects one known error of the tilted plane, its far field. It is kept only where it removes at
+    // least half of the shape error (the error was that far field, not the table's resolution or noise, which a
+    // blend can only trade against k: measured on a 16 x 24 x 8 x 4 table of the thick sphere, 0.44 -> 0.32 with a
+    // red order 3+ 12 % too dark) and beats the tilted plane by more than the exact bins' own noise could fake;
+    // otherwise the parameter-free tilted plane stays (thick spheres, where it is already right).
+    let noise = position_noise(&shares, &exact.order3_plus_by_position_stderr);
+    if !(error < tilted_alone - noise && error <= BLEND_GAIN * tilted_alone) {
+        (blend, error) = (0.0, tilted_alone);
+    }
+    // The record: k for that blend by the bisection every calibration uses (with its slope for k's error).
+    let mut calibration = calibrate_with(c, albedo, g, target, |z_b| {
+        Ok(quadrature.exitance_by_position(z_b, blend)?.iter().sum())
+    })?;
+    calibration.blend = blend;
+    calibration.position_error = Some((error, tilted_alone));
+    Ok(calibration)
+}
+
+/// The light-weighted RMS of ln(model / exact) that the exact bins' Monte Carlo errors alone would give:
+/// √(Σ wᵢ (σᵢ/eᵢ)²), wᵢ = eᵢ/Σe.
+fn position_noise(exact: &[f64; EXIT_POSITION_BINS], stderr: &[f64; EXIT_POSITION_BINS]) -> f64 {
+    let total: f64 = exact.iter().sum();
+    if !(total > 0.0) {
+        return 0.0;
+    }
+    exact
+        .iter()
+        .zip(stderr)
+        .filter(|(e, _)| **e > 0.0)
+        .map(|(e, s)| e / total * (s / e).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Light-weighted RMS of ln(model / exact) over the bins (`exact` as fractions of the incident power); a bin where
+/// either is not positive counts with ln ratio 1 (far off).
+fn position_error(model: &[f64; EXIT_POSITION_BINS], exact: &[f64; EXIT_POSITION_BINS]) -> f64 {
+    let total: f64 = exact.iter().sum();
+    if !(total > 0.0) {
+        return f64::INFINITY;
+    }
+    let sum: f64 = model
+        .iter()
+        .zip(exact)
+        .map(|(&m, &e)| {
+            let ln = if m > 0.0 && e > 0.0 {
+                (m / e).ln()
+            } else {
+                1.0
+            };
+            e / total * ln * ln
+        })
+        .sum();
+    sum.sqrt()
 }
