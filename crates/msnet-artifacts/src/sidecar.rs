@@ -219,6 +219,10 @@ pub struct ImageMeta {
     /// The sphere's tilt blend per channel, where it is not 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tilt_blend: Option<[f64; 3]>,
+    /// How the image models treated a source's uncollided beam ("exact": cut at the exit; "infinite"), where an
+    /// image model was used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first_flight: Option<String>,
     pub low_orders: Option<String>,
     pub ms_sources: Option<String>,
     pub width: usize,

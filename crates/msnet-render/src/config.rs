@@ -82,6 +82,20 @@ impl BoundaryModel {
     }
 }
 
+/// How the image models treat a dirac source's uncollided beam (the infinite model always keeps the table's).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FirstFlight {
+    /// The default: the beam is cut where it leaves the medium. By memorylessness, the part of J∞ from photons
+    /// that would first collide beyond the exit point q = p + L ω is the field of a fresh source at q weighted
+    /// by e^{−σt L}; it is subtracted for the real source and for each image (whose beam is the mirror of the
+    /// real one). Exact for the first collision; it matters where chords are short (grazing entry, small
+    /// objects, edges): measured on the 1 mm milk sphere's canonical case at cos θᵢ = 0.1, model / exact
+    /// 2.76 → 1.26.
+    Exact,
+    /// The table's: the beam runs on through an unbounded medium (what the image models did before).
+    Infinite,
+}
+
 /// Where the order ≥ 3 term from a table or the networks takes its dirac sources.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SourceSampling {
@@ -155,6 +169,8 @@ pub struct RenderConfig {
     pub vrl_sampling: VrlSampling,
     /// The boundary model of the order ≥ 3 term from a table or the networks.
     pub boundary: BoundaryModel,
+    /// How its image models treat a source's uncollided beam.
+    pub first_flight: FirstFlight,
     /// Its dirac sources.
     pub sources: SourceSampling,
     /// How the fast method computes orders 1 and 2.
@@ -191,6 +207,7 @@ impl Default for RenderConfig {
             max_depth_before_roulette: 8,
             vrl_sampling: VrlSampling::Joint,
             boundary: BoundaryModel::Infinite,
+            first_flight: FirstFlight::Exact,
             sources: SourceSampling::LightPaths,
             low_orders: LowOrders::Vrl,
         }

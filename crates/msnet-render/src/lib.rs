@@ -26,7 +26,8 @@ pub mod scene;
 pub mod terms;
 
 pub use config::{
-    BoundaryModel, LowOrders, Method, MsSource, RenderConfig, SourceSampling, VrlSampling,
+    BoundaryModel, FirstFlight, LowOrders, Method, MsSource, RenderConfig, SourceSampling,
+    VrlSampling,
 };
 pub use film::{Accumulated, BLOCKS};
 pub use integrator::render;

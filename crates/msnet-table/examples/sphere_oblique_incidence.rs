@@ -1,7 +1,8 @@
 //! The calibrated boundary model at oblique incidence: a pencil beam entering the canonical sphere at its pole at
 //! an angle θᵢ from the inward normal, the exact order ≥ 3 exitance (analog Monte Carlo) against what the
 //! renderer's tilted-image model with the table's calibrated (k, blend) predicts (a Monte Carlo integral of
-//! ∫_sphere dV ∫_4π dω max(0, J − J_image) e^{−s}). The calibration itself is fitted at normal incidence only; this
+//! ∫_sphere dV ∫_4π dω max(0, J − J_image) e^{−s}), with both beams cut at the chord as the renderer does
+//! (`--infinite-first-flight`: uncut). The calibration itself is fitted at normal incidence only; this
 //! shows how far the model holds off it.
 //!
 //! ```text
@@ -42,6 +43,10 @@ struct Args {
     /// samples, common random numbers).
     #[arg(long)]
     fit_k: bool,
+    /// Let the beams run on through an unbounded medium (the table's first flight) instead of cutting the real
+    /// and the image beam at the chord as the renderer does by default (`--first-flight exact`).
+    #[arg(long)]
+    infinite_first_flight: bool,
 }
 
 /// Order ≥ 3 power leaving the sphere (centre (0, 0, R)) for a unit pencil beam entering at the origin along `d`.
@@ -88,7 +93,15 @@ fn model(
     d: DVec3,
     (z_b, blend): (f64, f64),
     samples: u64,
+    cut_first_flight: bool,
 ) -> f64 {
+    // The beam's chord through the sphere from the origin: 2 R cos(incidence).
+    let chord = 2.0 * radius * d.z;
+    let survive = if cut_first_flight {
+        (-chord).exp()
+    } else {
+        0.0
+    };
     let center = DVec3::new(0.0, 0.0, radius);
     let n = -DVec3::Z;
     let mut rng = Pcg64Mcg::seed_from_u64(13);
@@ -103,20 +116,24 @@ fn model(
         }
         let w = sphere_direction(u[3], u[4]);
         let pdf = 1.0 / (4.0 * PI * r * r * 2.0 * radius) / (4.0 * PI);
-        let real = {
-            let s = SourceCoords::new(x, d, w);
-            table.lookup(c, s.rho, s.z, s.theta, s.phi)
+        let look = |o: DVec3, dir: DVec3| {
+            let s = SourceCoords::new(x - o, dir, w);
+            let j = table.lookup(c, s.rho, s.z, s.theta, s.phi);
+            if survive > 0.0 {
+                let s = SourceCoords::new(x - o - dir * chord, dir, w);
+                j - survive * table.lookup(c, s.rho, s.z, s.theta, s.phi)
+            } else {
+                j
+            }
         };
+        let real = look(DVec3::ZERO, d);
         if real <= 0.0 {
             continue;
         }
         let h_x = (radius - q.length()).max(0.0);
         let tilted = tilted_plane_normal(DVec3::ZERO, d, n, x, h_x);
         let normal = blended_plane_normal(tilted, n, d, blend);
-        let image = {
-            let s = SourceCoords::new(x - normal * (2.0 * z_b), mirror(d, normal), w);
-            table.lookup(c, s.rho, s.z, s.theta, s.phi)
-        };
+        let image = look(normal * (2.0 * z_b), mirror(d, normal));
         let b = q.dot(w);
         let s = -b
             + (b * b - (q.length_squared() - radius * radius))
@@ -155,7 +172,15 @@ fn main() -> Result<()> {
     for mu in [1.0_f64, 0.8, 0.6, 0.4, 0.2, 0.1] {
         let d = DVec3::new((1.0_f64 - mu * mu).sqrt(), 0.0, mu);
         let (e, se) = exact(albedo, &hg, radius, d, args.photons);
-        let f = model(&table, c, radius, d, (z_b, cal.tilt_blend[c]), args.samples);
+        let f = model(
+            &table,
+            c,
+            radius,
+            d,
+            (z_b, cal.tilt_blend[c]),
+            args.samples,
+            !args.infinite_first_flight,
+        );
         println!(
             "  {mu:>5.2}            {e:.4} ± {se:.4}     {f:.4}   {:.3}",
             f / e
@@ -171,6 +196,7 @@ fn main() -> Result<()> {
                     d,
                     (mid / (1.0 - albedo * g), cal.tilt_blend[c]),
                     args.samples / 4,
+                    !args.infinite_first_flight,
                 );
                 if v < e { lo = mid } else { hi = mid }
             }

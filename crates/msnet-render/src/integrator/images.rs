@@ -22,9 +22,11 @@
 use glam::DVec3;
 use msnet_artifacts::scene::Boundary;
 
-use msnet_table::boundary::{blended_plane_normal, mirror, tilted_plane_normal};
+use msnet_table::boundary::{
+    NEGLIGIBLE_SURVIVAL, blended_plane_normal, mirror, tilted_plane_normal,
+};
 
-use crate::config::BoundaryModel;
+use crate::config::{BoundaryModel, FirstFlight};
 use crate::geometry::distance_to_boundary;
 use crate::scene::{RenderScene, Rgb};
 
@@ -46,6 +48,8 @@ pub(crate) struct ImagePlanes {
     /// Per channel: the tilted plane's blend back toward the entry normal (0: the tilted plane itself).
     blend: [f64; 3],
     rule: ImageRule,
+    /// Whether a source's uncollided beam is cut where it leaves the medium ([`FirstFlight`]).
+    first_flight: FirstFlight,
 }
 
 /// The unit vector along `axis` with sign `sign`.
@@ -75,7 +79,31 @@ impl ImagePlanes {
             z_b: Rgb(z_b),
             blend: model.blend(),
             rule,
+            first_flight: FirstFlight::Exact,
         })
+    }
+
+    /// The same images with the beam's first flight treated as `first_flight`.
+    pub fn with_first_flight(self, first_flight: FirstFlight) -> Self {
+        Self {
+            first_flight,
+            ..self
+        }
+    }
+
+    /// Per channel, the weight e^{−σt L} of the fresh source that replaces the part of a source's beam beyond
+    /// its exit from the medium after `chord` (scene units), or `None` where the beam is not cut (the table's
+    /// infinite first flight, a source without an exit, or a weight below [`NEGLIGIBLE_SURVIVAL`] in every
+    /// channel).
+    pub fn beam_survival(&self, scene: &RenderScene, chord: f64) -> Option<Rgb> {
+        if self.first_flight == FirstFlight::Infinite || !chord.is_finite() {
+            return None;
+        }
+        let survive = Rgb::from_fn(|c| (-scene.sigma_t[c] * chord.max(0.0)).exp());
+        survive
+            .iter()
+            .any(|&s| s > NEGLIGIBLE_SURVIVAL)
+            .then_some(survive)
     }
 
     /// The channels' mean extrapolation distance (scene units).

@@ -72,7 +72,8 @@ pub fn render(
         } else {
             Vec::new()
         };
-        let images = images::ImagePlanes::new(scene, &config.boundary);
+        let images = images::ImagePlanes::new(scene, &config.boundary)
+            .map(|i| i.with_first_flight(config.first_flight));
         let frame_ctx = FastFrame {
             scene,
             ms,

@@ -8,6 +8,12 @@
 //! clamped per point and channel. A source that does not enter through the boundary (a light inside the medium)
 //! keeps the infinite model. Outside the table's grid J is 0 (`msnet_table::grid::covers`), for every image as for
 //! the real source.
+//!
+//! **First flight.** With an image model the source's uncollided beam is cut where it leaves the medium, after
+//! the chord L ([`crate::FirstFlight::Exact`]): J∞ from p along ω counts photons that first collide anywhere on
+//! the infinite ray, and those that would first collide beyond the exit q = p + L ω are, by memorylessness, a
+//! fresh source at q along ω weighted by e^{−σt L}. So each field becomes J∞(x; p, ω) − e^{−σt L} J∞(x; q, ω),
+//! the images' too (the image of the segment [p, q] is [p′, p′ + L ω′]), before the clamp.
 
 use glam::DVec3;
 use rand::RngExt;
@@ -19,6 +25,7 @@ use super::images::{ImagePlanes, SignedImages};
 use super::light_paths::LightPath;
 use super::surface::{add_direct_reflection, facing_normal, gather_direction};
 use crate::config::MsSource;
+use crate::geometry::boundary_interval;
 use crate::sampling::{Exponential, Mixture};
 use crate::scene::{RenderScene, Rgb};
 use msnet_table::SourceCoords;
@@ -33,10 +40,14 @@ pub(crate) struct NetworkScratch {
     /// Every J query of the ray, real sources and images: (ρ, z, θ, φ) per channel in optical units, with the
     /// index of its source and its sign.
     queries: Vec<[[f32; 4]; 3]>,
-    query_source: Vec<(u32, f32)>,
     /// Per source: the estimator's weight and the signed sum of J being accumulated (one channel at a time).
     weight: Vec<Rgb>,
     field: Vec<f64>,
+    /// Per query: its source and its coefficient per channel (the image's sign, times −e^{−σt L} for a cut
+    /// beam's fresh source at the exit).
+    query_coefficient: Vec<(u32, [f32; 3])>,
+    /// The current source's terms in channel 0: (position, direction, coordinates).
+    coords: Vec<(DVec3, DVec3, SourceCoords)>,
     /// One channel's queries in structure-of-arrays form, and the networks' answers.
     cols: [Vec<f32>; 4],
     out: Vec<f32>,
@@ -52,13 +63,15 @@ fn optical_query(c: &SourceCoords, sigma_t: f64) -> [f32; 4] {
     ]
 }
 
-/// One dirac source seen from one receiver: the source's position, direction of travel and entry normal (for the
-/// image), the receiver, and the estimator's weight per channel (everything but J).
+/// One dirac source seen from one receiver: the source's position, direction of travel, entry normal (for the
+/// image) and the length of its beam inside the medium (for the first flight; `INFINITY` where unknown), the
+/// receiver, and the estimator's weight per channel (everything but J).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct SourceQuery {
     pub origin: DVec3,
     pub dir: DVec3,
     pub entry_normal: Option<DVec3>,
+    pub chord: f64,
     pub x: DVec3,
     pub weight: Rgb,
 }
@@ -82,6 +95,7 @@ pub(crate) fn order3_from_light_paths(
             origin: p.origin,
             dir: p.dir,
             entry_normal: p.entry_normal,
+            chord: p.length,
             x: o + d * s.t,
             weight: p.power * ct * scene.sigma_t_cubed() / s.pdf,
         });
@@ -142,6 +156,8 @@ pub(crate) fn order3_from_entry_samples(
                 origin: entry.p,
                 dir,
                 entry_normal: Some(entry.normal),
+                // A beam that only grazes the boundary does not enter: chord 0, and its cut field is 0.
+                chord: boundary_interval(&scene.boundary, entry.p, dir).map_or(0.0, |(_, t1)| t1),
                 x,
                 weight: flux * ct * scene.sigma_t_cubed() * norm,
             });
@@ -236,33 +252,46 @@ fn evaluate_sources(
     let mut out = Rgb::ZERO;
     scratch.weight.clear();
     scratch.queries.clear();
-    scratch.query_source.clear();
+    scratch.query_coefficient.clear();
     for (index, q) in sources.iter().enumerate() {
         let x = q.x;
-        let c = SourceCoords::new(x - q.origin, q.dir, w_out);
-        match (planes, q.entry_normal) {
+        let survival = match (planes, q.entry_normal) {
             (Some(planes), Some(n)) => {
-                planes.images(scene, (q.origin, q.dir, n), x, &mut scratch.images)
+                planes.images(scene, (q.origin, q.dir, n), x, &mut scratch.images);
+                planes.beam_survival(scene, q.chord)
             }
-            _ => scratch.images.clear(),
-        }
-        let image_coords = |per_channel: &[(DVec3, DVec3); 3], k: usize| {
-            let (ip, iw) = per_channel[k];
-            SourceCoords::new(x - ip, iw, w_out)
+            _ => {
+                scratch.images.clear();
+                None
+            }
+        };
+        // The fields to add, per channel: the real source, then each image, each with its cut beam's fresh
+        // source at the exit (module docs), as (position, direction, coefficient).
+        let terms = |k: usize, add: &mut dyn FnMut(DVec3, DVec3, f64)| {
+            let mut field = |origin: DVec3, dir: DVec3, sign: f64| {
+                add(origin, dir, sign);
+                if let Some(s) = survival {
+                    add(origin + dir * q.chord, dir, -sign * s[k]);
+                }
+            };
+            field(q.origin, q.dir, 1.0);
+            for (sign, per_channel) in &scratch.images {
+                let (ip, iw) = per_channel[k];
+                field(ip, iw, *sign);
+            }
         };
         let weight = q.weight;
         match ms {
             MsSource::Table(table) => {
-                let images = &scratch.images;
+                let clamp = !scratch.images.is_empty();
                 let v: Rgb = Rgb::from_fn(|k| {
                     let st = scene.sigma_t[k];
-                    let look =
-                        |c: &SourceCoords| table.lookup(k, st * c.rho, st * c.z, c.theta, c.phi);
-                    let mut j = look(&c);
-                    if !images.is_empty() {
-                        for (sign, per_channel) in images {
-                            j += sign * look(&image_coords(per_channel, k));
-                        }
+                    let mut j = 0.0;
+                    terms(k, &mut |origin, dir, coefficient| {
+                        let c = SourceCoords::new(x - origin, dir, w_out);
+                        j += coefficient * table.lookup(k, st * c.rho, st * c.z, c.theta, c.phi);
+                    });
+                    if clamp {
                         j = j.max(0.0);
                     }
                     weight[k] * j
@@ -271,15 +300,33 @@ fn evaluate_sources(
             }
             MsSource::Network(_) => {
                 let src = index as u32;
-                scratch
-                    .queries
-                    .push(std::array::from_fn(|k| optical_query(&c, scene.sigma_t[k])));
-                scratch.query_source.push((src, 1.0));
-                for (sign, per_channel) in &scratch.images {
-                    scratch.queries.push(std::array::from_fn(|k| {
-                        optical_query(&image_coords(per_channel, k), scene.sigma_t[k])
-                    }));
-                    scratch.query_source.push((src, *sign as f32));
+                let start = scratch.queries.len();
+                scratch.coords.clear();
+                // Every channel adds its terms in the same order, so query i is the same term in each.
+                for k in 0..3 {
+                    let mut i = start;
+                    terms(k, &mut |origin, dir, coefficient| {
+                        // The real source and its exit are the same in every channel: their coordinates are
+                        // computed once (the images' move with each channel's z_b).
+                        if k == 0 {
+                            scratch.queries.push([[0.0; 4]; 3]);
+                            scratch.query_coefficient.push((src, [0.0; 3]));
+                            scratch.coords.push((
+                                origin,
+                                dir,
+                                SourceCoords::new(x - origin, dir, w_out),
+                            ));
+                        }
+                        let (o0, d0, c0) = scratch.coords[i - start];
+                        let c = if (o0, d0) == (origin, dir) {
+                            c0
+                        } else {
+                            SourceCoords::new(x - origin, dir, w_out)
+                        };
+                        scratch.queries[i][k] = optical_query(&c, scene.sigma_t[k]);
+                        scratch.query_coefficient[i].1[k] = coefficient as f32;
+                        i += 1;
+                    });
                 }
                 scratch.weight.push(weight);
             }
@@ -313,15 +360,15 @@ fn network_batch(
         );
         scratch.field.clear();
         scratch.field.resize(scratch.weight.len(), 0.0);
-        for ((q, &j), &(src, sign)) in scratch
+        for ((q, &j), &(src, coefficient)) in scratch
             .queries
             .iter()
             .zip(&scratch.out)
-            .zip(&scratch.query_source)
+            .zip(&scratch.query_coefficient)
         {
             // The networks are defined on their table's grid: zero outside it, as for the table.
             if net.norm.covers(q[k][0], q[k][1]) {
-                scratch.field[src as usize] += sign as f64 * j as f64;
+                scratch.field[src as usize] += coefficient[k] as f64 * j as f64;
             }
         }
         let mut sum = 0.0;
@@ -365,6 +412,80 @@ mod tests {
             "surfaces": [{{"shape": "plane", "point": [0, -1, 0], "normal": [0, 1, 0], "size": 100, "albedo": [0.5, 0.5, 0.5]}}]}}"#
         );
         RenderScene::new(&msnet_artifacts::scene::parse_scene(&json).unwrap())
+    }
+
+    /// The cut first flight against its closed form: with a field that is constant (C) on the table's grid and an
+    /// image far outside it, a source whose beam leaves the medium after a chord L gives C (1 − e^{−σt L}) per
+    /// channel (its exit's fresh source is inside the grid), for the table and for the networks alike; an uncut
+    /// beam (FirstFlight::Infinite, or a chord so long that e^{−σt L} is negligible) gives C.
+    #[test]
+    fn a_cut_beam_loses_the_field_of_its_fresh_source_at_the_exit() {
+        use crate::FirstFlight;
+        use msnet_table::grid::Grid;
+        use msnet_weights::network::{ChannelNet, InputWarp, Normalization, PAPER_ARCHITECTURE};
+        let json = r#"{"camera": {"origin": [0, 0, 5], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y_deg": 40, "width": 4, "height": 4},
+            "medium": {"sigma_s": [2.0, 3.0, 4.0], "sigma_a": [0.5, 0.5, 0.5], "g": 0.0, "boundary": {"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}, "interface": "index_matched"},
+            "lights": [{"type": "point", "position": [2, 3, 2], "intensity": [1, 1, 1]}]}"#;
+        let scene = RenderScene::new(&msnet_artifacts::scene::parse_scene(json).unwrap());
+        let g = Grid::warped(6.0, -6.0, 6.0, [8, 12, 4, 2]);
+        let norm = Normalization {
+            warp: InputWarp::SignedSqrt,
+            input_min: [g.rho.min(), g.z.min(), g.theta.min(), g.phi.min()].map(|v| v as f32),
+            input_max: [g.rho.max(), g.z.max(), g.theta.max(), g.phi.max()].map(|v| v as f32),
+            output_shift: 0.02_f32.ln(),
+            output_scale: 0.5,
+        };
+        let model = msnet_weights::CompactModel::new(std::array::from_fn(|c| {
+            ChannelNet::pseudo_random(PAPER_ARCHITECTURE, norm, 0.0, 1 + c as u32)
+        }))
+        .unwrap();
+        let table = msnet_weights::decode_to_table(&model, &[g.clone(), g.clone(), g]);
+        let constant: [f64; 3] = std::array::from_fn(|c| table.lookup(c, 0.5, 0.5, 1.0, 1.0));
+        let sources = [
+            MsSource::Table(Box::new(table)),
+            MsSource::Network(Box::new(model)),
+        ];
+        // k = 100: the image is 2 z_b ≈ 60–90 mfp away, outside the grid.
+        let images = ImagePlanes::new(
+            &scene,
+            &crate::BoundaryModel::TangentImage { k: [100.0; 3] },
+        )
+        .unwrap();
+        let source = |chord: f64| SourceQuery {
+            origin: DVec3::Y,
+            dir: -DVec3::Y,
+            entry_normal: Some(DVec3::Y),
+            chord,
+            x: DVec3::new(0.1, 0.5, 0.0),
+            weight: Rgb::ONE,
+        };
+        let w_out = DVec3::new(0.3, 0.2, 0.9).normalize();
+        let mut scratch = NetworkScratch::default();
+        for ms in &sources {
+            let tolerance = if matches!(ms, MsSource::Table(_)) {
+                1e-12
+            } else {
+                1e-6
+            };
+            let field = |first: FirstFlight, chord: f64, scratch: &mut NetworkScratch| {
+                let planes = images.with_first_flight(first);
+                evaluate_sources(&scene, ms, Some(&planes), w_out, &[source(chord)], scratch)
+            };
+            let cut = field(FirstFlight::Exact, 1.0, &mut scratch);
+            let uncut = field(FirstFlight::Infinite, 1.0, &mut scratch);
+            let long = field(FirstFlight::Exact, 100.0, &mut scratch);
+            for c in 0..3 {
+                let expected = constant[c] * (1.0 - (-scene.sigma_t[c]).exp());
+                assert!(
+                    (cut[c] - expected).abs() <= tolerance * constant[c],
+                    "channel {c}: cut {} vs {expected}",
+                    cut[c]
+                );
+                for v in [uncut[c], long[c]] {
+                    assert!((v - constant[c]).abs() <= tolerance * constant[c], "{v}");
+                }
+            }
+        }
     }
 
     /// The flux density from the floor into a point of the slab's underside, by the cosine rule (g = 0) and by the

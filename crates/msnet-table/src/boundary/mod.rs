@@ -91,6 +91,10 @@ use crate::table::Table;
 
 /// Upper end of the searched range of `k` (z_b = k/σt'). The diffusion Milne value is 0.7104.
 pub const K_MAX: f64 = 4.0;
+/// Below this fraction of a beam surviving its chord, a model that cuts the beam at the medium's exit (the
+/// renderer's default first flight; [`SphereQuadrature`]) leaves the cut out: the cut removes the photons that
+/// would first collide beyond the exit, this fraction of the source's power (chords beyond 9.2 mfp).
+pub const NEGLIGIBLE_SURVIVAL: f64 = 1e-4;
 /// Bins of the exit cosine μ ∈ [0, 1] (uniform in μ) for the order ≥ 3 reflectance.
 pub const EXIT_COSINE_BINS: usize = 10;
 /// Key of the half-space walks' random streams, apart from the table's (which use the g-group index 0..3).

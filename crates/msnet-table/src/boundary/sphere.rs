@@ -24,6 +24,11 @@
 //! quadrature follows the table's cells: two Gauss points per ρ cell (cut at R) and per z cell (cut at the
 //! chord R ± √(R² − ρ²), so the sphere's surface costs no accuracy), one midpoint per θ cell (in cos θ) and per
 //! φ cell. J is the renderer's multilinear lookup for both terms, as in [`super::lookup_model_exitance`].
+//!
+//! **The cut first flight**, as the renderer does by default (`msnet_render::FirstFlight::Exact`): the beam
+//! leaves the sphere after its chord 2R, so each J above becomes J(x; p, ω) − e^{−2R} J(x; p + 2R ω, ω) (the
+//! photons that would first collide beyond the exit: a fresh source there), the image's likewise along its own
+//! beam. At normal incidence e^{−2R} is below 2e-3 from R = 3.2 mfp on, so this matters only for small spheres.
 
 use std::f64::consts::PI;
 
@@ -128,8 +133,13 @@ pub struct SphereQuadrature<'a> {
     c: usize,
     /// Per spatial node: position, tilted-plane normal (blend 0), and the range of its direction entries.
     nodes: Vec<(DVec3, DVec3, std::ops::Range<usize>)>,
-    /// Per (node, direction) with J > 0: direction, J, weight × escape probability, exit bin.
+    /// Per (node, direction) with J > 0: direction, J (the beam cut at the exit), weight × escape probability,
+    /// exit bin.
     entries: Vec<(DVec3, f64, f64, usize)>,
+    /// The beam's chord 2R (mfp) and the weight e^{−2R} of the fresh source at its exit (module docs; 0 below
+    /// [`NEGLIGIBLE_SURVIVAL`]).
+    chord: f64,
+    survival: f64,
 }
 
 impl<'a> SphereQuadrature<'a> {
@@ -176,6 +186,10 @@ impl<'a> SphereQuadrature<'a> {
             })
             .collect();
         let center = DVec3::new(0.0, 0.0, radius);
+        let chord = 2.0 * radius;
+        let survival = Some((-chord).exp())
+            .filter(|&s| s > NEGLIGIBLE_SURVIVAL)
+            .unwrap_or(0.0);
         // Spatial nodes (ρ with 2πρ, z cut to the chord), in order.
         let mut spatial = Vec::new();
         for ir in 0..grid.rho.len() {
@@ -211,7 +225,11 @@ impl<'a> SphereQuadrature<'a> {
                 let list = directions
                     .iter()
                     .filter_map(|&(w, w_theta, w_phi, ww)| {
-                        let real = table.lookup(c, x.x, x.z, w_theta, w_phi);
+                        let mut real = table.lookup(c, x.x, x.z, w_theta, w_phi);
+                        if survival > 0.0 {
+                            let b = SourceCoords::new(x - DVec3::Z * chord, DVec3::Z, w);
+                            real -= survival * table.lookup(c, b.rho, b.z, b.theta, b.phi);
+                        }
                         (real > 0.0).then(|| {
                             let b = q.dot(w);
                             let s = -b + (b * b - q2).max(0.0).sqrt();
@@ -240,6 +258,8 @@ impl<'a> SphereQuadrature<'a> {
             c,
             nodes,
             entries,
+            chord,
+            survival,
         })
     }
 
@@ -271,7 +291,11 @@ impl<'a> SphereQuadrature<'a> {
                 let rel = *x - p_img;
                 for &(w, j, weight, bin) in entries {
                     let ic = SourceCoords::new(rel, w_img, w);
-                    let image = table.lookup(c, ic.rho, ic.z, ic.theta, ic.phi);
+                    let mut image = table.lookup(c, ic.rho, ic.z, ic.theta, ic.phi);
+                    if self.survival > 0.0 {
+                        let ie = SourceCoords::new(rel - w_img * self.chord, w_img, w);
+                        image -= self.survival * table.lookup(c, ie.rho, ie.z, ie.theta, ie.phi);
+                    }
                     sum[bin] += weight * (j - image).max(0.0);
                 }
                 sum

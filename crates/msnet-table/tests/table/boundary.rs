@@ -470,7 +470,9 @@ fn the_sphere_monte_carlo_tends_to_the_half_space_and_balances() {
 /// The sphere's model integral on a table that is 1 wherever its grid covers a point, without an image: then
 /// R3 = ∫_sphere dV ∫_4π e^{−s(x, w)} dω, which by the ray-tube identity dV dω = μ dA dω dt over the surface is
 /// 4πR² · 2π ∫₀¹ μ (1 − e^{−2Rμ}) dμ = 8π²R² [1/2 − (1 − e^{−a}(1 + a))/a²], a = 2R (the chord at exit cosine μ is
-/// 2Rμ). The quadrature cuts z at the sphere exactly and takes one midpoint per direction cell (16 × 8 here) for
+/// 2Rμ). The model cuts the beam at its exit after the chord 2R (the renderer's default first flight), and the
+/// exit's fresh source is on the grid too, so every J is 1 − e^{−2R} (0.95 here): the closed form takes that
+/// factor. The quadrature cuts z at the sphere exactly and takes one midpoint per direction cell (16 × 8 here) for
 /// a smooth escape factor: 1 % allows for that rule's error.
 #[test]
 fn the_sphere_model_integrates_a_constant_table_in_closed_form() {
@@ -481,7 +483,13 @@ fn the_sphere_model_integrates_a_constant_table_in_closed_form() {
         table.channel_mut(c).0.iter_mut().for_each(|v| *v = 1.0);
     }
     let a = 2.0 * radius;
-    let exact = 8.0 * PI * PI * radius * radius * (0.5 - (1.0 - (-a).exp() * (1.0 + a)) / (a * a));
+    let exact = 8.0
+        * PI
+        * PI
+        * radius
+        * radius
+        * (0.5 - (1.0 - (-a).exp() * (1.0 + a)) / (a * a))
+        * (1.0 - (-a).exp());
     let model = sphere_model_exitance(&table, 0, f64::INFINITY, radius).unwrap();
     println!(
         "constant table on a sphere of {radius} mfp: quadrature {model:.5}, closed form {exact:.5}"

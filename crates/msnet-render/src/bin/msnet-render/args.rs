@@ -7,8 +7,8 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, ValueEnum};
 use msnet_artifacts::sidecar::BoundaryCalibrationRecord;
 use msnet_render::{
-    BoundaryModel, LowOrders, Method, MsSource, RenderConfig, RenderScene, SourceSampling, Term,
-    VrlSampling,
+    BoundaryModel, FirstFlight, LowOrders, Method, MsSource, RenderConfig, RenderScene,
+    SourceSampling, Term, VrlSampling,
 };
 use msnet_table::Table;
 use msnet_table::table::table_dir;
@@ -46,6 +46,14 @@ pub(crate) enum BoundaryArg {
     TiltedImage,
     /// The default: the tilted image on a sphere, images about every face and edge of a box.
     Images,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum FirstFlightArg {
+    /// Cut each source's uncollided beam where it leaves the medium (exact for the first collision).
+    Exact,
+    /// Let the beam run on through an unbounded medium, as in the table.
+    Infinite,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -129,6 +137,12 @@ pub(crate) struct Args {
     /// fitted none: boxes, and tables written before the sphere's calibration).
     #[arg(long)]
     pub(crate) tilt_blend: Option<String>,
+    /// How the image models treat a source's uncollided beam: `exact` cuts it where it leaves the medium (by
+    /// memorylessness: the field of a fresh source at the exit point, weighted by the beam's transmittance, is
+    /// subtracted, for the real source and each image), `infinite` keeps the table's unbounded first flight.
+    /// The infinite boundary model (the paper's) never cuts it.
+    #[arg(long, value_enum, default_value = "exact")]
+    pub(crate) first_flight: FirstFlightArg,
     /// Dirac sources of the order >= 3 term from a table or the networks: `camera` samples entry points around
     /// every camera segment with a density that follows J's fall-off (low noise; the default), `light` takes the
     /// entry points of the frame's light paths (the paper's method).
@@ -325,6 +339,10 @@ pub(crate) fn render_config(
             VrlSamplingArg::Uniform => VrlSampling::Uniform,
         },
         boundary: boundary_model(args, ms)?,
+        first_flight: match args.first_flight {
+            FirstFlightArg::Exact => FirstFlight::Exact,
+            FirstFlightArg::Infinite => FirstFlight::Infinite,
+        },
         low_orders: match args.low_orders {
             LowOrdersArg::Auto => LowOrders::for_scene(scene),
             LowOrdersArg::Path => LowOrders::Path,

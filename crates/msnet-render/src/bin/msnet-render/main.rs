@@ -90,6 +90,10 @@ fn run(args: Args) -> Result<()> {
             .k()
             .map(|_| config.boundary.blend())
             .filter(|b| *b != [0.0; 3]),
+        first_flight: config
+            .boundary
+            .k()
+            .map(|_| format!("{:?}", config.first_flight).to_lowercase()),
         low_orders: fast.then(|| format!("{:?}", config.low_orders).to_lowercase()),
         ms_sources: (fast && ms.is_precomputed()).then(|| match config.sources_for(&scene) {
             SourceSampling::LightPaths => "light".to_string(),
