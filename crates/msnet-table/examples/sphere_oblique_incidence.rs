@@ -47,13 +47,23 @@ struct Args {
     /// and the image beam at the chord as the renderer does by default (`--first-flight exact`).
     #[arg(long)]
     infinite_first_flight: bool,
+    /// Also print model / exact per bin of the exit cosine.
+    #[arg(long)]
+    by_cosine: bool,
 }
 
 /// Order ≥ 3 power leaving the sphere (centre (0, 0, R)) for a unit pencil beam entering at the origin along `d`.
-fn exact(albedo: f64, hg: &HenyeyGreenstein, radius: f64, d: DVec3, photons: u64) -> (f64, f64) {
+fn exact(
+    albedo: f64,
+    hg: &HenyeyGreenstein,
+    radius: f64,
+    d: DVec3,
+    photons: u64,
+) -> (f64, f64, [f64; COSINE_BINS]) {
     let center = DVec3::new(0.0, 0.0, radius);
     let mut rng = Pcg64Mcg::seed_from_u64(11);
     let (mut sum, mut sum_sq) = (0.0, 0.0);
+    let mut bins = [0.0; COSINE_BINS];
     for _ in 0..photons {
         let (mut pos, mut dir, mut w, mut scatterings) = (DVec3::ZERO, d, 1.0_f64, 0u32);
         let mut out = 0.0;
@@ -62,6 +72,13 @@ fn exact(albedo: f64, hg: &HenyeyGreenstein, radius: f64, d: DVec3, photons: u64
             if (pos + dir * t - center).length_squared() > radius * radius {
                 if scatterings >= 3 {
                     out = w;
+                    let q = pos - center;
+                    let b = q.dot(dir);
+                    let s = -b
+                        + (b * b - (q.length_squared() - radius * radius))
+                            .max(0.0)
+                            .sqrt();
+                    bins[cosine_bin(dir.dot(q + dir * s) / radius)] += w / photons as f64;
                 }
                 break;
             }
@@ -81,7 +98,14 @@ fn exact(albedo: f64, hg: &HenyeyGreenstein, radius: f64, d: DVec3, photons: u64
     }
     let n = photons as f64;
     let mean = sum / n;
-    (mean, ((sum_sq / n - mean * mean) / n).sqrt())
+    (mean, ((sum_sq / n - mean * mean) / n).sqrt(), bins)
+}
+
+/// Bins of the exit cosine (uniform in μ) for `--by-cosine`.
+const COSINE_BINS: usize = 5;
+
+fn cosine_bin(mu: f64) -> usize {
+    ((mu.clamp(0.0, 1.0) * COSINE_BINS as f64) as usize).min(COSINE_BINS - 1)
 }
 
 /// The model's order ≥ 3 exitance for the same beam, by Monte Carlo over x (distance from the entry point uniform
@@ -94,7 +118,7 @@ fn model(
     (z_b, blend): (f64, f64),
     samples: u64,
     cut_first_flight: bool,
-) -> f64 {
+) -> (f64, [f64; COSINE_BINS]) {
     // The beam's chord through the sphere from the origin: 2 R cos(incidence).
     let chord = 2.0 * radius * d.z;
     let survive = if cut_first_flight {
@@ -106,6 +130,7 @@ fn model(
     let n = -DVec3::Z;
     let mut rng = Pcg64Mcg::seed_from_u64(13);
     let mut sum = 0.0;
+    let mut bins = [0.0; COSINE_BINS];
     for _ in 0..samples {
         let u: [f64; 5] = std::array::from_fn(|_| rng.random());
         let r = u[0] * 2.0 * radius;
@@ -131,17 +156,19 @@ fn model(
             continue;
         }
         let h_x = (radius - q.length()).max(0.0);
-        let tilted = tilted_plane_normal(DVec3::ZERO, d, n, x, h_x);
-        let normal = blended_plane_normal(tilted, n, d, blend);
+        let tilted = tilted_plane_normal(DVec3::ZERO, n, x, h_x);
+        let normal = blended_plane_normal(tilted, n, blend);
         let image = look(normal * (2.0 * z_b), mirror(d, normal));
         let b = q.dot(w);
         let s = -b
             + (b * b - (q.length_squared() - radius * radius))
                 .max(0.0)
                 .sqrt();
-        sum += (real - image).max(0.0) * (-s).exp() / pdf;
+        let v = (real - image).max(0.0) * (-s).exp() / pdf;
+        sum += v;
+        bins[cosine_bin(w.dot(q + w * s) / radius)] += v / samples as f64;
     }
-    sum / samples as f64
+    (sum / samples as f64, bins)
 }
 
 fn sphere_direction(u: f64, v: f64) -> DVec3 {
@@ -171,8 +198,8 @@ fn main() -> Result<()> {
     println!("  cos(incidence)   exact ± stderr        model    model / exact");
     for mu in [1.0_f64, 0.8, 0.6, 0.4, 0.2, 0.1] {
         let d = DVec3::new((1.0_f64 - mu * mu).sqrt(), 0.0, mu);
-        let (e, se) = exact(albedo, &hg, radius, d, args.photons);
-        let f = model(
+        let (e, se, exact_bins) = exact(albedo, &hg, radius, d, args.photons);
+        let (f, model_bins) = model(
             &table,
             c,
             radius,
@@ -185,6 +212,15 @@ fn main() -> Result<()> {
             "  {mu:>5.2}            {e:.4} ± {se:.4}     {f:.4}   {:.3}",
             f / e
         );
+        if args.by_cosine {
+            let ratios: Vec<String> = (0..COSINE_BINS)
+                .map(|i| format!("{:.3}", model_bins[i] / exact_bins[i]))
+                .collect();
+            println!(
+                "      model / exact by exit cosine (0 .. 1 in {COSINE_BINS} bins): {}",
+                ratios.join(" ")
+            );
+        }
         if args.fit_k {
             let (mut lo, mut hi) = (0.0_f64, 4.0_f64);
             for _ in 0..14 {
@@ -198,7 +234,7 @@ fn main() -> Result<()> {
                     args.samples / 4,
                     !args.infinite_first_flight,
                 );
-                if v < e { lo = mid } else { hi = mid }
+                if v.0 < e { lo = mid } else { hi = mid }
             }
             println!("      k for this angle: {:.4}", 0.5 * (lo + hi));
         }

@@ -9,7 +9,9 @@
 //!   puts the receiver at its true distance h_x to the boundary (after the modified tangent plane of Frisvad et
 //!   al. 2014): with R = x − p, s = clamp(h_x/|R|, 0, 1), n̂ = normalize(√(1 − s²) t − s R̂),
 //!   t = normalize(n − (n·R̂)R̂). On a flat boundary (h_x = −R·n) this is n itself, so the half-space calibration
-//!   holds for it. Falls back to n when R ∥ n or when ω would not enter across the tilted plane (ω·n̂ ≥ 0).
+//!   holds for it. Falls back to n only when R ∥ n; a beam that does not enter across the tilted plane
+//!   (ω·n̂ > 0) is mirrored about it all the same (`msnet_table::boundary`'s module docs: the old fallback to the
+//!   tangent plane left the far field of oblique beams 3.5× too bright).
 //!   With a tilt blend b (per channel, fitted with k by the sphere's calibration), n̂ becomes
 //!   normalize(n̂ + b (n − n̂)): part of the tilt taken back, which moves the image away from receivers far from
 //!   the entry point. The geometry is `msnet_table::boundary`'s, so the calibration integrates the same model;
@@ -124,11 +126,11 @@ impl ImagePlanes {
         match self.rule {
             ImageRule::Tangent => self.push_plane_image(p, dir, n, out),
             ImageRule::Tilted => {
-                let tilted = tilted_normal(scene, p, dir, n, x);
+                let tilted = tilted_normal(scene, p, n, x);
                 if self.blend == [0.0; 3] {
                     self.push_plane_image(p, dir, tilted, out);
                 } else {
-                    let normals = self.blend.map(|b| blended_plane_normal(tilted, n, dir, b));
+                    let normals = self.blend.map(|b| blended_plane_normal(tilted, n, b));
                     out.push((
                         -1.0,
                         std::array::from_fn(|c| {
@@ -225,8 +227,8 @@ impl ImagePlanes {
 /// The tilted plane's unit normal for a source entering at `p` along `dir` through a boundary of outward normal
 /// `n`, seen from the receiver `x` (module docs): `msnet_table::boundary::tilted_plane_normal` with the receiver's
 /// distance to this scene's boundary.
-fn tilted_normal(scene: &RenderScene, p: DVec3, dir: DVec3, n: DVec3, x: DVec3) -> DVec3 {
-    tilted_plane_normal(p, dir, n, x, distance_to_boundary(&scene.boundary, x))
+fn tilted_normal(scene: &RenderScene, p: DVec3, n: DVec3, x: DVec3) -> DVec3 {
+    tilted_plane_normal(p, n, x, distance_to_boundary(&scene.boundary, x))
 }
 
 #[cfg(test)]
@@ -245,25 +247,18 @@ mod tests {
     #[test]
     fn the_tilted_plane_is_the_tangent_plane_on_a_flat_face_and_tilts_on_a_sphere() {
         let slab = scene(r#"{"shape": "box", "min": [-5, -1, -5], "max": [5, 1, 5]}"#);
-        let (p, dir, n) = (
-            DVec3::new(0.0, 1.0, 0.0),
-            DVec3::new(0.3, -0.9, 0.1).normalize(),
-            DVec3::Y,
-        );
+        let (p, n) = (DVec3::new(0.0, 1.0, 0.0), DVec3::Y);
         for x in [
             DVec3::new(0.5, 0.7, 0.2),
             DVec3::new(-2.0, 0.2, 1.0),
             DVec3::new(0.0, 0.0, 0.0),
         ] {
-            assert!(
-                (tilted_normal(&slab, p, dir, n, x) - n).length() < 1e-12,
-                "{x}"
-            );
+            assert!((tilted_normal(&slab, p, n, x) - n).length() < 1e-12, "{x}");
         }
         let sphere = scene(r#"{"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}"#);
         let p = DVec3::Y;
         let x = DVec3::new(0.7, 0.6, 0.0);
-        let t = tilted_normal(&sphere, p, -DVec3::Y, p, x);
+        let t = tilted_normal(&sphere, p, p, x);
         assert!((t.length() - 1.0).abs() < 1e-12);
         // The receiver sits at its true depth below the tilted plane through p.
         let depth = -(x - p).dot(t);
@@ -271,8 +266,8 @@ mod tests {
             (depth - distance_to_boundary(&sphere.boundary, x)).abs() < 1e-12,
             "{depth}"
         );
-        // A direction that would not enter across the tilted plane falls back to n.
-        assert_eq!(tilted_normal(&sphere, p, -t * -1.0, p, x), p);
+        // A receiver on the normal (R ∥ n): the tilted plane is undefined and n is used.
+        assert_eq!(tilted_normal(&sphere, p, p, DVec3::new(0.0, 0.2, 0.0)), p);
     }
 
     #[test]
@@ -290,7 +285,7 @@ mod tests {
             assert_eq!(out.len(), 1);
             (out[0].1[1], planes.z_b[1])
         };
-        let tilted = tilted_normal(&sphere, p, dir, p, x);
+        let tilted = tilted_normal(&sphere, p, p, x);
         let ((at0, w0), z_b) = image_for(0.0);
         assert!((at0 - (p + tilted * 2.0 * z_b)).length() < 1e-12);
         assert!((w0 - mirror(dir, tilted)).length() < 1e-12);

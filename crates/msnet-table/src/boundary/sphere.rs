@@ -6,9 +6,14 @@
 //! ω through a boundary of outward normal n, and a receiver x at distance h_x from the boundary, the mirror plane
 //! passes through p and contains the direction t ⟂ R̂ nearest to n, tilted so that x lies at its true distance
 //! h_x below it: with R = x − p, s = clamp(h_x/|R|, 0, 1), n̂ = normalize(√(1 − s²) t − s R̂),
-//! t = normalize(n − (n·R̂)R̂). On a flat boundary (h_x = −R·n) this is n itself. It falls back to n when R ∥ n
-//! or when ω would not enter across the tilted plane (ω·n̂ ≥ 0). The image source sits at p + 2 z_b n̂ with ω
-//! mirrored about n̂.
+//! t = normalize(n − (n·R̂)R̂). On a flat boundary (h_x = −R·n) this is n itself. It falls back to n only when
+//! R ∥ n. The image source sits at p + 2 z_b n̂ with ω mirrored about n̂, also where ω does not enter across the
+//! tilted plane (ω·n̂ > 0: an oblique beam seen from a receiver far around the sphere). An earlier rule fell
+//! back to the tangent plane there, which is discontinuous and leaves the far field almost uncancelled: with a
+//! pencil beam at cos θᵢ = 0.4 into the thick sphere (25.7 mfp), the order ≥ 3 light seen from the side was
+//! 3.5× the path tracer's (G) with it and 0.54× without; on the fixtures, without it, the milk sphere's silhouette
+//! went from 1.114 to 1.047 and the thick sphere's from 1.087 to 1.062. At normal incidence ω·n̂ ≤ 0 always, so
+//! the calibration never met that case.
 //!
 //! **The sphere's exitance.** The source enters at the origin along +z into the sphere of radius R centred at
 //! (0, 0, R) — the table's own frame, so a receiver at table coordinates (ρ, z, θ, φ) is the point (ρ, 0, z) with
@@ -52,7 +57,7 @@ pub fn mirror(d: DVec3, n: DVec3) -> DVec3 {
 /// The tilted mirror plane's unit normal for a source entering at `p` along `dir` through a boundary of outward
 /// normal `n`, seen from the receiver `x` at distance `h_x` from the boundary (module docs).
 #[inline]
-pub fn tilted_plane_normal(p: DVec3, dir: DVec3, n: DVec3, x: DVec3, h_x: f64) -> DVec3 {
+pub fn tilted_plane_normal(p: DVec3, n: DVec3, x: DVec3, h_x: f64) -> DVec3 {
     let r = x - p;
     let len = r.length();
     if !(len > 0.0) {
@@ -65,22 +70,20 @@ pub fn tilted_plane_normal(p: DVec3, dir: DVec3, n: DVec3, x: DVec3, h_x: f64) -
         return n;
     }
     let s = (h_x / len).clamp(0.0, 1.0);
-    let tilted = (perp / perp_len * (1.0 - s * s).max(0.0).sqrt() - r_hat * s).normalize_or(n);
-    if dir.dot(tilted) >= 0.0 { n } else { tilted }
+    (perp / perp_len * (1.0 - s * s).max(0.0).sqrt() - r_hat * s).normalize_or(n)
 }
 
 /// The mirror plane's normal with the tilt taken back by the fraction `blend` ∈ [0, 1] toward the entry point's
 /// normal `n`: normalize(n̂ + blend (n − n̂)), n̂ = `tilted`; `blend` = 0 is the tilted plane, 1 the tangent plane.
-/// Falls back to n when `dir` would not enter across the plane. The blend is the second constant the sphere's
+/// The blend is the second constant the sphere's
 /// calibration fits (module docs): the tilted plane alone puts the image too close to receivers far from the
 /// entry point.
 #[inline]
-pub fn blended_plane_normal(tilted: DVec3, n: DVec3, dir: DVec3, blend: f64) -> DVec3 {
+pub fn blended_plane_normal(tilted: DVec3, n: DVec3, blend: f64) -> DVec3 {
     if blend == 0.0 {
         return tilted;
     }
-    let b = (tilted + (n - tilted) * blend).normalize_or(n);
-    if dir.dot(b) >= 0.0 { n } else { b }
+    (tilted + (n - tilted) * blend).normalize_or(n)
 }
 
 /// Equal-area bins of the exit point's position on the canonical sphere: bin i holds the light leaving where
@@ -220,7 +223,7 @@ impl<'a> SphereQuadrature<'a> {
             .map(|&(x, weight)| {
                 let q = x - center;
                 let h_x = (radius - q.length()).max(0.0);
-                let tilted = tilted_plane_normal(DVec3::ZERO, DVec3::Z, -DVec3::Z, x, h_x);
+                let tilted = tilted_plane_normal(DVec3::ZERO, -DVec3::Z, x, h_x);
                 let q2 = q.length_squared() - radius * radius;
                 let list = directions
                     .iter()
@@ -286,7 +289,7 @@ impl<'a> SphereQuadrature<'a> {
                     }
                     return sum;
                 }
-                let n_hat = blended_plane_normal(*tilted, -DVec3::Z, DVec3::Z, blend);
+                let n_hat = blended_plane_normal(*tilted, -DVec3::Z, blend);
                 let (p_img, w_img) = (n_hat * (2.0 * z_b), mirror(DVec3::Z, n_hat));
                 let rel = *x - p_img;
                 for &(w, j, weight, bin) in entries {
