@@ -190,6 +190,7 @@ fn calibration() -> BoundaryCalibrationRecord {
         z_b_mfp: [0.7; 3],
         saturated: [false; 3],
         tilt_blend: [0.1; 3],
+        extrapolation_profile: Some("milne".into()),
         exit_position_error: None,
         reference_exitance: [0.1; 3],
         reference_stderr: [0.001; 3],

@@ -117,6 +117,11 @@ pub struct BoundaryCalibrationRecord {
     /// tilted plane; fitted only by the sphere's calibration, 0 elsewhere and in tables written before it).
     #[serde(default)]
     pub tilt_blend: [f64; 3],
+    /// How the image's extrapolation distance depends on the receiver's depth in the model k was fitted for:
+    /// "milne" (z_b q(σt′h)/q(∞), q the Hopf function) or "constant"; absent in tables written before the
+    /// profile, which are constant.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extrapolation_profile: Option<String>,
     /// The sphere's calibration: per channel, the light-weighted RMS of ln(model / exact) over the exit-position
     /// bins at the chosen (k, blend), and with the tilted plane alone.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -223,6 +228,10 @@ pub struct ImageMeta {
     /// image model was used.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub first_flight: Option<String>,
+    /// How the image models' extrapolation distance depended on the receiver's depth ("milne", "constant"),
+    /// where an image model was used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extrapolation_profile: Option<String>,
     pub low_orders: Option<String>,
     pub ms_sources: Option<String>,
     pub width: usize,
@@ -286,6 +295,18 @@ impl BoundaryCalibrationRecord {
                 format!(
                     "field boundary-calibration.tilt-blend[{c}]: {} is not a number in [0, 1]",
                     self.tilt_blend[c]
+                ),
+            ));
+        }
+        if let Some(p) = self
+            .extrapolation_profile
+            .as_deref()
+            .filter(|p| !["milne", "constant"].contains(p))
+        {
+            return Err(crate::ArtifactError::invalid(
+                path,
+                format!(
+                    "field boundary-calibration.extrapolation-profile: {p:?} is not \"milne\" or \"constant\""
                 ),
             ));
         }

@@ -2,6 +2,7 @@
 //! frames and budgets.
 
 use msnet_table::Table;
+use msnet_table::boundary::ExtrapolationProfile;
 use msnet_weights::CompactModel;
 
 use crate::scene::RenderScene;
@@ -171,6 +172,9 @@ pub struct RenderConfig {
     pub boundary: BoundaryModel,
     /// How its image models treat a source's uncollided beam.
     pub first_flight: FirstFlight,
+    /// How its image models' extrapolation distance depends on the receiver's depth: the profile the
+    /// calibration fitted k for (table.json / weights.json `extrapolation-profile`).
+    pub extrapolation: ExtrapolationProfile,
     /// Its dirac sources.
     pub sources: SourceSampling,
     /// How the fast method computes orders 1 and 2.
@@ -208,6 +212,7 @@ impl Default for RenderConfig {
             vrl_sampling: VrlSampling::Joint,
             boundary: BoundaryModel::Infinite,
             first_flight: FirstFlight::Exact,
+            extrapolation: ExtrapolationProfile::Constant,
             sources: SourceSampling::LightPaths,
             low_orders: LowOrders::Vrl,
         }

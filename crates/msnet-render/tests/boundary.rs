@@ -12,7 +12,7 @@ use msnet_render::{
     render,
 };
 use msnet_table::Table;
-use msnet_table::boundary::{Canonical, calibrate_for_table};
+use msnet_table::boundary::{Canonical, ExtrapolationProfile, calibrate_for_table};
 use msnet_table::grid::Grid;
 use msnet_table::precompute::{PrecomputeConfig, precompute};
 
@@ -24,7 +24,8 @@ fn fixture(name: &str, size: u32) -> (RenderScene, msnet_artifacts::scene::Loade
 
 /// The scene's table as msnet-precompute makes it (extent = the medium's diameter in mfp, walks ended beyond it)
 /// on a small grid, and its boundary calibration as msnet-precompute makes it (on a sphere, the sphere's: k and
-/// the tilt blend; on a box, the half-space's k), as the default image model.
+/// the tilt blend; on a box, the half-space's k; both with the Milne depth profile, which [`order3`] renders
+/// with), as the default image model.
 fn table_for(loaded: &msnet_artifacts::scene::LoadedScene, photons: u64) -> (Table, BoundaryModel) {
     let albedo = loaded.medium.albedo().0;
     let g = loaded.medium.g().0;
@@ -48,7 +49,15 @@ fn table_for(loaded: &msnet_artifacts::scene::LoadedScene, photons: u64) -> (Tab
             kill_radius: config.kill_radius[c],
         },
     });
-    let cal = calibrate_for_table(&table, albedo, g, cases, 40_000, 5).unwrap();
+    let cal = calibrate_for_table(
+        &table,
+        albedo,
+        g,
+        cases,
+        (40_000, 5),
+        ExtrapolationProfile::Milne,
+    )
+    .unwrap();
     let (k, blend) = (cal.each_ref().map(|c| c.k), cal.each_ref().map(|c| c.blend));
     (table, BoundaryModel::Images { k, blend })
 }
@@ -68,6 +77,7 @@ fn order3(
         seed,
         boundary,
         sources,
+        extrapolation: ExtrapolationProfile::Milne,
         ..RenderConfig::default()
     };
     render(s, ms, &config, &|_| {})
@@ -325,6 +335,7 @@ fn the_fast_indirect_term_with_the_table_matches_the_path_tracer_on_a_floor() {
                 seed,
                 boundary: images,
                 sources: SourceSampling::Camera { samples: 4 },
+                extrapolation: ExtrapolationProfile::Milne,
                 low_orders: msnet_render::LowOrders::for_scene(&scene),
                 ..RenderConfig::default()
             };
@@ -363,6 +374,7 @@ fn the_fast_methods_whole_image_of_the_milk_sphere_is_within_ten_percent() {
             seed,
             boundary: images,
             sources: SourceSampling::Camera { samples: 4 },
+            extrapolation: ExtrapolationProfile::Milne,
             low_orders: msnet_render::LowOrders::for_scene(&scene),
             ..RenderConfig::default()
         };

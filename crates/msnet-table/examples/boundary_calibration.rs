@@ -40,7 +40,14 @@ struct Args {
 /// The image model's R3 with `Table::lookup` for both terms, by `n`-point Gauss quadrature per cell and axis.
 fn lookup_model(table: &Table, c: usize, z_b: f64, n: usize) -> f64 {
     let gl = msnet_testkit::gauss_legendre_unit(n);
-    msnet_table::boundary::lookup_model_exitance_with(table, c, z_b, &gl).unwrap_or(f64::NAN)
+    msnet_table::boundary::lookup_model_exitance_with(
+        table,
+        c,
+        z_b,
+        &gl,
+        msnet_table::boundary::DepthProfile::CONSTANT,
+    )
+    .unwrap_or(f64::NAN)
 }
 
 fn main() -> Result<()> {

@@ -13,7 +13,9 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Parser;
 use msnet_table::Table;
-use msnet_table::boundary::{EXIT_POSITION_BINS, SphereQuadrature, sphere_exitance};
+use msnet_table::boundary::{
+    DepthProfile, EXIT_POSITION_BINS, ExtrapolationProfile, SphereQuadrature, sphere_exitance,
+};
 
 #[derive(Debug, Parser)]
 struct Args {
@@ -42,7 +44,15 @@ fn main() -> Result<()> {
         let radius = args.radius * sigma_t;
         let (albedo, g) = (material.albedo[c], material.g[c]);
         let exact = sphere_exitance(albedo, g, radius, args.photons, args.seed)?;
-        let quadrature = SphereQuadrature::new(&table, c, radius)?;
+        let depth = DepthProfile {
+            profile: cal
+                .extrapolation_profile
+                .as_deref()
+                .and_then(ExtrapolationProfile::from_name)
+                .unwrap_or(ExtrapolationProfile::Constant),
+            reduced_extinction: 1.0 - albedo * g,
+        };
+        let quadrature = SphereQuadrature::new(&table, c, radius, depth)?;
         let z_b = cal.k[c] / (1.0 - albedo * g);
         let fitted = quadrature.exitance_by_position(z_b, cal.tilt_blend[c])?;
         let tilted = quadrature.exitance_by_position(z_b, 0.0)?;

@@ -17,7 +17,9 @@ use clap::Parser;
 use glam::DVec3;
 use msnet_medium::HenyeyGreenstein;
 use msnet_table::Table;
-use msnet_table::boundary::{blended_plane_normal, mirror, tilted_plane_normal};
+use msnet_table::boundary::{
+    DepthProfile, ExtrapolationProfile, blended_plane_normal, mirror, tilted_plane_normal,
+};
 use msnet_table::frame::SourceCoords;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -115,7 +117,7 @@ fn model(
     c: usize,
     radius: f64,
     d: DVec3,
-    (z_b, blend): (f64, f64),
+    (z_b, blend, depth): (f64, f64, DepthProfile),
     samples: u64,
     cut_first_flight: bool,
 ) -> (f64, [f64; COSINE_BINS]) {
@@ -158,7 +160,7 @@ fn model(
         let h_x = (radius - q.length()).max(0.0);
         let tilted = tilted_plane_normal(DVec3::ZERO, n, x, h_x);
         let normal = blended_plane_normal(tilted, n, blend);
-        let image = look(normal * (2.0 * z_b), mirror(d, normal));
+        let image = look(normal * (2.0 * depth.z_b_at(z_b, h_x)), mirror(d, normal));
         let b = q.dot(w);
         let s = -b
             + (b * b - (q.length_squared() - radius * radius))
@@ -191,6 +193,14 @@ fn main() -> Result<()> {
     let (albedo, g) = (m.albedo[c], m.g[c]);
     let hg = HenyeyGreenstein::new(g)?;
     let z_b = cal.k[c] / (1.0 - albedo * g);
+    let depth = DepthProfile {
+        profile: cal
+            .extrapolation_profile
+            .as_deref()
+            .and_then(ExtrapolationProfile::from_name)
+            .unwrap_or(ExtrapolationProfile::Constant),
+        reduced_extinction: 1.0 - albedo * g,
+    };
     println!(
         "channel {c}: sphere {radius:.3} mfp, albedo {albedo:.5}, g {g}, k {:.4}, blend {:.3}",
         cal.k[c], cal.tilt_blend[c]
@@ -204,7 +214,7 @@ fn main() -> Result<()> {
             c,
             radius,
             d,
-            (z_b, cal.tilt_blend[c]),
+            (z_b, cal.tilt_blend[c], depth),
             args.samples,
             !args.infinite_first_flight,
         );
@@ -230,7 +240,7 @@ fn main() -> Result<()> {
                     c,
                     radius,
                     d,
-                    (mid / (1.0 - albedo * g), cal.tilt_blend[c]),
+                    (mid / (1.0 - albedo * g), cal.tilt_blend[c], depth),
                     args.samples / 4,
                     !args.infinite_first_flight,
                 );

@@ -25,7 +25,7 @@ use glam::DVec3;
 use msnet_artifacts::scene::Boundary;
 
 use msnet_table::boundary::{
-    NEGLIGIBLE_SURVIVAL, blended_plane_normal, mirror, tilted_plane_normal,
+    ExtrapolationProfile, NEGLIGIBLE_SURVIVAL, blended_plane_normal, mirror, tilted_plane_normal,
 };
 
 use crate::config::{BoundaryModel, FirstFlight};
@@ -52,6 +52,9 @@ pub(crate) struct ImagePlanes {
     rule: ImageRule,
     /// Whether a source's uncollided beam is cut where it leaves the medium ([`FirstFlight`]).
     first_flight: FirstFlight,
+    /// How z_b depends on the receiver's depth, and σt′ per channel (scene units) for its reduced depth.
+    profile: ExtrapolationProfile,
+    reduced: Rgb,
 }
 
 /// The unit vector along `axis` with sign `sign`.
@@ -65,9 +68,14 @@ impl ImagePlanes {
     /// `None` for the infinite model. z_b = k/σt′ with σt′ = σt − g σs (scene units).
     pub fn new(scene: &RenderScene, model: &BoundaryModel) -> Option<Self> {
         let k = model.k()?;
+        let reduced: [f64; 3] =
+            std::array::from_fn(|c| scene.sigma_t[c] - scene.phase[c].g() * scene.sigma_s[c]);
         let z_b = std::array::from_fn(|c| {
-            let reduced = scene.sigma_t[c] - scene.phase[c].g() * scene.sigma_s[c];
-            if reduced > 0.0 { k[c] / reduced } else { 0.0 }
+            if reduced[c] > 0.0 {
+                k[c] / reduced[c]
+            } else {
+                0.0
+            }
         });
         let rule = match (model, scene.boundary) {
             (BoundaryModel::TangentImage { .. }, _) => ImageRule::Tangent,
@@ -82,7 +90,24 @@ impl ImagePlanes {
             blend: model.blend(),
             rule,
             first_flight: FirstFlight::Exact,
+            profile: ExtrapolationProfile::Constant,
+            reduced: Rgb(reduced),
         })
+    }
+
+    /// The same images with z_b following `profile` in the receiver's depth.
+    pub fn with_extrapolation(self, profile: ExtrapolationProfile) -> Self {
+        Self { profile, ..self }
+    }
+
+    /// Per channel, the extrapolation distance for a receiver at `depth` below the mirror plane (scene units).
+    fn z_b_at(&self, depth: f64) -> Rgb {
+        match self.profile {
+            ExtrapolationProfile::Constant => self.z_b,
+            profile => {
+                Rgb::from_fn(|c| self.z_b[c] * profile.factor(self.reduced[c] * depth.max(0.0)))
+            }
+        }
     }
 
     /// The same images with the beam's first flight treated as `first_flight`.
@@ -124,20 +149,23 @@ impl ImagePlanes {
     ) {
         out.clear();
         match self.rule {
-            ImageRule::Tangent => self.push_plane_image(p, dir, n, out),
+            ImageRule::Tangent => {
+                let z_b = self.z_b_at(-(x - p).dot(n));
+                self.push_plane_image(p, dir, n, z_b, out)
+            }
             ImageRule::Tilted => {
-                let tilted = tilted_normal(scene, p, n, x);
+                // The tilted plane puts the receiver at its true depth h_x below it.
+                let h_x = distance_to_boundary(&scene.boundary, x);
+                let tilted = tilted_plane_normal(p, n, x, h_x);
+                let z_b = self.z_b_at(h_x);
                 if self.blend == [0.0; 3] {
-                    self.push_plane_image(p, dir, tilted, out);
+                    self.push_plane_image(p, dir, tilted, z_b, out);
                 } else {
                     let normals = self.blend.map(|b| blended_plane_normal(tilted, n, b));
                     out.push((
                         -1.0,
                         std::array::from_fn(|c| {
-                            (
-                                p + normals[c] * (2.0 * self.z_b[c]),
-                                mirror(dir, normals[c]),
-                            )
+                            (p + normals[c] * (2.0 * z_b[c]), mirror(dir, normals[c]))
                         }),
                     ));
                 }
@@ -146,11 +174,18 @@ impl ImagePlanes {
         }
     }
 
-    fn push_plane_image(&self, p: DVec3, dir: DVec3, normal: DVec3, out: &mut SignedImages) {
+    fn push_plane_image(
+        &self,
+        p: DVec3,
+        dir: DVec3,
+        normal: DVec3,
+        z_b: Rgb,
+        out: &mut SignedImages,
+    ) {
         let w = mirror(dir, normal);
         out.push((
             -1.0,
-            std::array::from_fn(|c| (p + normal * (2.0 * self.z_b[c]), w)),
+            std::array::from_fn(|c| (p + normal * (2.0 * z_b[c]), w)),
         ));
     }
 
@@ -180,6 +215,7 @@ impl ImagePlanes {
                 depth(x),
             )
         });
+        let face_z_b: [Rgb; 6] = std::array::from_fn(|f| self.z_b_at(faces[f].2));
         // The set of faces that bound the light here: the source's face and the receiver's two nearest faces.
         let by = |of: fn(&(DVec3, f64, f64)) -> f64| {
             let mut order: [usize; 6] = [0, 1, 2, 3, 4, 5];
@@ -213,8 +249,9 @@ impl ImagePlanes {
             out.push((
                 sign,
                 std::array::from_fn(|c| {
-                    let z = self.z_b[c];
+                    // Each face's z_b at the receiver's depth below that face.
                     let shift = subset.iter().fold(DVec3::ZERO, |acc, &f| {
+                        let z = face_z_b[f][c];
                         acc + faces[f].0 * (2.0 * (z + faces[f].1))
                     });
                     (p + shift, w)
@@ -227,6 +264,7 @@ impl ImagePlanes {
 /// The tilted plane's unit normal for a source entering at `p` along `dir` through a boundary of outward normal
 /// `n`, seen from the receiver `x` (module docs): `msnet_table::boundary::tilted_plane_normal` with the receiver's
 /// distance to this scene's boundary.
+#[cfg(test)]
 fn tilted_normal(scene: &RenderScene, p: DVec3, n: DVec3, x: DVec3) -> DVec3 {
     tilted_plane_normal(p, n, x, distance_to_boundary(&scene.boundary, x))
 }

@@ -72,8 +72,10 @@ pub fn render(
         } else {
             Vec::new()
         };
-        let images = images::ImagePlanes::new(scene, &config.boundary)
-            .map(|i| i.with_first_flight(config.first_flight));
+        let images = images::ImagePlanes::new(scene, &config.boundary).map(|i| {
+            i.with_first_flight(config.first_flight)
+                .with_extrapolation(config.extrapolation)
+        });
         let frame_ctx = FastFrame {
             scene,
             ms,

@@ -13,7 +13,10 @@ use msnet_artifacts::sidecar::{
     TABLE_QUANTITY, TABLE_UNITS, TableFigures, TableMeta,
 };
 use msnet_artifacts::{code_version, content_hash, load_material, report};
-use msnet_table::boundary::{Canonical, ModelRule, calibrate_for_table, canonical_model_exitance};
+use msnet_table::boundary::{
+    Canonical, DepthProfile, ExtrapolationProfile, ModelRule, calibrate_for_table,
+    canonical_model_exitance,
+};
 use msnet_table::grid::{DEFAULT_RESOLUTION, EXTENT_DYNAMIC_RANGE, Grid, default_extent};
 use msnet_table::precompute::{
     PrecomputeConfig, exact_energy, expected_events, expected_events_per_walk, memory_bytes,
@@ -57,6 +60,12 @@ struct Args {
     /// otherwise; `half-space` always takes the half-space (the calibration before spheres had their own)
     #[arg(long, value_enum, default_value = "auto")]
     calibration_case: CalibrationCase,
+    /// How the image's extrapolation distance depends on the receiver's depth in the model the calibration fits:
+    /// `milne` follows the exact Milne solution (z_b q(tau')/q(inf), q the Hopf function of the reduced depth:
+    /// shorter within about a mean free path of the surface, which takes the excess off grazing exits), `constant`
+    /// is the same z_b at every depth (the model before). Recorded in table.json; the renderer follows it.
+    #[arg(long, value_enum, default_value = "milne")]
+    extrapolation_profile: ProfileArg,
     /// Worker threads (default: all cores). The files do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
@@ -407,7 +416,18 @@ fn calibrate(
     let start = Instant::now();
     // A seed apart from the table's walks (the module keys its streams apart too).
     let seed = args.seed.wrapping_add(0x5EED);
-    match calibrate_for_table(table, albedo, g, cases, args.calibration_photons, seed) {
+    let profile = match args.extrapolation_profile {
+        ProfileArg::Milne => ExtrapolationProfile::Milne,
+        ProfileArg::Constant => ExtrapolationProfile::Constant,
+    };
+    match calibrate_for_table(
+        table,
+        albedo,
+        g,
+        cases,
+        (args.calibration_photons, seed),
+        profile,
+    ) {
         Ok(cal) => {
             let wall = start.elapsed().as_secs_f64();
             let record = BoundaryCalibrationRecord {
@@ -426,6 +446,7 @@ fn calibrate(
                 z_b_mfp: cal.each_ref().map(|c| c.z_b),
                 saturated: cal.each_ref().map(|c| c.saturated),
                 tilt_blend: cal.each_ref().map(|c| c.blend),
+                extrapolation_profile: Some(profile.name().to_string()),
                 exit_position_error: sphere.then(|| {
                     cal.each_ref()
                         .map(|c| c.position_error.map_or([f64::NAN; 2], |(a, b)| [a, b]))
@@ -441,6 +462,7 @@ fn calibrate(
                         f64::INFINITY,
                         cases[c],
                         ModelRule::CellAverages,
+                        DepthProfile::CONSTANT,
                     )
                     .unwrap_or(f64::NAN)
                 }),
@@ -486,6 +508,15 @@ fn calibrate(
             None
         }
     }
+}
+
+/// The --extrapolation-profile choices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum ProfileArg {
+    /// The exact Milne depth profile of the extrapolation distance.
+    Milne,
+    /// One extrapolation distance at every depth.
+    Constant,
 }
 
 /// The --calibration-case choices.

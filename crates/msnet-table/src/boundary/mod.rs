@@ -250,6 +250,8 @@ pub struct Calibration {
     /// The sphere's calibration: the light-weighted RMS of ln(model / exact) over the exit-position bins, at the
     /// chosen (k, blend), and what it was with blend 0 (the tilted plane alone, k refitted to the total).
     pub position_error: Option<(f64, f64)>,
+    /// How the image's distance depends on the receiver's depth in the model k was fitted for.
+    pub profile: ExtrapolationProfile,
 }
 
 impl Calibration {
@@ -262,13 +264,15 @@ impl Calibration {
 }
 
 mod half_space;
+mod milne;
 mod model;
 mod sphere;
 
 pub use half_space::{canonical_exitance, half_space_exitance, sphere_exitance};
+pub use milne::{DepthProfile, ExtrapolationProfile, HOPF_INFINITY, HOPF_TABLE, hopf};
 pub use model::{
     LOOKUP_POINTS, ModelRule, exponential_integral, exponential_weight, image_model_exitance,
-    lookup_model_exitance, lookup_model_exitance_with, model_exitance,
+    lookup_model_exitance, lookup_model_exitance_at, lookup_model_exitance_with, model_exitance,
 };
 pub use sphere::{
     BLEND_GAIN, BLEND_MAX, EXIT_POSITION_BINS, SPHERE_QUADRATURE, SphereQuadrature,
@@ -310,7 +314,7 @@ pub fn calibrate_canonical(
     match case {
         Canonical::HalfSpace { .. } => calibrate_extrapolation(table, c, albedo, g, target, rule),
         Canonical::Sphere { radius } => calibrate_with(c, albedo, g, target, |z_b| {
-            sphere_model_exitance(table, c, z_b, radius)
+            sphere_model_exitance(table, c, z_b, radius, DepthProfile::CONSTANT)
         }),
     }
 }
@@ -393,20 +397,27 @@ fn calibrate_with(
         saturated: false,
         blend: 0.0,
         position_error: None,
+        profile: ExtrapolationProfile::Constant,
     })
 }
 
-/// The model reflectance of channel `c` for the canonical problem `case` at extrapolation distance `z_b`.
+/// The model reflectance of channel `c` for the canonical problem `case` at extrapolation distance `z_b`, the
+/// image's distance following `depth` (the half-space's [`ModelRule::CellAverages`] is the constant profile's
+/// closed form and ignores it).
 pub fn canonical_model_exitance(
     table: &Table,
     c: usize,
     z_b: f64,
     case: Canonical,
     rule: ModelRule,
+    depth: DepthProfile,
 ) -> Result<f64, CalibrationError> {
-    match case {
-        Canonical::HalfSpace { .. } => model_exitance(table, c, z_b, rule),
-        Canonical::Sphere { radius } => sphere_model_exitance(table, c, z_b, radius),
+    match (case, rule) {
+        (Canonical::HalfSpace { .. }, ModelRule::Lookup) => {
+            lookup_model_exitance_at(table, c, z_b, depth)
+        }
+        (Canonical::HalfSpace { .. }, _) => model_exitance(table, c, z_b, rule),
+        (Canonical::Sphere { radius }, _) => sphere_model_exitance(table, c, z_b, radius, depth),
     }
 }
 
@@ -414,13 +425,19 @@ pub fn canonical_model_exitance(
 fn saturated(
     table: &Table,
     (c, albedo, g): (usize, f64, f64),
-    case: Canonical,
+    (case, depth): (Canonical, DepthProfile),
     target: f64,
     k: f64,
 ) -> Result<Calibration, CalibrationError> {
     let reduced_extinction = 1.0 - albedo * g;
-    let model =
-        canonical_model_exitance(table, c, k / reduced_extinction, case, ModelRule::Lookup)?;
+    let model = canonical_model_exitance(
+        table,
+        c,
+        k / reduced_extinction,
+        case,
+        ModelRule::Lookup,
+        depth,
+    )?;
     Ok(Calibration {
         k,
         z_b: k / reduced_extinction,
@@ -433,6 +450,7 @@ fn saturated(
         saturated: true,
         blend: 0.0,
         position_error: None,
+        profile: depth.profile,
     })
 }
 
@@ -448,8 +466,8 @@ pub fn calibrate_for_table(
     albedo: [f64; CHANNELS],
     g: [f64; CHANNELS],
     cases: [Canonical; CHANNELS],
-    photons: u64,
-    seed: u64,
+    (photons, seed): (u64, u64),
+    profile: ExtrapolationProfile,
 ) -> Result<[Calibration; CHANNELS], CalibrationError> {
     let mut estimates: Vec<ExitanceEstimate> = Vec::with_capacity(CHANNELS);
     let mut out = Vec::with_capacity(CHANNELS);
@@ -461,31 +479,35 @@ pub fn calibrate_for_table(
                 .map_err(|source| CalibrationError::HalfSpace { channel: c, source })?,
         };
         let target = estimate.order3_plus.mean;
+        let depth = DepthProfile {
+            profile,
+            reduced_extinction: 1.0 - albedo[c] * g[c],
+        };
         let fitted = match cases[c] {
             Canonical::Sphere { radius } => {
-                calibrate_sphere(table, c, (albedo[c], g[c]), radius, &estimate)
+                calibrate_sphere(table, c, (albedo[c], g[c]), radius, &estimate, profile)
             }
-            Canonical::HalfSpace { .. } => calibrate_canonical(
-                table,
-                c,
-                (albedo[c], g[c]),
-                cases[c],
-                target,
-                ModelRule::Lookup,
-            ),
+            Canonical::HalfSpace { .. } => calibrate_with(c, albedo[c], g[c], target, |z_b| {
+                lookup_model_exitance_at(table, c, z_b, depth)
+            }),
         };
         let mut calibration = match fitted {
             // A target beyond what any k reaches: the nearest end is the best k (k = K_MAX is an image so far
             // that it hardly subtracts: optically thin media, where order ≥ 3 barely sees the boundary).
-            Err(CalibrationError::TargetAboveRange { .. }) => {
-                saturated(table, (c, albedo[c], g[c]), cases[c], target, K_MAX)?
-            }
+            Err(CalibrationError::TargetAboveRange { .. }) => saturated(
+                table,
+                (c, albedo[c], g[c]),
+                (cases[c], depth),
+                target,
+                K_MAX,
+            )?,
             Err(CalibrationError::TargetBelowRange { .. }) => {
-                saturated(table, (c, albedo[c], g[c]), cases[c], target, 0.0)?
+                saturated(table, (c, albedo[c], g[c]), (cases[c], depth), target, 0.0)?
             }
             other => other?,
         };
         calibration.half_space = Some(estimate.clone());
+        calibration.profile = profile;
         estimates.push(estimate);
         out.push(calibration);
     }

@@ -142,10 +142,21 @@ pub const LOOKUP_POINTS: usize = 2;
 /// [`Table::lookup`] for both terms instead of the cell averages: Gauss quadrature over every real cell with
 /// z > 0 and μ = −cos θ > 0 (ρ with 2πρ, d, μ with e^{−d/μ}, φ with 2 for the fold), the clamp per point.
 pub fn lookup_model_exitance(table: &Table, c: usize, z_b: f64) -> Result<f64, CalibrationError> {
+    lookup_model_exitance_at(table, c, z_b, DepthProfile::CONSTANT)
+}
+
+/// [`lookup_model_exitance`] with the image's distance following `depth` (z_b at great depth; the receiver's
+/// depth is d).
+pub fn lookup_model_exitance_at(
+    table: &Table,
+    c: usize,
+    z_b: f64,
+    depth: DepthProfile,
+) -> Result<f64, CalibrationError> {
     // Two-point Gauss–Legendre on [0, 1].
     const _: () = assert!(LOOKUP_POINTS == 2);
     let h = 0.5 / 3f64.sqrt();
-    lookup_model_exitance_with(table, c, z_b, &[(0.5 - h, 0.5), (0.5 + h, 0.5)])
+    lookup_model_exitance_with(table, c, z_b, &[(0.5 - h, 0.5), (0.5 + h, 0.5)], depth)
 }
 
 /// [`lookup_model_exitance`] with another quadrature rule on [0, 1] (nodes, weights) per cell and axis: for
@@ -155,6 +166,7 @@ pub fn lookup_model_exitance_with(
     c: usize,
     z_b: f64,
     gl: &[(f64, f64)],
+    depth: DepthProfile,
 ) -> Result<f64, CalibrationError> {
     if c >= CHANNELS {
         return Err(CalibrationError::ChannelOutOfRange(c));
@@ -186,6 +198,7 @@ pub fn lookup_model_exitance_with(
                             for &(xd, wd) in gl {
                                 let d = z[iz] + (z[iz + 1] - z[iz]) * xd;
                                 let wd = wd * (z[iz + 1] - z[iz]);
+                                let z_image = depth.z_b_at(z_b, d);
                                 for &(xm, wm) in gl {
                                     let mu = m0 + (m1 - m0) * xm;
                                     let wm = wm * (m1 - m0) * (-d / mu).exp();
@@ -194,7 +207,7 @@ pub fn lookup_model_exitance_with(
                                         let wp = wp * (phi[ip + 1] - phi[ip]) * 2.0;
                                         let real = table.lookup(c, r, d, (-mu).acos(), p);
                                         let image = if z_b.is_finite() {
-                                            table.lookup(c, r, -d - 2.0 * z_b, mu.acos(), p)
+                                            table.lookup(c, r, -d - 2.0 * z_image, mu.acos(), p)
                                         } else {
                                             0.0
                                         };

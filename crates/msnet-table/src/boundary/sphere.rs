@@ -98,15 +98,16 @@ pub fn exit_position_bin(cos_psi: f64) -> usize {
 
 /// The order ≥ 3 exitance that the tilted-image model with extrapolation distance `z_b` (mfp; `+inf`: no image)
 /// predicts for a pencil beam entering a sphere of radius `radius` (mfp) at normal incidence, from channel `c` of
-/// `table` by the renderer's lookup (module docs).
+/// `table` by the renderer's lookup (module docs), the image's distance following `depth` (z_b at great depth).
 pub fn sphere_model_exitance(
     table: &Table,
     c: usize,
     z_b: f64,
     radius: f64,
+    depth: DepthProfile,
 ) -> Result<f64, CalibrationError> {
     Ok(
-        sphere_model_exitance_by_position(table, c, (z_b, 0.0), radius)?
+        sphere_model_exitance_by_position(table, c, (z_b, 0.0), radius, depth)?
             .iter()
             .sum(),
     )
@@ -119,8 +120,9 @@ pub fn sphere_model_exitance_by_position(
     c: usize,
     (z_b, blend): (f64, f64),
     radius: f64,
+    depth: DepthProfile,
 ) -> Result<[f64; EXIT_POSITION_BINS], CalibrationError> {
-    SphereQuadrature::new(table, c, radius)?.exitance_by_position(z_b, blend)
+    SphereQuadrature::new(table, c, radius, depth)?.exitance_by_position(z_b, blend)
 }
 
 /// Quadrature resolution (ρ, z, θ, φ cells) of the sphere's model integral: the table's own grid where it is
@@ -134,8 +136,9 @@ pub const SPHERE_QUADRATURE: [usize; 4] = [32, 50, 16, 8];
 pub struct SphereQuadrature<'a> {
     table: &'a Table,
     c: usize,
-    /// Per spatial node: position, tilted-plane normal (blend 0), and the range of its direction entries.
-    nodes: Vec<(DVec3, DVec3, std::ops::Range<usize>)>,
+    /// Per spatial node: position, tilted-plane normal (blend 0), the factor on z_b at its depth
+    /// ([`DepthProfile`]), and the range of its direction entries.
+    nodes: Vec<(DVec3, DVec3, f64, std::ops::Range<usize>)>,
     /// Per (node, direction) with J > 0: direction, J (the beam cut at the exit), weight × escape probability,
     /// exit bin.
     entries: Vec<(DVec3, f64, f64, usize)>,
@@ -146,7 +149,12 @@ pub struct SphereQuadrature<'a> {
 }
 
 impl<'a> SphereQuadrature<'a> {
-    pub fn new(table: &'a Table, c: usize, radius: f64) -> Result<Self, CalibrationError> {
+    pub fn new(
+        table: &'a Table,
+        c: usize,
+        radius: f64,
+        depth: DepthProfile,
+    ) -> Result<Self, CalibrationError> {
         if c >= CHANNELS {
             return Err(CalibrationError::ChannelOutOfRange(c));
         }
@@ -218,7 +226,7 @@ impl<'a> SphereQuadrature<'a> {
             }
         }
         type Entries = Vec<(DVec3, f64, f64, usize)>;
-        let per_node: Vec<(DVec3, DVec3, Entries)> = spatial
+        let per_node: Vec<(DVec3, DVec3, f64, Entries)> = spatial
             .par_iter()
             .map(|&(x, weight)| {
                 let q = x - center;
@@ -246,15 +254,15 @@ impl<'a> SphereQuadrature<'a> {
                         })
                     })
                     .collect();
-                (x, tilted, list)
+                (x, tilted, depth.z_b_at(1.0, h_x), list)
             })
             .collect();
         let mut nodes = Vec::with_capacity(per_node.len());
         let mut entries = Vec::new();
-        for (x, tilted, list) in per_node {
+        for (x, tilted, factor, list) in per_node {
             let start = entries.len();
             entries.extend(list);
-            nodes.push((x, tilted, start..entries.len()));
+            nodes.push((x, tilted, factor, start..entries.len()));
         }
         Ok(Self {
             table,
@@ -280,7 +288,7 @@ impl<'a> SphereQuadrature<'a> {
         let sums: Vec<[f64; EXIT_POSITION_BINS]> = self
             .nodes
             .par_iter()
-            .map(|(x, tilted, range)| {
+            .map(|(x, tilted, factor, range)| {
                 let mut sum = [0.0; EXIT_POSITION_BINS];
                 let entries = &self.entries[range.clone()];
                 if !z_b.is_finite() {
@@ -290,7 +298,7 @@ impl<'a> SphereQuadrature<'a> {
                     return sum;
                 }
                 let n_hat = blended_plane_normal(*tilted, -DVec3::Z, blend);
-                let (p_img, w_img) = (n_hat * (2.0 * z_b), mirror(DVec3::Z, n_hat));
+                let (p_img, w_img) = (n_hat * (2.0 * z_b * factor), mirror(DVec3::Z, n_hat));
                 let rel = *x - p_img;
                 for &(w, j, weight, bin) in entries {
                     let ic = SourceCoords::new(rel, w_img, w);
@@ -340,11 +348,16 @@ pub fn calibrate_sphere(
     (albedo, g): (f64, f64),
     radius: f64,
     exact: &ExitanceEstimate,
+    profile: ExtrapolationProfile,
 ) -> Result<Calibration, CalibrationError> {
     let target = exact.order3_plus.mean;
     let shares = exact.order3_plus_by_position;
-    let quadrature = SphereQuadrature::new(table, c, radius)?;
     let reduced_extinction = 1.0 - albedo * g;
+    let depth = DepthProfile {
+        profile,
+        reduced_extinction,
+    };
+    let quadrature = SphereQuadrature::new(table, c, radius, depth)?;
     let total = |k: f64, blend: f64| -> Result<f64, CalibrationError> {
         Ok(quadrature
             .exitance_by_position(k / reduced_extinction, blend)?

@@ -11,10 +11,11 @@ use crate::common::{run, small_grid};
 use msnet_medium::HenyeyGreenstein;
 use msnet_table::Table;
 use msnet_table::boundary::{
-    BLEND_MAX, CalibrationError, Canonical, EXIT_COSINE_BINS, EXIT_POSITION_BINS, ExitanceEstimate,
-    HalfSpaceError, K_MAX, ModelRule, calibrate_extrapolation, calibrate_for_table,
-    calibrate_sphere, half_space_exitance, image_model_exitance, lookup_model_exitance,
-    sphere_exitance, sphere_model_exitance, sphere_model_exitance_by_position,
+    BLEND_MAX, CalibrationError, Canonical, DepthProfile, EXIT_COSINE_BINS, EXIT_POSITION_BINS,
+    ExitanceEstimate, ExtrapolationProfile, HalfSpaceError, K_MAX, ModelRule,
+    calibrate_extrapolation, calibrate_for_table, calibrate_sphere, half_space_exitance,
+    image_model_exitance, lookup_model_exitance, sphere_exitance, sphere_model_exitance,
+    sphere_model_exitance_by_position,
 };
 use msnet_table::grid::Grid;
 
@@ -347,8 +348,8 @@ fn calibrate_for_table_runs_both_steps() {
         [0.9; 3],
         [0.5; 3],
         [Canonical::HalfSpace { kill_radius: None }; 3],
-        40_000,
-        31,
+        (40_000, 31),
+        ExtrapolationProfile::Milne,
     )
     .unwrap();
     for c in &cal {
@@ -371,8 +372,8 @@ fn calibrate_for_table_runs_both_steps() {
             [0.9, 1.0, 0.9],
             [0.5; 3],
             [Canonical::HalfSpace { kill_radius: None }; 3],
-            1000,
-            1
+            (1000, 1),
+            ExtrapolationProfile::Milne
         ),
         Err(CalibrationError::HalfSpace { channel: 1, .. })
     ));
@@ -490,17 +491,18 @@ fn the_sphere_model_integrates_a_constant_table_in_closed_form() {
         * radius
         * (0.5 - (1.0 - (-a).exp() * (1.0 + a)) / (a * a))
         * (1.0 - (-a).exp());
-    let model = sphere_model_exitance(&table, 0, f64::INFINITY, radius).unwrap();
+    let model =
+        sphere_model_exitance(&table, 0, f64::INFINITY, radius, DepthProfile::CONSTANT).unwrap();
     println!(
         "constant table on a sphere of {radius} mfp: quadrature {model:.5}, closed form {exact:.5}"
     );
     assert!((model / exact - 1.0).abs() < 0.01, "{model} vs {exact}");
     // An image subtracts (clamped at 0 per point), the more the nearer it is.
-    let near = sphere_model_exitance(&table, 0, 0.1, radius).unwrap();
-    let far = sphere_model_exitance(&table, 0, 10.0, radius).unwrap();
+    let near = sphere_model_exitance(&table, 0, 0.1, radius, DepthProfile::CONSTANT).unwrap();
+    let far = sphere_model_exitance(&table, 0, 10.0, radius, DepthProfile::CONSTANT).unwrap();
     assert!(near <= far && far <= model, "{near} {far} {model}");
     assert!(matches!(
-        sphere_model_exitance(&table, 0, -1.0, radius),
+        sphere_model_exitance(&table, 0, -1.0, radius, DepthProfile::CONSTANT),
         Err(CalibrationError::InvalidExtrapolation(_))
     ));
 }
@@ -535,7 +537,15 @@ fn the_sphere_calibration_matches_the_total_and_the_exit_distribution() {
     let (albedo, g, radius) = (0.999, 0.0, 3.2);
     let table = sphere_table((albedo, g), 2.0 * radius, [32, 50, 16, 8], 20_000, 45);
     let exact = sphere_exitance(albedo, g, radius, 40_000, 46).unwrap();
-    let cal = calibrate_sphere(&table, 0, (albedo, g), radius, &exact).unwrap();
+    let cal = calibrate_sphere(
+        &table,
+        0,
+        (albedo, g),
+        radius,
+        &exact,
+        ExtrapolationProfile::Milne,
+    )
+    .unwrap();
     let (error, tilted_alone) = cal.position_error.unwrap();
     println!(
         "k = {:.4}, blend = {:.4}, exit-position error {error:.4} (tilted plane alone {tilted_alone:.4})",
@@ -544,7 +554,12 @@ fn the_sphere_calibration_matches_the_total_and_the_exit_distribution() {
     assert!(cal.residual.abs() < 1e-6 * cal.target, "{cal:?}");
     assert!(cal.blend > 0.0 && cal.blend <= BLEND_MAX);
     assert!(error < 0.5 * tilted_alone, "{error} vs {tilted_alone}");
-    let bins = sphere_model_exitance_by_position(&table, 0, (cal.z_b, cal.blend), radius).unwrap();
+    let depth = DepthProfile {
+        profile: ExtrapolationProfile::Milne,
+        reduced_extinction: 1.0 - albedo * g,
+    };
+    let bins =
+        sphere_model_exitance_by_position(&table, 0, (cal.z_b, cal.blend), radius, depth).unwrap();
     assert!((bins.iter().sum::<f64>() - cal.model).abs() < 1e-9 * cal.model);
 }
 
@@ -563,7 +578,14 @@ fn the_sphere_calibration_of_extreme_spheres_is_finite_or_a_clear_error() {
         let extent = (2.0 * radius).clamp(1.0, 200.0);
         let table = sphere_table((albedo, g), extent, [12, 16, 8, 4], 2_000, 47);
         let cases = [Canonical::Sphere { radius }; 3];
-        match calibrate_for_table(&table, [albedo; 3], [g; 3], cases, 2_000, 48) {
+        match calibrate_for_table(
+            &table,
+            [albedo; 3],
+            [g; 3],
+            cases,
+            (2_000, 48),
+            ExtrapolationProfile::Milne,
+        ) {
             Ok(cal) => {
                 for c in &cal {
                     println!(

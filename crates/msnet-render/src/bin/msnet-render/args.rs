@@ -11,6 +11,7 @@ use msnet_render::{
     SourceSampling, Term, VrlSampling,
 };
 use msnet_table::Table;
+use msnet_table::boundary::ExtrapolationProfile;
 use msnet_table::table::table_dir;
 use msnet_weights::{CompactModel, decode_to_table};
 
@@ -46,6 +47,14 @@ pub(crate) enum BoundaryArg {
     TiltedImage,
     /// The default: the tilted image on a sphere, images about every face and edge of a box.
     Images,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum ProfileArg {
+    /// The exact Milne depth profile: z_b q(tau')/q(inf), q the Hopf function of the reduced depth.
+    Milne,
+    /// One extrapolation distance at every depth.
+    Constant,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -143,6 +152,12 @@ pub(crate) struct Args {
     /// The infinite boundary model (the paper's) never cuts it.
     #[arg(long, value_enum, default_value = "exact")]
     pub(crate) first_flight: FirstFlightArg,
+    /// Override how the image models' extrapolation distance depends on the receiver's depth (`milne`: shorter
+    /// within about a mean free path of the surface, after the exact Milne solution; `constant`). Default: the
+    /// profile the calibration fitted k for (table.json / weights.json; `constant` for tables written before
+    /// the profile). k belongs to its profile: override it only for studies.
+    #[arg(long, value_enum)]
+    pub(crate) extrapolation_profile: Option<ProfileArg>,
     /// Dirac sources of the order >= 3 term from a table or the networks: `camera` samples entry points around
     /// every camera segment with a density that follows J's fall-off (low noise; the default), `light` takes the
     /// entry points of the frame's light paths (the paper's method).
@@ -239,6 +254,31 @@ pub(crate) fn boundary_model(args: &Args, ms: &MsSource) -> Result<BoundaryModel
         BoundaryArg::TiltedImage => BoundaryModel::TiltedImage { k, blend },
         _ => BoundaryModel::Images { k, blend },
     })
+}
+
+/// The image models' depth profile of z_b: --extrapolation-profile, else the calibration's (constant where the
+/// calibration names none, or where there is no calibration and --boundary-k gives k).
+pub(crate) fn extrapolation_profile(args: &Args, ms: &MsSource) -> Result<ExtrapolationProfile> {
+    if let Some(p) = args.extrapolation_profile {
+        return Ok(match p {
+            ProfileArg::Milne => ExtrapolationProfile::Milne,
+            ProfileArg::Constant => ExtrapolationProfile::Constant,
+        });
+    }
+    if args.ms_boundary == BoundaryArg::Infinite || !ms.is_precomputed() {
+        return Ok(ExtrapolationProfile::Constant);
+    }
+    let named = match (calibration(args), &args.boundary_k) {
+        (Ok(c), _) => c.extrapolation_profile,
+        (Err(_), Some(_)) => None,
+        (Err(e), None) => return Err(e),
+    };
+    match named {
+        None => Ok(ExtrapolationProfile::Constant),
+        Some(name) => ExtrapolationProfile::from_name(&name).with_context(|| {
+            format!("the calibration's extrapolation-profile {name:?} is not milne or constant")
+        }),
+    }
 }
 
 /// The boundary calibration: from weights.json beside --weights for the networks (decoded or direct), from the
@@ -339,6 +379,7 @@ pub(crate) fn render_config(
             VrlSamplingArg::Uniform => VrlSampling::Uniform,
         },
         boundary: boundary_model(args, ms)?,
+        extrapolation: extrapolation_profile(args, ms)?,
         first_flight: match args.first_flight {
             FirstFlightArg::Exact => FirstFlight::Exact,
             FirstFlightArg::Infinite => FirstFlight::Infinite,

@@ -94,6 +94,10 @@ fn run(args: Args) -> Result<()> {
             .boundary
             .k()
             .map(|_| format!("{:?}", config.first_flight).to_lowercase()),
+        extrapolation_profile: config
+            .boundary
+            .k()
+            .map(|_| config.extrapolation.name().to_string()),
         low_orders: fast.then(|| format!("{:?}", config.low_orders).to_lowercase()),
         ms_sources: (fast && ms.is_precomputed()).then(|| match config.sources_for(&scene) {
             SourceSampling::LightPaths => "light".to_string(),
