@@ -191,6 +191,8 @@ fn calibration() -> BoundaryCalibrationRecord {
         saturated: [false; 3],
         tilt_blend: [0.1; 3],
         extrapolation_profile: Some("milne".into()),
+        incidence_cosines: Some(vec![1.0, 0.5]),
+        incidence_scale: Some([vec![1.0, 0.9], vec![1.0, 0.9], vec![1.0, 0.9]]),
         exit_position_error: None,
         reference_exitance: [0.1; 3],
         reference_stderr: [0.001; 3],

@@ -122,6 +122,12 @@ pub struct BoundaryCalibrationRecord {
     /// profile, which are constant.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub extrapolation_profile: Option<String>,
+    /// Per channel, k at each of `incidence-cosines` over k (the canonical case fitted at that incidence); the
+    /// renderer interpolates it in each source's incidence cosine. Absent: 1 at every incidence.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub incidence_cosines: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub incidence_scale: Option<[Vec<f64>; 3]>,
     /// The sphere's calibration: per channel, the light-weighted RMS of ln(model / exact) over the exit-position
     /// bins at the chosen (k, blend), and with the tilted plane alone.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -232,6 +238,10 @@ pub struct ImageMeta {
     /// where an image model was used.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub extrapolation_profile: Option<String>,
+    /// Whether k was scaled per source by the calibration's k at its incidence angle, where an image model was
+    /// used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub incidence_scaled: Option<bool>,
     pub low_orders: Option<String>,
     pub ms_sources: Option<String>,
     pub width: usize,
@@ -297,6 +307,38 @@ impl BoundaryCalibrationRecord {
                     self.tilt_blend[c]
                 ),
             ));
+        }
+        match (&self.incidence_cosines, &self.incidence_scale) {
+            (None, None) => {}
+            (Some(cos), Some(scale)) => {
+                let ordered = cos.len() >= 2
+                    && cos.windows(2).all(|w| w[0] > w[1])
+                    && cos.iter().all(|c| (0.0..=1.0).contains(c));
+                if !ordered {
+                    return Err(crate::ArtifactError::invalid(
+                        path,
+                        "field boundary-calibration.incidence-cosines: expected two or more decreasing values in [0, 1]",
+                    ));
+                }
+                if let Some(c) = (0..3).find(|&c| {
+                    scale[c].len() != cos.len()
+                        || !scale[c].iter().all(|v| v.is_finite() && *v > 0.0)
+                }) {
+                    return Err(crate::ArtifactError::invalid(
+                        path,
+                        format!(
+                            "field boundary-calibration.incidence-scale[{c}]: expected {} finite positive values",
+                            cos.len()
+                        ),
+                    ));
+                }
+            }
+            _ => {
+                return Err(crate::ArtifactError::invalid(
+                    path,
+                    "fields boundary-calibration.incidence-cosines and incidence-scale: one without the other",
+                ));
+            }
         }
         if let Some(p) = self
             .extrapolation_profile

@@ -2,7 +2,7 @@
 //! frames and budgets.
 
 use msnet_table::Table;
-use msnet_table::boundary::ExtrapolationProfile;
+use msnet_table::boundary::{ExtrapolationProfile, INCIDENCE_COSINES};
 use msnet_weights::CompactModel;
 
 use crate::scene::RenderScene;
@@ -175,6 +175,9 @@ pub struct RenderConfig {
     /// How its image models' extrapolation distance depends on the receiver's depth: the profile the
     /// calibration fitted k for (table.json / weights.json `extrapolation-profile`).
     pub extrapolation: ExtrapolationProfile,
+    /// Per channel, k at each incidence cosine of `msnet_table::boundary::INCIDENCE_COSINES` over k (the
+    /// calibration's `incidence-scale`), interpolated in each source's incidence cosine; `None`: 1 everywhere.
+    pub incidence_scale: Option<[[f64; INCIDENCE_COSINES.len()]; 3]>,
     /// Its dirac sources.
     pub sources: SourceSampling,
     /// How the fast method computes orders 1 and 2.
@@ -213,6 +216,7 @@ impl Default for RenderConfig {
             boundary: BoundaryModel::Infinite,
             first_flight: FirstFlight::Exact,
             extrapolation: ExtrapolationProfile::Constant,
+            incidence_scale: None,
             sources: SourceSampling::LightPaths,
             low_orders: LowOrders::Vrl,
         }

@@ -49,6 +49,10 @@ struct Args {
     /// and the image beam at the chord as the renderer does by default (`--first-flight exact`).
     #[arg(long)]
     infinite_first_flight: bool,
+    /// Also fit k(cos)/k(1) by the calibration's own estimator (msnet_table::boundary::incidence_scales) and
+    /// print it.
+    #[arg(long)]
+    fit_scales: bool,
     /// Also print model / exact per bin of the exit cosine.
     #[arg(long)]
     by_cosine: bool,
@@ -205,6 +209,23 @@ fn main() -> Result<()> {
         "channel {c}: sphere {radius:.3} mfp, albedo {albedo:.5}, g {g}, k {:.4}, blend {:.3}",
         cal.k[c], cal.tilt_blend[c]
     );
+    if args.fit_scales {
+        let t = std::time::Instant::now();
+        let scales = msnet_table::boundary::incidence_scales(
+            &table,
+            c,
+            (albedo, g),
+            msnet_table::boundary::Canonical::Sphere { radius },
+            (cal.tilt_blend[c], depth),
+            (args.photons, 17),
+        )?;
+        println!(
+            "  k(cos)/k(1) at cos {:?}: {:.4?} ({:.1} s)",
+            msnet_table::boundary::INCIDENCE_COSINES,
+            scales,
+            t.elapsed().as_secs_f64()
+        );
+    }
     println!("  cos(incidence)   exact ± stderr        model    model / exact");
     for mu in [1.0_f64, 0.8, 0.6, 0.4, 0.2, 0.1] {
         let d = DVec3::new((1.0_f64 - mu * mu).sqrt(), 0.0, mu);

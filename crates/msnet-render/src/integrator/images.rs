@@ -25,7 +25,8 @@ use glam::DVec3;
 use msnet_artifacts::scene::Boundary;
 
 use msnet_table::boundary::{
-    ExtrapolationProfile, NEGLIGIBLE_SURVIVAL, blended_plane_normal, mirror, tilted_plane_normal,
+    ExtrapolationProfile, INCIDENCE_COSINES, NEGLIGIBLE_SURVIVAL, blended_plane_normal,
+    incidence_scale, mirror, tilted_plane_normal,
 };
 
 use crate::config::{BoundaryModel, FirstFlight};
@@ -55,6 +56,8 @@ pub(crate) struct ImagePlanes {
     /// How z_b depends on the receiver's depth, and σt′ per channel (scene units) for its reduced depth.
     profile: ExtrapolationProfile,
     reduced: Rgb,
+    /// Per channel, k(μᵢ)/k at the calibration's incidence cosines (`None`: 1).
+    incidence: Option<[[f64; INCIDENCE_COSINES.len()]; 3]>,
 }
 
 /// The unit vector along `axis` with sign `sign`.
@@ -92,7 +95,16 @@ impl ImagePlanes {
             first_flight: FirstFlight::Exact,
             profile: ExtrapolationProfile::Constant,
             reduced: Rgb(reduced),
+            incidence: None,
         })
+    }
+
+    /// The same images with k scaled per channel by the calibration's k(μᵢ)/k, μᵢ the source's incidence cosine.
+    pub fn with_incidence_scale(
+        self,
+        incidence: Option<[[f64; INCIDENCE_COSINES.len()]; 3]>,
+    ) -> Self {
+        Self { incidence, ..self }
     }
 
     /// The same images with z_b following `profile` in the receiver's depth.
@@ -100,12 +112,23 @@ impl ImagePlanes {
         Self { profile, ..self }
     }
 
-    /// Per channel, the extrapolation distance for a receiver at `depth` below the mirror plane (scene units).
-    fn z_b_at(&self, depth: f64) -> Rgb {
+    /// Per channel, the extrapolation distance for a receiver at `depth` below the mirror plane (scene units), of a
+    /// source whose z_b is `z_b` ([`Self::source_z_b`]).
+    fn z_b_at(&self, z_b: Rgb, depth: f64) -> Rgb {
         match self.profile {
-            ExtrapolationProfile::Constant => self.z_b,
-            profile => {
-                Rgb::from_fn(|c| self.z_b[c] * profile.factor(self.reduced[c] * depth.max(0.0)))
+            ExtrapolationProfile::Constant => z_b,
+            profile => Rgb::from_fn(|c| z_b[c] * profile.factor(self.reduced[c] * depth.max(0.0))),
+        }
+    }
+
+    /// Per channel, z_b for a source entering along `dir` through a boundary of outward normal `n`: k scaled by
+    /// the calibration's ratio at its incidence cosine.
+    fn source_z_b(&self, dir: DVec3, n: DVec3) -> Rgb {
+        match &self.incidence {
+            None => self.z_b,
+            Some(scales) => {
+                let mu = (-dir.dot(n)).clamp(0.0, 1.0);
+                Rgb::from_fn(|c| self.z_b[c] * incidence_scale(&scales[c], mu))
             }
         }
     }
@@ -148,16 +171,17 @@ impl ImagePlanes {
         out: &mut SignedImages,
     ) {
         out.clear();
+        let source_z_b = self.source_z_b(dir, n);
         match self.rule {
             ImageRule::Tangent => {
-                let z_b = self.z_b_at(-(x - p).dot(n));
+                let z_b = self.z_b_at(source_z_b, -(x - p).dot(n));
                 self.push_plane_image(p, dir, n, z_b, out)
             }
             ImageRule::Tilted => {
                 // The tilted plane puts the receiver at its true depth h_x below it.
                 let h_x = distance_to_boundary(&scene.boundary, x);
                 let tilted = tilted_plane_normal(p, n, x, h_x);
-                let z_b = self.z_b_at(h_x);
+                let z_b = self.z_b_at(source_z_b, h_x);
                 if self.blend == [0.0; 3] {
                     self.push_plane_image(p, dir, tilted, z_b, out);
                 } else {
@@ -170,7 +194,9 @@ impl ImagePlanes {
                     ));
                 }
             }
-            ImageRule::BoxFaces { min, max } => self.push_box_images(min, max, p, dir, x, out),
+            ImageRule::BoxFaces { min, max } => {
+                self.push_box_images(min, max, (p, dir, source_z_b), x, out)
+            }
         }
     }
 
@@ -193,8 +219,7 @@ impl ImagePlanes {
         &self,
         min: DVec3,
         max: DVec3,
-        p: DVec3,
-        dir: DVec3,
+        (p, dir, source_z_b): (DVec3, DVec3, Rgb),
         x: DVec3,
         out: &mut SignedImages,
     ) {
@@ -215,7 +240,7 @@ impl ImagePlanes {
                 depth(x),
             )
         });
-        let face_z_b: [Rgb; 6] = std::array::from_fn(|f| self.z_b_at(faces[f].2));
+        let face_z_b: [Rgb; 6] = std::array::from_fn(|f| self.z_b_at(source_z_b, faces[f].2));
         // The set of faces that bound the light here: the source's face and the receiver's two nearest faces.
         let by = |of: fn(&(DVec3, f64, f64)) -> f64| {
             let mut order: [usize; 6] = [0, 1, 2, 3, 4, 5];

@@ -75,6 +75,7 @@ pub fn render(
         let images = images::ImagePlanes::new(scene, &config.boundary).map(|i| {
             i.with_first_flight(config.first_flight)
                 .with_extrapolation(config.extrapolation)
+                .with_incidence_scale(config.incidence_scale)
         });
         let frame_ctx = FastFrame {
             scene,

@@ -14,8 +14,8 @@ use msnet_artifacts::sidecar::{
 };
 use msnet_artifacts::{code_version, content_hash, load_material, report};
 use msnet_table::boundary::{
-    Canonical, DepthProfile, ExtrapolationProfile, ModelRule, calibrate_for_table,
-    canonical_model_exitance,
+    Canonical, DepthProfile, ExtrapolationProfile, INCIDENCE_COSINES, ModelRule,
+    calibrate_for_table, canonical_model_exitance,
 };
 use msnet_table::grid::{DEFAULT_RESOLUTION, EXTENT_DYNAMIC_RANGE, Grid, default_extent};
 use msnet_table::precompute::{
@@ -447,6 +447,8 @@ fn calibrate(
                 saturated: cal.each_ref().map(|c| c.saturated),
                 tilt_blend: cal.each_ref().map(|c| c.blend),
                 extrapolation_profile: Some(profile.name().to_string()),
+                incidence_cosines: Some(INCIDENCE_COSINES.to_vec()),
+                incidence_scale: Some(cal.each_ref().map(|c| c.incidence_scale.to_vec())),
                 exit_position_error: sphere.then(|| {
                     cal.each_ref()
                         .map(|c| c.position_error.map_or([f64::NAN; 2], |(a, b)| [a, b]))
@@ -497,6 +499,12 @@ fn calibrate(
                     e[0][1],
                     e[1][1],
                     e[2][1],
+                );
+            }
+            if let Some(scale) = &record.incidence_scale {
+                println!(
+                    "msnet-precompute: k at incidence cosines {:?} over k: R {:.3?}, G {:.3?}, B {:.3?}",
+                    INCIDENCE_COSINES, scale[0], scale[1], scale[2]
                 );
             }
             Some(record)

@@ -52,6 +52,23 @@ pub fn canonical_exitance(
     photons: u64,
     seed: u64,
 ) -> Result<ExitanceEstimate, HalfSpaceError> {
+    canonical_exitance_at(albedo, g, case, 1.0, photons, seed)
+}
+
+/// [`canonical_exitance`] for a beam entering at incidence cosine `incidence` ∈ (0, 1] to the inward normal, tilted
+/// toward +x: direction (√(1 − μ²), 0, μ). The exit-position bins are about the entry pole and mean what their
+/// name says only at normal incidence.
+pub fn canonical_exitance_at(
+    albedo: f64,
+    g: f64,
+    case: Canonical,
+    incidence: f64,
+    photons: u64,
+    seed: u64,
+) -> Result<ExitanceEstimate, HalfSpaceError> {
+    if !(incidence > 0.0 && incidence <= 1.0) {
+        return Err(HalfSpaceError::InvalidIncidence(incidence));
+    }
     let (kill_radius, sphere_radius) = match case {
         Canonical::HalfSpace { kill_radius } => (kill_radius, None),
         Canonical::Sphere { radius } => {
@@ -83,6 +100,11 @@ pub fn canonical_exitance(
         hg,
         kill_radius_sq,
         sphere_radius,
+        start: DVec3::new(
+            (1.0 - incidence * incidence).max(0.0).sqrt(),
+            0.0,
+            incidence,
+        ),
     };
 
     // Every chunk of every batch in parallel, each with its own stream keyed by (batch, chunk), collected in order.
@@ -138,13 +160,15 @@ struct HalfSpaceWalker {
     kill_radius_sq: f64,
     /// `Some(R)`: the medium is the sphere of radius R centred at (0, 0, R), not the half-space z > 0.
     sphere_radius: Option<f64>,
+    /// The beam's direction at the entry point (+z at normal incidence).
+    start: DVec3,
 }
 
 impl HalfSpaceWalker {
     /// One photon from the origin along +z until it leaves the medium, is dropped, or roulette ends it.
     fn walk(&self, rng: &mut Pcg64Mcg, tally: &mut ExitTally) {
         let mut pos = DVec3::ZERO;
-        let mut dir = DVec3::Z;
+        let mut dir = self.start;
         let mut weight = 1.0_f64;
         let mut scatterings = 0u32;
         loop {

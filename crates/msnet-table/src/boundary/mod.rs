@@ -171,6 +171,8 @@ pub enum HalfSpaceError {
     TooFewPhotons,
     #[error("sphere radius {0} mfp must be positive and finite")]
     InvalidSphereRadius(f64),
+    #[error("incidence cosine {0} must be in (0, 1]")]
+    InvalidIncidence(f64),
 }
 
 /// The canonical problem a channel's k is calibrated on: a pencil beam at normal incidence into an index-matched
@@ -252,6 +254,9 @@ pub struct Calibration {
     pub position_error: Option<(f64, f64)>,
     /// How the image's distance depends on the receiver's depth in the model k was fitted for.
     pub profile: ExtrapolationProfile,
+    /// k(μᵢ)/k per [`INCIDENCE_COSINES`]: the k that matches the canonical case at each incidence, over k
+    /// ([`incidence_scales`]; ones where not fitted).
+    pub incidence_scale: [f64; INCIDENCE_COSINES.len()],
 }
 
 impl Calibration {
@@ -266,13 +271,19 @@ impl Calibration {
 mod half_space;
 mod milne;
 mod model;
+mod oblique;
 mod sphere;
 
-pub use half_space::{canonical_exitance, half_space_exitance, sphere_exitance};
+pub use half_space::{
+    canonical_exitance, canonical_exitance_at, half_space_exitance, sphere_exitance,
+};
 pub use milne::{DepthProfile, ExtrapolationProfile, HOPF_INFINITY, HOPF_TABLE, hopf};
 pub use model::{
     LOOKUP_POINTS, ModelRule, exponential_integral, exponential_weight, image_model_exitance,
     lookup_model_exitance, lookup_model_exitance_at, lookup_model_exitance_with, model_exitance,
+};
+pub use oblique::{
+    INCIDENCE_COSINES, OBLIQUE_MODEL_SAMPLES, ObliqueModel, incidence_scale, incidence_scales,
 };
 pub use sphere::{
     BLEND_GAIN, BLEND_MAX, EXIT_POSITION_BINS, SPHERE_QUADRATURE, SphereQuadrature,
@@ -398,6 +409,7 @@ fn calibrate_with(
         blend: 0.0,
         position_error: None,
         profile: ExtrapolationProfile::Constant,
+        incidence_scale: [1.0; INCIDENCE_COSINES.len()],
     })
 }
 
@@ -451,6 +463,7 @@ fn saturated(
         blend: 0.0,
         position_error: None,
         profile: depth.profile,
+        incidence_scale: [1.0; INCIDENCE_COSINES.len()],
     })
 }
 
@@ -508,6 +521,16 @@ pub fn calibrate_for_table(
         };
         calibration.half_space = Some(estimate.clone());
         calibration.profile = profile;
+        if !calibration.saturated {
+            calibration.incidence_scale = incidence_scales(
+                table,
+                c,
+                (albedo[c], g[c]),
+                cases[c],
+                (calibration.blend, depth),
+                (photons, seed.wrapping_add(1)),
+            )?;
+        }
         estimates.push(estimate);
         out.push(calibration);
     }

@@ -11,7 +11,7 @@ use msnet_render::{
     SourceSampling, Term, VrlSampling,
 };
 use msnet_table::Table;
-use msnet_table::boundary::ExtrapolationProfile;
+use msnet_table::boundary::{ExtrapolationProfile, INCIDENCE_COSINES};
 use msnet_table::table::table_dir;
 use msnet_weights::{CompactModel, decode_to_table};
 
@@ -158,6 +158,10 @@ pub(crate) struct Args {
     /// the profile). k belongs to its profile: override it only for studies.
     #[arg(long, value_enum)]
     pub(crate) extrapolation_profile: Option<ProfileArg>,
+    /// Leave out the calibration's k per incidence angle (k(cos)/k, fitted by msnet-precompute on the canonical
+    /// case at oblique incidence) and use one k for every source, as before it, for studies.
+    #[arg(long)]
+    pub(crate) no_incidence_scale: bool,
     /// Dirac sources of the order >= 3 term from a table or the networks: `camera` samples entry points around
     /// every camera segment with a density that follows J's fall-off (low noise; the default), `light` takes the
     /// entry points of the frame's light paths (the paper's method).
@@ -281,6 +285,33 @@ pub(crate) fn extrapolation_profile(args: &Args, ms: &MsSource) -> Result<Extrap
     }
 }
 
+/// The calibration's k(cos)/k per channel at `INCIDENCE_COSINES`, unless --no-incidence-scale, --boundary-k (a k of
+/// the user's own) or a calibration without it; a calibration fitted at other cosines is an error.
+pub(crate) fn incidence_scale(
+    args: &Args,
+    ms: &MsSource,
+) -> Result<Option<[[f64; INCIDENCE_COSINES.len()]; 3]>> {
+    if args.no_incidence_scale
+        || args.boundary_k.is_some()
+        || args.ms_boundary == BoundaryArg::Infinite
+        || !ms.is_precomputed()
+    {
+        return Ok(None);
+    }
+    let cal = calibration(args)?;
+    let (Some(cosines), Some(scale)) = (cal.incidence_cosines, cal.incidence_scale) else {
+        return Ok(None);
+    };
+    if cosines != INCIDENCE_COSINES {
+        bail!(
+            "the calibration's incidence-cosines {cosines:?} are not this renderer's {INCIDENCE_COSINES:?}: rerun msnet-precompute (or pass --no-incidence-scale)"
+        );
+    }
+    Ok(Some(std::array::from_fn(|c| {
+        std::array::from_fn(|i| scale[c][i])
+    })))
+}
+
 /// The boundary calibration: from weights.json beside --weights for the networks (decoded or direct), from the
 /// table's table.json for --ms table.
 pub(crate) fn calibration(args: &Args) -> Result<BoundaryCalibrationRecord> {
@@ -380,6 +411,7 @@ pub(crate) fn render_config(
         },
         boundary: boundary_model(args, ms)?,
         extrapolation: extrapolation_profile(args, ms)?,
+        incidence_scale: incidence_scale(args, ms)?,
         first_flight: match args.first_flight {
             FirstFlightArg::Exact => FirstFlight::Exact,
             FirstFlightArg::Infinite => FirstFlight::Infinite,

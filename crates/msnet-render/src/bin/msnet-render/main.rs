@@ -98,6 +98,10 @@ fn run(args: Args) -> Result<()> {
             .boundary
             .k()
             .map(|_| config.extrapolation.name().to_string()),
+        incidence_scaled: config
+            .boundary
+            .k()
+            .map(|_| config.incidence_scale.is_some()),
         low_orders: fast.then(|| format!("{:?}", config.low_orders).to_lowercase()),
         ms_sources: (fast && ms.is_precomputed()).then(|| match config.sources_for(&scene) {
             SourceSampling::LightPaths => "light".to_string(),
