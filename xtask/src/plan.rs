@@ -127,10 +127,10 @@ pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
     };
     let shape = match loaded.scene.medium.boundary {
         Boundary::Sphere { .. } => {
-            "a sphere: one image about the tilted tangent plane; k and the tilt blend calibrated by precompute against an exact simulation of this sphere (total and exit distribution), in table.json"
+            "a sphere: one image about the tilted tangent plane; k and the tilt blend calibrated by precompute against an exact simulation of this sphere (total and exit distribution), k carried to oblique beams by the same simulation at five incidence angles; z_b following the Milne depth profile; each source's beam cut where it leaves the medium; in table.json"
         }
         Boundary::Box { .. } => {
-            "a box: images about the entry face and the receiver's two nearest faces, and their wedges; k calibrated by precompute against an exact half-space simulation, in table.json"
+            "a box: images about the entry face and the receiver's two nearest faces, and their wedges; k calibrated by precompute against an exact half-space simulation, at normal and five oblique incidence angles; z_b following the Milne depth profile; each source's beam cut where it leaves the medium; in table.json"
         }
     };
     let lights_inside = loaded.scene.lights.iter().any(|l| match l {

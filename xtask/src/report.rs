@@ -357,6 +357,24 @@ fn boundary_calibration_line(c: &msnet_artifacts::sidecar::BoundaryCalibrationRe
             three(e.map(|p| p[1]), 3)
         ));
     }
+    if let Some(p) = &c.extrapolation_profile {
+        line.push_str(&format!("; extrapolation profile {p}"));
+    }
+    if let (Some(cos), Some(scale)) = (&c.incidence_cosines, &c.incidence_scale) {
+        let row = |v: &Vec<f64>| {
+            v.iter()
+                .map(|x| format!("{x:.3}"))
+                .collect::<Vec<_>>()
+                .join(" / ")
+        };
+        line.push_str(&format!(
+            "; k at incidence cosines {} over k: R {}, G {}, B {}",
+            row(cos),
+            row(&scale[0]),
+            row(&scale[1]),
+            row(&scale[2])
+        ));
+    }
     line.push('\n');
     line
 }

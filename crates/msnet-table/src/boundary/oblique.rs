@@ -278,7 +278,8 @@ mod tests {
         let mut table = Table::zeros([grid.clone(), grid.clone(), grid]);
         table.channel_mut(0).0.iter_mut().for_each(|v| *v = 1.0);
         let a = 2.0 * radius;
-        let escape = 8.0 * PI * PI * radius * radius * (0.5 - (1.0 - (-a).exp() * (1.0 + a)) / (a * a));
+        let escape =
+            8.0 * PI * PI * radius * radius * (0.5 - (1.0 - (-a).exp() * (1.0 + a)) / (a * a));
         for mu in [1.0, 0.6, 0.2] {
             let model = ObliqueModel::new(
                 &table,
@@ -291,7 +292,10 @@ mod tests {
             let value = model.exitance(f64::INFINITY);
             let exact = escape * (1.0 - (-2.0 * radius * mu).exp());
             println!("cos {mu}: Monte Carlo {value:.4}, closed form {exact:.4}");
-            assert!((value / exact - 1.0).abs() < 0.015, "cos {mu}: {value} vs {exact}");
+            assert!(
+                (value / exact - 1.0).abs() < 0.015,
+                "cos {mu}: {value} vs {exact}"
+            );
         }
     }
 
