@@ -369,3 +369,56 @@ pub fn check_format_version(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record() -> BoundaryCalibrationRecord {
+        BoundaryCalibrationRecord {
+            method: "test".into(),
+            k: [0.6; 3],
+            k_stderr: [0.01; 3],
+            z_b_mfp: [0.6; 3],
+            saturated: [false; 3],
+            tilt_blend: [0.0; 3],
+            extrapolation_profile: Some("milne".into()),
+            incidence_cosines: Some(vec![1.0, 0.5, 0.1]),
+            incidence_scale: Some([
+                vec![1.0, 0.9, 0.8],
+                vec![1.0, 0.9, 0.8],
+                vec![1.0, 0.9, 0.8],
+            ]),
+            exit_position_error: None,
+            reference_exitance: [0.1; 3],
+            reference_stderr: [0.001; 3],
+            infinite_model_exitance: [0.2; 3],
+            photons: 16,
+            seed: 1,
+            wall_time_s: 0.1,
+        }
+    }
+
+    /// The profile and the incidence table are checked on load, and the error names the field.
+    #[test]
+    fn a_calibration_with_an_unknown_profile_or_a_ragged_incidence_table_is_refused() {
+        let path = std::path::Path::new("table.json");
+        assert!(record().check(path).is_ok());
+        let message = |r: BoundaryCalibrationRecord| r.check(path).unwrap_err().to_string();
+        let mut r = record();
+        r.extrapolation_profile = Some("diffusion".into());
+        assert!(message(r).contains("extrapolation-profile"));
+        let mut r = record();
+        r.incidence_scale.as_mut().unwrap()[2].pop();
+        assert!(message(r).contains("incidence-scale[2]"));
+        let mut r = record();
+        r.incidence_scale.as_mut().unwrap()[1][1] = f64::NAN;
+        assert!(message(r).contains("incidence-scale[1]"));
+        let mut r = record();
+        r.incidence_cosines = Some(vec![0.5, 1.0, 0.1]);
+        assert!(message(r).contains("incidence-cosines"));
+        let mut r = record();
+        r.incidence_cosines = None;
+        assert!(message(r).contains("one without the other"));
+    }
+}

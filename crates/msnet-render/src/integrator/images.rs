@@ -363,6 +363,68 @@ mod tests {
         assert!(normal_half.dot(p) > tilted.dot(p) && normal_half.dot(p) < 1.0);
     }
 
+    /// The calibration's k per incidence angle enters as k itself would: a source at incidence cosine μ gets the
+    /// images of the model with k × scale(μ), on the sphere and on every face of a box, with the Milne profile
+    /// on; and the Milne profile moves a shallow receiver's image closer, by q(σt′h)/q(∞).
+    #[test]
+    fn incidence_scales_and_the_depth_profile_act_on_the_extrapolation_distance() {
+        let scales = [1.0, 0.9, 0.8, 0.7, 0.6, 0.5];
+        let (p, n) = (DVec3::Y, DVec3::Y);
+        // cos θᵢ = 0.7: scale 0.85 (between the nodes 0.8 and 0.6).
+        let dir = DVec3::new(0.51_f64.sqrt(), -0.7, 0.0);
+        for boundary in [
+            r#"{"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}"#,
+            r#"{"shape": "box", "min": [-1, -1, -1], "max": [1, 1, 1]}"#,
+        ] {
+            let s = scene(boundary);
+            let images_for = |k: f64, scaled: bool| {
+                let model = BoundaryModel::Images {
+                    k: [k; 3],
+                    blend: [0.0; 3],
+                };
+                let planes = ImagePlanes::new(&s, &model)
+                    .unwrap()
+                    .with_extrapolation(ExtrapolationProfile::Milne)
+                    .with_incidence_scale(scaled.then_some([scales; 3]));
+                let mut out = SignedImages::new();
+                planes.images(&s, (p, dir, n), DVec3::new(0.5, 0.4, 0.3), &mut out);
+                out
+            };
+            let (scaled, direct) = (images_for(0.6, true), images_for(0.6 * 0.85, false));
+            assert_eq!(scaled.len(), direct.len());
+            for (a, b) in scaled.iter().zip(&direct) {
+                assert_eq!(a.0, b.0);
+                for c in 0..3 {
+                    assert!(
+                        (a.1[c].0 - b.1[c].0).length() < 1e-12,
+                        "{boundary}: {a:?} vs {b:?}"
+                    );
+                    assert!((a.1[c].1 - b.1[c].1).length() < 1e-12);
+                }
+            }
+        }
+        // The tangent image of a receiver on the surface sits 2 z_b q(0)/q(∞) above p, deep down 2 z_b above it.
+        let s = scene(r#"{"shape": "box", "min": [-5, -5, -5], "max": [5, 1, 5]}"#);
+        let planes = ImagePlanes::new(&s, &BoundaryModel::TangentImage { k: [0.6; 3] })
+            .unwrap()
+            .with_extrapolation(ExtrapolationProfile::Milne);
+        let mut out = SignedImages::new();
+        for (x, factor) in [
+            (
+                DVec3::new(0.3, 1.0, 0.0),
+                1.0 / (3f64.sqrt() * msnet_table::boundary::HOPF_INFINITY),
+            ),
+            (DVec3::new(0.3, -4.0, 0.0), 1.0),
+        ] {
+            planes.images(&s, (p, -DVec3::Y, n), x, &mut out);
+            let height = (out[0].1[1].0 - p).dot(n);
+            assert!(
+                (height - 2.0 * planes.z_b[1] * factor).abs() < 2e-4 * planes.z_b[1],
+                "{height}"
+            );
+        }
+    }
+
     #[test]
     fn box_images_are_mirrors_about_the_extrapolated_faces() {
         let s = scene(r#"{"shape": "box", "min": [-5, -1, -5], "max": [5, 1, 5]}"#);
