@@ -45,11 +45,7 @@ fn main() -> Result<()> {
         let (albedo, g) = (material.albedo[c], material.g[c]);
         let exact = sphere_exitance(albedo, g, radius, args.photons, args.seed)?;
         let depth = DepthProfile {
-            profile: cal
-                .extrapolation_profile
-                .as_deref()
-                .and_then(ExtrapolationProfile::from_name)
-                .unwrap_or(ExtrapolationProfile::Constant),
+            profile: ExtrapolationProfile::named_or_constant(cal.extrapolation_profile.as_deref()),
             reduced_extinction: 1.0 - albedo * g,
         };
         let quadrature = SphereQuadrature::new(&table, c, radius, depth)?;

@@ -198,11 +198,7 @@ fn main() -> Result<()> {
     let hg = HenyeyGreenstein::new(g)?;
     let z_b = cal.k[c] / (1.0 - albedo * g);
     let depth = DepthProfile {
-        profile: cal
-            .extrapolation_profile
-            .as_deref()
-            .and_then(ExtrapolationProfile::from_name)
-            .unwrap_or(ExtrapolationProfile::Constant),
+        profile: ExtrapolationProfile::named_or_constant(cal.extrapolation_profile.as_deref()),
         reduced_extinction: 1.0 - albedo * g,
     };
     println!(

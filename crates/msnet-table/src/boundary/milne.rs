@@ -79,6 +79,13 @@ impl ExtrapolationProfile {
         }
     }
 
+    /// The profile a calibration record names (`None`: a table written before profiles, constant; an unknown name
+    /// is refused when the record is read, so it is taken as constant here).
+    pub fn named_or_constant(name: Option<&str>) -> Self {
+        name.and_then(Self::from_name)
+            .unwrap_or(ExtrapolationProfile::Constant)
+    }
+
     /// The factor on z_b for a receiver at reduced optical depth `reduced_depth` = σt′ h (≥ 0; 1 at great depth).
     #[inline]
     pub fn factor(self, reduced_depth: f64) -> f64 {
