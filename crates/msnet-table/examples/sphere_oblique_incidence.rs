@@ -207,7 +207,7 @@ fn main() -> Result<()> {
     );
     if args.fit_scales {
         let t = std::time::Instant::now();
-        let scales = msnet_table::boundary::incidence_scales(
+        let fit = msnet_table::boundary::incidence_scales(
             &table,
             c,
             (albedo, g),
@@ -216,9 +216,10 @@ fn main() -> Result<()> {
             (args.photons, 17),
         )?;
         println!(
-            "  k(cos)/k(1) at cos {:?}: {:.4?} ({:.1} s)",
+            "  k(cos)/k(1) at cos {:?}: {:.4?}, k's relative stderr {:.4?} ({:.1} s)",
             msnet_table::boundary::INCIDENCE_COSINES,
-            scales,
+            fit.scale,
+            fit.k_rel_stderr,
             t.elapsed().as_secs_f64()
         );
     }

@@ -14,8 +14,8 @@ use msnet_artifacts::sidecar::{
 };
 use msnet_artifacts::{code_version, content_hash, load_material, report};
 use msnet_table::boundary::{
-    Canonical, DepthProfile, ExtrapolationProfile, INCIDENCE_COSINES, ModelRule,
-    calibrate_for_table, canonical_model_exitance,
+    Canonical, DepthProfile, ExtrapolationProfile, INCIDENCE_COSINES, INCIDENCE_K_MAX_REL_STDERR,
+    ModelRule, calibrate_for_table, canonical_model_exitance,
 };
 use msnet_table::grid::{DEFAULT_RESOLUTION, EXTENT_DYNAMIC_RANGE, Grid, default_extent};
 use msnet_table::precompute::{
@@ -503,8 +503,14 @@ fn calibrate(
             }
             if let Some(scale) = &record.incidence_scale {
                 println!(
-                    "msnet-precompute: k at incidence cosines {:?} over k: R {:.3?}, G {:.3?}, B {:.3?}",
-                    INCIDENCE_COSINES, scale[0], scale[1], scale[2]
+                    "msnet-precompute: k at incidence cosines {:?} over k: R {:.3?}, G {:.3?}, B {:.3?} (relative stderr of each angle's k: R {:.3?}, G {:.3?}, B {:.3?}; above {INCIDENCE_K_MAX_REL_STDERR} the previous angle's ratio is kept)",
+                    INCIDENCE_COSINES,
+                    scale[0],
+                    scale[1],
+                    scale[2],
+                    cal[0].incidence_k_rel_stderr,
+                    cal[1].incidence_k_rel_stderr,
+                    cal[2].incidence_k_rel_stderr
                 );
             }
             Some(record)

@@ -257,6 +257,8 @@ pub struct Calibration {
     /// k(μᵢ)/k per [`INCIDENCE_COSINES`]: the k that matches the canonical case at each incidence, over k
     /// ([`incidence_scales`]; ones where not fitted).
     pub incidence_scale: [f64; INCIDENCE_COSINES.len()],
+    /// The relative standard error of each angle's k (NaN where not fitted; [`IncidenceFit`]).
+    pub incidence_k_rel_stderr: [f64; INCIDENCE_COSINES.len()],
 }
 
 impl Calibration {
@@ -283,7 +285,8 @@ pub use model::{
     lookup_model_exitance, lookup_model_exitance_at, lookup_model_exitance_with, model_exitance,
 };
 pub use oblique::{
-    INCIDENCE_COSINES, OBLIQUE_MODEL_SAMPLES, ObliqueModel, incidence_scale, incidence_scales,
+    INCIDENCE_COSINES, INCIDENCE_K_MAX_REL_STDERR, OBLIQUE_MODEL_SAMPLES, ObliqueModel,
+    incidence_scale, incidence_scales,
 };
 pub use sphere::{
     BLEND_GAIN, BLEND_MAX, EXIT_POSITION_BINS, SPHERE_QUADRATURE, SphereQuadrature,
@@ -410,6 +413,7 @@ fn calibrate_with(
         position_error: None,
         profile: ExtrapolationProfile::Constant,
         incidence_scale: [1.0; INCIDENCE_COSINES.len()],
+        incidence_k_rel_stderr: [f64::NAN; INCIDENCE_COSINES.len()],
     })
 }
 
@@ -464,6 +468,7 @@ fn saturated(
         position_error: None,
         profile: depth.profile,
         incidence_scale: [1.0; INCIDENCE_COSINES.len()],
+        incidence_k_rel_stderr: [f64::NAN; INCIDENCE_COSINES.len()],
     })
 }
 
@@ -522,7 +527,7 @@ pub fn calibrate_for_table(
         calibration.half_space = Some(estimate.clone());
         calibration.profile = profile;
         if !calibration.saturated {
-            calibration.incidence_scale = incidence_scales(
+            let fit = incidence_scales(
                 table,
                 c,
                 (albedo[c], g[c]),
@@ -530,6 +535,8 @@ pub fn calibrate_for_table(
                 (calibration.blend, depth),
                 (photons, seed.wrapping_add(1)),
             )?;
+            calibration.incidence_scale = fit.scale;
+            calibration.incidence_k_rel_stderr = fit.k_rel_stderr;
         }
         estimates.push(estimate);
         out.push(calibration);

@@ -209,10 +209,16 @@ fn solve_k(model: &ObliqueModel, target: f64, reduced_extinction: f64) -> Option
     Some(0.5 * (lo + hi))
 }
 
+/// The largest relative standard error of an angle's k (from the exact target's Monte Carlo error over the
+/// model's slope) for which [`incidence_scales`] uses it. Measured at 50k photons: 0.4–0.8 % per angle on the thick
+/// sphere, 0.6–1.8 % on the 1 mm milk sphere, 15–68 % on the thin slab (albedo 0.3, order 3+ a 0.3 % share of its
+/// light), where the ratios fitted without this limit scattered between 0.5 and 1.1.
+pub const INCIDENCE_K_MAX_REL_STDERR: f64 = 0.03;
+
 /// Per [`INCIDENCE_COSINES`], k(μ)/k(1) for channel `c` of `table` (module docs): the exact order ≥ 3 exitance of
 /// `case` at each incidence (`photons` photons), the model with the calibrated `blend` and `depth`, k solved per
-/// angle. An angle whose k cannot be solved (target out of reach, e.g. an optically thin case) keeps the previous
-/// angle's ratio; 1 throughout if normal incidence cannot.
+/// angle. An angle whose k cannot be solved (target out of reach, e.g. an optically thin case) or is too noisy
+/// ([`INCIDENCE_K_MAX_REL_STDERR`]) keeps the previous angle's ratio; 1 throughout if normal incidence fails so.
 pub fn incidence_scales(
     table: &Table,
     c: usize,
@@ -220,27 +226,54 @@ pub fn incidence_scales(
     case: Canonical,
     (blend, depth): (f64, DepthProfile),
     (photons, seed): (u64, u64),
-) -> Result<[f64; INCIDENCE_COSINES.len()], CalibrationError> {
+) -> Result<IncidenceFit, CalibrationError> {
     let reduced_extinction = 1.0 - albedo * g;
     let mut ks = [f64::NAN; INCIDENCE_COSINES.len()];
+    let mut k_rel_stderr = [f64::NAN; INCIDENCE_COSINES.len()];
     for (i, &mu) in INCIDENCE_COSINES.iter().enumerate() {
         let exact = canonical_exitance_at(albedo, g, case, mu, photons, seed)
             .map_err(|source| CalibrationError::HalfSpace { channel: c, source })?;
         let model = ObliqueModel::new(table, c, (case, mu), blend, depth, seed);
-        ks[i] = solve_k(&model, exact.order3_plus.mean, reduced_extinction).unwrap_or(f64::NAN);
-    }
-    let mut out = [1.0; INCIDENCE_COSINES.len()];
-    if !(ks[0] > 0.0) {
-        return Ok(out);
-    }
-    for i in 1..out.len() {
-        out[i] = if ks[i].is_finite() {
-            ks[i] / ks[0]
-        } else {
-            out[i - 1]
+        let Some(k) = solve_k(&model, exact.order3_plus.mean, reduced_extinction) else {
+            continue;
         };
+        // k's standard error: the target's over the model's slope in k (secant over ±SLOPE_STEP).
+        let (a, b) = ((k - SLOPE_STEP).max(0.0), (k + SLOPE_STEP).min(K_MAX));
+        let slope = (model.exitance(b / reduced_extinction)
+            - model.exitance(a / reduced_extinction))
+            / (b - a);
+        let k_stderr = exact.order3_plus.stderr / slope;
+        k_rel_stderr[i] = k_stderr / k;
+        if slope > 0.0 && k > 0.0 && k_stderr < INCIDENCE_K_MAX_REL_STDERR * k {
+            ks[i] = k;
+        }
     }
-    Ok(out)
+    let mut scale = [1.0; INCIDENCE_COSINES.len()];
+    if ks[0] > 0.0 {
+        for i in 1..scale.len() {
+            scale[i] = if ks[i].is_finite() {
+                ks[i] / ks[0]
+            } else {
+                scale[i - 1]
+            };
+        }
+    }
+    Ok(IncidenceFit {
+        scale,
+        k: ks,
+        k_rel_stderr,
+    })
+}
+
+/// What [`incidence_scales`] fitted, per [`INCIDENCE_COSINES`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct IncidenceFit {
+    /// k(μ)/k(1), the angles left out holding the previous one's.
+    pub scale: [f64; INCIDENCE_COSINES.len()],
+    /// The k solved by the Monte Carlo model (NaN: out of reach, or left out as too noisy).
+    pub k: [f64; INCIDENCE_COSINES.len()],
+    /// Its relative standard error from the exact target's (NaN where not solved).
+    pub k_rel_stderr: [f64; INCIDENCE_COSINES.len()],
 }
 
 /// The ratio at incidence cosine `mu` from `scales` (per [`INCIDENCE_COSINES`]): linear in μ between the nodes,
