@@ -16,6 +16,7 @@ use msnet_artifacts::scene::parse_scene;
 use msnet_render::{
     BoundaryModel, Method, MsSource, RenderConfig, RenderScene, SourceSampling, TERMS, Term, render,
 };
+use msnet_table::boundary::ExtrapolationProfile;
 use msnet_table::grid::Grid;
 use msnet_weights::network::{ChannelNet, InputWarp, Normalization, PAPER_ARCHITECTURE};
 
@@ -103,12 +104,33 @@ fn bench(c: &mut Criterion) {
     g.bench_function("order3_network_images", |b| {
         b.iter(|| render(&s, &network, &images, &|_| {}))
     });
-    for (name, boundary) in [
-        ("infinite", BoundaryModel::Infinite),
-        ("images", BoundaryModel::Images { k, blend: [0.0; 3] }),
+    // The image model as msnet-precompute now calibrates it: the Milne depth profile and k per incidence angle (a
+    // typical thick-sphere table of ratios); "images" alone is the constant profile without them.
+    let scales = [[1.0, 0.99, 0.96, 0.92, 0.88, 0.85]; 3];
+    for (name, boundary, extrapolation, incidence_scale) in [
+        (
+            "infinite",
+            BoundaryModel::Infinite,
+            ExtrapolationProfile::Constant,
+            None,
+        ),
+        (
+            "images",
+            BoundaryModel::Images { k, blend: [0.0; 3] },
+            ExtrapolationProfile::Constant,
+            None,
+        ),
+        (
+            "images_milne_incidence",
+            BoundaryModel::Images { k, blend: [0.0; 3] },
+            ExtrapolationProfile::Milne,
+            Some(scales),
+        ),
     ] {
         let camera = RenderConfig {
             boundary,
+            extrapolation,
+            incidence_scale,
             sources: SourceSampling::Camera {
                 samples: light_paths,
             },
