@@ -14,7 +14,8 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use msnet_artifacts::scene::parse_scene;
 use msnet_render::{
-    BoundaryModel, Method, MsSource, RenderConfig, RenderScene, SourceSampling, TERMS, Term, render,
+    BoundaryModel, FirstFlight, Method, MsSource, RenderConfig, RenderScene, SourceSampling, TERMS,
+    Term, render,
 };
 use msnet_table::boundary::ExtrapolationProfile;
 use msnet_table::grid::Grid;
@@ -104,33 +105,44 @@ fn bench(c: &mut Criterion) {
     g.bench_function("order3_network_images", |b| {
         b.iter(|| render(&s, &network, &images, &|_| {}))
     });
-    // The image model as msnet-precompute now calibrates it: the Milne depth profile and k per incidence angle (a
+    // The image model without the cut first flight, with it, and as msnet-precompute now calibrates it: the Milne depth profile and k per incidence angle (a
     // typical thick-sphere table of ratios); "images" alone is the constant profile without them.
     let scales = [[1.0, 0.99, 0.96, 0.92, 0.88, 0.85]; 3];
-    for (name, boundary, extrapolation, incidence_scale) in [
+    for (name, boundary, extrapolation, incidence_scale, first_flight) in [
         (
             "infinite",
             BoundaryModel::Infinite,
             ExtrapolationProfile::Constant,
             None,
+            FirstFlight::Exact,
+        ),
+        (
+            "images_uncut",
+            BoundaryModel::Images { k, blend: [0.0; 3] },
+            ExtrapolationProfile::Constant,
+            None,
+            FirstFlight::Infinite,
         ),
         (
             "images",
             BoundaryModel::Images { k, blend: [0.0; 3] },
             ExtrapolationProfile::Constant,
             None,
+            FirstFlight::Exact,
         ),
         (
             "images_milne_incidence",
             BoundaryModel::Images { k, blend: [0.0; 3] },
             ExtrapolationProfile::Milne,
             Some(scales),
+            FirstFlight::Exact,
         ),
     ] {
         let camera = RenderConfig {
             boundary,
             extrapolation,
             incidence_scale,
+            first_flight,
             sources: SourceSampling::Camera {
                 samples: light_paths,
             },
