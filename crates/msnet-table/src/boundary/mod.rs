@@ -22,7 +22,13 @@
 //! rendered order ≥ 3 term came out 12 % too bright. [`calibrate_sphere`] therefore fits two constants per
 //! channel: the blend b that takes part of the plane's tilt back toward the entry normal, chosen so that the
 //! model's exitance over ten equal-area bins of the exit point matches the exact one's best, and k so that the
-//! totals agree exactly. Normal incidence only: oblique entry is not part of the fit.
+//! totals agree exactly (at normal incidence).
+//!
+//! **Beyond normal incidence and a constant z_b.** The model the renderer uses by default and that these fits are
+//! for has three more parts: each beam is cut where it leaves the medium (the cut first flight; exact by
+//! memorylessness, [`NEGLIGIBLE_SURVIVAL`]); z_b follows the exact Milne depth profile in the receiver's depth
+//! ([`mod@milne`], [`ExtrapolationProfile`]); and k is carried to oblique beams by the ratio k(μᵢ)/k fitted on the
+//! same canonical case at five incidence angles ([`mod@oblique`], [`incidence_scales`]).
 //!
 //! **The canonical problem.** A unit-power pencil beam enters an index-matched half-space `z > 0` at the origin
 //! along `+z` (normal incidence; no Fresnel reflection, a photon that crosses `z = 0` is gone).
