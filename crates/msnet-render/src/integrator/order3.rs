@@ -46,8 +46,8 @@ pub(crate) struct NetworkScratch {
     /// Per query: its source and its coefficient per channel (the image's sign, times −e^{−σt L} for a cut
     /// beam's fresh source at the exit).
     query_coefficient: Vec<(u32, [f32; 3])>,
-    /// The current source's terms in channel 0: (position, direction, coordinates).
-    coords: Vec<(DVec3, DVec3, SourceCoords)>,
+    /// The current source's fields: table coordinates and coefficient per channel ([`collect_terms`]).
+    terms: Vec<([SourceCoords; 3], [f64; 3])>,
     /// One channel's queries in structure-of-arrays form, and the networks' answers.
     cols: [Vec<f32>; 4],
     out: Vec<f32>,
@@ -254,10 +254,9 @@ fn evaluate_sources(
     scratch.queries.clear();
     scratch.query_coefficient.clear();
     for (index, q) in sources.iter().enumerate() {
-        let x = q.x;
         let survival = match (planes, q.entry_normal) {
             (Some(planes), Some(n)) => {
-                planes.images(scene, (q.origin, q.dir, n), x, &mut scratch.images);
+                planes.images(scene, (q.origin, q.dir, n), q.x, &mut scratch.images);
                 planes.beam_survival(scene, q.chord)
             }
             _ => {
@@ -265,32 +264,18 @@ fn evaluate_sources(
                 None
             }
         };
-        // The fields to add, per channel: the real source, then each image, each with its cut beam's fresh
-        // source at the exit (module docs), as (position, direction, coefficient).
-        let terms = |k: usize, add: &mut dyn FnMut(DVec3, DVec3, f64)| {
-            let mut field = |origin: DVec3, dir: DVec3, sign: f64| {
-                add(origin, dir, sign);
-                if let Some(s) = survival {
-                    add(origin + dir * q.chord, dir, -sign * s[k]);
-                }
-            };
-            field(q.origin, q.dir, 1.0);
-            for (sign, per_channel) in &scratch.images {
-                let (ip, iw) = per_channel[k];
-                field(ip, iw, *sign);
-            }
-        };
+        collect_terms(q, survival, &scratch.images, w_out, &mut scratch.terms);
+        let clamp = !scratch.images.is_empty();
         let weight = q.weight;
         match ms {
             MsSource::Table(table) => {
-                let clamp = !scratch.images.is_empty();
                 let v: Rgb = Rgb::from_fn(|k| {
                     let st = scene.sigma_t[k];
                     let mut j = 0.0;
-                    terms(k, &mut |origin, dir, coefficient| {
-                        let c = SourceCoords::new(x - origin, dir, w_out);
-                        j += coefficient * table.lookup(k, st * c.rho, st * c.z, c.theta, c.phi);
-                    });
+                    for (coords, coefficient) in &scratch.terms {
+                        let c = &coords[k];
+                        j += coefficient[k] * table.lookup(k, st * c.rho, st * c.z, c.theta, c.phi);
+                    }
                     if clamp {
                         j = j.max(0.0);
                     }
@@ -300,33 +285,13 @@ fn evaluate_sources(
             }
             MsSource::Network(_) => {
                 let src = index as u32;
-                let start = scratch.queries.len();
-                scratch.coords.clear();
-                // Every channel adds its terms in the same order, so query i is the same term in each.
-                for k in 0..3 {
-                    let mut i = start;
-                    terms(k, &mut |origin, dir, coefficient| {
-                        // The real source and its exit are the same in every channel: their coordinates are
-                        // computed once (the images' move with each channel's z_b).
-                        if k == 0 {
-                            scratch.queries.push([[0.0; 4]; 3]);
-                            scratch.query_coefficient.push((src, [0.0; 3]));
-                            scratch.coords.push((
-                                origin,
-                                dir,
-                                SourceCoords::new(x - origin, dir, w_out),
-                            ));
-                        }
-                        let (o0, d0, c0) = scratch.coords[i - start];
-                        let c = if (o0, d0) == (origin, dir) {
-                            c0
-                        } else {
-                            SourceCoords::new(x - origin, dir, w_out)
-                        };
-                        scratch.queries[i][k] = optical_query(&c, scene.sigma_t[k]);
-                        scratch.query_coefficient[i].1[k] = coefficient as f32;
-                        i += 1;
-                    });
+                for (coords, coefficient) in &scratch.terms {
+                    scratch.queries.push(std::array::from_fn(|k| {
+                        optical_query(&coords[k], scene.sigma_t[k])
+                    }));
+                    scratch
+                        .query_coefficient
+                        .push((src, coefficient.map(|v| v as f32)));
                 }
                 scratch.weight.push(weight);
             }
@@ -339,6 +304,39 @@ fn evaluate_sources(
         out += network_batch(model, planes.is_some(), scratch);
     }
     out
+}
+
+/// The fields one source adds at its receiver, into `out` (cleared first): per channel, the table coordinates and
+/// the coefficient of the real source, then of each image, each followed by its cut beam's fresh source at the exit
+/// where the beam is cut (`survival`, module docs). The real source and its exit are the same in every channel, so
+/// their coordinates are computed once; the images move with each channel's z_b.
+fn collect_terms(
+    q: &SourceQuery,
+    survival: Option<Rgb>,
+    images: &SignedImages,
+    w_out: DVec3,
+    out: &mut Vec<([SourceCoords; 3], [f64; 3])>,
+) {
+    out.clear();
+    let coords = |origin: DVec3, dir: DVec3| SourceCoords::new(q.x - origin, dir, w_out);
+    let mut field = |per_channel: [(DVec3, DVec3); 3], shared: bool, sign: f64| {
+        let at = |shift: f64| -> [SourceCoords; 3] {
+            if shared {
+                let (o, d) = per_channel[0];
+                [coords(o + d * shift, d); 3]
+            } else {
+                per_channel.map(|(o, d)| coords(o + d * shift, d))
+            }
+        };
+        out.push((at(0.0), [sign; 3]));
+        if let Some(s) = survival {
+            out.push((at(q.chord), std::array::from_fn(|k| -sign * s[k])));
+        }
+    };
+    field([(q.origin, q.dir); 3], true, 1.0);
+    for (sign, per_channel) in images {
+        field(*per_channel, false, *sign);
+    }
 }
 
 /// Σ over the sources collected in `scratch` of weight · J from the networks: every query (real sources and

@@ -110,12 +110,17 @@ impl DepthProfile {
         reduced_extinction: 1.0,
     };
 
+    /// The factor on z_b at a receiver of depth `depth` (in the units `reduced_extinction` is per).
+    #[inline]
+    pub fn factor(&self, depth: f64) -> f64 {
+        self.profile
+            .factor(self.reduced_extinction * depth.max(0.0))
+    }
+
     /// The extrapolation distance `z_b` at a receiver of depth `depth` (same units as `z_b`).
     #[inline]
     pub fn z_b_at(&self, z_b: f64, depth: f64) -> f64 {
-        z_b * self
-            .profile
-            .factor(self.reduced_extinction * depth.max(0.0))
+        z_b * self.factor(depth)
     }
 }
 

@@ -347,6 +347,17 @@ fn calibrate_with(
     target: f64,
     model_of: impl Fn(f64) -> Result<f64, CalibrationError>,
 ) -> Result<Calibration, CalibrationError> {
+    calibrate_within(c, (albedo, g), target, K_TOLERANCE, model_of)
+}
+
+/// [`calibrate_with`] bisecting k to the width `tolerance`.
+fn calibrate_within(
+    c: usize,
+    (albedo, g): (f64, f64),
+    target: f64,
+    tolerance: f64,
+    model_of: impl Fn(f64) -> Result<f64, CalibrationError>,
+) -> Result<Calibration, CalibrationError> {
     if c >= CHANNELS {
         return Err(CalibrationError::ChannelOutOfRange(c));
     }
@@ -393,7 +404,7 @@ fn calibrate_with(
         });
     }
     // Bisection keeping model(k_lo) <= target <= model(k_hi) (which survives noise-induced non-monotonicity).
-    while k_hi - k_lo > K_TOLERANCE {
+    while k_hi - k_lo > tolerance {
         let mid = 0.5 * (k_lo + k_hi);
         if model(mid)? < target {
             k_lo = mid;

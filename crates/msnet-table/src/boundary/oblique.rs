@@ -42,6 +42,8 @@ struct Sample {
     weight: f64,
     normal: DVec3,
     depth_factor: f64,
+    /// The [`EXIT_COSINE_BINS`] bin of the exit cosine where w leaves the medium.
+    exit_bin: usize,
 }
 
 /// The model's order ≥ 3 exitance for a pencil beam at incidence cosine μ into the canonical case, as a function
@@ -109,14 +111,18 @@ impl<'a> ObliqueModel<'a> {
                         0.5 * (-r / mean).exp() / mean + if r < r_max { 0.5 / r_max } else { 0.0 };
                     let x = unit_vector(u[2], u[3]) * r;
                     let w = unit_vector(u[4], u[5]);
-                    // Depth below the boundary and the distance to it along w.
-                    let (h, s) = match radius {
-                        None => (x.z, if w.z < 0.0 { x.z / -w.z } else { f64::INFINITY }),
+                    // Depth below the boundary, the distance to it along w, and the exit cosine there.
+                    let (h, s, mu_exit) = match radius {
+                        None => (
+                            x.z,
+                            if w.z < 0.0 { x.z / -w.z } else { f64::INFINITY },
+                            -w.z,
+                        ),
                         Some(rad) => {
                             let q = x - DVec3::new(0.0, 0.0, rad);
                             let b = q.dot(w);
                             let s = -b + (b * b - (q.length_squared() - rad * rad)).max(0.0).sqrt();
-                            (rad - q.length(), s)
+                            (rad - q.length(), s, w.dot(q + w * s) / rad)
                         }
                     };
                     if !(h > 0.0 && s.is_finite() && r > 0.0) {
@@ -144,7 +150,9 @@ impl<'a> ObliqueModel<'a> {
                         real,
                         weight: (-s).exp() / pdf,
                         normal,
-                        depth_factor: depth.z_b_at(1.0, h),
+                        depth_factor: depth.factor(h),
+                        exit_bin: ((mu_exit.clamp(0.0, 1.0) * EXIT_COSINE_BINS as f64) as usize)
+                            .min(EXIT_COSINE_BINS - 1),
                     });
                 }
                 out
@@ -167,23 +175,36 @@ impl<'a> ObliqueModel<'a> {
 
     /// The model's exitance at extrapolation distance `z_b` (mfp, at great depth).
     pub fn exitance(&self, z_b: f64) -> f64 {
-        let (table, c, dir) = (self.table, self.c, self.dir);
         self.samples
             .par_iter()
-            .map(|s| {
-                let p = s.normal * (2.0 * z_b * s.depth_factor);
-                let d = mirror(dir, s.normal);
-                let look = |o: DVec3| {
-                    let q = SourceCoords::new(s.x - o, d, s.w);
-                    table.lookup(c, q.rho, q.z, q.theta, q.phi)
-                };
-                let mut image = look(p);
-                if self.survival > 0.0 {
-                    image -= self.survival * look(p + d * self.chord);
-                }
-                s.weight * (s.real - image).max(0.0)
-            })
+            .map(|s| self.contribution(s, z_b))
             .sum()
+    }
+
+    /// [`Self::exitance`] split over [`EXIT_COSINE_BINS`] equal bins of the exit cosine (as
+    /// [`ExitanceEstimate::order3_plus_by_cosine`]).
+    pub fn exitance_by_cosine(&self, z_b: f64) -> [f64; EXIT_COSINE_BINS] {
+        let mut bins = [0.0; EXIT_COSINE_BINS];
+        for s in &self.samples {
+            bins[s.exit_bin] += self.contribution(s, z_b);
+        }
+        bins
+    }
+
+    /// One sample's weight × max(0, J − J_image), both beams cut at the exit.
+    fn contribution(&self, s: &Sample, z_b: f64) -> f64 {
+        let (table, c) = (self.table, self.c);
+        let p = s.normal * (2.0 * z_b * s.depth_factor);
+        let d = mirror(self.dir, s.normal);
+        let look = |o: DVec3| {
+            let q = SourceCoords::new(s.x - o, d, s.w);
+            table.lookup(c, q.rho, q.z, q.theta, q.phi)
+        };
+        let mut image = look(p);
+        if self.survival > 0.0 {
+            image -= self.survival * look(p + d * self.chord);
+        }
+        s.weight * (s.real - image).max(0.0)
     }
 }
 
@@ -194,20 +215,8 @@ fn unit_vector(u: f64, v: f64) -> DVec3 {
     DVec3::new(s * phi.cos(), s * phi.sin(), z)
 }
 
-/// The k that makes `model`'s exitance equal `target`, by bisection on [0, K_MAX] (`None` where the target is out
-/// of the model's reach).
-fn solve_k(model: &ObliqueModel, target: f64, reduced_extinction: f64) -> Option<f64> {
-    let f = |k: f64| model.exitance(k / reduced_extinction) - target;
-    let (mut lo, mut hi) = (0.0, K_MAX);
-    if !(f(lo) <= 0.0 && f(hi) >= 0.0) {
-        return None;
-    }
-    while hi - lo > 1e-4 {
-        let mid = 0.5 * (lo + hi);
-        if f(mid) < 0.0 { lo = mid } else { hi = mid }
-    }
-    Some(0.5 * (lo + hi))
-}
+/// The width to which [`incidence_scales`] bisects each angle's k (its Monte Carlo error is 0.4 % or more of k).
+const INCIDENCE_K_TOLERANCE: f64 = 1e-4;
 
 /// The largest relative standard error of an angle's k (from the exact target's Monte Carlo error over the
 /// model's slope) for which [`incidence_scales`] uses it. Measured at 50k photons: 0.4–0.8 % per angle on the thick
@@ -227,21 +236,23 @@ pub fn incidence_scales(
     (blend, depth): (f64, DepthProfile),
     (photons, seed): (u64, u64),
 ) -> Result<IncidenceFit, CalibrationError> {
-    let reduced_extinction = 1.0 - albedo * g;
     let mut ks = [f64::NAN; INCIDENCE_COSINES.len()];
     let mut k_rel_stderr = [f64::NAN; INCIDENCE_COSINES.len()];
     for (i, &mu) in INCIDENCE_COSINES.iter().enumerate() {
         let exact = canonical_exitance_at(albedo, g, case, mu, photons, seed)
             .map_err(|source| CalibrationError::HalfSpace { channel: c, source })?;
         let model = ObliqueModel::new(table, c, (case, mu), blend, depth, seed);
-        let Some(k) = solve_k(&model, exact.order3_plus.mean, reduced_extinction) else {
+        let fit = calibrate_within(
+            c,
+            (albedo, g),
+            exact.order3_plus.mean,
+            INCIDENCE_K_TOLERANCE,
+            |z_b| Ok(model.exitance(z_b)),
+        );
+        let Ok(Calibration { k, slope, .. }) = fit else {
             continue;
         };
-        // k's standard error: the target's over the model's slope in k (secant over ±SLOPE_STEP).
-        let (a, b) = ((k - SLOPE_STEP).max(0.0), (k + SLOPE_STEP).min(K_MAX));
-        let slope = (model.exitance(b / reduced_extinction)
-            - model.exitance(a / reduced_extinction))
-            / (b - a);
+        // k's standard error: the target's over the model's slope in k.
         let k_stderr = exact.order3_plus.stderr / slope;
         k_rel_stderr[i] = k_stderr / k;
         if slope > 0.0 && k > 0.0 && k_stderr < INCIDENCE_K_MAX_REL_STDERR * k {

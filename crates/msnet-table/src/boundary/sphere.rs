@@ -254,7 +254,7 @@ impl<'a> SphereQuadrature<'a> {
                         })
                     })
                     .collect();
-                (x, tilted, depth.z_b_at(1.0, h_x), list)
+                (x, tilted, depth.factor(h_x), list)
             })
             .collect();
         let mut nodes = Vec::with_capacity(per_node.len());

@@ -228,16 +228,33 @@ pub(crate) fn parse_k(text: &str) -> Result<[f64; 3]> {
     Ok(k)
 }
 
-/// The boundary model of --ms-boundary, with k from --boundary-k or the table's calibration.
-pub(crate) fn boundary_model(args: &Args, ms: &MsSource) -> Result<BoundaryModel> {
+/// What the renderer takes from the boundary calibration, read once: the model of --ms-boundary (k from
+/// --boundary-k or the calibration, the tilt blend from --tilt-blend or the calibration), the depth profile of z_b
+/// (--extrapolation-profile, else the calibration's; constant where it names none or there is none), and k per
+/// incidence angle (the calibration's, unless --no-incidence-scale or --boundary-k, a k of the user's own; a
+/// calibration fitted at other cosines is an error).
+pub(crate) struct BoundarySettings {
+    pub model: BoundaryModel,
+    pub extrapolation: ExtrapolationProfile,
+    pub incidence_scale: Option<[[f64; INCIDENCE_COSINES.len()]; 3]>,
+}
+
+pub(crate) fn boundary_settings(args: &Args, ms: &MsSource) -> Result<BoundarySettings> {
+    let profile_flag = args.extrapolation_profile.map(|p| match p {
+        ProfileArg::Milne => ExtrapolationProfile::Milne,
+        ProfileArg::Constant => ExtrapolationProfile::Constant,
+    });
     if args.ms_boundary == BoundaryArg::Infinite || !ms.is_precomputed() {
-        return Ok(BoundaryModel::Infinite);
+        return Ok(BoundarySettings {
+            model: BoundaryModel::Infinite,
+            extrapolation: profile_flag.unwrap_or(ExtrapolationProfile::Constant),
+            incidence_scale: None,
+        });
     }
-    // Needed unless both constants are given; with --boundary-k alone a table without one still renders.
-    let calibrated = match (&args.boundary_k, &args.tilt_blend) {
-        (Some(_), Some(_)) => None,
-        (Some(_), None) => calibration(args).ok(),
-        (None, _) => Some(calibration(args)?),
+    // Needed unless --boundary-k gives k; then it is read where present, for what the flags leave to it.
+    let calibrated = match &args.boundary_k {
+        Some(_) => calibration(args).ok(),
+        None => Some(calibration(args)?),
     };
     let k = match &args.boundary_k {
         Some(text) => parse_k(text)?,
@@ -253,63 +270,46 @@ pub(crate) fn boundary_model(args: &Args, ms: &MsSource) -> Result<BoundaryModel
         }
         None => calibrated.as_ref().map_or([0.0; 3], |c| c.tilt_blend),
     };
-    Ok(match args.ms_boundary {
+    let model = match args.ms_boundary {
         BoundaryArg::TangentImage => BoundaryModel::TangentImage { k },
         BoundaryArg::TiltedImage => BoundaryModel::TiltedImage { k, blend },
         _ => BoundaryModel::Images { k, blend },
-    })
-}
-
-/// The image models' depth profile of z_b: --extrapolation-profile, else the calibration's (constant where the
-/// calibration names none, or where there is no calibration and --boundary-k gives k).
-pub(crate) fn extrapolation_profile(args: &Args, ms: &MsSource) -> Result<ExtrapolationProfile> {
-    if let Some(p) = args.extrapolation_profile {
-        return Ok(match p {
-            ProfileArg::Milne => ExtrapolationProfile::Milne,
-            ProfileArg::Constant => ExtrapolationProfile::Constant,
-        });
-    }
-    if args.ms_boundary == BoundaryArg::Infinite || !ms.is_precomputed() {
-        return Ok(ExtrapolationProfile::Constant);
-    }
-    let named = match (calibration(args), &args.boundary_k) {
-        (Ok(c), _) => c.extrapolation_profile,
-        (Err(_), Some(_)) => None,
-        (Err(e), None) => return Err(e),
     };
-    match named {
-        None => Ok(ExtrapolationProfile::Constant),
-        Some(name) => ExtrapolationProfile::from_name(&name).with_context(|| {
+    let extrapolation = match (
+        profile_flag,
+        calibrated
+            .as_ref()
+            .and_then(|c| c.extrapolation_profile.as_deref()),
+    ) {
+        (Some(p), _) => p,
+        (None, None) => ExtrapolationProfile::Constant,
+        (None, Some(name)) => ExtrapolationProfile::from_name(name).with_context(|| {
             format!("the calibration's extrapolation-profile {name:?} is not milne or constant")
-        }),
-    }
-}
-
-/// The calibration's k(cos)/k per channel at `INCIDENCE_COSINES`, unless --no-incidence-scale, --boundary-k (a k of
-/// the user's own) or a calibration without it; a calibration fitted at other cosines is an error.
-pub(crate) fn incidence_scale(
-    args: &Args,
-    ms: &MsSource,
-) -> Result<Option<[[f64; INCIDENCE_COSINES.len()]; 3]>> {
-    if args.no_incidence_scale
-        || args.boundary_k.is_some()
-        || args.ms_boundary == BoundaryArg::Infinite
-        || !ms.is_precomputed()
-    {
-        return Ok(None);
-    }
-    let cal = calibration(args)?;
-    let (Some(cosines), Some(scale)) = (cal.incidence_cosines, cal.incidence_scale) else {
-        return Ok(None);
+        })?,
     };
-    if cosines != INCIDENCE_COSINES {
-        bail!(
-            "the calibration's incidence-cosines {cosines:?} are not this renderer's {INCIDENCE_COSINES:?}: rerun msnet-precompute (or pass --no-incidence-scale)"
-        );
-    }
-    Ok(Some(std::array::from_fn(|c| {
-        std::array::from_fn(|i| scale[c][i])
-    })))
+    let incidence_scale = match &calibrated {
+        Some(cal) if !args.no_incidence_scale && args.boundary_k.is_none() => {
+            match (&cal.incidence_cosines, &cal.incidence_scale) {
+                (Some(cosines), Some(scale)) => {
+                    if *cosines != INCIDENCE_COSINES {
+                        bail!(
+                            "the calibration's incidence-cosines {cosines:?} are not this renderer's {INCIDENCE_COSINES:?}: rerun msnet-precompute (or pass --no-incidence-scale)"
+                        );
+                    }
+                    Some(std::array::from_fn(|c| {
+                        std::array::from_fn(|i| scale[c][i])
+                    }))
+                }
+                _ => None,
+            }
+        }
+        _ => None,
+    };
+    Ok(BoundarySettings {
+        model,
+        extrapolation,
+        incidence_scale,
+    })
 }
 
 /// The boundary calibration: from weights.json beside --weights for the networks (decoded or direct), from the
@@ -398,6 +398,7 @@ pub(crate) fn render_config(
     terms: &[Term],
     ms: &MsSource,
 ) -> Result<RenderConfig> {
+    let boundary = boundary_settings(args, ms)?;
     Ok(RenderConfig {
         method,
         terms: terms.to_vec(),
@@ -409,9 +410,9 @@ pub(crate) fn render_config(
             VrlSamplingArg::Joint => VrlSampling::Joint,
             VrlSamplingArg::Uniform => VrlSampling::Uniform,
         },
-        boundary: boundary_model(args, ms)?,
-        extrapolation: extrapolation_profile(args, ms)?,
-        incidence_scale: incidence_scale(args, ms)?,
+        boundary: boundary.model,
+        extrapolation: boundary.extrapolation,
+        incidence_scale: boundary.incidence_scale,
         first_flight: match args.first_flight {
             FirstFlightArg::Exact => FirstFlight::Exact,
             FirstFlightArg::Infinite => FirstFlight::Infinite,
