@@ -204,6 +204,7 @@ fn term_bias_section(out: &Path, rows: &[&Value]) -> String {
     let mut md = String::from(
         "\n## Bias by term, channel and region\n\nEach term's mean, method / path-traced reference's own image of that term, per channel over the image and per region (interior: the pixel's ray crosses ≥ 80 % of the longest chord; silhouette: ≤ 30 %), at the largest budget, with the boundary model and the sources each method used. The ratios include each render's noise (compare the term's relative RMSE). For order 3+, above 1 is light that the bounded medium loses through its boundary and the model keeps; the indirect term is the light between the planes and the medium.\n\n| method | term | boundary model | sources | orders 1-2 | R | G | B | interior | silhouette |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
+    md.push_str(&missing_terms(rows, &reference.terms));
     for r in rows.iter().filter(|r| r["method"] != "pt") {
         for term in BIAS_TERMS {
             let (Some(rgb), Some(ref_rgb)) = (
@@ -229,6 +230,42 @@ fn term_bias_section(out: &Path, rows: &[&Value]) -> String {
         }
     }
     md
+}
+
+/// For each method that leaves a term of the reference out (paper+network: the indirect term, as the paper
+/// does): which terms, and their share of the reference image (sum over channels). Empty when every method
+/// computes every term.
+fn missing_terms(
+    rows: &[&Value],
+    reference: &std::collections::BTreeMap<String, msnet_artifacts::sidecar::TermRecord>,
+) -> String {
+    let total: f64 = reference
+        .values()
+        .map(|t| t.mean_rgb.iter().sum::<f64>())
+        .sum();
+    let mut lines = String::new();
+    for r in rows.iter().filter(|r| r["method"] != "pt") {
+        let missing: Vec<String> = reference
+            .iter()
+            .filter(|(term, _)| !r["terms"][term.as_str()].is_object())
+            .map(|(term, t)| {
+                let share = t.mean_rgb.iter().sum::<f64>() / total;
+                format!("{term} ({:.1} % of the reference image)", 100.0 * share)
+            })
+            .collect();
+        if !missing.is_empty() && total > 0.0 {
+            lines.push_str(&format!(
+                "- {} does not compute: {}\n",
+                r["method"].as_str().unwrap_or("?"),
+                missing.join(", ")
+            ));
+        }
+    }
+    if lines.is_empty() {
+        lines
+    } else {
+        format!("Terms left out (they count in the full-image error):\n\n{lines}\n")
+    }
 }
 
 /// Whole decades [10^floor(min), 10^ceil(max)] covering positive values, at least one decade wide ([1, 10] when
@@ -377,4 +414,42 @@ fn boundary_calibration_line(c: &msnet_artifacts::sidecar::BoundaryCalibrationRe
     }
     line.push('\n');
     line
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A method without the indirect term is listed with that term's share of the reference; one that computes
+    /// every term is not, and the path tracer is never.
+    #[test]
+    fn missing_terms_names_the_left_out_term_and_its_share() {
+        let term = |m: f64| msnet_artifacts::sidecar::TermRecord {
+            block_frames: None,
+            file: None,
+            variance_file: None,
+            wall_time_s: None,
+            mean: m,
+            mean_rgb: [m; 3],
+        };
+        let reference = [("order1", 0.3), ("order3plus", 0.5), ("indirect", 0.2)]
+            .map(|(k, m)| (k.to_string(), term(m)))
+            .into_iter()
+            .collect();
+        let paper = json!({"method": "paper+network", "terms": {"order1": {}, "order3plus": {}}});
+        let fast = json!({"method": "vrl+network", "terms": {"order1": {}, "order3plus": {}, "indirect": {}}});
+        let pt = json!({"method": "pt", "terms": {}});
+        let text = missing_terms(&[&paper, &fast, &pt], &reference);
+        assert!(
+            text.contains(
+                "- paper+network does not compute: indirect (20.0 % of the reference image)"
+            ),
+            "{text}"
+        );
+        assert!(
+            !text.contains("vrl+network") && !text.contains("- pt"),
+            "{text}"
+        );
+        assert_eq!(missing_terms(&[&fast, &pt], &reference), "");
+    }
 }
