@@ -146,7 +146,7 @@ pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
         "entry points sampled around each camera segment (camera-driven, 4 per pixel and frame)"
     };
     format!(
-        "fast method: orders 1-2 by {low}; order >= 3 with the boundary-aware image model ({shape}), sources: {sources}; exact first bounces (issue 12's candidate 3, K > 1) are not implemented: K = 1. The paper's model (infinite medium, light-path sources, VRLs) is rendered as paper+network for comparison."
+        "fast method: orders 1-2 by {low}; order >= 3 with the boundary-aware image model ({shape}), sources: {sources}; exact first bounces K = 1 (msnet-render --exact-bounces K > 1 traces the first K bounces and takes the table from the K-th scattering vertex, but needs the light paths' sources, about 30x the camera-driven sources' cost per frame, and on the forward box, the scene it was meant for, moved order 3+ only from 1.155 / 1.135 / 1.118 of the path tracer's to 1.128 / 1.119 / 1.101 at K = 2, with K = 3 and 5 no better and 6-9x noisier). The paper's model (infinite medium, light-path sources, VRLs) is rendered as paper+network for comparison."
     )
 }
 

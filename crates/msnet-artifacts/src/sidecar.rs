@@ -243,6 +243,9 @@ pub struct ImageMeta {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub incidence_scaled: Option<bool>,
     pub low_orders: Option<String>,
+    /// K of the exact first bounces of the order ≥ 3 term (`msnet-render --exact-bounces`), where above 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exact_bounces: Option<u32>,
     pub ms_sources: Option<String>,
     pub width: usize,
     pub height: usize,

@@ -182,7 +182,15 @@ pub struct RenderConfig {
     pub sources: SourceSampling,
     /// How the fast method computes orders 1 and 2.
     pub low_orders: LowOrders,
+    /// K, the light paths' bounces traced exactly before a table or the networks take over (issue 12's
+    /// candidate 3): the VRLs of segments 2…K give orders 3…K + 1, and the K-th segment's start (the (K − 1)-th
+    /// scattering vertex, its outgoing direction) is the dirac source of orders ≥ K + 2. 1 is the paper's method.
+    /// Above 1 the sources are the light paths' (there is no camera-driven sampling of scattering vertices).
+    pub exact_bounces: u32,
 }
+
+/// The largest K of [`RenderConfig::exact_bounces`].
+pub const MAX_EXACT_BOUNCES: u32 = 8;
 
 impl RenderConfig {
     pub fn wants(&self, t: Term) -> bool {
@@ -191,9 +199,12 @@ impl RenderConfig {
 
     /// The source sampling used in `scene`: camera-driven entry points need all light to enter through the
     /// boundary, so a light inside the medium falls back to the light paths (which start at the light).
+    /// With exact first bounces (K > 1) the sources are scattering vertices of the light paths, so those too.
     pub fn sources_for(&self, scene: &RenderScene) -> SourceSampling {
         match self.sources {
-            SourceSampling::Camera { .. } if !scene.lights_outside_medium() => {
+            SourceSampling::Camera { .. }
+                if !scene.lights_outside_medium() || self.exact_bounces > 1 =>
+            {
                 SourceSampling::LightPaths
             }
             s => s,
@@ -219,6 +230,7 @@ impl Default for RenderConfig {
             incidence_scale: None,
             sources: SourceSampling::LightPaths,
             low_orders: LowOrders::Vrl,
+            exact_bounces: 1,
         }
     }
 }

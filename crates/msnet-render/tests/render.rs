@@ -175,7 +175,6 @@ fn order3_from_the_table_matches_the_path_tracer_deep_inside_a_large_medium() {
         &MsSource::None,
         8,
     );
-    let fast = run(&s, Method::Fast, &[Term::Order3Plus], 256, &ms, 9);
     let mean = |a: &Accumulated| a.mean(Term::Order3Plus).iter().sum::<f64>();
     let var = |a: &Accumulated| {
         a.variance_of_mean(Term::Order3Plus)
@@ -183,15 +182,32 @@ fn order3_from_the_table_matches_the_path_tracer_deep_inside_a_large_medium() {
             .iter()
             .sum::<f64>()
     };
-    let (a, b) = (mean(&pt), mean(&fast));
-    let sigma = (var(&pt) + var(&fast)).sqrt();
-    println!(
-        "order 3+ image sum: path tracer {a:.5}, table {b:.5} (± {sigma:.5} combined), ratio {:.4}",
-        b / a
-    );
-    // Beyond the render noise, the table's own cell noise (≈1 % after averaging) and its multilinear interpolation
-    // of J between cell centres (a few % near the source) enter: 5 % is the budget stated for both together.
-    assert!((a - b).abs() < 3.0 * sigma + 0.05 * a, "{a} vs {b}");
+    // K = 1 is the paper's method; K = 2 and 3 trace the first bounces exactly (VRLs of orders 3 and 4) and take
+    // the table from the K-th segment's scattering vertex: the same quantity by another split.
+    for k in [1, 2, 3] {
+        let config = RenderConfig {
+            method: Method::Fast,
+            terms: vec![Term::Order3Plus],
+            frames: 256,
+            seed: 9,
+            exact_bounces: k,
+            ..RenderConfig::default()
+        };
+        let fast = render(&s, &ms, &config, &|_| {});
+        let (a, b) = (mean(&pt), mean(&fast));
+        let sigma = (var(&pt) + var(&fast)).sqrt();
+        println!(
+            "K = {k}: order 3+ image sum: path tracer {a:.5}, table {b:.5} (± {sigma:.5} combined), ratio {:.4}",
+            b / a
+        );
+        // Beyond the render noise, the table's own cell noise (≈1 % after averaging) and its multilinear
+        // interpolation of J between cell centres (a few % near the source) enter: 5 % is the budget stated for
+        // both together.
+        assert!(
+            (a - b).abs() < 3.0 * sigma + 0.05 * a,
+            "K = {k}: {a} vs {b}"
+        );
+    }
 }
 
 #[test]

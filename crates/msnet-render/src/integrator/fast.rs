@@ -13,6 +13,7 @@ use super::images::ImagePlanes;
 use super::light_paths::LightPath;
 use super::order3::{
     Emitters, Field, NetworkScratch, order3_from_entry_samples, order3_from_light_paths,
+    order3_from_scattering_vertices,
 };
 use super::path::{PathLimits, walk};
 use super::single::single_scattering;
@@ -47,7 +48,8 @@ pub(crate) struct FastFrame<'a> {
     pub config: &'a RenderConfig,
     /// First in-medium segments (order-2 VRLs, order ≥ 3 dirac sources).
     pub paths: &'a [LightPath],
-    /// Later segments (order ≥ 3 VRLs, for [`MsSource::VrlAllOrders`]).
+    /// Later segments: order ≥ 3 VRLs for [`MsSource::VrlAllOrders`]; with exact first bounces (K > 1,
+    /// [`RenderConfig::exact_bounces`]) segments 2…K, VRLs of orders 3…K + 1 whose K-th are the table's sources.
     pub later: &'a [LightPath],
     /// The boundary model's image planes (`None`: the infinite model).
     pub images: Option<ImagePlanes>,
@@ -262,7 +264,8 @@ impl FastFrame<'_> {
         }
         let sigma_bar = scene.mean_sigma_t();
         let (seconds, network) = (&mut scratch.seconds, &mut scratch.network);
-        let vrls = matches!(self.ms, MsSource::VrlAllOrders);
+        let exact_bounces = self.ms.is_precomputed() && config.exact_bounces > 1;
+        let vrls = matches!(self.ms, MsSource::VrlAllOrders) || exact_bounces;
         timed(vrls, Term::Order3Plus, out, seconds, || {
             lit_by_vrls(scene, self.later, seg, sigma_bar, config.vrl_sampling, rng)
         });
@@ -277,6 +280,17 @@ impl FastFrame<'_> {
             out,
             seconds,
             || match self.sources {
+                SourceSampling::LightPaths if exact_bounces => {
+                    let last = config.exact_bounces - 1;
+                    order3_from_scattering_vertices(
+                        &field,
+                        self.later.iter().filter(|p| p.scatterings == last),
+                        seg,
+                        sigma_bar,
+                        rng,
+                        network,
+                    )
+                }
                 SourceSampling::LightPaths => {
                     order3_from_light_paths(&field, self.paths, seg, sigma_bar, rng, network)
                 }

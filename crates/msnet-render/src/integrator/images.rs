@@ -30,7 +30,7 @@ use msnet_table::boundary::{
 };
 
 use crate::config::{BoundaryModel, FirstFlight};
-use crate::geometry::distance_to_boundary;
+use crate::geometry::{boundary_normal, distance_to_boundary};
 use crate::scene::{RenderScene, Rgb};
 
 /// How the mirror images of a source are placed (from the [`BoundaryModel`] and the boundary's shape).
@@ -196,6 +196,38 @@ impl ImagePlanes {
             }
             ImageRule::BoxFaces { min, max } => {
                 self.push_box_images(min, max, (p, dir, source_z_b), x, out)
+            }
+        }
+    }
+
+    /// The signed images of a source inside the medium at `p` (a scattering vertex of the exact first bounces)
+    /// travelling along `dir`, seen from the receiver `x`, into `out` (cleared first): on a box the faces' images
+    /// as for an entering source; on a sphere one image about the extrapolated tangent plane at the boundary
+    /// point nearest to p (the tilted plane needs an entry point). k is not scaled by an incidence angle (the
+    /// calibration's angles are those of beams entering through the boundary), and it is the k calibrated for
+    /// sources at the boundary: the extrapolation distance is a property of the boundary, not of the source.
+    pub fn interior_images(
+        &self,
+        scene: &RenderScene,
+        (p, dir): (DVec3, DVec3),
+        x: DVec3,
+        out: &mut SignedImages,
+    ) {
+        out.clear();
+        match self.rule {
+            ImageRule::Tangent | ImageRule::Tilted => {
+                let n = boundary_normal(&scene.boundary, p);
+                let depth = distance_to_boundary(&scene.boundary, p);
+                let z_b = self.z_b_at(self.z_b, distance_to_boundary(&scene.boundary, x));
+                // The plane at the boundary point nearest to p, then z_b beyond it: p + 2 (depth + z_b) n.
+                let w = mirror(dir, n);
+                out.push((
+                    -1.0,
+                    std::array::from_fn(|c| (p + n * (2.0 * (depth + z_b[c])), w)),
+                ));
+            }
+            ImageRule::BoxFaces { min, max } => {
+                self.push_box_images(min, max, (p, dir, self.z_b), x, out)
             }
         }
     }
@@ -462,5 +494,53 @@ mod tests {
             out.iter()
                 .any(|i| (i.1[1].0.y - (p.y - 2.0 * bottom)).abs() < 1e-12)
         );
+    }
+
+    /// A scattering vertex inside the medium: on a sphere one image about the extrapolated tangent plane at the
+    /// nearest boundary point (2 (depth + z_b) outward, the normal component of the direction reversed); on a box
+    /// the faces' images as for a source at that point.
+    #[test]
+    fn interior_sources_are_mirrored_about_the_nearest_extrapolated_boundary() {
+        let model = BoundaryModel::Images {
+            k: [0.5; 3],
+            blend: [0.0; 3],
+        };
+        let ball = scene(r#"{"shape": "sphere", "center": [0, 0, 0], "radius": 2.0}"#);
+        let planes = ImagePlanes::new(&ball, &model).unwrap();
+        let (p, dir) = (
+            DVec3::new(0.0, 1.5, 0.0),
+            DVec3::new(0.3, 0.9, 0.1).normalize(),
+        );
+        let mut out = SignedImages::new();
+        planes.interior_images(&ball, (p, dir), DVec3::new(0.2, 1.2, 0.1), &mut out);
+        assert_eq!(out.len(), 1);
+        let (sign, per_channel) = out[0];
+        assert_eq!(sign, -1.0);
+        for c in 0..3 {
+            let (q, w) = per_channel[c];
+            let expected = p + DVec3::Y * (2.0 * (0.5 + planes.z_b[c]));
+            assert!(
+                (q - expected).length() < 1e-12,
+                "channel {c}: {q} vs {expected}"
+            );
+            assert!((w - DVec3::new(dir.x, -dir.y, dir.z)).length() < 1e-12);
+        }
+        let slab = scene(r#"{"shape": "box", "min": [-5, -1, -5], "max": [5, 1, 5]}"#);
+        let planes = ImagePlanes::new(&slab, &model).unwrap();
+        let (p, x) = (DVec3::new(0.2, 0.3, -0.3), DVec3::new(0.0, 0.5, 0.0));
+        planes.interior_images(&slab, (p, dir), x, &mut out);
+        let mut entering = SignedImages::new();
+        planes.images(&slab, (p, dir, DVec3::Y), x, &mut entering);
+        assert_eq!(out, entering);
+        // Mid-slab: the top and bottom faces' images, at 2 (depth + z_b) beyond p.
+        assert_eq!(out.len(), 2);
+        let z_b = planes.z_b[1];
+        for (depth, n) in [(0.7, DVec3::Y), (1.3, -DVec3::Y)] {
+            let expected = p + n * (2.0 * (depth + z_b));
+            assert!(
+                out.iter().any(|i| (i.1[1].0 - expected).length() < 1e-12),
+                "{expected}"
+            );
+        }
     }
 }

@@ -23,6 +23,9 @@ pub struct LightPath {
     /// The boundary's outward normal where the path entered the medium (first segments of paths from lights
     /// outside it); `None` for a path that starts inside the medium and for later segments.
     pub entry_normal: Option<DVec3>,
+    /// Medium scatterings before this segment: 0 for a first segment, i for the segment that starts at the i-th
+    /// scattering vertex (its power has scattered i times).
+    pub scatterings: u32,
 }
 
 impl LightPath {
@@ -112,6 +115,7 @@ pub fn trace_light_paths(scene: &RenderScene, n: usize, rng: &mut Pcg64Mcg) -> V
                 length: t1 - start,
                 power,
                 entry_normal: (start > 0.0).then(|| boundary_normal(&scene.boundary, entry)),
+                scatterings: 0,
             });
         }
     }
@@ -121,18 +125,21 @@ pub fn trace_light_paths(scene: &RenderScene, n: usize, rng: &mut Pcg64Mcg) -> V
 /// The later segments of the light paths (for [`crate::MsSource::VrlAllOrders`]): each path continues from its
 /// first segment by free flights and phase-sampled directions until it leaves the medium or hits a surface, one
 /// hero channel per path with the same path-level spectral MIS as the path tracer, Russian roulette after
-/// `max_depth_before_roulette` scatterings. Segment i carries the power that has scattered i times.
+/// `max_depth_before_roulette` scatterings. Segment i carries the power that has scattered i times. A path stops
+/// after `max_scatterings` scatterings (`u32::MAX`: when it leaves; the exact first bounces of the order ≥ 3 term
+/// stop at K − 1).
 pub fn continue_light_paths(
     scene: &RenderScene,
     paths: &[LightPath],
     config: &RenderConfig,
+    max_scatterings: u32,
     rng: &mut Pcg64Mcg,
 ) -> Vec<LightPath> {
     let mut out = Vec::new();
     for first in paths.iter().filter(|p| p.carries_power()) {
         let mut beta = SpectralThroughput::start(rng);
         let mut seg = *first;
-        for depth in 0..100_000u32 {
+        for depth in 0..100_000u32.min(max_scatterings) {
             let s = beta.free_flight(scene, rng);
             if s >= seg.length {
                 break;
@@ -155,6 +162,7 @@ pub fn continue_light_paths(
                 length: blocked.map_or(t1, |b| b.0),
                 power: first.power * value,
                 entry_normal: None,
+                scatterings: depth + 1,
             };
             out.push(seg);
             if blocked.is_some() {

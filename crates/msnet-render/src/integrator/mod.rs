@@ -64,11 +64,12 @@ pub fn render(
         } else {
             Vec::new()
         };
-        let later = if fast
-            && matches!(ms, MsSource::VrlAllOrders)
-            && needs_later_segments(scene, config)
-        {
-            continue_light_paths(scene, &paths, config, &mut rng)
+        let later = if !fast || !needs_later_segments(scene, config) {
+            Vec::new()
+        } else if matches!(ms, MsSource::VrlAllOrders) {
+            continue_light_paths(scene, &paths, config, u32::MAX, &mut rng)
+        } else if ms.is_precomputed() && config.exact_bounces > 1 {
+            continue_light_paths(scene, &paths, config, config.exact_bounces - 1, &mut rng)
         } else {
             Vec::new()
         };

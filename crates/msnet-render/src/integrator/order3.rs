@@ -63,14 +63,25 @@ fn optical_query(c: &SourceCoords, sigma_t: f64) -> [f32; 4] {
     ]
 }
 
-/// One dirac source seen from one receiver: the source's position, direction of travel, entry normal (for the
-/// image) and the length of its beam inside the medium (for the first flight; `INFINITY` where unknown), the
-/// receiver, and the estimator's weight per channel (everything but J).
+/// Where a dirac source sits against the boundary, which decides its images.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum SourcePlace {
+    /// Light entering the medium through the boundary, of outward normal n there.
+    Entry(DVec3),
+    /// A scattering vertex inside the medium (exact first bounces): images about the nearest boundary.
+    Interior,
+    /// A light inside the medium: the infinite model.
+    Free,
+}
+
+/// One dirac source seen from one receiver: the source's position, direction of travel, its place against the
+/// boundary (for the images) and the length of its beam inside the medium (for the first flight; `INFINITY`
+/// where unknown), the receiver, and the estimator's weight per channel (everything but J).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct SourceQuery {
     pub origin: DVec3,
     pub dir: DVec3,
-    pub entry_normal: Option<DVec3>,
+    pub place: SourcePlace,
     pub chord: f64,
     pub x: DVec3,
     pub weight: Rgb,
@@ -85,16 +96,51 @@ pub(crate) fn order3_from_light_paths(
     rng: &mut Pcg64Mcg,
     scratch: &mut NetworkScratch,
 ) -> Rgb {
+    let sources = paths.iter().map(|p| {
+        (
+            p,
+            p.entry_normal.map_or(SourcePlace::Free, SourcePlace::Entry),
+        )
+    });
+    order3_from_path_segments(field, sources, seg, sigma_bar, rng, scratch)
+}
+
+/// The order ≥ K + 2 light along `seg` from the light paths' K-th segments (exact first bounces,
+/// [`crate::RenderConfig::exact_bounces`]): each starts at a scattering vertex, whose fresh photon's orders ≥ 3
+/// are the path's orders ≥ K + 2; its images are about the nearest boundary
+/// ([`ImagePlanes::interior_images`]).
+pub(crate) fn order3_from_scattering_vertices<'a>(
+    field: &Field,
+    segments: impl Iterator<Item = &'a LightPath>,
+    seg: &CameraSegment,
+    sigma_bar: f64,
+    rng: &mut Pcg64Mcg,
+    scratch: &mut NetworkScratch,
+) -> Rgb {
+    let sources = segments.map(|p| (p, SourcePlace::Interior));
+    order3_from_path_segments(field, sources, seg, sigma_bar, rng, scratch)
+}
+
+/// One distance sample per light-path segment on `seg` (equiangular toward the segment's start mixed with the
+/// camera ray's transmittance), the segment's start a dirac source of the precomputed solution.
+fn order3_from_path_segments<'a>(
+    field: &Field,
+    sources: impl Iterator<Item = (&'a LightPath, SourcePlace)>,
+    seg: &CameraSegment,
+    sigma_bar: f64,
+    rng: &mut Pcg64Mcg,
+    scratch: &mut NetworkScratch,
+) -> Rgb {
     let (o, d, scene) = (seg.o, seg.d, field.scene);
     scratch.sources.clear();
-    for p in paths.iter().filter(|p| p.carries_power()) {
+    for (p, place) in sources.filter(|(p, _)| p.carries_power()) {
         let s = Mixture::new(o, d, seg.t0, seg.t1, sigma_bar, p.origin)
             .sample(rng.random(), rng.random());
         let ct = seg.transmittance(scene, s.t);
         scratch.sources.push(SourceQuery {
             origin: p.origin,
             dir: p.dir,
-            entry_normal: p.entry_normal,
+            place,
             chord: p.length,
             x: o + d * s.t,
             weight: p.power * ct * scene.sigma_t_cubed() / s.pdf,
@@ -155,7 +201,7 @@ pub(crate) fn order3_from_entry_samples(
             scratch.sources.push(SourceQuery {
                 origin: entry.p,
                 dir,
-                entry_normal: Some(entry.normal),
+                place: SourcePlace::Entry(entry.normal),
                 // A beam that only grazes the boundary does not enter: chord 0, and its cut field is 0.
                 chord: boundary_interval(&scene.boundary, entry.p, dir).map_or(0.0, |(_, t1)| t1),
                 x,
@@ -254,9 +300,13 @@ fn evaluate_sources(
     scratch.queries.clear();
     scratch.query_coefficient.clear();
     for (index, q) in sources.iter().enumerate() {
-        let survival = match (planes, q.entry_normal) {
-            (Some(planes), Some(n)) => {
+        let survival = match (planes, q.place) {
+            (Some(planes), SourcePlace::Entry(n)) => {
                 planes.images(scene, (q.origin, q.dir, n), q.x, &mut scratch.images);
+                planes.beam_survival(scene, q.chord)
+            }
+            (Some(planes), SourcePlace::Interior) => {
+                planes.interior_images(scene, (q.origin, q.dir), q.x, &mut scratch.images);
                 planes.beam_survival(scene, q.chord)
             }
             _ => {
@@ -452,7 +502,7 @@ mod tests {
         let source = |chord: f64| SourceQuery {
             origin: DVec3::Y,
             dir: -DVec3::Y,
-            entry_normal: Some(DVec3::Y),
+            place: SourcePlace::Entry(DVec3::Y),
             chord,
             x: DVec3::new(0.1, 0.5, 0.0),
             weight: Rgb::ONE,

@@ -170,6 +170,13 @@ pub(crate) struct Args {
     /// Camera-driven entry samples per pixel and frame (--ms-sources camera).
     #[arg(long, default_value_t = 4)]
     pub(crate) entry_samples: usize,
+    /// K, the light paths' bounces traced exactly before the table or the networks take over: the VRLs of
+    /// segments 2..K give orders 3..K+1, and the K-th segment's start (a scattering vertex) is the dirac source of
+    /// orders >= K+2, with its images about the nearest boundary. 1 (the default) is the paper's method; above 1
+    /// the sources are the light paths' (--ms-sources camera does not apply), leakage through the boundary
+    /// during the first K bounces is exact, and the VRLs add noise.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=msnet_render::MAX_EXACT_BOUNCES as i64))]
+    pub(crate) exact_bounces: u32,
     /// How the fast method computes orders 1 and 2: `path` traces camera paths cut after two scatterings (low
     /// noise in optically thick media), `vrl` uses single scattering and Virtual Ray Lights (the paper's; better
     /// in optically thin media), `auto` picks by the medium's optical size (sigma_t x mean chord >= 1: path).
@@ -422,6 +429,7 @@ pub(crate) fn render_config(
             LowOrdersArg::Path => LowOrders::Path,
             LowOrdersArg::Vrl => LowOrders::Vrl,
         },
+        exact_bounces: args.exact_bounces,
         sources: match args.ms_sources {
             SourcesArg::Light => SourceSampling::LightPaths,
             SourcesArg::Camera => SourceSampling::Camera {
