@@ -20,6 +20,21 @@
 //! A line through a convex body meets its boundary exactly twice (once at a tangent, a set of measure zero), so
 //! the density is exact for spheres and boxes.
 //!
+//! **Probes toward the light.** In a forward-scattering medium J is peaked along the beam, so a receiver is lit
+//! mostly from the entry point where the straight line toward the light crosses the boundary, which can be the far
+//! side of a thin object (under the forward box, g = 0.9, lit from above, a receiver near the bottom face). The
+//! caller may give directions toward the lights; each becomes one more probe
+//! axis a, taken with probability ḡ/m in all (ḡ the channels' mean g clamped to [0, ½], m the number of such
+//! axes; the three boundary axes share the rest in the proportions above), and of its line's two hits the one
+//! on the light's side (the larger parameter along a) is taken with probability [`NEAR_HIT`]. The MIS sum above
+//! runs over every axis, so the estimate stays unbiased whatever ḡ is; ḡ only moves samples to where a forward
+//! lobe puts the light. Around such an axis the light is also narrower than the dipole profile: a receiver at a
+//! distance ℓ from the boundary along a sees the forward lobe of the light that entered within about
+//! ℓ √(1 − ḡ) of the axis (the spread of a few scatterings of mean cosine ḡ). So half of a light axis's radii
+//! come from the dipole-like profile of scale ℓ √(1 − ḡ), the other half from the mixture above. (Without it,
+//! under the forward box, a receiver 3 mfp below the entry point drew its entry points over 9 mfp while J's
+//! lobe there is under 1 mfp wide: single samples 10³ times the pixel's value.)
+//!
 //! **Radial profile.** The planar density f₂ of the offset is a mixture, half of it a dipole-like profile
 //! f_s(r) = s / (2π (r² + s²)^{3/2}) with s = h_x + z̄_b (the receiver's distance to the boundary plus the mean
 //! extrapolation distance): the image model's field seen from a receiver at depth h falls off as h z_b/r³ beyond
@@ -45,6 +60,110 @@ const AXIS_PROBABILITY: [f64; 3] = [0.5, 0.25, 0.25];
 
 /// Share of the dipole-like component in the radial mixture.
 const DIPOLE_SHARE: f64 = 0.75;
+
+/// Probe axes toward the light at most (more directions than this are ignored).
+pub(crate) const MAX_LIGHT_AXES: usize = 4;
+
+/// Largest share of the probes along the axes toward the light.
+const LIGHT_AXES_MAX_SHARE: f64 = 0.5;
+
+/// How a probe line's hit is chosen: the one nearer to the receiver, or the one on the light's side.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum HitRule {
+    Nearer,
+    Along(DVec3),
+}
+
+/// Share of a light axis's radii drawn from its narrow forward-lobe profile (module docs).
+const LOBE_SHARE: f64 = 0.5;
+
+/// The probe axes of one receiver: the boundary's three, then those toward the light, with their probabilities
+/// and (light axes) the scale of their narrow profile.
+#[derive(Debug, Clone, Copy)]
+struct ProbeAxes {
+    axis: [DVec3; 3 + MAX_LIGHT_AXES],
+    probability: [f64; 3 + MAX_LIGHT_AXES],
+    lobe_scale: [f64; 3 + MAX_LIGHT_AXES],
+    count: usize,
+}
+
+impl ProbeAxes {
+    /// The axes for receiver `x`: its nearest boundary normal, two tangents, and each direction of `toward`
+    /// (unit vectors; at most [`MAX_LIGHT_AXES`]) with the share ḡ of the module docs.
+    fn new(scene: &RenderScene, x: DVec3, toward: &[DVec3]) -> Self {
+        let n = boundary_normal(&scene.boundary, x);
+        let f = Frame::from_z(n);
+        let mut axes = Self {
+            axis: [DVec3::ZERO; 3 + MAX_LIGHT_AXES],
+            probability: [0.0; 3 + MAX_LIGHT_AXES],
+            lobe_scale: [0.0; 3 + MAX_LIGHT_AXES],
+            count: 3,
+        };
+        axes.axis[..3].copy_from_slice(&[n, f.x, f.y]);
+        let toward = &toward[..toward.len().min(MAX_LIGHT_AXES)];
+        let g = scene.phase.iter().map(|p| p.g()).sum::<f64>() / 3.0;
+        let share = if toward.is_empty() {
+            0.0
+        } else {
+            g.clamp(0.0, LIGHT_AXES_MAX_SHARE)
+        };
+        for (i, p) in AXIS_PROBABILITY.iter().enumerate() {
+            axes.probability[i] = p * (1.0 - share);
+        }
+        // Not below a hundredth of a mean free path, so that the density stays finite at a receiver on the
+        // boundary.
+        let floor = 1e-2 / scene.mean_sigma_t().max(1e-300);
+        for &a in toward {
+            let along = boundary_interval(&scene.boundary, x, a).map_or(0.0, |(_, t1)| t1.max(0.0));
+            axes.axis[axes.count] = a;
+            axes.probability[axes.count] = share / toward.len() as f64;
+            axes.lobe_scale[axes.count] = (along * (1.0 - g).max(0.0).sqrt()).max(floor);
+            axes.count += 1;
+        }
+        axes
+    }
+
+    /// A radius for axis `i` (dipole scale `scale` of the mixture): the mixture's, or for a light axis half the
+    /// time its narrow profile's.
+    fn sample_radius(&self, i: usize, profile: &RadialProfile, scale: f64, u: [f64; 4]) -> f64 {
+        if i >= 3 && u[3] < LOBE_SHARE {
+            return profile.sample_dipole(self.lobe_scale[i], u[1]);
+        }
+        profile.sample(scale, [u[0], u[1], u[2]])
+    }
+
+    /// The planar density of [`Self::sample_radius`] at r.
+    fn planar_pdf(&self, i: usize, profile: &RadialProfile, scale: f64, r: f64) -> f64 {
+        let mixture = profile.planar_pdf(scale, r);
+        if i < 3 {
+            return mixture;
+        }
+        LOBE_SHARE * dipole_planar_pdf(self.lobe_scale[i], r) + (1.0 - LOBE_SHARE) * mixture
+    }
+
+    fn iter(&self) -> impl Iterator<Item = (usize, DVec3, f64, HitRule)> + '_ {
+        (0..self.count).map(|i| {
+            let rule = if i < 3 {
+                HitRule::Nearer
+            } else {
+                HitRule::Along(self.axis[i])
+            };
+            (i, self.axis[i], self.probability[i], rule)
+        })
+    }
+
+    /// An axis index drawn by the probabilities from the uniform `u`.
+    fn pick(&self, u: f64) -> usize {
+        let mut acc = 0.0;
+        for i in 0..self.count {
+            acc += self.probability[i];
+            if u < acc {
+                return i;
+            }
+        }
+        self.count - 1
+    }
+}
 
 /// The mixture of planar radial profiles (module docs).
 #[derive(Debug, Clone, Copy)]
@@ -82,12 +201,16 @@ impl RadialProfile {
         depth + self.z_b
     }
 
+    /// A radius of the dipole-like component alone, of scale `s`: F(r) = 1 − s/√(r² + s²).
+    fn sample_dipole(&self, s: f64, u: f64) -> f64 {
+        let v = 1.0 - u;
+        s * (1.0 / (v * v) - 1.0).max(0.0).sqrt()
+    }
+
     /// A radius for the dipole scale `s`.
     pub fn sample(&self, s: f64, u: [f64; 3]) -> f64 {
         if u[0] < DIPOLE_SHARE {
-            // F(r) = 1 − s/√(r² + s²).
-            let v = 1.0 - u[1];
-            return s * (1.0 / (v * v) - 1.0).max(0.0).sqrt();
+            return self.sample_dipole(s, u[1]);
         }
         let i = (((u[0] - DIPOLE_SHARE) / (1.0 - DIPOLE_SHARE) * 4.0) as usize).min(3);
         -((1.0 - u[1]).ln() + (1.0 - u[2]).ln()) / self.kappa[i]
@@ -101,9 +224,14 @@ impl RadialProfile {
             .map(|k| k * k * (-k * r).exp())
             .sum::<f64>()
             / 4.0;
-        let dipole = s / (r * r + s * s).powf(1.5);
-        (DIPOLE_SHARE * dipole + (1.0 - DIPOLE_SHARE) * gamma) / (2.0 * std::f64::consts::PI)
+        DIPOLE_SHARE * dipole_planar_pdf(s, r)
+            + (1.0 - DIPOLE_SHARE) * gamma / (2.0 * std::f64::consts::PI)
     }
+}
+
+/// The planar density of the dipole-like profile of scale s at radius r: s / (2π (r² + s²)^{3/2}).
+fn dipole_planar_pdf(s: f64, r: f64) -> f64 {
+    s / ((r * r + s * s).powf(1.5) * 2.0 * std::f64::consts::PI)
 }
 
 /// A sampled entry point: position, the boundary's outward normal there, and the area density.
@@ -114,29 +242,33 @@ pub(crate) struct EntrySample {
     pub pdf_area: f64,
 }
 
-/// Draw an entry point on the boundary around the receiver `x`; `None` when the probe line misses the boundary.
+/// Draw an entry point on the boundary around the receiver `x`, with extra probe axes `toward` where the light
+/// comes from (module docs); `None` when the probe line misses the boundary.
 pub(crate) fn sample_entry_point(
     scene: &RenderScene,
     profile: &RadialProfile,
     x: DVec3,
+    toward: &[DVec3],
     rng: &mut Pcg64Mcg,
 ) -> Option<EntrySample> {
-    let axes = probe_axes(scene, x);
-    let u: f64 = rng.random();
-    let a = if u < AXIS_PROBABILITY[0] {
-        0
-    } else if u < AXIS_PROBABILITY[0] + AXIS_PROBABILITY[1] {
-        1
+    let axes = ProbeAxes::new(scene, x, toward);
+    let a = axes.pick(rng.random());
+    let (_, axis, _, rule) = axes.iter().nth(a)?;
+    let (e1, e2) = if a < 3 {
+        (axes.axis[(a + 1) % 3], axes.axis[(a + 2) % 3])
     } else {
-        2
+        let f = Frame::from_z(axis);
+        (f.x, f.y)
     };
-    let (e1, e2) = (axes[(a + 1) % 3], axes[(a + 2) % 3]);
     let scale = profile.scale(distance_to_boundary(&scene.boundary, x));
-    let r = profile.sample(scale, [rng.random(), rng.random(), rng.random()]);
+    let u = [rng.random(), rng.random(), rng.random()];
+    // The fourth number only for light axes, so that renders without them keep their random streams.
+    let lobe_u = if a >= 3 { rng.random() } else { 1.0 };
+    let r = axes.sample_radius(a, profile, scale, [u[0], u[1], u[2], lobe_u]);
     let phi = 2.0 * std::f64::consts::PI * rng.random::<f64>();
     let q = x + (e1 * phi.cos() + e2 * phi.sin()) * r;
-    let (h0, h1) = line_hits(scene, q, axes[a])?;
-    let p = if rng.random::<f64>() < choice_probability(x, h0, h1) {
+    let (h0, h1) = line_hits(scene, q, axis)?;
+    let p = if rng.random::<f64>() < choice_probability(rule, x, h0, h1) {
         h0
     } else {
         h1
@@ -160,9 +292,8 @@ fn line_hits(scene: &RenderScene, q: DVec3, a: DVec3) -> Option<(DVec3, DVec3)> 
     Some((origin + a * t0, origin + a * t1))
 }
 
-/// The probability that a probe along `a` through p picks p: p is one of the line's two hits, and the nearer
-/// one to x is picked with probability [`NEAR_HIT`].
-fn hit_choice_probability(scene: &RenderScene, x: DVec3, p: DVec3, a: DVec3) -> f64 {
+/// The probability that a probe along `a` through p picks p: p is one of the line's two hits, chosen by `rule`.
+fn hit_choice_probability(scene: &RenderScene, x: DVec3, p: DVec3, a: DVec3, rule: HitRule) -> f64 {
     let Some((h0, h1)) = line_hits(scene, p, a) else {
         return 0.5;
     };
@@ -171,15 +302,20 @@ fn hit_choice_probability(scene: &RenderScene, x: DVec3, p: DVec3, a: DVec3) -> 
     } else {
         h1
     };
-    choice_probability(x, p, other)
+    choice_probability(rule, x, p, other)
 }
 
-/// The probability of picking hit `p` rather than `other`: [`NEAR_HIT`] for the nearer one to x, ½ for a tie
-/// (a line perpendicular to x's nearest normal through a sphere has its two hits at exactly equal distances, so
-/// the rule must not depend on rounding). Symmetric: the two hits' probabilities sum to 1.
-fn choice_probability(x: DVec3, p: DVec3, other: DVec3) -> f64 {
-    let (dp, dq) = ((p - x).length(), (other - x).length());
-    let tie = 1e-6 * (dp + dq);
+/// The probability of picking hit `p` rather than `other`. [`HitRule::Nearer`]: [`NEAR_HIT`] for the nearer one
+/// to x, ½ for a tie (a line perpendicular to x's nearest normal through a sphere has its two hits at exactly
+/// equal distances, so the rule must not depend on rounding). [`HitRule::Along`]: [`NEAR_HIT`] for the one
+/// farther along the axis. Symmetric: the two hits' probabilities sum to 1.
+fn choice_probability(rule: HitRule, x: DVec3, p: DVec3, other: DVec3) -> f64 {
+    let (dp, dq) = match rule {
+        HitRule::Nearer => ((p - x).length(), (other - x).length()),
+        // The hit farther along a is the "nearer" one in the ordering below.
+        HitRule::Along(a) => (-(p - x).dot(a), -(other - x).dot(a)),
+    };
+    let tie = 1e-6 * ((p - x).length() + (other - x).length());
     if dp < dq - tie {
         NEAR_HIT
     } else if dp > dq + tie {
@@ -189,31 +325,26 @@ fn choice_probability(x: DVec3, p: DVec3, other: DVec3) -> f64 {
     }
 }
 
-/// The probe axes for a receiver: the normal of its nearest boundary point and two tangents.
-fn probe_axes(scene: &RenderScene, x: DVec3) -> [DVec3; 3] {
-    let n = boundary_normal(&scene.boundary, x);
-    let f = Frame::from_z(n);
-    [n, f.x, f.y]
-}
-
-/// The area density of [`sample_entry_point`] at p (normal `normal`), over all three axes.
+/// The area density of [`sample_entry_point`] at p (normal `normal`), over all axes.
 fn entry_pdf(
     scene: &RenderScene,
     profile: &RadialProfile,
     scale: f64,
-    axes: &[DVec3; 3],
+    axes: &ProbeAxes,
     x: DVec3,
     p: DVec3,
     normal: DVec3,
 ) -> f64 {
     let rel = p - x;
     let mut pdf = 0.0;
-    for (a, prob) in axes.iter().zip(AXIS_PROBABILITY) {
-        let r = (rel - *a * rel.dot(*a)).length();
-        let cos = normal.dot(*a).abs();
-        if cos > 0.0 {
-            pdf +=
-                prob * profile.planar_pdf(scale, r) * cos * hit_choice_probability(scene, x, p, *a);
+    for (i, a, prob, rule) in axes.iter() {
+        let r = (rel - a * rel.dot(a)).length();
+        let cos = normal.dot(a).abs();
+        if cos > 0.0 && prob > 0.0 {
+            pdf += prob
+                * axes.planar_pdf(i, profile, scale, r)
+                * cos
+                * hit_choice_probability(scene, x, p, a, rule);
         }
     }
     pdf
@@ -223,11 +354,13 @@ fn entry_pdf(
 mod tests {
     use super::*;
 
-    /// ∫ over the boundary of pdf_A dA = P(probe hits): the density integrates to the fraction of probes that
-    /// hit, estimated by counting; the integral by uniform area sampling of the boundary. Spheres and boxes,
-    /// receivers near the boundary, at the centre and in a corner.
+    /// The density is the sampler's: ∫ over the boundary of pdf_A dA = P(probe hits) (the fraction of probes
+    /// that hit, by counting; the integral by uniform area sampling of the boundary), and for a test function f
+    /// peaked on one side, E[f(p)/pdf_A(p)] over the sampler = ∫ f dA (which the normalisation alone would not
+    /// see if a hit rule were reversed in the density). Spheres and boxes, receivers near the boundary, at the
+    /// centre and in a corner; isotropic (no light axes) and forward-scattering with one and two light axes.
     #[test]
-    fn the_area_density_integrates_to_the_hit_fraction() {
+    fn the_area_density_is_the_samplers() {
         let sphere = r#"{"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}"#;
         let slab = r#"{"shape": "box", "min": [-1.5, -0.1, -1.0], "max": [1.5, 0.1, 1.0]}"#;
         let cases = [
@@ -237,36 +370,67 @@ mod tests {
             (slab, DVec3::new(0.3, 0.05, 0.2)),
             (slab, DVec3::new(1.45, -0.08, 0.95)),
         ];
-        for (k, (boundary, x)) in cases.into_iter().enumerate() {
-            let json = format!(
-                r#"{{"camera": {{"origin": [0, 0, 5], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y_deg": 40, "width": 4, "height": 4}},
-                "medium": {{"sigma_s": [2.0, 3.0, 4.0], "sigma_a": [0.5, 0.5, 0.5], "g": 0.0, "boundary": {boundary}, "interface": "index_matched"}},
-                "lights": [{{"type": "point", "position": [2, 3, 2], "intensity": [1, 1, 1]}}]}}"#
-            );
-            let scene = RenderScene::new(&msnet_artifacts::scene::parse_scene(&json).unwrap());
-            let profile = RadialProfile::for_scene(&scene, 0.02);
-            let mut rng = <Pcg64Mcg as rand::SeedableRng>::seed_from_u64(7 + k as u64);
-            let n = 200_000;
-            let hits = (0..n)
-                .filter(|_| sample_entry_point(&scene, &profile, x, &mut rng).is_some())
-                .count();
-            let fraction = hits as f64 / n as f64;
-            let axes = probe_axes(&scene, x);
-            let scale = profile.scale(distance_to_boundary(&scene.boundary, x));
-            let (mut sum, mut sq) = (0.0, 0.0);
-            for _ in 0..n {
-                let (p, normal, area) = uniform_boundary_point(&scene.boundary, &mut rng);
-                let v = entry_pdf(&scene, &profile, scale, &axes, x, p, normal) * area;
-                sum += v;
-                sq += v * v;
+        let light = DVec3::new(2.0, 3.0, 2.0);
+        let mut k = 0;
+        for (boundary, x) in cases {
+            for (g, axes_toward) in [(0.0, 0), (0.9, 1), (0.3, 2)] {
+                k += 1;
+                let json = format!(
+                    r#"{{"camera": {{"origin": [0, 0, 5], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y_deg": 40, "width": 4, "height": 4}},
+                    "medium": {{"sigma_s": [2.0, 3.0, 4.0], "sigma_a": [0.5, 0.5, 0.5], "g": {g}, "boundary": {boundary}, "interface": "index_matched"}},
+                    "lights": [{{"type": "point", "position": [2, 3, 2], "intensity": [1, 1, 1]}}]}}"#
+                );
+                let scene = RenderScene::new(&msnet_artifacts::scene::parse_scene(&json).unwrap());
+                let toward = [
+                    (light - x).normalize(),
+                    DVec3::new(0.3, -1.0, 0.2).normalize(),
+                ];
+                let toward = &toward[..axes_toward];
+                let profile = RadialProfile::for_scene(&scene, 0.02);
+                // f: a bump on the boundary's light side, where the light axes send their probes.
+                let bump =
+                    |p: DVec3| (-(p - DVec3::new(0.4, 1.0, 0.4)).length_squared() / 0.3).exp();
+                let mut rng = <Pcg64Mcg as rand::SeedableRng>::seed_from_u64(7 + k as u64);
+                let n = 200_000;
+                let (mut hits, mut is_sum, mut is_sq) = (0, 0.0, 0.0);
+                for _ in 0..n {
+                    if let Some(e) = sample_entry_point(&scene, &profile, x, toward, &mut rng) {
+                        hits += 1;
+                        let v = bump(e.p) / e.pdf_area;
+                        is_sum += v;
+                        is_sq += v * v;
+                    }
+                }
+                let fraction = hits as f64 / n as f64;
+                let axes = ProbeAxes::new(&scene, x, toward);
+                let scale = profile.scale(distance_to_boundary(&scene.boundary, x));
+                let (mut sum, mut sq, mut f_sum, mut f_sq) = (0.0, 0.0, 0.0, 0.0);
+                for _ in 0..n {
+                    let (p, normal, area) = uniform_boundary_point(&scene.boundary, &mut rng);
+                    let v = entry_pdf(&scene, &profile, scale, &axes, x, p, normal) * area;
+                    sum += v;
+                    sq += v * v;
+                    let f = bump(p) * area;
+                    f_sum += f;
+                    f_sq += f * f;
+                }
+                let stats = |s: f64, q: f64| {
+                    let m = s / n as f64;
+                    (m, ((q / n as f64 - m * m) / n as f64).sqrt())
+                };
+                let (mean, se) = stats(sum, sq);
+                let se_frac = (fraction * (1.0 - fraction) / n as f64).sqrt();
+                assert!(
+                    (mean - fraction).abs() < 5.0 * (se * se + se_frac * se_frac).sqrt(),
+                    "case {k}: ∫ pdf dA = {mean} ± {se}, hit fraction {fraction} ± {se_frac}"
+                );
+                let (is_mean, is_se) = stats(is_sum, is_sq);
+                let (f_mean, f_se) = stats(f_sum, f_sq);
+                assert!(
+                    (is_mean - f_mean).abs() < 5.0 * (is_se * is_se + f_se * f_se).sqrt(),
+                    "case {k}: E[f / pdf] = {is_mean} ± {is_se}, ∫ f dA = {f_mean} ± {f_se}"
+                );
             }
-            let mean = sum / n as f64;
-            let se = ((sq / n as f64 - mean * mean) / n as f64).sqrt();
-            let se_frac = (fraction * (1.0 - fraction) / n as f64).sqrt();
-            assert!(
-                (mean - fraction).abs() < 5.0 * (se * se + se_frac * se_frac).sqrt(),
-                "case {k}: ∫ pdf dA = {mean} ± {se}, hit fraction {fraction} ± {se_frac}"
-            );
         }
     }
 

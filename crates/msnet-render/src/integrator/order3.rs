@@ -19,7 +19,7 @@ use glam::DVec3;
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
-use super::entry_points::{RadialProfile, sample_entry_point};
+use super::entry_points::{MAX_LIGHT_AXES, RadialProfile, sample_entry_point};
 use super::fast::CameraSegment;
 use super::images::{ImagePlanes, SignedImages};
 use super::light_paths::LightPath;
@@ -191,7 +191,8 @@ pub(crate) fn order3_from_entry_samples(
         let t = distance.sample(rng.random());
         let pdf_t = distance.pdf(t);
         let x = o + d * t;
-        let Some(entry) = sample_entry_point(scene, profile, x, rng) else {
+        let (toward, count) = light_directions(scene, &emitters, x);
+        let Some(entry) = sample_entry_point(scene, profile, x, &toward[..count], rng) else {
             continue;
         };
         let ct = seg.transmittance(scene, t);
@@ -234,6 +235,28 @@ pub(crate) fn order3_from_entry_samples(
         }
     }
     field.evaluate_collected(-d, scratch)
+}
+
+/// Directions from the receiver `x` toward the lights, for the entry points' probes toward the light
+/// ([`super::entry_points`]). None for the planes' light: probes toward the planes, tried, doubled the
+/// indirect term's cost (every entry point on the face toward a plane gathers from it, recursively) and gained
+/// nothing at equal time (forward box: full-image error × time unchanged; thin slab: 37 % slower, same error).
+fn light_directions(
+    scene: &RenderScene,
+    emitters: &Emitters,
+    x: DVec3,
+) -> ([DVec3; MAX_LIGHT_AXES], usize) {
+    let mut dirs = [DVec3::ZERO; MAX_LIGHT_AXES];
+    let mut count = 0;
+    if let Emitters::Lights = emitters {
+        for ls in scene.lights.iter().filter_map(|l| l.sample_at(x)) {
+            if count < MAX_LIGHT_AXES && ls.to_light.is_finite() {
+                dirs[count] = ls.to_light;
+                count += 1;
+            }
+        }
+    }
+    (dirs, count)
 }
 
 /// The flux density F = ∫ L_plane cos θ dω that the planes send into the boundary point `outside` (outward
