@@ -516,8 +516,7 @@ mod tests {
         assert_eq!(out.len(), 1);
         let (sign, per_channel) = out[0];
         assert_eq!(sign, -1.0);
-        for c in 0..3 {
-            let (q, w) = per_channel[c];
+        for (c, &(q, w)) in per_channel.iter().enumerate() {
             let expected = p + DVec3::Y * (2.0 * (0.5 + planes.z_b[c]));
             assert!(
                 (q - expected).length() < 1e-12,
