@@ -120,9 +120,13 @@ pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
         format!(
             "camera paths cut after two scatterings (optical size sigma_t x mean chord = {optical:.2} mfp >= 1: measured 0.044 vs 0.89 relative RMSE for VRLs at 2 s on the thick sphere)"
         )
+    } else if !loaded.scene.surfaces.is_empty() {
+        format!(
+            "camera paths cut after two scatterings (optical size {optical:.2} mfp < 1, but with planes, which are most of the image and want frames: on the thin slab's floor the full image at 4 s measured 0.022 for paths vs 0.031 for VRLs)"
+        )
     } else {
         format!(
-            "single scattering + VRLs (optical size {optical:.2} mfp < 1: VRLs measured lower noise on the thin slab, 0.063 vs 0.116 at 1 s)"
+            "single scattering + VRLs (optical size {optical:.2} mfp < 1 and no planes: on the thin slab without its floor VRLs measured 0.048 vs 0.117 for camera paths at 4 s)"
         )
     };
     let shape = match loaded.scene.medium.boundary {

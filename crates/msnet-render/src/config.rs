@@ -121,12 +121,16 @@ pub enum LowOrders {
 }
 
 impl LowOrders {
-    /// The estimator with the lower noise at equal time for a scene, by its optical size σ̄t × mean chord (4V/S):
-    /// camera paths from one mean free path up, VRLs below. Measured (relative RMSE of orders 1 + 2 at equal
-    /// time, two seeds): thick sphere (≈ 35 mfp) 0.044 paths vs 0.89 VRLs at 2 s; 1 mm milk sphere (4.3 mfp)
-    /// 0.074 vs 0.30 at 1 s; thin slab (0.33 mfp) 0.116 vs 0.063 at 1 s.
+    /// The estimator with the lower full-image error at equal time for a scene: camera paths in a medium of one
+    /// mean free path or more (optical size σ̄t × mean chord, 4V/S), and in a thinner one seen with planes; VRLs
+    /// only in a thin medium without planes. Measured (relative RMSE, two seeds): thick sphere (≈ 35 mfp),
+    /// orders 1 + 2 at 2 s, 0.044 paths vs 0.89 VRLs; 1 mm milk sphere (4.3 mfp), 0.074 vs 0.30 at 1 s; thin
+    /// slab (0.33 mfp) on its floor, the full image at 4 s, 0.022 / 0.019 paths vs 0.031 / 0.026 VRLs (path tracer
+    /// 0.024 / 0.021): the floor and the light between it and the medium are most of that image, and VRLs cost one
+    /// evaluation per light path per camera ray, so paths render 2.3× the frames; the same slab without its floor,
+    /// 0.117 / 0.118 paths vs 0.048 / 0.045 VRLs (path tracer 0.060 / 0.065): there orders 1 and 2 are the image.
     pub fn for_scene(scene: &RenderScene) -> Self {
-        if scene.mean_sigma_t() * scene.boundary.mean_chord() >= 1.0 {
+        if scene.mean_sigma_t() * scene.boundary.mean_chord() >= 1.0 || !scene.planes.is_empty() {
             LowOrders::Path
         } else {
             LowOrders::Vrl
