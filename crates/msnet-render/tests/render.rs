@@ -239,6 +239,47 @@ fn extreme_media_and_placements_give_finite_images() {
     }
 }
 
+/// A stiff medium (σt = 10⁶ per scene unit, a sphere 10⁶ mfp across): the fast method's default orders 1 and 2
+/// (`LowOrders::for_scene`: camera paths there) keep the path tracer's finite, non-zero order 2. VRLs cannot:
+/// their light paths enter the sphere at random over its lit side, and a VRL lights a camera ray only if it
+/// enters within a few mean free paths (10⁻⁶) of it, so in practice none does (a sampling limit, not an
+/// underflow; msnet-render warns when VRLs are asked for in such a medium).
+#[test]
+fn the_default_low_orders_keep_order_2_in_a_stiff_medium() {
+    let m = r#"{"sigma_s": [9e5, 9e5, 9e5], "sigma_a": [1e5, 1e5, 1e5], "g": 0.3, "boundary": {"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}}"#;
+    let s = scene(m, POINT, "", 16);
+    assert_eq!(
+        msnet_render::LowOrders::for_scene(&s),
+        msnet_render::LowOrders::Path
+    );
+    let terms = [Term::Order1, Term::Order2];
+    let pt = run(&s, Method::PathTrace, &terms, 256, &MsSource::None, 21);
+    let fast = render(
+        &s,
+        &MsSource::None,
+        &RenderConfig {
+            terms: terms.to_vec(),
+            frames: 256,
+            seed: 22,
+            low_orders: msnet_render::LowOrders::for_scene(&s),
+            ..RenderConfig::default()
+        },
+        &|_| {},
+    );
+    for term in terms {
+        let (a, b, sigma) = common::image_sums(&pt, &fast, term);
+        println!("{term:?}: path tracer {a:.5e}, fast {b:.5e} ± {sigma:.2e}");
+        assert!(
+            a > 0.0 && b > 0.0 && a.is_finite() && b.is_finite(),
+            "{term:?}: {a} {b}"
+        );
+        assert!(
+            (a - b).abs() < 4.0 * sigma,
+            "{term:?}: {a} vs {b} ± {sigma}"
+        );
+    }
+}
+
 #[test]
 fn joint_and_uniform_vrl_sampling_agree() {
     for g in [0.0, 0.8] {
