@@ -129,6 +129,27 @@ pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
             "single scattering + VRLs (optical size {optical:.2} mfp < 1 and no planes: on the thin slab without its floor VRLs measured 0.048 vs 0.117 for camera paths at 4 s)"
         )
     };
+    let reduced = loaded
+        .medium
+        .sigma_t()
+        .iter()
+        .zip(loaded.medium.sigma_s().iter())
+        .zip(loaded.medium.g().iter())
+        .map(|((t, s), g)| t - g * s)
+        .sum::<f64>()
+        / 3.0
+        * chord;
+    let indirect = if loaded.scene.surfaces.is_empty() {
+        String::new()
+    } else if reduced >= 20.0 {
+        format!(
+            "; the indirect term by its own estimator with J (transport optical size sigma_t' x mean chord = {reduced:.1} >= 20: on the thick sphere, 34, it measured 0.075 against 0.084 for the path tracer's estimator at 4 s)"
+        )
+    } else {
+        format!(
+            "; the indirect term by the path tracer's estimator restricted to it (transport optical size sigma_t' x mean chord = {reduced:.1} < 20: camera paths are short there; measured at 4 s, 0.076 against 0.090 on the 1 mm milk sphere, 0.41 against 0.77 on the forward box)"
+        )
+    };
     let shape = match loaded.scene.medium.boundary {
         Boundary::Sphere { .. } => {
             "a sphere: one image about the tilted tangent plane; k and the tilt blend calibrated by precompute against an exact simulation of this sphere (total and exit distribution), k carried to oblique beams by the same simulation at five incidence angles; z_b following the Milne depth profile; each source's beam cut where it leaves the medium; in table.json"
@@ -150,7 +171,7 @@ pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
         "entry points sampled around each camera segment (camera-driven, 4 per pixel and frame)"
     };
     format!(
-        "fast method: orders 1-2 by {low}; order >= 3 with the boundary-aware image model ({shape}), sources: {sources}; exact first bounces K = 1 (msnet-render --exact-bounces K > 1 traces the first K bounces and takes the table from the K-th scattering vertex, but needs the light paths' sources, about 30x the camera-driven sources' cost per frame, and on the forward box, the scene it was meant for, moved order 3+ only from 1.155 / 1.135 / 1.118 of the path tracer's to 1.128 / 1.119 / 1.101 at K = 2, with K = 3 and 5 no better and 6-9x noisier). The paper's model (infinite medium, light-path sources, VRLs) is rendered as paper+network for comparison."
+        "fast method: orders 1-2 by {low}{indirect}; order >= 3 with the boundary-aware image model ({shape}), sources: {sources}; exact first bounces K = 1 (msnet-render --exact-bounces K > 1 traces the first K bounces and takes the table from the K-th scattering vertex, but needs the light paths' sources, about 30x the camera-driven sources' cost per frame, and on the forward box, the scene it was meant for, moved order 3+ only from 1.155 / 1.135 / 1.118 of the path tracer's to 1.128 / 1.119 / 1.101 at K = 2, with K = 3 and 5 no better and 6-9x noisier). The paper's model (infinite medium, light-path sources, VRLs) is rendered as paper+network for comparison."
     )
 }
 

@@ -202,7 +202,7 @@ fn term_bias_section(out: &Path, rows: &[&Value]) -> String {
         return String::new();
     };
     let mut md = String::from(
-        "\n## Bias by term, channel and region\n\nEach term's mean, method / path-traced reference's own image of that term, per channel over the image and per region (interior: the pixel's ray crosses ≥ 80 % of the longest chord; silhouette: ≤ 30 %), at the largest budget, with the boundary model and the sources each method used. The ratios include each render's noise (compare the term's relative RMSE). For order 3+, above 1 is light that the bounded medium loses through its boundary and the model keeps; the indirect term is the light between the planes and the medium.\n\n| method | term | boundary model | sources | orders 1-2 | R | G | B | interior | silhouette |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "\n## Bias by term, channel and region\n\nEach term's mean, method / path-traced reference's own image of that term, per channel over the image and per region (interior: the pixel's ray crosses ≥ 80 % of the longest chord; silhouette: ≤ 30 %), at the largest budget, with the boundary model and the sources each method used. The ratios include each render's noise (compare the term's relative RMSE). For order 3+, above 1 is light that the bounded medium loses through its boundary and the model keeps; the indirect term is the light between the planes and the medium.\n\n| method | term | boundary model | sources | orders 1-2 / indirect | R | G | B | interior | silhouette |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     md.push_str(&missing_terms(rows, &reference.terms));
     for r in rows.iter().filter(|r| r["method"] != "pt") {
@@ -220,7 +220,11 @@ fn term_bias_section(out: &Path, rows: &[&Value]) -> String {
                 r["method"].as_str().unwrap_or("?"),
                 r["ms-boundary"].as_str().unwrap_or("-"),
                 r["ms-sources"].as_str().unwrap_or("-"),
-                r["low-orders"].as_str().unwrap_or("-"),
+                format!(
+                    "{} / {}",
+                    r["low-orders"].as_str().unwrap_or("-"),
+                    r["indirect"].as_str().unwrap_or("-")
+                ),
                 ratio(0),
                 ratio(1),
                 ratio(2),

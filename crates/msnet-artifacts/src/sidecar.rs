@@ -243,6 +243,9 @@ pub struct ImageMeta {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub incidence_scaled: Option<bool>,
     pub low_orders: Option<String>,
+    /// The fast method's estimator of the indirect term (`fast` or `path`), where it computed that term.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub indirect: Option<String>,
     /// K of the exact first bounces of the order ≥ 3 term (`msnet-render --exact-bounces`), where above 1.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exact_bounces: Option<u32>,

@@ -191,6 +191,46 @@ pub struct RenderConfig {
     /// scattering vertex, its outgoing direction) is the dirac source of orders ≥ K + 2. 1 is the paper's method.
     /// Above 1 the sources are the light paths' (there is no camera-driven sampling of scattering vertices).
     pub exact_bounces: u32,
+    /// How the fast method computes the indirect term.
+    pub indirect: IndirectEstimator,
+}
+
+/// How the fast method computes the indirect term (the light between the planes and the medium).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IndirectEstimator {
+    /// The fast method's own ([`crate::integrator::indirect`]): a plane seen by the camera reflects a recursive
+    /// fast-method ray; in the medium, a camera walk for one or two scatterings and entry points lit by the
+    /// planes, with J and the boundary model, for three or more.
+    Fast,
+    /// The path tracer's own estimator restricted to the indirect term: a camera path that bounces off the
+    /// planes, next-event estimation at every event (unbiased; no J).
+    Path,
+}
+
+/// The transport optical size (σ̄t′ × mean chord) from which the fast method's own indirect estimator beats the
+/// path tracer's ([`IndirectEstimator::for_scene`]).
+pub const INDIRECT_FAST_FROM_TRANSPORT_SIZE: f64 = 20.0;
+
+impl IndirectEstimator {
+    /// The estimator with the lower full-image error at equal time, by the medium's transport optical size
+    /// σ̄t′ × mean chord (σt′ = σt − g σs, the mean chord 4V/S): in a medium that light crosses in a few transport
+    /// mean free paths a camera path through it is short, and the path tracer's estimator is both cheaper and
+    /// unbiased; in a thick one its walks grow long, and J's shortcut pays. Measured, full-image relative RMSE at
+    /// 4 s against a 40-s reference, two seeds, fast / path: thick sphere (σ̄t′ × chord 34) 0.075 / 0.083 against
+    /// 0.084 / 0.088; thick box (24) 0.068 / 0.067 against 0.067 / 0.066; 1 mm milk sphere (4.3) 0.090 / 0.094
+    /// against 0.076 / 0.078; forward box (1.0) 0.86 / 0.69 against 0.42 / 0.40; thin slab (0.3) 0.024 / 0.025
+    /// against 0.019 / 0.019.
+    pub fn for_scene(scene: &RenderScene) -> Self {
+        let reduced = (0..3)
+            .map(|c| scene.sigma_t[c] - scene.phase[c].g() * scene.sigma_s[c])
+            .sum::<f64>()
+            / 3.0;
+        if reduced * scene.boundary.mean_chord() >= INDIRECT_FAST_FROM_TRANSPORT_SIZE {
+            IndirectEstimator::Fast
+        } else {
+            IndirectEstimator::Path
+        }
+    }
 }
 
 /// The largest K of [`RenderConfig::exact_bounces`].
@@ -235,6 +275,7 @@ impl Default for RenderConfig {
             sources: SourceSampling::LightPaths,
             low_orders: LowOrders::Vrl,
             exact_bounces: 1,
+            indirect: IndirectEstimator::Fast,
         }
     }
 }

@@ -26,8 +26,8 @@ pub mod scene;
 pub mod terms;
 
 pub use config::{
-    BoundaryModel, FirstFlight, LowOrders, MAX_EXACT_BOUNCES, Method, MsSource, RenderConfig,
-    SourceSampling, VrlSampling,
+    BoundaryModel, FirstFlight, IndirectEstimator, LowOrders, MAX_EXACT_BOUNCES, Method, MsSource,
+    RenderConfig, SourceSampling, VrlSampling,
 };
 pub use film::{Accumulated, BLOCKS};
 pub use integrator::render;

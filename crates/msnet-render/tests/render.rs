@@ -513,7 +513,7 @@ fn vrls_for_all_orders_match_the_path_tracer_order_3_and_up() {
 /// plane's reflection of what the fast method sees (camera ray on the floor) and the camera walks to the floor (camera
 /// ray in the medium) sum to the path tracer's indirect term, per pixel and in the image sum.
 #[test]
-fn the_fast_indirect_term_matches_the_path_tracer_with_vrls_for_all_orders() {
+fn the_fast_indirect_term_matches_the_path_tracer_with_vrls_for_all_orders_and_by_paths() {
     for (label, s) in [
         (
             "milk sphere on a floor",
@@ -538,6 +538,30 @@ fn the_fast_indirect_term_matches_the_path_tracer_with_vrls_for_all_orders() {
             82,
         );
         z_test(&pt, &fast, Term::Indirect, &format!("indirect, {label}"));
+        // The path tracer's estimator inside the fast method (`IndirectEstimator::Path`, what `--indirect auto`
+        // picks for these optically small media), beside a table for order 3+ that it must not touch.
+        assert_eq!(
+            msnet_render::IndirectEstimator::for_scene(&s),
+            msnet_render::IndirectEstimator::Path
+        );
+        let path = render(
+            &s,
+            &MsSource::VrlAllOrders,
+            &RenderConfig {
+                terms: vec![Term::Indirect],
+                frames: 256,
+                seed: 83,
+                indirect: msnet_render::IndirectEstimator::Path,
+                ..RenderConfig::default()
+            },
+            &|_| {},
+        );
+        z_test(
+            &pt,
+            &path,
+            Term::Indirect,
+            &format!("indirect by paths, {label}"),
+        );
     }
 }
 

@@ -19,7 +19,7 @@ use super::path::{PathLimits, walk};
 use super::single::single_scattering;
 use super::surface::{add_direct_reflection, facing_normal};
 use super::vrl::lit_by_vrls;
-use crate::config::{LowOrders, MsSource, RenderConfig, SourceSampling};
+use crate::config::{IndirectEstimator, LowOrders, MsSource, RenderConfig, SourceSampling};
 use crate::geometry::boundary_interval;
 use crate::scene::{RenderScene, Rgb};
 use crate::terms::{PerTerm, Term};
@@ -185,7 +185,13 @@ impl FastFrame<'_> {
         }
         if want[Term::Indirect] && !scene.planes.is_empty() {
             let clock = scratch.seconds.start();
-            let v = self.indirect((o, d), surface, seg.as_ref(), bounces, rng, scratch);
+            let v = match self.config.indirect {
+                IndirectEstimator::Path if bounces == 0 => {
+                    let limits = PathLimits::for_terms(PerTerm::from_fn(|t| t == Term::Indirect));
+                    walk(scene, o, d, self.config, &limits, rng).0[Term::Indirect]
+                }
+                _ => self.indirect((o, d), surface, seg.as_ref(), bounces, rng, scratch),
+            };
             out[Term::Indirect] += v;
             scratch.seconds.add(Term::Indirect, clock, 1.0);
         }

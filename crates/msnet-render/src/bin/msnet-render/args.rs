@@ -7,8 +7,8 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, ValueEnum};
 use msnet_artifacts::sidecar::BoundaryCalibrationRecord;
 use msnet_render::{
-    BoundaryModel, FirstFlight, LowOrders, Method, MsSource, RenderConfig, RenderScene,
-    SourceSampling, Term, VrlSampling,
+    BoundaryModel, FirstFlight, IndirectEstimator, LowOrders, Method, MsSource, RenderConfig,
+    RenderScene, SourceSampling, Term, VrlSampling,
 };
 use msnet_table::Table;
 use msnet_table::boundary::{ExtrapolationProfile, INCIDENCE_COSINES};
@@ -66,8 +66,19 @@ pub(crate) enum FirstFlightArg {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum IndirectArg {
+    /// `fast` in a medium of 20 transport mean free paths or more across (sigma_t' x mean chord), `path` below.
+    Auto,
+    /// The fast method's own estimator (J for three or more scatterings after a plane).
+    Fast,
+    /// The path tracer's estimator restricted to the indirect term.
+    Path,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub(crate) enum LowOrdersArg {
-    /// `path` when the medium is optically large (sigma_t x mean chord >= 1), `vrl` otherwise.
+    /// `path` when the medium is optically large (sigma_t x mean chord >= 1) or seen with planes, `vrl`
+    /// otherwise.
     Auto,
     /// Camera paths cut after two scatterings.
     Path,
@@ -182,6 +193,12 @@ pub(crate) struct Args {
     /// in optically thin media), `auto` picks by the medium's optical size (sigma_t x mean chord >= 1: path).
     #[arg(long, value_enum, default_value = "auto")]
     pub(crate) low_orders: LowOrdersArg,
+    /// How the fast method computes the indirect term (light between the planes and the medium): `fast`, its own
+    /// estimator with J for three or more scatterings after a plane; `path`, the path tracer's estimator
+    /// restricted to that term (unbiased, no J); `auto` picks by the medium's transport optical size
+    /// (sigma_t' x mean chord >= 20: fast).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub(crate) indirect: IndirectArg,
     /// Write each term's per-frame sums over 4 x 4 image blocks into the sidecar ("blocks"), for the regression gate.
     #[arg(long)]
     pub(crate) block_stats: bool,
@@ -430,6 +447,11 @@ pub(crate) fn render_config(
             LowOrdersArg::Vrl => LowOrders::Vrl,
         },
         exact_bounces: args.exact_bounces,
+        indirect: match args.indirect {
+            IndirectArg::Auto => IndirectEstimator::for_scene(scene),
+            IndirectArg::Fast => IndirectEstimator::Fast,
+            IndirectArg::Path => IndirectEstimator::Path,
+        },
         sources: match args.ms_sources {
             SourcesArg::Light => SourceSampling::LightPaths,
             SourcesArg::Camera => SourceSampling::Camera {

@@ -103,6 +103,8 @@ fn run(args: Args) -> Result<()> {
             .k()
             .map(|_| config.incidence_scale.is_some()),
         low_orders: fast.then(|| format!("{:?}", config.low_orders).to_lowercase()),
+        indirect: (fast && config.terms.contains(&Term::Indirect) && !scene.planes.is_empty())
+            .then(|| format!("{:?}", config.indirect).to_lowercase()),
         exact_bounces: (fast && ms.is_precomputed() && config.exact_bounces > 1)
             .then_some(config.exact_bounces),
         ms_sources: (fast && ms.is_precomputed()).then(|| match config.sources_for(&scene) {
