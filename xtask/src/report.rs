@@ -216,15 +216,12 @@ fn term_bias_section(out: &Path, rows: &[&Value]) -> String {
             let ratio = |c: usize| f(&rgb[c]) / ref_rgb[c];
             let g = &r["regions"];
             md.push_str(&format!(
-                "| {} | {term} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |\n",
+                "| {} | {term} | {} | {} | {} / {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |\n",
                 r["method"].as_str().unwrap_or("?"),
                 r["ms-boundary"].as_str().unwrap_or("-"),
                 r["ms-sources"].as_str().unwrap_or("-"),
-                format!(
-                    "{} / {}",
-                    r["low-orders"].as_str().unwrap_or("-"),
-                    r["indirect"].as_str().unwrap_or("-")
-                ),
+                r["low-orders"].as_str().unwrap_or("-"),
+                r["indirect"].as_str().unwrap_or("-"),
                 ratio(0),
                 ratio(1),
                 ratio(2),
