@@ -19,7 +19,7 @@ for s in ${SCENES:-thick-sphere-nofloor thick-sphere thick-box milk-sphere forwa
 import json, sys
 s = sys.argv[1]
 f = json.load(open(f'fast-{s}.json')); p = json.load(open(f'pt-{s}.json')); r = json.load(open(f'ref-{s}.json'))
-print(f"## {s}: rel. RMSE at equal time: path tracer {p['rel-rmse']:.4f} ({p['frames']} frames), fast {f['rel-rmse']:.4f} ({f['frames']} frames; on its own terms {f['rel-rmse-same-terms'] or float('nan'):.4f}); fast: {f['low-orders']}, {f['ms-boundary']}, {f['ms-sources']}")
+print(f"## {s}: rel. RMSE at equal time: path tracer {p['rel-rmse']:.4f} ({p['frames']} frames), fast {f['rel-rmse']:.4f} ({f['frames']} frames; on its own terms {f['rel-rmse-same-terms'] or float('nan'):.4f}); fast: orders 1-2 {f['low-orders']}, indirect {f.get('indirect') or '-'}, {f['ms-boundary']}, {f['ms-sources']}")
 print("| term | share of image | fast / ref (whole) | interior | silhouette | term rel. RMSE: fast | path tracer |")
 print("|---|---|---|---|---|---|---|")
 total = sum(sum(t['mean-rgb']) for t in r['terms'].values())
