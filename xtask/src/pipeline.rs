@@ -403,7 +403,7 @@ pub fn run(o: &Options) -> Result<Outcome> {
                 std::slice::from_ref(&file),
             )?;
             let meta = read_image_meta(&file.with_extension("json"))?;
-            rows.push(json!({"method": name, "budget-s": budget, "frames": meta.frames, "wall-time-s": meta.wall_time_s, "rel-rmse": meta.rel_rmse, "rel-rmse-same-terms": meta.rel_rmse_same_terms, "rel-rmse-per-term": meta.rel_rmse_per_term, "regions": meta.regions, "ms-boundary": meta.ms_boundary, "ms-sources": meta.ms_sources, "low-orders": meta.low_orders, "terms": meta.terms, "image": file.with_extension("png").file_name().map(|f| f.to_string_lossy().to_string())}));
+            rows.push(json!({"method": name, "budget-s": budget, "frames": meta.frames, "wall-time-s": meta.wall_time_s, "rel-rmse": meta.rel_rmse, "rel-rmse-same-terms": meta.rel_rmse_same_terms, "rel-rmse-per-term": meta.rel_rmse_per_term, "regions": meta.regions, "ms-boundary": meta.ms_boundary, "ms-sources": meta.ms_sources, "low-orders": meta.low_orders, "indirect": meta.indirect, "exact-bounces": meta.exact_bounces, "terms": meta.terms, "image": file.with_extension("png").file_name().map(|f| f.to_string_lossy().to_string())}));
         }
     }
 

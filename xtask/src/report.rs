@@ -202,9 +202,10 @@ fn term_bias_section(out: &Path, rows: &[&Value]) -> String {
         return String::new();
     };
     let mut md = String::from(
-        "\n## Bias by term, channel and region\n\nEach term's mean, method / path-traced reference's own image of that term, per channel over the image and per region (interior: the pixel's ray crosses ≥ 80 % of the longest chord; silhouette: ≤ 30 %), at the largest budget, with the boundary model and the sources each method used. The ratios include each render's noise (compare the term's relative RMSE). For order 3+, above 1 is light that the bounded medium loses through its boundary and the model keeps; the indirect term is the light between the planes and the medium.\n\n| method | term | boundary model | sources | orders 1-2 / indirect | R | G | B | interior | silhouette |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "\n## Bias by term, channel and region\n\nEach term's mean, method / path-traced reference's own image of that term, per channel over the image and per region (interior: the pixel's ray crosses ≥ 80 % of the longest chord; silhouette: ≤ 30 %), at the largest budget, with the boundary model and the sources each method used. The ratios include each render's noise (compare the term's relative RMSE). For order 3+, above 1 is light that the bounded medium loses through its boundary and the model keeps; the indirect term is the light between the planes and the medium.\n\n",
     );
     md.push_str(&missing_terms(rows, &reference.terms));
+    md.push_str("| method | term | boundary model | sources | orders 1-2 / indirect | R | G | B | interior | silhouette |\n|---|---|---|---|---|---|---|---|---|---|\n");
     for r in rows.iter().filter(|r| r["method"] != "pt") {
         for term in BIAS_TERMS {
             let (Some(rgb), Some(ref_rgb)) = (
