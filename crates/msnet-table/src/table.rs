@@ -147,6 +147,25 @@ impl Table {
         &self.stderr[c * n..(c + 1) * n]
     }
 
+    /// Every value as an (channel, ρ, z, θ, φ) array view, without a copy.
+    pub fn view(&self) -> ndarray::ArrayView5<'_, f32> {
+        ndarray::ArrayView5::from_shape(self.shape(), &self.values).expect(
+            "the values hold exactly the grid's cells (checked when the table is built or read)",
+        )
+    }
+
+    /// Channel `c`'s values as a (ρ, z, θ, φ) array view.
+    pub fn channel_view(&self, c: usize) -> ndarray::ArrayView4<'_, f32> {
+        self.view().index_axis_move(ndarray::Axis(0), c)
+    }
+
+    /// Channel `c`'s standard errors as a (ρ, z, θ, φ) array view.
+    pub fn channel_stderr_view(&self, c: usize) -> ndarray::ArrayView4<'_, f32> {
+        let [_, a, b, d, e] = self.shape();
+        ndarray::ArrayView4::from_shape([a, b, d, e], self.channel_stderr(c))
+            .expect("the standard errors hold exactly the grid's cells")
+    }
+
     pub fn channel_mut(&mut self, c: usize) -> (&mut [f32], &mut [f32]) {
         let n = self.cells_per_channel();
         (
@@ -236,6 +255,37 @@ impl Table {
                 for (it, wt) in [(t0, 1.0 - ft), (t1, ft)] {
                     let a = at(ir, iz, it, p0);
                     let b = at(ir, iz, it, p1);
+                    sum += w_rz * wt * (a + fp * (b - a));
+                }
+            }
+        }
+        sum
+    }
+
+    /// [`Table::lookup`] with the 16 cells read through [`Table::channel_view`] (bounds-checked ndarray indexing)
+    /// instead of the flat index: kept as the baseline of the lookup bench (`msnet-weights --bench eval`,
+    /// `table_lookup` against `table_lookup_ndarray`) and tested equal to it.
+    #[doc(hidden)]
+    pub fn lookup_through_view(&self, c: usize, rho: f64, z: f64, theta: f64, phi: f64) -> f64 {
+        let g = &self.grids[c];
+        if !crate::grid::covers(rho, z, g.rho.max(), g.z.min(), g.z.max()) {
+            return 0.0;
+        }
+        let (r0, r1, fr) = interpolation_weights(g.rho.edges(), rho);
+        let (z0, z1, fz) = interpolation_weights(g.z.edges(), z);
+        let (t0, t1, ft) = interpolation_weights(g.theta.edges(), theta);
+        let (p0, p1, fp) = interpolation_weights(g.phi.edges(), phi);
+        let view = self.channel_view(c);
+        let mut sum = 0.0;
+        for (ir, wr) in [(r0, 1.0 - fr), (r1, fr)] {
+            for (iz, wz) in [(z0, 1.0 - fz), (z1, fz)] {
+                let w_rz = wr * wz;
+                if w_rz == 0.0 {
+                    continue;
+                }
+                for (it, wt) in [(t0, 1.0 - ft), (t1, ft)] {
+                    let a = view[[ir, iz, it, p0]] as f64;
+                    let b = view[[ir, iz, it, p1]] as f64;
                     sum += w_rz * wt * (a + fp * (b - a));
                 }
             }
@@ -488,6 +538,37 @@ pub fn table_dir(path: &Path) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The array views are the flat storage's cells, and the lookup through them is the lookup.
+    #[test]
+    fn the_array_views_and_their_lookup_match_the_flat_storage() {
+        let grids =
+            std::array::from_fn(|_| crate::grid::Grid::warped(8.0, -8.0, 8.0, [6, 10, 4, 3]));
+        let mut table = Table::zeros(grids);
+        for c in 0..CHANNELS {
+            let (values, errors) = table.channel_mut(c);
+            for (k, (v, e)) in values.iter_mut().zip(errors.iter_mut()).enumerate() {
+                *v = ((k * 7 + c * 13) % 17) as f32 + 0.5;
+                *e = k as f32 * 0.01;
+            }
+        }
+        for c in 0..CHANNELS {
+            let (view, errors) = (table.channel_view(c), table.channel_stderr_view(c));
+            for ((index, &v), &e) in view.indexed_iter().zip(errors.iter()) {
+                let cell = [index.0, index.1, index.2, index.3];
+                assert_eq!(v, table.cell(c, cell));
+                assert_eq!(e, table.channel_stderr(c)[table.cell_index(cell)]);
+            }
+            for q in 0..200 {
+                let f = q as f64 / 200.0;
+                let (rho, z, theta, phi) = (8.0 * f, -8.0 + 16.0 * f * f, 3.1 * f, 6.2 * (1.0 - f));
+                assert_eq!(
+                    table.lookup(c, rho, z, theta, phi),
+                    table.lookup_through_view(c, rho, z, theta, phi)
+                );
+            }
+        }
+    }
 
     #[test]
     fn interpolation_is_exact_at_centres_and_linear_between() {

@@ -188,8 +188,7 @@ pub struct ChannelData {
 /// Build the training data of channel `c`: targets, the usable cells and the shuffled 70/30 split.
 pub fn channel_data(table: &Table, c: usize, seed: u64, warp: InputWarp) -> ChannelData {
     let g = &table.grids[c];
-    let [n_r, n_z, n_t, n_p] = g.shape();
-    let values = table.channel(c);
+    let values = table.channel_view(c);
     let errors = table.channel_stderr(c);
     let measures = table.cell_measures(c);
     let smallest = values
@@ -219,32 +218,26 @@ pub fn channel_data(table: &Table, c: usize, seed: u64, warp: InputWarp) -> Chan
         output_shift: 0.0,
         output_scale: 1.0,
     };
-    for ir in 0..n_r {
-        for iz in 0..n_z {
-            for it in 0..n_t {
-                for ip in 0..n_p {
-                    let k = table.cell_index([ir, iz, it, ip]);
-                    let (v, e) = (values[k] as f64, errors[k] as f64);
-                    if v > floor && e > MAX_RELATIVE_STDERR * v {
-                        excluded += 1;
-                        continue;
-                    }
-                    if v < floor {
-                        floored += 1;
-                    }
-                    let raw = [
-                        g.rho.center(ir),
-                        g.z.center(iz),
-                        g.theta.center(it),
-                        g.phi.center(ip),
-                    ];
-                    x.push(std::array::from_fn(|i| norm.input_f64(i, raw[i])));
-                    ln_y.push(v.max(floor).ln());
-                    value.push(v);
-                    measure.push(measures[k]);
-                }
-            }
+    // The view's order is the flat storage's, so k is the cell's flat index into the errors and measures.
+    for (k, ((ir, iz, it, ip), &v)) in values.indexed_iter().enumerate() {
+        let (v, e) = (v as f64, errors[k] as f64);
+        if v > floor && e > MAX_RELATIVE_STDERR * v {
+            excluded += 1;
+            continue;
         }
+        if v < floor {
+            floored += 1;
+        }
+        let raw = [
+            g.rho.center(ir),
+            g.z.center(iz),
+            g.theta.center(it),
+            g.phi.center(ip),
+        ];
+        x.push(std::array::from_fn(|i| norm.input_f64(i, raw[i])));
+        ln_y.push(v.max(floor).ln());
+        value.push(v);
+        measure.push(measures[k]);
     }
     let n = ln_y.len();
     let mean = ln_y.iter().sum::<f64>() / n as f64;

@@ -1,5 +1,5 @@
 //! Network queries per second on one core (all three channels), batched and single, beside a full-table lookup
-//! in the same run.
+//! in the same run (flat indexing, and through the ndarray view).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use msnet_table::Grid;
@@ -52,25 +52,37 @@ fn bench(c: &mut Criterion) {
     });
     let grid = Grid::warped(100.0, -100.0, 100.0, [64, 100, 32, 16]);
     let table = msnet_weights::decode_to_table(&model, &[grid.clone(), grid.clone(), grid]);
-    g.bench_function("table_lookup", |b| {
-        b.iter(|| {
-            (0..n)
-                .map(|q| {
-                    (0..3)
-                        .map(|ch| {
-                            table.lookup(
-                                ch,
-                                cols[0][q] as f64,
-                                cols[1][q] as f64,
-                                cols[2][q] as f64,
-                                cols[3][q] as f64,
-                            )
-                        })
-                        .sum::<f64>()
-                })
-                .sum::<f64>()
-        })
-    });
+    type Lookup = fn(&msnet_table::Table, usize, f64, f64, f64, f64) -> f64;
+    let lookups: [(&str, Lookup); 2] = [
+        ("table_lookup", msnet_table::Table::lookup),
+        // The same interpolation with the cells read through the ndarray view (issue 15: is it slower?).
+        (
+            "table_lookup_ndarray",
+            msnet_table::Table::lookup_through_view,
+        ),
+    ];
+    for (name, lookup) in lookups {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                (0..n)
+                    .map(|q| {
+                        (0..3)
+                            .map(|ch| {
+                                lookup(
+                                    &table,
+                                    ch,
+                                    cols[0][q] as f64,
+                                    cols[1][q] as f64,
+                                    cols[2][q] as f64,
+                                    cols[3][q] as f64,
+                                )
+                            })
+                            .sum::<f64>()
+                    })
+                    .sum::<f64>()
+            })
+        });
+    }
     g.finish();
     let mut d = c.benchmark_group("decode");
     d.sample_size(10);
