@@ -190,7 +190,8 @@ pub(crate) struct Args {
     pub(crate) exact_bounces: u32,
     /// How the fast method computes orders 1 and 2: `path` traces camera paths cut after two scatterings (low
     /// noise in optically thick media), `vrl` uses single scattering and Virtual Ray Lights (the paper's; better
-    /// in optically thin media), `auto` picks by the medium's optical size (sigma_t x mean chord >= 1: path).
+    /// in optically thin media without planes), `auto` picks by the medium's optical size and the planes (sigma_t x
+    /// mean chord >= 1, or any plane: path).
     #[arg(long, value_enum, default_value = "auto")]
     pub(crate) low_orders: LowOrdersArg,
     /// How the fast method computes the indirect term (light between the planes and the medium): `fast`, its own
