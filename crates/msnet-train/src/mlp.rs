@@ -1,7 +1,10 @@
 //! The multilayer perceptron in f64: forward, backward (hand-written backpropagation), Adam.
 //!
 //! Activations are stored unit-major (`h[j][s]` for unit j, sample s) so the inner loops run over the samples of a
-//! batch and vectorise. The parameter order is the one of `msnet_weights::network`.
+//! batch and vectorise; the forward and backward passes are compiled for AVX-512F and AVX2 as well and picked at run
+//! time, without fused multiply-adds, so the weights are the same bits on every CPU (training the default pipeline's
+//! table: 17.5–21.3 s → 12.3–13.2 s wall on two cores; the 39 MB default table 19.3 → 16.4 s). The parameter order
+//! is the one of `msnet_weights::network`.
 
 use msnet_weights::network::{Architecture, INPUTS, layers};
 use rand::RngExt;
@@ -45,6 +48,49 @@ impl Mlp {
     }
 
     fn forward_cached(
+        &self,
+        x: [&[f64]; INPUTS],
+        n: usize,
+    ) -> (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<f64>) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has AVX-512F (checked just above).
+                return unsafe { self.forward_cached_avx512(x, n) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above).
+                return unsafe { self.forward_cached_avx2(x, n) };
+            }
+        }
+        self.forward_cached_body(x, n)
+    }
+
+    /// [`Mlp::forward_cached_body`] compiled for AVX-512F: the same operations in the same order (no fused
+    /// multiply-add, no reassociation), so the same bits, eight samples per instruction.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn forward_cached_avx512(
+        &self,
+        x: [&[f64]; INPUTS],
+        n: usize,
+    ) -> (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<f64>) {
+        self.forward_cached_body(x, n)
+    }
+
+    /// [`Mlp::forward_cached_body`] compiled for AVX2 (without FMA: the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn forward_cached_avx2(
+        &self,
+        x: [&[f64]; INPUTS],
+        n: usize,
+    ) -> (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<f64>) {
+        self.forward_cached_body(x, n)
+    }
+
+    #[inline(always)]
+    fn forward_cached_body(
         &self,
         x: [&[f64]; INPUTS],
         n: usize,
@@ -125,7 +171,9 @@ impl Mlp {
         sum / n as f64
     }
 
-    /// Σ (y − t)² over `target` and its gradient divided by `n` (the whole batch's size), written to `grad`.
+    /// Σ (y − t)² over `target` and its gradient divided by `n` (the whole batch's size), written to `grad`:
+    /// the same body compiled for the widest vectors the CPU has (AVX-512F, AVX2, or the baseline), without fused
+    /// multiply-adds or reassociation, so every CPU gives the same bits.
     fn squared_error_and_gradient(
         &self,
         x: [&[f64]; INPUTS],
@@ -133,8 +181,54 @@ impl Mlp {
         batch: usize,
         grad: &mut [f64],
     ) -> f64 {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has AVX-512F (checked just above).
+                return unsafe { self.squared_error_and_gradient_avx512(x, target, batch, grad) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above).
+                return unsafe { self.squared_error_and_gradient_avx2(x, target, batch, grad) };
+            }
+        }
+        self.squared_error_and_gradient_body(x, target, batch, grad)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn squared_error_and_gradient_avx512(
+        &self,
+        x: [&[f64]; INPUTS],
+        target: &[f64],
+        batch: usize,
+        grad: &mut [f64],
+    ) -> f64 {
+        self.squared_error_and_gradient_body(x, target, batch, grad)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn squared_error_and_gradient_avx2(
+        &self,
+        x: [&[f64]; INPUTS],
+        target: &[f64],
+        batch: usize,
+        grad: &mut [f64],
+    ) -> f64 {
+        self.squared_error_and_gradient_body(x, target, batch, grad)
+    }
+
+    #[inline(always)]
+    fn squared_error_and_gradient_body(
+        &self,
+        x: [&[f64]; INPUTS],
+        target: &[f64],
+        batch: usize,
+        grad: &mut [f64],
+    ) -> f64 {
         let n = target.len();
-        let (h1, h2, y) = self.forward_cached(x, n);
+        let (h1, h2, y) = self.forward_cached_body(x, n);
         let l = layers(self.arch, &self.params);
         let (n1, n2) = (self.arch.hidden1, self.arch.hidden2);
         let (o_b1, o_w2) = (INPUTS * n1, INPUTS * n1 + n1);
@@ -280,6 +374,45 @@ impl Adam {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
+    /// The loss, gradient and forward pass compiled for this CPU's widest vectors are the baseline body's to the
+    /// bit (no fused multiply-add, no reassociation), so trained weights do not depend on the CPU.
+    #[test]
+    fn the_vectorised_passes_give_the_baseline_bits() {
+        let arch = msnet_weights::network::PAPER_ARCHITECTURE;
+        let mut rng = <Pcg64Mcg as rand::SeedableRng>::seed_from_u64(3);
+        let mlp = Mlp::init(arch, &mut rng);
+        let n = 301;
+        let x: [Vec<f64>; INPUTS] =
+            std::array::from_fn(|_| (0..n).map(|_| rng.random_range(-1.0..1.0)).collect());
+        let target: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let cols = x.each_ref().map(|c| c.as_slice());
+        let (mut g_fast, mut g_base) = (
+            vec![0.0; arch.parameter_count()],
+            vec![0.0; arch.parameter_count()],
+        );
+        let e_fast = mlp.squared_error_and_gradient(cols, &target, n, &mut g_fast);
+        let e_base = mlp.squared_error_and_gradient_body(cols, &target, n, &mut g_base);
+        assert_eq!(e_fast.to_bits(), e_base.to_bits());
+        assert!(
+            g_fast
+                .iter()
+                .zip(&g_base)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
+        let (y_fast, y_base) = (
+            mlp.forward_cached(cols, n).2,
+            mlp.forward_cached_body(cols, n).2,
+        );
+        assert!(
+            y_fast
+                .iter()
+                .zip(&y_base)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
+    }
+
     #[test]
     fn tanh_matches_libm() {
         let mut worst = 0.0_f64;
