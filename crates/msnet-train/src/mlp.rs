@@ -13,6 +13,36 @@ use rand_pcg::Pcg64Mcg;
 use crate::ChannelData;
 use rayon::prelude::*;
 
+/// `self.$body(args)` compiled for the widest vectors this CPU has (AVX-512F, AVX2, or the baseline), picked at run
+/// time: the body is `#[inline(always)]`, so each wrapper below gets its own copy built with its target features.
+/// The features add no fused multiply-add and Rust does not reassociate floating point, so every path gives the
+/// same bits. (A closure passed to one generic wrapper is not compiled with the wrapper's features: measured, it
+/// lost the whole gain.)
+macro_rules! on_widest_vectors {
+    ($self:ident . $body:ident ( $($arg:ident : $ty:ty),* $(,)? ) -> $ret:ty) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx512f")]
+            unsafe fn avx512(m: &Mlp, $($arg: $ty),*) -> $ret {
+                m.$body($($arg),*)
+            }
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2(m: &Mlp, $($arg: $ty),*) -> $ret {
+                m.$body($($arg),*)
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has AVX-512F (checked just above).
+                return unsafe { avx512($self, $($arg),*) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above).
+                return unsafe { avx2($self, $($arg),*) };
+            }
+        }
+        $self.$body($($arg),*)
+    }};
+}
+
 /// Samples per chunk of [`Mlp::loss_and_gradient_chunked`] (a fixed size, so that the sums do not depend on
 /// the thread count).
 pub const CHUNK: usize = 256;
@@ -52,41 +82,7 @@ impl Mlp {
         x: [&[f64]; INPUTS],
         n: usize,
     ) -> (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<f64>) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU has AVX-512F (checked just above).
-                return unsafe { self.forward_cached_avx512(x, n) };
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2 (checked just above).
-                return unsafe { self.forward_cached_avx2(x, n) };
-            }
-        }
-        self.forward_cached_body(x, n)
-    }
-
-    /// [`Mlp::forward_cached_body`] compiled for AVX-512F: the same operations in the same order (no fused
-    /// multiply-add, no reassociation), so the same bits, eight samples per instruction.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    unsafe fn forward_cached_avx512(
-        &self,
-        x: [&[f64]; INPUTS],
-        n: usize,
-    ) -> (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<f64>) {
-        self.forward_cached_body(x, n)
-    }
-
-    /// [`Mlp::forward_cached_body`] compiled for AVX2 (without FMA: the same bits).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn forward_cached_avx2(
-        &self,
-        x: [&[f64]; INPUTS],
-        n: usize,
-    ) -> (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<f64>) {
-        self.forward_cached_body(x, n)
+        on_widest_vectors!(self.forward_cached_body(x: [&[f64]; INPUTS], n: usize) -> (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<f64>))
     }
 
     #[inline(always)]
@@ -181,42 +177,12 @@ impl Mlp {
         batch: usize,
         grad: &mut [f64],
     ) -> f64 {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU has AVX-512F (checked just above).
-                return unsafe { self.squared_error_and_gradient_avx512(x, target, batch, grad) };
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2 (checked just above).
-                return unsafe { self.squared_error_and_gradient_avx2(x, target, batch, grad) };
-            }
-        }
-        self.squared_error_and_gradient_body(x, target, batch, grad)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    unsafe fn squared_error_and_gradient_avx512(
-        &self,
-        x: [&[f64]; INPUTS],
-        target: &[f64],
-        batch: usize,
-        grad: &mut [f64],
-    ) -> f64 {
-        self.squared_error_and_gradient_body(x, target, batch, grad)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn squared_error_and_gradient_avx2(
-        &self,
-        x: [&[f64]; INPUTS],
-        target: &[f64],
-        batch: usize,
-        grad: &mut [f64],
-    ) -> f64 {
-        self.squared_error_and_gradient_body(x, target, batch, grad)
+        on_widest_vectors!(self.squared_error_and_gradient_body(
+            x: [&[f64]; INPUTS],
+            target: &[f64],
+            batch: usize,
+            grad: &mut [f64]
+        ) -> f64)
     }
 
     #[inline(always)]
