@@ -48,6 +48,11 @@ pub const MAX_RELATIVE_STDERR: f64 = 1.0;
 /// 4.0 / 3.0 / 4.2 %, and the order-3+ render with the boundary image model (whose J_real − J_image amplifies
 /// the networks' relative error near the source about fivefold) moved from 0.21 to 0.13 relative RMSE against
 /// the full-table render. At 1.0 the far, dim cells go untrained (validation MSE of ln J 4–6).
+/// Measured since (`docs/measurements/network-seeds.sh`, 10 000 iterations, training seeds 1 / 2 / 3, render
+/// against the full table's with the image model): 0.9 gives 0.107 / 0.081 / 0.115, 0.97 gives 0.083 / 0.069 (seeds
+/// 1 / 2; validation MSE of ln J 0.5–0.6 against 0.3–0.4, decoded L2 3.5 / 3.4 / 3.8 % on seed 1) and 1.0 gives
+/// 0.064 / 0.063 / 0.064. With the paper's infinite model the same networks are 0.021–0.026 (0.9) and 0.015–0.017
+/// (1.0) from the table. A higher default waits for the gate's re-bless and the pipeline's equal-time figures.
 pub const DEFAULT_EMPHASIS: f64 = 0.9;
 /// Validation cells used for the loss curve (the final figures use all of them).
 const CURVE_VALIDATION_CELLS: usize = 8192;
