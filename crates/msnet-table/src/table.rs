@@ -231,35 +231,11 @@ impl Table {
     /// J of channel `c` at (ρ, z, θ, φ) (mfp, radians, φ folded into [0, π]), interpolated multilinearly between cell
     /// centres and held constant between the outermost centres and the grid's edges. Zero outside the grid.
     pub fn lookup(&self, c: usize, rho: f64, z: f64, theta: f64, phi: f64) -> f64 {
-        let g = &self.grids[c];
-        if !crate::grid::covers(rho, z, g.rho.max(), g.z.min(), g.z.max()) {
-            return 0.0;
-        }
-        let [_, n_z, n_t, n_p] = g.shape();
-        let (r0, r1, fr) = interpolation_weights(g.rho.edges(), rho);
-        let (z0, z1, fz) = interpolation_weights(g.z.edges(), z);
-        let (t0, t1, ft) = interpolation_weights(g.theta.edges(), theta);
-        let (p0, p1, fp) = interpolation_weights(g.phi.edges(), phi);
+        let [_, n_z, n_t, n_p] = self.grids[c].shape();
         let data = self.channel(c);
-        let at = |ir: usize, iz: usize, it: usize, ip: usize| {
+        self.interpolate(c, rho, z, theta, phi, |ir, iz, it, ip| {
             data[((ir * n_z + iz) * n_t + it) * n_p + ip] as f64
-        };
-
-        let mut sum = 0.0;
-        for (ir, wr) in [(r0, 1.0 - fr), (r1, fr)] {
-            for (iz, wz) in [(z0, 1.0 - fz), (z1, fz)] {
-                let w_rz = wr * wz;
-                if w_rz == 0.0 {
-                    continue;
-                }
-                for (it, wt) in [(t0, 1.0 - ft), (t1, ft)] {
-                    let a = at(ir, iz, it, p0);
-                    let b = at(ir, iz, it, p1);
-                    sum += w_rz * wt * (a + fp * (b - a));
-                }
-            }
-        }
-        sum
+        })
     }
 
     /// [`Table::lookup`] with the 16 cells read through [`Table::channel_view`] (bounds-checked ndarray indexing)
@@ -267,6 +243,21 @@ impl Table {
     /// `table_lookup` against `table_lookup_ndarray`) and tested equal to it.
     #[doc(hidden)]
     pub fn lookup_through_view(&self, c: usize, rho: f64, z: f64, theta: f64, phi: f64) -> f64 {
+        let view = self.channel_view(c);
+        self.interpolate(c, rho, z, theta, phi, |ir, iz, it, ip| view[[ir, iz, it, ip]] as f64)
+    }
+
+    /// The multilinear interpolation of both lookups, reading cell (iρ, iz, iθ, iφ) of channel `c` through `cell`.
+    #[inline(always)]
+    fn interpolate(
+        &self,
+        c: usize,
+        rho: f64,
+        z: f64,
+        theta: f64,
+        phi: f64,
+        cell: impl Fn(usize, usize, usize, usize) -> f64,
+    ) -> f64 {
         let g = &self.grids[c];
         if !crate::grid::covers(rho, z, g.rho.max(), g.z.min(), g.z.max()) {
             return 0.0;
@@ -275,7 +266,6 @@ impl Table {
         let (z0, z1, fz) = interpolation_weights(g.z.edges(), z);
         let (t0, t1, ft) = interpolation_weights(g.theta.edges(), theta);
         let (p0, p1, fp) = interpolation_weights(g.phi.edges(), phi);
-        let view = self.channel_view(c);
         let mut sum = 0.0;
         for (ir, wr) in [(r0, 1.0 - fr), (r1, fr)] {
             for (iz, wz) in [(z0, 1.0 - fz), (z1, fz)] {
@@ -284,8 +274,8 @@ impl Table {
                     continue;
                 }
                 for (it, wt) in [(t0, 1.0 - ft), (t1, ft)] {
-                    let a = view[[ir, iz, it, p0]] as f64;
-                    let b = view[[ir, iz, it, p1]] as f64;
+                    let a = cell(ir, iz, it, p0);
+                    let b = cell(ir, iz, it, p1);
                     sum += w_rz * wt * (a + fp * (b - a));
                 }
             }
