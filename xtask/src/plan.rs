@@ -4,6 +4,10 @@
 use msnet_artifacts::scene::{Boundary, LoadedScene};
 use msnet_medium::Rgb;
 
+/// `msnet_render::INDIRECT_FAST_FROM_TRANSPORT_SIZE`, the transport optical size from which `--indirect auto` takes the
+/// fast method's own indirect estimator; repeated here because xtask runs the renderer as a binary and does not link it.
+const INDIRECT_FAST_FROM_TRANSPORT_SIZE: f64 = 20.0;
+
 /// Orders ≥ 3 are left out when their estimated share of order 1 is below this (see [`order3_estimate`]).
 pub const MS_NEGLIGIBLE: f64 = 0.02;
 
@@ -141,7 +145,7 @@ pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
         * chord;
     let indirect = if loaded.scene.surfaces.is_empty() {
         String::new()
-    } else if reduced >= 20.0 {
+    } else if reduced >= INDIRECT_FAST_FROM_TRANSPORT_SIZE {
         format!(
             "; the indirect term by its own estimator with J (transport optical size sigma_t' x mean chord = {reduced:.1} >= 20: on the thick sphere, 34, it measured 0.075 against 0.084 for the path tracer's estimator at 4 s)"
         )
