@@ -142,9 +142,11 @@ pub(crate) const NEAR_LOSSLESS_OPTICAL_SIZE: f64 = 50.0;
 
 /// Warn where order ≥ 3 from a table or the networks is known to be unreliable: a medium that hardly absorbs and
 /// is many mean free paths across. There J falls off like 1/r and the image model subtracts two nearly equal
-/// fields, so its result follows the table's noise. Measured on an albedo-1 sphere of 100 mfp radius, 16²: the
-/// image model at 0.83, 0.91, 1.05 and 1.43 of the path tracer for four tables (2 000–8 000 photons, different
-/// seeds); the paper's infinite model at 46× (456× at 1 000 mfp).
+/// fields, so its result follows the table's noise. Measured on an albedo-1 sphere of 100 mfp radius, 16²
+/// (`docs/measurements/albedo1.sh`): the image model at 0.83, 0.91, 1.05 and 1.43 of the path tracer for four
+/// tables of 2 000–8 000 photons, at 0.968 and 0.982 for two tables of 20 000 (32 × 50 × 16 × 8, seeds 1 and 2;
+/// path tracer 150 s); at 30 mfp radius, 64², 0.986 (20 000 photons). The paper's infinite model at 46× (456× at
+/// 1 000 mfp).
 pub(crate) fn warn_where_order3_is_unreliable(
     scene: &RenderScene,
     config: &RenderConfig,
@@ -163,7 +165,7 @@ pub(crate) fn warn_where_order3_is_unreliable(
     let optical = scene.mean_sigma_t() * scene.boundary.mean_chord();
     if albedo > NEAR_LOSSLESS_ALBEDO && optical > NEAR_LOSSLESS_OPTICAL_SIZE {
         let model = if config.boundary.k().is_some() {
-            "the image model subtracts two nearly equal fields there, so the term follows the table's noise (measured 0.83-1.43 of the path tracer across four tables of an albedo-1 sphere 100 mfp in radius)"
+            "the image model subtracts two nearly equal fields there, so the term follows the table's noise (on an albedo-1 sphere 100 mfp in radius: 0.83-1.43 of the path tracer across four tables of 2 000-8 000 photons, 0.97-0.98 with 20 000; use at least that many)"
         } else {
             "the infinite model keeps all of that light in the medium (measured 46x the path tracer's at 100 mfp radius, 456x at 1000)"
         };
