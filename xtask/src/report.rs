@@ -26,6 +26,11 @@ fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or(f64::NAN)
 }
 
+/// A figure to four decimals, or "—" where the method has none (a term it does not compute).
+fn figure(v: &Value) -> String {
+    v.as_f64().map_or_else(|| "—".into(), |x| format!("{x:.4}"))
+}
+
 pub fn write(i: &Input) -> Result<()> {
     let table_bytes = std::fs::metadata(i.table_dir.join("table.npy"))
         .map(|m| m.len())
@@ -98,15 +103,15 @@ pub fn write(i: &Input) -> Result<()> {
             .unwrap_or_default();
         let equal = pt_fit.map_or(f64::NAN, |a| (a / f(&row["rel-rmse"])).powi(2));
         md.push_str(&format!(
-            "| {} | {} | {} | {:.2} | {:.4} | {:.4} | {:.4} | {:.4} | {:.2} | {terms} |\n",
+            "| {} | {} | {} | {:.2} | {:.4} | {:.4} | {} | {} | {:.2} | {terms} |\n",
             row["method"].as_str().unwrap_or("?"),
             row["budget-s"],
             row["frames"],
             f(&row["wall-time-s"]),
             f(&row["rel-rmse"]),
             f(&row["rel-rmse-same-terms"]),
-            f(&row["rel-rmse-per-term"]["order3plus"]),
-            f(&row["rel-rmse-per-term"]["indirect"]),
+            figure(&row["rel-rmse-per-term"]["order3plus"]),
+            figure(&row["rel-rmse-per-term"]["indirect"]),
             equal
         ));
     }
