@@ -11,7 +11,7 @@
 //! Cells above the floor whose standard error exceeds their value ([`MAX_RELATIVE_STDERR`]) are pure noise in
 //! the log domain and are left out of both the training and the validation sets (counted in the log).
 //!
-//! **Emphasis.** A fraction [`DEFAULT_EMPHASIS`] of every batch is drawn not uniformly but with probability
+//! **Emphasis.** A fraction [`DEFAULT_EMPHASIS`] (0.99) of every batch is drawn not uniformly but with probability
 //! ∝ measure × J² (the weight of a cell in the linear-domain L2 error the renderer sees). Uniform batches alone fit
 //! the log of the millions of dim cells and neglect the few bright ones next to the source: for forward-scattering
 //! media (g ≈ 0.9), where J has a narrow peak along the beam axis, that left the decoded table's linear relative L2
@@ -43,17 +43,17 @@ pub const LEARNING_RATE: f64 = 0.01;
 pub const VALIDATION_FRACTION: f64 = 0.3;
 /// Cells above the floor with stderr/value above this are excluded.
 pub const MAX_RELATIVE_STDERR: f64 = 1.0;
-/// Fraction of each batch drawn ∝ measure × J² instead of uniformly. 0.9 rather than 0.5: on the thick milk
-/// sphere's table (10 000 iterations) the decoded table's linear rel. L2 fell from 6.4 / 4.4 / 6.6 % to
-/// 4.0 / 3.0 / 4.2 %, and the order-3+ render with the boundary image model (whose J_real − J_image amplifies
-/// the networks' relative error near the source about fivefold) moved from 0.21 to 0.13 relative RMSE against
-/// the full-table render. At 1.0 the far, dim cells go untrained (validation MSE of ln J 4–6).
-/// Measured since (`docs/measurements/network-seeds.sh`, 10 000 iterations, training seeds 1 / 2 / 3, render
-/// against the full table's with the image model): 0.9 gives 0.107 / 0.081 / 0.115, 0.97 gives 0.083 / 0.069 (seeds
-/// 1 / 2; validation MSE of ln J 0.5–0.6 against 0.3–0.4, decoded L2 3.5 / 3.4 / 3.8 % on seed 1) and 1.0 gives
-/// 0.064 / 0.063 / 0.064. With the paper's infinite model the same networks are 0.021–0.026 (0.9) and 0.015–0.017
-/// (1.0) from the table. A higher default waits for the gate's re-bless and the pipeline's equal-time figures.
-pub const DEFAULT_EMPHASIS: f64 = 0.9;
+/// Fraction of each batch drawn ∝ measure × J² instead of uniformly: 0.99. The renderer sees the linear error, and
+/// sampling ∝ J² makes the log-domain loss that error to first order (J²·(δ ln J)² ≈ (δJ)²); the 1 % uniform draws keep
+/// the dim cells' log fit bounded (validation MSE of ln J 0.6–0.7; 4–6 at 1.0, where the far cells go untrained).
+/// Measured with `docs/measurements/network-seeds.sh` (thick sphere's table, 10 000 iterations, the order-3+ render
+/// with the image model against the full table's, training seeds 1 / 2 / 3; decoded-table linear rel. L2 R / G / B):
+/// 0.9 (the default before): 0.107 / 0.081 / 0.115, L2 4.0 / 3.0 / 4.2 % (seed 1); 0.97: 0.083 / 0.069;
+/// **0.99: 0.070 / 0.072 / 0.060**, L2 3.4 / 3.0 / 3.6 %, 3.2 / 3.2 / 3.7 %, 3.0 / 3.1 / 3.3 %; 0.995: 0.087 (seed 1);
+/// 1.0: 0.064 / 0.063 / 0.064. Weights ∝ J^p with p ≠ 2 are worse (seeds 1 / 2, 0.97 or 1.0): p = 1 0.22–0.37,
+/// p = 3 0.19–0.25. The image model's J_real − J_image amplifies the networks' relative error about fivefold
+/// (the same networks with the paper's infinite model are 0.015–0.026 from the table).
+pub const DEFAULT_EMPHASIS: f64 = 0.99;
 /// Validation cells used for the loss curve (the final figures use all of them).
 const CURVE_VALIDATION_CELLS: usize = 8192;
 

@@ -75,7 +75,7 @@ fn synthetic_table() -> Table {
 #[test]
 fn training_recovers_a_smooth_function() {
     let table = synthetic_table();
-    // Half the batches uniform: this test is about the log-domain fit everywhere (the default emphasis, 0.9,
+    // Half the batches uniform: this test is about the log-domain fit everywhere (the default emphasis, 0.99,
     // trades the dim cells' log error for the bright cells' linear error, which the renderer sees).
     let config = TrainConfig {
         iterations: 4000,
