@@ -22,8 +22,8 @@ for rep in $(seq 1 "$REPS"); do
     python3 - "$OUT/$m-$T-$rep.json" "$m" "$T" "$rep" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1])); m, t, rep = sys.argv[2:5]; e = d['rel-rmse-per-term']
-print(f"{m:8s} {t} s repeat {rep}: {d['frames']} frames, rel. RMSE {d['rel-rmse']:.4f}, "
-      f"order 3+ {e['order3plus']:.4f}, indirect {e['indirect']:.4f}", flush=True)
+terms = ', '.join(f"{k} {v:.4f}" for k, v in e.items() if k in ('order3plus', 'indirect') and v is not None)
+print(f"{m:8s} {t} s repeat {rep}: {d['frames']} frames, rel. RMSE {d['rel-rmse']:.4f}, {terms}", flush=True)
 PY
   done
 done
