@@ -49,7 +49,7 @@ pub const MAX_RELATIVE_STDERR: f64 = 1.0;
 /// Measured with `docs/measurements/network-seeds.sh` (thick sphere's table, 10 000 iterations, the order-3+ render
 /// with the image model against the full table's, training seeds 1 / 2 / 3; decoded-table linear rel. L2 R / G / B):
 /// 0.9 (the default before): 0.107 / 0.081 / 0.115, L2 4.0 / 3.0 / 4.2 % (seed 1); 0.97: 0.083 / 0.069;
-/// **0.99: 0.070 / 0.072 / 0.060**, L2 3.4 / 3.0 / 3.6 %, 3.2 / 3.2 / 3.7 %, 3.0 / 3.1 / 3.3 %; 0.995: 0.087 (seed 1);
+/// **0.99: 0.070 / 0.072 / 0.060**, L2 3.4 / 3.0 / 3.6 %, 3.2 / 3.2 / 3.7 %, 3.0 / 3.1 / 3.3 %; 0.995: 0.087 / 0.072;
 /// 1.0: 0.064 / 0.063 / 0.064. Weights ∝ J^p with p ≠ 2 are worse (seeds 1 / 2, 0.97 or 1.0): p = 1 0.22–0.37,
 /// p = 3 0.19–0.25. The image model's J_real − J_image amplifies the networks' relative error about fivefold
 /// (the same networks with the paper's infinite model are 0.015–0.026 from the table).
