@@ -145,10 +145,76 @@ fn precompute_refuses_absurd_sizes_and_work_quickly() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A tiny table and networks trained on it briefly, in a fresh folder: the inputs of the stages after precompute.
+struct Trained {
+    dir: std::path::PathBuf,
+    table: std::path::PathBuf,
+    weights_dir: std::path::PathBuf,
+    weights: std::path::PathBuf,
+}
+
+fn trained(runs: &mut Runs, tag: &str) -> Trained {
+    let dir = temp_dir(tag);
+    let table = dir.join("table");
+    precompute(runs, &table, "1");
+    let weights_dir = dir.join("weights");
+    runs.success(
+        "msnet-train",
+        &[
+            "--table",
+            &s(&table),
+            "--out",
+            &s(&weights_dir),
+            "--iterations",
+            "100",
+            "--batch",
+            "64",
+        ],
+    );
+    let weights = weights_dir.join("weights.msnn");
+    Trained {
+        dir,
+        table,
+        weights_dir,
+        weights,
+    }
+}
+
+/// A copy of `table`'s values whose table.json declares 4001 φ points: a grid its data does not fit.
+fn table_with_a_huge_phi_axis(dir: &Path, table: &Path) -> std::path::PathBuf {
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(table.join("table.json")).unwrap()).unwrap();
+    let mut big = meta.clone();
+    for c in 0..3 {
+        big["axes"][c]["phi"] = serde_json::json!(
+            (0..=4000)
+                .map(|i| i as f64 * std::f64::consts::PI / 4000.0)
+                .collect::<Vec<_>>()
+        );
+    }
+    let big_dir = dir.join("big-like");
+    std::fs::create_dir_all(&big_dir).unwrap();
+    std::fs::copy(table.join("table.npy"), big_dir.join("table.npy")).unwrap();
+    std::fs::write(big_dir.join("table.json"), big.to_string()).unwrap();
+    big_dir
+}
+
+/// The weights.json in `weights_dir` rewritten with another format version; returns the good text to restore.
+fn with_weights_format_version_2(weights_dir: &Path) -> String {
+    let meta_path = weights_dir.join("weights.json");
+    let good_meta = std::fs::read_to_string(&meta_path).unwrap();
+    std::fs::write(
+        &meta_path,
+        good_meta.replace("\"format-version\": 1", "\"format-version\": 2"),
+    )
+    .unwrap();
+    good_meta
+}
+
 #[test]
-fn train_weights_and_render_refuse_bad_inputs_before_writing() {
-    let dir = temp_dir("bin-stages");
-    let mut runs = Runs::new("msnet-train, msnet-weights, msnet-render");
+fn train_refuses_absurd_flags_and_extreme_axes_before_writing() {
+    let dir = temp_dir("bin-train");
+    let mut runs = Runs::new("msnet-train");
     let table = dir.join("table");
     precompute(&mut runs, &table, "1");
     let t = s(&table);
@@ -228,8 +294,17 @@ fn train_weights_and_render_refuse_bad_inputs_before_writing() {
             "64",
         ],
     );
-    let weights = weights_dir.join("weights.msnn");
-    let wf = s(&weights);
+    runs.finish();
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn weights_refuse_non_finite_arguments_outputs_over_a_table_and_grids_their_data_do_not_fit() {
+    let mut runs = Runs::new("msnet-weights");
+    let trained = trained(&mut runs, "bin-weights");
+    let (dir, table, weights_dir) = (&trained.dir, &trained.table, &trained.weights_dir);
+    let t = s(table);
+    let wf = s(&trained.weights);
 
     // msnet-weights: NaN arguments, a decode onto its own --like table, a grid that does not fit its data.
     for args in [
@@ -271,18 +346,7 @@ fn train_weights_and_render_refuse_bad_inputs_before_writing() {
         before,
         "a refused decode changed the table"
     );
-    let mut big = meta.clone();
-    for c in 0..3 {
-        big["axes"][c]["phi"] = serde_json::json!(
-            (0..=4000)
-                .map(|i| i as f64 * std::f64::consts::PI / 4000.0)
-                .collect::<Vec<_>>()
-        );
-    }
-    let big_dir = dir.join("big-like");
-    std::fs::create_dir_all(&big_dir).unwrap();
-    std::fs::copy(table.join("table.npy"), big_dir.join("table.npy")).unwrap();
-    std::fs::write(big_dir.join("table.json"), big.to_string()).unwrap();
+    let big_dir = table_with_a_huge_phi_axis(&trained.dir, &table);
     runs.error(
         "msnet-weights",
         &[
@@ -296,18 +360,31 @@ fn train_weights_and_render_refuse_bad_inputs_before_writing() {
         &["table.npy", "bytes"],
     );
     // weights.json of another format version: refused where it is read.
-    let meta_path = weights_dir.join("weights.json");
-    let good_meta = std::fs::read_to_string(&meta_path).unwrap();
-    std::fs::write(
-        &meta_path,
-        good_meta.replace("\"format-version\": 1", "\"format-version\": 2"),
-    )
-    .unwrap();
+    with_weights_format_version_2(weights_dir);
     runs.error(
         "msnet-weights",
         &["inspect", &wf],
         &["weights.json", "format-version"],
     );
+    runs.finish();
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn render_refuses_bad_references_outputs_over_inputs_absurd_sizes_and_extreme_weights_before_writing()
+ {
+    let mut runs = Runs::new("msnet-render");
+    let trained = trained(&mut runs, "bin-render");
+    let (dir, table, weights_dir, weights) = (
+        &trained.dir,
+        &trained.table,
+        &trained.weights_dir,
+        &trained.weights,
+    );
+    let t = s(table);
+    let wf = s(weights);
+    let big_dir = table_with_a_huge_phi_axis(dir, table);
+    let before = files_of(table);
 
     // msnet-render: a first good render, then bad references that must leave it untouched.
     let scene = tiny_scene(&dir, 12, 10);
@@ -505,6 +582,7 @@ fn train_weights_and_render_refuse_bad_inputs_before_writing() {
         ],
         &["extreme.msnn", "output shift"],
     );
+    let good_meta = with_weights_format_version_2(weights_dir);
     runs.error(
         "msnet-render",
         &[
@@ -521,12 +599,33 @@ fn train_weights_and_render_refuse_bad_inputs_before_writing() {
         ],
         &["weights.json", "format-version"],
     );
-    std::fs::write(&meta_path, &good_meta).unwrap();
+    std::fs::write(weights_dir.join("weights.json"), &good_meta).unwrap();
     assert_eq!(
         files_of(&render_dir),
         rendered,
         "a refused render replaced its outputs"
     );
+    // And the good inputs still work: a finite render against a good reference.
+    let good = s(&refs.join("good.exr"));
+    let mut a = base.to_vec();
+    a.extend(["--reference", good.as_str()]);
+    runs.success("msnet-render", &a);
+    let sidecar: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(render_dir.join("img.json")).unwrap())
+            .unwrap();
+    assert!(
+        sidecar["rel-rmse"].as_f64().is_some_and(f64::is_finite),
+        "{sidecar}"
+    );
+    runs.finish();
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn vrls_in_a_medium_too_dense_for_them_render_finite_with_a_warning() {
+    let dir = temp_dir("bin-dense");
+    let mut runs = Runs::new("msnet-render, dense medium");
+    let scene = tiny_scene(&dir, 12, 10);
     // VRLs in a medium too dense for them (sigma_t = 1e6: order 2 exactly 0, the path tracer's 0.0143): a
     // finite render and a warning that says why, not a silent dark image.
     let mut v: serde_json::Value =
@@ -559,18 +658,6 @@ fn train_weights_and_render_refuse_bad_inputs_before_writing() {
         run.stderr.contains("warning: VRLs carry order 2"),
         "{}",
         run.stderr
-    );
-    // And the good inputs still work: a finite render against a good reference.
-    let good = s(&refs.join("good.exr"));
-    let mut a = base.to_vec();
-    a.extend(["--reference", good.as_str()]);
-    runs.success("msnet-render", &a);
-    let sidecar: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(render_dir.join("img.json")).unwrap())
-            .unwrap();
-    assert!(
-        sidecar["rel-rmse"].as_f64().is_some_and(f64::is_finite),
-        "{sidecar}"
     );
     runs.finish();
     std::fs::remove_dir_all(&dir).unwrap();
