@@ -302,9 +302,14 @@ fn train_refuses_absurd_flags_and_extreme_axes_before_writing() {
 fn weights_refuse_non_finite_arguments_outputs_over_a_table_and_grids_their_data_do_not_fit() {
     let mut runs = Runs::new("msnet-weights");
     let trained = trained(&mut runs, "bin-weights");
-    let (dir, table, weights_dir) = (&trained.dir, &trained.table, &trained.weights_dir);
-    let t = s(table);
-    let wf = s(&trained.weights);
+    let Trained {
+        dir,
+        table,
+        weights_dir,
+        weights,
+    } = trained;
+    let t = s(&table);
+    let wf = s(&weights);
 
     // msnet-weights: NaN arguments, a decode onto its own --like table, a grid that does not fit its data.
     for args in [
@@ -346,7 +351,7 @@ fn weights_refuse_non_finite_arguments_outputs_over_a_table_and_grids_their_data
         before,
         "a refused decode changed the table"
     );
-    let big_dir = table_with_a_huge_phi_axis(&trained.dir, &table);
+    let big_dir = table_with_a_huge_phi_axis(&dir, &table);
     runs.error(
         "msnet-weights",
         &[
@@ -360,14 +365,14 @@ fn weights_refuse_non_finite_arguments_outputs_over_a_table_and_grids_their_data
         &["table.npy", "bytes"],
     );
     // weights.json of another format version: refused where it is read.
-    with_weights_format_version_2(weights_dir);
+    with_weights_format_version_2(&weights_dir);
     runs.error(
         "msnet-weights",
         &["inspect", &wf],
         &["weights.json", "format-version"],
     );
     runs.finish();
-    std::fs::remove_dir_all(dir).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -375,16 +380,16 @@ fn render_refuses_bad_references_outputs_over_inputs_absurd_sizes_and_extreme_we
  {
     let mut runs = Runs::new("msnet-render");
     let trained = trained(&mut runs, "bin-render");
-    let (dir, table, weights_dir, weights) = (
-        &trained.dir,
-        &trained.table,
-        &trained.weights_dir,
-        &trained.weights,
-    );
-    let t = s(table);
-    let wf = s(weights);
-    let big_dir = table_with_a_huge_phi_axis(dir, table);
-    let before = files_of(table);
+    let Trained {
+        dir,
+        table,
+        weights_dir,
+        weights,
+    } = trained;
+    let t = s(&table);
+    let wf = s(&weights);
+    let big_dir = table_with_a_huge_phi_axis(&dir, &table);
+    let before = files_of(&table);
 
     // msnet-render: a first good render, then bad references that must leave it untouched.
     let scene = tiny_scene(&dir, 12, 10);
@@ -582,7 +587,7 @@ fn render_refuses_bad_references_outputs_over_inputs_absurd_sizes_and_extreme_we
         ],
         &["extreme.msnn", "output shift"],
     );
-    let good_meta = with_weights_format_version_2(weights_dir);
+    let good_meta = with_weights_format_version_2(&weights_dir);
     runs.error(
         "msnet-render",
         &[
@@ -618,7 +623,7 @@ fn render_refuses_bad_references_outputs_over_inputs_absurd_sizes_and_extreme_we
         "{sidecar}"
     );
     runs.finish();
-    std::fs::remove_dir_all(dir).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
