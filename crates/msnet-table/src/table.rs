@@ -244,7 +244,9 @@ impl Table {
     #[doc(hidden)]
     pub fn lookup_through_view(&self, c: usize, rho: f64, z: f64, theta: f64, phi: f64) -> f64 {
         let view = self.channel_view(c);
-        self.interpolate(c, rho, z, theta, phi, |ir, iz, it, ip| view[[ir, iz, it, ip]] as f64)
+        self.interpolate(c, rho, z, theta, phi, |ir, iz, it, ip| {
+            view[[ir, iz, it, ip]] as f64
+        })
     }
 
     /// The multilinear interpolation of both lookups, reading cell (iρ, iz, iθ, iφ) of channel `c` through `cell`.
