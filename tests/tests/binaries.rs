@@ -294,6 +294,31 @@ fn train_refuses_absurd_flags_and_extreme_axes_before_writing() {
             "64",
         ],
     );
+    // The fourth-root warp is written into the header (byte 13 = 2) and evaluates to a finite J.
+    let fourth = dir.join("fourth-root");
+    runs.success(
+        "msnet-train",
+        &[
+            "--table",
+            &t,
+            "--out",
+            &s(&fourth),
+            "--iterations",
+            "20",
+            "--batch",
+            "64",
+            "--warp",
+            "signed-fourth-root",
+        ],
+    );
+    let msnn = fourth.join("weights.msnn");
+    assert_eq!(std::fs::read(&msnn).unwrap()[13], 2);
+    let run = runs.success("msnet-weights", &["eval", &s(&msnn), "1", "0.5", "1", "1"]);
+    assert!(
+        !run.stdout.contains("NaN") && !run.stdout.contains("inf"),
+        "{}",
+        run.stdout
+    );
     runs.finish();
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -43,6 +43,10 @@ pub enum InputWarp {
     /// sign(x) √(|x| / max(|min|, |max|)): spreads the cells near the source, where J varies fastest, over the
     /// input range (the default grids are quadratic in the same way).
     SignedSqrt,
+    /// sign(x) (|x| / max(|min|, |max|))^¼: the same for grids that reach hundreds of mfp, where the square root
+    /// still leaves the first mean free paths (all of a forward-scattering medium's peak) in a sliver of the input
+    /// range (`msnet-train --warp signed-fourth-root`; its measurements are in that flag's help).
+    SignedFourthRoot,
 }
 
 impl InputWarp {
@@ -50,6 +54,7 @@ impl InputWarp {
         match self {
             InputWarp::Linear => 0,
             InputWarp::SignedSqrt => 1,
+            InputWarp::SignedFourthRoot => 2,
         }
     }
 
@@ -57,6 +62,7 @@ impl InputWarp {
         match code {
             0 => Some(InputWarp::Linear),
             1 => Some(InputWarp::SignedSqrt),
+            2 => Some(InputWarp::SignedFourthRoot),
             _ => None,
         }
     }
@@ -90,19 +96,24 @@ impl Normalization {
     #[inline]
     pub fn input_f64(&self, i: usize, x: f64) -> f64 {
         let (a, b, inv_scale) = self.affine(i);
-        a * warp(x, inv_scale) + b
+        a * warp(x, inv_scale, self.fourth_root()) + b
     }
 
-    /// Input i as `a · w(x) + b` with `w(x) = x` (inv_scale = 0) or `sign(x) √(|x| · inv_scale)`: the one
-    /// definition of the input map, for the trainer (f64) and the kernels (f32).
+    fn fourth_root(&self) -> bool {
+        self.warp == InputWarp::SignedFourthRoot
+    }
+
+    /// Input i as `a · w(x) + b` with `w(x) = x` (inv_scale = 0) or `sign(x) (|x| · inv_scale)^½` (or `^¼`): the
+    /// one definition of the input map, for the trainer (f64) and the kernels (f32).
     fn affine(&self, i: usize) -> (f64, f64, f64) {
         let (lo, hi) = (self.input_min[i] as f64, self.input_max[i] as f64);
-        let inv = if self.warp == InputWarp::SignedSqrt && i < 2 {
+        let inv = if self.warp != InputWarp::Linear && i < 2 {
             1.0 / lo.abs().max(hi.abs())
         } else {
             0.0
         };
-        let (wl, wh) = (warp(lo, inv), warp(hi, inv));
+        let fourth = self.fourth_root();
+        let (wl, wh) = (warp(lo, inv, fourth), warp(hi, inv, fourth));
         let a = 2.0 / (wh - wl);
         (a, -1.0 - wl * a, inv)
     }
@@ -125,6 +136,7 @@ impl Normalization {
             a: [0.0; INPUTS],
             b: [0.0; INPUTS],
             inv_scale: [0.0; INPUTS],
+            fourth_root: self.fourth_root(),
         };
         for i in 0..INPUTS {
             let (a, b, inv) = self.affine(i);
@@ -136,11 +148,13 @@ impl Normalization {
     }
 }
 
-/// The spatial warp of [`InputWarp::SignedSqrt`], `sign(x) √(|x| · inv_scale)`; the identity for inv_scale = 0.
+/// The spatial warp of [`InputWarp::SignedSqrt`], `sign(x) √(|x| · inv_scale)`, or with `fourth_root` that of
+/// [`InputWarp::SignedFourthRoot`] (the square root taken twice); the identity for inv_scale = 0.
 #[inline]
-fn warp(x: f64, inv_scale: f64) -> f64 {
+fn warp(x: f64, inv_scale: f64, fourth_root: bool) -> f64 {
     if inv_scale != 0.0 {
-        (x.abs() * inv_scale).sqrt().copysign(x)
+        let r = (x.abs() * inv_scale).sqrt();
+        if fourth_root { r.sqrt() } else { r }.copysign(x)
     } else {
         x
     }
@@ -153,13 +167,16 @@ struct KernelMap {
     b: [f32; INPUTS],
     /// 0 for a linear input.
     inv_scale: [f32; INPUTS],
+    /// [`InputWarp::SignedFourthRoot`]: the square root taken twice.
+    fourth_root: bool,
 }
 
 impl KernelMap {
     #[inline(always)]
     fn apply(&self, i: usize, x: f32) -> f32 {
         let w = if self.inv_scale[i] != 0.0 {
-            (x.abs() * self.inv_scale[i]).sqrt().copysign(x)
+            let r = (x.abs() * self.inv_scale[i]).sqrt();
+            if self.fourth_root { r.sqrt() } else { r }.copysign(x)
         } else {
             x
         };
@@ -429,8 +446,12 @@ mod tests {
     use super::*;
 
     fn norm() -> Normalization {
+        norm_with(InputWarp::SignedSqrt)
+    }
+
+    fn norm_with(warp: InputWarp) -> Normalization {
         Normalization {
-            warp: InputWarp::SignedSqrt,
+            warp,
             input_min: [0.0, -60.0, 0.0, 0.0],
             input_max: [60.0, 60.0, std::f32::consts::PI, std::f32::consts::PI],
             output_shift: -6.0,
@@ -480,6 +501,37 @@ mod tests {
         })
     }
 
+    /// Each warp maps the grid's ends to ±1 and the source to the middle of ρ's range, and the fourth root spreads
+    /// the first mean free path over more of the range than the square root (a 1000-mfp grid: 0.18 against 0.03).
+    #[test]
+    fn the_warps_map_the_grid_onto_the_input_range() {
+        let wide = |warp| Normalization {
+            input_min: [0.0, -1000.0, 0.0, 0.0],
+            input_max: [1000.0, 1000.0, 3.0, 3.0],
+            ..norm_with(warp)
+        };
+        for warp in [
+            InputWarp::Linear,
+            InputWarp::SignedSqrt,
+            InputWarp::SignedFourthRoot,
+        ] {
+            let n = wide(warp);
+            for i in 0..INPUTS {
+                assert!((n.input_f64(i, n.input_min[i] as f64) + 1.0).abs() < 1e-12);
+                assert!((n.input_f64(i, n.input_max[i] as f64) - 1.0).abs() < 1e-12);
+            }
+            assert!(n.input_f64(1, 0.0).abs() < 1e-12, "{warp:?}");
+        }
+        let first_mfp = |warp| (wide(warp).input_f64(0, 1.0) + 1.0) / 2.0;
+        assert!((first_mfp(InputWarp::SignedSqrt) - 1e-3_f64.sqrt()).abs() < 1e-12);
+        assert!((first_mfp(InputWarp::SignedFourthRoot) - 1e-3_f64.powf(0.25)).abs() < 1e-12);
+        assert_eq!(
+            InputWarp::from_code(InputWarp::SignedFourthRoot.code()),
+            Some(InputWarp::SignedFourthRoot)
+        );
+        assert_eq!(InputWarp::from_code(3), None);
+    }
+
     /// A kernel evaluating J for a batch.
     type Kernel = fn(&ChannelNet, [&[f32]; INPUTS], &mut [f32]);
 
@@ -506,13 +558,14 @@ mod tests {
     }
 
     /// The f32 kernels against the f64 network with exact tanh and exp, for weights of a trained network's size
-    /// (±0.5) and larger (±1.5, pre-activations well into saturation), and a width other than the paper's.
+    /// (±0.5) and larger (±1.5, pre-activations well into saturation), a width other than the paper's, and each
+    /// input warp.
     #[test]
     fn every_kernel_matches_the_f64_network() {
         let x = queries(1003);
-        for (arch, amplitude, seed) in [
-            (PAPER_ARCHITECTURE, 0.5, 1),
-            (PAPER_ARCHITECTURE, 1.5, 2),
+        for (arch, amplitude, seed, warp) in [
+            (PAPER_ARCHITECTURE, 0.5, 1, InputWarp::SignedSqrt),
+            (PAPER_ARCHITECTURE, 1.5, 2, InputWarp::SignedSqrt),
             (
                 Architecture {
                     hidden1: 13,
@@ -520,9 +573,12 @@ mod tests {
                 },
                 1.0,
                 3,
+                InputWarp::SignedSqrt,
             ),
+            (PAPER_ARCHITECTURE, 0.5, 4, InputWarp::SignedFourthRoot),
+            (PAPER_ARCHITECTURE, 1.5, 5, InputWarp::Linear),
         ] {
-            let net = ChannelNet::pseudo_random(arch, norm(), amplitude, seed);
+            let net = ChannelNet::pseudo_random(arch, norm_with(warp), amplitude, seed);
             let exact: Vec<f64> = (0..x[0].len())
                 .map(|q| reference(&net, std::array::from_fn(|i| x[i][q])))
                 .collect();
@@ -534,9 +590,11 @@ mod tests {
                     .zip(&exact)
                     .map(|(&j, &e)| (j as f64 / e - 1.0).abs())
                     .fold(0.0, f64::max);
-                println!("{name}, {arch:?}, ±{amplitude}: max rel. error of J {worst:.2e}");
+                println!(
+                    "{name}, {arch:?}, ±{amplitude}, {warp:?}: max rel. error of J {worst:.2e}"
+                );
                 // f32 arithmetic on ~500 terms and ln J spread ×3.5: a few 1e-6.
-                assert!(worst < 2e-5, "{name} {arch:?}: {worst:e}");
+                assert!(worst < 2e-5, "{name} {arch:?} {warp:?}: {worst:e}");
             }
         }
     }

@@ -6,11 +6,15 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
 fn random_model(seed: u64) -> CompactModel {
+    random_model_with(seed, InputWarp::SignedSqrt)
+}
+
+fn random_model_with(seed: u64, warp: InputWarp) -> CompactModel {
     let mut rng = Pcg64Mcg::seed_from_u64(seed);
     let nets = std::array::from_fn(|c| ChannelNet {
         arch: PAPER_ARCHITECTURE,
         norm: Normalization {
-            warp: InputWarp::SignedSqrt,
+            warp,
             input_min: [0.0, -50.0, 0.0, 0.0],
             input_max: [
                 50.0 + c as f32,
@@ -38,7 +42,16 @@ fn reseal(mut bytes: Vec<u8>) -> Vec<u8> {
 
 #[test]
 fn round_trip_is_bit_identical_and_the_paper_model_fits_in_7000_bytes() {
-    let model = random_model(1);
+    for (seed, warp) in [
+        (1, InputWarp::SignedSqrt),
+        (3, InputWarp::SignedFourthRoot),
+        (4, InputWarp::Linear),
+    ] {
+        round_trip(random_model_with(seed, warp));
+    }
+}
+
+fn round_trip(model: CompactModel) {
     let bytes = model.encode();
     assert_eq!(model.parameter_count(), 1623);
     assert_eq!(bytes.len(), encoded_len(PAPER_ARCHITECTURE));
@@ -103,6 +116,14 @@ fn rejects_future_version() {
         CompactModel::decode(&reseal(bytes)),
         Err(WeightsError::UnsupportedVersion(2))
     );
+}
+
+#[test]
+fn rejects_an_unknown_input_warp() {
+    let mut bytes = random_model(1).encode();
+    bytes[13] = 3;
+    let err = CompactModel::decode(&reseal(bytes)).unwrap_err();
+    assert!(err.to_string().contains("input warp code 3"), "{err}");
 }
 
 #[test]

@@ -14,6 +14,7 @@ use msnet_table::Table;
 use msnet_table::table::{META_FILE, table_dir};
 use msnet_train::{TrainConfig, train_with_progress};
 use msnet_weights::decode_to_table;
+use msnet_weights::network::InputWarp;
 
 /// Train one 4-20-20-1 tanh network per colour channel on ln J of a table (Adam, L2, 70/30 split) and write
 /// weights.msnn (1623 floats, 6636 bytes), weights.json and train_log.json into --out.
@@ -39,6 +40,23 @@ struct Args {
     /// which dominate the linear-domain error) instead of uniformly; 0 gives uniform batches.
     #[arg(long, default_value_t = msnet_train::DEFAULT_EMPHASIS)]
     emphasis: f64,
+    /// Warp of the spatial inputs (ρ, z) before their map to [-1, 1]. The fourth root puts more of the input
+    /// range on the first mean free paths, which helps grids that reach hundreds of mfp: lowfatmilk's default table
+    /// (1030 mfp, seeds 1 / 2 / 3, decoded-table L2) G 47 / 45 / 42 % -> 21 / 29 / 16 %, B 34 / 33 / 29 % ->
+    /// 17 / 22 / 12 %, but R (g = 0.93) 43 / 50 / 65 % -> 36 / 70 / 86 %; on the thick sphere's 60-mfp table it is
+    /// worse (3.4 / 3.0 / 3.6 % -> 5.2 / 3.8 / 2.8 %), so the square root stays the default.
+    #[arg(long, value_enum, default_value_t = WarpArg::SignedSqrt)]
+    warp: WarpArg,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum WarpArg {
+    /// ρ and z as they are (DESIGN.md §4's linear map).
+    Linear,
+    /// sign(x) √(|x| / extent).
+    SignedSqrt,
+    /// sign(x) (|x| / extent)^(1/4).
+    SignedFourthRoot,
 }
 
 /// Forward and backward passes over this many cells per Adam step (iterations x batch) are refused beyond it.
@@ -78,15 +96,21 @@ fn run(args: Args) -> Result<()> {
     );
     let dir = table_dir(&args.table);
     let (table, table_meta) = Table::read(&dir)?;
+    let warp = match args.warp {
+        WarpArg::Linear => InputWarp::Linear,
+        WarpArg::SignedSqrt => InputWarp::SignedSqrt,
+        WarpArg::SignedFourthRoot => InputWarp::SignedFourthRoot,
+    };
     let config = TrainConfig {
         iterations: args.iterations,
         batch: args.batch,
         seed: args.seed,
         emphasis: args.emphasis,
+        warp,
         ..TrainConfig::default()
     };
     eprintln!(
-        "msnet-train: training 3 networks, {} iterations of {} cells ...",
+        "msnet-train: training 3 networks, {} iterations of {} cells, inputs warped by {warp:?} ...",
         config.iterations, config.batch
     );
     let start = Instant::now();
@@ -147,8 +171,9 @@ fn run(args: Args) -> Result<()> {
                 "seed": config.seed,
                 "architecture": [config.arch.hidden1, config.arch.hidden2],
                 "warp": match config.warp {
-                    msnet_weights::network::InputWarp::Linear => "linear",
-                    msnet_weights::network::InputWarp::SignedSqrt => "signed-sqrt",
+                    InputWarp::Linear => "linear",
+                    InputWarp::SignedSqrt => "signed-sqrt",
+                    InputWarp::SignedFourthRoot => "signed-fourth-root",
                 },
                 "emphasis": config.emphasis,
                 "code-version": code_version(),
