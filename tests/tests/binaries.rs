@@ -323,16 +323,16 @@ fn train_refuses_absurd_flags_and_extreme_axes_before_writing() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Non-finite arguments, a decode over its own table, a grid its data do not fit, another weights.json version.
 #[test]
-fn weights_refuse_non_finite_arguments_outputs_over_a_table_and_grids_their_data_do_not_fit() {
+fn weights_refuse_bad_arguments_and_outputs_over_a_table() {
     let mut runs = Runs::new("msnet-weights");
-    let trained = trained(&mut runs, "bin-weights");
     let Trained {
         dir,
         table,
         weights_dir,
         weights,
-    } = trained;
+    } = trained(&mut runs, "bin-weights");
     let t = s(&table);
     let wf = s(&weights);
 
@@ -400,17 +400,16 @@ fn weights_refuse_non_finite_arguments_outputs_over_a_table_and_grids_their_data
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Bad references, outputs over inputs, absurd sizes and extreme weights: refused before the first write.
 #[test]
-fn render_refuses_bad_references_outputs_over_inputs_absurd_sizes_and_extreme_weights_before_writing()
- {
+fn render_refuses_bad_inputs_before_writing() {
     let mut runs = Runs::new("msnet-render");
-    let trained = trained(&mut runs, "bin-render");
     let Trained {
         dir,
         table,
         weights_dir,
         weights,
-    } = trained;
+    } = trained(&mut runs, "bin-render");
     let t = s(&table);
     let wf = s(&weights);
     let big_dir = table_with_a_huge_phi_axis(&dir, &table);
