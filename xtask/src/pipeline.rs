@@ -372,9 +372,12 @@ pub fn run(o: &Options) -> Result<Outcome> {
         r.skip(name, why);
     }
     let seconds = o.seconds.clone().unwrap_or_else(|| q.seconds.to_vec());
+    // Budget by budget, every method one after the other: the renders compared at one budget run minutes apart
+    // at most, not a whole series apart, so a drift in the machine's speed (±25 % between runs on the 2-core
+    // box) moves them together. The rows are then put back in method order.
     let mut rows = Vec::new();
-    for (name, extra) in &methods {
-        for &budget in &seconds {
+    for &budget in &seconds {
+        for (method_index, (name, extra)) in methods.iter().enumerate() {
             let file = renders.join(format!("{}-{budget}s.exr", name.replace('+', "-")));
             let mut a = vec![
                 "--scene".into(),
@@ -403,9 +406,11 @@ pub fn run(o: &Options) -> Result<Outcome> {
                 std::slice::from_ref(&file),
             )?;
             let meta = read_image_meta(&file.with_extension("json"))?;
-            rows.push(json!({"method": name, "budget-s": budget, "frames": meta.frames, "wall-time-s": meta.wall_time_s, "rel-rmse": meta.rel_rmse, "rel-rmse-same-terms": meta.rel_rmse_same_terms, "rel-rmse-per-term": meta.rel_rmse_per_term, "regions": meta.regions, "ms-boundary": meta.ms_boundary, "ms-sources": meta.ms_sources, "low-orders": meta.low_orders, "indirect": meta.indirect, "exact-bounces": meta.exact_bounces, "terms": meta.terms, "image": file.with_extension("png").file_name().map(|f| f.to_string_lossy().to_string())}));
+            rows.push((method_index, json!({"method": name, "budget-s": budget, "frames": meta.frames, "wall-time-s": meta.wall_time_s, "rel-rmse": meta.rel_rmse, "rel-rmse-same-terms": meta.rel_rmse_same_terms, "rel-rmse-per-term": meta.rel_rmse_per_term, "regions": meta.regions, "ms-boundary": meta.ms_boundary, "ms-sources": meta.ms_sources, "low-orders": meta.low_orders, "indirect": meta.indirect, "exact-bounces": meta.exact_bounces, "terms": meta.terms, "image": file.with_extension("png").file_name().map(|f| f.to_string_lossy().to_string())})));
         }
     }
+    rows.sort_by_key(|(method_index, _)| *method_index);
+    let rows: Vec<_> = rows.into_iter().map(|(_, row)| row).collect();
 
     // The order-3+ renders the CI gate compares: same seed and frames for all three sources.
     let gate = if needs_ms {
