@@ -231,7 +231,8 @@ impl RadialProfile {
 
 /// The planar density of the dipole-like profile of scale s at radius r: s / (2π (r² + s²)^{3/2}).
 fn dipole_planar_pdf(s: f64, r: f64) -> f64 {
-    s / ((r * r + s * s).powf(1.5) * 2.0 * std::f64::consts::PI)
+    let q = r * r + s * s;
+    s / (q * q.sqrt() * 2.0 * std::f64::consts::PI)
 }
 
 /// A sampled entry point: position, the boundary's outward normal there, and the area density.
