@@ -5,8 +5,8 @@
 //!
 //! - `tests/formats.rs`: the bulk, hundreds of inputs per format through the library loaders (fast, in process,
 //!   each call under `catch_unwind`);
-//! - `tests/binaries.rs`: a smaller set through the stage binaries, each run with a memory limit and a timeout,
-//!   for what only a binary does (flags, the order of checks and writes, the messages it prints).
+//! - `tests/binaries.rs`, `tests/stage_inputs.rs`: a smaller set through the stage binaries, each run with a memory
+//!   limit and a timeout, for what only a binary does (flags, the order of checks and writes, the messages it prints).
 //!
 //! This library holds what both share: the [`Tally`] that counts outcomes per format and prints them, the byte
 //! and JSON mutators, and the binary runner. It knows nothing of the formats themselves.
