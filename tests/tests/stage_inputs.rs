@@ -64,6 +64,19 @@ fn table_with_a_huge_phi_axis(dir: &Path, table: &Path) -> std::path::PathBuf {
     big_dir
 }
 
+/// `msnet-weights eval` of `weights` at an ordinary query succeeds and prints no NaN or infinity.
+fn eval_is_finite(runs: &mut Runs, weights: &Path) {
+    let run = runs.success(
+        "msnet-weights",
+        &["eval", &s(weights), "1", "0.5", "1", "1"],
+    );
+    assert!(
+        !run.stdout.contains("NaN") && !run.stdout.contains("inf"),
+        "{}",
+        run.stdout
+    );
+}
+
 /// The weights.json in `weights_dir` rewritten with another format version; returns the good text to restore.
 fn with_weights_format_version_2(weights_dir: &Path) -> String {
     let meta_path = weights_dir.join("weights.json");
@@ -178,12 +191,7 @@ fn train_refuses_absurd_flags_and_extreme_axes_before_writing() {
     );
     let msnn = fourth.join("weights.msnn");
     assert_eq!(std::fs::read(&msnn).unwrap()[13], 2);
-    let run = runs.success("msnet-weights", &["eval", &s(&msnn), "1", "0.5", "1", "1"]);
-    assert!(
-        !run.stdout.contains("NaN") && !run.stdout.contains("inf"),
-        "{}",
-        run.stdout
-    );
+    eval_is_finite(&mut runs, &msnn);
     runs.finish();
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -212,12 +220,7 @@ fn weights_refuse_bad_arguments_and_outputs_over_a_table() {
         a.extend(args);
         runs.error("msnet-weights", &a, &["="]);
     }
-    let run = runs.success("msnet-weights", &["eval", &wf, "1", "0.5", "1", "1"]);
-    assert!(
-        !run.stdout.contains("NaN") && !run.stdout.contains("inf"),
-        "{}",
-        run.stdout
-    );
+    eval_is_finite(&mut runs, &weights);
     let before = files_of(&table);
     runs.error(
         "msnet-weights",
