@@ -50,6 +50,15 @@ pub enum InputWarp {
 }
 
 impl InputWarp {
+    /// The warp's name in text (msnet-train's `--warp` values, its inputs hash).
+    pub fn name(self) -> &'static str {
+        match self {
+            InputWarp::Linear => "linear",
+            InputWarp::SignedSqrt => "signed-sqrt",
+            InputWarp::SignedFourthRoot => "signed-fourth-root",
+        }
+    }
+
     pub fn code(self) -> u8 {
         match self {
             InputWarp::Linear => 0,

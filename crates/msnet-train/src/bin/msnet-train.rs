@@ -49,6 +49,8 @@ struct Args {
     warp: WarpArg,
 }
 
+/// [`InputWarp`] as a command-line value (msnet-weights does not depend on clap); the names are
+/// [`InputWarp::name`]'s.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 enum WarpArg {
     /// ρ and z as they are (DESIGN.md §4's linear map).
@@ -57,6 +59,16 @@ enum WarpArg {
     SignedSqrt,
     /// sign(x) (|x| / extent)^(1/4).
     SignedFourthRoot,
+}
+
+impl From<WarpArg> for InputWarp {
+    fn from(w: WarpArg) -> Self {
+        match w {
+            WarpArg::Linear => InputWarp::Linear,
+            WarpArg::SignedSqrt => InputWarp::SignedSqrt,
+            WarpArg::SignedFourthRoot => InputWarp::SignedFourthRoot,
+        }
+    }
 }
 
 /// Forward and backward passes over this many cells per Adam step (iterations x batch) are refused beyond it.
@@ -96,11 +108,7 @@ fn run(args: Args) -> Result<()> {
     );
     let dir = table_dir(&args.table);
     let (table, table_meta) = Table::read(&dir)?;
-    let warp = match args.warp {
-        WarpArg::Linear => InputWarp::Linear,
-        WarpArg::SignedSqrt => InputWarp::SignedSqrt,
-        WarpArg::SignedFourthRoot => InputWarp::SignedFourthRoot,
-    };
+    let warp = InputWarp::from(args.warp);
     let config = TrainConfig {
         iterations: args.iterations,
         batch: args.batch,
@@ -170,11 +178,7 @@ fn run(args: Args) -> Result<()> {
                 "learning-rate": config.learning_rate,
                 "seed": config.seed,
                 "architecture": [config.arch.hidden1, config.arch.hidden2],
-                "warp": match config.warp {
-                    InputWarp::Linear => "linear",
-                    InputWarp::SignedSqrt => "signed-sqrt",
-                    InputWarp::SignedFourthRoot => "signed-fourth-root",
-                },
+                "warp": config.warp.name(),
                 "emphasis": config.emphasis,
                 "code-version": code_version(),
             }))?
@@ -210,4 +214,19 @@ fn run(args: Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::ValueEnum;
+
+    /// `--warp`'s values are the names the inputs hash records.
+    #[test]
+    fn warp_values_are_the_warps_names() {
+        for v in WarpArg::value_variants() {
+            let value = v.to_possible_value().unwrap();
+            assert_eq!(value.get_name(), InputWarp::from(*v).name());
+        }
+    }
 }
