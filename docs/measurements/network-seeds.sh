@@ -8,6 +8,8 @@
 # seeds 1 / 2, images 0.1072 / 0.0805 but infinite 0.0225 / 0.0206.
 # Usage: docs/measurements/network-seeds.sh [ITERATIONS] [SEEDS] [OUT_DIR] [BOUNDARY]   (defaults 10000, "1 2 3",
 #        out/network-seeds, images; about 1 minute per seed at 10000 iterations on 2 cores, after `cargo build --release`)
+#        TRAIN_FLAGS (environment) are added to msnet-train's command line, e.g. TRAIN_FLAGS="--emphasis 0.97";
+#        give such a run its own OUT_DIR (the weights are cached there by iterations and seed).
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd); B=$ROOT/target/release; S=$ROOT/fixtures/scenes
 ITER=${1:-10000}; SEEDS=${2:-1 2 3}; OUT=${3:-$ROOT/out/network-seeds}; BOUNDARY=${4:-images}; mkdir -p "$OUT"; cd "$OUT"
@@ -21,7 +23,7 @@ T=table3-$BOUNDARY
   --ms-boundary $BOUNDARY --out $T.exr > /dev/null
 for seed in $SEEDS; do
   w=w-$ITER-$seed
-  [ -f $w/weights.msnn ] || $B/msnet-train --table table --out $w --seed $seed --iterations $ITER > /dev/null 2>&1
+  [ -f $w/weights.msnn ] || $B/msnet-train --table table --out $w --seed $seed --iterations $ITER ${TRAIN_FLAGS:-} > /dev/null 2>&1
   $B/msnet-render --scene scene64.json --ms network --weights $w/weights.msnn --orders 3+ --spp 512 --seed 3 \
     --ms-boundary $BOUNDARY --out net-$ITER-$seed-$BOUNDARY.exr --compare-to $T.exr > /dev/null
   python3 - $ITER $seed $BOUNDARY <<'PY'

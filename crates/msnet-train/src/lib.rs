@@ -54,6 +54,16 @@ pub const MAX_RELATIVE_STDERR: f64 = 1.0;
 /// p = 3 0.19–0.25. The image model's J_real − J_image amplifies the networks' relative error about fivefold
 /// (the same networks with the paper's infinite model are 0.015–0.026 from the table).
 pub const DEFAULT_EMPHASIS: f64 = 0.99;
+/// Iterations between re-weightings of the emphasised draws with the network's current values
+/// ([`emphasis_weights`]; 0: never): 1000. Measured (`docs/measurements/lowfat.sh`, `docs/measurements/network-seeds.sh`,
+/// 10 000 iterations, decoded-table linear rel. L2 R / G / B): lowfatmilk's default table (1030 mfp, fourth-root
+/// warp), seeds 1 / 2, never 36.1 / 20.5 / 17.2 and 69.6 / 29.4 / 21.7 %, every 1000: 11.9 / 9.7 / 9.5 and
+/// 17.2 / 10.8 / 10.4 % (square-root warp, seed 1: 43.0 / 47.4 / 33.8 → 16.7 / 16.3 / 13.3 %); whole milk's
+/// table (thick sphere, seeds 1 / 2 / 3), never 3.4 / 3.0 / 3.6, 3.2 / 3.2 / 3.7, 3.0 / 3.1 / 3.3 % with the
+/// order-3+ render 0.070 / 0.072 / 0.060 from the table's, every 1000: 3.4 / 2.9 / 3.5, 3.7 / 3.2 / 3.7,
+/// 2.6 / 3.0 / 3.3 %, render 0.091 / 0.067 / 0.050 (no change beyond the seeds' spread). Every 250 or 500 was
+/// worse on lowfatmilk (seed 1, R 30 and 23 %: the draws chase the last errors).
+pub const DEFAULT_EMPHASIS_REFRESH: usize = 1000;
 /// Validation cells used for the loss curve (the final figures use all of them).
 const CURVE_VALIDATION_CELLS: usize = 8192;
 
@@ -69,6 +79,9 @@ pub struct TrainConfig {
     pub log_every: usize,
     /// Fraction of each batch drawn ∝ measure × J² (0: uniform batches only).
     pub emphasis: f64,
+    /// Every this many iterations the emphasised draws are re-weighted ∝ measure × max(J, J_N)² with the
+    /// network's current J_N ([`emphasis_weights`]); 0 keeps measure × J² throughout.
+    pub emphasis_refresh: usize,
 }
 
 impl Default for TrainConfig {
@@ -82,6 +95,7 @@ impl Default for TrainConfig {
             warp: InputWarp::SignedSqrt,
             log_every: 100,
             emphasis: DEFAULT_EMPHASIS,
+            emphasis_refresh: DEFAULT_EMPHASIS_REFRESH,
         }
     }
 }
@@ -130,6 +144,30 @@ pub enum TrainError {
 pub const MIN_CELLS: usize = 4;
 
 const CHANNEL_NAMES: [&str; 3] = ["R", "G", "B"];
+
+/// Grids reaching beyond this (mfp) get the fourth-root warp from [`auto_warp`].
+pub const FOURTH_ROOT_EXTENT: f64 = 200.0;
+
+/// The input warp for a table: [`InputWarp::SignedFourthRoot`] where any channel's grid reaches beyond
+/// [`FOURTH_ROOT_EXTENT`] mfp, [`InputWarp::SignedSqrt`] otherwise. The square root maps the first mean free path
+/// of a grid of extent R to (1/R)^½ of the input range: 13 % at 60 mfp (whole milk's table), under 7 % beyond
+/// 200 mfp, 3 % at lowfat milk's 1030 mfp, where a forward-scattering medium's peak (the first few mfp along the
+/// beam) then falls in a sliver of the input; the fourth root gives it 18 % there. Measured (10 000 iterations,
+/// emphasis refreshed every 1000): lowfatmilk's default table, decoded-table L2 R / G / B seed 1, square root
+/// 16.7 / 16.3 / 13.3 %, fourth root 11.9 / 9.7 / 9.5 %; whole milk's 60-mfp table is better with the square root
+/// (the fourth root: 3.65 / 3.34 / 2.78 %, render 0.097 against the table's, seed 1).
+pub fn auto_warp(table: &Table) -> InputWarp {
+    let reach = table
+        .grids
+        .iter()
+        .map(|g| g.rho.max().max(g.z.max()).max(-g.z.min()))
+        .fold(0.0, f64::max);
+    if reach > FOURTH_ROOT_EXTENT {
+        InputWarp::SignedFourthRoot
+    } else {
+        InputWarp::SignedSqrt
+    }
+}
 
 /// Check, before any training, that every channel's grid can be normalised for float32 networks.
 pub fn check_table(table: &Table, warp: InputWarp) -> Result<(), TrainError> {
@@ -322,12 +360,8 @@ pub fn train_channel_with_progress(
         wall_time_s: 0.0,
     };
     // Cumulative L2 weights of the training cells, for the emphasised part of each batch.
-    let cumulative = Cumulative::new(
-        data.train
-            .iter()
-            .map(|&k| data.measure[k] * data.value[k] * data.value[k]),
-    );
-    let total = cumulative.total();
+    let mut cumulative = Cumulative::new(emphasis_weights(data, None).into_iter());
+    let mut total = cumulative.total();
     let emphasised = if total > 0.0 && total.is_finite() {
         ((config.emphasis.clamp(0.0, 1.0) * config.batch as f64).round() as usize).min(config.batch)
     } else {
@@ -336,6 +370,18 @@ pub fn train_channel_with_progress(
     let mut running = 0.0;
     let mut running_n = 0;
     for it in 1..=config.iterations {
+        if config.emphasis_refresh > 0 && it > 1 && (it - 1) % config.emphasis_refresh == 0 {
+            let net = ChannelNet {
+                arch: config.arch,
+                norm: data.norm,
+                params: mlp.params.iter().map(|&p| p as f32).collect(),
+            };
+            let refreshed = Cumulative::new(emphasis_weights(data, Some(&net)).into_iter());
+            if refreshed.total() > 0.0 && refreshed.total().is_finite() {
+                cumulative = refreshed;
+                total = cumulative.total();
+            }
+        }
         for s in 0..config.batch {
             let k = if s < emphasised {
                 let u = rng.random::<f64>() * total;
@@ -373,6 +419,47 @@ pub fn train_channel_with_progress(
     log.validation_linear_rel_l2 = linear_rel_l2(&net, data, &data.validation);
     log.wall_time_s = start.elapsed().as_secs_f64();
     (net, log)
+}
+
+/// The emphasised draws' weight of each training cell (in `data.train`'s order): measure × J² without a network,
+/// measure × max(J, J_N)² with one. J² alone is the first-order weight of a cell in the linear-domain L2 error
+/// (J² (δ ln J)² ≈ (δJ)²); it misses the cells where the network is far too bright (J_N ≫ J next to a forward
+/// lobe's peak, where the linearisation fails and the cell's error is ≈ J_N²), which the brighter of the two
+/// weighs as the linear error does. Where the network is close the weight is J²'s.
+pub fn emphasis_weights(data: &ChannelData, net: Option<&ChannelNet>) -> Vec<f64> {
+    let mut weights: Vec<f64> = data
+        .train
+        .iter()
+        .map(|&k| data.measure[k] * data.value[k] * data.value[k])
+        .collect();
+    let Some(net) = net else {
+        return weights;
+    };
+    // The network over every usable cell in storage order (the rows are read one after the other, not in the
+    // shuffled training order), then each training cell's weight from that. This is the renderer's f32 kernel
+    // (the f64 training pass costs seconds per refresh on a 10⁷-cell table): its results are the same bits on
+    // every CPU with fused multiply-add (AVX2 or AVX-512); without, they round differently by ~1e-7, which can
+    // move a draw across a cell boundary there, so bit-identical weights across such CPUs are not promised.
+    let (shift, scale) = (data.norm.output_shift as f64, data.norm.output_scale as f64);
+    let mut j_net = vec![0.0f32; data.x.len()];
+    let mut y = Vec::new();
+    for (rows, out) in data.x.chunks(4096).zip(j_net.chunks_mut(4096)) {
+        let x: [Vec<f32>; INPUTS] =
+            std::array::from_fn(|i| rows.iter().map(|row| row[i] as f32).collect());
+        y.resize(rows.len(), 0.0);
+        net.forward_normalized_batch(x.each_ref().map(|c| c.as_slice()), &mut y);
+        for (o, &y) in out.iter_mut().zip(&y) {
+            *o = y;
+        }
+    }
+    for (&k, w) in data.train.iter().zip(&mut weights) {
+        let j = (shift + scale * j_net[k] as f64).exp();
+        let brighter = data.measure[k] * j * j;
+        if brighter.is_finite() && brighter > *w {
+            *w = brighter;
+        }
+    }
+    weights
 }
 
 /// Running sums of cell weights, and the cell a uniform draw in [0, total) falls in: [`Cumulative::find`] is

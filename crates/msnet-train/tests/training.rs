@@ -220,3 +220,72 @@ fn the_chunked_gradient_is_the_whole_batch_gradient() {
         assert!((g - h).abs() <= 1e-12 * scale, "parameter {p}: {g} vs {h}");
     }
 }
+
+/// The refreshed emphasis weights are measure × max(J, J_N)² cell by cell, with J_N the network's value at the
+/// cell's centre (evaluated here through `ChannelNet::eval` at raw coordinates, not the trainer's normalised rows),
+/// and measure × J² without a network.
+#[test]
+fn refreshed_emphasis_weights_are_the_brighter_of_table_and_network() {
+    use msnet_weights::network::{ChannelNet, PAPER_ARCHITECTURE};
+    let table = synthetic_table();
+    let data = channel_data(&table, 1, 3, msnet_weights::network::InputWarp::SignedSqrt);
+    let plain = msnet_train::emphasis_weights(&data, None);
+    // A network whose values straddle the table's: brighter in some cells, darker in others.
+    let net = ChannelNet::pseudo_random(PAPER_ARCHITECTURE, data.norm, 0.3, 7);
+    let refreshed = msnet_train::emphasis_weights(&data, Some(&net));
+    let g = &table.grids[1];
+    let [_, n_z, n_t, n_p] = g.shape();
+    let values = table.channel_view(1);
+    let measures = table.cell_measures(1);
+    let (mut brighter, mut darker) = (0, 0);
+    for (i, &k) in data.train.iter().enumerate() {
+        // Recover the cell from its table value and measure (the synthetic table has no excluded cells, so
+        // usable cell k is storage cell k).
+        let (ir, iz, it, ip) = (
+            k / (n_z * n_t * n_p),
+            k / (n_t * n_p) % n_z,
+            k / n_p % n_t,
+            k % n_p,
+        );
+        let j = values[[ir, iz, it, ip]] as f64;
+        let m = measures[k];
+        assert_eq!(plain[i], m * j * j, "cell {k}");
+        let x = [
+            g.rho.center(ir),
+            g.z.center(iz),
+            g.theta.center(it),
+            g.phi.center(ip),
+        ];
+        let j_net = net.eval(x.map(|v| v as f32)) as f64;
+        let expected = m * j.max(j_net).powi(2);
+        assert!(
+            (refreshed[i] - expected).abs() <= 1e-4 * expected,
+            "cell {k}: {} vs {expected} (J {j}, J_N {j_net})",
+            refreshed[i]
+        );
+        if j_net > j {
+            brighter += 1
+        } else {
+            darker += 1
+        }
+    }
+    assert!(
+        brighter > 0 && darker > 0,
+        "the test network must straddle the table: {brighter} / {darker}"
+    );
+}
+
+/// The fourth root for grids beyond 200 mfp (lowfat milk's 1030), the square root below (whole milk's 60).
+#[test]
+fn auto_warp_follows_the_grid_extent() {
+    use msnet_weights::network::InputWarp;
+    for (reach, warp) in [
+        (60.0, InputWarp::SignedSqrt),
+        (199.0, InputWarp::SignedSqrt),
+        (1030.0, InputWarp::SignedFourthRoot),
+    ] {
+        let g = Grid::warped(reach, -reach, reach, [4, 6, 4, 2]);
+        let table = Table::zeros([g.clone(), g.clone(), g]);
+        assert_eq!(msnet_train::auto_warp(&table), warp, "reach {reach}");
+    }
+}

@@ -40,12 +40,18 @@ struct Args {
     /// which dominate the linear-domain error) instead of uniformly; 0 gives uniform batches.
     #[arg(long, default_value_t = msnet_train::DEFAULT_EMPHASIS)]
     emphasis: f64,
+    /// Every this many iterations, re-weight the emphasised draws ∝ cell measure × max(J, J_N)² with the
+    /// network's current J_N, so that cells where it is far too bright (next to a forward lobe's peak) get drawn;
+    /// 0 never.
+    #[arg(long, default_value_t = msnet_train::DEFAULT_EMPHASIS_REFRESH)]
+    emphasis_refresh: usize,
     /// Warp of the spatial inputs (ρ, z) before their map to [-1, 1]. The fourth root puts more of the input
-    /// range on the first mean free paths, which helps grids that reach hundreds of mfp: lowfatmilk's default table
-    /// (1030 mfp, seeds 1 / 2 / 3, decoded-table L2) G 47 / 45 / 42 % -> 21 / 29 / 16 %, B 34 / 33 / 29 % ->
-    /// 17 / 22 / 12 %, but R (g = 0.93) 43 / 50 / 65 % -> 36 / 70 / 86 %; on the thick sphere's 60-mfp table it is
-    /// worse (3.4 / 3.0 / 3.6 % -> 5.2 / 3.8 / 2.8 %), so the square root stays the default.
-    #[arg(long, value_enum, default_value_t = WarpArg::SignedSqrt)]
+    /// range on the first mean free paths, which grids reaching hundreds of mfp need: lowfatmilk's default table
+    /// (1030 mfp, emphasis refreshed every 1000, seed 1, decoded-table L2 R / G / B) square root 16.7 / 16.3 /
+    /// 13.3 %, fourth root 11.9 / 9.7 / 9.5 %; on whole milk's 60-mfp table the square root is better (3.4 / 2.9 /
+    /// 3.5 % against 3.65 / 3.34 / 2.78 %, the order-3+ render 0.091 against 0.097 from the table's). auto picks
+    /// the fourth root beyond 200 mfp.
+    #[arg(long, value_enum, default_value_t = WarpArg::Auto)]
     warp: WarpArg,
 }
 
@@ -53,6 +59,8 @@ struct Args {
 /// [`InputWarp::name`]'s.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 enum WarpArg {
+    /// The fourth root where the grid reaches beyond 200 mfp, the square root otherwise (msnet_train::auto_warp).
+    Auto,
     /// ρ and z as they are (DESIGN.md §4's linear map).
     Linear,
     /// sign(x) √(|x| / extent).
@@ -61,13 +69,21 @@ enum WarpArg {
     SignedFourthRoot,
 }
 
-impl From<WarpArg> for InputWarp {
-    fn from(w: WarpArg) -> Self {
-        match w {
-            WarpArg::Linear => InputWarp::Linear,
-            WarpArg::SignedSqrt => InputWarp::SignedSqrt,
-            WarpArg::SignedFourthRoot => InputWarp::SignedFourthRoot,
+impl WarpArg {
+    /// The warp a value names (`None` for auto).
+    fn fixed(self) -> Option<InputWarp> {
+        match self {
+            WarpArg::Auto => None,
+            WarpArg::Linear => Some(InputWarp::Linear),
+            WarpArg::SignedSqrt => Some(InputWarp::SignedSqrt),
+            WarpArg::SignedFourthRoot => Some(InputWarp::SignedFourthRoot),
         }
+    }
+
+    /// The warp for `table`: the named one, or [`msnet_train::auto_warp`]'s choice.
+    fn resolve(self, table: &Table) -> InputWarp {
+        self.fixed()
+            .unwrap_or_else(|| msnet_train::auto_warp(table))
     }
 }
 
@@ -108,12 +124,13 @@ fn run(args: Args) -> Result<()> {
     );
     let dir = table_dir(&args.table);
     let (table, table_meta) = Table::read(&dir)?;
-    let warp = InputWarp::from(args.warp);
+    let warp = args.warp.resolve(&table);
     let config = TrainConfig {
         iterations: args.iterations,
         batch: args.batch,
         seed: args.seed,
         emphasis: args.emphasis,
+        emphasis_refresh: args.emphasis_refresh,
         warp,
         ..TrainConfig::default()
     };
@@ -180,6 +197,7 @@ fn run(args: Args) -> Result<()> {
                 "architecture": [config.arch.hidden1, config.arch.hidden2],
                 "warp": config.warp.name(),
                 "emphasis": config.emphasis,
+                "emphasis-refresh": config.emphasis_refresh,
                 "code-version": code_version(),
             }))?
             .as_bytes(),
@@ -221,12 +239,15 @@ mod tests {
     use super::*;
     use clap::ValueEnum;
 
-    /// `--warp`'s values are the names the inputs hash records.
+    /// `--warp`'s values other than auto are the names the inputs hash records (auto records what it chose).
     #[test]
     fn warp_values_are_the_warps_names() {
         for v in WarpArg::value_variants() {
             let value = v.to_possible_value().unwrap();
-            assert_eq!(value.get_name(), InputWarp::from(*v).name());
+            match v.fixed() {
+                Some(w) => assert_eq!(value.get_name(), w.name()),
+                None => assert_eq!(value.get_name(), "auto"),
+            }
         }
     }
 }
