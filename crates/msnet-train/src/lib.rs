@@ -55,15 +55,23 @@ pub const MAX_RELATIVE_STDERR: f64 = 1.0;
 /// (the same networks with the paper's infinite model are 0.015–0.026 from the table).
 pub const DEFAULT_EMPHASIS: f64 = 0.99;
 /// Iterations between re-weightings of the emphasised draws with the network's current values
-/// ([`emphasis_weights`]; 0: never): 1000. Measured (`docs/measurements/lowfat.sh`, `docs/measurements/network-seeds.sh`,
+/// ([`emphasis_weights`]) on grids that reach far ([`auto_emphasis_refresh`]): 1000. Measured (`docs/measurements/lowfat.sh`, `docs/measurements/network-seeds.sh`,
 /// 10 000 iterations, decoded-table linear rel. L2 R / G / B): lowfatmilk's default table (1030 mfp, fourth-root
 /// warp), seeds 1 / 2, never 36.1 / 20.5 / 17.2 and 69.6 / 29.4 / 21.7 %, every 1000: 11.9 / 9.7 / 9.5 and
 /// 17.2 / 10.8 / 10.4 % (square-root warp, seed 1: 43.0 / 47.4 / 33.8 → 16.7 / 16.3 / 13.3 %); whole milk's
 /// table (thick sphere, seeds 1 / 2 / 3), never 3.4 / 3.0 / 3.6, 3.2 / 3.2 / 3.7, 3.0 / 3.1 / 3.3 % with the
 /// order-3+ render 0.070 / 0.072 / 0.060 from the table's, every 1000: 3.4 / 2.9 / 3.5, 3.7 / 3.2 / 3.7,
-/// 2.6 / 3.0 / 3.3 %, render 0.091 / 0.067 / 0.050 (no change beyond the seeds' spread). Every 250 or 500 was
+/// 2.6 / 3.0 / 3.3 %, render 0.091 / 0.067 / 0.050: no gain beyond the seeds' spread, and seed 1 (the pipeline's)
+/// worse (its gate render against the table 0.0907 → 0.1087, the networks' 16-s row 0.0337 → 0.0400), so near grids
+/// keep the J² weights. Every 250 or 500 was
 /// worse on lowfatmilk (seed 1, R 30 and 23 %: the draws chase the last errors).
-pub const DEFAULT_EMPHASIS_REFRESH: usize = 1000;
+pub const EMPHASIS_REFRESH: usize = 1000;
+/// Fraction of each batch drawn ∝ measure × J ([`TrainConfig::energy`]): 0. The J² draws fit the bright cells
+/// next to the source, which carry the linear L2 error; the field's energy (measure × J) can lie far from them: on
+/// lowfatmilk's 210-mfp scene table 40 % of it is 30–100 mfp from the source and 50 % beyond, where the networks
+/// trained on J² alone are 0.4–0.9 of the table. Measured in `msnet-train --energy`'s help: a share of energy
+/// draws mends that render and costs the L2 error, and whole milk's render is worse with it.
+pub const DEFAULT_ENERGY: f64 = 0.0;
 /// Validation cells used for the loss curve (the final figures use all of them).
 const CURVE_VALIDATION_CELLS: usize = 8192;
 
@@ -80,8 +88,12 @@ pub struct TrainConfig {
     /// Fraction of each batch drawn ∝ measure × J² (0: uniform batches only).
     pub emphasis: f64,
     /// Every this many iterations the emphasised draws are re-weighted ∝ measure × max(J, J_N)² with the
-    /// network's current J_N ([`emphasis_weights`]); 0 keeps measure × J² throughout.
+    /// network's current J_N ([`emphasis_weights`]); 0 (the default here; msnet-train takes
+    /// [`auto_emphasis_refresh`]) keeps measure × J² throughout.
     pub emphasis_refresh: usize,
+    /// Fraction of each batch drawn ∝ measure × J (the field's energy, where a render's light is) instead; taken
+    /// out of the emphasised fraction.
+    pub energy: f64,
 }
 
 impl Default for TrainConfig {
@@ -95,7 +107,8 @@ impl Default for TrainConfig {
             warp: InputWarp::SignedSqrt,
             log_every: 100,
             emphasis: DEFAULT_EMPHASIS,
-            emphasis_refresh: DEFAULT_EMPHASIS_REFRESH,
+            emphasis_refresh: 0,
+            energy: DEFAULT_ENERGY,
         }
     }
 }
@@ -145,27 +158,43 @@ pub const MIN_CELLS: usize = 4;
 
 const CHANNEL_NAMES: [&str; 3] = ["R", "G", "B"];
 
-/// Grids reaching beyond this (mfp) get the fourth-root warp from [`auto_warp`].
-pub const FOURTH_ROOT_EXTENT: f64 = 200.0;
+/// Grids reaching beyond this (mfp) are far-reaching ([`far_reaching`]): the fourth-root warp and refreshed
+/// emphasis weights.
+pub const FAR_EXTENT: f64 = 200.0;
 
-/// The input warp for a table: [`InputWarp::SignedFourthRoot`] where any channel's grid reaches beyond
-/// [`FOURTH_ROOT_EXTENT`] mfp, [`InputWarp::SignedSqrt`] otherwise. The square root maps the first mean free path
-/// of a grid of extent R to (1/R)^½ of the input range: 13 % at 60 mfp (whole milk's table), under 7 % beyond
-/// 200 mfp, 3 % at lowfat milk's 1030 mfp, where a forward-scattering medium's peak (the first few mfp along the
-/// beam) then falls in a sliver of the input; the fourth root gives it 18 % there. Measured (10 000 iterations,
-/// emphasis refreshed every 1000): lowfatmilk's default table, decoded-table L2 R / G / B seed 1, square root
-/// 16.7 / 16.3 / 13.3 %, fourth root 11.9 / 9.7 / 9.5 %; whole milk's 60-mfp table is better with the square root
-/// (the fourth root: 3.65 / 3.34 / 2.78 %, render 0.097 against the table's, seed 1).
-pub fn auto_warp(table: &Table) -> InputWarp {
+/// Whether any channel's grid reaches beyond [`FAR_EXTENT`] mfp: a weakly absorbing medium whose peak next to the
+/// source (the first few mfp) is a sliver of the grid. There the square root maps the first mean free path to under
+/// 7 % of the input range (13 % at whole milk's 60 mfp, 3 % at lowfat milk's 1030), and the J² weights leave
+/// the network's overshoot next to the peak undrawn (lowfat milk: cells of weight share 0.001 fitted e^4–e^5 too
+/// bright, carrying half the error).
+pub fn far_reaching(table: &Table) -> bool {
     let reach = table
         .grids
         .iter()
         .map(|g| g.rho.max().max(g.z.max()).max(-g.z.min()))
         .fold(0.0, f64::max);
-    if reach > FOURTH_ROOT_EXTENT {
+    reach > FAR_EXTENT
+}
+
+/// The input warp for a table: [`InputWarp::SignedFourthRoot`] where it is [`far_reaching`], which gives the first
+/// mean free path 18 % of the input range at 1030 mfp, [`InputWarp::SignedSqrt`] otherwise. Measured (10 000
+/// iterations, emphasis refreshed every 1000): lowfatmilk's default table, decoded-table L2 R / G / B seed 1,
+/// square root 16.7 / 16.3 / 13.3 %, fourth root 11.9 / 9.7 / 9.5 %; whole milk's 60-mfp table is better with the
+/// square root (the fourth root: 3.65 / 3.34 / 2.78 %, render 0.097 against the table's, seed 1).
+pub fn auto_warp(table: &Table) -> InputWarp {
+    if far_reaching(table) {
         InputWarp::SignedFourthRoot
     } else {
         InputWarp::SignedSqrt
+    }
+}
+
+/// The emphasis refresh for a table: [`EMPHASIS_REFRESH`] where it is [`far_reaching`], 0 (never) otherwise.
+pub fn auto_emphasis_refresh(table: &Table) -> usize {
+    if far_reaching(table) {
+        EMPHASIS_REFRESH
+    } else {
+        0
     }
 }
 
@@ -360,10 +389,17 @@ pub fn train_channel_with_progress(
         wall_time_s: 0.0,
     };
     // Cumulative L2 weights of the training cells, for the emphasised part of each batch.
-    let mut cumulative = Cumulative::new(emphasis_weights(data, None).into_iter());
+    let mut cumulative = Cumulative::new(emphasis_weights(data, None, 2).into_iter());
     let mut total = cumulative.total();
+    let mut energy = Cumulative::new(emphasis_weights(data, None, 1).into_iter());
+    let mut energy_total = energy.total();
     let emphasised = if total > 0.0 && total.is_finite() {
         ((config.emphasis.clamp(0.0, 1.0) * config.batch as f64).round() as usize).min(config.batch)
+    } else {
+        0
+    };
+    let by_energy = if energy_total > 0.0 && energy_total.is_finite() {
+        ((config.energy.clamp(0.0, 1.0) * config.batch as f64).round() as usize).min(emphasised)
     } else {
         0
     };
@@ -376,14 +412,24 @@ pub fn train_channel_with_progress(
                 norm: data.norm,
                 params: mlp.params.iter().map(|&p| p as f32).collect(),
             };
-            let refreshed = Cumulative::new(emphasis_weights(data, Some(&net)).into_iter());
+            let refreshed = Cumulative::new(emphasis_weights(data, Some(&net), 2).into_iter());
             if refreshed.total() > 0.0 && refreshed.total().is_finite() {
                 cumulative = refreshed;
                 total = cumulative.total();
             }
+            if by_energy > 0 {
+                let refreshed = Cumulative::new(emphasis_weights(data, Some(&net), 1).into_iter());
+                if refreshed.total() > 0.0 && refreshed.total().is_finite() {
+                    energy = refreshed;
+                    energy_total = energy.total();
+                }
+            }
         }
         for s in 0..config.batch {
-            let k = if s < emphasised {
+            let k = if s < by_energy {
+                let u = rng.random::<f64>() * energy_total;
+                data.train[energy.find(u).min(data.train.len() - 1)]
+            } else if s < emphasised {
                 let u = rng.random::<f64>() * total;
                 data.train[cumulative.find(u).min(data.train.len() - 1)]
             } else {
@@ -426,11 +472,11 @@ pub fn train_channel_with_progress(
 /// (J² (δ ln J)² ≈ (δJ)²); it misses the cells where the network is far too bright (J_N ≫ J next to a forward
 /// lobe's peak, where the linearisation fails and the cell's error is ≈ J_N²), which the brighter of the two
 /// weighs as the linear error does. Where the network is close the weight is J²'s.
-pub fn emphasis_weights(data: &ChannelData, net: Option<&ChannelNet>) -> Vec<f64> {
+pub fn emphasis_weights(data: &ChannelData, net: Option<&ChannelNet>, power: i32) -> Vec<f64> {
     let mut weights: Vec<f64> = data
         .train
         .iter()
-        .map(|&k| data.measure[k] * data.value[k] * data.value[k])
+        .map(|&k| data.measure[k] * data.value[k].powi(power))
         .collect();
     let Some(net) = net else {
         return weights;
@@ -454,7 +500,7 @@ pub fn emphasis_weights(data: &ChannelData, net: Option<&ChannelNet>) -> Vec<f64
     }
     for (&k, w) in data.train.iter().zip(&mut weights) {
         let j = (shift + scale * j_net[k] as f64).exp();
-        let brighter = data.measure[k] * j * j;
+        let brighter = data.measure[k] * j.powi(power);
         if brighter.is_finite() && brighter > *w {
             *w = brighter;
         }

@@ -229,10 +229,11 @@ fn refreshed_emphasis_weights_are_the_brighter_of_table_and_network() {
     use msnet_weights::network::{ChannelNet, PAPER_ARCHITECTURE};
     let table = synthetic_table();
     let data = channel_data(&table, 1, 3, msnet_weights::network::InputWarp::SignedSqrt);
-    let plain = msnet_train::emphasis_weights(&data, None);
+    let plain = msnet_train::emphasis_weights(&data, None, 2);
+    let energy = msnet_train::emphasis_weights(&data, None, 1);
     // A network whose values straddle the table's: brighter in some cells, darker in others.
     let net = ChannelNet::pseudo_random(PAPER_ARCHITECTURE, data.norm, 0.3, 7);
-    let refreshed = msnet_train::emphasis_weights(&data, Some(&net));
+    let refreshed = msnet_train::emphasis_weights(&data, Some(&net), 2);
     let g = &table.grids[1];
     let [_, n_z, n_t, n_p] = g.shape();
     let values = table.channel_view(1);
@@ -249,7 +250,11 @@ fn refreshed_emphasis_weights_are_the_brighter_of_table_and_network() {
         );
         let j = values[[ir, iz, it, ip]] as f64;
         let m = measures[k];
-        assert_eq!(plain[i], m * j * j, "cell {k}");
+        assert!(
+            (plain[i] - m * j * j).abs() <= 1e-14 * m * j * j,
+            "cell {k}"
+        );
+        assert!((energy[i] - m * j).abs() <= 1e-14 * m * j, "cell {k}");
         let x = [
             g.rho.center(ir),
             g.z.center(iz),
@@ -275,7 +280,8 @@ fn refreshed_emphasis_weights_are_the_brighter_of_table_and_network() {
     );
 }
 
-/// The fourth root for grids beyond 200 mfp (lowfat milk's 1030), the square root below (whole milk's 60).
+/// The fourth root and refreshed emphasis for grids beyond 200 mfp (lowfat milk's 1030), the square root and
+/// J² weights below (whole milk's 60).
 #[test]
 fn auto_warp_follows_the_grid_extent() {
     use msnet_weights::network::InputWarp;
@@ -287,5 +293,43 @@ fn auto_warp_follows_the_grid_extent() {
         let g = Grid::warped(reach, -reach, reach, [4, 6, 4, 2]);
         let table = Table::zeros([g.clone(), g.clone(), g]);
         assert_eq!(msnet_train::auto_warp(&table), warp, "reach {reach}");
+        let refresh = if reach > 200.0 {
+            msnet_train::EMPHASIS_REFRESH
+        } else {
+            0
+        };
+        assert_eq!(
+            msnet_train::auto_emphasis_refresh(&table),
+            refresh,
+            "reach {reach}"
+        );
+    }
+}
+
+/// Training with every kind of draw at once (energy, refreshed J², uniform) learns: the validation loss falls by
+/// more than half from its first checkpoint, and the model is valid.
+#[test]
+fn training_with_energy_and_refreshed_draws_learns() {
+    let table = synthetic_table();
+    let config = TrainConfig {
+        iterations: 1500,
+        batch: 256,
+        seed: 5,
+        energy: 0.4,
+        emphasis_refresh: 300,
+        ..TrainConfig::default()
+    };
+    let trained = train(&table, &config).unwrap();
+    for log in &trained.logs {
+        let (first, last) = (log.validation_loss[0], log.final_validation_loss);
+        println!(
+            "{}: validation MSE(ln J) {first:.3e} -> {last:.3e}",
+            log.channel
+        );
+        assert!(
+            last.is_finite() && last < 0.5 * first,
+            "{}: {first} -> {last}",
+            log.channel
+        );
     }
 }
