@@ -19,7 +19,8 @@ pub const GATE_SEED: u64 = 7;
 pub struct Quality {
     pub grid: &'static str,
     pub photons: u64,
-    pub iterations: usize,
+    /// msnet-train's --iterations (`None`: its own choice, 10 000 or 20 000 for grids beyond 200 mfp).
+    pub iterations: Option<usize>,
     pub size: u32,
     pub reference_spp: usize,
     /// Wall-time budgets of the error-against-time series, seconds.
@@ -33,7 +34,7 @@ pub fn quality(name: &str) -> Result<Quality> {
         "quick" => Quality {
             grid: "16x24x8x4",
             photons: 4_000,
-            iterations: 600,
+            iterations: Some(600),
             size: 32,
             reference_spp: 1024,
             seconds: &[0.25, 1.0],
@@ -42,7 +43,7 @@ pub fn quality(name: &str) -> Result<Quality> {
         "default" => Quality {
             grid: "32x50x16x8",
             photons: 40_000,
-            iterations: 10_000,
+            iterations: None,
             size: 64,
             reference_spp: 4096,
             seconds: &[1.0, 4.0, 16.0],
@@ -51,7 +52,7 @@ pub fn quality(name: &str) -> Result<Quality> {
         "paper" => Quality {
             grid: "64x100x32x16",
             photons: 50_000,
-            iterations: 10_000,
+            iterations: None,
             size: 128,
             reference_spp: 8192,
             seconds: &[1.0, 4.0, 16.0, 64.0],
@@ -302,13 +303,17 @@ pub fn run(o: &Options) -> Result<Outcome> {
             "train",
             "msnet-train",
             &[
-                "--table".into(),
-                s(&table_dir),
-                "--out".into(),
-                s(&weights_dir),
-                "--iterations".into(),
-                q.iterations.to_string(),
-            ],
+                vec![
+                    "--table".into(),
+                    s(&table_dir),
+                    "--out".into(),
+                    s(&weights_dir),
+                ],
+                q.iterations
+                    .map(|n| vec!["--iterations".into(), n.to_string()])
+                    .unwrap_or_default(),
+            ]
+            .concat(),
             &[table_dir.join("table.json")],
             "",
             std::slice::from_ref(&weights),

@@ -189,6 +189,23 @@ pub fn auto_warp(table: &Table) -> InputWarp {
     }
 }
 
+/// Adam steps on far-reaching grids ([`auto_iterations`]): 20 000. lowfatmilk's default table (1030 mfp, seeds
+/// 1 / 2 / 3, decoded-table L2 R / G / B) at 10 000: 11.9 / 9.7 / 9.5, 17.2 / 10.8 / 10.4, 12.8 / 8.8 / 9.8 %; at
+/// 20 000: 6.9 / 6.2 / 7.2, 6.9 / 7.1 / 7.1, 6.3 / 6.3 / 6.4 % (82 s of training on 2 cores against 41 s).
+/// Refreshing every 2000 or 700 instead of 1000 moved which seed was worst, not the spread (R 13.2 / 11.7 / 16.2 %;
+/// seed 2 at 700: 13.4 %), and training the same time on two seeds per channel cannot beat one seed trained twice
+/// as long.
+pub const FAR_ITERATIONS: usize = 20_000;
+
+/// The iterations for a table: [`FAR_ITERATIONS`] where it is [`far_reaching`], [`DEFAULT_ITERATIONS`] otherwise.
+pub fn auto_iterations(table: &Table) -> usize {
+    if far_reaching(table) {
+        FAR_ITERATIONS
+    } else {
+        DEFAULT_ITERATIONS
+    }
+}
+
 /// The emphasis refresh for a table: [`EMPHASIS_REFRESH`] where it is [`far_reaching`], 0 (never) otherwise.
 pub fn auto_emphasis_refresh(table: &Table) -> usize {
     if far_reaching(table) {

@@ -27,9 +27,11 @@ struct Args {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
-    /// Adam steps per channel.
-    #[arg(long, default_value_t = msnet_train::DEFAULT_ITERATIONS)]
-    iterations: usize,
+    /// Adam steps per channel. Default: 10 000, or 20 000 for grids reaching beyond 200 mfp (weakly absorbing
+    /// media: lowfatmilk's default table, R / G / B decoded-table L2 11.9 / 9.7 / 9.5 % at 10 000, 6.9 / 6.2 / 7.2 %
+    /// at 20 000, seed 1).
+    #[arg(long)]
+    iterations: Option<usize>,
     /// Cells per Adam step.
     #[arg(long, default_value_t = msnet_train::DEFAULT_BATCH)]
     batch: usize,
@@ -111,16 +113,21 @@ fn main() {
 
 fn run(args: Args) -> Result<()> {
     anyhow::ensure!(
-        args.iterations > 0 && args.batch > 0,
+        args.iterations != Some(0) && args.batch > 0,
         "--iterations and --batch must be positive"
     );
-    // Each flag is in range; their product may still be absurd.
-    let steps = args.iterations as f64 * args.batch as f64;
+    // Each flag is in range; their product may still be absurd (without --iterations: the most the table can ask).
+    let most_iterations = args.iterations.unwrap_or(msnet_train::FAR_ITERATIONS);
+    let steps = most_iterations as f64 * args.batch as f64;
     anyhow::ensure!(
         steps <= MAX_CELL_STEPS,
-        "--iterations {} x --batch {} = {steps:.2e} cell evaluations per channel, more than the limit {MAX_CELL_STEPS:.0e} (1000 x the default, hours of training)",
-        args.iterations,
+        "--iterations {most_iterations} x --batch {} = {steps:.2e} cell evaluations per channel, more than the limit {MAX_CELL_STEPS:.0e} (1000 x the default, hours of training)",
         args.batch
+    );
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&args.energy),
+        "--energy {} must lie in [0, 1]",
+        args.energy
     );
     msnet_artifacts::limits::check_memory(
         &format!("--batch {}", args.batch),
@@ -136,7 +143,9 @@ fn run(args: Args) -> Result<()> {
     let (table, table_meta) = Table::read(&dir)?;
     let warp = args.warp.resolve(&table);
     let config = TrainConfig {
-        iterations: args.iterations,
+        iterations: args
+            .iterations
+            .unwrap_or_else(|| msnet_train::auto_iterations(&table)),
         batch: args.batch,
         seed: args.seed,
         emphasis: args.emphasis,
