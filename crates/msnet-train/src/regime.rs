@@ -1,0 +1,65 @@
+//! The training regime a table calls for: grids that reach far (weakly absorbing media) get the fourth-root
+//! input warp, refreshed emphasis weights and more iterations; msnet-train's defaults come from here.
+
+use msnet_table::Table;
+use msnet_weights::network::InputWarp;
+
+use crate::DEFAULT_ITERATIONS;
+use crate::draws::EMPHASIS_REFRESH;
+
+/// Grids reaching beyond this (mfp) are far-reaching ([`far_reaching`]): the fourth-root warp and refreshed
+/// emphasis weights.
+pub const FAR_EXTENT: f64 = 200.0;
+
+/// Whether any channel's grid reaches beyond [`FAR_EXTENT`] mfp: a weakly absorbing medium whose peak next to the
+/// source (the first few mfp) is a sliver of the grid. There the square root maps the first mean free path to under
+/// 7 % of the input range (13 % at whole milk's 60 mfp, 3 % at lowfat milk's 1030), and the J² weights leave
+/// the network's overshoot next to the peak undrawn (lowfat milk: cells of weight share 0.001 fitted e^4–e^5 too
+/// bright, carrying half the error).
+pub fn far_reaching(table: &Table) -> bool {
+    let reach = table
+        .grids
+        .iter()
+        .map(|g| g.rho.max().max(g.z.max()).max(-g.z.min()))
+        .fold(0.0, f64::max);
+    reach > FAR_EXTENT
+}
+
+/// The input warp for a table: [`InputWarp::SignedFourthRoot`] where it is [`far_reaching`], which gives the first
+/// mean free path 18 % of the input range at 1030 mfp, [`InputWarp::SignedSqrt`] otherwise. Measured (10 000
+/// iterations, emphasis refreshed every 1000): lowfatmilk's default table, decoded-table L2 R / G / B seed 1,
+/// square root 16.7 / 16.3 / 13.3 %, fourth root 11.9 / 9.7 / 9.5 %; whole milk's 60-mfp table is better with the
+/// square root (the fourth root: 3.65 / 3.34 / 2.78 %, render 0.097 against the table's, seed 1).
+pub fn auto_warp(table: &Table) -> InputWarp {
+    if far_reaching(table) {
+        InputWarp::SignedFourthRoot
+    } else {
+        InputWarp::SignedSqrt
+    }
+}
+
+/// Adam steps on far-reaching grids ([`auto_iterations`]): 20 000. lowfatmilk's default table (1030 mfp, seeds
+/// 1 / 2 / 3, decoded-table L2 R / G / B) at 10 000: 11.9 / 9.7 / 9.5, 17.2 / 10.8 / 10.4, 12.8 / 8.8 / 9.8 %; at
+/// 20 000: 6.9 / 6.2 / 7.2, 6.9 / 7.1 / 7.1, 6.3 / 6.3 / 6.4 % (82 s of training on 2 cores against 41 s).
+/// Refreshing every 2000 or 700 instead of 1000 moved which seed was worst, not the spread (R 13.2 / 11.7 / 16.2 %;
+/// seed 2 at 700: 13.4 %), and training the same time on two seeds per channel cannot beat one seed trained twice
+/// as long.
+pub const FAR_ITERATIONS: usize = 20_000;
+
+/// The iterations for a table: [`FAR_ITERATIONS`] where it is [`far_reaching`], [`DEFAULT_ITERATIONS`] otherwise.
+pub fn auto_iterations(table: &Table) -> usize {
+    if far_reaching(table) {
+        FAR_ITERATIONS
+    } else {
+        DEFAULT_ITERATIONS
+    }
+}
+
+/// The emphasis refresh for a table: [`EMPHASIS_REFRESH`] where it is [`far_reaching`], 0 (never) otherwise.
+pub fn auto_emphasis_refresh(table: &Table) -> usize {
+    if far_reaching(table) {
+        EMPHASIS_REFRESH
+    } else {
+        0
+    }
+}
