@@ -44,22 +44,23 @@ struct Args {
     emphasis: f64,
     /// Every this many iterations, re-weight the emphasised draws ∝ cell measure × max(J, J_N)² with the
     /// network's current J_N, so that cells where it is far too bright (next to a forward lobe's peak) get drawn;
-    /// 0 never. Default: 1000 for grids reaching beyond 200 mfp (lowfatmilk's default table, seeds 1 / 2, R / G / B
-    /// decoded-table L2 36.1 / 20.5 / 17.2 and 69.6 / 29.4 / 21.7 % -> 11.9 / 9.7 / 9.5 and 17.2 / 10.8 / 10.4 %),
+    /// 0 never. Default: 1000 for grids reaching beyond 200 mfp (lowfatmilk's default table, 10 000 iterations,
+    /// seeds 1 / 2, R / G / B decoded-table L2 36.1 / 20.5 / 17.2 and 69.6 / 29.4 / 21.7 % -> 11.9 / 9.7 / 9.5 and
+    /// 17.2 / 10.8 / 10.4 %),
     /// 0 otherwise (whole milk's 60-mfp table: no gain beyond the seeds' spread).
     #[arg(long)]
     emphasis_refresh: Option<usize>,
     /// Fraction of each batch drawn with probability ∝ cell measure × J (where the field's energy is: the far,
     /// diffuse part that a render integrates) instead, taken out of --emphasis's fraction. On lowfatmilk's
-    /// 210-mfp scene table (the thick sphere in lowfat milk; seed 1, the order-3+ render against the full
-    /// table's, 64², 512 frames) 0 / 0.3 / 0.6 give rel. RMSE 0.79 / 0.44 / 0.30 (networks / table R 1.11 / 1.07 /
-    /// 1.01) but decoded-table L2 R 15.5 / 21.8 / 24.1 %; on whole milk's table 0.3 is worse (render 0.106 / 0.098
+    /// 210-mfp scene table (the thick sphere in lowfat milk; seed 1, 10 000 iterations, the order-3+ render
+    /// against the full table's, 64², 512 frames) 0 / 0.3 / 0.6 give rel. RMSE 0.79 / 0.44 / 0.30 (networks /
+    /// table R 1.11 / 1.07 / 1.01) but decoded-table L2 R 15.5 / 21.8 / 24.1 %; on whole milk's table 0.3 is worse (render 0.106 / 0.098
     /// against 0.091 / 0.067, seeds 1 / 2), so the default is 0.
     #[arg(long, default_value_t = msnet_train::DEFAULT_ENERGY)]
     energy: f64,
     /// Warp of the spatial inputs (ρ, z) before their map to [-1, 1]. The fourth root puts more of the input
     /// range on the first mean free paths, which grids reaching hundreds of mfp need: lowfatmilk's default table
-    /// (1030 mfp, emphasis refreshed every 1000, seed 1, decoded-table L2 R / G / B) square root 16.7 / 16.3 /
+    /// (1030 mfp, 10 000 iterations, emphasis refreshed every 1000, seed 1, decoded-table L2 R / G / B) square root 16.7 / 16.3 /
     /// 13.3 %, fourth root 11.9 / 9.7 / 9.5 %; on whole milk's 60-mfp table the square root is better (3.4 / 2.9 /
     /// 3.5 % against 3.65 / 3.34 / 2.78 %, the order-3+ render 0.091 against 0.097 from the table's). auto picks
     /// the fourth root beyond 200 mfp.
