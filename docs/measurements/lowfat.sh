@@ -1,21 +1,33 @@
 #!/usr/bin/env bash
-# The networks on a forward-scattering, weakly absorbing medium (issue 15): lowfatmilk's default table (64x100x32x16,
-# 50 000 photons, grid to 1030 mfp, calibrated on the thick-sphere fixture with lowfatmilk at 64^2), trained with
-# msnet-train's defaults plus FLAGS for each training seed; prints each channel's decoded-table linear rel. L2 and,
-# with RENDER=1, the networks' order-3+ render of that scene against the full table's (64^2, 512 frames, same seed).
+# The networks on a forward-scattering, weakly absorbing medium (issue 15). By default the table of the thick-sphere
+# fixture in lowfat milk (64x100x32x16, 50 000 photons, sized to the sphere: 210 / 247 / 287 mfp, with the sphere's
+# boundary calibration); with MATERIAL_GRID=1 lowfatmilk's own default table instead (the same grid to 1030 mfp,
+# no calibration, so no renders). Trains with msnet-train's defaults plus FLAGS for each training seed; prints each
+# channel's decoded-table linear rel. L2 and, with RENDER=1, the networks' order-3+ render of that scene against the
+# full table's (64^2, 512 frames, same seed).
+# Measured (session 10, defaults: 20 000 iterations on these far-reaching grids): MATERIAL_GRID=1, seeds 1 / 2 / 3:
+# 6.9 / 6.2 / 7.2, 6.9 / 7.1 / 7.1, 6.3 / 6.3 / 6.4 %; the scene table, seed 1: 7.7 / 7.8 / 8.8 %, render 0.54.
 # Usage: docs/measurements/lowfat.sh [SEEDS] [OUT_DIR] [FLAGS...]
-#        (defaults "1 2 3", out/lowfat; the table takes ~5 minutes of walks and calibration, each training 30-90 s,
-#        on 2 cores after `cargo build --release`; a run with other FLAGS needs its own OUT_DIR or a copy of its table)
+#        (defaults "1 2 3", out/lowfat or out/lowfat-material; the table takes ~5 minutes, each training ~80 s, on 2
+#        cores after `cargo build --release`; a run with other FLAGS needs its own OUT_DIR or a copy of its table)
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd); B=$ROOT/target/release; S=$ROOT/fixtures/scenes
-SEEDS=${1:-1 2 3}; OUT=${2:-$ROOT/out/lowfat}; shift $(( $# > 2 ? 2 : $# )); FLAGS=("$@")
+MATERIAL_GRID=${MATERIAL_GRID:-0}
+DEFAULT_OUT=$ROOT/out/lowfat; [ "$MATERIAL_GRID" = 1 ] && DEFAULT_OUT=$ROOT/out/lowfat-material
+SEEDS=${1:-1 2 3}; OUT=${2:-$DEFAULT_OUT}; shift $(( $# > 2 ? 2 : $# )); FLAGS=("$@")
+if [ "$MATERIAL_GRID" = 1 ] && [ "${RENDER:-0}" = 1 ]; then echo "RENDER=1 needs the scene table (MATERIAL_GRID=0)" >&2; exit 2; fi
 mkdir -p "$OUT"; cd "$OUT"
 python3 -c "
 import json
 s = json.load(open('$S/thick-sphere.json')); s['medium']['material'] = 'lowfatmilk'
 s['camera']['width'] = s['camera']['height'] = 64
 json.dump(s, open('scene64.json', 'w'))"
-[ -f table/table.json ] || $B/msnet-precompute --scene scene64.json --grid 64x100x32x16 --photons 50000 --out table > /dev/null 2>&1
+if [ "$MATERIAL_GRID" = 1 ]; then
+  [ -f table/table.json ] || $B/msnet-precompute --material lowfatmilk --grid 64x100x32x16 --photons 50000 \
+    --calibration-photons 0 --out table > /dev/null 2>&1
+else
+  [ -f table/table.json ] || $B/msnet-precompute --scene scene64.json --grid 64x100x32x16 --photons 50000 --out table > /dev/null 2>&1
+fi
 if [ "${RENDER:-0}" = 1 ] && [ ! -f table3.json ]; then
   $B/msnet-render --scene scene64.json --ms table --table table --orders 3+ --spp 512 --seed 3 --out table3.exr > /dev/null
 fi
