@@ -328,7 +328,12 @@ pub fn train_channel_with_progress(
     // Cumulative L2 weights of the training cells, for the emphasised part of each batch.
     let mut cumulative = Cumulative::new(emphasis_weights(data, None, 2).into_iter());
     let mut total = cumulative.total();
-    let mut energy = Cumulative::new(emphasis_weights(data, None, 1).into_iter());
+    // The energy draws' sums only when asked for (a pass over every training cell, millions on a far-reaching grid).
+    let mut energy = if config.energy > 0.0 {
+        Cumulative::new(emphasis_weights(data, None, 1).into_iter())
+    } else {
+        Cumulative::new(std::iter::empty())
+    };
     let mut energy_total = energy.total();
     let emphasised = if total > 0.0 && total.is_finite() {
         ((config.emphasis.clamp(0.0, 1.0) * config.batch as f64).round() as usize).min(config.batch)
