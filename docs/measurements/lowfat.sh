@@ -5,8 +5,10 @@
 # no calibration, so no renders). Trains with msnet-train's defaults plus FLAGS for each training seed; prints each
 # channel's decoded-table linear rel. L2 and, with RENDER=1, the networks' order-3+ render of that scene against the
 # full table's (64^2, 512 frames, same seed).
-# Measured (session 10, defaults: 20 000 iterations on these far-reaching grids): MATERIAL_GRID=1, seeds 1 / 2 / 3:
-# 6.9 / 6.2 / 7.2, 6.9 / 7.1 / 7.1, 6.3 / 6.3 / 6.4 %; the scene table, seed 1: 7.7 / 7.8 / 8.8 %, render 0.54.
+# Measured (session 11, defaults: 20 000 iterations and 30 % energy draws on these far-reaching grids):
+# MATERIAL_GRID=1, seeds 1 / 2 / 3: 7.3 / 7.5 / 6.8, 6.3 / 6.2 / 7.2, 5.6 / 9.6 / 6.7 %; the scene table, seed 1:
+# 16.1 / 10.0 / 9.0 %, render 0.25 (session 10's defaults, no energy draws: 6.9 / 6.2 / 7.2 %...; 7.7 / 7.8 / 8.8 %,
+# render 0.54; `--energy 0` gives them back).
 # Usage: docs/measurements/lowfat.sh [SEEDS] [OUT_DIR] [FLAGS...]
 #        (defaults "1 2 3", out/lowfat or out/lowfat-material; the table takes ~5 minutes, each training ~80 s, on 2
 #        cores after `cargo build --release`; a run with other FLAGS needs its own OUT_DIR or a copy of its table)

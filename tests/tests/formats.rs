@@ -448,6 +448,7 @@ fn weights_json() {
                 validation_loss_log: 0.1,
                 validation_rel_l2_linear: 0.1,
                 table_rel_l2_linear: 0.1,
+                table_energy_rel_l1: Some(0.1),
             };
             3
         ],

@@ -66,14 +66,16 @@ pub fn write(i: &Input) -> Result<()> {
         md.push_str(&boundary_calibration_line(c));
     }
     if let Some(w) = &weights_meta {
-        md.push_str("\n| channel | validation MSE (ln J) | validation rel. L2 | decoded table rel. L2 |\n|---|---|---|---|\n");
+        md.push_str("\n| channel | validation MSE (ln J) | validation rel. L2 | decoded table rel. L2 | decoded table energy rel. L1 |\n|---|---|---|---|---|\n");
         for c in &w.channels {
             md.push_str(&format!(
-                "| {} | {:.3e} | {:.2} % | {:.2} % |\n",
+                "| {} | {:.3e} | {:.2} % | {:.2} % | {} |\n",
                 c.channel,
                 c.validation_loss_log,
                 100.0 * c.validation_rel_l2_linear,
-                100.0 * c.table_rel_l2_linear
+                100.0 * c.table_rel_l2_linear,
+                c.table_energy_rel_l1
+                    .map_or("—".to_string(), |e| format!("{:.2} %", 100.0 * e))
             ));
         }
     }

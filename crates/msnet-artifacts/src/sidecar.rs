@@ -157,6 +157,10 @@ pub struct ChannelFigures {
     pub validation_rel_l2_linear: f64,
     /// Relative L2 of the decoded table against the full table, all cells, same weighting.
     pub table_rel_l2_linear: f64,
+    /// Relative L1 of the decoded table against the full table, all cells, same weighting: the error in the
+    /// field's energy (Σ m |ΔJ| / Σ m J). Absent in weights written before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table_energy_rel_l1: Option<f64>,
 }
 
 /// `weights.json`.

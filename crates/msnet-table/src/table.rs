@@ -228,6 +228,23 @@ impl Table {
         if den > 0.0 { (num / den).sqrt() } else { 0.0 }
     }
 
+    /// Relative L1 error of channel `c` against `reference`, weighted by cell volume × solid angle:
+    /// Σ m |J − J_ref| / Σ m J_ref, the error in the field's energy (what a render integrates), where
+    /// [`Table::relative_l2_error`] weights the bright cells next to the source by J². 0 against an empty reference.
+    pub fn relative_energy_error(&self, reference: &Table, c: usize) -> f64 {
+        let (mut num, mut den) = (0.0, 0.0);
+        for ((m, &a), &b) in reference
+            .cell_measures(c)
+            .iter()
+            .zip(self.channel(c))
+            .zip(reference.channel(c))
+        {
+            num += m * (a as f64 - b as f64).abs();
+            den += m * b as f64;
+        }
+        if den > 0.0 { num / den } else { 0.0 }
+    }
+
     /// J of channel `c` at (ρ, z, θ, φ) (mfp, radians, φ folded into [0, π]), interpolated multilinearly between cell
     /// centres and held constant between the outermost centres and the grid's edges. Zero outside the grid.
     pub fn lookup(&self, c: usize, rho: f64, z: f64, theta: f64, phi: f64) -> f64 {
@@ -560,6 +577,34 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The L2 and energy errors against hand sums: one cell of a uniform field off by a factor, every cell off by
+    /// the same factor, and the reference itself.
+    #[test]
+    fn the_relative_errors_weigh_cells_by_their_measure() {
+        let grids =
+            std::array::from_fn(|_| crate::grid::Grid::warped(5.0, -5.0, 5.0, [3, 4, 2, 2]));
+        let mut reference = Table::zeros(grids);
+        for c in 0..CHANNELS {
+            reference.channel_mut(c).0.fill(2.0);
+        }
+        let m = reference.cell_measures(0);
+        let total: f64 = m.iter().sum();
+        let mut one_off = reference.clone();
+        one_off.channel_mut(0).0[5] = 3.0; // ΔJ = 1 in cell 5, J = 2 everywhere
+        let expected_l2 = (m[5] / (4.0 * total)).sqrt();
+        let expected_l1 = m[5] / (2.0 * total);
+        assert!((one_off.relative_l2_error(&reference, 0) - expected_l2).abs() < 1e-12);
+        assert!((one_off.relative_energy_error(&reference, 0) - expected_l1).abs() < 1e-12);
+        let mut scaled = reference.clone();
+        scaled.channel_mut(1).0.fill(2.5);
+        assert!((scaled.relative_l2_error(&reference, 1) - 0.25).abs() < 1e-12);
+        assert!((scaled.relative_energy_error(&reference, 1) - 0.25).abs() < 1e-12);
+        assert_eq!(reference.relative_energy_error(&reference, 2), 0.0);
+        // An empty reference has nothing to be relative to.
+        let empty = Table::zeros(reference.grids.clone());
+        assert_eq!(scaled.relative_energy_error(&empty, 1), 0.0);
     }
 
     #[test]

@@ -29,11 +29,14 @@ pub const DEFAULT_EMPHASIS: f64 = 0.99;
 /// keep the J² weights. Every 250 or 500 was
 /// worse on lowfatmilk (seed 1, R 30 and 23 %: the draws chase the last errors).
 pub const EMPHASIS_REFRESH: usize = 1000;
-/// Fraction of each batch drawn ∝ measure × J ([`TrainConfig::energy`]): 0. The J² draws fit the bright cells
-/// next to the source, which carry the linear L2 error; the field's energy (measure × J) can lie far from them: on
-/// lowfatmilk's 210-mfp scene table 40 % of it is 30–100 mfp from the source and 50 % beyond, where the networks
-/// trained on J² alone are 0.4–0.9 of the table. Measured in `msnet-train --energy`'s help: a share of energy
-/// draws mends that render and costs the L2 error, and whole milk's render is worse with it.
+/// Fraction of each batch drawn ∝ measure × J ([`TrainConfig::energy`]) on grids that do not reach far: 0 (the
+/// far-reaching ones take [`crate::FAR_ENERGY`]). The J² draws fit the bright cells next to the source, which carry
+/// the linear L2 error; the field's energy (measure × J) can lie far from them (lowfat milk), but on whole milk's
+/// 60-mfp table it does not: there, seeds 1 / 2, none gives decoded-table L2 3.4 / 3.0 / 3.6 and
+/// 3.2 / 3.2 / 3.7 %, energy L1 4.6 / 3.9 / 6.2 and 4.0 / 4.5 / 6.6 %; 0.3 gives L2 3.3 / 3.2 / 3.8 and
+/// 2.6 / 3.4 / 3.6 %, energy L1 3.0 / 2.9 / 3.8 and 2.3 / 2.8 / 3.4 %, but its order-3+ render is farther from a
+/// table of 400 000 photons (0.094 / 0.102 against 0.059 / 0.074, 64², 2048 frames), so the table figures alone
+/// do not decide it here and near grids keep none.
 pub const DEFAULT_ENERGY: f64 = 0.0;
 /// The emphasised draws' weight of each training cell (in `data.train`'s order): measure × J² without a network,
 /// measure × max(J, J_N)² with one. J² alone is the first-order weight of a cell in the linear-domain L2 error

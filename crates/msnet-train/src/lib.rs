@@ -36,7 +36,8 @@ use serde::{Deserialize, Serialize};
 pub use draws::{Cumulative, DEFAULT_EMPHASIS, DEFAULT_ENERGY, EMPHASIS_REFRESH, emphasis_weights};
 pub use mlp::{Adam, Mlp};
 pub use regime::{
-    FAR_EXTENT, FAR_ITERATIONS, auto_emphasis_refresh, auto_iterations, auto_warp, far_reaching,
+    FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, auto_emphasis_refresh, auto_energy, auto_iterations,
+    auto_warp, far_reaching,
 };
 
 /// Cells per Adam step.

@@ -1,11 +1,12 @@
 //! The training regime a table calls for: grids that reach far (weakly absorbing media) get the fourth-root
-//! input warp, refreshed emphasis weights and more iterations; msnet-train's defaults come from here.
+//! input warp, refreshed emphasis weights, a share of energy draws and more iterations; msnet-train's defaults
+//! come from here.
 
 use msnet_table::Table;
 use msnet_weights::network::InputWarp;
 
 use crate::DEFAULT_ITERATIONS;
-use crate::draws::EMPHASIS_REFRESH;
+use crate::draws::{DEFAULT_ENERGY, EMPHASIS_REFRESH};
 
 /// Grids reaching beyond this (mfp) are far-reaching ([`far_reaching`]): the fourth-root warp and refreshed
 /// emphasis weights.
@@ -61,5 +62,28 @@ pub fn auto_emphasis_refresh(table: &Table) -> usize {
         EMPHASIS_REFRESH
     } else {
         0
+    }
+}
+
+/// The share of energy draws (∝ measure × J) on far-reaching grids ([`auto_energy`]): 0.3. There the field's
+/// energy lies far from the J² draws (on the thick sphere's 210-mfp lowfat table 90 % of measure × J is beyond
+/// 30 mfp), and the J²-trained networks miss it. Chosen among 0 / 0.3 / 0.6 by the decoded tables' worse of two
+/// figures per channel, the linear L2 (J²-weighted) and the energy L1 (measure × J-weighted), at 20 000
+/// iterations, seed 1 (`docs/measurements/lowfat.sh`): lowfatmilk's default table (1030 mfp) L2 / energy L1
+/// R 6.3 / 20.5 % at 0 (seed 3), 7.3 / 5.7 % at 0.3, 13.7 / 5.2 % at 0.6 (0.3 on seeds 2 / 3: R 6.3 / 5.4,
+/// 5.6 / 5.4 %, G 9.6 % the worst figure); the 210-mfp scene table R 7.7 / 54.1 %, 16.1 / 11.5 %, 17.7 / 10.3 %.
+/// The order-3+ render on that scene table, against the full table's: 0.54 / 0.25 / 0.29.
+pub const FAR_ENERGY: f64 = 0.3;
+
+/// The share of energy draws for a table: [`FAR_ENERGY`] where it is [`far_reaching`], [`DEFAULT_ENERGY`] (none)
+/// otherwise: on whole milk's 60-mfp table the J² draws already reach the field's energy (the networks' energy
+/// within 1.2 % of the table's with none), and 0.3 made the networks' order-3+ render worse against a table of ten
+/// times the photons (0.094 / 0.102 against 0.059 / 0.074, seeds 1 / 2), though both decoded-table figures
+/// improved (`DEFAULT_ENERGY`'s docs).
+pub fn auto_energy(table: &Table) -> f64 {
+    if far_reaching(table) {
+        FAR_ENERGY
+    } else {
+        DEFAULT_ENERGY
     }
 }

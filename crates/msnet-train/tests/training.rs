@@ -280,8 +280,8 @@ fn refreshed_emphasis_weights_are_the_brighter_of_table_and_network() {
     );
 }
 
-/// The fourth root, refreshed emphasis and 20 000 iterations for grids beyond 200 mfp (lowfat milk's 1030), the
-/// square root, J² weights and 10 000 iterations below (whole milk's 60).
+/// The fourth root, refreshed emphasis, 30 % energy draws and 20 000 iterations for grids beyond 200 mfp (lowfat
+/// milk's 1030), the square root, J² weights alone and 10 000 iterations below (whole milk's 60).
 #[test]
 fn auto_warp_follows_the_grid_extent() {
     use msnet_weights::network::InputWarp;
@@ -303,6 +303,8 @@ fn auto_warp_follows_the_grid_extent() {
             refresh,
             "reach {reach}"
         );
+        let energy = if reach > 200.0 { 0.3 } else { 0.0 };
+        assert_eq!(msnet_train::auto_energy(&table), energy, "reach {reach}");
         let iterations = if reach > 200.0 { 20_000 } else { 10_000 };
         assert_eq!(
             msnet_train::auto_iterations(&table),

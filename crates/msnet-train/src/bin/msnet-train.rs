@@ -51,13 +51,14 @@ struct Args {
     #[arg(long)]
     emphasis_refresh: Option<usize>,
     /// Fraction of each batch drawn with probability ∝ cell measure × J (where the field's energy is: the far,
-    /// diffuse part that a render integrates) instead, taken out of --emphasis's fraction. On lowfatmilk's
-    /// 210-mfp scene table (the thick sphere in lowfat milk; seed 1, 10 000 iterations, the order-3+ render
-    /// against the full table's, 64², 512 frames) 0 / 0.3 / 0.6 give rel. RMSE 0.79 / 0.44 / 0.30 (networks /
-    /// table R 1.11 / 1.07 / 1.01) but decoded-table L2 R 15.5 / 21.8 / 24.1 %; on whole milk's table 0.3 is worse (render 0.106 / 0.098
-    /// against 0.091 / 0.067, seeds 1 / 2), so the default is 0.
-    #[arg(long, default_value_t = msnet_train::DEFAULT_ENERGY)]
-    energy: f64,
+    /// diffuse part that a render integrates) instead, taken out of --emphasis's fraction. Default: 0.3 for grids
+    /// reaching beyond 200 mfp, 0 otherwise. On the thick sphere's 210-mfp lowfat table (seed 1, 20 000
+    /// iterations) 0 / 0.3 / 0.6 give decoded-table L2 R 7.7 / 16.1 / 17.7 % and energy L1 R 54 / 11.5 / 10.3 %,
+    /// the order-3+ render against the full table's (64², 512 frames) 0.54 / 0.25 / 0.29; on lowfatmilk's default
+    /// table (1030 mfp) 0.3 keeps L2 at 5.6-9.6 % (seeds 1-3). On whole milk's 60-mfp table 0.3 improves both
+    /// table figures but not the render (0.094 / 0.102 against 0.059 / 0.074 from a 400 000-photon table's).
+    #[arg(long)]
+    energy: Option<f64>,
     /// Warp of the spatial inputs (ρ, z) before their map to [-1, 1]. The fourth root puts more of the input
     /// range on the first mean free paths, which grids reaching hundreds of mfp need: lowfatmilk's default table
     /// (1030 mfp, 10 000 iterations, emphasis refreshed every 1000, seed 1, decoded-table L2 R / G / B) square root 16.7 / 16.3 /
@@ -125,11 +126,12 @@ fn run(args: Args) -> Result<()> {
         "--iterations {most_iterations} x --batch {} = {steps:.2e} cell evaluations per channel, more than the limit {MAX_CELL_STEPS:.0e} (1000 x the default, hours of training)",
         args.batch
     );
-    anyhow::ensure!(
-        (0.0..=1.0).contains(&args.energy),
-        "--energy {} must lie in [0, 1]",
-        args.energy
-    );
+    if let Some(energy) = args.energy {
+        anyhow::ensure!(
+            (0.0..=1.0).contains(&energy),
+            "--energy {energy} must lie in [0, 1]"
+        );
+    }
     msnet_artifacts::limits::check_memory(
         &format!("--batch {}", args.batch),
         args.batch as f64 * BYTES_PER_BATCH_CELL * 3.0,
@@ -153,13 +155,15 @@ fn run(args: Args) -> Result<()> {
         emphasis_refresh: args
             .emphasis_refresh
             .unwrap_or_else(|| msnet_train::auto_emphasis_refresh(&table)),
-        energy: args.energy,
+        energy: args
+            .energy
+            .unwrap_or_else(|| msnet_train::auto_energy(&table)),
         warp,
         ..TrainConfig::default()
     };
     eprintln!(
-        "msnet-train: training 3 networks, {} iterations of {} cells, inputs warped by {warp:?} ...",
-        config.iterations, config.batch
+        "msnet-train: training 3 networks, {} iterations of {} cells, inputs warped by {warp:?}, energy draws {} ...",
+        config.iterations, config.batch, config.energy
     );
     let start = Instant::now();
     let bar = ProgressBar::new(3 * config.iterations as u64).with_style(
@@ -186,6 +190,7 @@ fn run(args: Args) -> Result<()> {
             validation_loss_log: log.final_validation_loss,
             validation_rel_l2_linear: log.validation_linear_rel_l2,
             table_rel_l2_linear: decoded.relative_l2_error(&table, c),
+            table_energy_rel_l1: Some(decoded.relative_energy_error(&table, c)),
         })
         .collect();
     let bytes = trained.model.encode();
@@ -248,11 +253,12 @@ fn run(args: Args) -> Result<()> {
     );
     for f in &channels {
         println!(
-            "  {}: validation MSE(ln J) {:.3e}, validation rel. L2 {:.2} %, decoded table rel. L2 {:.2} %",
+            "  {}: validation MSE(ln J) {:.3e}, validation rel. L2 {:.2} %, decoded table rel. L2 {:.2} %, energy rel. L1 {:.2} %",
             f.channel,
             f.validation_loss_log,
             100.0 * f.validation_rel_l2_linear,
-            100.0 * f.table_rel_l2_linear
+            100.0 * f.table_rel_l2_linear,
+            100.0 * f.table_energy_rel_l1.unwrap_or(f64::NAN)
         );
     }
     Ok(())

@@ -118,11 +118,14 @@ fn run(args: Args) -> Result<()> {
                 );
                 for f in &meta.channels {
                     println!(
-                        "  {}: validation MSE(ln J) {:.3e}, validation rel. L2 {:.2} %, decoded table rel. L2 {:.2} %",
+                        "  {}: validation MSE(ln J) {:.3e}, validation rel. L2 {:.2} %, decoded table rel. L2 {:.2} %{}",
                         f.channel,
                         f.validation_loss_log,
                         100.0 * f.validation_rel_l2_linear,
-                        100.0 * f.table_rel_l2_linear
+                        100.0 * f.table_rel_l2_linear,
+                        f.table_energy_rel_l1
+                            .map(|e| format!(", energy rel. L1 {:.2} %", 100.0 * e))
+                            .unwrap_or_default()
                     );
                 }
             }
