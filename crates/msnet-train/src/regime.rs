@@ -72,7 +72,8 @@ pub fn auto_emphasis_refresh(table: &Table) -> usize {
 /// iterations, seed 1 (`docs/measurements/lowfat.sh`): lowfatmilk's default table (1030 mfp) L2 / energy L1
 /// R 6.3 / 20.5 % at 0 (seed 3), 7.3 / 5.7 % at 0.3, 13.7 / 5.2 % at 0.6 (0.3 on seeds 2 / 3: R 6.3 / 5.4,
 /// 5.6 / 5.4 %, G 9.6 % the worst figure); the 210-mfp scene table R 7.7 / 54.1 %, 16.1 / 11.5 %, 17.7 / 10.3 %.
-/// The order-3+ render on that scene table, against the full table's: 0.54 / 0.25 / 0.29.
+/// The order-3+ render on that scene table, against the full table's: 0.54 / 0.25 / 0.29 (0.3 on seeds 2 / 3:
+/// 0.20 / 0.21, L2 R 9.7 / 10.3 %).
 pub const FAR_ENERGY: f64 = 0.3;
 
 /// The share of energy draws for a table: [`FAR_ENERGY`] where it is [`far_reaching`], [`DEFAULT_ENERGY`] (none)
