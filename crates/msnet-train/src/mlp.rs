@@ -214,9 +214,10 @@ impl Mlp {
             .sum::<f64>();
         grad[o_b3] = dy.iter().sum();
         // Layer 3 and back through tanh of layer 2: dz2[k][s] = dy[s] w3[k] (1 − h2²).
+        let h2_rows: Vec<&[f64]> = h2.iter().map(|h| &h[..n]).collect();
+        dot_products(&dy, &h2_rows, &mut grad[o_w3..o_w3 + n2]);
         let mut dz2 = vec![vec![0.0; n]; n2];
         for k in 0..n2 {
-            grad[o_w3 + k] = dy.iter().zip(&h2[k]).map(|(d, h)| d * h).sum();
             let w = l.w3[k];
             for s in 0..n {
                 dz2[k][s] = dy[s] * w * (1.0 - h2[k][s] * h2[k][s]);
@@ -224,24 +225,28 @@ impl Mlp {
             grad[o_b2 + k] = dz2[k].iter().sum();
         }
         // Layer 2 weights, and back to layer 1: dz1[j][s] = Σ_k dz2[k][s] w2[k][j] (1 − h1²).
+        let h1_rows: Vec<&[f64]> = h1.iter().map(|h| &h[..n]).collect();
         let mut dz1 = vec![vec![0.0; n]; n1];
         for k in 0..n2 {
-            for j in 0..n1 {
-                grad[o_w2 + k * n1 + j] = dz2[k].iter().zip(&h1[j]).map(|(d, h)| d * h).sum();
+            dot_products(
+                &dz2[k],
+                &h1_rows,
+                &mut grad[o_w2 + k * n1..o_w2 + (k + 1) * n1],
+            );
+            for (j, row) in dz1.iter_mut().enumerate() {
                 let w = l.w2[k * n1 + j];
-                for (acc, &d) in dz1[j].iter_mut().zip(&dz2[k]) {
+                for (acc, &d) in row.iter_mut().zip(&dz2[k]) {
                     *acc += d * w;
                 }
             }
         }
+        let x_rows: [&[f64]; INPUTS] = x.map(|c| &c[..n]);
         for j in 0..n1 {
             for s in 0..n {
                 dz1[j][s] *= 1.0 - h1[j][s] * h1[j][s];
             }
             grad[o_b1 + j] = dz1[j].iter().sum();
-            for i in 0..INPUTS {
-                grad[j * INPUTS + i] = dz1[j].iter().zip(&x[i][..n]).map(|(d, xv)| d * xv).sum();
-            }
+            dot_products(&dz1[j], &x_rows, &mut grad[j * INPUTS..(j + 1) * INPUTS]);
         }
         loss
     }
@@ -263,6 +268,39 @@ impl Mlp {
                 .sum::<f64>();
         }
         total / cells.len() as f64
+    }
+}
+
+/// `out[r] = Σ_s v[s] · rows[r][s]` for every row, each sum in the order of s from −0.0 (the same bits as
+/// `v.iter().zip(row).map(|(a, b)| a * b).sum::<f64>()`), four rows at a time: the four sums are independent
+/// chains of additions, which the CPU runs side by side where one sum alone waits on each addition's latency (the
+/// gradient's 540 dot products were most of training).
+#[inline(always)]
+fn dot_products(v: &[f64], rows: &[&[f64]], out: &mut [f64]) {
+    let n = v.len();
+    let mut blocks = rows.chunks_exact(4);
+    let mut r = 0;
+    for block in &mut blocks {
+        let (a, b, c, d) = (
+            &block[0][..n],
+            &block[1][..n],
+            &block[2][..n],
+            &block[3][..n],
+        );
+        let mut sums = [-0.0f64; 4];
+        for s in 0..n {
+            let x = v[s];
+            sums[0] += x * a[s];
+            sums[1] += x * b[s];
+            sums[2] += x * c[s];
+            sums[3] += x * d[s];
+        }
+        out[r..r + 4].copy_from_slice(&sums);
+        r += 4;
+    }
+    for row in blocks.remainder() {
+        out[r] = v.iter().zip(&row[..n]).map(|(a, b)| a * b).sum();
+        r += 1;
     }
 }
 
@@ -341,6 +379,40 @@ impl Adam {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Four rows at a time give each dot product the bits of the plain sequential sum, for any number of rows
+    /// (a remainder after the blocks of four), values of mixed sign and size, and all-negative-zero products.
+    #[test]
+    fn dot_products_are_the_sequential_sums_to_the_bit() {
+        let n = 257;
+        let v: Vec<f64> = (0..n)
+            .map(|s| ((s * 37 % 101) as f64 - 50.0) * 1.1e-3)
+            .collect();
+        for count in [0, 1, 3, 4, 5, 20] {
+            let rows: Vec<Vec<f64>> = (0..count)
+                .map(|r| {
+                    (0..n)
+                        .map(|s| {
+                            ((s * 13 + r * 7) % 29) as f64 * 10f64.powi((s % 9) as i32 - 4) - 3.0
+                        })
+                        .collect()
+                })
+                .collect();
+            let views: Vec<&[f64]> = rows.iter().map(|r| r.as_slice()).collect();
+            let mut out = vec![f64::NAN; count];
+            dot_products(&v, &views, &mut out);
+            for (row, got) in rows.iter().zip(&out) {
+                let plain: f64 = v.iter().zip(row).map(|(a, b)| a * b).sum();
+                assert_eq!(got.to_bits(), plain.to_bits(), "{count} rows");
+            }
+        }
+        let zeros = vec![-0.0; 8];
+        let positive = vec![1.0; 8];
+        let mut out = [f64::NAN; 5];
+        dot_products(&zeros, &[positive.as_slice(); 5], &mut out);
+        let plain: f64 = zeros.iter().zip(&positive).map(|(a, b)| a * b).sum();
+        assert!(out.iter().all(|o| o.to_bits() == plain.to_bits()));
+    }
 
     /// The loss, gradient and forward pass compiled for this CPU's widest vectors are the baseline body's to the
     /// bit (no fused multiply-add, no reassociation), so trained weights do not depend on the CPU.
