@@ -215,16 +215,7 @@ impl Table {
     /// Relative L2 error of channel `c` against `reference` on the same grid, each cell weighted by its volume ×
     /// solid angle: √(Σ m (J − J_ref)²) / √(Σ m J_ref²) (the compression error of DESIGN.md §4). 0 for an empty reference.
     pub fn relative_l2_error(&self, reference: &Table, c: usize) -> f64 {
-        let (mut num, mut den) = (0.0, 0.0);
-        for ((m, &a), &b) in reference
-            .cell_measures(c)
-            .iter()
-            .zip(self.channel(c))
-            .zip(reference.channel(c))
-        {
-            num += m * (a as f64 - b as f64).powi(2);
-            den += m * (b as f64).powi(2);
-        }
+        let (num, den) = self.measure_weighted_sums(reference, c, |a, b| ((a - b).powi(2), b * b));
         if den > 0.0 { (num / den).sqrt() } else { 0.0 }
     }
 
@@ -232,6 +223,17 @@ impl Table {
     /// Σ m |J − J_ref| / Σ m J_ref, the error in the field's energy (what a render integrates), where
     /// [`Table::relative_l2_error`] weights the bright cells next to the source by J². 0 against an empty reference.
     pub fn relative_energy_error(&self, reference: &Table, c: usize) -> f64 {
+        let (num, den) = self.measure_weighted_sums(reference, c, |a, b| ((a - b).abs(), b));
+        if den > 0.0 { num / den } else { 0.0 }
+    }
+
+    /// Σ m f(J, J_ref) over the cells of channel `c`, both parts of f summed in storage order (f64).
+    fn measure_weighted_sums(
+        &self,
+        reference: &Table,
+        c: usize,
+        f: impl Fn(f64, f64) -> (f64, f64),
+    ) -> (f64, f64) {
         let (mut num, mut den) = (0.0, 0.0);
         for ((m, &a), &b) in reference
             .cell_measures(c)
@@ -239,10 +241,11 @@ impl Table {
             .zip(self.channel(c))
             .zip(reference.channel(c))
         {
-            num += m * (a as f64 - b as f64).abs();
-            den += m * b as f64;
+            let (n, d) = f(a as f64, b as f64);
+            num += m * n;
+            den += m * d;
         }
-        if den > 0.0 { num / den } else { 0.0 }
+        (num, den)
     }
 
     /// J of channel `c` at (ρ, z, θ, φ) (mfp, radians, φ folded into [0, π]), interpolated multilinearly between cell
