@@ -409,6 +409,24 @@ mod tests {
         }
     }
 
+    /// A channel's figures from weights written before the energy error read with none, and a figure of none
+    /// writes no key (so those files round-trip unchanged); with it, the value reads back.
+    #[test]
+    fn the_energy_figure_is_optional_in_the_channel_figures() {
+        let old = r#"{"channel": "R", "validation-loss-log": 0.5, "validation-rel-l2-linear": 0.04,
+            "table-rel-l2-linear": 0.03}"#;
+        let figures: ChannelFigures = serde_json::from_str(old).unwrap();
+        assert_eq!(figures.table_energy_rel_l1, None);
+        assert!(!serde_json::to_string(&figures).unwrap().contains("energy"));
+        let with = ChannelFigures {
+            table_energy_rel_l1: Some(0.05),
+            ..figures
+        };
+        let back: ChannelFigures =
+            serde_json::from_str(&serde_json::to_string(&with).unwrap()).unwrap();
+        assert_eq!(back, with);
+    }
+
     /// The profile and the incidence table are checked on load, and the error names the field.
     #[test]
     fn a_calibration_with_an_unknown_profile_or_a_ragged_incidence_table_is_refused() {
