@@ -10,7 +10,7 @@
 # 16.1 / 10.0 / 9.0 %, render 0.25 (session 10's defaults, no energy draws: 6.9 / 6.2 / 7.2 %...; 7.7 / 7.8 / 8.8 %,
 # render 0.54; `--energy 0` gives them back).
 # Usage: docs/measurements/lowfat.sh [SEEDS] [OUT_DIR] [FLAGS...]
-#        (defaults "1 2 3", out/lowfat or out/lowfat-material; the table takes ~5 minutes, each training ~80 s, on 2
+#        (defaults "1 2 3", out/lowfat or out/lowfat-material; the table takes ~5 minutes, each training ~70 s, on 2
 #        cores after `cargo build --release`; a run with other FLAGS needs its own OUT_DIR or a copy of its table)
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd); B=$ROOT/target/release; S=$ROOT/fixtures/scenes
