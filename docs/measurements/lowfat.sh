@@ -3,7 +3,7 @@
 # fixture in lowfat milk (64x100x32x16, 50 000 photons, sized to the sphere: 210 / 247 / 287 mfp, with the sphere's
 # boundary calibration); with MATERIAL_GRID=1 lowfatmilk's own default table instead (the same grid to 1030 mfp,
 # no calibration, so no renders). Trains with msnet-train's defaults plus FLAGS for each training seed; prints each
-# channel's decoded-table linear rel. L2 and, with RENDER=1, the networks' order-3+ render of that scene against the
+# channel's decoded-table linear rel. L2 and energy rel. L1 and, with RENDER=1, the networks' order-3+ render of that scene against the
 # full table's (64^2, 512 frames, same seed).
 # Measured (session 11, defaults: 20 000 iterations and 30 % energy draws on these far-reaching grids):
 # MATERIAL_GRID=1, seeds 1 / 2 / 3: 7.3 / 7.5 / 6.8, 6.3 / 6.2 / 7.2, 5.6 / 9.6 / 6.7 %; the scene table, seed 1:
@@ -49,6 +49,8 @@ print('; render against the table: rel. RMSE %.4f, networks / table %s' % (n['re
   python3 -c "
 import json
 m = json.load(open('$w/weights.json'))
-print('seed $seed: decoded-table rel. L2 ' + ' / '.join('%.2f' % (100 * c['table-rel-l2-linear']) for c in m['channels']) + ' %' + '$render')"
+l1 = ' / '.join('%.2f' % (100 * c['table-energy-rel-l1']) for c in m['channels'] if c.get('table-energy-rel-l1') is not None)
+print('seed $seed: decoded-table rel. L2 ' + ' / '.join('%.2f' % (100 * c['table-rel-l2-linear']) for c in m['channels']) + ' %'
+      + (', energy rel. L1 ' + l1 + ' %' if l1 else '') + '$render')"
   grep "trained in" $w.log
 done

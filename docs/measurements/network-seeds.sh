@@ -33,7 +33,8 @@ n = json.load(open(f'net-{it}-{seed}-{boundary}.json')); t = json.load(open(f'ta
 w = json.load(open(f'w-{it}-{seed}/weights.json'))
 ratio = [a / b for a, b in zip(n['terms']['order3plus']['mean-rgb'], t['terms']['order3plus']['mean-rgb'])]
 l2 = ' / '.join(f"{100 * c['table-rel-l2-linear']:.2f}" for c in w['channels'])
+l1 = ' / '.join(f"{100 * c['table-energy-rel-l1']:.2f}" for c in w['channels'] if c.get('table-energy-rel-l1') is not None)
 print(f"{boundary} model, {it} iterations, seed {seed}: rel. RMSE against the table {n['rel-rmse-vs-compare']:.4f}, networks / table "
-      + ' / '.join(f'{r:.3f}' for r in ratio) + f"; decoded-table rel. L2 {l2} %")
+      + ' / '.join(f'{r:.3f}' for r in ratio) + f"; decoded-table rel. L2 {l2} %" + (f", energy rel. L1 {l1} %" if l1 else ""))
 PY
 done

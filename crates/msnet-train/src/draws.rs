@@ -18,7 +18,7 @@ use crate::ChannelData;
 /// (the same networks with the paper's infinite model are 0.015–0.026 from the table).
 pub const DEFAULT_EMPHASIS: f64 = 0.99;
 /// Iterations between re-weightings of the emphasised draws with the network's current values
-/// ([`emphasis_weights`]) on grids that reach far ([`auto_emphasis_refresh`]): 1000. Measured (`docs/measurements/lowfat.sh`, `docs/measurements/network-seeds.sh`,
+/// ([`emphasis_weights`]) on grids that reach far ([`crate::Regime::emphasis_refresh`]): 1000. Measured (`docs/measurements/lowfat.sh`, `docs/measurements/network-seeds.sh`,
 /// 10 000 iterations, decoded-table linear rel. L2 R / G / B): lowfatmilk's default table (1030 mfp, fourth-root
 /// warp), seeds 1 / 2, never 36.1 / 20.5 / 17.2 and 69.6 / 29.4 / 21.7 %, every 1000: 11.9 / 9.7 / 9.5 and
 /// 17.2 / 10.8 / 10.4 % (square-root warp, seed 1: 43.0 / 47.4 / 33.8 → 16.7 / 16.3 / 13.3 %); whole milk's

@@ -35,10 +35,7 @@ use serde::{Deserialize, Serialize};
 
 pub use draws::{Cumulative, DEFAULT_EMPHASIS, DEFAULT_ENERGY, EMPHASIS_REFRESH, emphasis_weights};
 pub use mlp::{Adam, Mlp};
-pub use regime::{
-    FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, auto_emphasis_refresh, auto_energy, auto_iterations,
-    auto_warp, far_reaching,
-};
+pub use regime::{FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, Regime, far_reaching};
 
 /// Cells per Adam step.
 pub const DEFAULT_BATCH: usize = 1024;
@@ -67,7 +64,7 @@ pub struct TrainConfig {
     pub emphasis: f64,
     /// Every this many iterations the emphasised draws are re-weighted ∝ measure × max(J, J_N)² with the
     /// network's current J_N ([`emphasis_weights`]); 0 (the default here; msnet-train takes
-    /// [`auto_emphasis_refresh`]) keeps measure × J² throughout.
+    /// [`Regime::emphasis_refresh`]) keeps measure × J² throughout.
     pub emphasis_refresh: usize,
     /// Fraction of each batch drawn ∝ measure × J (the field's energy, where a render's light is) instead; taken
     /// out of the emphasised fraction.

@@ -8,8 +8,7 @@ use msnet_weights::network::InputWarp;
 use crate::DEFAULT_ITERATIONS;
 use crate::draws::{DEFAULT_ENERGY, EMPHASIS_REFRESH};
 
-/// Grids reaching beyond this (mfp) are far-reaching ([`far_reaching`]): the fourth-root warp and refreshed
-/// emphasis weights.
+/// Grids reaching beyond this (mfp) are far-reaching ([`far_reaching`]): the far [`Regime`].
 pub const FAR_EXTENT: f64 = 200.0;
 
 /// Whether any channel's grid reaches beyond [`FAR_EXTENT`] mfp: a weakly absorbing medium whose peak next to the
@@ -26,20 +25,7 @@ pub fn far_reaching(table: &Table) -> bool {
     reach > FAR_EXTENT
 }
 
-/// The input warp for a table: [`InputWarp::SignedFourthRoot`] where it is [`far_reaching`], which gives the first
-/// mean free path 18 % of the input range at 1030 mfp, [`InputWarp::SignedSqrt`] otherwise. Measured (10 000
-/// iterations, emphasis refreshed every 1000): lowfatmilk's default table, decoded-table L2 R / G / B seed 1,
-/// square root 16.7 / 16.3 / 13.3 %, fourth root 11.9 / 9.7 / 9.5 %; whole milk's 60-mfp table is better with the
-/// square root (the fourth root: 3.65 / 3.34 / 2.78 %, render 0.097 against the table's, seed 1).
-pub fn auto_warp(table: &Table) -> InputWarp {
-    if far_reaching(table) {
-        InputWarp::SignedFourthRoot
-    } else {
-        InputWarp::SignedSqrt
-    }
-}
-
-/// Adam steps on far-reaching grids ([`auto_iterations`]): 20 000. lowfatmilk's default table (1030 mfp, seeds
+/// Adam steps on far-reaching grids ([`Regime::iterations`]): 20 000. lowfatmilk's default table (1030 mfp, seeds
 /// 1 / 2 / 3, decoded-table L2 R / G / B) at 10 000: 11.9 / 9.7 / 9.5, 17.2 / 10.8 / 10.4, 12.8 / 8.8 / 9.8 %; at
 /// 20 000: 6.9 / 6.2 / 7.2, 6.9 / 7.1 / 7.1, 6.3 / 6.3 / 6.4 % (82 s of training on 2 cores against 41 s).
 /// Refreshing every 2000 or 700 instead of 1000 moved which seed was worst, not the spread (R 13.2 / 11.7 / 16.2 %;
@@ -47,25 +33,7 @@ pub fn auto_warp(table: &Table) -> InputWarp {
 /// as long.
 pub const FAR_ITERATIONS: usize = 20_000;
 
-/// The iterations for a table: [`FAR_ITERATIONS`] where it is [`far_reaching`], [`DEFAULT_ITERATIONS`] otherwise.
-pub fn auto_iterations(table: &Table) -> usize {
-    if far_reaching(table) {
-        FAR_ITERATIONS
-    } else {
-        DEFAULT_ITERATIONS
-    }
-}
-
-/// The emphasis refresh for a table: [`EMPHASIS_REFRESH`] where it is [`far_reaching`], 0 (never) otherwise.
-pub fn auto_emphasis_refresh(table: &Table) -> usize {
-    if far_reaching(table) {
-        EMPHASIS_REFRESH
-    } else {
-        0
-    }
-}
-
-/// The share of energy draws (∝ measure × J) on far-reaching grids ([`auto_energy`]): 0.3. There the field's
+/// The share of energy draws (∝ measure × J) on far-reaching grids ([`Regime::energy`]): 0.3. There the field's
 /// energy lies far from the J² draws (on the thick sphere's 210-mfp lowfat table 90 % of measure × J is beyond
 /// 30 mfp), and the J²-trained networks miss it. Chosen among 0 / 0.3 / 0.6 by the decoded tables' worse of two
 /// figures per channel, the linear L2 (J²-weighted) and the energy L1 (measure × J-weighted), at 20 000
@@ -76,15 +44,44 @@ pub fn auto_emphasis_refresh(table: &Table) -> usize {
 /// 0.20 / 0.21, L2 R 9.7 / 10.3 %).
 pub const FAR_ENERGY: f64 = 0.3;
 
-/// The share of energy draws for a table: [`FAR_ENERGY`] where it is [`far_reaching`], [`DEFAULT_ENERGY`] (none)
-/// otherwise: on whole milk's 60-mfp table the J² draws already reach the field's energy (the networks' energy
-/// within 1.2 % of the table's with none), and 0.3 made the networks' order-3+ render worse against a table of ten
-/// times the photons (0.094 / 0.102 against 0.059 / 0.074, seeds 1 / 2), though both decoded-table figures
-/// improved (`DEFAULT_ENERGY`'s docs).
-pub fn auto_energy(table: &Table) -> f64 {
-    if far_reaching(table) {
-        FAR_ENERGY
-    } else {
-        DEFAULT_ENERGY
+/// msnet-train's defaults for a table, decided once by whether it is [`far_reaching`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Regime {
+    /// [`InputWarp::SignedFourthRoot`] on far-reaching grids, which gives the first mean free path 18 % of the
+    /// input range at 1030 mfp, [`InputWarp::SignedSqrt`] otherwise. Measured (10 000 iterations, emphasis
+    /// refreshed every 1000): lowfatmilk's default table, decoded-table L2 R / G / B seed 1, square root
+    /// 16.7 / 16.3 / 13.3 %, fourth root 11.9 / 9.7 / 9.5 %; whole milk's 60-mfp table is better with the square
+    /// root (the fourth root: 3.65 / 3.34 / 2.78 %, render 0.097 against the table's, seed 1).
+    pub warp: InputWarp,
+    /// Iterations between refreshes of the emphasised draws: [`EMPHASIS_REFRESH`] on far-reaching grids, 0
+    /// (never) otherwise.
+    pub emphasis_refresh: usize,
+    /// The share of energy draws: [`FAR_ENERGY`] on far-reaching grids, [`DEFAULT_ENERGY`] (none) otherwise: on
+    /// whole milk's 60-mfp table the J² draws already reach the field's energy (the networks' energy within 1.2 %
+    /// of the table's with none), and 0.3 made the networks' order-3+ render worse against a table of ten times
+    /// the photons (0.094 / 0.102 against 0.059 / 0.074, seeds 1 / 2), though both decoded-table figures improved
+    /// (`DEFAULT_ENERGY`'s docs).
+    pub energy: f64,
+    /// Adam steps: [`FAR_ITERATIONS`] on far-reaching grids, [`DEFAULT_ITERATIONS`] otherwise.
+    pub iterations: usize,
+}
+
+impl Regime {
+    pub fn for_table(table: &Table) -> Self {
+        if far_reaching(table) {
+            Self {
+                warp: InputWarp::SignedFourthRoot,
+                emphasis_refresh: EMPHASIS_REFRESH,
+                energy: FAR_ENERGY,
+                iterations: FAR_ITERATIONS,
+            }
+        } else {
+            Self {
+                warp: InputWarp::SignedSqrt,
+                emphasis_refresh: 0,
+                energy: DEFAULT_ENERGY,
+                iterations: DEFAULT_ITERATIONS,
+            }
+        }
     }
 }

@@ -283,7 +283,7 @@ fn refreshed_emphasis_weights_are_the_brighter_of_table_and_network() {
 /// The fourth root, refreshed emphasis, 30 % energy draws and 20 000 iterations for grids beyond 200 mfp (lowfat
 /// milk's 1030), the square root, J² weights alone and 10 000 iterations below (whole milk's 60).
 #[test]
-fn auto_warp_follows_the_grid_extent() {
+fn the_regime_follows_the_grid_extent() {
     use msnet_weights::network::InputWarp;
     for (reach, warp) in [
         (60.0, InputWarp::SignedSqrt),
@@ -292,25 +292,18 @@ fn auto_warp_follows_the_grid_extent() {
     ] {
         let g = Grid::warped(reach, -reach, reach, [4, 6, 4, 2]);
         let table = Table::zeros([g.clone(), g.clone(), g]);
-        assert_eq!(msnet_train::auto_warp(&table), warp, "reach {reach}");
+        let regime = msnet_train::Regime::for_table(&table);
+        assert_eq!(regime.warp, warp, "reach {reach}");
         let refresh = if reach > 200.0 {
             msnet_train::EMPHASIS_REFRESH
         } else {
             0
         };
-        assert_eq!(
-            msnet_train::auto_emphasis_refresh(&table),
-            refresh,
-            "reach {reach}"
-        );
+        assert_eq!(regime.emphasis_refresh, refresh, "reach {reach}");
         let energy = if reach > 200.0 { 0.3 } else { 0.0 };
-        assert_eq!(msnet_train::auto_energy(&table), energy, "reach {reach}");
+        assert_eq!(regime.energy, energy, "reach {reach}");
         let iterations = if reach > 200.0 { 20_000 } else { 10_000 };
-        assert_eq!(
-            msnet_train::auto_iterations(&table),
-            iterations,
-            "reach {reach}"
-        );
+        assert_eq!(regime.iterations, iterations, "reach {reach}");
     }
 }
 

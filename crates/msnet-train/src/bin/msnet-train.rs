@@ -73,7 +73,7 @@ struct Args {
 /// [`InputWarp::name`]'s.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 enum WarpArg {
-    /// The fourth root where the grid reaches beyond 200 mfp, the square root otherwise (msnet_train::auto_warp).
+    /// The fourth root where the grid reaches beyond 200 mfp, the square root otherwise (msnet_train::Regime).
     Auto,
     /// ρ and z as they are (DESIGN.md §4's linear map).
     Linear,
@@ -94,10 +94,9 @@ impl WarpArg {
         }
     }
 
-    /// The warp for `table`: the named one, or [`msnet_train::auto_warp`]'s choice.
-    fn resolve(self, table: &Table) -> InputWarp {
-        self.fixed()
-            .unwrap_or_else(|| msnet_train::auto_warp(table))
+    /// The named warp, or the regime's.
+    fn resolve(self, regime: &msnet_train::Regime) -> InputWarp {
+        self.fixed().unwrap_or(regime.warp)
     }
 }
 
@@ -144,20 +143,15 @@ fn run(args: Args) -> Result<()> {
     );
     let dir = table_dir(&args.table);
     let (table, table_meta) = Table::read(&dir)?;
-    let warp = args.warp.resolve(&table);
+    let regime = msnet_train::Regime::for_table(&table);
+    let warp = args.warp.resolve(&regime);
     let config = TrainConfig {
-        iterations: args
-            .iterations
-            .unwrap_or_else(|| msnet_train::auto_iterations(&table)),
+        iterations: args.iterations.unwrap_or(regime.iterations),
         batch: args.batch,
         seed: args.seed,
         emphasis: args.emphasis,
-        emphasis_refresh: args
-            .emphasis_refresh
-            .unwrap_or_else(|| msnet_train::auto_emphasis_refresh(&table)),
-        energy: args
-            .energy
-            .unwrap_or_else(|| msnet_train::auto_energy(&table)),
+        emphasis_refresh: args.emphasis_refresh.unwrap_or(regime.emphasis_refresh),
+        energy: args.energy.unwrap_or(regime.energy),
         warp,
         ..TrainConfig::default()
     };
