@@ -50,6 +50,7 @@ use rand_pcg::Pcg64Mcg;
 
 use crate::geometry::{boundary_interval, boundary_normal, bounding_sphere, distance_to_boundary};
 use crate::scene::RenderScene;
+use msnet_artifacts::scene::Boundary;
 
 /// Probability of taking, of a probe line's two hits, the one nearer to the receiver (the far one is usually the
 /// other side of the object).
@@ -114,10 +115,14 @@ impl ProbeAxes {
         // boundary.
         let floor = 1e-2 / scene.mean_sigma_t().max(1e-300);
         for &a in toward {
-            let along = boundary_interval(&scene.boundary, x, a).map_or(0.0, |(_, t1)| t1.max(0.0));
             axes.axis[axes.count] = a;
             axes.probability[axes.count] = share / toward.len() as f64;
-            axes.lobe_scale[axes.count] = (along * (1.0 - g).max(0.0).sqrt()).max(floor);
+            // Only an axis that can be drawn needs its narrow profile (an isotropic medium has share 0).
+            if share > 0.0 {
+                let along =
+                    boundary_interval(&scene.boundary, x, a).map_or(0.0, |(_, t1)| t1.max(0.0));
+                axes.lobe_scale[axes.count] = (along * (1.0 - g).max(0.0).sqrt()).max(floor);
+            }
             axes.count += 1;
         }
         axes
@@ -295,13 +300,20 @@ fn line_hits(scene: &RenderScene, q: DVec3, a: DVec3) -> Option<(DVec3, DVec3)> 
 
 /// The probability that a probe along `a` through p picks p: p is one of the line's two hits, chosen by `rule`.
 fn hit_choice_probability(scene: &RenderScene, x: DVec3, p: DVec3, a: DVec3, rule: HitRule) -> f64 {
-    let Some((h0, h1)) = line_hits(scene, p, a) else {
-        return 0.5;
-    };
-    let other = if (h0 - p).length_squared() > (h1 - p).length_squared() {
-        h0
-    } else {
-        h1
+    let other = match scene.boundary {
+        // The line p + s a meets the sphere again at s = −2 (p − c)·a (p itself at s = 0): no square root. A
+        // tangent line gives p again, a tie, as a grazing `line_hits` gives ½.
+        Boundary::Sphere { center, .. } => p - a * (2.0 * (p - DVec3::from(center)).dot(a)),
+        Boundary::Box { .. } => {
+            let Some((h0, h1)) = line_hits(scene, p, a) else {
+                return 0.5;
+            };
+            if (h0 - p).length_squared() > (h1 - p).length_squared() {
+                h0
+            } else {
+                h1
+            }
+        }
     };
     choice_probability(rule, x, p, other)
 }
@@ -436,11 +448,7 @@ mod tests {
     }
 
     /// A point uniform on the boundary's area, its outward normal, and the total area.
-    fn uniform_boundary_point(
-        boundary: &msnet_artifacts::scene::Boundary,
-        rng: &mut Pcg64Mcg,
-    ) -> (DVec3, DVec3, f64) {
-        use msnet_artifacts::scene::Boundary;
+    fn uniform_boundary_point(boundary: &Boundary, rng: &mut Pcg64Mcg) -> (DVec3, DVec3, f64) {
         match *boundary {
             Boundary::Sphere { center, radius } => {
                 let n = msnet_medium::sample_uniform_sphere([rng.random(), rng.random()]);
