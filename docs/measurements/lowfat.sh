@@ -5,12 +5,15 @@
 # no calibration, so no renders). Trains with msnet-train's defaults plus FLAGS for each training seed; prints each
 # channel's decoded-table linear rel. L2 and energy rel. L1 and, with RENDER=1, the networks' order-3+ render of that scene against the
 # full table's (64^2, 512 frames, same seed).
-# Measured (session 11, defaults: 20 000 iterations and 30 % energy draws on these far-reaching grids):
-# MATERIAL_GRID=1, seeds 1 / 2 / 3: 7.3 / 7.5 / 6.8, 6.3 / 6.2 / 7.2, 5.6 / 9.6 / 6.7 %; the scene table, seed 1:
-# 16.1 / 10.0 / 9.0 %, render 0.25 (session 10's defaults, no energy draws: 6.9 / 6.2 / 7.2 %...; 7.7 / 7.8 / 8.8 %,
-# render 0.54; `--energy 0` gives them back).
+# Measured (session 12, defaults: 40 000 iterations and 30 % energy draws on these far-reaching grids):
+# MATERIAL_GRID=1, seeds 1 / 2 / 3: 4.4 / 5.1 / 5.5, 4.7 / 4.8 / 5.5, 4.0 / 5.0 / 5.1 % (energy L1 4.5 / 4.5 / 4.1,
+# 4.4 / 4.0 / 4.4, 4.5 / 4.3 / 3.6 %); RENDER=1 (the scene table): L2 9.2 / 6.3 / 6.8, 6.8 / 7.3 / 6.3,
+# 8.0 / 6.1 / 7.4 %, render 0.151 / 0.194 / 0.204. Session 11's 20 000 iterations (`--iterations 20000`):
+# 7.3 / 7.5 / 6.8, 6.3 / 6.2 / 7.2, 5.6 / 9.6 / 6.7 %; the scene table 16.1 / 10.0 / 9.0, 9.7 / 9.6 / 8.7,
+# 10.3 / 10.1 / 8.5 %, render 0.251 / 0.201 / 0.210 (no energy draws, `--energy 0`, seed 1: 7.7 / 7.8 / 8.8 %,
+# render 0.54).
 # Usage: docs/measurements/lowfat.sh [SEEDS] [OUT_DIR] [FLAGS...]
-#        (defaults "1 2 3", out/lowfat or out/lowfat-material; the table takes ~5 minutes, each training ~70 s, on 2
+#        (defaults "1 2 3", out/lowfat or out/lowfat-material; the table takes ~5 minutes, each training ~130 s, on 2
 #        cores after `cargo build --release`; a run with other FLAGS needs its own OUT_DIR or a copy of its table)
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd); B=$ROOT/target/release; S=$ROOT/fixtures/scenes

@@ -19,7 +19,7 @@ pub const GATE_SEED: u64 = 7;
 pub struct Quality {
     pub grid: &'static str,
     pub photons: u64,
-    /// msnet-train's --iterations (`None`: its own choice, 10 000 or 20 000 for grids beyond 200 mfp).
+    /// msnet-train's --iterations (`None`: its own choice, 10 000 or 40 000 for grids beyond 200 mfp).
     pub iterations: Option<usize>,
     pub size: u32,
     pub reference_spp: usize,

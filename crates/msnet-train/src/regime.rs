@@ -25,13 +25,22 @@ pub fn far_reaching(table: &Table) -> bool {
     reach > FAR_EXTENT
 }
 
-/// Adam steps on far-reaching grids ([`Regime::iterations`]): 20 000. lowfatmilk's default table (1030 mfp, seeds
+/// Adam steps on far-reaching grids ([`Regime::iterations`]): 40 000. lowfatmilk's default table (1030 mfp, seeds
 /// 1 / 2 / 3, decoded-table L2 R / G / B) at 10 000: 11.9 / 9.7 / 9.5, 17.2 / 10.8 / 10.4, 12.8 / 8.8 / 9.8 %; at
-/// 20 000: 6.9 / 6.2 / 7.2, 6.9 / 7.1 / 7.1, 6.3 / 6.3 / 6.4 % (82 s of training on 2 cores against 41 s).
-/// Refreshing every 2000 or 700 instead of 1000 moved which seed was worst, not the spread (R 13.2 / 11.7 / 16.2 %;
-/// seed 2 at 700: 13.4 %), and training the same time on two seeds per channel cannot beat one seed trained twice
-/// as long.
-pub const FAR_ITERATIONS: usize = 20_000;
+/// 20 000 (without energy draws): 6.9 / 6.2 / 7.2, 6.9 / 7.1 / 7.1, 6.3 / 6.3 / 6.4 % (82 s of training on 2 cores
+/// against 41 s). With the energy draws ([`FAR_ENERGY`]) at 20 000: 7.3 / 7.5 / 6.8, 6.3 / 6.2 / 7.2,
+/// 5.6 / 9.6 / 6.7 %, energy L1 5.7 / 6.2 / 4.6, 5.4 / 4.8 / 5.7, 5.4 / 5.9 / 5.1 %; at 40 000: L2
+/// 4.4 / 5.1 / 5.5, 4.7 / 4.8 / 5.5, 4.0 / 5.0 / 5.1 %, energy L1 4.5 / 4.5 / 4.1, 4.4 / 4.0 / 4.4, 4.5 / 4.3 / 3.6 % (127 s
+/// uncontended). On the thick sphere's 210-mfp lowfat table, the order-3+ render against the full table's (64²,
+/// 512 frames): 0.251 / 0.201 / 0.210 at 20 000, 0.151 / 0.194 / 0.204 at 40 000, with L2 (worst channel)
+/// 16.1 / 9.7 / 10.3 % -> 9.2 / 7.3 / 8.0 % (`docs/measurements/lowfat.sh`). Refreshing every 2000 or 700 instead
+/// of 1000 moved which seed was worst, not the spread (R 13.2 / 11.7 / 16.2 %; seed 2 at 700: 13.4 %), and
+/// training the same time on two seeds per channel cannot beat one seed trained twice as long. Whole milk's
+/// 60-mfp table keeps [`DEFAULT_ITERATIONS`]: there 20 000 and 40 000 lower the decoded-table L2 (to 2 % at
+/// 40 000) but not the render (against a 400 000-photon table, seeds 1 / 2 / 3: 0.059 / 0.074 / 0.069 at 10 000,
+/// 0.061 / 0.077 / 0.059 at 20 000, 0.061 / 0.046 / 0.040 at 40 000; against a converged 64×100×32×16 table
+/// 0.065 / 0.073 / 0.052, 0.074 / 0.055 / 0.052, 0.075 / 0.050 / 0.059).
+pub const FAR_ITERATIONS: usize = 40_000;
 
 /// The share of energy draws (∝ measure × J) on far-reaching grids ([`Regime::energy`]): 0.3. There the field's
 /// energy lies far from the J² draws (on the thick sphere's 210-mfp lowfat table 90 % of measure × J is beyond

@@ -280,7 +280,7 @@ fn refreshed_emphasis_weights_are_the_brighter_of_table_and_network() {
     );
 }
 
-/// The fourth root, refreshed emphasis, 30 % energy draws and 20 000 iterations for grids beyond 200 mfp (lowfat
+/// The fourth root, refreshed emphasis, 30 % energy draws and 40 000 iterations for grids beyond 200 mfp (lowfat
 /// milk's 1030), the square root, J² weights alone and 10 000 iterations below (whole milk's 60).
 #[test]
 fn the_regime_follows_the_grid_extent() {
@@ -302,7 +302,7 @@ fn the_regime_follows_the_grid_extent() {
         assert_eq!(regime.emphasis_refresh, refresh, "reach {reach}");
         let energy = if reach > 200.0 { 0.3 } else { 0.0 };
         assert_eq!(regime.energy, energy, "reach {reach}");
-        let iterations = if reach > 200.0 { 20_000 } else { 10_000 };
+        let iterations = if reach > 200.0 { 40_000 } else { 10_000 };
         assert_eq!(regime.iterations, iterations, "reach {reach}");
     }
 }

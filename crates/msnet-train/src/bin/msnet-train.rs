@@ -27,9 +27,9 @@ struct Args {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
-    /// Adam steps per channel. Default: 10 000, or 20 000 for grids reaching beyond 200 mfp (weakly absorbing
-    /// media: lowfatmilk's default table, R / G / B decoded-table L2 11.9 / 9.7 / 9.5 % at 10 000, 6.9 / 6.2 / 7.2 %
-    /// at 20 000, seed 1).
+    /// Adam steps per channel. Default: 10 000, or 40 000 for grids reaching beyond 200 mfp (weakly absorbing
+    /// media: lowfatmilk's default table, R / G / B decoded-table L2 11.9 / 9.7 / 9.5 % at 10 000, 7.3 / 7.5 / 6.8 %
+    /// at 20 000, 4.4 / 5.1 / 5.5 % at 40 000, seed 1, about 2 minutes on 2 cores).
     #[arg(long)]
     iterations: Option<usize>,
     /// Cells per Adam step.
