@@ -30,8 +30,8 @@ pub fn far_reaching(table: &Table) -> bool {
 /// 20 000 (without energy draws): 6.9 / 6.2 / 7.2, 6.9 / 7.1 / 7.1, 6.3 / 6.3 / 6.4 % (82 s of training on 2 cores
 /// against 41 s). With the energy draws ([`FAR_ENERGY`]) at 20 000: 7.3 / 7.5 / 6.8, 6.3 / 6.2 / 7.2,
 /// 5.6 / 9.6 / 6.7 %, energy L1 5.7 / 6.2 / 4.6, 5.4 / 4.8 / 5.7, 5.4 / 5.9 / 5.1 %; at 40 000: L2
-/// 4.4 / 5.1 / 5.5, 4.7 / 4.8 / 5.5, 4.0 / 5.0 / 5.1 %, energy L1 4.5 / 4.5 / 4.1, 4.4 / 4.0 / 4.4, 4.5 / 4.3 / 3.6 % (127 s
-/// uncontended). On the thick sphere's 210-mfp lowfat table, the order-3+ render against the full table's (64²,
+/// 4.4 / 5.1 / 5.5, 4.7 / 4.8 / 5.5, 4.0 / 5.0 / 5.1 %, energy L1 4.5 / 4.5 / 4.1, 4.4 / 4.0 / 4.4,
+/// 4.5 / 4.3 / 3.6 % (127 s uncontended). On the thick sphere's 210-mfp lowfat table, the order-3+ render against the full table's (64²,
 /// 512 frames): 0.251 / 0.201 / 0.210 at 20 000, 0.151 / 0.194 / 0.204 at 40 000, with L2 (worst channel)
 /// 16.1 / 9.7 / 10.3 % -> 9.2 / 7.3 / 8.0 % (`docs/measurements/lowfat.sh`). Refreshing every 2000 or 700 instead
 /// of 1000 moved which seed was worst, not the spread (R 13.2 / 11.7 / 16.2 %; seed 2 at 700: 13.4 %), and
