@@ -50,6 +50,36 @@ pub fn boundary_interval(boundary: &Boundary, o: DVec3, d: DVec3) -> Option<(f64
     }
 }
 
+/// The two points where the whole line through `q` along `a` (unit) meets the boundary, in the order of `a`;
+/// `None` when it misses it or only grazes it ([`boundary_interval`]).
+#[inline]
+pub fn line_hits(boundary: &Boundary, q: DVec3, a: DVec3) -> Option<(DVec3, DVec3)> {
+    let (center, radius) = bounding_sphere(boundary);
+    // Start the line behind the whole boundary so that both hits have t > 0.
+    let back = (q - center).dot(a).abs() + 2.0 * radius + 1.0;
+    let origin = q - a * back;
+    let (t0, t1) = boundary_interval(boundary, origin, a)?;
+    Some((origin + a * t0, origin + a * t1))
+}
+
+/// For a point `p` on the boundary, the line's other hit along ±`a` (unit): on a sphere p − 2((p − c)·a) a, a
+/// dot product instead of an intersection (a tangent line gives p again); on a box the farther of
+/// [`line_hits`]' two points, `None` where that line only grazes the box.
+#[inline]
+pub fn other_line_hit(boundary: &Boundary, p: DVec3, a: DVec3) -> Option<DVec3> {
+    match *boundary {
+        Boundary::Sphere { center, .. } => Some(p - a * (2.0 * (p - DVec3::from(center)).dot(a))),
+        Boundary::Box { .. } => {
+            let (h0, h1) = line_hits(boundary, p, a)?;
+            Some(if (h0 - p).length_squared() > (h1 - p).length_squared() {
+                h0
+            } else {
+                h1
+            })
+        }
+    }
+}
+
 /// Whether a point is inside the boundary.
 pub fn inside(boundary: &Boundary, p: DVec3) -> bool {
     match *boundary {
@@ -109,6 +139,39 @@ pub fn bounding_sphere(boundary: &Boundary) -> (DVec3, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// On a sphere the dot-product formula finds the same other hit as intersecting the line again, and a
+    /// tangent line gives the point itself; on a box it is the farther of the line's hits.
+    #[test]
+    fn the_other_hit_of_a_line_through_a_boundary_point() {
+        let sphere = Boundary::Sphere {
+            center: [0.3, -0.2, 0.1],
+            radius: 1.5,
+        };
+        let c = DVec3::new(0.3, -0.2, 0.1);
+        for (n, a) in [
+            (DVec3::new(1.0, 2.0, -0.5), DVec3::new(0.2, -1.0, 0.4)),
+            (DVec3::new(-0.3, 0.1, 1.0), DVec3::new(1.0, 1.0, 1.0)),
+        ] {
+            let (p, a) = (c + n.normalize() * 1.5, a.normalize());
+            let (h0, h1) = line_hits(&sphere, p, a).unwrap();
+            let far = if (h0 - p).length() > (h1 - p).length() {
+                h0
+            } else {
+                h1
+            };
+            assert!((other_line_hit(&sphere, p, a).unwrap() - far).length() < 1e-12);
+        }
+        let p = c + DVec3::Z * 1.5;
+        assert_eq!(other_line_hit(&sphere, p, DVec3::X), Some(p));
+        let b = Boundary::Box {
+            min: [-1.0, -0.5, -2.0],
+            max: [1.0, 0.5, 2.0],
+        };
+        let p = DVec3::new(0.2, 0.5, 0.3);
+        let q = other_line_hit(&b, p, DVec3::Y).unwrap();
+        assert!((q - DVec3::new(0.2, -0.5, 0.3)).length() < 1e-12);
+    }
 
     #[test]
     fn the_ray_offset_follows_the_scene_size_and_the_mean_free_path() {

@@ -48,9 +48,10 @@ use msnet_medium::Frame;
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
-use crate::geometry::{boundary_interval, boundary_normal, bounding_sphere, distance_to_boundary};
+use crate::geometry::{
+    boundary_interval, boundary_normal, distance_to_boundary, line_hits, other_line_hit,
+};
 use crate::scene::RenderScene;
-use msnet_artifacts::scene::Boundary;
 
 /// Probability of taking, of a probe line's two hits, the one nearer to the receiver (the far one is usually the
 /// other side of the object).
@@ -273,7 +274,7 @@ pub(crate) fn sample_entry_point(
     let r = axes.sample_radius(a, profile, scale, [u[0], u[1], u[2], lobe_u]);
     let phi = 2.0 * std::f64::consts::PI * rng.random::<f64>();
     let q = x + (e1 * phi.cos() + e2 * phi.sin()) * r;
-    let (h0, h1) = line_hits(scene, q, axis)?;
+    let (h0, h1) = line_hits(&scene.boundary, q, axis)?;
     let p = if rng.random::<f64>() < choice_probability(rule, x, h0, h1) {
         h0
     } else {
@@ -288,34 +289,13 @@ pub(crate) fn sample_entry_point(
     })
 }
 
-/// The two points where the line through `q` along `a` meets the boundary.
-fn line_hits(scene: &RenderScene, q: DVec3, a: DVec3) -> Option<(DVec3, DVec3)> {
-    let (center, radius) = bounding_sphere(&scene.boundary);
-    // Start the line behind the whole boundary so that both hits have t > 0.
-    let back = (q - center).dot(a).abs() + 2.0 * radius + 1.0;
-    let origin = q - a * back;
-    let (t0, t1) = boundary_interval(&scene.boundary, origin, a)?;
-    Some((origin + a * t0, origin + a * t1))
-}
-
 /// The probability that a probe along `a` through p picks p: p is one of the line's two hits, chosen by `rule`.
+/// A line that only grazes the boundary gives ½.
 fn hit_choice_probability(scene: &RenderScene, x: DVec3, p: DVec3, a: DVec3, rule: HitRule) -> f64 {
-    let other = match scene.boundary {
-        // The line p + s a meets the sphere again at s = −2 (p − c)·a (p itself at s = 0): no square root. A
-        // tangent line gives p again, a tie, as a grazing `line_hits` gives ½.
-        Boundary::Sphere { center, .. } => p - a * (2.0 * (p - DVec3::from(center)).dot(a)),
-        Boundary::Box { .. } => {
-            let Some((h0, h1)) = line_hits(scene, p, a) else {
-                return 0.5;
-            };
-            if (h0 - p).length_squared() > (h1 - p).length_squared() {
-                h0
-            } else {
-                h1
-            }
-        }
-    };
-    choice_probability(rule, x, p, other)
+    match other_line_hit(&scene.boundary, p, a) {
+        Some(other) => choice_probability(rule, x, p, other),
+        None => 0.5,
+    }
 }
 
 /// The probability of picking hit `p` rather than `other`. [`HitRule::Nearer`]: [`NEAR_HIT`] for the nearer one
@@ -366,6 +346,7 @@ fn entry_pdf(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use msnet_artifacts::scene::Boundary;
 
     /// The density is the sampler's: ∫ over the boundary of pdf_A dA = P(probe hits) (the fraction of probes
     /// that hit, by counting; the integral by uniform area sampling of the boundary), and for a test function f
