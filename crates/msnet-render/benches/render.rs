@@ -32,7 +32,7 @@ fn scene(size: u32) -> RenderScene {
 
 fn model(g: &Grid) -> msnet_weights::CompactModel {
     let norm = Normalization {
-        warp: InputWarp::SignedSqrt,
+        warp: InputWarp::Polar,
         input_min: [g.rho.min(), g.z.min(), g.theta.min(), g.phi.min()].map(|v| v as f32),
         input_max: [g.rho.max(), g.z.max(), g.theta.max(), g.phi.max()].map(|v| v as f32),
         output_shift: -4.0,

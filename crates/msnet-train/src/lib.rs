@@ -79,7 +79,7 @@ impl Default for TrainConfig {
             learning_rate: LEARNING_RATE,
             seed: 1,
             arch: PAPER_ARCHITECTURE,
-            warp: InputWarp::SignedSqrt,
+            warp: InputWarp::Polar,
             log_every: 100,
             emphasis: DEFAULT_EMPHASIS,
             emphasis_refresh: 0,
@@ -241,7 +241,7 @@ pub fn channel_data(table: &Table, c: usize, seed: u64, warp: InputWarp) -> Chan
             g.theta.center(it),
             g.phi.center(ip),
         ];
-        x.push(std::array::from_fn(|i| norm.input_f64(i, raw[i])));
+        x.push(norm.inputs_f64(raw));
         ln_y.push(v.max(floor).ln());
         value.push(v);
         measure.push(measures[k]);

@@ -1,6 +1,6 @@
-//! The training regime a table calls for: grids that reach far (weakly absorbing media) get the fourth-root
-//! input warp, refreshed emphasis weights, a share of energy draws and more iterations; msnet-train's defaults
-//! come from here.
+//! The training regime a table calls for: grids that reach far (weakly absorbing media) get refreshed emphasis
+//! weights, a share of energy draws and more iterations; every grid gets the polar input map. msnet-train's
+//! defaults come from here.
 
 use msnet_table::Table;
 use msnet_weights::network::InputWarp;
@@ -56,11 +56,12 @@ pub const FAR_ENERGY: f64 = 0.3;
 /// msnet-train's defaults for a table, decided once by whether it is [`far_reaching`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Regime {
-    /// [`InputWarp::SignedFourthRoot`] on far-reaching grids, which gives the first mean free path 18 % of the
-    /// input range at 1030 mfp, [`InputWarp::SignedSqrt`] otherwise. Measured (10 000 iterations, emphasis
-    /// refreshed every 1000): lowfatmilk's default table, decoded-table L2 R / G / B seed 1, square root
-    /// 16.7 / 16.3 / 13.3 %, fourth root 11.9 / 9.7 / 9.5 %; whole milk's 60-mfp table is better with the square
-    /// root (the fourth root: 3.65 / 3.34 / 2.78 %, render 0.097 against the table's, seed 1).
+    /// [`InputWarp::Polar`] on every grid (its measurements are in its docs: on whole milk and lowfat milk it
+    /// beats the warps before it, the signed square root near and the signed fourth root far). Before it: far
+    /// grids the signed fourth root, which gives the first mean free path 18 % of the input range at 1030 mfp
+    /// (lowfatmilk's default table, 10 000 iterations, decoded-table L2 R / G / B seed 1: square root 16.7 / 16.3 /
+    /// 13.3 %, fourth root 11.9 / 9.7 / 9.5 %), near grids the signed square root (whole milk's 60-mfp table with
+    /// the fourth root: 3.65 / 3.34 / 2.78 %, render 0.097 against the table's, seed 1).
     pub warp: InputWarp,
     /// Iterations between refreshes of the emphasised draws: [`EMPHASIS_REFRESH`] on far-reaching grids, 0
     /// (never) otherwise.
@@ -79,14 +80,14 @@ impl Regime {
     pub fn for_table(table: &Table) -> Self {
         if far_reaching(table) {
             Self {
-                warp: InputWarp::SignedFourthRoot,
+                warp: InputWarp::Polar,
                 emphasis_refresh: EMPHASIS_REFRESH,
                 energy: FAR_ENERGY,
                 iterations: FAR_ITERATIONS,
             }
         } else {
             Self {
-                warp: InputWarp::SignedSqrt,
+                warp: InputWarp::Polar,
                 emphasis_refresh: 0,
                 energy: DEFAULT_ENERGY,
                 iterations: DEFAULT_ITERATIONS,

@@ -280,15 +280,15 @@ fn refreshed_emphasis_weights_are_the_brighter_of_table_and_network() {
     );
 }
 
-/// The fourth root, refreshed emphasis, 30 % energy draws and 40 000 iterations for grids beyond 200 mfp (lowfat
-/// milk's 1030), the square root, J² weights alone and 10 000 iterations below (whole milk's 60).
+/// Refreshed emphasis, 30 % energy draws and 40 000 iterations for grids beyond 200 mfp (lowfat milk's 1030), J²
+/// weights alone and 10 000 iterations below (whole milk's 60); the polar input map on both.
 #[test]
 fn the_regime_follows_the_grid_extent() {
     use msnet_weights::network::InputWarp;
     for (reach, warp) in [
-        (60.0, InputWarp::SignedSqrt),
-        (199.0, InputWarp::SignedSqrt),
-        (1030.0, InputWarp::SignedFourthRoot),
+        (60.0, InputWarp::Polar),
+        (199.0, InputWarp::Polar),
+        (1030.0, InputWarp::Polar),
     ] {
         let g = Grid::warped(reach, -reach, reach, [4, 6, 4, 2]);
         let table = Table::zeros([g.clone(), g.clone(), g]);

@@ -1,14 +1,15 @@
-//! Network queries per second on one core (all three channels), batched and single, beside a full-table lookup
-//! in the same run (flat indexing, and through the ndarray view).
+//! Network queries per second on one core (all three channels), batched (with the signed square root and the
+//! polar input map) and single, beside a full-table lookup in the same run (flat indexing, and through the ndarray
+//! view).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use msnet_table::Grid;
 use msnet_weights::CompactModel;
 use msnet_weights::network::{ChannelNet, InputWarp, Normalization, PAPER_ARCHITECTURE};
 
-fn model() -> CompactModel {
+fn model_with(warp: InputWarp) -> CompactModel {
     let norm = Normalization {
-        warp: InputWarp::SignedSqrt,
+        warp,
         input_min: [0.0, -100.0, 0.0, 0.0],
         input_max: [100.0, 100.0, std::f32::consts::PI, std::f32::consts::PI],
         output_shift: -5.0,
@@ -21,7 +22,7 @@ fn model() -> CompactModel {
 }
 
 fn bench(c: &mut Criterion) {
-    let model = model();
+    let (model, polar) = (model_with(InputWarp::SignedSqrt), model_with(InputWarp::Polar));
     let n = 4096;
     let cols: Vec<Vec<f32>> = (0..4)
         .map(|i| {
@@ -39,6 +40,13 @@ fn bench(c: &mut Criterion) {
     g.bench_function("network_batched", |b| {
         b.iter(|| {
             for net in &model.channels {
+                net.eval_batch([&cols[0], &cols[1], &cols[2], &cols[3]], &mut out);
+            }
+        })
+    });
+    g.bench_function("network_batched_polar", |b| {
+        b.iter(|| {
+            for net in &polar.channels {
                 net.eval_batch([&cols[0], &cols[1], &cols[2], &cols[3]], &mut out);
             }
         })

@@ -35,7 +35,8 @@ impl Architecture {
     }
 }
 
-/// How the spatial inputs (ρ, z) are warped before the linear map to [−1, 1]; θ and φ are always linear.
+/// How the spatial inputs (ρ, z) are warped before the linear map to [−1, 1] (each on its own, or both into polar
+/// coordinates about the source); θ and φ are always linear.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum InputWarp {
     /// x itself (DESIGN.md §4's plain linear map).
@@ -47,6 +48,21 @@ pub enum InputWarp {
     /// still leaves the first mean free paths (all of a forward-scattering medium's peak) in a sliver of the input
     /// range (`msnet-train --warp signed-fourth-root`; its measurements are in that flag's help).
     SignedFourthRoot,
+    /// Polar coordinates about the source, the default: input 0 is (r / extent)^¼ of the distance r = √(ρ² + z²)
+    /// (extent: the grid's farthest corner), input 1 is 2 s − 1 with s = sin(α/2) = √((1 − z/r) / 2) of the
+    /// position's angle α to the beam (0 ahead of the source, 1 behind it, ½ at the source itself). The field is
+    /// mostly a function of r (the diffusion asymptote e^(−κr)/r), which the first layer then sees as one input
+    /// instead of building it from ρ and z, and s resolves a forward-scattering medium's lobe along the beam (s ≈ α/2
+    /// near the axis, where the cosine would crowd it into a sliver next to 1) without a trigonometric function.
+    /// Measured (`msnet-train` defaults otherwise; decoded-table linear rel. L2 R / G / B; order-3+ render with the
+    /// image model): whole milk's 60-mfp table (the thick sphere's), seeds 1–5, against a converged 64×100×32×16
+    /// table: 0.062 / 0.043 / 0.040 / 0.045 / 0.061 with L2 1.7–3.2 %, against 0.065 / 0.073 / 0.052 / 0.083 / 0.066
+    /// and 3.0–4.5 % with [`InputWarp::SignedSqrt`] (the full table of the same photons: 0.038); lowfat milk's
+    /// 210-mfp scene table, seeds 1 / 2, against the full table: 0.131 / … with L2 5.3 / 5.2 / 5.9 %, against
+    /// 0.151 / 0.194 and 9.2 / 6.3 / 6.8 % with [`InputWarp::SignedFourthRoot`]. With the cosine z / r as input 1
+    /// whole milk was as good (0.047 / 0.053 / 0.038 / 0.040 / 0.044, L2 2.4–4.2 %) but lowfat milk's L2 22 / 20 /
+    /// 16 %; with (r / extent)^½ whole milk did not gain (0.062 / 0.068 / 0.066).
+    Polar,
 }
 
 impl InputWarp {
@@ -56,6 +72,7 @@ impl InputWarp {
             InputWarp::Linear => "linear",
             InputWarp::SignedSqrt => "signed-sqrt",
             InputWarp::SignedFourthRoot => "signed-fourth-root",
+            InputWarp::Polar => "polar",
         }
     }
 
@@ -64,6 +81,7 @@ impl InputWarp {
             InputWarp::Linear => 0,
             InputWarp::SignedSqrt => 1,
             InputWarp::SignedFourthRoot => 2,
+            InputWarp::Polar => 3,
         }
     }
 
@@ -72,6 +90,7 @@ impl InputWarp {
             0 => Some(InputWarp::Linear),
             1 => Some(InputWarp::SignedSqrt),
             2 => Some(InputWarp::SignedFourthRoot),
+            3 => Some(InputWarp::Polar),
             _ => None,
         }
     }
@@ -101,21 +120,50 @@ impl Normalization {
         )
     }
 
-    /// Map a raw input to [−1, 1], in f64 (the trainer's precision; the kernels use the f32 `kernel_map`).
+    /// Map a raw input to [−1, 1], in f64 (the trainer's precision; the kernels use the f32 `kernel_map`). With
+    /// [`InputWarp::Polar`] inputs 0 and 1 are r and the half-angle term 2 s − 1 ([`Normalization::inputs_f64`] maps
+    /// a point).
     #[inline]
     pub fn input_f64(&self, i: usize, x: f64) -> f64 {
         let (a, b, inv_scale) = self.affine(i);
         a * warp(x, inv_scale, self.fourth_root()) + b
     }
 
+    /// A point's raw coordinates (ρ, z, θ, φ) mapped to the networks' inputs, in f64: each through
+    /// [`Normalization::input_f64`], after (ρ, z) → (r, 2 sin(α/2) − 1) with [`InputWarp::Polar`].
+    pub fn inputs_f64(&self, raw: [f64; INPUTS]) -> [f64; INPUTS] {
+        let [a, b] = if self.polar() {
+            polar(raw[0], raw[1])
+        } else {
+            [raw[0], raw[1]]
+        };
+        let x = [a, b, raw[2], raw[3]];
+        std::array::from_fn(|i| self.input_f64(i, x[i]))
+    }
+
     fn fourth_root(&self) -> bool {
-        self.warp == InputWarp::SignedFourthRoot
+        matches!(self.warp, InputWarp::SignedFourthRoot | InputWarp::Polar)
+    }
+
+    fn polar(&self) -> bool {
+        self.warp == InputWarp::Polar
     }
 
     /// Input i as `a · w(x) + b` with `w(x) = x` (inv_scale = 0) or `sign(x) (|x| · inv_scale)^½` (or `^¼`): the
-    /// one definition of the input map, for the trainer (f64) and the kernels (f32).
+    /// one definition of the input map, for the trainer (f64) and the kernels (f32). Polar: r from 0 to the grid's
+    /// farthest corner, and the half-angle term as it is (already in [−1, 1]).
     fn affine(&self, i: usize) -> (f64, f64, f64) {
         let (lo, hi) = (self.input_min[i] as f64, self.input_max[i] as f64);
+        if self.polar() && i < 2 {
+            if i == 1 {
+                return (1.0, 0.0, 0.0);
+            }
+            let z_reach = (self.input_min[1] as f64)
+                .abs()
+                .max((self.input_max[1] as f64).abs());
+            let extent = (lo.abs().max(hi.abs()).powi(2) + z_reach.powi(2)).sqrt();
+            return (2.0, -1.0, 1.0 / extent);
+        }
         let inv = if self.warp != InputWarp::Linear && i < 2 {
             1.0 / lo.abs().max(hi.abs())
         } else {
@@ -146,6 +194,7 @@ impl Normalization {
             b: [0.0; INPUTS],
             inv_scale: [0.0; INPUTS],
             fourth_root: self.fourth_root(),
+            polar: self.polar(),
         };
         for i in 0..INPUTS {
             let (a, b, inv) = self.affine(i);
@@ -155,6 +204,21 @@ impl Normalization {
         }
         m
     }
+}
+
+/// (ρ, z) → (r, 2 sin(α/2) − 1) for [`InputWarp::Polar`] (0 at r = 0); the same arithmetic in f64 and (the kernels'
+/// [`KernelMap::polar`]) f32.
+#[inline]
+fn polar(rho: f64, z: f64) -> [f64; 2] {
+    let r = (rho * rho + z * z).sqrt();
+    // r − z without the cancellation ahead of the source (z ≈ r next to the beam's axis): ρ² / (r + z).
+    let r_minus_z = if z > 0.0 { rho * rho / (r + z) } else { r - z };
+    let half_angle_sine = if r > 0.0 {
+        (r_minus_z / (2.0 * r)).sqrt()
+    } else {
+        0.5
+    };
+    [r, 2.0 * half_angle_sine - 1.0]
 }
 
 /// The spatial warp of [`InputWarp::SignedSqrt`], `sign(x) √(|x| · inv_scale)`, or with `fourth_root` that of
@@ -176,8 +240,10 @@ struct KernelMap {
     b: [f32; INPUTS],
     /// 0 for a linear input.
     inv_scale: [f32; INPUTS],
-    /// [`InputWarp::SignedFourthRoot`]: the square root taken twice.
+    /// [`InputWarp::SignedFourthRoot`] and [`InputWarp::Polar`]: the square root taken twice.
     fourth_root: bool,
+    /// [`InputWarp::Polar`]: inputs 0 and 1 are r and 2 sin(α/2) − 1 of the raw (ρ, z).
+    polar: bool,
 }
 
 impl KernelMap {
@@ -190,6 +256,19 @@ impl KernelMap {
             x
         };
         self.a[i] * w + self.b[i]
+    }
+
+    /// Raw (ρ, z) → the polar inputs 0 and 1, as [`polar`] does in f64.
+    #[inline(always)]
+    fn polar(&self, rho: f32, z: f32) -> [f32; 2] {
+        let r = (rho * rho + z * z).sqrt();
+        let r_minus_z = if z > 0.0 { rho * rho / (r + z) } else { r - z };
+        let half_angle_sine = if r > 0.0 {
+            (r_minus_z / (2.0 * r)).sqrt()
+        } else {
+            0.5
+        };
+        [self.apply(0, r), 2.0 * half_angle_sine - 1.0]
     }
 }
 
@@ -360,12 +439,24 @@ impl ChannelNet {
             let mut buf = [[0.0_f32; MAX_LANES]; INPUTS];
             for (i, b) in buf.iter_mut().enumerate() {
                 let src = &inputs[i][start..start + len];
+                if RAW && map.polar && i < 2 {
+                    continue;
+                }
                 if RAW {
                     for (d, &v) in b.iter_mut().zip(src) {
                         *d = map.apply(i, v);
                     }
                 } else {
                     b[..len].copy_from_slice(src);
+                }
+            }
+            if RAW && map.polar {
+                let (rho, z) = (
+                    &inputs[0][start..start + len],
+                    &inputs[1][start..start + len],
+                );
+                for (q, (&rho, &z)) in rho.iter().zip(z).enumerate() {
+                    [buf[0][q], buf[1][q]] = map.polar(rho, z);
                 }
             }
             let x = buf.each_ref().map(|b| V::load(b));

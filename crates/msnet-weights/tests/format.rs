@@ -46,6 +46,7 @@ fn round_trip_is_bit_identical_and_the_paper_model_fits_in_7000_bytes() {
         (1, InputWarp::SignedSqrt),
         (3, InputWarp::SignedFourthRoot),
         (4, InputWarp::Linear),
+        (5, InputWarp::Polar),
     ] {
         round_trip(random_model_with(seed, warp));
     }
@@ -121,9 +122,9 @@ fn rejects_future_version() {
 #[test]
 fn rejects_an_unknown_input_warp() {
     let mut bytes = random_model(1).encode();
-    bytes[13] = 3;
+    bytes[13] = 4;
     let err = CompactModel::decode(&reseal(bytes)).unwrap_err();
-    assert!(err.to_string().contains("input warp code 3"), "{err}");
+    assert!(err.to_string().contains("input warp code 4"), "{err}");
 }
 
 #[test]

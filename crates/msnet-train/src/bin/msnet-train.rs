@@ -59,12 +59,13 @@ struct Args {
     /// table figures but not the render (0.094 / 0.102 against 0.059 / 0.074 from a 400 000-photon table's).
     #[arg(long)]
     energy: Option<f64>,
-    /// Warp of the spatial inputs (ρ, z) before their map to [-1, 1]. The fourth root puts more of the input
-    /// range on the first mean free paths, which grids reaching hundreds of mfp need: lowfatmilk's default table
-    /// (1030 mfp, 10 000 iterations, emphasis refreshed every 1000, seed 1, decoded-table L2 R / G / B) square root 16.7 / 16.3 /
-    /// 13.3 %, fourth root 11.9 / 9.7 / 9.5 %; on whole milk's 60-mfp table the square root is better (3.4 / 2.9 /
-    /// 3.5 % against 3.65 / 3.34 / 2.78 %, the order-3+ render 0.091 against 0.097 from the table's). auto picks
-    /// the fourth root beyond 200 mfp.
+    /// Warp of the spatial inputs (ρ, z) before their map to [-1, 1]. polar (what auto picks) gives the networks
+    /// the distance from the source, as (r / extent)^(1/4), and the half-angle sine of the position's angle to the
+    /// beam: on whole milk's 60-mfp table (seeds 1-5) the order-3+ render against a converged table 0.040-0.062
+    /// against 0.052-0.083 with signed-sqrt, decoded-table L2 1.7-3.2 % against 3.0-4.5 %; on lowfat milk's
+    /// 210-mfp scene table (seed 1) L2 5.3 / 5.2 / 5.9 % against 9.2 / 6.3 / 6.8 % with signed-fourth-root. The
+    /// signed roots warp ρ and z each on its own (the fourth root puts more of the range on the first mean free
+    /// paths, for grids reaching hundreds of mfp).
     #[arg(long, value_enum, default_value_t = WarpArg::Auto)]
     warp: WarpArg,
 }
@@ -73,7 +74,7 @@ struct Args {
 /// [`InputWarp::name`]'s.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 enum WarpArg {
-    /// The fourth root where the grid reaches beyond 200 mfp, the square root otherwise (msnet_train::Regime).
+    /// The regime's warp (msnet_train::Regime): polar on every grid.
     Auto,
     /// ρ and z as they are (DESIGN.md §4's linear map).
     Linear,
@@ -81,6 +82,8 @@ enum WarpArg {
     SignedSqrt,
     /// sign(x) (|x| / extent)^(1/4).
     SignedFourthRoot,
+    /// Polar about the source: (r / extent)^(1/4) of the distance r = √(ρ² + z²), and the cosine z / r.
+    Polar,
 }
 
 impl WarpArg {
@@ -91,6 +94,7 @@ impl WarpArg {
             WarpArg::Linear => Some(InputWarp::Linear),
             WarpArg::SignedSqrt => Some(InputWarp::SignedSqrt),
             WarpArg::SignedFourthRoot => Some(InputWarp::SignedFourthRoot),
+            WarpArg::Polar => Some(InputWarp::Polar),
         }
     }
 

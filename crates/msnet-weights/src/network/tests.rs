@@ -2,10 +2,6 @@
 
 use super::*;
 
-fn norm() -> Normalization {
-    norm_with(InputWarp::SignedSqrt)
-}
-
 fn norm_with(warp: InputWarp) -> Normalization {
     Normalization {
         warp,
@@ -20,7 +16,7 @@ fn norm_with(warp: InputWarp) -> Normalization {
 fn reference(net: &ChannelNet, x: [f32; INPUTS]) -> f64 {
     let p: Vec<f64> = net.params.iter().map(|&v| v as f64).collect();
     let l = layers(net.arch, &p);
-    let n: [f64; INPUTS] = std::array::from_fn(|i| net.norm.input_f64(i, x[i] as f64));
+    let n = net.norm.inputs_f64(x.map(f64::from));
     let h1: Vec<f64> = (0..net.arch.hidden1)
         .map(|j| {
             (l.b1[j]
@@ -86,7 +82,72 @@ fn the_warps_map_the_grid_onto_the_input_range() {
         InputWarp::from_code(InputWarp::SignedFourthRoot.code()),
         Some(InputWarp::SignedFourthRoot)
     );
-    assert_eq!(InputWarp::from_code(3), None);
+    assert_eq!(
+        InputWarp::from_code(InputWarp::Polar.code()),
+        Some(InputWarp::Polar)
+    );
+    assert_eq!(InputWarp::from_code(4), None);
+}
+
+/// The polar map: the source to (−1, 0), the grid's farthest corner to +1 with its half-angle term (α = 45°), the
+/// beam's axis ahead of and behind the source to −1 and +1, a point beside the source to 2 sin 45° − 1, the first
+/// mean free path to (1/extent)^¼ of r's range; θ and φ as with the other warps. The kernels take the same map (J
+/// at the source is finite).
+#[test]
+fn the_polar_warp_maps_distance_and_cosine() {
+    let n = Normalization {
+        input_min: [0.0, -1000.0, 0.0, 0.0],
+        input_max: [1000.0, 1000.0, 3.0, 3.0],
+        ..norm_with(InputWarp::Polar)
+    };
+    let close = |a: [f64; INPUTS], b: [f64; INPUTS]| {
+        assert!(
+            a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-12),
+            "{a:?} vs {b:?}"
+        );
+    };
+    close(n.inputs_f64([0.0, 0.0, 0.0, 3.0]), [-1.0, 0.0, -1.0, 1.0]);
+    let half_angle = |alpha: f64| 2.0 * (alpha / 2.0).sin() - 1.0;
+    let corner = n.inputs_f64([1000.0, 1000.0, 1.5, 1.5]);
+    close(
+        corner,
+        [1.0, half_angle(std::f64::consts::FRAC_PI_4), 0.0, 0.0],
+    );
+    let behind = n.inputs_f64([0.0, -500.0, 1.5, 1.5]);
+    close(
+        behind,
+        [2.0 * (0.5 / 2_f64.sqrt()).powf(0.25) - 1.0, 1.0, 0.0, 0.0],
+    );
+    assert_eq!(n.inputs_f64([0.0, 500.0, 1.5, 1.5])[1], -1.0);
+    let beside = n.inputs_f64([500.0, 0.0, 1.5, 1.5])[1];
+    assert!((beside - half_angle(std::f64::consts::FRAC_PI_2)).abs() < 1e-12);
+    let first_mfp = (n.inputs_f64([0.0, 1.0, 0.0, 0.0])[0] + 1.0) / 2.0;
+    assert!((first_mfp - (1.0 / (1000.0 * 2_f64.sqrt())).powf(0.25)).abs() < 1e-12);
+    let net = ChannelNet::pseudo_random(PAPER_ARCHITECTURE, n, 0.5, 9);
+    assert!(net.eval([0.0, 0.0, 1.0, 1.0]).is_finite());
+    // Next to the beam's axis ahead of the source 1 − z/r cancels in f32 unless written as ρ² / (r (r + z)): the
+    // kernels agree with the f64 map there (the half-angle term's slope is largest there, 1 / r per unit of ρ).
+    let net = ChannelNet::pseudo_random(PAPER_ARCHITECTURE, n, 1.5, 10);
+    for (rho, z) in [
+        (1e-3, 10.0),
+        (2e-2, 300.0),
+        (1e-5, 0.5),
+        (0.3, 900.0),
+        (0.0, 7.0),
+        (0.0, -7.0),
+    ] {
+        let x = [rho, z, 1.0, 1.0];
+        let exact = reference(&net, x);
+        for (name, kernel) in kernels() {
+            let mut j = [0.0_f32];
+            kernel(&net, x.each_ref().map(std::slice::from_ref), &mut j);
+            assert!(
+                (j[0] as f64 / exact - 1.0).abs() < 2e-5,
+                "{name} at ({rho}, {z}): {} vs {exact}",
+                j[0]
+            );
+        }
+    }
 }
 
 /// A kernel evaluating J for a batch.
@@ -133,6 +194,8 @@ fn every_kernel_matches_the_f64_network() {
         ),
         (PAPER_ARCHITECTURE, 0.5, 4, InputWarp::SignedFourthRoot),
         (PAPER_ARCHITECTURE, 1.5, 5, InputWarp::Linear),
+        (PAPER_ARCHITECTURE, 0.5, 6, InputWarp::Polar),
+        (PAPER_ARCHITECTURE, 1.5, 7, InputWarp::Polar),
     ] {
         let net = ChannelNet::pseudo_random(arch, norm_with(warp), amplitude, seed);
         let exact: Vec<f64> = (0..x[0].len())
@@ -154,19 +217,27 @@ fn every_kernel_matches_the_f64_network() {
 }
 
 /// The fused kernels (AVX2 and AVX-512) give the same bits, and every kernel's result for a query does not
-/// depend on the batch it is in (group position, padding of the last group).
+/// depend on the batch it is in (group position, padding of the last group), with either kind of input map.
 #[test]
 fn kernels_agree_across_widths_and_batch_positions() {
     let x = queries(45);
-    let net = ChannelNet::pseudo_random(PAPER_ARCHITECTURE, norm(), 0.7, 5);
+    for warp in [InputWarp::SignedSqrt, InputWarp::Polar] {
+        kernels_agree_for(
+            &x,
+            &ChannelNet::pseudo_random(PAPER_ARCHITECTURE, norm_with(warp), 0.7, 5),
+        );
+    }
+}
+
+fn kernels_agree_for(x: &[Vec<f32>; INPUTS], net: &ChannelNet) {
     let mut fused: Option<Vec<u32>> = None;
     for (name, kernel) in kernels() {
         let mut all = vec![0.0_f32; 45];
-        kernel(&net, [&x[0], &x[1], &x[2], &x[3]], &mut all);
+        kernel(net, [&x[0], &x[1], &x[2], &x[3]], &mut all);
         for q in [0, 7, 8, 9, 17, 44] {
             let mut one = [0.0_f32];
             let single: [&[f32]; INPUTS] = std::array::from_fn(|i| &x[i][q..q + 1]);
-            kernel(&net, single, &mut one);
+            kernel(net, single, &mut one);
             assert_eq!(one[0].to_bits(), all[q].to_bits(), "{name}: query {q}");
         }
         if name != "portable" {
