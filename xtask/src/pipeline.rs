@@ -19,7 +19,8 @@ pub const GATE_SEED: u64 = 7;
 pub struct Quality {
     pub grid: &'static str,
     pub photons: u64,
-    /// msnet-train's --iterations (`None`: its own choice, 10 000 or 40 000 for grids beyond 200 mfp).
+    /// msnet-train's --iterations (`None`: its own choice, 40 000 steps of 256 cells, or of 1024 on grids beyond
+    /// 200 mfp).
     pub iterations: Option<usize>,
     pub size: u32,
     pub reference_spp: usize,
@@ -34,7 +35,8 @@ pub fn quality(name: &str) -> Result<Quality> {
         "quick" => Quality {
             grid: "16x24x8x4",
             photons: 4_000,
-            iterations: Some(600),
+            // 2400 steps of 256 cells: the 600 × 1024 of the quick pipeline before the smaller default batch.
+            iterations: Some(2400),
             size: 32,
             reference_spp: 1024,
             seconds: &[0.25, 1.0],

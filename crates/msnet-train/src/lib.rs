@@ -35,7 +35,9 @@ use serde::{Deserialize, Serialize};
 
 pub use draws::{Cumulative, DEFAULT_EMPHASIS, DEFAULT_ENERGY, EMPHASIS_REFRESH, emphasis_weights};
 pub use mlp::{Adam, Mlp};
-pub use regime::{FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, Regime, far_reaching};
+pub use regime::{
+    FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, NEAR_BATCH, NEAR_ITERATIONS, Regime, far_reaching,
+};
 
 /// Cells per Adam step.
 pub const DEFAULT_BATCH: usize = 1024;

@@ -1,11 +1,12 @@
 //! The training regime a table calls for: grids that reach far (weakly absorbing media) get refreshed emphasis
-//! weights, a share of energy draws and more iterations; every grid gets the polar input map. msnet-train's
-//! defaults come from here.
+//! weights, a share of energy draws and 40 000 steps of the full batch; the others 40 000 steps of a quarter of it
+//! (the paper's 10 000 × 1024 cells in smaller steps); every grid gets the polar input map. msnet-train's defaults
+//! come from here.
 
 use msnet_table::Table;
 use msnet_weights::network::InputWarp;
 
-use crate::DEFAULT_ITERATIONS;
+use crate::DEFAULT_BATCH;
 use crate::draws::{DEFAULT_ENERGY, EMPHASIS_REFRESH};
 
 /// Grids reaching beyond this (mfp) are far-reaching ([`far_reaching`]): the far [`Regime`].
@@ -35,12 +36,27 @@ pub fn far_reaching(table: &Table) -> bool {
 /// 512 frames): 0.251 / 0.201 / 0.210 at 20 000, 0.151 / 0.194 / 0.204 at 40 000, with L2 (worst channel)
 /// 16.1 / 9.7 / 10.3 % -> 9.2 / 7.3 / 8.0 % (`docs/measurements/lowfat.sh`). Refreshing every 2000 or 700 instead
 /// of 1000 moved which seed was worst, not the spread (R 13.2 / 11.7 / 16.2 %; seed 2 at 700: 13.4 %), and
-/// training the same time on two seeds per channel cannot beat one seed trained twice as long. Whole milk's
-/// 60-mfp table keeps [`DEFAULT_ITERATIONS`]: there 20 000 and 40 000 lower the decoded-table L2 (to 2 % at
-/// 40 000) but not the render (against a 400 000-photon table, seeds 1 / 2 / 3: 0.059 / 0.074 / 0.069 at 10 000,
-/// 0.061 / 0.077 / 0.059 at 20 000, 0.061 / 0.046 / 0.040 at 40 000; against a converged 64×100×32×16 table
-/// 0.065 / 0.073 / 0.052, 0.074 / 0.055 / 0.052, 0.075 / 0.050 / 0.059).
+/// training the same time on two seeds per channel cannot beat one seed trained twice as long. (These figures are
+/// with the signed fourth root, before the polar input map.)
 pub const FAR_ITERATIONS: usize = 40_000;
+
+/// Adam steps on grids that do not reach far ([`Regime::iterations`]): 40 000 of [`NEAR_BATCH`] cells, the same
+/// cells as the paper's 10 000 steps of [`DEFAULT_BATCH`] ([`crate::DEFAULT_ITERATIONS`]) in four times the
+/// steps. Whole milk's 60-mfp table (the thick sphere's, the polar map, seeds 1–5; order-3+ render against a
+/// converged 64×100×32×16 table with `docs/measurements/fine-reference.sh`'s fixed boundary parameters; decoded-table
+/// L2; training on two cores): 10 000 × 1024 0.062 / 0.043 / 0.040 / 0.045 / 0.061 (mean 0.050), L2 1.7–3.2 %,
+/// 10.4 s; 20 000 × 1024 0.048 / 0.046 / 0.049 / 0.057 / 0.045 (0.049), L2 1.5–1.7 %, 23–28 s; 20 000 × 512
+/// 0.033 / 0.047 / 0.042 / 0.046 / 0.048 (0.043), L2 1.5–2.1 %, 11–14 s; **40 000 × 256 0.041 / 0.035 / 0.031 /
+/// 0.046 / 0.049 (0.040), L2 1.5–2.0 %, 14–16 s**; 80 000 × 128 0.058 / 0.034 / 0.058 (seeds 1–3), 16–18 s. The
+/// full tables the networks learnt are 0.038 / 0.047 from the converged one. At equal time on the pipeline's scene
+/// (16 s, seed 1, one after the other in the same minutes, three repeats) 0.0268 / 0.0281 / 0.0293 against
+/// 0.0284 / 0.0308 / 0.0307 for session 12's square-root networks in the same minutes. With the signed square root
+/// 20 000 and 40 000 steps of 1024 had lowered the L2 (to 2 %) but not the render (0.074 / 0.055 / 0.052 and
+/// 0.075 / 0.050 / 0.059 against 0.065 / 0.073 / 0.052).
+pub const NEAR_ITERATIONS: usize = 40_000;
+
+/// Cells per Adam step on grids that do not reach far ([`NEAR_ITERATIONS`]): 256.
+pub const NEAR_BATCH: usize = 256;
 
 /// The share of energy draws (∝ measure × J) on far-reaching grids ([`Regime::energy`]): 0.3. There the field's
 /// energy lies far from the J² draws (on the thick sphere's 210-mfp lowfat table 90 % of measure × J is beyond
@@ -72,8 +88,10 @@ pub struct Regime {
     /// the photons (0.094 / 0.102 against 0.059 / 0.074, seeds 1 / 2), though both decoded-table figures improved
     /// (`DEFAULT_ENERGY`'s docs).
     pub energy: f64,
-    /// Adam steps: [`FAR_ITERATIONS`] on far-reaching grids, [`DEFAULT_ITERATIONS`] otherwise.
+    /// Adam steps: [`FAR_ITERATIONS`] on far-reaching grids, [`NEAR_ITERATIONS`] otherwise.
     pub iterations: usize,
+    /// Cells per step: [`DEFAULT_BATCH`] on far-reaching grids, [`NEAR_BATCH`] otherwise.
+    pub batch: usize,
 }
 
 impl Regime {
@@ -84,13 +102,15 @@ impl Regime {
                 emphasis_refresh: EMPHASIS_REFRESH,
                 energy: FAR_ENERGY,
                 iterations: FAR_ITERATIONS,
+                batch: DEFAULT_BATCH,
             }
         } else {
             Self {
                 warp: InputWarp::Polar,
                 emphasis_refresh: 0,
                 energy: DEFAULT_ENERGY,
-                iterations: DEFAULT_ITERATIONS,
+                iterations: NEAR_ITERATIONS,
+                batch: NEAR_BATCH,
             }
         }
     }

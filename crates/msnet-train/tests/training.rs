@@ -280,8 +280,8 @@ fn refreshed_emphasis_weights_are_the_brighter_of_table_and_network() {
     );
 }
 
-/// Refreshed emphasis, 30 % energy draws and 40 000 iterations for grids beyond 200 mfp (lowfat milk's 1030), J²
-/// weights alone and 10 000 iterations below (whole milk's 60); the polar input map on both.
+/// Refreshed emphasis, 30 % energy draws and 40 000 steps of 1024 cells for grids beyond 200 mfp (lowfat milk's
+/// 1030), J² weights alone and 40 000 steps of 256 below (whole milk's 60); the polar input map on both.
 #[test]
 fn the_regime_follows_the_grid_extent() {
     use msnet_weights::network::InputWarp;
@@ -302,8 +302,9 @@ fn the_regime_follows_the_grid_extent() {
         assert_eq!(regime.emphasis_refresh, refresh, "reach {reach}");
         let energy = if reach > 200.0 { 0.3 } else { 0.0 };
         assert_eq!(regime.energy, energy, "reach {reach}");
-        let iterations = if reach > 200.0 { 40_000 } else { 10_000 };
-        assert_eq!(regime.iterations, iterations, "reach {reach}");
+        assert_eq!(regime.iterations, 40_000, "reach {reach}");
+        let batch = if reach > 200.0 { 1024 } else { 256 };
+        assert_eq!(regime.batch, batch, "reach {reach}");
     }
 }
 

@@ -22,7 +22,10 @@ fn model_with(warp: InputWarp) -> CompactModel {
 }
 
 fn bench(c: &mut Criterion) {
-    let (model, polar) = (model_with(InputWarp::SignedSqrt), model_with(InputWarp::Polar));
+    let (model, polar) = (
+        model_with(InputWarp::SignedSqrt),
+        model_with(InputWarp::Polar),
+    );
     let n = 4096;
     let cols: Vec<Vec<f32>> = (0..4)
         .map(|i| {

@@ -10,7 +10,7 @@
 //! | 10 | 1 | hidden units, layer 1 |
 //! | 11 | 1 | hidden units, layer 2 |
 //! | 12 | 1 | outputs (1) |
-//! | 13 | 1 | input warp of ρ and z: 0 linear, 1 signed square root, 2 signed fourth root (see [`crate::network::InputWarp`]) |
+//! | 13 | 1 | input warp of ρ and z: 0 linear, 1 signed square root, 2 signed fourth root, 3 polar (see [`crate::network::InputWarp`]) |
 //! | 14 | 2 | zero |
 //! | 16 | 4 | parameter count, all channels (u32) |
 //! | 20 | 40 per channel | input minimum ×4, input maximum ×4, output shift, output scale (f32) |

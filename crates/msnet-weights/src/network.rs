@@ -54,12 +54,14 @@ pub enum InputWarp {
     /// mostly a function of r (the diffusion asymptote e^(−κr)/r), which the first layer then sees as one input
     /// instead of building it from ρ and z, and s resolves a forward-scattering medium's lobe along the beam (s ≈ α/2
     /// near the axis, where the cosine would crowd it into a sliver next to 1) without a trigonometric function.
-    /// Measured (`msnet-train` defaults otherwise; decoded-table linear rel. L2 R / G / B; order-3+ render with the
+    /// Measured (session 12's training otherwise, 10 000 steps of 1024 on whole milk; decoded-table L2 R / G / B; order-3+ render with the
     /// image model): whole milk's 60-mfp table (the thick sphere's), seeds 1–5, against a converged 64×100×32×16
     /// table: 0.062 / 0.043 / 0.040 / 0.045 / 0.061 with L2 1.7–3.2 %, against 0.065 / 0.073 / 0.052 / 0.083 / 0.066
     /// and 3.0–4.5 % with [`InputWarp::SignedSqrt`] (the full table of the same photons: 0.038); lowfat milk's
-    /// 210-mfp scene table, seeds 1 / 2, against the full table: 0.131 / … with L2 5.3 / 5.2 / 5.9 %, against
-    /// 0.151 / 0.194 and 9.2 / 6.3 / 6.8 % with [`InputWarp::SignedFourthRoot`]. With the cosine z / r as input 1
+    /// 210-mfp scene table (40 000 steps of 1024), seeds 1 / 2 / 3, against the full table: 0.132 / 0.127 / 0.110
+    /// with L2 5.4 / 5.2 / 5.9 % (seed 1), against 0.151 / 0.194 / 0.204 and 9.2 / 6.3 / 6.8 % with
+    /// [`InputWarp::SignedFourthRoot`]. (Whole milk with msnet-train's defaults since, 40 000 steps of 256:
+    /// 0.041 / 0.035 / 0.031 / 0.046 / 0.049, `msnet_train::NEAR_ITERATIONS`.) With the cosine z / r as input 1
     /// whole milk was as good (0.047 / 0.053 / 0.038 / 0.040 / 0.044, L2 2.4–4.2 %) but lowfat milk's L2 22 / 20 /
     /// 16 %; with (r / extent)^½ whole milk did not gain (0.062 / 0.068 / 0.066).
     Polar,

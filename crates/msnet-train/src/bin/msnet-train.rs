@@ -27,14 +27,16 @@ struct Args {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
-    /// Adam steps per channel. Default: 10 000, or 40 000 for grids reaching beyond 200 mfp (weakly absorbing
-    /// media: lowfatmilk's default table, R / G / B decoded-table L2 11.9 / 9.7 / 9.5 % at 10 000, 7.3 / 7.5 / 6.8 %
-    /// at 20 000, 4.4 / 5.1 / 5.5 % at 40 000, seed 1, about 2 minutes on 2 cores).
+    /// Adam steps per channel. Default: 40 000 (msnet_train::Regime). On grids reaching beyond 200 mfp (weakly
+    /// absorbing media: lowfatmilk's default table, R / G / B decoded-table L2 11.9 / 9.7 / 9.5 % at 10 000,
+    /// 7.3 / 7.5 / 6.8 % at 20 000, 4.4 / 5.1 / 5.5 % at 40 000, seed 1, about 2 minutes on 2 cores) of 1024 cells;
+    /// on the others of 256 (the paper's 10 000 x 1024 cells in four times the steps: whole milk's order-3+ render
+    /// against a converged table 0.031-0.049 over five seeds against 0.040-0.062, in 14-16 s).
     #[arg(long)]
     iterations: Option<usize>,
-    /// Cells per Adam step.
-    #[arg(long, default_value_t = msnet_train::DEFAULT_BATCH)]
-    batch: usize,
+    /// Cells per Adam step. Default: 1024 on grids reaching beyond 200 mfp, 256 on the others.
+    #[arg(long)]
+    batch: Option<usize>,
     /// Seed of the initial weights, the 70/30 split and the batches.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -118,16 +120,16 @@ fn main() {
 
 fn run(args: Args) -> Result<()> {
     anyhow::ensure!(
-        args.iterations != Some(0) && args.batch > 0,
+        args.iterations != Some(0) && args.batch != Some(0),
         "--iterations and --batch must be positive"
     );
-    // Each flag is in range; their product may still be absurd (without --iterations: the most the table can ask).
+    // Each flag is in range; their product may still be absurd (without a flag: the most a table can ask).
     let most_iterations = args.iterations.unwrap_or(msnet_train::FAR_ITERATIONS);
-    let steps = most_iterations as f64 * args.batch as f64;
+    let most_batch = args.batch.unwrap_or(msnet_train::DEFAULT_BATCH);
+    let steps = most_iterations as f64 * most_batch as f64;
     anyhow::ensure!(
         steps <= MAX_CELL_STEPS,
-        "--iterations {most_iterations} x --batch {} = {steps:.2e} cell evaluations per channel, more than the limit {MAX_CELL_STEPS:.0e} (1000 x the default, hours of training)",
-        args.batch
+        "--iterations {most_iterations} x --batch {most_batch} = {steps:.2e} cell evaluations per channel, more than the limit {MAX_CELL_STEPS:.0e} (1000 x the default, hours of training)"
     );
     if let Some(energy) = args.energy {
         anyhow::ensure!(
@@ -136,8 +138,8 @@ fn run(args: Args) -> Result<()> {
         );
     }
     msnet_artifacts::limits::check_memory(
-        &format!("--batch {}", args.batch),
-        args.batch as f64 * BYTES_PER_BATCH_CELL * 3.0,
+        &format!("--batch {most_batch}"),
+        most_batch as f64 * BYTES_PER_BATCH_CELL * 3.0,
     )
     .map_err(anyhow::Error::msg)?;
     anyhow::ensure!(
@@ -151,7 +153,7 @@ fn run(args: Args) -> Result<()> {
     let warp = args.warp.resolve(&regime);
     let config = TrainConfig {
         iterations: args.iterations.unwrap_or(regime.iterations),
-        batch: args.batch,
+        batch: args.batch.unwrap_or(regime.batch),
         seed: args.seed,
         emphasis: args.emphasis,
         emphasis_refresh: args.emphasis_refresh.unwrap_or(regime.emphasis_refresh),
