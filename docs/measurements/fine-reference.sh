@@ -7,9 +7,10 @@
 # grid it is fitted through (tfine's own: k 0.606 / 0.596 / 0.614, t40k-1's 0.647 / 0.652 / 0.634).
 # Measured (session 12, FRAMES=2048), rel. RMSE against tfine: the pipeline-size tables (32x50x16x8) t40k-1 /
 # t40k-2 0.038 / 0.047, t400k-3 / t400k-4 0.031 / 0.021; the networks trained on t40k-1 (msnet-train's defaults,
-# seeds 1 / 2 / 3) 0.065 / 0.073 / 0.052, about twice as far from the converged field as the table they learnt.
-# Networks trained with --iterations 40000 (not run here) were 0.075 / 0.050 / 0.059 at a decoded-table L2 of 2 %
-# instead of 3-3.6 %: the render error is not the decoded table's L2.
+# seeds 1 / 2 / 3) 0.065 / 0.073 / 0.052 with the signed square-root input map, about twice as far from the converged
+# field as the table they learnt (with --iterations 40000, not run here: 0.075 / 0.050 / 0.059 at a decoded-table L2
+# of 2 %). Session 13's defaults (polar inputs, 40 000 steps of 256 cells): 0.041 / 0.035 / 0.031 (seeds 4 / 5, trained on
+# t40k-1 with --seed: 0.046 / 0.049); polar inputs with 10 000 steps of 1024: 0.062 / 0.043 / 0.040 / 0.045 / 0.061.
 # Usage: docs/measurements/fine-reference.sh [FRAMES] [OUT_DIR]   (defaults 2048, out/table-floor; runs
 #        table-floor.sh first where its tables are missing; the fine table takes ~3 minutes on 2 cores (its walks
 #        116 s, its calibration 43 s), each render 8-15 s)

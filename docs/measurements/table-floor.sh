@@ -9,7 +9,8 @@
 # Measured (session 11, FRAMES=2048; 8192 moved no pair by more than 0.001, 512 by under 0.003): the 400 000-photon
 # tables against each other 0.016; table 1 against table 2 0.049; tables 1 / 2 against the 400 000-photon table
 # 0.059 / 0.065; the networks (training seeds 1 / 2 / 3) against table 1 0.068 / 0.068 / 0.056, against the
-# 400 000-photon table 0.059 / 0.074 / 0.069. A full table of the pipeline's size is itself about 0.06 from the
+# 400 000-photon table 0.059 / 0.074 / 0.069 (session 13's defaults, polar inputs and 40 000 steps of 256:
+# 0.044 / 0.045 / 0.033 and 0.057 / 0.056 / 0.055). A full table of the pipeline's size is itself about 0.06 from the
 # truth (sqrt(0.059^2 - 0.016^2 / 2) = 0.058), and the networks are about as far: a 3 % match to the full table
 # would mean matching its noise.
 # Usage: docs/measurements/table-floor.sh [FRAMES] [OUT_DIR]   (defaults 2048, out/table-floor; about 6 minutes on 2
