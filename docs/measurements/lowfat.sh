@@ -5,6 +5,9 @@
 # no calibration, so no renders). Trains with msnet-train's defaults plus FLAGS for each training seed; prints each
 # channel's decoded-table linear rel. L2 and energy rel. L1 and, with RENDER=1, the networks' order-3+ render of that scene against the
 # full table's (64^2, 512 frames, same seed).
+# Measured (session 13, the polar input map): MATERIAL_GRID=1 4.4 / 4.7 / 4.6, 5.2 / 4.2 / 5.2, 4.0 / 4.3 / 4.6 %
+# (energy L1 3.8 / 3.7 / 3.3, 3.9 / 3.6 / 3.7, 3.9 / 3.5 / 3.5 %); RENDER=1 5.4 / 5.2 / 5.9, 5.9 / 5.3 / 5.1,
+# 6.1 / 5.1 / 4.9 %, render 0.132 / 0.127 / 0.110 (with --batch 256, seed 1: 6.5 / 6.2 / 6.3 %, 0.151).
 # Measured (session 12, defaults: 40 000 iterations and 30 % energy draws on these far-reaching grids):
 # MATERIAL_GRID=1, seeds 1 / 2 / 3: 4.4 / 5.1 / 5.5, 4.7 / 4.8 / 5.5, 4.0 / 5.0 / 5.1 % (energy L1 4.5 / 4.5 / 4.1,
 # 4.4 / 4.0 / 4.4, 4.5 / 4.3 / 3.6 %); RENDER=1 (the scene table): L2 9.2 / 6.3 / 6.8, 6.8 / 7.3 / 6.3,
