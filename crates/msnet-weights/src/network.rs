@@ -134,8 +134,8 @@ impl Normalization {
     /// A point's raw coordinates (ρ, z, θ, φ) mapped to the networks' inputs, in f64: each through
     /// [`Normalization::input_f64`], after (ρ, z) → (r, 2 sin(α/2) − 1) with [`InputWarp::Polar`].
     pub fn inputs_f64(&self, raw: [f64; INPUTS]) -> [f64; INPUTS] {
-        let [a, b] = if self.polar() {
-            polar(raw[0], raw[1])
+        let [a, b] = if self.is_polar() {
+            polar_inputs(raw[0], raw[1])
         } else {
             [raw[0], raw[1]]
         };
@@ -147,7 +147,7 @@ impl Normalization {
         matches!(self.warp, InputWarp::SignedFourthRoot | InputWarp::Polar)
     }
 
-    fn polar(&self) -> bool {
+    fn is_polar(&self) -> bool {
         self.warp == InputWarp::Polar
     }
 
@@ -156,7 +156,7 @@ impl Normalization {
     /// farthest corner, and the half-angle term as it is (already in [−1, 1]).
     fn affine(&self, i: usize) -> (f64, f64, f64) {
         let (lo, hi) = (self.input_min[i] as f64, self.input_max[i] as f64);
-        if self.polar() && i < 2 {
+        if self.is_polar() && i < 2 {
             if i == 1 {
                 return (1.0, 0.0, 0.0);
             }
@@ -196,7 +196,7 @@ impl Normalization {
             b: [0.0; INPUTS],
             inv_scale: [0.0; INPUTS],
             fourth_root: self.fourth_root(),
-            polar: self.polar(),
+            polar: self.is_polar(),
         };
         for i in 0..INPUTS {
             let (a, b, inv) = self.affine(i);
@@ -209,9 +209,9 @@ impl Normalization {
 }
 
 /// (ρ, z) → (r, 2 sin(α/2) − 1) for [`InputWarp::Polar`] (0 at r = 0); the same arithmetic in f64 and (the kernels'
-/// [`KernelMap::polar`]) f32.
+/// [`KernelMap::polar_inputs`]) f32.
 #[inline]
-fn polar(rho: f64, z: f64) -> [f64; 2] {
+fn polar_inputs(rho: f64, z: f64) -> [f64; 2] {
     let r = (rho * rho + z * z).sqrt();
     // r − z without the cancellation ahead of the source (z ≈ r next to the beam's axis): ρ² / (r + z).
     let r_minus_z = if z > 0.0 { rho * rho / (r + z) } else { r - z };
@@ -260,9 +260,9 @@ impl KernelMap {
         self.a[i] * w + self.b[i]
     }
 
-    /// Raw (ρ, z) → the polar inputs 0 and 1, as [`polar`] does in f64.
+    /// Raw (ρ, z) → the polar inputs 0 and 1, as [`polar_inputs`] does in f64.
     #[inline(always)]
-    fn polar(&self, rho: f32, z: f32) -> [f32; 2] {
+    fn polar_inputs(&self, rho: f32, z: f32) -> [f32; 2] {
         let r = (rho * rho + z * z).sqrt();
         let r_minus_z = if z > 0.0 { rho * rho / (r + z) } else { r - z };
         let half_angle_sine = if r > 0.0 {
@@ -458,7 +458,7 @@ impl ChannelNet {
                     &inputs[1][start..start + len],
                 );
                 for (q, (&rho, &z)) in rho.iter().zip(z).enumerate() {
-                    [buf[0][q], buf[1][q]] = map.polar(rho, z);
+                    [buf[0][q], buf[1][q]] = map.polar_inputs(rho, z);
                 }
             }
             let x = buf.each_ref().map(|b| V::load(b));
