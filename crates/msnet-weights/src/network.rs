@@ -212,16 +212,26 @@ impl Normalization {
 /// [`KernelMap::polar_inputs`]) f32.
 #[inline]
 fn polar_inputs(rho: f64, z: f64) -> [f64; 2] {
-    let r = (rho * rho + z * z).sqrt();
-    // r − z without the cancellation ahead of the source (z ≈ r next to the beam's axis): ρ² / (r + z).
-    let r_minus_z = if z > 0.0 { rho * rho / (r + z) } else { r - z };
-    let half_angle_sine = if r > 0.0 {
-        (r_minus_z / (2.0 * r)).sqrt()
-    } else {
-        0.5
-    };
-    [r, 2.0 * half_angle_sine - 1.0]
+    let (r, half_angle) = polar_map!(rho, z);
+    [r, half_angle]
 }
+
+/// (r, 2 sin(α/2) − 1) of (ρ, z), one text for both precisions (the literals take the operands' type): r − z is
+/// written ρ² / (r + z) ahead of the source, without the cancellation next to the beam's axis (z ≈ r).
+macro_rules! polar_map {
+    ($rho:expr, $z:expr) => {{
+        let (rho, z) = ($rho, $z);
+        let r = (rho * rho + z * z).sqrt();
+        let r_minus_z = if z > 0.0 { rho * rho / (r + z) } else { r - z };
+        let half_angle_sine = if r > 0.0 {
+            (r_minus_z / (2.0 * r)).sqrt()
+        } else {
+            0.5
+        };
+        (r, 2.0 * half_angle_sine - 1.0)
+    }};
+}
+use polar_map;
 
 /// The spatial warp of [`InputWarp::SignedSqrt`], `sign(x) √(|x| · inv_scale)`, or with `fourth_root` that of
 /// [`InputWarp::SignedFourthRoot`] (the square root taken twice); the identity for inv_scale = 0.
@@ -263,14 +273,8 @@ impl KernelMap {
     /// Raw (ρ, z) → the polar inputs 0 and 1, as [`polar_inputs`] does in f64.
     #[inline(always)]
     fn polar_inputs(&self, rho: f32, z: f32) -> [f32; 2] {
-        let r = (rho * rho + z * z).sqrt();
-        let r_minus_z = if z > 0.0 { rho * rho / (r + z) } else { r - z };
-        let half_angle_sine = if r > 0.0 {
-            (r_minus_z / (2.0 * r)).sqrt()
-        } else {
-            0.5
-        };
-        [self.apply(0, r), 2.0 * half_angle_sine - 1.0]
+        let (r, half_angle) = polar_map!(rho, z);
+        [self.apply(0, r), half_angle]
     }
 }
 
