@@ -17,7 +17,7 @@
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd); B=$ROOT/target/release; S=$ROOT/fixtures/scenes
 FRAMES=${1:-2048}; OUT=${2:-$ROOT/out/table-floor}
-[ -f "$OUT/w-3/weights.msnn" ] || "$ROOT/docs/measurements/table-floor.sh" "$FRAMES" "$OUT" > /dev/null
+[ -f "$OUT/w400-3/weights.msnn" ] || "$ROOT/docs/measurements/table-floor.sh" "$FRAMES" "$OUT" > /dev/null
 cd "$OUT"
 [ -f tfine/table.json ] || $B/msnet-precompute --scene $S/thick-sphere.json --out tfine --grid 64x100x32x16 \
   --photons 400000 --seed 5 > tfine.log 2>&1
@@ -26,9 +26,9 @@ import json
 print(','.join('%.6f' % k for k in json.load(open('t40k-1/table.json'))['boundary-calibration']['k']))")
 R=(--scene scene64.json --orders 3+ --spp "$FRAMES" --ms-boundary images --seed 3 --boundary-k "$K" --tilt-blend 0,0,0
    --no-incidence-scale)
-source_of() { case $1 in w-*) echo "--ms network --weights $1/weights.msnn";; *) echo "--ms table --table $1";; esac; }
+source_of() { case $1 in w-*|w400-*) echo "--ms network --weights $1/weights.msnn";; *) echo "--ms table --table $1";; esac; }
 [ -f fixed-tfine-$FRAMES.json ] || $B/msnet-render "${R[@]}" $(source_of tfine) --out fixed-tfine-$FRAMES.exr > /dev/null 2>&1
-for s in t40k-1 t40k-2 t400k-3 t400k-4 w-1 w-2 w-3; do
+for s in t40k-1 t40k-2 t400k-3 t400k-4 w-1 w-2 w-3 w400-1 w400-2 w400-3; do
   out=fixed-$s-vs-tfine-$FRAMES
   [ -f $out.json ] || $B/msnet-render "${R[@]}" $(source_of $s) --out $out.exr --compare-to fixed-tfine-$FRAMES.exr \
     > /dev/null 2>&1

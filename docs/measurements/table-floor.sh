@@ -29,10 +29,18 @@ for spec in "t40k-1 40000 1" "t40k-2 40000 2" "t400k-3 400000 3" "t400k-4 400000
 done
 for seed in 1 2 3; do
   [ -f w-$seed/weights.msnn ] || $B/msnet-train --table t40k-1 --out w-$seed --seed $seed > w-$seed.log 2>&1
+  # The same training on a reference table: the networks' own error, with the table's noise taken away.
+  [ -f w400-$seed/weights.msnn ] || $B/msnet-train --table t400k-3 --out w400-$seed --seed $seed > w400-$seed.log 2>&1
 done
 R=(--scene scene64.json --orders 3+ --spp "$FRAMES" --ms-boundary images --seed 3)
-source_of() { case $1 in net-*) echo "--ms network --weights w-${1#net-}/weights.msnn";; *) echo "--ms table --table $1";; esac; }
-for t in t400k-3 t40k-1; do
+source_of() {
+  case $1 in
+    net400-*) echo "--ms network --weights w400-${1#net400-}/weights.msnn";;
+    net-*) echo "--ms network --weights w-${1#net-}/weights.msnn";;
+    *) echo "--ms table --table $1";;
+  esac
+}
+for t in t400k-3 t400k-4 t40k-1; do
   [ -f $t-$FRAMES.json ] || $B/msnet-render "${R[@]}" $(source_of $t) --out $t-$FRAMES.exr > /dev/null 2>&1
 done
 # One render of A compared with B's (the renders are deterministic: the same seed gives the same image).
@@ -53,4 +61,8 @@ pair t40k-2 t400k-3 "the other full table against the reference"
 for seed in 1 2 3; do
   pair net-$seed t40k-1 "networks, training seed $seed, against their full table"
   pair net-$seed t400k-3 "networks, training seed $seed, against the reference"
+done
+for seed in 1 2 3; do
+  pair net400-$seed t400k-3 "networks trained on the reference table, seed $seed, against it"
+  pair net400-$seed t400k-4 "networks trained on the reference table, seed $seed, against the other"
 done

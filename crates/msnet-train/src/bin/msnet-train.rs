@@ -84,7 +84,8 @@ enum WarpArg {
     SignedSqrt,
     /// sign(x) (|x| / extent)^(1/4).
     SignedFourthRoot,
-    /// Polar about the source: (r / extent)^(1/4) of the distance r = √(ρ² + z²), and the cosine z / r.
+    /// Polar about the source: (r / extent)^(1/4) of the distance r = √(ρ² + z²), and 2 sin(α/2) − 1 of the
+    /// position's angle α to the beam.
     Polar,
 }
 
