@@ -73,6 +73,8 @@ pub struct Options {
     pub out: PathBuf,
     pub seconds: Option<Vec<f64>>,
     pub size: Option<u32>,
+    /// The table's photons instead of the quality's.
+    pub photons: Option<u64>,
     pub reference_spp: Option<usize>,
     /// Render the reference for this long instead of a sample count.
     pub reference_seconds: Option<f64>,
@@ -87,6 +89,7 @@ impl Options {
             out,
             seconds: None,
             size: None,
+            photons: None,
             reference_spp: None,
             reference_seconds: None,
         }
@@ -128,6 +131,12 @@ impl Options {
                             .filter(|n| (1..=4096).contains(n))
                             .with_context(|| format!("--size {v:?}: expected 1..4096 pixels"))?,
                     );
+                }
+                "--photons" => {
+                    let v = value()?;
+                    o.photons = Some(v.parse().ok().filter(|n| *n > 0).with_context(|| {
+                        format!("--photons {v:?}: expected a positive integer")
+                    })?);
                 }
                 "--reference-spp" => {
                     let v = value()?;
@@ -295,7 +304,7 @@ pub fn run(o: &Options) -> Result<Outcome> {
                 "--grid".into(),
                 q.grid.into(),
                 "--photons".into(),
-                q.photons.to_string(),
+                o.photons.unwrap_or(q.photons).to_string(),
             ],
             &[],
             &medium_key,
@@ -561,4 +570,24 @@ pub fn read_json(path: &Path) -> Result<Value> {
         &std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?,
     )
     .with_context(|| format!("{}: not valid JSON", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(args: &[&str]) -> Result<Option<Options>> {
+        Options::parse(&args.iter().map(|s| s.to_string()).collect::<Vec<_>>())
+    }
+
+    #[test]
+    fn photons_override_the_quality_and_must_be_positive() {
+        let o = parse(&["--photons", "400000"]).unwrap().unwrap();
+        assert_eq!(o.photons, Some(400_000));
+        assert_eq!(parse(&[]).unwrap().unwrap().photons, None);
+        for bad in ["0", "-5", "many"] {
+            let e = parse(&["--photons", bad]).unwrap_err().to_string();
+            assert!(e.contains("--photons"), "{e}");
+        }
+    }
 }
