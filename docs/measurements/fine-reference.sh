@@ -11,6 +11,8 @@
 # field as the table they learnt (with --iterations 40000, not run here: 0.075 / 0.050 / 0.059 at a decoded-table L2
 # of 2 %). Session 13's defaults (polar inputs, 40 000 steps of 256 cells): 0.041 / 0.035 / 0.031 (seeds 4 / 5, trained on
 # t40k-1 with --seed: 0.046 / 0.049); polar inputs with 10 000 steps of 1024: 0.062 / 0.043 / 0.040 / 0.045 / 0.061.
+# The same defaults trained on the 400 000-photon table t400k-3 (w400-1 / 2 / 3, session 14): 0.024 / 0.018 / 0.024,
+# closer to the converged field than the table they learnt (0.031).
 # Usage: docs/measurements/fine-reference.sh [FRAMES] [OUT_DIR]   (defaults 2048, out/table-floor; runs
 #        table-floor.sh first where its tables are missing; the fine table takes ~3 minutes on 2 cores (its walks
 #        116 s, its calibration 43 s), each render 8-15 s)

@@ -12,7 +12,8 @@
 # 400 000-photon table 0.059 / 0.074 / 0.069 (session 13's defaults, polar inputs and 40 000 steps of 256:
 # 0.044 / 0.045 / 0.033 and 0.057 / 0.056 / 0.055). A full table of the pipeline's size is itself about 0.06 from the
 # truth (sqrt(0.059^2 - 0.016^2 / 2) = 0.058), and the networks are about as far: a 3 % match to the full table
-# would mean matching its noise.
+# would mean matching its noise. The same training on the 400 000-photon table t400k-3 ("net400", session 14):
+# 0.042 / 0.033 / 0.035 from it, 0.034 / 0.028 / 0.032 from t400k-4 (decoded-table L2 0.8-1.3 %).
 # Usage: docs/measurements/table-floor.sh [FRAMES] [OUT_DIR]   (defaults 2048, out/table-floor; about 6 minutes on 2
 #        cores after `cargo build --release`: the two large tables take 50 s each, each render 8 s at 2048 frames)
 set -euo pipefail

@@ -44,7 +44,11 @@ pub fn quality(name: &str) -> Result<Quality> {
         },
         "default" => Quality {
             grid: "32x50x16x8",
-            photons: 40_000,
+            // The table's noise is the fast method's floor: on the thick sphere in whole milk two tables of
+            // 40 000 photons render order 3+ 0.049 apart and the fast method's order 3+ was 0.088 from the path
+            // tracer's at 16 s; with 400 000 (0.016 apart) 0.061, and vrl+table's 16 s image matched 29 s of path
+            // tracing instead of 20 s (out/pipe-s14-40k, -400k). The precompute takes 53 s instead of 5.
+            photons: 400_000,
             iterations: None,
             size: 64,
             reference_spp: 4096,
