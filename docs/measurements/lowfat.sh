@@ -8,6 +8,10 @@
 # Measured (session 13, the polar input map): MATERIAL_GRID=1 4.4 / 4.7 / 4.6, 5.2 / 4.2 / 5.2, 4.0 / 4.3 / 4.6 %
 # (energy L1 3.8 / 3.7 / 3.3, 3.9 / 3.6 / 3.7, 3.9 / 3.5 / 3.5 %); RENDER=1 5.4 / 5.2 / 5.9, 5.9 / 5.3 / 5.1,
 # 6.1 / 5.1 / 4.9 %, render 0.132 / 0.127 / 0.110 (with --batch 256, seed 1: 6.5 / 6.2 / 6.3 %, 0.151).
+# The far regime's shares re-measured with the polar map (session 14, RENDER=1, seed 1 unless said): --energy 0
+# 0.310 (L2 5.0 / 5.4 / 5.2 %, energy L1 19 / 15 / 10 %); --energy 0.5 0.102 (6.6 / 6.2 / 6.3 %); --emphasis-refresh 0
+# 0.112 (6.2 / 5.6 / 6.3 %); both 0.097 (6.6 / 5.8 / 6.4 %); --emphasis-refresh 300, seeds 1 / 2 / 3, 0.087 / 0.145 /
+# 0.121 (mean 0.118 against the default's 0.123): no change stands out of the seeds' spread, so the defaults stay.
 # Measured (session 12, defaults: 40 000 iterations and 30 % energy draws on these far-reaching grids):
 # MATERIAL_GRID=1, seeds 1 / 2 / 3: 4.4 / 5.1 / 5.5, 4.7 / 4.8 / 5.5, 4.0 / 5.0 / 5.1 % (energy L1 4.5 / 4.5 / 4.1,
 # 4.4 / 4.0 / 4.4, 4.5 / 4.3 / 3.6 %); RENDER=1 (the scene table): L2 9.2 / 6.3 / 6.8, 6.8 / 7.3 / 6.3,

@@ -1,6 +1,7 @@
 //! Malformed inputs and absurd flags through the stage binaries, each run under a memory limit and a timeout:
 //! a clean nonzero exit with a message naming the problem (printed once), or a finite valid result; never a
-//! panic, an abort or a hang. Here: `--help`, precompute, and the format suite's mutations through the renderer;
+//! panic, an abort or a hang. Here: `--help`, precompute (and its `--events` budget's photon count), and the
+//! format suite's mutations through the renderer;
 //! train, weights and render's own flags and files (checked before the first write) are `stage_inputs.rs`;
 //! killing the stages while they write is `kills.rs`.
 
@@ -81,13 +82,16 @@ fn precompute_refuses_absurd_sizes_and_work_quickly() {
         );
     }
     for budget in ["-1", "NaN", "inf", "0"] {
-        let flag = format!("--time-budget={budget}");
-        runs.error(
-            "msnet-precompute",
-            &["--out", &o, &flag],
-            &["--time-budget"],
-        );
+        for name in ["--time-budget", "--events"] {
+            let flag = format!("{name}={budget}");
+            runs.error("msnet-precompute", &["--out", &o, &flag], &[name]);
+        }
     }
+    runs.error(
+        "msnet-precompute",
+        &["--out", &o, "--events", "1e8", "--photons", "1000"],
+        &["--events", "--photons"],
+    );
     // Albedo within 1e-9 of 1 in a medium 2e6 mfp across: walks of ~1e9 events, refused from the estimate
     // (with or without a time budget) instead of running for hours.
     let scene = dir.join("dense.json");
@@ -99,7 +103,11 @@ fn precompute_refuses_absurd_sizes_and_work_quickly() {
             "lights": [{"type": "point", "position": [2, 3, 2], "intensity": [1, 1, 1]}]}"#,
     )
     .unwrap();
-    for extra in [&[][..], &["--time-budget", "5"][..]] {
+    for extra in [
+        &[][..],
+        &["--time-budget", "5"][..],
+        &["--events", "1e9"][..],
+    ] {
         let mut args = vec![
             "--out",
             &o,
@@ -142,6 +150,55 @@ fn precompute_refuses_absurd_sizes_and_work_quickly() {
         &["missing.json"],
     );
     assert!(!out.exists(), "a refused run wrote {}", out.display());
+    runs.finish();
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `--events` is a work budget: the photons follow from the work estimate (events per walk of the medium and
+/// size), so four times the events give four times the photons (up to the multiple of 16 they are rounded to),
+/// and table.json records the count used.
+#[test]
+fn precompute_events_budget_sets_the_photons() {
+    let dir = temp_dir("events-budget");
+    let scene = tiny_scene(&dir, 4, 4);
+    let mut runs = Runs::new("events budget");
+    let photons = |runs: &mut Runs, events: &str| -> u64 {
+        let out = dir.join(format!("t-{events}"));
+        let run = runs.success(
+            "msnet-precompute",
+            &[
+                "--scene",
+                &s(&scene),
+                "--out",
+                &s(&out),
+                "--grid",
+                "8x8x4x2",
+                "--events",
+                events,
+                "--calibration-photons",
+                "0",
+            ],
+        );
+        let meta: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("table.json")).unwrap())
+                .unwrap();
+        let n = meta["photons"].as_u64().unwrap();
+        assert!(
+            run.stderr.contains(&format!("using {n} photons")),
+            "{}",
+            run.stderr
+        );
+        n
+    };
+    let (small, large) = (photons(&mut runs, "1e7"), photons(&mut runs, "4e7"));
+    assert!(
+        small > 1024,
+        "{small} photons: the budget should be above the floor"
+    );
+    assert!(
+        large.abs_diff(4 * small) <= 64,
+        "{small} and {large} photons"
+    );
     runs.finish();
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -27,7 +27,8 @@ Tasks:
       error_vs_time.svg. Stages a scene does not need are skipped (the plan says why); stages whose inputs are
       unchanged are not run again. Defaults: the embedded thick sphere of whole milk on its floor (fixtures/scenes/thick-sphere.json), --quality default,
       --out out/pipeline. --seconds 1,4,16,64 overrides the quality's time budgets, --size the image size,
-      --photons the table's photons (default quality: 400 000),
+      --photons the table's photons (default quality: as many as 5e8 scattering events take, about
+      360 000 in whole milk, 58 000 in lowfat milk),
       --reference-spp the reference's samples per pixel (--reference-seconds: its wall time instead).
   gate [--out DIR]
       Runs the quick pipeline on the embedded scene and checks its compressed renders (decoded, network) against

@@ -16,9 +16,18 @@ const DEFAULT_SCENE: &str = include_str!("../../fixtures/scenes/thick-sphere.jso
 /// Seed of the gate renders (the blessed reference uses another: see `gate.rs`).
 pub const GATE_SEED: u64 = 7;
 
+/// How many photons the table gets.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TableWork {
+    Photons(u64),
+    /// As many photons as this many scattering events take (msnet-precompute --events): one budget for media
+    /// whose walks differ in length.
+    Events(f64),
+}
+
 pub struct Quality {
     pub grid: &'static str,
-    pub photons: u64,
+    pub table: TableWork,
     /// msnet-train's --iterations (`None`: its own choice, 40 000 steps of 256 cells, or of 1024 on grids beyond
     /// 200 mfp).
     pub iterations: Option<usize>,
@@ -34,7 +43,7 @@ pub fn quality(name: &str) -> Result<Quality> {
     Ok(match name {
         "quick" => Quality {
             grid: "16x24x8x4",
-            photons: 4_000,
+            table: TableWork::Photons(4_000),
             // 2400 steps of 256 cells: the 600 × 1024 of the quick pipeline before the smaller default batch.
             iterations: Some(2400),
             size: 32,
@@ -47,8 +56,10 @@ pub fn quality(name: &str) -> Result<Quality> {
             // The table's noise is the fast method's floor: on the thick sphere in whole milk two tables of
             // 40 000 photons render order 3+ 0.049 apart and the fast method's order 3+ was 0.088 from the path
             // tracer's at 16 s; with 400 000 (0.016 apart) 0.061, and vrl+table's 16 s image matched 29 s of path
-            // tracing instead of 20 s (out/pipe-s14-40k, -400k). The precompute takes 53 s instead of 5.
-            photons: 400_000,
+            // tracing instead of 20 s (out/pipe-s14-40k, -400k). A budget of events rather than photons: 5e8 is
+            // ~360 000 photons of whole milk (50 s) but ~58 000 of lowfat milk, whose walks are six times
+            // longer and whose render did not gain from 400 000 (5.6 minutes; out/pipe-lowfat-s14).
+            table: TableWork::Events(5e8),
             iterations: None,
             size: 64,
             reference_spp: 4096,
@@ -57,7 +68,7 @@ pub fn quality(name: &str) -> Result<Quality> {
         },
         "paper" => Quality {
             grid: "64x100x32x16",
-            photons: 50_000,
+            table: TableWork::Photons(50_000),
             iterations: None,
             size: 128,
             reference_spp: 8192,
@@ -77,7 +88,7 @@ pub struct Options {
     pub out: PathBuf,
     pub seconds: Option<Vec<f64>>,
     pub size: Option<u32>,
-    /// The table's photons instead of the quality's.
+    /// The table's photons instead of the quality's work.
     pub photons: Option<u64>,
     pub reference_spp: Option<usize>,
     /// Render the reference for this long instead of a sample count.
@@ -296,6 +307,10 @@ pub fn run(o: &Options) -> Result<Outcome> {
     let (mut precompute_s, mut train_s) = (None, None);
     // The table depends on the medium and its boundary (the extent), not on the camera or the lights.
     let medium_key = serde_json::to_string(&scene["medium"])?;
+    let (work_flag, work) = match o.photons.map_or(q.table, TableWork::Photons) {
+        TableWork::Photons(n) => ("--photons", n.to_string()),
+        TableWork::Events(e) => ("--events", format!("{e:e}")),
+    };
     if needs_ms {
         r.stage(
             "precompute",
@@ -307,8 +322,8 @@ pub fn run(o: &Options) -> Result<Outcome> {
                 s(&table_dir),
                 "--grid".into(),
                 q.grid.into(),
-                "--photons".into(),
-                o.photons.unwrap_or(q.photons).to_string(),
+                work_flag.into(),
+                work,
             ],
             &[],
             &medium_key,

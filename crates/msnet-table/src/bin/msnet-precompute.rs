@@ -46,8 +46,15 @@ struct Args {
     photons: u64,
     /// Instead of --photons: as many photons as fit in this many seconds (measured by a short pilot run).
     /// The count used is recorded in table.json; pass it as --photons to reproduce the files exactly.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "events")]
     time_budget: Option<f64>,
+    /// Instead of --photons: as many photons as this many scattering events take in all, by the work estimate
+    /// (photons x expected events per walk, from the albedo, g and the kill radius), at least 1024. One work
+    /// budget then suits media whose walks differ in length: the pipeline's default 5e8 gives the thick sphere
+    /// in whole milk about 400 000 photons (50 s here) and in lowfat milk about 70 000. Deterministic, unlike
+    /// --time-budget; the count used is recorded in table.json.
+    #[arg(long, conflicts_with = "photons")]
+    events: Option<f64>,
     /// Seed of every random stream; the files depend only on it and the other flags, not on --threads.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -149,6 +156,11 @@ fn run(args: Args) -> Result<()> {
     {
         bail!("--time-budget {b}: must be a positive number of seconds");
     }
+    if let Some(e) = args.events
+        && !(e > 0.0 && e.is_finite())
+    {
+        bail!("--events {e}: must be a positive number of scattering events");
+    }
     let mut inputs = BTreeMap::new();
     let (record, medium, diameter, sphere_radius) = match &args.scene {
         Some(path) => {
@@ -237,6 +249,17 @@ fn run(args: Args) -> Result<()> {
         photons: 16,
         ..config.clone()
     }) / 16.0;
+    if let Some(budget) = args.events {
+        let batches = msnet_table::precompute::BATCHES as u64;
+        config.photons = ((budget / per_photon) as u64)
+            .max(16 * 64)
+            .div_ceil(batches)
+            * batches;
+        eprintln!(
+            "msnet-precompute: {per_photon:.0} expected events per walk; using {} photons for {budget:.2e} events",
+            config.photons
+        );
+    }
     if let Some(budget) = args.time_budget {
         let smallest = per_photon * msnet_table::precompute::BATCHES as f64;
         if smallest > budget * FASTEST_EVENTS_PER_SECOND {
