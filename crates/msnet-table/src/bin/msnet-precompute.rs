@@ -51,7 +51,7 @@ struct Args {
     /// Instead of --photons: as many photons as this many scattering events take in all, by the work estimate
     /// (photons x expected events per walk, from the albedo, g and the kill radius), at least 1024. One work
     /// budget then suits media whose walks differ in length: the pipeline's default 5e8 gives the thick sphere
-    /// in whole milk about 400 000 photons (50 s here) and in lowfat milk about 70 000. Deterministic, unlike
+    /// in whole milk 364 352 photons and in lowfat milk 57 632 (50 s each on 2 cores). Deterministic, unlike
     /// --time-budget; the count used is recorded in table.json.
     #[arg(long, conflicts_with = "photons")]
     events: Option<f64>,
