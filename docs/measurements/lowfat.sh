@@ -11,7 +11,8 @@
 # The far regime's shares re-measured with the polar map (session 14, RENDER=1, seed 1 unless said): --energy 0
 # 0.310 (L2 5.0 / 5.4 / 5.2 %, energy L1 19 / 15 / 10 %); --energy 0.5 0.102 (6.6 / 6.2 / 6.3 %); --emphasis-refresh 0
 # 0.112 (6.2 / 5.6 / 6.3 %); both 0.097 (6.6 / 5.8 / 6.4 %); --emphasis-refresh 300, seeds 1 / 2 / 3, 0.087 / 0.145 /
-# 0.121 (mean 0.118 against the default's 0.123): no change stands out of the seeds' spread, so the defaults stay.
+# 0.121 (mean 0.118 against the default's 0.123); --energy 0.5 on seeds 2 / 3: 0.087 / 0.108 (L2 6.3 / 5.4 / 5.2,
+# 6.3 / 5.4 / 5.9 %), so 0.5 became the far regime's default (MATERIAL_GRID=1, seed 1: 4.4 / 5.5 / 5.0 %).
 # Measured (session 12, defaults: 40 000 iterations and 30 % energy draws on these far-reaching grids):
 # MATERIAL_GRID=1, seeds 1 / 2 / 3: 4.4 / 5.1 / 5.5, 4.7 / 4.8 / 5.5, 4.0 / 5.0 / 5.1 % (energy L1 4.5 / 4.5 / 4.1,
 # 4.4 / 4.0 / 4.4, 4.5 / 4.3 / 3.6 %); RENDER=1 (the scene table): L2 9.2 / 6.3 / 6.8, 6.8 / 7.3 / 6.3,

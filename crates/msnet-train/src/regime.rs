@@ -58,7 +58,7 @@ pub const NEAR_ITERATIONS: usize = 40_000;
 /// Cells per Adam step on grids that do not reach far ([`NEAR_ITERATIONS`]): 256.
 pub const NEAR_BATCH: usize = 256;
 
-/// The share of energy draws (∝ measure × J) on far-reaching grids ([`Regime::energy`]): 0.3. There the field's
+/// The share of energy draws (∝ measure × J) on far-reaching grids ([`Regime::energy`]): 0.5. There the field's
 /// energy lies far from the J² draws (on the thick sphere's 210-mfp lowfat table 90 % of measure × J is beyond
 /// 30 mfp), and the J²-trained networks miss it. Chosen among 0 / 0.3 / 0.6 by the decoded tables' worse of two
 /// figures per channel, the linear L2 (J²-weighted) and the energy L1 (measure × J-weighted), at 20 000
@@ -66,8 +66,11 @@ pub const NEAR_BATCH: usize = 256;
 /// R 6.3 / 20.5 % at 0 (seed 3), 7.3 / 5.7 % at 0.3, 13.7 / 5.2 % at 0.6 (0.3 on seeds 2 / 3: R 6.3 / 5.4,
 /// 5.6 / 5.4 %, G 9.6 % the worst figure); the 210-mfp scene table R 7.7 / 54.1 %, 16.1 / 11.5 %, 17.7 / 10.3 %.
 /// The order-3+ render on that scene table, against the full table's: 0.54 / 0.25 / 0.29 (0.3 on seeds 2 / 3:
-/// 0.20 / 0.21, L2 R 9.7 / 10.3 %).
-pub const FAR_ENERGY: f64 = 0.3;
+/// 0.20 / 0.21, L2 R 9.7 / 10.3 %). Re-measured with the polar inputs and 40 000 iterations (session 14, seeds
+/// 1 / 2 / 3, the render): 0.5 gives 0.102 / 0.087 / 0.108 where 0.3 gave 0.132 / 0.127 / 0.110 (0 on seed 1:
+/// 0.310), at a decoded-table L2 of 5.2–6.6 % against 4.9–6.1 %; on the default table (1030 mfp, seed 1) L2
+/// 4.4 / 5.5 / 5.0 % and energy L1 3.4 / 3.5 / 3.0 % against 4.4 / 4.7 / 4.6 and 3.8 / 3.7 / 3.3 %.
+pub const FAR_ENERGY: f64 = 0.5;
 
 /// msnet-train's defaults for a table, decided once by whether it is [`far_reaching`].
 #[derive(Debug, Clone, Copy, PartialEq)]

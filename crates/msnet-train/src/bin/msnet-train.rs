@@ -53,8 +53,9 @@ struct Args {
     #[arg(long)]
     emphasis_refresh: Option<usize>,
     /// Fraction of each batch drawn with probability ∝ cell measure × J (where the field's energy is: the far,
-    /// diffuse part that a render integrates) instead, taken out of --emphasis's fraction. Default: 0.3 for grids
-    /// reaching beyond 200 mfp, 0 otherwise. On the thick sphere's 210-mfp lowfat table (seed 1, 20 000
+    /// diffuse part that a render integrates) instead, taken out of --emphasis's fraction. Default: 0.5 for grids
+    /// reaching beyond 200 mfp (with the polar inputs the lowfat scene table's order-3+ render against the full
+    /// table's 0.087-0.108 over three seeds, against 0.110-0.132 at 0.3), 0 otherwise. On the thick sphere's 210-mfp lowfat table (seed 1, 20 000
     /// iterations) 0 / 0.3 / 0.6 give decoded-table L2 R 7.7 / 16.1 / 17.7 % and energy L1 R 54 / 11.5 / 10.3 %,
     /// the order-3+ render against the full table's (64², 512 frames) 0.54 / 0.25 / 0.29; on lowfatmilk's default
     /// table (1030 mfp) 0.3 keeps L2 at 5.6-9.6 % (seeds 1-3). On whole milk's 60-mfp table 0.3 improves both
