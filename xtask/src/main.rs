@@ -9,6 +9,7 @@
 //! presets) so that it compiles in seconds.
 
 mod gate;
+mod options;
 mod pipeline;
 mod plan;
 mod report;

@@ -300,7 +300,7 @@ fn the_regime_follows_the_grid_extent() {
             0
         };
         assert_eq!(regime.emphasis_refresh, refresh, "reach {reach}");
-        let energy = if reach > 200.0 { 0.3 } else { 0.0 };
+        let energy = if reach > 200.0 { 0.5 } else { 0.0 };
         assert_eq!(regime.energy, energy, "reach {reach}");
         assert_eq!(regime.iterations, 40_000, "reach {reach}");
         let batch = if reach > 200.0 { 1024 } else { 256 };

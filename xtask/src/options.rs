@@ -1,0 +1,194 @@
+//! The pipeline's command line (`cargo xtask pipeline`'s flags) and its quality levels: what each level asks of
+//! the stages (grid, the table's work, training steps, image size, reference, budgets).
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+
+use crate::pipeline::workspace_root;
+
+/// How many photons the table gets.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TableWork {
+    Photons(u64),
+    /// As many photons as this many scattering events take (msnet-precompute --events): one budget for media
+    /// whose walks differ in length.
+    Events(f64),
+}
+
+pub struct Quality {
+    pub grid: &'static str,
+    pub table: TableWork,
+    /// msnet-train's --iterations (`None`: its own choice, 40 000 steps of 256 cells, or of 1024 on grids beyond
+    /// 200 mfp).
+    pub iterations: Option<usize>,
+    pub size: u32,
+    pub reference_spp: usize,
+    /// Wall-time budgets of the error-against-time series, seconds.
+    pub seconds: &'static [f64],
+    /// Frames of each order-3+ gate render.
+    pub gate_spp: usize,
+}
+
+pub fn quality(name: &str) -> Result<Quality> {
+    Ok(match name {
+        "quick" => Quality {
+            grid: "16x24x8x4",
+            table: TableWork::Photons(4_000),
+            // 2400 steps of 256 cells: the 600 × 1024 of the quick pipeline before the smaller default batch.
+            iterations: Some(2400),
+            size: 32,
+            reference_spp: 1024,
+            seconds: &[0.25, 1.0],
+            gate_spp: 32,
+        },
+        "default" => Quality {
+            grid: "32x50x16x8",
+            // The table's noise is the fast method's floor: on the thick sphere in whole milk two tables of
+            // 40 000 photons render order 3+ 0.049 apart and the fast method's order 3+ was 0.088 from the path
+            // tracer's at 16 s; with 400 000 (0.016 apart) 0.061, and vrl+table's 16 s image matched 29 s of path
+            // tracing instead of 20 s (out/pipe-s14-40k, -400k). A budget of events rather than photons: 5e8 is
+            // ~360 000 photons of whole milk (50 s) but ~58 000 of lowfat milk, whose walks are six times
+            // longer and whose render did not gain from 400 000 (5.6 minutes; out/pipe-lowfat-s14).
+            table: TableWork::Events(5e8),
+            iterations: None,
+            size: 64,
+            reference_spp: 4096,
+            seconds: &[1.0, 4.0, 16.0],
+            gate_spp: 64,
+        },
+        "paper" => Quality {
+            grid: "64x100x32x16",
+            table: TableWork::Photons(50_000),
+            iterations: None,
+            size: 128,
+            reference_spp: 8192,
+            seconds: &[1.0, 4.0, 16.0, 64.0],
+            gate_spp: 64,
+        },
+        other => bail!("--quality {other}: expected quick, default or paper"),
+    })
+}
+
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// None: the scene's own medium (the embedded scene's is whole milk).
+    pub material: Option<String>,
+    pub scene: Option<PathBuf>,
+    pub quality: String,
+    pub out: PathBuf,
+    pub seconds: Option<Vec<f64>>,
+    pub size: Option<u32>,
+    /// The table's photons instead of the quality's work.
+    pub photons: Option<u64>,
+    pub reference_spp: Option<usize>,
+    /// Render the reference for this long instead of a sample count.
+    pub reference_seconds: Option<f64>,
+}
+
+impl Options {
+    pub fn with_out(out: PathBuf) -> Self {
+        Self {
+            material: None,
+            scene: None,
+            quality: "default".into(),
+            out,
+            seconds: None,
+            size: None,
+            photons: None,
+            reference_spp: None,
+            reference_seconds: None,
+        }
+    }
+
+    /// Parse the command line; `None` when it asked for help.
+    pub fn parse(args: &[String]) -> Result<Option<Self>> {
+        let mut o = Self::with_out(workspace_root().join("out/pipeline"));
+        let mut it = args.iter();
+        while let Some(a) = it.next() {
+            let mut value = || {
+                it.next()
+                    .cloned()
+                    .with_context(|| format!("{a} needs a value"))
+            };
+            match a.as_str() {
+                "--material" => o.material = Some(value()?),
+                "--scene" => o.scene = Some(PathBuf::from(value()?)),
+                "--quality" => o.quality = value()?,
+                "--out" => o.out = PathBuf::from(value()?),
+                "--seconds" => {
+                    let v = value()?;
+                    let list = v
+                        .split(',')
+                        .map(|s| s.trim().parse::<f64>())
+                        .collect::<Result<Vec<_>, _>>()
+                        .ok()
+                        .filter(|l| !l.is_empty() && l.iter().all(|s| *s > 0.0 && s.is_finite()))
+                        .with_context(|| {
+                            format!("--seconds {v:?}: expected positive numbers, e.g. 1,4,16,64")
+                        })?;
+                    o.seconds = Some(list);
+                }
+                "--size" => {
+                    let v = value()?;
+                    o.size = Some(
+                        v.parse()
+                            .ok()
+                            .filter(|n| (1..=4096).contains(n))
+                            .with_context(|| format!("--size {v:?}: expected 1..4096 pixels"))?,
+                    );
+                }
+                "--photons" => {
+                    let v = value()?;
+                    o.photons = Some(v.parse().ok().filter(|n| *n > 0).with_context(|| {
+                        format!("--photons {v:?}: expected a positive integer")
+                    })?);
+                }
+                "--reference-spp" => {
+                    let v = value()?;
+                    o.reference_spp =
+                        Some(v.parse().ok().filter(|n| *n > 0).with_context(|| {
+                            format!("--reference-spp {v:?}: expected a positive integer")
+                        })?);
+                }
+                "--reference-seconds" => {
+                    let v = value()?;
+                    o.reference_seconds = Some(
+                        v.parse()
+                            .ok()
+                            .filter(|s: &f64| *s > 0.0 && s.is_finite())
+                            .with_context(|| {
+                                format!("--reference-seconds {v:?}: expected a positive number")
+                            })?,
+                    );
+                }
+                "-h" | "--help" => {
+                    println!("{}", crate::HELP);
+                    return Ok(None);
+                }
+                other => bail!("unknown flag {other:?}\n\n{}", crate::HELP),
+            }
+        }
+        Ok(Some(o))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(args: &[&str]) -> Result<Option<Options>> {
+        Options::parse(&args.iter().map(|s| s.to_string()).collect::<Vec<_>>())
+    }
+
+    #[test]
+    fn photons_override_the_quality_and_must_be_positive() {
+        let o = parse(&["--photons", "400000"]).unwrap().unwrap();
+        assert_eq!(o.photons, Some(400_000));
+        assert_eq!(parse(&[]).unwrap().unwrap().photons, None);
+        for bad in ["0", "-5", "many"] {
+            let e = parse(&["--photons", bad]).unwrap_err().to_string();
+            assert!(e.contains("--photons"), "{e}");
+        }
+    }
+}
