@@ -49,11 +49,12 @@ pub fn write(i: &Input) -> Result<()> {
     }
     md.push_str("\n## Sizes and times\n\n");
     if let (Some(b), Some(t)) = (table_bytes, i.precompute_s) {
-        let photons = std::fs::read_to_string(i.table_dir.join("table.json"))
-            .ok()
-            .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
-            .and_then(|meta| meta["photons"].as_u64())
-            .map_or(String::new(), |n| format!(" from {n} photons"));
+        let photons = crate::pipeline::read_typed::<msnet_artifacts::sidecar::TableMeta>(
+            &i.table_dir.join("table.json"),
+        )
+        .map_or(String::new(), |meta| {
+            format!(" from {} photons", meta.photons)
+        });
         md.push_str(&format!(
             "- full table: {:.2} MB{photons}, precomputed in {t:.1} s\n",
             b as f64 / 1e6
