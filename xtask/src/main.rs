@@ -21,7 +21,8 @@ const HELP: &str = "cargo xtask <task> [options]
 
 Tasks:
   pipeline [--material NAME|FILE] [--scene FILE] [--quality quick|default|paper] [--out DIR]
-           [--seconds LIST] [--size N] [--photons N] [--reference-spp N | --reference-seconds S]
+           [--seconds LIST] [--size N] [--photons N] [--grid RxZxTxP]
+           [--reference-spp N | --reference-seconds S]
       Plans and runs every stage for one material and scene: precompute the order >= 3 table, train the
       networks, render a long path-traced reference and, at equal wall-time budgets, path tracing, VRLs for all
       orders, VRL + full table, VRL + decoded networks and VRL + networks directly; then writes report.md, report.json and
@@ -29,7 +30,8 @@ Tasks:
       unchanged are not run again. Defaults: the embedded thick sphere of whole milk on its floor (fixtures/scenes/thick-sphere.json), --quality default,
       --out out/pipeline. --seconds 1,4,16,64 overrides the quality's time budgets, --size the image size,
       --photons the table's photons (default quality: as many as 5e8 scattering events take, about
-      360 000 in whole milk, 58 000 in lowfat milk),
+      360 000 in whole milk, 58 000 in lowfat milk), --grid the table's grid RHOxZxTHETAxPHI (default
+      quality 32x50x16x8, paper 64x100x32x16),
       --reference-spp the reference's samples per pixel (--reference-seconds: its wall time instead).
   gate [--out DIR]
       Runs the quick pipeline on the embedded scene and checks its compressed renders (decoded, network) against

@@ -81,6 +81,8 @@ pub struct Options {
     pub size: Option<u32>,
     /// The table's photons instead of the quality's work.
     pub photons: Option<u64>,
+    /// The table's grid (RHOxZxTHETAxPHI) instead of the quality's.
+    pub grid: Option<String>,
     pub reference_spp: Option<usize>,
     /// Render the reference for this long instead of a sample count.
     pub reference_seconds: Option<f64>,
@@ -96,6 +98,7 @@ impl Options {
             seconds: None,
             size: None,
             photons: None,
+            grid: None,
             reference_spp: None,
             reference_seconds: None,
         }
@@ -144,6 +147,19 @@ impl Options {
                         format!("--photons {v:?}: expected a positive integer")
                     })?);
                 }
+                "--grid" => {
+                    let v = value()?;
+                    let sizes: Option<Vec<u32>> = v
+                        .split('x')
+                        .map(|n| n.parse().ok().filter(|n| *n > 0))
+                        .collect();
+                    if sizes.is_none_or(|s| s.len() != 4) {
+                        bail!(
+                            "--grid {v:?}: expected four positive sizes RHOxZxTHETAxPHI, e.g. 64x100x32x16"
+                        );
+                    }
+                    o.grid = Some(v);
+                }
                 "--reference-spp" => {
                     let v = value()?;
                     o.reference_spp =
@@ -189,6 +205,23 @@ mod tests {
         for bad in ["0", "-5", "many"] {
             let e = parse(&["--photons", bad]).unwrap_err().to_string();
             assert!(e.contains("--photons"), "{e}");
+        }
+    }
+
+    #[test]
+    fn grid_overrides_the_quality_and_needs_four_sizes() {
+        let o = parse(&["--grid", "64x100x32x16"]).unwrap().unwrap();
+        assert_eq!(o.grid.as_deref(), Some("64x100x32x16"));
+        assert_eq!(parse(&[]).unwrap().unwrap().grid, None);
+        for bad in [
+            "64x100x32",
+            "64x100x32x16x2",
+            "64x0x32x16",
+            "64xbigx32x16",
+            "",
+        ] {
+            let e = parse(&["--grid", bad]).unwrap_err().to_string();
+            assert!(e.contains("--grid"), "{bad}: {e}");
         }
     }
 }

@@ -156,7 +156,7 @@ pub fn run(o: &Options) -> Result<Outcome> {
                 "--out".into(),
                 s(&table_dir),
                 "--grid".into(),
-                q.grid.into(),
+                o.grid.as_deref().unwrap_or(q.grid).into(),
                 work_flag.into(),
                 work,
             ],

@@ -53,7 +53,11 @@ pub fn write(i: &Input) -> Result<()> {
             &i.table_dir.join("table.json"),
         )
         .map_or(String::new(), |meta| {
-            format!(" from {} photons", meta.photons)
+            let grid = meta.axes.first().map_or(String::new(), |a| {
+                let [r, z, t, p] = a.shape();
+                format!(" on a {r}x{z}x{t}x{p} grid")
+            });
+            format!("{grid} from {} photons", meta.photons)
         });
         md.push_str(&format!(
             "- full table: {:.2} MB{photons}, precomputed in {t:.1} s\n",
