@@ -37,9 +37,9 @@ pub(crate) struct NetworkScratch {
     pub sources: Vec<SourceQuery>,
     /// The current source's signed images.
     images: SignedImages,
-    /// Every J query of the ray, real sources and images: (ρ, z, θ, φ) per channel in optical units, with the
-    /// index of its source and its sign.
-    queries: Vec<[[f32; 4]; 3]>,
+    /// Every J query of the ray, real sources and images, per channel in structure-of-arrays form as the
+    /// networks take them: `inputs[k][i][q]` is input i (ρ, z in optical units, θ, φ) of query q in channel k.
+    inputs: [[Vec<f32>; 4]; 3],
     /// Per source: the estimator's weight and the signed sum of J being accumulated (one channel at a time).
     weight: Vec<Rgb>,
     field: Vec<f64>,
@@ -48,19 +48,16 @@ pub(crate) struct NetworkScratch {
     query_coefficient: Vec<(u32, [f32; 3])>,
     /// The current source's fields: table coordinates and coefficient per channel ([`collect_terms`]).
     terms: Vec<([SourceCoords; 3], [f64; 3])>,
-    /// One channel's queries in structure-of-arrays form, and the networks' answers.
-    cols: [Vec<f32>; 4],
+    /// The networks' answers for one channel.
     out: Vec<f32>,
 }
 
-/// Table coordinates in optical units (× σt per channel) as the networks take them.
-fn optical_query(c: &SourceCoords, sigma_t: f64) -> [f32; 4] {
-    [
-        (sigma_t * c.rho) as f32,
-        (sigma_t * c.z) as f32,
-        c.theta as f32,
-        c.phi as f32,
-    ]
+/// Appends table coordinates, in optical units (ρ, z × σt), to one channel's input columns.
+fn push_optical_query(columns: &mut [Vec<f32>; 4], c: &SourceCoords, sigma_t: f64) {
+    let values = [sigma_t * c.rho, sigma_t * c.z, c.theta, c.phi];
+    for (column, v) in columns.iter_mut().zip(values) {
+        column.push(v as f32);
+    }
 }
 
 /// Where a dirac source sits against the boundary, which decides its images.
@@ -320,7 +317,7 @@ fn evaluate_sources(
 ) -> Rgb {
     let mut out = Rgb::ZERO;
     scratch.weight.clear();
-    scratch.queries.clear();
+    scratch.inputs.iter_mut().flatten().for_each(Vec::clear);
     scratch.query_coefficient.clear();
     for (index, q) in sources.iter().enumerate() {
         let survival = match (planes, q.place) {
@@ -359,9 +356,9 @@ fn evaluate_sources(
             MsSource::Network(_) => {
                 let src = index as u32;
                 for (coords, coefficient) in &scratch.terms {
-                    scratch.queries.push(std::array::from_fn(|k| {
-                        optical_query(&coords[k], scene.sigma_t[k])
-                    }));
+                    for (k, columns) in scratch.inputs.iter_mut().enumerate() {
+                        push_optical_query(columns, &coords[k], scene.sigma_t[k]);
+                    }
                     scratch
                         .query_coefficient
                         .push((src, coefficient.map(|v| v as f32)));
@@ -372,7 +369,7 @@ fn evaluate_sources(
         }
     }
     if let MsSource::Network(model) = ms
-        && !scratch.queries.is_empty()
+        && !scratch.query_coefficient.is_empty()
     {
         out += network_batch(model, planes.is_some(), scratch);
     }
@@ -382,7 +379,9 @@ fn evaluate_sources(
 /// The fields one source adds at its receiver, into `out` (cleared first): per channel, the table coordinates and
 /// the coefficient of the real source, then of each image, each followed by its cut beam's fresh source at the exit
 /// where the beam is cut (`survival`, module docs). The real source and its exit are the same in every channel, so
-/// their coordinates are computed once; the images move with each channel's z_b.
+/// their coordinates are computed once; the images move with each channel's z_b. The angles are
+/// [`SourceCoords::with_fast_angles`]' (within 1e-9 rad of libm's, far below what a table cell or the networks'
+/// float32 inputs resolve).
 fn collect_terms(
     q: &SourceQuery,
     survival: Option<Rgb>,
@@ -391,7 +390,8 @@ fn collect_terms(
     out: &mut Vec<([SourceCoords; 3], [f64; 3])>,
 ) {
     out.clear();
-    let coords = |origin: DVec3, dir: DVec3| SourceCoords::new(q.x - origin, dir, w_out);
+    let coords =
+        |origin: DVec3, dir: DVec3| SourceCoords::with_fast_angles(q.x - origin, dir, w_out);
     let mut field = |per_channel: [(DVec3, DVec3); 3], shared: bool, sign: f64| {
         let at = |shift: f64| -> [SourceCoords; 3] {
             if shared {
@@ -422,23 +422,19 @@ fn network_batch(
     let mut out = Rgb::ZERO;
     for (k, total) in out.iter_mut().enumerate() {
         let net = &model.channels[k];
-        evaluate_channel(
-            net,
-            &scratch.queries,
-            k,
-            &mut scratch.cols,
-            &mut scratch.out,
-        );
+        let [rho, z, theta, phi] = &scratch.inputs[k];
+        scratch.out.resize(rho.len(), 0.0);
+        net.eval_batch([rho, z, theta, phi], &mut scratch.out);
         scratch.field.clear();
         scratch.field.resize(scratch.weight.len(), 0.0);
-        for ((q, &j), &(src, coefficient)) in scratch
-            .queries
+        for (((&rho, &z), &j), &(src, coefficient)) in rho
             .iter()
+            .zip(z)
             .zip(&scratch.out)
             .zip(&scratch.query_coefficient)
         {
             // The networks are defined on their table's grid: zero outside it, as for the table.
-            if net.norm.covers(q[k][0], q[k][1]) {
+            if net.norm.covers(rho, z) {
                 scratch.field[src as usize] += coefficient[k] as f64 * j as f64;
             }
         }
@@ -451,23 +447,6 @@ fn network_batch(
         }
     }
     out
-}
-
-/// The networks' answers for channel `k` of a batch of queries.
-fn evaluate_channel(
-    net: &msnet_weights::network::ChannelNet,
-    queries: &[[[f32; 4]; 3]],
-    k: usize,
-    cols: &mut [Vec<f32>; 4],
-    out: &mut Vec<f32>,
-) {
-    for (i, col) in cols.iter_mut().enumerate() {
-        col.clear();
-        col.extend(queries.iter().map(|q| q[k][i]));
-    }
-    out.resize(queries.len(), 0.0);
-    let [a, b, c, e] = &*cols;
-    net.eval_batch([a, b, c, e], out);
 }
 
 #[cfg(test)]
