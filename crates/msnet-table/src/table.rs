@@ -269,6 +269,29 @@ impl Table {
         })
     }
 
+    /// [`Table::lookup`] at a point known to lie in `cell` (edges included; ρ, z inside the grid), without
+    /// locating it: the same value, for callers that draw points inside a given cell (msnet-train's jittered
+    /// draws).
+    pub fn lookup_in_cell(
+        &self,
+        c: usize,
+        cell: [usize; 4],
+        [rho, z, theta, phi]: [f64; 4],
+    ) -> f64 {
+        let g = &self.grids[c];
+        let [_, n_z, n_t, n_p] = g.shape();
+        let data = self.channel(c);
+        let weights = [
+            weights_in_cell(g.rho.edges(), rho, cell[0]),
+            weights_in_cell(g.z.edges(), z, cell[1]),
+            weights_in_cell(g.theta.edges(), theta, cell[2]),
+            weights_in_cell(g.phi.edges(), phi, cell[3]),
+        ];
+        multilinear(weights, |ir, iz, it, ip| {
+            data[((ir * n_z + iz) * n_t + it) * n_p + ip] as f64
+        })
+    }
+
     /// The multilinear interpolation of both lookups, reading cell (iρ, iz, iθ, iφ) of channel `c` through `cell`.
     #[inline(always)]
     fn interpolate(
@@ -284,32 +307,53 @@ impl Table {
         if !crate::grid::covers(rho, z, g.rho.max(), g.z.min(), g.z.max()) {
             return 0.0;
         }
-        let (r0, r1, fr) = interpolation_weights(g.rho.edges(), rho);
-        let (z0, z1, fz) = interpolation_weights(g.z.edges(), z);
-        let (t0, t1, ft) = interpolation_weights(g.theta.edges(), theta);
-        let (p0, p1, fp) = interpolation_weights(g.phi.edges(), phi);
-        let mut sum = 0.0;
-        for (ir, wr) in [(r0, 1.0 - fr), (r1, fr)] {
-            for (iz, wz) in [(z0, 1.0 - fz), (z1, fz)] {
-                let w_rz = wr * wz;
-                if w_rz == 0.0 {
-                    continue;
-                }
-                for (it, wt) in [(t0, 1.0 - ft), (t1, ft)] {
-                    let a = cell(ir, iz, it, p0);
-                    let b = cell(ir, iz, it, p1);
-                    sum += w_rz * wt * (a + fp * (b - a));
-                }
+        let weights = [
+            interpolation_weights(g.rho.edges(), rho),
+            interpolation_weights(g.z.edges(), z),
+            interpolation_weights(g.theta.edges(), theta),
+            interpolation_weights(g.phi.edges(), phi),
+        ];
+        multilinear(weights, cell)
+    }
+}
+
+/// Σ over the 16 corners of the weights' product × the corner's value (`cell`), per axis (i₀, i₁, fraction toward i₁).
+#[inline(always)]
+fn multilinear(
+    [(r0, r1, fr), (z0, z1, fz), (t0, t1, ft), (p0, p1, fp)]: [(usize, usize, f64); 4],
+    cell: impl Fn(usize, usize, usize, usize) -> f64,
+) -> f64 {
+    let mut sum = 0.0;
+    for (ir, wr) in [(r0, 1.0 - fr), (r1, fr)] {
+        for (iz, wz) in [(z0, 1.0 - fz), (z1, fz)] {
+            let w_rz = wr * wz;
+            if w_rz == 0.0 {
+                continue;
+            }
+            for (it, wt) in [(t0, 1.0 - ft), (t1, ft)] {
+                let a = cell(ir, iz, it, p0);
+                let b = cell(ir, iz, it, p1);
+                sum += w_rz * wt * (a + fp * (b - a));
             }
         }
-        sum
     }
+    sum
 }
 
 /// Neighbouring cell indices and the fraction toward the second for multilinear interpolation between cell
 /// centres; clamped (constant) beyond the outermost centres.
 #[inline]
 fn interpolation_weights(edges: &[f64], x: f64) -> (usize, usize, f64) {
+    let n = edges.len() - 1;
+    // The cell holding x (the last one at the upper edge and beyond).
+    let cell = (edges.partition_point(|&e| e <= x).max(1) - 1).min(n - 1);
+    weights_in_cell(edges, x, cell)
+}
+
+/// [`interpolation_weights`] for an x in cell `cell`: the pair of centres around x is that cell's and the one on
+/// x's side of its centre.
+#[inline]
+fn weights_in_cell(edges: &[f64], x: f64, cell: usize) -> (usize, usize, f64) {
     let n = edges.len() - 1;
     let center = |i: usize| 0.5 * (edges[i] + edges[i + 1]);
     if n == 1 || x <= center(0) {
@@ -318,8 +362,6 @@ fn interpolation_weights(edges: &[f64], x: f64) -> (usize, usize, f64) {
     if x >= center(n - 1) {
         return (n - 1, n - 1, 0.0);
     }
-    // The cell holding x, then step to the pair of centres around it.
-    let cell = (edges.partition_point(|&e| e <= x).max(1) - 1).min(n - 1);
     let i0 = if x >= center(cell) { cell } else { cell - 1 };
     let (c0, c1) = (center(i0), center(i0 + 1));
     (i0, i0 + 1, ((x - c0) / (c1 - c0)).clamp(0.0, 1.0))
@@ -328,6 +370,49 @@ fn interpolation_weights(edges: &[f64], x: f64) -> (usize, usize, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A lookup told the cell its point lies in is the lookup: every cell, points spread over the cell and on
+    /// its edges.
+    #[test]
+    fn the_lookup_in_a_known_cell_is_the_lookup() {
+        let grids =
+            std::array::from_fn(|_| crate::grid::Grid::warped(8.0, -8.0, 8.0, [6, 10, 4, 3]));
+        let mut table = Table::zeros(grids);
+        for c in 0..CHANNELS {
+            let (values, _) = table.channel_mut(c);
+            for (k, v) in values.iter_mut().enumerate() {
+                *v = ((k * 7 + c * 13) % 17) as f32 + 0.5;
+            }
+        }
+        let g = &table.grids[1];
+        let [n_r, n_z, n_t, n_p] = g.shape();
+        let mut checked = 0;
+        for ir in 0..n_r {
+            for iz in 0..n_z {
+                for it in 0..n_t {
+                    for ip in 0..n_p {
+                        let cell = [ir, iz, it, ip];
+                        let axes = [&g.rho, &g.z, &g.theta, &g.phi];
+                        for f in [0.0, 0.13, 0.5, 0.77, 1.0] {
+                            let p: [f64; 4] = std::array::from_fn(|a| {
+                                let e = axes[a].edges();
+                                // A different fraction per axis, so the corners are not all alike.
+                                let f = (f + 0.29 * a as f64) % 1.0;
+                                e[cell[a]] + f * (e[cell[a] + 1] - e[cell[a]])
+                            });
+                            assert_eq!(
+                                table.lookup_in_cell(1, cell, p),
+                                table.lookup(1, p[0], p[1], p[2], p[3]),
+                                "{cell:?} at {p:?}"
+                            );
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 6 * 10 * 4 * 3 * 5);
+    }
 
     /// The array views are the flat storage's cells, and the lookup through them is the lookup.
     #[test]

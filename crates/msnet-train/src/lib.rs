@@ -73,6 +73,10 @@ pub struct TrainConfig {
     /// Fraction of each batch drawn ∝ measure × J (the field's energy, where a render's light is) instead; taken
     /// out of the emphasised fraction.
     pub energy: f64,
+    /// Fraction of the drawn cells trained at a uniform point of the cell instead of its centre, against the
+    /// table's multilinear interpolation there ([`jittered_sample`]): the networks then learn the field the table
+    /// renders between its centres, not only at them ([`crate::NEAR_JITTER`] has the measurements).
+    pub jitter: f64,
 }
 
 impl Default for TrainConfig {
@@ -88,6 +92,7 @@ impl Default for TrainConfig {
             emphasis: DEFAULT_EMPHASIS,
             emphasis_refresh: 0,
             energy: DEFAULT_ENERGY,
+            jitter: 0.0,
         }
     }
 }
@@ -177,9 +182,17 @@ pub struct Trained {
     pub logs: Vec<ChannelLog>,
 }
 
-/// Training data of one channel: normalised inputs, standardised targets and cell weights.
+/// Training data of one channel: normalised inputs, standardised targets and cell weights, and the table they
+/// come from (for the jittered draws).
 #[derive(Debug, Clone)]
-pub struct ChannelData {
+pub struct ChannelData<'t> {
+    pub table: &'t Table,
+    pub channel: usize,
+    /// (iρ, iz, iθ, iφ) of each usable cell.
+    pub cells: Vec<[usize; INPUTS]>,
+    /// Mean and standard deviation of ln J over the usable cells (the targets' standardisation).
+    pub ln_mean: f64,
+    pub ln_std: f64,
     pub norm: Normalization,
     /// `x[k][i]`: input i of usable cell k, in [−1, 1] (one row per cell: a batch gathers a cell's inputs from
     /// one cache line rather than four arrays).
@@ -197,7 +210,7 @@ pub struct ChannelData {
 }
 
 /// Build the training data of channel `c`: targets, the usable cells and the shuffled 70/30 split.
-pub fn channel_data(table: &Table, c: usize, seed: u64, warp: InputWarp) -> ChannelData {
+pub fn channel_data(table: &Table, c: usize, seed: u64, warp: InputWarp) -> ChannelData<'_> {
     let g = &table.grids[c];
     let values = table.channel_view(c);
     let errors = table.channel_stderr(c);
@@ -214,6 +227,7 @@ pub fn channel_data(table: &Table, c: usize, seed: u64, warp: InputWarp) -> Chan
         1e-30
     };
     let mut x: Vec<[f64; INPUTS]> = Vec::new();
+    let mut cells = Vec::new();
     let (mut ln_y, mut value, mut measure) = (Vec::new(), Vec::new(), Vec::new());
     let (mut floored, mut excluded) = (0, 0);
     let ranges = [
@@ -246,6 +260,7 @@ pub fn channel_data(table: &Table, c: usize, seed: u64, warp: InputWarp) -> Chan
             g.phi.center(ip),
         ];
         x.push(norm.inputs_f64(raw));
+        cells.push([ir, iz, it, ip]);
         ln_y.push(v.max(floor).ln());
         value.push(v);
         measure.push(measures[k]);
@@ -268,6 +283,11 @@ pub fn channel_data(table: &Table, c: usize, seed: u64, warp: InputWarp) -> Chan
     norm.output_shift = mean as f32;
     norm.output_scale = std as f32;
     ChannelData {
+        table,
+        channel: c,
+        cells,
+        ln_mean: mean,
+        ln_std: std,
         norm,
         x,
         y,
@@ -379,11 +399,15 @@ pub fn train_channel_with_progress(
             } else {
                 data.train[rng.random_range(0..data.train.len())]
             };
-            let row = &data.x[k];
-            for (column, &v) in batch_x.iter_mut().zip(row) {
+            let (row, y) = if config.jitter > 0.0 && rng.random::<f64>() < config.jitter {
+                jittered_sample(data, k, &mut rng)
+            } else {
+                (data.x[k], data.y[k])
+            };
+            for (column, v) in batch_x.iter_mut().zip(row) {
                 column[s] = v;
             }
-            batch_y[s] = data.y[k];
+            batch_y[s] = y;
         }
         let loss = mlp.loss_and_gradient_chunked(&batch_x, &batch_y, &mut grad);
         adam.set_learning_rate(learning_rate_at(config, it));
@@ -409,6 +433,27 @@ pub fn train_channel_with_progress(
     log.validation_linear_rel_l2 = linear_rel_l2(&net, data, &data.validation);
     log.wall_time_s = start.elapsed().as_secs_f64();
     (net, log)
+}
+
+/// A training sample at a uniform point of usable cell `k` (each coordinate uniform between the cell's edges): its
+/// network inputs and its standardised target, ln of the table's multilinear interpolation there
+/// ([`Table::lookup_in_cell`], floored as the cells are). All four axes: jittered along ρ alone (z, θ, φ at the centre, the axis along which
+/// the networks trained at the centres were dark) the networks came out 1–3 % bright instead ([`crate::NEAR_JITTER`]).
+pub fn jittered_sample(data: &ChannelData, k: usize, rng: &mut Pcg64Mcg) -> ([f64; INPUTS], f64) {
+    let g = &data.table.grids[data.channel];
+    let [ir, iz, it, ip] = data.cells[k];
+    let mut raw = [0.0; INPUTS];
+    for (value, (edges, i)) in raw.iter_mut().zip([
+        (g.rho.edges(), ir),
+        (g.z.edges(), iz),
+        (g.theta.edges(), it),
+        (g.phi.edges(), ip),
+    ]) {
+        *value = edges[i] + (edges[i + 1] - edges[i]) * rng.random::<f64>();
+    }
+    let j = data.table.lookup_in_cell(data.channel, data.cells[k], raw);
+    let y = (j.max(data.floor).ln() - data.ln_mean) / data.ln_std;
+    (data.norm.inputs_f64(raw), y)
 }
 
 /// The schedule: the paper's 0.01 at the start, cosine-decayed to 1 % of it at the last iteration. A constant

@@ -1,6 +1,7 @@
 //! The training regime a table calls for: grids that reach far (weakly absorbing media) get refreshed emphasis
 //! weights, a share of energy draws and 40 000 steps of the full batch; the others 40 000 steps of a quarter of it
-//! (the paper's 10 000 × 1024 cells in smaller steps); every grid gets the polar input map. msnet-train's defaults
+//! (the paper's 10 000 × 1024 cells in smaller steps), drawn at uniform points of their cells against the table's
+//! interpolation; every grid gets the polar input map. msnet-train's defaults
 //! come from here.
 
 use msnet_table::Table;
@@ -72,6 +73,25 @@ pub const NEAR_BATCH: usize = 256;
 /// 4.4 / 5.5 / 5.0 % and energy L1 3.4 / 3.5 / 3.0 % against 4.4 / 4.7 / 4.6 and 3.8 / 3.7 / 3.3 %.
 pub const FAR_ENERGY: f64 = 0.5;
 
+/// The share of draws trained at a uniform point of their cell against the table's multilinear interpolation
+/// ([`crate::TrainConfig::jitter`]) on grids that do not reach far: 1. Trained at the cell centres only, the
+/// networks were 1–2 % darker than their table in the image model's order-3+ render while right at the centres
+/// (decoded on the table's grid 0.998 / 0.993 / 1.000 of the table's render) and in the infinite model: decoded
+/// on grids twice as fine in ρ they were as dark as evaluated directly (0.987 / 0.980 / 0.984; twice as fine in
+/// z, θ or φ: no change), so between the centres in ρ they fall below the field the table renders, which a
+/// converged 64×100×32×16 table shows to be right (0.998 / 0.996 / 0.996 of the table's). Measured on the
+/// thick sphere's pipeline table (364 352 photons), 64², 1024 frames, render seed 3, the table's boundary k with
+/// no tilt blend or incidence scale, order-3+ rel. RMSE against the table's render, training seeds 1 / 2 / 3:
+/// jitter 0 0.0445 / 0.0246 / 0.0391 (networks / table 0.980–0.996), **1: 0.0292 / 0.0230 / 0.0154**
+/// (0.995–1.011), 0.5: 0.0201 / 0.0392 / 0.0301. The decoded tables move the other way (0.013 / 0.022 / 0.027 at
+/// 0, 0.055 / 0.047 / 0.041 at 1, 1–3 % bright; decoded-table L2 0.6–1.3 % at 0, 1.2–2.1 % at 1): a smooth fit of
+/// the piecewise-multilinear field passes above its kinks at the centres. Far-reaching grids keep 0: on the
+/// thick sphere's lowfat scene table (seed 1) jitter 1 gave a render 0.117 from the table's (0.102 at 0) and a
+/// decoded-table L2 of 19.8 / 18.5 / 15.3 % (6.6 / 6.2 / 6.3 % at 0). Jittered along ρ alone (z, θ, φ at the
+/// centre) the networks came out bright instead: 0.053 / 0.047 / 0.061, 1.00–1.03 of the table. The cost: whole
+/// milk's training 27.3 s on two cores against 21.5 s without (the same minutes), from the 16-cell lookups.
+pub const NEAR_JITTER: f64 = 1.0;
+
 /// msnet-train's defaults for a table, decided once by whether it is [`far_reaching`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Regime {
@@ -95,6 +115,8 @@ pub struct Regime {
     pub iterations: usize,
     /// Cells per step: [`DEFAULT_BATCH`] on far-reaching grids, [`NEAR_BATCH`] otherwise.
     pub batch: usize,
+    /// The share of jittered draws: [`NEAR_JITTER`] on grids that do not reach far, 0 on the others.
+    pub jitter: f64,
 }
 
 impl Regime {
@@ -106,6 +128,7 @@ impl Regime {
                 energy: FAR_ENERGY,
                 iterations: FAR_ITERATIONS,
                 batch: DEFAULT_BATCH,
+                jitter: 0.0,
             }
         } else {
             Self {
@@ -114,6 +137,7 @@ impl Regime {
                 energy: DEFAULT_ENERGY,
                 iterations: NEAR_ITERATIONS,
                 batch: NEAR_BATCH,
+                jitter: NEAR_JITTER,
             }
         }
     }

@@ -305,6 +305,8 @@ fn the_regime_follows_the_grid_extent() {
         assert_eq!(regime.iterations, 40_000, "reach {reach}");
         let batch = if reach > 200.0 { 1024 } else { 256 };
         assert_eq!(regime.batch, batch, "reach {reach}");
+        let jitter = if reach > 200.0 { 0.0 } else { 1.0 };
+        assert_eq!(regime.jitter, jitter, "reach {reach}");
     }
 }
 
@@ -328,6 +330,103 @@ fn training_with_energy_and_refreshed_draws_learns() {
             "{}: validation MSE(ln J) {first:.3e} -> {last:.3e}",
             log.channel
         );
+        assert!(
+            last.is_finite() && last < 0.5 * first,
+            "{}: {first} -> {last}",
+            log.channel
+        );
+    }
+}
+
+/// The jittered draws: every sample lies inside its cell, and its target is the table's multilinear interpolation
+/// there. On a table whose values are exp(a + b ρ + c z) at the cell centres (nothing in θ, φ) the interpolation
+/// between centres is bilinear in the centre values around the point, so the target of a cell inside the grid is
+/// checked against that formula, not against the code's lookup; the draws spread over the cell; training with
+/// every draw jittered still learns.
+#[test]
+fn jittered_samples_lie_in_their_cell_with_the_interpolated_target() {
+    use msnet_train::jittered_sample;
+    let grid = Grid::warped(10.0, -10.0, 10.0, [8, 12, 4, 2]);
+    let [n_r, n_z, n_t, n_p] = grid.shape();
+    let field = |rho: f64, z: f64| (-0.3 * rho + 0.1 * z).exp();
+    let mut table = Table::zeros([grid.clone(), grid.clone(), grid.clone()]);
+    for c in 0..3 {
+        let (values, _) = table.channel_mut(c);
+        for ir in 0..n_r {
+            for iz in 0..n_z {
+                for k in 0..n_t * n_p {
+                    values[(ir * n_z + iz) * n_t * n_p + k] =
+                        field(grid.rho.center(ir), grid.z.center(iz)) as f32;
+                }
+            }
+        }
+    }
+    let data = channel_data(&table, 1, 1, msnet_weights::network::InputWarp::Linear);
+    let mut rng = Pcg64Mcg::seed_from_u64(3);
+    // The two centres around x along an axis and x's fraction of the way between them.
+    let around = |axis: &msnet_table::Axis, x: f64| {
+        let i = (0..axis.len() - 1)
+            .find(|&i| axis.center(i) <= x && x <= axis.center(i + 1))
+            .expect("a point between two centres");
+        let (a, b) = (axis.center(i), axis.center(i + 1));
+        (a, b, (x - a) / (b - a))
+    };
+    let (mut checked, mut off_centre) = (0, 0);
+    for k in 0..data.cells.len() {
+        let cell = data.cells[k];
+        let (x, y) = jittered_sample(&data, k, &mut rng);
+        // The linear warp maps each axis's range onto [-1, 1]: back to the raw coordinates.
+        let raw: Vec<f64> = (0..INPUTS)
+            .map(|i| {
+                let (lo, hi) = (data.norm.input_min[i] as f64, data.norm.input_max[i] as f64);
+                lo + (x[i] + 1.0) * 0.5 * (hi - lo)
+            })
+            .collect();
+        for (i, axis) in [&grid.rho, &grid.z, &grid.theta, &grid.phi]
+            .iter()
+            .enumerate()
+        {
+            let e = axis.edges();
+            let slack = 1e-5 * (e[e.len() - 1] - e[0]);
+            assert!(
+                raw[i] >= e[cell[i]] - slack && raw[i] <= e[cell[i] + 1] + slack,
+                "axis {i} of cell {cell:?}: {} outside [{}, {}]",
+                raw[i],
+                e[cell[i]],
+                e[cell[i] + 1]
+            );
+        }
+        let (e, i) = (grid.rho.edges(), cell[0]);
+        if (raw[0] - grid.rho.center(i)).abs() > 0.1 * (e[i + 1] - e[i]) {
+            off_centre += 1;
+        }
+        if (1..n_r - 1).contains(&cell[0]) && (1..n_z - 1).contains(&cell[1]) {
+            let (r0, r1, fr) = around(&grid.rho, raw[0]);
+            let (z0, z1, fz) = around(&grid.z, raw[1]);
+            let expected = (1.0 - fr) * ((1.0 - fz) * field(r0, z0) + fz * field(r0, z1))
+                + fr * ((1.0 - fz) * field(r1, z0) + fz * field(r1, z1));
+            let target = y * data.ln_std + data.ln_mean;
+            assert!(
+                (target - expected.ln()).abs() < 1e-4,
+                "cell {cell:?}: ln target {target} against {}",
+                expected.ln()
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 100, "{checked} interior cells checked");
+    // Uniform in the cell: 80 % of the draws lie farther than a tenth of the cell's width from its centre along ρ.
+    let share = off_centre as f64 / data.cells.len() as f64;
+    assert!(share > 0.7, "{share} of the draws away from the centre");
+    let config = TrainConfig {
+        iterations: 1500,
+        batch: 256,
+        jitter: 1.0,
+        ..TrainConfig::default()
+    };
+    let trained = train(&table, &config).unwrap();
+    for log in &trained.logs {
+        let (first, last) = (log.validation_loss[0], log.final_validation_loss);
         assert!(
             last.is_finite() && last < 0.5 * first,
             "{}: {first} -> {last}",

@@ -62,6 +62,13 @@ struct Args {
     /// table figures but not the render (0.094 / 0.102 against 0.059 / 0.074 from a 400 000-photon table's).
     #[arg(long)]
     energy: Option<f64>,
+    /// Fraction of the drawn cells trained at a uniform point inside the cell, against the table's multilinear
+    /// interpolation there, instead of at the cell's centre. Default: 1 on grids that do not reach beyond 200 mfp
+    /// (whole milk's pipeline table, seeds 1 / 2 / 3: the order-3+ render 0.029 / 0.023 / 0.015 from the table's
+    /// against 0.045 / 0.025 / 0.039 at 0, no longer 1-2 % dark; the decoded tables move the other way), 0 on the
+    /// others (lowfat milk's scene table: render 0.117 against 0.102, decoded-table L2 19.8 % against 6.6 %).
+    #[arg(long)]
+    jitter: Option<f64>,
     /// Warp of the spatial inputs (ρ, z) before their map to [-1, 1]. polar (what auto picks) gives the networks
     /// the distance from the source, as (r / extent)^(1/4), and the half-angle sine of the position's angle to the
     /// beam: on whole milk's 60-mfp table (seeds 1-5) the order-3+ render against a converged table 0.040-0.062
@@ -144,6 +151,12 @@ fn run(args: Args) -> Result<()> {
         most_batch as f64 * BYTES_PER_BATCH_CELL * 3.0,
     )
     .map_err(anyhow::Error::msg)?;
+    if let Some(jitter) = args.jitter {
+        anyhow::ensure!(
+            (0.0..=1.0).contains(&jitter),
+            "--jitter {jitter} must lie in [0, 1]"
+        );
+    }
     anyhow::ensure!(
         (0.0..=1.0).contains(&args.emphasis),
         "--emphasis {} must lie in [0, 1]",
@@ -160,12 +173,13 @@ fn run(args: Args) -> Result<()> {
         emphasis: args.emphasis,
         emphasis_refresh: args.emphasis_refresh.unwrap_or(regime.emphasis_refresh),
         energy: args.energy.unwrap_or(regime.energy),
+        jitter: args.jitter.unwrap_or(regime.jitter),
         warp,
         ..TrainConfig::default()
     };
     eprintln!(
-        "msnet-train: training 3 networks, {} iterations of {} cells, inputs warped by {warp:?}, energy draws {} ...",
-        config.iterations, config.batch, config.energy
+        "msnet-train: training 3 networks, {} iterations of {} cells, inputs warped by {warp:?}, energy draws {}, jittered draws {} ...",
+        config.iterations, config.batch, config.energy, config.jitter
     );
     let start = Instant::now();
     let bar = ProgressBar::new(3 * config.iterations as u64).with_style(
