@@ -29,7 +29,7 @@ pub const DEFAULT_EMPHASIS: f64 = 0.99;
 /// keep the J² weights. Every 250 or 500 was
 /// worse on lowfatmilk (seed 1, R 30 and 23 %: the draws chase the last errors).
 pub const EMPHASIS_REFRESH: usize = 1000;
-/// Fraction of each batch drawn ∝ measure × J ([`TrainConfig::energy`]) on grids that do not reach far: 0 (the
+/// Fraction of each batch drawn ∝ measure × J ([`crate::TrainConfig::energy`]) on grids that do not reach far: 0 (the
 /// far-reaching ones take [`crate::FAR_ENERGY`]). The J² draws fit the bright cells next to the source, which carry
 /// the linear L2 error; the field's energy (measure × J) can lie far from them (lowfat milk), but on whole milk's
 /// 60-mfp table it does not: there, seeds 1 / 2, none gives decoded-table L2 3.4 / 3.0 / 3.6 and

@@ -19,6 +19,10 @@
 //! media (g ≈ 0.9), where J has a narrow peak along the beam axis, that left the decoded table's linear relative L2
 //! error above 100 % (measured on lowfatmilk; see the issue notes).
 //!
+//! **Jittered draws.** With [`TrainConfig::jitter`] a drawn cell is trained at a uniform point inside it against
+//! the table's multilinear interpolation there ([`jittered_sample`]) instead of at its centre: trained at the
+//! centres only, the networks were right there and dark between them ([`NEAR_JITTER`]).
+//!
 //! It knows nothing of rendering; it reads tables through `msnet-table` and writes through `msnet-weights`.
 
 pub mod draws;
@@ -38,7 +42,8 @@ use serde::{Deserialize, Serialize};
 pub use draws::{Cumulative, DEFAULT_EMPHASIS, DEFAULT_ENERGY, EMPHASIS_REFRESH, emphasis_weights};
 pub use mlp::{Adam, Mlp};
 pub use regime::{
-    FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, NEAR_BATCH, NEAR_ITERATIONS, Regime, far_reaching,
+    FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, NEAR_BATCH, NEAR_ITERATIONS, NEAR_JITTER, Regime,
+    far_reaching,
 };
 
 /// Cells per Adam step.
