@@ -323,7 +323,13 @@ fn training_with_energy_and_refreshed_draws_learns() {
         emphasis_refresh: 300,
         ..TrainConfig::default()
     };
-    let trained = train(&table, &config).unwrap();
+    assert_training_learns(&table, &config);
+}
+
+/// Trains `table` with `config` and checks that every channel's validation loss fell by more than half from its
+/// first checkpoint, to a finite value.
+fn assert_training_learns(table: &Table, config: &TrainConfig) {
+    let trained = train(table, config).unwrap();
     for log in &trained.logs {
         let (first, last) = (log.validation_loss[0], log.final_validation_loss);
         println!(
@@ -424,13 +430,5 @@ fn jittered_samples_lie_in_their_cell_with_the_interpolated_target() {
         jitter: 1.0,
         ..TrainConfig::default()
     };
-    let trained = train(&table, &config).unwrap();
-    for log in &trained.logs {
-        let (first, last) = (log.validation_loss[0], log.final_validation_loss);
-        assert!(
-            last.is_finite() && last < 0.5 * first,
-            "{}: {first} -> {last}",
-            log.channel
-        );
-    }
+    assert_training_learns(&table, &config);
 }
