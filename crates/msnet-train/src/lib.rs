@@ -442,8 +442,9 @@ pub fn train_channel_with_progress(
 
 /// A training sample at a uniform point of usable cell `k` (each coordinate uniform between the cell's edges): its
 /// network inputs and its standardised target, ln of the table's multilinear interpolation there
-/// ([`Table::lookup_in_cell`], floored as the cells are). All four axes: jittered along ρ alone (z, θ, φ at the centre, the axis along which
-/// the networks trained at the centres were dark) the networks came out 1–3 % bright instead ([`crate::NEAR_JITTER`]).
+/// ([`Table::lookup_in_cell`], floored as the cells are). All four axes are jittered: along ρ alone (the axis
+/// between whose centres the networks trained at the centres were dark, z, θ and φ kept at the centre) the
+/// networks came out 1–3 % bright instead ([`crate::NEAR_JITTER`]).
 pub fn jittered_sample(data: &ChannelData, k: usize, rng: &mut Pcg64Mcg) -> ([f64; INPUTS], f64) {
     let g = &data.table.grids[data.channel];
     let [ir, iz, it, ip] = data.cells[k];

@@ -78,7 +78,7 @@ pub const FAR_ENERGY: f64 = 0.5;
 /// networks were 1–2 % darker than their table in the image model's order-3+ render while right at the centres
 /// (decoded on the table's grid 0.998 / 0.993 / 1.000 of the table's render) and in the infinite model: decoded
 /// on grids twice as fine in ρ they were as dark as evaluated directly (0.987 / 0.980 / 0.984; twice as fine in
-/// z, θ or φ: no change), so between the centres in ρ they fall below the field the table renders, which a
+/// z 0.2–0.7 % brighter, in θ or φ no change), so between the centres in ρ they fall below the field the table renders, which a
 /// converged 64×100×32×16 table shows to be right (0.998 / 0.996 / 0.996 of the table's). Measured on the
 /// thick sphere's pipeline table (364 352 photons), 64², 1024 frames, render seed 3, the table's boundary k with
 /// no tilt blend or incidence scale, order-3+ rel. RMSE against the table's render, training seeds 1 / 2 / 3:
