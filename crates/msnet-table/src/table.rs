@@ -251,11 +251,15 @@ impl Table {
     /// J of channel `c` at (ρ, z, θ, φ) (mfp, radians, φ folded into [0, π]), interpolated multilinearly between cell
     /// centres and held constant between the outermost centres and the grid's edges. Zero outside the grid.
     pub fn lookup(&self, c: usize, rho: f64, z: f64, theta: f64, phi: f64) -> f64 {
+        self.interpolate(c, rho, z, theta, phi, self.flat_cells(c))
+    }
+
+    /// Cell (iρ, iz, iθ, iφ) of channel `c`, read from the flat storage (the lookups' corner reads).
+    #[inline(always)]
+    fn flat_cells(&self, c: usize) -> impl Fn(usize, usize, usize, usize) -> f64 + '_ {
         let [_, n_z, n_t, n_p] = self.grids[c].shape();
         let data = self.channel(c);
-        self.interpolate(c, rho, z, theta, phi, |ir, iz, it, ip| {
-            data[((ir * n_z + iz) * n_t + it) * n_p + ip] as f64
-        })
+        move |ir, iz, it, ip| data[((ir * n_z + iz) * n_t + it) * n_p + ip] as f64
     }
 
     /// [`Table::lookup`] with the 16 cells read through [`Table::channel_view`] (bounds-checked ndarray indexing)
@@ -279,17 +283,13 @@ impl Table {
         [rho, z, theta, phi]: [f64; 4],
     ) -> f64 {
         let g = &self.grids[c];
-        let [_, n_z, n_t, n_p] = g.shape();
-        let data = self.channel(c);
         let weights = [
             weights_in_cell(g.rho.edges(), rho, cell[0]),
             weights_in_cell(g.z.edges(), z, cell[1]),
             weights_in_cell(g.theta.edges(), theta, cell[2]),
             weights_in_cell(g.phi.edges(), phi, cell[3]),
         ];
-        multilinear(weights, |ir, iz, it, ip| {
-            data[((ir * n_z + iz) * n_t + it) * n_p + ip] as f64
-        })
+        multilinear(weights, self.flat_cells(c))
     }
 
     /// The multilinear interpolation of both lookups, reading cell (iρ, iz, iθ, iφ) of channel `c` through `cell`.
@@ -371,19 +371,26 @@ fn weights_in_cell(edges: &[f64], x: f64, cell: usize) -> (usize, usize, f64) {
 mod tests {
     use super::*;
 
-    /// A lookup told the cell its point lies in is the lookup: every cell, points spread over the cell and on
-    /// its edges.
-    #[test]
-    fn the_lookup_in_a_known_cell_is_the_lookup() {
+    /// A small table whose cells all differ from their neighbours (values and errors a pattern of the flat index).
+    fn patterned_table() -> Table {
         let grids =
             std::array::from_fn(|_| crate::grid::Grid::warped(8.0, -8.0, 8.0, [6, 10, 4, 3]));
         let mut table = Table::zeros(grids);
         for c in 0..CHANNELS {
-            let (values, _) = table.channel_mut(c);
-            for (k, v) in values.iter_mut().enumerate() {
+            let (values, errors) = table.channel_mut(c);
+            for (k, (v, e)) in values.iter_mut().zip(errors.iter_mut()).enumerate() {
                 *v = ((k * 7 + c * 13) % 17) as f32 + 0.5;
+                *e = k as f32 * 0.01;
             }
         }
+        table
+    }
+
+    /// A lookup told the cell its point lies in is the lookup: every cell, points spread over the cell and on
+    /// its edges.
+    #[test]
+    fn the_lookup_in_a_known_cell_is_the_lookup() {
+        let table = patterned_table();
         let g = &table.grids[1];
         let [n_r, n_z, n_t, n_p] = g.shape();
         let mut checked = 0;
@@ -417,16 +424,7 @@ mod tests {
     /// The array views are the flat storage's cells, and the lookup through them is the lookup.
     #[test]
     fn the_array_views_and_their_lookup_match_the_flat_storage() {
-        let grids =
-            std::array::from_fn(|_| crate::grid::Grid::warped(8.0, -8.0, 8.0, [6, 10, 4, 3]));
-        let mut table = Table::zeros(grids);
-        for c in 0..CHANNELS {
-            let (values, errors) = table.channel_mut(c);
-            for (k, (v, e)) in values.iter_mut().zip(errors.iter_mut()).enumerate() {
-                *v = ((k * 7 + c * 13) % 17) as f32 + 0.5;
-                *e = k as f32 * 0.01;
-            }
-        }
+        let table = patterned_table();
         for c in 0..CHANNELS {
             let (view, errors) = (table.channel_view(c), table.channel_stderr_view(c));
             for ((index, &v), &e) in view.indexed_iter().zip(errors.iter()) {

@@ -447,7 +447,8 @@ pub fn train_channel_with_progress(
 /// networks came out 1–3 % bright instead ([`crate::NEAR_JITTER`]).
 pub fn jittered_sample(data: &ChannelData, k: usize, rng: &mut Pcg64Mcg) -> ([f64; INPUTS], f64) {
     let g = &data.table.grids[data.channel];
-    let [ir, iz, it, ip] = data.cells[k];
+    let cell = data.cells[k];
+    let [ir, iz, it, ip] = cell;
     let mut raw = [0.0; INPUTS];
     for (value, (edges, i)) in raw.iter_mut().zip([
         (g.rho.edges(), ir),
@@ -457,7 +458,7 @@ pub fn jittered_sample(data: &ChannelData, k: usize, rng: &mut Pcg64Mcg) -> ([f6
     ]) {
         *value = edges[i] + (edges[i + 1] - edges[i]) * rng.random::<f64>();
     }
-    let j = data.table.lookup_in_cell(data.channel, data.cells[k], raw);
+    let j = data.table.lookup_in_cell(data.channel, cell, raw);
     let y = (j.max(data.floor).ln() - data.ln_mean) / data.ln_std;
     (data.norm.inputs_f64(raw), y)
 }
