@@ -122,6 +122,30 @@ impl Cumulative {
         self.sums.last().copied().unwrap_or(0.0)
     }
 
+    /// Ask the cache for the guide entry [`Cumulative::find`] reads first for `u` (a batch's finds issue these for
+    /// every draw, then [`Cumulative::prefetch_sums`], then the finds, so that their cache misses overlap instead
+    /// of following one another).
+    #[inline]
+    pub fn prefetch_guide(&self, u: f64) {
+        if let Some(g) = self.guide.get((u * self.scale) as usize) {
+            prefetch(g);
+        }
+    }
+
+    /// Ask the cache for the sums [`Cumulative::find`] compares `u` with (the guide entry is read here).
+    #[inline]
+    pub fn prefetch_sums(&self, u: f64) {
+        let b = (u * self.scale) as usize;
+        if b + 1 < self.guide.len() {
+            let lo = (self.guide[b] as usize).saturating_sub(1);
+            let hi = (self.guide[b + 1] as usize).min(self.sums.len().saturating_sub(1));
+            if let (Some(lo), Some(hi)) = (self.sums.get(lo), self.sums.get(hi)) {
+                prefetch(lo);
+                prefetch(hi);
+            }
+        }
+    }
+
     /// The first index whose running sum exceeds `u` (`sums.len()` if none).
     #[inline]
     pub fn find(&self, u: f64) -> usize {
@@ -138,6 +162,20 @@ impl Cumulative {
         }
         self.sums.partition_point(|&c| c <= u)
     }
+}
+
+/// A hint to bring `value`'s cache line in (no effect on results; nothing on targets without the instruction).
+#[inline(always)]
+pub(crate) fn prefetch<T>(value: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults and changes no state a program can observe; the pointer is a valid reference.
+    #[allow(unused_unsafe)]
+    unsafe {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        _mm_prefetch::<_MM_HINT_T0>((value as *const T).cast::<i8>());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
 }
 
 #[cfg(test)]

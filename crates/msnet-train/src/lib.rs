@@ -25,6 +25,7 @@
 //!
 //! It knows nothing of rendering; it reads tables through `msnet-table` and writes through `msnet-weights`.
 
+pub mod batch;
 pub mod draws;
 pub mod mlp;
 pub mod regime;
@@ -39,6 +40,7 @@ use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+pub use batch::{Batch, Sampler, jittered_sample};
 pub use draws::{Cumulative, DEFAULT_EMPHASIS, DEFAULT_ENERGY, EMPHASIS_REFRESH, emphasis_weights};
 pub use mlp::{Adam, Mlp};
 pub use regime::{
@@ -328,8 +330,6 @@ pub fn train_channel_with_progress(
         Pcg64Mcg::seed_from_u64(config.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ channel as u64);
     let mut mlp = Mlp::init(config.arch, &mut rng);
     let mut adam = Adam::new(mlp.params.len(), config.learning_rate);
-    let mut batch_x: [Vec<f64>; INPUTS] = std::array::from_fn(|_| vec![0.0; config.batch]);
-    let mut batch_y = vec![0.0; config.batch];
     let mut grad = vec![0.0; mlp.params.len()];
     let curve_cells: Vec<usize> = data
         .validation
@@ -352,69 +352,40 @@ pub fn train_channel_with_progress(
         floor: data.floor,
         wall_time_s: 0.0,
     };
-    // Cumulative L2 weights of the training cells, for the emphasised part of each batch.
-    let mut cumulative = Cumulative::new(emphasis_weights(data, None, 2).into_iter());
-    let mut total = cumulative.total();
-    // The energy draws' sums only when asked for (a pass over every training cell, millions on a far-reaching grid).
-    let mut energy = if config.energy > 0.0 {
-        Cumulative::new(emphasis_weights(data, None, 1).into_iter())
-    } else {
-        Cumulative::new(std::iter::empty())
+    let mut sampler = Sampler::new(data, config);
+    let refresh_at = |it: usize| {
+        config.emphasis_refresh > 0 && it > 1 && (it - 1) % config.emphasis_refresh == 0
     };
-    let mut energy_total = energy.total();
-    let emphasised = if total > 0.0 && total.is_finite() {
-        ((config.emphasis.clamp(0.0, 1.0) * config.batch as f64).round() as usize).min(config.batch)
-    } else {
-        0
-    };
-    let by_energy = if energy_total > 0.0 && energy_total.is_finite() {
-        ((config.energy.clamp(0.0, 1.0) * config.batch as f64).round() as usize).min(emphasised)
-    } else {
-        0
-    };
+    // `current` holds batch `it` when `ready`: each batch after the first is drawn while the previous one's
+    // gradient is computed, except the batch after a re-weighting, which needs the network of the step before.
+    let (mut current, mut next) = (Batch::new(config.batch), Batch::new(config.batch));
+    let mut ready = false;
     let mut running = 0.0;
     let mut running_n = 0;
     for it in 1..=config.iterations {
-        if config.emphasis_refresh > 0 && it > 1 && (it - 1) % config.emphasis_refresh == 0 {
-            let net = ChannelNet {
+        if refresh_at(it) {
+            sampler.refresh(&ChannelNet {
                 arch: config.arch,
                 norm: data.norm,
                 params: mlp.params.iter().map(|&p| p as f32).collect(),
-            };
-            let refreshed = Cumulative::new(emphasis_weights(data, Some(&net), 2).into_iter());
-            if refreshed.total() > 0.0 && refreshed.total().is_finite() {
-                cumulative = refreshed;
-                total = cumulative.total();
-            }
-            if by_energy > 0 {
-                let refreshed = Cumulative::new(emphasis_weights(data, Some(&net), 1).into_iter());
-                if refreshed.total() > 0.0 && refreshed.total().is_finite() {
-                    energy = refreshed;
-                    energy_total = energy.total();
+            });
+        }
+        if !ready {
+            sampler.fill(&mut rng, &mut current);
+        }
+        let draw_next = it < config.iterations && !refresh_at(it + 1);
+        let (loss, ()) = rayon::join(
+            || mlp.loss_and_gradient_chunked(&current.x, &current.y, &mut grad),
+            || {
+                if draw_next {
+                    sampler.fill(&mut rng, &mut next);
                 }
-            }
+            },
+        );
+        if draw_next {
+            std::mem::swap(&mut current, &mut next);
         }
-        for s in 0..config.batch {
-            let k = if s < by_energy {
-                let u = rng.random::<f64>() * energy_total;
-                data.train[energy.find(u).min(data.train.len() - 1)]
-            } else if s < emphasised {
-                let u = rng.random::<f64>() * total;
-                data.train[cumulative.find(u).min(data.train.len() - 1)]
-            } else {
-                data.train[rng.random_range(0..data.train.len())]
-            };
-            let (row, y) = if config.jitter > 0.0 && rng.random::<f64>() < config.jitter {
-                jittered_sample(data, k, &mut rng)
-            } else {
-                (data.x[k], data.y[k])
-            };
-            for (column, v) in batch_x.iter_mut().zip(row) {
-                column[s] = v;
-            }
-            batch_y[s] = y;
-        }
-        let loss = mlp.loss_and_gradient_chunked(&batch_x, &batch_y, &mut grad);
+        ready = draw_next;
         adam.set_learning_rate(learning_rate_at(config, it));
         adam.step(&mut mlp.params, &grad);
         running += loss;
@@ -438,29 +409,6 @@ pub fn train_channel_with_progress(
     log.validation_linear_rel_l2 = linear_rel_l2(&net, data, &data.validation);
     log.wall_time_s = start.elapsed().as_secs_f64();
     (net, log)
-}
-
-/// A training sample at a uniform point of usable cell `k` (each coordinate uniform between the cell's edges): its
-/// network inputs and its standardised target, ln of the table's multilinear interpolation there
-/// ([`Table::lookup_in_cell`], floored as the cells are). All four axes are jittered: along ρ alone (the axis
-/// between whose centres the networks trained at the centres were dark, z, θ and φ kept at the centre) the
-/// networks came out 1–3 % bright instead ([`crate::NEAR_JITTER`]).
-pub fn jittered_sample(data: &ChannelData, k: usize, rng: &mut Pcg64Mcg) -> ([f64; INPUTS], f64) {
-    let g = &data.table.grids[data.channel];
-    let cell = data.cells[k];
-    let [ir, iz, it, ip] = cell;
-    let mut raw = [0.0; INPUTS];
-    for (value, (edges, i)) in raw.iter_mut().zip([
-        (g.rho.edges(), ir),
-        (g.z.edges(), iz),
-        (g.theta.edges(), it),
-        (g.phi.edges(), ip),
-    ]) {
-        *value = edges[i] + (edges[i + 1] - edges[i]) * rng.random::<f64>();
-    }
-    let j = data.table.lookup_in_cell(data.channel, cell, raw);
-    let y = (j.max(data.floor).ln() - data.ln_mean) / data.ln_std;
-    (data.norm.inputs_f64(raw), y)
 }
 
 /// The schedule: the paper's 0.01 at the start, cosine-decayed to 1 % of it at the last iteration. A constant

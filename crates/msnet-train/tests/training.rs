@@ -182,25 +182,115 @@ fn progress_counts_every_iteration_of_every_channel() {
     assert_eq!(seen.last(), Some(&750), "{seen:?}");
 }
 
+/// The same weights with 1, 2 and 5 threads: with the paper's draws, and with every kind of draw (energy,
+/// emphasis refreshed by the network, jittered) where each batch is drawn while the previous one's gradient runs.
 #[test]
 fn the_weights_do_not_depend_on_the_thread_count() {
     let table = synthetic_table();
-    let config = TrainConfig {
+    let plain = TrainConfig {
         iterations: 300,
         batch: 700, // three chunks, the last one partial
         seed: 6,
         ..TrainConfig::default()
     };
-    let with = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| train(&table, &config).unwrap().model)
+    let every_draw = TrainConfig {
+        batch: 300,
+        energy: 0.3,
+        emphasis_refresh: 70,
+        jitter: 0.5,
+        ..plain
     };
-    let one = with(1);
-    assert_eq!(one, with(2));
-    assert_eq!(one, with(5));
+    for config in [plain, every_draw] {
+        let with = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| train(&table, &config).unwrap().model)
+        };
+        let one = with(1);
+        assert_eq!(one, with(2));
+        assert_eq!(one, with(5));
+    }
+}
+
+/// A batch drawn in two passes (every random number first, then the cells found and the samples computed in
+/// parallel chunks, [`msnet_train::Sampler::fill`]) is, to the bit, the batch drawn and resolved sample by sample
+/// from the same generator, written out here from the public pieces: the first `energy` share from the sums of
+/// measure × J, the emphasised share from those of measure × J², the rest uniform, each optionally jittered. Four
+/// batches in a row (the generator carries over), of a size that leaves a partial chunk, after a re-weighting too.
+#[test]
+fn a_batch_drawn_in_two_passes_is_the_batch_drawn_sample_by_sample() {
+    use msnet_train::{Batch, Cumulative, Sampler, emphasis_weights, jittered_sample};
+    let table = synthetic_table();
+    let data = channel_data(&table, 2, 4, msnet_weights::network::InputWarp::Polar);
+    let config = TrainConfig {
+        batch: 333,
+        energy: 0.3,
+        emphasis: 0.9,
+        jitter: 0.5,
+        ..TrainConfig::default()
+    };
+    let mut net_rng = Pcg64Mcg::seed_from_u64(8);
+    let net = msnet_weights::network::ChannelNet {
+        arch: PAPER_ARCHITECTURE,
+        norm: data.norm,
+        params: Mlp::init(PAPER_ARCHITECTURE, &mut net_rng)
+            .params
+            .iter()
+            .map(|&p| p as f32)
+            .collect(),
+    };
+    for refreshed in [false, true] {
+        let mut sampler = Sampler::new(&data, &config);
+        let (energy, emphasis) = if refreshed {
+            sampler.refresh(&net);
+            (Some(&net), Some(&net))
+        } else {
+            (None, None)
+        };
+        let energy = Cumulative::new(emphasis_weights(&data, energy, 1).into_iter());
+        let emphasis = Cumulative::new(emphasis_weights(&data, emphasis, 2).into_iter());
+        let (by_energy, emphasised) = (100, 300); // 0.3 and 0.9 of 333, rounded
+        let (mut rng, mut reference_rng) = (Pcg64Mcg::seed_from_u64(5), Pcg64Mcg::seed_from_u64(5));
+        let mut batch = Batch::new(config.batch);
+        let mut jittered = 0;
+        for _ in 0..4 {
+            sampler.fill(&mut rng, &mut batch);
+            for s in 0..config.batch {
+                let last = data.train.len() - 1;
+                let r = &mut reference_rng;
+                let k = if s < by_energy {
+                    data.train[energy.find(r.random::<f64>() * energy.total()).min(last)]
+                } else if s < emphasised {
+                    data.train[emphasis
+                        .find(r.random::<f64>() * emphasis.total())
+                        .min(last)]
+                } else {
+                    data.train[r.random_range(0..data.train.len())]
+                };
+                let (x, y) = if r.random::<f64>() < config.jitter {
+                    jittered += 1;
+                    jittered_sample(&data, k, r)
+                } else {
+                    (data.x[k], data.y[k])
+                };
+                for i in 0..INPUTS {
+                    assert_eq!(
+                        batch.x[i][s].to_bits(),
+                        x[i].to_bits(),
+                        "sample {s}, input {i}"
+                    );
+                }
+                assert_eq!(batch.y[s].to_bits(), y.to_bits(), "sample {s}");
+            }
+        }
+        assert!(
+            jittered > 400 && jittered < 900,
+            "{jittered} of 1332 jittered"
+        );
+        assert_eq!(rng.random::<u64>(), reference_rng.random::<u64>());
+    }
 }
 
 #[test]
