@@ -44,8 +44,8 @@ pub use batch::{Batch, Sampler, jittered_sample};
 pub use draws::{Cumulative, DEFAULT_EMPHASIS, DEFAULT_ENERGY, EMPHASIS_REFRESH, emphasis_weights};
 pub use mlp::{Adam, Mlp};
 pub use regime::{
-    FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, NEAR_BATCH, NEAR_ITERATIONS, NEAR_JITTER, Regime,
-    far_reaching,
+    FAR_BATCH, FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, NEAR_BATCH, NEAR_ITERATIONS, NEAR_JITTER,
+    Regime, far_reaching,
 };
 
 /// Cells per Adam step.

@@ -1,5 +1,5 @@
 //! The training regime a table calls for: grids that reach far (weakly absorbing media) get refreshed emphasis
-//! weights, a share of energy draws and 40 000 steps of the full batch; the others 40 000 steps of a quarter of it
+//! weights, a share of energy draws and 40 000 steps of twice the full batch; the others 40 000 steps of a quarter of it
 //! (the paper's 10 000 × 1024 cells in smaller steps), drawn at uniform points of their cells against the table's
 //! interpolation; every grid gets the polar input map. msnet-train's defaults
 //! come from here.
@@ -7,7 +7,6 @@
 use msnet_table::Table;
 use msnet_weights::network::InputWarp;
 
-use crate::DEFAULT_BATCH;
 use crate::draws::{DEFAULT_ENERGY, EMPHASIS_REFRESH};
 
 /// Grids reaching beyond this (mfp) are far-reaching ([`far_reaching`]): the far [`Regime`].
@@ -42,7 +41,7 @@ pub fn far_reaching(table: &Table) -> bool {
 pub const FAR_ITERATIONS: usize = 40_000;
 
 /// Adam steps on grids that do not reach far ([`Regime::iterations`]): 40 000 of [`NEAR_BATCH`] cells, the same
-/// cells as the paper's 10 000 steps of [`DEFAULT_BATCH`] ([`crate::DEFAULT_ITERATIONS`]) in four times the
+/// cells as the paper's 10 000 steps of [`crate::DEFAULT_BATCH`] ([`crate::DEFAULT_ITERATIONS`]) in four times the
 /// steps. Whole milk's 60-mfp table (the thick sphere's, the polar map, seeds 1–5; order-3+ render against a
 /// converged 64×100×32×16 table with `docs/measurements/fine-reference.sh`'s fixed boundary parameters; decoded-table
 /// L2; training on two cores): 10 000 × 1024 0.062 / 0.043 / 0.040 / 0.045 / 0.061 (mean 0.050), L2 1.7–3.2 %,
@@ -55,6 +54,16 @@ pub const FAR_ITERATIONS: usize = 40_000;
 /// 20 000 and 40 000 steps of 1024 had lowered the L2 (to 2 %) but not the render (0.074 / 0.055 / 0.052 and
 /// 0.075 / 0.050 / 0.059 against 0.065 / 0.073 / 0.052).
 pub const NEAR_ITERATIONS: usize = 40_000;
+
+/// Cells per Adam step on far-reaching grids ([`FAR_ITERATIONS`]): 2048, twice [`crate::DEFAULT_BATCH`]. Lowfat milk's
+/// 400 000-photon scene table (the thick sphere's, 64 × 100 × 32 × 16, 210–287 mfp; order-3+ render against the
+/// table's, 64², 512 frames, seed 3), training seeds 1 / 2 / 3: 0.0565 / 0.0872 / 0.0707 (mean 0.072) against
+/// 0.0807 / 0.1107 / 0.0850 (0.092) with 1024, decoded-table L2 (R) 5.0 / 5.8 / 5.0 % against 6.2 / 6.1 / 5.4 %
+/// (session 16). The same cells in twice the steps of 1024 did not stand out of the seeds' spread (0.0570 / 0.0792
+/// / 0.1120), nor four times (seed 1: 0.0574). Seeds 4 / 5 with 1024 gave 0.1256 / 0.0618: the seeds spread by
+/// ±0.025. It costs 1.44× the time (the 50 000-photon lowfat scene table, two cores, the same minutes: 193 s
+/// against 134 s; 182 s with 1024 before the two-pass batches of [`crate::batch`]).
+pub const FAR_BATCH: usize = 2048;
 
 /// Cells per Adam step on grids that do not reach far ([`NEAR_ITERATIONS`]): 256.
 pub const NEAR_BATCH: usize = 256;
@@ -114,7 +123,7 @@ pub struct Regime {
     pub energy: f64,
     /// Adam steps: [`FAR_ITERATIONS`] on far-reaching grids, [`NEAR_ITERATIONS`] otherwise.
     pub iterations: usize,
-    /// Cells per step: [`DEFAULT_BATCH`] on far-reaching grids, [`NEAR_BATCH`] otherwise.
+    /// Cells per step: [`FAR_BATCH`] on far-reaching grids, [`NEAR_BATCH`] otherwise.
     pub batch: usize,
     /// The share of jittered draws: [`NEAR_JITTER`] on grids that do not reach far, 0 on the others.
     pub jitter: f64,
@@ -128,7 +137,7 @@ impl Regime {
                 emphasis_refresh: EMPHASIS_REFRESH,
                 energy: FAR_ENERGY,
                 iterations: FAR_ITERATIONS,
-                batch: DEFAULT_BATCH,
+                batch: FAR_BATCH,
                 jitter: 0.0,
             }
         } else {

@@ -29,12 +29,13 @@ struct Args {
     out: PathBuf,
     /// Adam steps per channel. Default: 40 000 (msnet_train::Regime). On grids reaching beyond 200 mfp (weakly
     /// absorbing media: lowfatmilk's default table, R / G / B decoded-table L2 11.9 / 9.7 / 9.5 % at 10 000,
-    /// 7.3 / 7.5 / 6.8 % at 20 000, 4.4 / 5.1 / 5.5 % at 40 000, seed 1, about 2 minutes on 2 cores) of 1024 cells;
+    /// 7.3 / 7.5 / 6.8 % at 20 000, 4.4 / 5.1 / 5.5 % at 40 000, seed 1, with 1024 cells) of 2048 cells;
     /// on the others of 256 (the paper's 10 000 x 1024 cells in four times the steps: whole milk's order-3+ render
     /// against a converged table 0.031-0.049 over five seeds against 0.040-0.062, in 14-16 s).
     #[arg(long)]
     iterations: Option<usize>,
-    /// Cells per Adam step. Default: 1024 on grids reaching beyond 200 mfp, 256 on the others.
+    /// Cells per Adam step. Default: 2048 on grids reaching beyond 200 mfp (msnet_train::FAR_BATCH: lowfat milk's
+    /// render 0.072 from the full table's on average over three seeds, against 0.092 with 1024), 256 on the others.
     #[arg(long)]
     batch: Option<usize>,
     /// Seed of the initial weights, the 70/30 split and the batches.
@@ -134,7 +135,7 @@ fn run(args: Args) -> Result<()> {
     );
     // Each flag is in range; their product may still be absurd (without a flag: the most a table can ask).
     let most_iterations = args.iterations.unwrap_or(msnet_train::FAR_ITERATIONS);
-    let most_batch = args.batch.unwrap_or(msnet_train::DEFAULT_BATCH);
+    let most_batch = args.batch.unwrap_or(msnet_train::FAR_BATCH);
     let steps = most_iterations as f64 * most_batch as f64;
     anyhow::ensure!(
         steps <= MAX_CELL_STEPS,
