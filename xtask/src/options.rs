@@ -19,7 +19,7 @@ pub enum TableWork {
 pub struct Quality {
     pub grid: &'static str,
     pub table: TableWork,
-    /// msnet-train's --iterations (`None`: its own choice, 40 000 steps of 256 cells, or of 2048 on grids beyond
+    /// msnet-train's --iterations (`None`: its own choice, 40 000 steps of 256 cells, or of 1024 on grids beyond
     /// 200 mfp).
     pub iterations: Option<usize>,
     pub size: u32,

@@ -1,5 +1,5 @@
 //! The training regime a table calls for: grids that reach far (weakly absorbing media) get refreshed emphasis
-//! weights, a share of energy draws and 40 000 steps of twice the full batch; the others 40 000 steps of a quarter of it
+//! weights, a share of energy draws and 40 000 steps of the full batch; the others 40 000 steps of a quarter of it
 //! (the paper's 10 000 × 1024 cells in smaller steps), drawn at uniform points of their cells against the table's
 //! interpolation; every grid gets the polar input map. msnet-train's defaults
 //! come from here.
@@ -55,15 +55,16 @@ pub const FAR_ITERATIONS: usize = 40_000;
 /// 0.075 / 0.050 / 0.059 against 0.065 / 0.073 / 0.052).
 pub const NEAR_ITERATIONS: usize = 40_000;
 
-/// Cells per Adam step on far-reaching grids ([`FAR_ITERATIONS`]): 2048, twice [`crate::DEFAULT_BATCH`]. Lowfat milk's
-/// 400 000-photon scene table (the thick sphere's, 64 × 100 × 32 × 16, 210–287 mfp; order-3+ render against the
-/// table's, 64², 512 frames, seed 3), training seeds 1 / 2 / 3: 0.0565 / 0.0872 / 0.0707 (mean 0.072) against
-/// 0.0807 / 0.1107 / 0.0850 (0.092) with 1024, decoded-table L2 (R) 5.0 / 5.8 / 5.0 % against 6.2 / 6.1 / 5.4 %
-/// (session 16). The same cells in twice the steps of 1024 did not stand out of the seeds' spread (0.0570 / 0.0792
-/// / 0.1120), nor four times (seed 1: 0.0574). Seeds 4 / 5 with 1024 gave 0.1256 / 0.0618: the seeds spread by
-/// ±0.025. It costs 1.44× the time (the 50 000-photon lowfat scene table, two cores, the same minutes: 193 s
-/// against 134 s; 182 s with 1024 before the two-pass batches of [`crate::batch`]).
-pub const FAR_BATCH: usize = 2048;
+/// Cells per Adam step on far-reaching grids ([`FAR_ITERATIONS`]): [`crate::DEFAULT_BATCH`], 1024. Measured in
+/// session 16 (order-3+ render against the full table's, 64², 512 frames, seed 3; training seeds 1 / 2 / 3), 2048
+/// against 1024: on lowfat milk's 400 000-photon scene table (64 × 100 × 32 × 16, 210–287 mfp) 0.0565 / 0.0872 /
+/// 0.0707 against 0.0807 / 0.1107 / 0.0850, decoded-table L2 (R) 5.0 / 5.8 / 5.0 % against 6.2 / 6.1 / 5.4 %; on
+/// the lowfat pipeline's own table (32 × 50 × 16 × 8, 57 632 photons) 0.0887 / 0.1067 / 0.0662 against 0.0793 /
+/// 0.0795 / 0.0904. Not a gain beyond the seeds' spread (seeds 4 / 5 with 1024 on the first table: 0.1256 /
+/// 0.0618), for 1.44× the time (193 s against 134 s on the 50 000-photon lowfat scene table), so the batch stays.
+/// The same cells in twice the steps of 1024: 0.0570 / 0.0792 / 0.1120 on the first table; four times (seed 1):
+/// 0.0574.
+pub const FAR_BATCH: usize = crate::DEFAULT_BATCH;
 
 /// Cells per Adam step on grids that do not reach far ([`NEAR_ITERATIONS`]): 256.
 pub const NEAR_BATCH: usize = 256;

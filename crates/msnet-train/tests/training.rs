@@ -370,7 +370,7 @@ fn refreshed_emphasis_weights_are_the_brighter_of_table_and_network() {
     );
 }
 
-/// Refreshed emphasis, 50 % energy draws and 40 000 steps of 2048 cells for grids beyond 200 mfp (lowfat milk's
+/// Refreshed emphasis, 50 % energy draws and 40 000 steps of 1024 cells for grids beyond 200 mfp (lowfat milk's
 /// 1030), J² weights alone and 40 000 steps of 256 below (whole milk's 60); the polar input map on both.
 #[test]
 fn the_regime_follows_the_grid_extent() {
@@ -393,7 +393,7 @@ fn the_regime_follows_the_grid_extent() {
         let energy = if reach > 200.0 { 0.5 } else { 0.0 };
         assert_eq!(regime.energy, energy, "reach {reach}");
         assert_eq!(regime.iterations, 40_000, "reach {reach}");
-        let batch = if reach > 200.0 { 2048 } else { 256 };
+        let batch = if reach > 200.0 { 1024 } else { 256 };
         assert_eq!(regime.batch, batch, "reach {reach}");
         let jitter = if reach > 200.0 { 0.0 } else { 1.0 };
         assert_eq!(regime.jitter, jitter, "reach {reach}");

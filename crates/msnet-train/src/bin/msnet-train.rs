@@ -29,13 +29,13 @@ struct Args {
     out: PathBuf,
     /// Adam steps per channel. Default: 40 000 (msnet_train::Regime). On grids reaching beyond 200 mfp (weakly
     /// absorbing media: lowfatmilk's default table, R / G / B decoded-table L2 11.9 / 9.7 / 9.5 % at 10 000,
-    /// 7.3 / 7.5 / 6.8 % at 20 000, 4.4 / 5.1 / 5.5 % at 40 000, seed 1, with 1024 cells) of 2048 cells;
+    /// 7.3 / 7.5 / 6.8 % at 20 000, 4.4 / 5.1 / 5.5 % at 40 000, seed 1, about 2 minutes on 2 cores) of 1024 cells;
     /// on the others of 256 (the paper's 10 000 x 1024 cells in four times the steps: whole milk's order-3+ render
     /// against a converged table 0.031-0.049 over five seeds against 0.040-0.062, in 14-16 s).
     #[arg(long)]
     iterations: Option<usize>,
-    /// Cells per Adam step. Default: 2048 on grids reaching beyond 200 mfp (msnet_train::FAR_BATCH: lowfat milk's
-    /// render 0.072 from the full table's on average over three seeds, against 0.092 with 1024), 256 on the others.
+    /// Cells per Adam step. Default: 1024 on grids reaching beyond 200 mfp (msnet_train::FAR_BATCH: 2048 was no
+    /// gain beyond the seeds' spread), 256 on the others.
     #[arg(long)]
     batch: Option<usize>,
     /// Seed of the initial weights, the 70/30 split and the batches.
