@@ -354,7 +354,7 @@ pub fn train_channel_with_progress(
     };
     let mut sampler = Sampler::new(data, config);
     let refresh_at = |it: usize| {
-        config.emphasis_refresh > 0 && it > 1 && (it - 1) % config.emphasis_refresh == 0
+        config.emphasis_refresh > 0 && it > 1 && (it - 1).is_multiple_of(config.emphasis_refresh)
     };
     // `current` holds batch `it` when `ready`: each batch after the first is drawn while the previous one's
     // gradient is computed, except the batch after a re-weighting, which needs the network of the step before.

@@ -275,12 +275,8 @@ fn a_batch_drawn_in_two_passes_is_the_batch_drawn_sample_by_sample() {
                 } else {
                     (data.x[k], data.y[k])
                 };
-                for i in 0..INPUTS {
-                    assert_eq!(
-                        batch.x[i][s].to_bits(),
-                        x[i].to_bits(),
-                        "sample {s}, input {i}"
-                    );
+                for (i, (column, v)) in batch.x.iter().zip(x).enumerate() {
+                    assert_eq!(column[s].to_bits(), v.to_bits(), "sample {s}, input {i}");
                 }
                 assert_eq!(batch.y[s].to_bits(), y.to_bits(), "sample {s}");
             }
