@@ -75,7 +75,6 @@ impl<'d, 't> Sampler<'d, 't> {
         } else {
             Cumulative::new(std::iter::empty())
         };
-        let usable = |c: &Cumulative| c.total() > 0.0 && c.total().is_finite();
         let emphasised = if usable(&emphasis) {
             ((config.emphasis.clamp(0.0, 1.0) * config.batch as f64).round() as usize)
                 .min(config.batch)
@@ -102,12 +101,12 @@ impl<'d, 't> Sampler<'d, 't> {
     /// empty or not finite is kept as it was.
     pub fn refresh(&mut self, net: &ChannelNet) {
         let refreshed = Cumulative::new(emphasis_weights(self.data, Some(net), 2).into_iter());
-        if refreshed.total() > 0.0 && refreshed.total().is_finite() {
+        if usable(&refreshed) {
             self.emphasis = refreshed;
         }
         if self.by_energy > 0 {
             let refreshed = Cumulative::new(emphasis_weights(self.data, Some(net), 1).into_iter());
-            if refreshed.total() > 0.0 && refreshed.total().is_finite() {
+            if usable(&refreshed) {
                 self.energy = refreshed;
             }
         }
@@ -184,6 +183,11 @@ impl<'d, 't> Sampler<'d, 't> {
             };
         }
     }
+}
+
+/// Whether draws can be made from a sum: its total positive and finite.
+fn usable(sums: &Cumulative) -> bool {
+    sums.total() > 0.0 && sums.total().is_finite()
 }
 
 /// A training sample at a uniform point of usable cell `k` (each coordinate uniform between the cell's edges): its

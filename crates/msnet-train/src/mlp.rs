@@ -6,7 +6,8 @@
 //! table: 17.5–21.3 s → 12.3–13.2 s wall on two cores; the 39 MB default table 19.3 → 16.4 s). The parameter order
 //! is the one of `msnet_weights::network`. A sample-major backward pass (a sample's units side by side in vectors,
 //! the sums of four rows at once, the same bits) was measured slower in session 16: one gradient of 256 samples
-//! 137–179 µs against 126–137 µs for this one, interleaved; half of this one's time is the forward pass.
+//! 142–179 µs against 126–137 µs for this one, three interleaved pairs; the forward pass alone took 64–70 µs of this
+//! one's 126–150 µs.
 
 use msnet_weights::network::{Architecture, INPUTS, layers};
 use rand::RngExt;
