@@ -453,6 +453,7 @@ fn weights_json() {
             3
         ],
         boundary_calibration: Some(calibration()),
+        pair_loss: None,
     };
     let good = serde_json::to_string_pretty(&meta).unwrap();
     let doc: Value = serde_json::from_str(&good).unwrap();

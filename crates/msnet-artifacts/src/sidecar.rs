@@ -183,6 +183,22 @@ pub struct WeightsMeta {
     /// The table's boundary calibration, carried with the networks so a render from the weights alone uses it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub boundary_calibration: Option<BoundaryCalibrationRecord>,
+    /// The image-pair loss the networks were trained with (`msnet_train::pairs`), where they were.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pair_loss: Option<PairLossRecord>,
+}
+
+/// `weights.json` `pair-loss`: the image-pair loss's weight against the ln-J loss, pairs per step, the fraction
+/// of the iterations after which it was added, and per channel the extrapolation distance and the sources'
+/// lateral scale (optical units).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct PairLossRecord {
+    pub weight: f64,
+    pub count: usize,
+    pub start: f64,
+    pub z_b: [f64; 3],
+    pub lateral_scale: [f64; 3],
 }
 
 /// One term of a render (`image.json` `terms.NAME`).

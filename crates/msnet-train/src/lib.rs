@@ -28,6 +28,7 @@
 pub mod batch;
 pub mod draws;
 pub mod mlp;
+pub mod pairs;
 pub mod regime;
 
 use msnet_table::Table;
@@ -44,7 +45,7 @@ pub use batch::{Batch, Sampler, jittered_sample};
 pub use draws::{Cumulative, DEFAULT_EMPHASIS, DEFAULT_ENERGY, EMPHASIS_REFRESH, emphasis_weights};
 pub use mlp::{Adam, Mlp};
 pub use regime::{
-    FAR_BATCH, FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, NEAR_BATCH, NEAR_ITERATIONS, NEAR_JITTER,
+    FAR_BATCH, FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, FAR_PAIR_WEIGHT, NEAR_BATCH, NEAR_ITERATIONS, NEAR_JITTER,
     Regime, far_reaching,
 };
 
@@ -84,6 +85,8 @@ pub struct TrainConfig {
     /// table's multilinear interpolation there ([`jittered_sample`]): the networks then learn the field the table
     /// renders between its centres, not only at them ([`crate::NEAR_JITTER`] has the measurements).
     pub jitter: f64,
+    /// The image-pair loss added to the ln-J loss ([`pairs`]); `None`: the ln-J loss alone.
+    pub pairs: Option<pairs::PairConfig>,
 }
 
 impl Default for TrainConfig {
@@ -100,6 +103,7 @@ impl Default for TrainConfig {
             emphasis_refresh: 0,
             energy: DEFAULT_ENERGY,
             jitter: 0.0,
+            pairs: None,
         }
     }
 }
@@ -360,6 +364,10 @@ pub fn train_channel_with_progress(
     // gradient is computed, except the batch after a re-weighting, which needs the network of the step before.
     let (mut current, mut next) = (Batch::new(config.batch), Batch::new(config.batch));
     let mut ready = false;
+    let mut pair_rng = Pcg64Mcg::seed_from_u64(
+        config.seed.wrapping_mul(0xD1B5_4A32_D192_ED03) ^ (channel as u64 + 0x9A1C),
+    );
+    let (mut pair_batch, mut pair_grad) = (pairs::PairBatch::default(), vec![0.0; mlp.params.len()]);
     let mut running = 0.0;
     let mut running_n = 0;
     for it in 1..=config.iterations {
@@ -374,18 +382,47 @@ pub fn train_channel_with_progress(
             sampler.fill(&mut rng, &mut current);
         }
         let draw_next = it < config.iterations && !refresh_at(it + 1);
-        let (loss, ()) = rayon::join(
+        let pairs_now = config
+            .pairs
+            .filter(|pc| it as f64 > pc.start * config.iterations as f64);
+        let (loss, ((), ())) = rayon::join(
             || mlp.loss_and_gradient_chunked(&current.x, &current.y, &mut grad),
             || {
-                if draw_next {
-                    sampler.fill(&mut rng, &mut next);
-                }
+                rayon::join(
+                    || {
+                        if draw_next {
+                            sampler.fill(&mut rng, &mut next);
+                        }
+                    },
+                    || {
+                        if let Some(pc) = pairs_now {
+                            pairs::fill_half_space_pairs(
+                                data,
+                                pc.z_b[channel],
+                                pc.lateral_scale[channel],
+                                pc.count,
+                                &mut pair_rng,
+                                &mut pair_batch,
+                            );
+                            mlp.pair_loss_and_gradient(
+                                &pair_batch,
+                                (data.ln_mean, data.ln_std),
+                                &mut pair_grad,
+                            );
+                        }
+                    },
+                )
             },
         );
         if draw_next {
             std::mem::swap(&mut current, &mut next);
         }
         ready = draw_next;
+        if let Some(pc) = pairs_now {
+            for (g, p) in grad.iter_mut().zip(&pair_grad) {
+                *g += pc.weight * p;
+            }
+        }
         adam.set_learning_rate(learning_rate_at(config, it));
         adam.step(&mut mlp.params, &grad);
         running += loss;

@@ -50,6 +50,9 @@ macro_rules! on_widest_vectors {
 /// the thread count).
 pub const CHUNK: usize = 256;
 
+/// The largest relative error of a pair's difference the pair loss counts ([`Mlp::pair_loss_and_gradient`]).
+pub const PAIR_CLAMP: f64 = 2.0;
+
 /// A network's parameters in f64 plus scratch space for a batch.
 #[derive(Debug, Clone)]
 pub struct Mlp {
@@ -198,12 +201,6 @@ impl Mlp {
     ) -> f64 {
         let n = target.len();
         let (h1, h2, y) = self.forward_cached_body(x, n);
-        let l = layers(self.arch, &self.params);
-        let (n1, n2) = (self.arch.hidden1, self.arch.hidden2);
-        let (o_b1, o_w2) = (INPUTS * n1, INPUTS * n1 + n1);
-        let (o_b2, o_w3) = (o_w2 + n1 * n2, o_w2 + n1 * n2 + n2);
-        let o_b3 = o_w3 + n2;
-        grad.fill(0.0);
         // dL/dy for L = mean (y − t)².
         let dy: Vec<f64> = y
             .iter()
@@ -215,10 +212,32 @@ impl Mlp {
             .zip(target)
             .map(|(y, t)| (y - t).powi(2))
             .sum::<f64>();
+        self.backward_body(x, &h1, &h2, &dy, grad);
+        loss
+    }
+
+    /// The gradient of a loss with respect to every parameter (written to `grad`), from its gradient `dy` with
+    /// respect to the outputs of the samples `x` and their activations `h1`, `h2` from the forward pass.
+    #[inline(always)]
+    fn backward_body(
+        &self,
+        x: [&[f64]; INPUTS],
+        h1: &[Vec<f64>],
+        h2: &[Vec<f64>],
+        dy: &[f64],
+        grad: &mut [f64],
+    ) {
+        let n = dy.len();
+        let l = layers(self.arch, &self.params);
+        let (n1, n2) = (self.arch.hidden1, self.arch.hidden2);
+        let (o_b1, o_w2) = (INPUTS * n1, INPUTS * n1 + n1);
+        let (o_b2, o_w3) = (o_w2 + n1 * n2, o_w2 + n1 * n2 + n2);
+        let o_b3 = o_w3 + n2;
+        grad.fill(0.0);
         grad[o_b3] = dy.iter().sum();
         // Layer 3 and back through tanh of layer 2: dz2[k][s] = dy[s] w3[k] (1 − h2²).
         let h2_rows: Vec<&[f64]> = h2.iter().map(|h| &h[..n]).collect();
-        dot_products(&dy, &h2_rows, &mut grad[o_w3..o_w3 + n2]);
+        dot_products(dy, &h2_rows, &mut grad[o_w3..o_w3 + n2]);
         let mut dz2 = vec![vec![0.0; n]; n2];
         for k in 0..n2 {
             let w = l.w3[k];
@@ -251,7 +270,62 @@ impl Mlp {
             grad[o_b1 + j] = dz1[j].iter().sum();
             dot_products(&dz1[j], &x_rows, &mut grad[j * INPUTS..(j + 1) * INPUTS]);
         }
-        loss
+    }
+
+    /// The image-pair loss ([`crate::pairs`]) over `pairs` and its gradient (written to `grad`): with the
+    /// networks' J = exp(μ + σ y) (`ln` = (μ, σ), the targets' standardisation), per pair the relative error of
+    /// the difference r = (N(x) − N(x′)) / T(x) − target, and the loss mean r² / σ²; a pair with |r| above
+    /// [`PAIR_CLAMP`] counts PAIR_CLAMP² and adds no gradient (the ln-J loss brings it back)
+    /// (standardised units, as the ln-J loss, where an error r in J is r / σ in y).
+    pub fn pair_loss_and_gradient(
+        &self,
+        pairs: &crate::pairs::PairBatch,
+        ln: (f64, f64),
+        grad: &mut [f64],
+    ) -> f64 {
+        on_widest_vectors!(self.pair_loss_and_gradient_body(
+            pairs: &crate::pairs::PairBatch,
+            ln: (f64, f64),
+            grad: &mut [f64]
+        ) -> f64)
+    }
+
+    #[inline(always)]
+    fn pair_loss_and_gradient_body(
+        &self,
+        pairs: &crate::pairs::PairBatch,
+        (mu, sigma): (f64, f64),
+        grad: &mut [f64],
+    ) -> f64 {
+        let p = pairs.len();
+        if p == 0 {
+            grad.fill(0.0);
+            return 0.0;
+        }
+        let x = pairs.x.each_ref().map(|c| c.as_slice());
+        let (h1, h2, y) = self.forward_cached_body(x, 2 * p);
+        let mut dy = vec![0.0; 2 * p];
+        let mut loss = 0.0;
+        for i in 0..p {
+            let na = (mu + sigma * y[i]).exp();
+            let nb = if pairs.mirror_inside[i] {
+                (mu + sigma * y[p + i]).exp()
+            } else {
+                0.0
+            };
+            let r = (na - nb) * pairs.scale[i] - pairs.target[i];
+            let weight = pairs.weight[i];
+            if !(r.abs() <= PAIR_CLAMP) {
+                loss += weight * PAIR_CLAMP * PAIR_CLAMP;
+                continue;
+            }
+            loss += weight * r * r;
+            let d = 2.0 * weight * r * pairs.scale[i] / (p as f64 * sigma);
+            dy[i] = d * na;
+            dy[p + i] = -d * nb;
+        }
+        self.backward_body(x, &h1, &h2, &dy, grad);
+        loss / (p as f64 * sigma * sigma)
     }
 
     /// Mean squared error (standardised units) over some cells of a channel's data.

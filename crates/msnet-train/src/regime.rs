@@ -103,6 +103,10 @@ pub const FAR_ENERGY: f64 = 0.5;
 /// two-pass batches of [`crate::batch`] (session 16) it is 15.5–19.9 s with them.
 pub const NEAR_JITTER: f64 = 1.0;
 
+/// The image-pair loss's weight on far-reaching grids ([`Regime::pair_weight`], [`crate::pairs`]). MEASUREMENTS
+/// TO COME.
+pub const FAR_PAIR_WEIGHT: f64 = 1.0;
+
 /// msnet-train's defaults for a table, decided once by whether it is [`far_reaching`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Regime {
@@ -128,6 +132,10 @@ pub struct Regime {
     pub batch: usize,
     /// The share of jittered draws: [`NEAR_JITTER`] on grids that do not reach far, 0 on the others.
     pub jitter: f64,
+    /// The image-pair loss's weight ([`crate::pairs`]): [`FAR_PAIR_WEIGHT`] on far-reaching grids, 0 (none) on
+    /// the others, where the networks' render is already within 3 % of the table's and the pairs would double
+    /// the steps of 256 cells.
+    pub pair_weight: f64,
 }
 
 impl Regime {
@@ -140,6 +148,7 @@ impl Regime {
                 iterations: FAR_ITERATIONS,
                 batch: FAR_BATCH,
                 jitter: 0.0,
+                pair_weight: FAR_PAIR_WEIGHT,
             }
         } else {
             Self {
@@ -149,6 +158,7 @@ impl Regime {
                 iterations: NEAR_ITERATIONS,
                 batch: NEAR_BATCH,
                 jitter: NEAR_JITTER,
+                pair_weight: 0.0,
             }
         }
     }

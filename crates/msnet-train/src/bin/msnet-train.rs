@@ -8,10 +8,13 @@ use anyhow::Result;
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use msnet_artifacts::sidecar::WEIGHTS_SET;
-use msnet_artifacts::sidecar::{ChannelFigures, FORMAT_VERSION, InputRef, WeightsMeta};
+use msnet_artifacts::sidecar::{
+    ChannelFigures, FORMAT_VERSION, InputRef, PairLossRecord, TableMeta, WeightsMeta,
+};
 use msnet_artifacts::{code_version, content_hash, file_hash, json_bytes, report};
 use msnet_table::Table;
 use msnet_table::table::{META_FILE, table_dir};
+use msnet_train::pairs::PairConfig;
 use msnet_train::{TrainConfig, train_with_progress};
 use msnet_weights::decode_to_table;
 use msnet_weights::network::InputWarp;
@@ -70,6 +73,13 @@ struct Args {
     /// others (lowfat milk's scene table: render 0.117 against 0.102, decoded-table L2 19.8 % against 6.6 %).
     #[arg(long)]
     jitter: Option<f64>,
+    /// Weight of the image-pair loss against the ln-J loss (msnet_train::pairs): the difference J(x) - J(x')
+    /// that the renderer's boundary model takes (x' the receiver mirrored about the extrapolated boundary),
+    /// trained on a canonical lit half-space with the table's calibrated k; 0 trains on ln J alone (the
+    /// paper's loss). Needs the table's boundary calibration. Default: 1 on grids reaching beyond 200 mfp
+    /// (FIGURES), 0 on the others (whole milk's render is within 3 % of the table's without it).
+    #[arg(long)]
+    pair_weight: Option<f64>,
     /// Warp of the spatial inputs (ρ, z) before their map to [-1, 1]. polar (what auto picks) gives the networks
     /// the distance from the source, as (r / extent)^(1/4), and the half-angle sine of the position's angle to the
     /// beam: on whole milk's 60-mfp table (seeds 1-5) the order-3+ render against a converged table 0.040-0.062
@@ -152,6 +162,12 @@ fn run(args: Args) -> Result<()> {
         most_batch as f64 * BYTES_PER_BATCH_CELL * 3.0,
     )
     .map_err(anyhow::Error::msg)?;
+    if let Some(weight) = args.pair_weight {
+        anyhow::ensure!(
+            weight.is_finite() && weight >= 0.0,
+            "--pair-weight {weight} must be a finite number >= 0"
+        );
+    }
     if let Some(jitter) = args.jitter {
         anyhow::ensure!(
             (0.0..=1.0).contains(&jitter),
@@ -176,11 +192,21 @@ fn run(args: Args) -> Result<()> {
         energy: args.energy.unwrap_or(regime.energy),
         jitter: args.jitter.unwrap_or(regime.jitter),
         warp,
+        pairs: pair_loss(&args, &regime, &table_meta)?,
         ..TrainConfig::default()
     };
     eprintln!(
-        "msnet-train: training 3 networks, {} iterations of {} cells, inputs warped by {warp:?}, energy draws {}, jittered draws {} ...",
-        config.iterations, config.batch, config.energy, config.jitter
+        "msnet-train: training 3 networks, {} iterations of {} cells, inputs warped by {warp:?}, energy draws {}, jittered draws {}, image-pair loss {} ...",
+        config.iterations,
+        config.batch,
+        config.energy,
+        config.jitter,
+        config.pairs.map_or("none".to_string(), |p| format!(
+            "weight {} ({} pairs per step after {:.0} % of the steps)",
+            p.weight,
+            p.count,
+            100.0 * p.start
+        ))
     );
     let start = Instant::now();
     let bar = ProgressBar::new(3 * config.iterations as u64).with_style(
@@ -210,6 +236,13 @@ fn run(args: Args) -> Result<()> {
             table_energy_rel_l1: Some(decoded.relative_energy_error(&table, c)),
         })
         .collect();
+    let pair_record = config.pairs.map(|p| PairLossRecord {
+        weight: p.weight,
+        count: p.count,
+        start: p.start,
+        z_b: p.z_b,
+        lateral_scale: p.lateral_scale,
+    });
     let bytes = trained.model.encode();
     let mut inputs = BTreeMap::new();
     inputs.insert(
@@ -244,6 +277,8 @@ fn run(args: Args) -> Result<()> {
                 "emphasis": config.emphasis,
                 "emphasis-refresh": config.emphasis_refresh,
                 "energy": config.energy,
+                "jitter": config.jitter,
+                "pair-loss": pair_record,
                 "code-version": code_version(),
             }))?
             .as_bytes(),
@@ -251,6 +286,7 @@ fn run(args: Args) -> Result<()> {
         inputs,
         channels: channels.clone(),
         boundary_calibration: table_meta.boundary_calibration.clone(),
+        pair_loss: pair_record,
     };
     // One set: a kill leaves the previous weights or these, never this file with that sidecar.
     let log = json_bytes(&args.out.join("train_log.json"), &trained.logs)?;
@@ -297,4 +333,35 @@ mod tests {
             }
         }
     }
+}
+
+
+/// The image-pair loss from --pair-weight (or the regime's) and the table's boundary calibration. Without a
+/// calibration there is no z_b: an error where --pair-weight asked for the loss, a note where the regime did.
+fn pair_loss(
+    args: &Args,
+    regime: &msnet_train::Regime,
+    meta: &TableMeta,
+) -> Result<Option<PairConfig>> {
+    let weight = args.pair_weight.unwrap_or(regime.pair_weight);
+    if weight == 0.0 {
+        return Ok(None);
+    }
+    let Some(calibration) = &meta.boundary_calibration else {
+        anyhow::ensure!(
+            args.pair_weight.is_none(),
+            "--pair-weight {weight}: the table has no boundary calibration (table.json field boundary-calibration), so no extrapolation distance for the pairs; rerun msnet-precompute with its calibration or pass --pair-weight 0"
+        );
+        eprintln!(
+            "msnet-train: note: the table has no boundary calibration (table.json field boundary-calibration): training without the image-pair loss"
+        );
+        return Ok(None);
+    };
+    let m = &meta.material;
+    Ok(Some(PairConfig::for_material(
+        weight,
+        calibration.k,
+        m.albedo,
+        m.g,
+    )))
 }

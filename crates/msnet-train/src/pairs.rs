@@ -1,0 +1,158 @@
+//! Image pairs: what the renderer's boundary model takes from J. With an image model the order ≥ 3 light at a
+//! receiver x is J(x) − J(x′), x′ the receiver mirrored about the extrapolated boundary (a plane z_b outside the
+//! entry point, `msnet_table::boundary`), and the render's error is that difference's, not J's: on lowfat milk's
+//! thick sphere 91–96 % of the networks' squared order-3+ error against the full table's render is in the
+//! brightest tenth of the pixels (the lit spot), where the receivers lie within a few mean free paths of the
+//! surface and look out of it.
+//!
+//! The pair loss trains that difference where a render takes it, in a canonical case: a half-space lit by a
+//! distant light, seen by a camera ([`fill_half_space_pairs`]). Its z_b comes from the table's own boundary
+//! calibration (k, fitted by the precompute stage to an exact simulation), the lateral scale of the sources from
+//! the material (one transport mean free path); nothing in it depends on the scene rendered. Each step adds
+//! [`PairConfig::count`] pairs' loss Σ wᵢ ((N(xᵢ) − N(xᵢ′)) − (T(xᵢ) − T(xᵢ′)))² / T(xᵢ)², N the network's J,
+//! T the table's multilinear interpolation, to the ln-J loss, in its standardised units
+//! ([`crate::Mlp::pair_loss_and_gradient`]).
+
+use glam::DVec3;
+use msnet_table::SourceCoords;
+use msnet_table::grid::covers;
+use msnet_weights::network::INPUTS;
+use rand::RngExt;
+use rand_pcg::Pcg64Mcg;
+
+use crate::ChannelData;
+
+/// Pairs per step ([`PairConfig::count`]).
+pub const PAIR_COUNT: usize = 256;
+/// The fraction of the iterations after which the pair loss is added ([`PairConfig::start`]): the first quarter
+/// trains on ln J alone, so that the network's J, whose exponential the pair loss differentiates, is already
+/// near the table's.
+pub const PAIR_START: f64 = 0.25;
+
+/// How the pair loss is used.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairConfig {
+    /// Pairs per step.
+    pub count: usize,
+    /// The pair loss's weight against the ln-J loss.
+    pub weight: f64,
+    /// The fraction of the iterations after which it is added.
+    pub start: f64,
+    /// Per channel, the extrapolation distance z_b = k σt/σt′ (optical units).
+    pub z_b: [f64; 3],
+    /// Per channel, the lateral scale ℓ of the sources' offsets from the receiver: 1/(1 − α g), one transport
+    /// mean free path (optical units).
+    pub lateral_scale: [f64; 3],
+}
+
+impl PairConfig {
+    /// The pair loss of weight `weight` for a material of albedo α and mean cosine g per channel, with the
+    /// boundary calibration's k (z_b = k/σt′ in scene units, k/(1 − α g) in optical ones).
+    pub fn for_material(weight: f64, k: [f64; 3], albedo: [f64; 3], g: [f64; 3]) -> Self {
+        let transport = |c: usize| 1.0 / (1.0 - albedo[c] * g[c]).max(1e-12);
+        Self {
+            count: PAIR_COUNT,
+            weight,
+            start: PAIR_START,
+            z_b: std::array::from_fn(|c| k[c] * transport(c)),
+            lateral_scale: std::array::from_fn(transport),
+        }
+    }
+}
+
+/// One step's pairs: `x` holds the receivers, then their mirror points (`x[i][s]`); per pair the target
+/// (T(x) − T(x′)) / T(x), 1 / T(x), and whether the mirror point lies on the grid (outside it J is 0 for the
+/// networks as for the table).
+#[derive(Debug, Clone, Default)]
+pub struct PairBatch {
+    pub x: [Vec<f64>; INPUTS],
+    pub target: Vec<f64>,
+    pub scale: Vec<f64>,
+    pub mirror_inside: Vec<bool>,
+    /// Per pair, its weight in the loss (mean 1 over the batch).
+    pub weight: Vec<f64>,
+}
+
+impl PairBatch {
+    pub fn len(&self) -> usize {
+        self.target.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.target.is_empty()
+    }
+}
+
+/// Draw `count` pairs as the camera of a half-space lit by a distant light sees them: the boundary z = 0 (outward
+/// normal +z), a source at the origin entering along ω (incidence cosine μᵢ ∝ μ), a receiver at optical depth
+/// t μ_c below a point of the surface offset from the source by s (area density ∝ e^{−s/ℓ}, uniform azimuth), t
+/// exponential (the camera ray's transmittance × σt), and the direction to the camera w (μ_c uniform, azimuth
+/// uniform); the mirror point about the plane z = z_b with w mirrored. Each pair weighs area / pdf × T(x)
+/// (normalised to mean 1): a lit pixel's sum of the pairs' differences, each relative to T(x).
+pub fn fill_half_space_pairs(
+    data: &ChannelData,
+    z_b: f64,
+    scale: f64,
+    count: usize,
+    rng: &mut Pcg64Mcg,
+    out: &mut PairBatch,
+) {
+    let g = &data.table.grids[data.channel];
+    let (rho_max, z_min, z_max) = (g.rho.max(), g.z.min(), g.z.max());
+    let table = data.table;
+    let mut a_rows = Vec::with_capacity(count);
+    let mut b_rows = Vec::with_capacity(count);
+    out.target.clear();
+    out.scale.clear();
+    out.mirror_inside.clear();
+    out.weight.clear();
+    let tau = std::f64::consts::TAU;
+    let mut tries = 0usize;
+    while a_rows.len() < count && tries < 64 * count {
+        tries += 1;
+        let mu_i = rng.random::<f64>().sqrt();
+        let omega = DVec3::new((1.0 - mu_i * mu_i).max(0.0).sqrt(), 0.0, -mu_i);
+        // s from the density s e^{−s/ℓ} / ℓ² (area density e^{−s/ℓ} / (2π ℓ²)): the sum of two exponentials.
+        let s = -scale * (rng.random::<f64>() * rng.random::<f64>()).max(1e-300).ln();
+        let azimuth = tau * rng.random::<f64>();
+        let mu_c = rng.random::<f64>().max(1e-6);
+        let cam_azimuth = tau * rng.random::<f64>();
+        let sc = (1.0 - mu_c * mu_c).max(0.0).sqrt();
+        let w = DVec3::new(sc * cam_azimuth.cos(), sc * cam_azimuth.sin(), mu_c);
+        let t = -(1.0 - rng.random::<f64>()).ln();
+        let x = DVec3::new(s * azimuth.cos(), s * azimuth.sin(), 0.0) + w * (-t);
+        let c = SourceCoords::new(x, omega, w);
+        if !covers(c.rho, c.z, rho_max, z_min, z_max) {
+            continue;
+        }
+        let t_a = table.lookup(data.channel, c.rho, c.z, c.theta, c.phi);
+        if !(t_a > data.floor) {
+            continue;
+        }
+        let mirrored = DVec3::new(x.x, x.y, 2.0 * z_b - x.z);
+        let w_m = DVec3::new(w.x, w.y, -w.z);
+        let m = SourceCoords::new(mirrored, omega, w_m);
+        let inside = covers(m.rho, m.z, rho_max, z_min, z_max);
+        let t_b = if inside {
+            table.lookup(data.channel, m.rho, m.z, m.theta, m.phi)
+        } else {
+            0.0
+        };
+        let area_over_pdf = tau * scale * scale * (s / scale).exp();
+        a_rows.push(data.norm.inputs_f64([c.rho, c.z, c.theta, c.phi]));
+        b_rows.push(data.norm.inputs_f64([m.rho, m.z, m.theta, m.phi]));
+        out.target.push((t_a - t_b) / t_a);
+        out.scale.push(1.0 / t_a);
+        out.mirror_inside.push(inside);
+        out.weight.push(area_over_pdf * t_a);
+    }
+    let mean = out.weight.iter().sum::<f64>() / out.weight.len().max(1) as f64;
+    if mean > 0.0 && mean.is_finite() {
+        out.weight.iter_mut().for_each(|w| *w /= mean);
+    }
+    for (i, column) in out.x.iter_mut().enumerate() {
+        column.clear();
+        column.extend(a_rows.iter().map(|r| r[i]));
+        column.extend(b_rows.iter().map(|r| r[i]));
+    }
+}
