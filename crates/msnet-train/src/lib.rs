@@ -45,8 +45,8 @@ pub use batch::{Batch, Sampler, jittered_sample};
 pub use draws::{Cumulative, DEFAULT_EMPHASIS, DEFAULT_ENERGY, EMPHASIS_REFRESH, emphasis_weights};
 pub use mlp::{Adam, Mlp};
 pub use regime::{
-    FAR_BATCH, FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, FAR_PAIR_WEIGHT, NEAR_BATCH, NEAR_ITERATIONS, NEAR_JITTER,
-    Regime, far_reaching,
+    FAR_BATCH, FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, FAR_PAIR_WEIGHT, NEAR_BATCH,
+    NEAR_ITERATIONS, NEAR_JITTER, Regime, far_reaching,
 };
 
 /// Cells per Adam step.
@@ -367,7 +367,8 @@ pub fn train_channel_with_progress(
     let mut pair_rng = Pcg64Mcg::seed_from_u64(
         config.seed.wrapping_mul(0xD1B5_4A32_D192_ED03) ^ (channel as u64 + 0x9A1C),
     );
-    let (mut pair_batch, mut pair_grad) = (pairs::PairBatch::default(), vec![0.0; mlp.params.len()]);
+    let (mut pair_batch, mut pair_grad) =
+        (pairs::PairBatch::default(), vec![0.0; mlp.params.len()]);
     let mut running = 0.0;
     let mut running_n = 0;
     for it in 1..=config.iterations {

@@ -106,22 +106,12 @@ pub fn fill_half_space_pairs(
     out.scale.clear();
     out.mirror_inside.clear();
     out.weight.clear();
-    let tau = std::f64::consts::TAU;
     let mut tries = 0usize;
     while a_rows.len() < count && tries < 64 * count {
         tries += 1;
-        let mu_i = rng.random::<f64>().sqrt();
-        let omega = DVec3::new((1.0 - mu_i * mu_i).max(0.0).sqrt(), 0.0, -mu_i);
-        // s from the density s e^{−s/ℓ} / ℓ² (area density e^{−s/ℓ} / (2π ℓ²)): the sum of two exponentials.
-        let s = -scale * (rng.random::<f64>() * rng.random::<f64>()).max(1e-300).ln();
-        let azimuth = tau * rng.random::<f64>();
-        let mu_c = rng.random::<f64>().max(1e-6);
-        let cam_azimuth = tau * rng.random::<f64>();
-        let sc = (1.0 - mu_c * mu_c).max(0.0).sqrt();
-        let w = DVec3::new(sc * cam_azimuth.cos(), sc * cam_azimuth.sin(), mu_c);
-        let t = -(1.0 - rng.random::<f64>()).ln();
-        let x = DVec3::new(s * azimuth.cos(), s * azimuth.sin(), 0.0) + w * (-t);
-        let c = SourceCoords::new(x, omega, w);
+        let u: [f64; 7] = std::array::from_fn(|_| rng.random::<f64>());
+        let pair = half_space_pair(u, z_b, scale);
+        let c = pair.receiver;
         if !covers(c.rho, c.z, rho_max, z_min, z_max) {
             continue;
         }
@@ -129,22 +119,19 @@ pub fn fill_half_space_pairs(
         if !(t_a > data.floor) {
             continue;
         }
-        let mirrored = DVec3::new(x.x, x.y, 2.0 * z_b - x.z);
-        let w_m = DVec3::new(w.x, w.y, -w.z);
-        let m = SourceCoords::new(mirrored, omega, w_m);
+        let m = pair.mirror;
         let inside = covers(m.rho, m.z, rho_max, z_min, z_max);
         let t_b = if inside {
             table.lookup(data.channel, m.rho, m.z, m.theta, m.phi)
         } else {
             0.0
         };
-        let area_over_pdf = tau * scale * scale * (s / scale).exp();
         a_rows.push(data.norm.inputs_f64([c.rho, c.z, c.theta, c.phi]));
         b_rows.push(data.norm.inputs_f64([m.rho, m.z, m.theta, m.phi]));
         out.target.push((t_a - t_b) / t_a);
         out.scale.push(1.0 / t_a);
         out.mirror_inside.push(inside);
-        out.weight.push(area_over_pdf * t_a);
+        out.weight.push(pair.area_over_pdf * t_a);
     }
     let mean = out.weight.iter().sum::<f64>() / out.weight.len().max(1) as f64;
     if mean > 0.0 && mean.is_finite() {
@@ -154,5 +141,48 @@ pub fn fill_half_space_pairs(
         column.clear();
         column.extend(a_rows.iter().map(|r| r[i]));
         column.extend(b_rows.iter().map(|r| r[i]));
+    }
+}
+
+/// One pair of [`fill_half_space_pairs`] in the table's coordinates, with the world-frame geometry it came from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HalfSpacePair {
+    pub receiver: SourceCoords,
+    pub mirror: SourceCoords,
+    /// The sources' area over the offset's density at this one (2π ℓ² e^{s/ℓ}).
+    pub area_over_pdf: f64,
+    /// The beam's direction ω, the receiver x (the source at the origin, the boundary z = 0, the medium below)
+    /// and the direction to the camera w.
+    pub beam: DVec3,
+    pub x: DVec3,
+    pub w: DVec3,
+}
+
+/// The pair of [`fill_half_space_pairs`] drawn from seven uniforms `u`: μᵢ = √u₀, the offset s from the density
+/// s e^{−s/ℓ} / ℓ² (the sum of two exponentials, u₁ u₂) at azimuth 2π u₃, μ_c = u₄ at azimuth 2π u₅, and the
+/// camera ray's optical length t = −ln(1 − u₆) to the receiver.
+pub fn half_space_pair(u: [f64; 7], z_b: f64, scale: f64) -> HalfSpacePair {
+    let tau = std::f64::consts::TAU;
+    let mu_i = u[0].sqrt();
+    let beam = DVec3::new((1.0 - mu_i * mu_i).max(0.0).sqrt(), 0.0, -mu_i);
+    let s = -scale * (u[1] * u[2]).max(1e-300).ln();
+    let azimuth = tau * u[3];
+    let mu_c = u[4].max(1e-6);
+    let cam_azimuth = tau * u[5];
+    let sc = (1.0 - mu_c * mu_c).max(0.0).sqrt();
+    let w = DVec3::new(sc * cam_azimuth.cos(), sc * cam_azimuth.sin(), mu_c);
+    let t = -(1.0 - u[6]).ln();
+    let x = DVec3::new(s * azimuth.cos(), s * azimuth.sin(), 0.0) + w * (-t);
+    // The receiver and its direction mirrored about the extrapolated plane z = z_b: the renderer's image source
+    // (at 2 z_b n, travelling along ω mirrored) seen from x, by the reflection that maps one onto the other.
+    let mirrored = DVec3::new(x.x, x.y, 2.0 * z_b - x.z);
+    let w_m = DVec3::new(w.x, w.y, -w.z);
+    HalfSpacePair {
+        receiver: SourceCoords::new(x, beam, w),
+        mirror: SourceCoords::new(mirrored, beam, w_m),
+        area_over_pdf: tau * scale * scale * (s / scale).exp(),
+        beam,
+        x,
+        w,
     }
 }

@@ -1,7 +1,7 @@
 //! Gradient check, recovery of a known smooth function, and the handling of empty and noisy cells.
 
 use msnet_table::{Grid, Table};
-use msnet_train::pairs::PairBatch;
+use msnet_train::pairs::PairConfig;
 use msnet_train::{Mlp, TrainConfig, channel_data, train};
 use msnet_weights::network::{INPUTS, PAPER_ARCHITECTURE};
 use rand::{RngExt, SeedableRng};
@@ -37,56 +37,6 @@ fn analytic_gradient_matches_central_differences() {
         "worst relative gradient error over {} parameters: {worst:.2e}",
         mlp.params.len()
     );
-    assert!(worst < 1e-6, "{worst}");
-}
-
-/// The image-pair loss's gradient (`Mlp::pair_loss_and_gradient`) against central differences of its loss, with
-/// one mirror point off the grid (its network term left out).
-#[test]
-fn the_pair_loss_gradient_matches_central_differences() {
-    let mut rng = Pcg64Mcg::seed_from_u64(11);
-    let mlp = Mlp::init(PAPER_ARCHITECTURE, &mut rng);
-    let pairs = 6;
-    let mut batch = PairBatch::default();
-    for column in &mut batch.x {
-        column.extend((0..2 * pairs).map(|_| rng.random_range(-1.0..1.0)));
-    }
-    batch.target = (0..pairs).map(|_| rng.random_range(-0.3..0.6)).collect();
-    batch.scale = (0..pairs).map(|_| rng.random_range(0.5..1.5)).collect();
-    batch.mirror_inside = (0..pairs).map(|i| i != 2).collect();
-    batch.weight = (0..pairs).map(|_| rng.random_range(0.2..2.0)).collect();
-    let ln = (-0.2, 0.4);
-    let mut grad = vec![0.0; mlp.params.len()];
-    let loss = mlp.pair_loss_and_gradient(&batch, ln, &mut grad);
-    // Every pair's error inside the clamp, so every pair adds to the gradient; the loss is their mean square.
-    let y = mlp.forward(&batch.x);
-    let j = |s: usize| (ln.0 + ln.1 * y[s]).exp();
-    let r: Vec<f64> = (0..pairs)
-        .map(|i| {
-            let mirror = if batch.mirror_inside[i] { j(pairs + i) } else { 0.0 };
-            (j(i) - mirror) * batch.scale[i] - batch.target[i]
-        })
-        .collect();
-    assert!(r.iter().all(|r| r.abs() < msnet_train::mlp::PAIR_CLAMP), "{r:?}");
-    let mean_square = r.iter().zip(&batch.weight).map(|(r, w)| w * r * r).sum::<f64>()
-        / (pairs as f64 * ln.1 * ln.1);
-    assert!((loss - mean_square).abs() <= 1e-12 * mean_square, "{loss} {mean_square}");
-    let mut scratch = vec![0.0; mlp.params.len()];
-    let mut worst = 0.0_f64;
-    #[allow(clippy::needless_range_loop)]
-    // p indexes the parameter being perturbed and its gradient
-    for p in 0..mlp.params.len() {
-        let h = 1e-5;
-        let mut plus = mlp.clone();
-        plus.params[p] += h;
-        let mut minus = mlp.clone();
-        minus.params[p] -= h;
-        let numeric = (plus.pair_loss_and_gradient(&batch, ln, &mut scratch)
-            - minus.pair_loss_and_gradient(&batch, ln, &mut scratch))
-            / (2.0 * h);
-        let rel = (grad[p] - numeric).abs() / grad[p].abs().max(numeric.abs()).max(1e-3);
-        worst = worst.max(rel);
-    }
     assert!(worst < 1e-6, "{worst}");
 }
 
@@ -249,6 +199,12 @@ fn the_weights_do_not_depend_on_the_thread_count() {
         energy: 0.3,
         emphasis_refresh: 70,
         jitter: 0.5,
+        pairs: Some(PairConfig::for_material(
+            1.0,
+            [0.7; 3],
+            [0.99, 0.95, 0.9],
+            [0.5; 3],
+        )),
         ..plain
     };
     for config in [plain, every_draw] {

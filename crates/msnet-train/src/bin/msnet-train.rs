@@ -335,7 +335,6 @@ mod tests {
     }
 }
 
-
 /// The image-pair loss from --pair-weight (or the regime's) and the table's boundary calibration. Without a
 /// calibration there is no z_b: an error where --pair-weight asked for the loss, a note where the regime did.
 fn pair_loss(

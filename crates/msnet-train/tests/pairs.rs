@@ -1,0 +1,118 @@
+//! The image-pair loss (`msnet_train::pairs`): its gradient, and its canonical pairs against the renderer's image
+//! source.
+
+use glam::DVec3;
+use msnet_table::SourceCoords;
+use msnet_table::boundary::mirror;
+use msnet_train::Mlp;
+use msnet_train::pairs::{PairBatch, half_space_pair};
+use msnet_weights::network::PAPER_ARCHITECTURE;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+
+/// The image-pair loss's gradient (`Mlp::pair_loss_and_gradient`) against central differences of its loss, with
+/// one mirror point off the grid (its network term left out).
+#[test]
+fn the_pair_loss_gradient_matches_central_differences() {
+    let mut rng = Pcg64Mcg::seed_from_u64(11);
+    let mlp = Mlp::init(PAPER_ARCHITECTURE, &mut rng);
+    let pairs = 6;
+    let mut batch = PairBatch::default();
+    for column in &mut batch.x {
+        column.extend((0..2 * pairs).map(|_| rng.random_range(-1.0..1.0)));
+    }
+    batch.target = (0..pairs).map(|_| rng.random_range(-0.3..0.6)).collect();
+    batch.scale = (0..pairs).map(|_| rng.random_range(0.5..1.5)).collect();
+    batch.mirror_inside = (0..pairs).map(|i| i != 2).collect();
+    batch.weight = (0..pairs).map(|_| rng.random_range(0.2..2.0)).collect();
+    let ln = (-0.2, 0.4);
+    let mut grad = vec![0.0; mlp.params.len()];
+    let loss = mlp.pair_loss_and_gradient(&batch, ln, &mut grad);
+    // Every pair's error inside the clamp, so every pair adds to the gradient; the loss is their mean square.
+    let y = mlp.forward(&batch.x);
+    let j = |s: usize| (ln.0 + ln.1 * y[s]).exp();
+    let r: Vec<f64> = (0..pairs)
+        .map(|i| {
+            let mirror = if batch.mirror_inside[i] {
+                j(pairs + i)
+            } else {
+                0.0
+            };
+            (j(i) - mirror) * batch.scale[i] - batch.target[i]
+        })
+        .collect();
+    assert!(
+        r.iter().all(|r| r.abs() < msnet_train::mlp::PAIR_CLAMP),
+        "{r:?}"
+    );
+    let mean_square = r
+        .iter()
+        .zip(&batch.weight)
+        .map(|(r, w)| w * r * r)
+        .sum::<f64>()
+        / (pairs as f64 * ln.1 * ln.1);
+    assert!(
+        (loss - mean_square).abs() <= 1e-12 * mean_square,
+        "{loss} {mean_square}"
+    );
+    let mut scratch = vec![0.0; mlp.params.len()];
+    let mut worst = 0.0_f64;
+    #[allow(clippy::needless_range_loop)]
+    // p indexes the parameter being perturbed and its gradient
+    for p in 0..mlp.params.len() {
+        let h = 1e-5;
+        let mut plus = mlp.clone();
+        plus.params[p] += h;
+        let mut minus = mlp.clone();
+        minus.params[p] -= h;
+        let numeric = (plus.pair_loss_and_gradient(&batch, ln, &mut scratch)
+            - minus.pair_loss_and_gradient(&batch, ln, &mut scratch))
+            / (2.0 * h);
+        let rel = (grad[p] - numeric).abs() / grad[p].abs().max(numeric.abs()).max(1e-3);
+        worst = worst.max(rel);
+    }
+    assert!(worst < 1e-6, "{worst}");
+}
+
+/// Each canonical pair is the receiver and the renderer's image source of `msnet_render`'s boundary model: the
+/// mirror point's coordinates are those of the receiver seen from the image source at 2 z_b n (n the outward
+/// normal), travelling along ω mirrored about the boundary (`msnet_table::boundary::mirror`), with the same
+/// direction w; the receiver lies in the medium, the beam enters it, and the density of the offsets integrates to
+/// the plane's area (the mean of area / pdf over draws is unbiased for the area of a disc).
+#[test]
+fn half_space_pairs_are_the_receiver_and_its_image_source() {
+    let mut rng = Pcg64Mcg::seed_from_u64(4);
+    let (z_b, scale) = (2.3, 4.0);
+    let n = DVec3::Z;
+    let radius = 10.0;
+    let (mut disc, mut disc2, draws) = (0.0, 0.0, 200_000);
+    for _ in 0..draws {
+        let u: [f64; 7] = std::array::from_fn(|_| rng.random::<f64>());
+        let pair = half_space_pair(u, z_b, scale);
+        assert!(pair.x.z <= 0.0 && pair.beam.dot(n) < 0.0 && pair.w.dot(n) > 0.0);
+        let at = |c: SourceCoords| [c.rho, c.z, c.theta, c.phi];
+        assert_eq!(
+            at(pair.receiver),
+            at(SourceCoords::new(pair.x, pair.beam, pair.w))
+        );
+        let image = SourceCoords::new(pair.x - n * (2.0 * z_b), mirror(pair.beam, n), pair.w);
+        for (a, b) in at(pair.mirror).iter().zip(at(image)) {
+            assert!((a - b).abs() < 1e-9, "{:?} against {image:?}", pair.mirror);
+        }
+        let offset = (pair.x + pair.w * (-pair.x.z / pair.w.z))
+            .truncate()
+            .length();
+        if offset < radius {
+            disc += pair.area_over_pdf;
+            disc2 += pair.area_over_pdf * pair.area_over_pdf;
+        }
+    }
+    // The estimate of the disc's area, within four of its standard errors (estimated from the same draws).
+    let area = std::f64::consts::PI * radius * radius;
+    let mean = disc / draws as f64;
+    let stderr = ((disc2 / draws as f64 - mean * mean) / draws as f64).sqrt();
+    assert!(
+        (mean - area).abs() < 4.0 * stderr,
+        "{mean} against {area} (standard error {stderr})"
+    );
+}
