@@ -158,6 +158,43 @@ fn train_refuses_absurd_flags_and_extreme_axes_before_writing() {
         ],
         &["table.json", "rho"],
     );
+    // The image-pair loss: a weight out of range, and one asked of a table without the boundary calibration that
+    // gives the pairs their extrapolation distance.
+    runs.error(
+        "msnet-train",
+        &["--table", &t, "--out", &w_dir, "--pair-weight", "-1"],
+        &["--pair-weight"],
+    );
+    let uncalibrated = dir.join("uncalibrated-table");
+    std::fs::create_dir_all(&uncalibrated).unwrap();
+    for f in ["table.npy", "table_stderr.npy"] {
+        std::fs::copy(table.join(f), uncalibrated.join(f)).unwrap();
+    }
+    let mut meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(table.join("table.json")).unwrap()).unwrap();
+    assert!(
+        meta.as_object_mut()
+            .unwrap()
+            .remove("boundary-calibration")
+            .is_some()
+    );
+    std::fs::write(uncalibrated.join("table.json"), meta.to_string()).unwrap();
+    runs.error(
+        "msnet-train",
+        &[
+            "--table",
+            &s(&uncalibrated),
+            "--out",
+            &w_dir,
+            "--pair-weight",
+            "1",
+            "--iterations",
+            "5",
+            "--batch",
+            "16",
+        ],
+        &["--pair-weight", "boundary-calibration"],
+    );
     assert!(!weights_dir.exists(), "a refused training wrote its folder");
     runs.success(
         "msnet-train",

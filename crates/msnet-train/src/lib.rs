@@ -23,7 +23,12 @@
 //! the table's multilinear interpolation there ([`jittered_sample`]) instead of at its centre: trained at the
 //! centres only, the networks were right there and dark between them ([`NEAR_JITTER`]).
 //!
-//! It knows nothing of rendering; it reads tables through `msnet-table` and writes through `msnet-weights`.
+//! **Image pairs.** With [`TrainConfig::pairs`] each step also trains the difference J(x) − J(x′) of a receiver and
+//! its mirror image about the extrapolated boundary, which the renderer's image model takes ([`pairs`]): on
+//! far-reaching grids, where the networks' render was 0.06–0.13 from the table's with the ln-J loss alone.
+//!
+//! It knows nothing of the renderer (the pairs' mirror is `msnet_table::boundary`'s image model, which the renderer
+//! shares); it reads tables through `msnet-table` and writes through `msnet-weights`.
 
 pub mod batch;
 pub mod draws;

@@ -103,8 +103,12 @@ pub const FAR_ENERGY: f64 = 0.5;
 /// two-pass batches of [`crate::batch`] (session 16) it is 15.5–19.9 s with them.
 pub const NEAR_JITTER: f64 = 1.0;
 
-/// The image-pair loss's weight on far-reaching grids ([`Regime::pair_weight`], [`crate::pairs`]). MEASUREMENTS
-/// TO COME.
+/// The image-pair loss's weight on far-reaching grids ([`Regime::pair_weight`], [`crate::pairs`]): 1. Lowfat
+/// milk's order-3+ render with the networks against the full table's (512 frames, training seeds 1 / 2 / 3,
+/// session 17): on the lowfat pipeline's table (32 × 50 × 16 × 8, 57 632 photons) 0.0502 / 0.0480 / 0.0671
+/// against 0.0793 / 0.0795 / 0.0904 with the ln-J loss alone, on the thick sphere's 400 000-photon scene table
+/// (64 × 100 × 32 × 16) 0.0500 / 0.0691 / 0.0936 against 0.0807 / 0.1107 / 0.0850. Weight 4 on the latter:
+/// 0.0589 (seed 1). Training the pipeline's table took 136.7 s against 108.4 s without (seed 1, two cores).
 pub const FAR_PAIR_WEIGHT: f64 = 1.0;
 
 /// msnet-train's defaults for a table, decided once by whether it is [`far_reaching`].

@@ -76,8 +76,10 @@ struct Args {
     /// Weight of the image-pair loss against the ln-J loss (msnet_train::pairs): the difference J(x) - J(x')
     /// that the renderer's boundary model takes (x' the receiver mirrored about the extrapolated boundary),
     /// trained on a canonical lit half-space with the table's calibrated k; 0 trains on ln J alone (the
-    /// paper's loss). Needs the table's boundary calibration. Default: 1 on grids reaching beyond 200 mfp
-    /// (FIGURES), 0 on the others (whole milk's render is within 3 % of the table's without it).
+    /// paper's loss). Needs the table's boundary calibration. Default: 1 on grids reaching beyond 200 mfp (lowfat
+    /// milk's pipeline table, seeds 1 / 2 / 3: the order-3+ render 0.050 / 0.048 / 0.067 from the table's against
+    /// 0.079 / 0.080 / 0.090 without), 0 on the others (whole milk's render is within 3 % of the table's without
+    /// it, and the pairs would double its training).
     #[arg(long)]
     pair_weight: Option<f64>,
     /// Warp of the spatial inputs (ρ, z) before their map to [-1, 1]. polar (what auto picks) gives the networks
@@ -317,24 +319,6 @@ fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use clap::ValueEnum;
-
-    /// `--warp`'s values other than auto are the names the inputs hash records (auto records what it chose).
-    #[test]
-    fn warp_values_are_the_warps_names() {
-        for v in WarpArg::value_variants() {
-            let value = v.to_possible_value().unwrap();
-            match v.fixed() {
-                Some(w) => assert_eq!(value.get_name(), w.name()),
-                None => assert_eq!(value.get_name(), "auto"),
-            }
-        }
-    }
-}
-
 /// The image-pair loss from --pair-weight (or the regime's) and the table's boundary calibration. Without a
 /// calibration there is no z_b: an error where --pair-weight asked for the loss, a note where the regime did.
 fn pair_loss(
@@ -363,4 +347,22 @@ fn pair_loss(
         m.albedo,
         m.g,
     )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::ValueEnum;
+
+    /// `--warp`'s values other than auto are the names the inputs hash records (auto records what it chose).
+    #[test]
+    fn warp_values_are_the_warps_names() {
+        for v in WarpArg::value_variants() {
+            let value = v.to_possible_value().unwrap();
+            match v.fixed() {
+                Some(w) => assert_eq!(value.get_name(), w.name()),
+                None => assert_eq!(value.get_name(), "auto"),
+            }
+        }
+    }
 }
