@@ -158,11 +158,11 @@ fn train_refuses_absurd_flags_and_extreme_axes_before_writing() {
         ],
         &["table.json", "rho"],
     );
-    // The image-pair loss: a weight out of range, and one asked of a table without the boundary calibration that
+    // The image-pair loss: a weight that is not finite, and one asked of a table without the boundary calibration that
     // gives the pairs their extrapolation distance.
     runs.error(
         "msnet-train",
-        &["--table", &t, "--out", &w_dir, "--pair-weight", "-1"],
+        &["--table", &t, "--out", &w_dir, "--pair-weight", "inf"],
         &["--pair-weight"],
     );
     let uncalibrated = dir.join("uncalibrated-table");

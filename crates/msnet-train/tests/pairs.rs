@@ -56,21 +56,11 @@ fn the_pair_loss_gradient_matches_central_differences() {
         "{loss} {mean_square}"
     );
     let mut scratch = vec![0.0; mlp.params.len()];
-    let mut worst = 0.0_f64;
-    #[allow(clippy::needless_range_loop)]
-    // p indexes the parameter being perturbed and its gradient
-    for p in 0..mlp.params.len() {
-        let h = 1e-5;
-        let mut plus = mlp.clone();
-        plus.params[p] += h;
-        let mut minus = mlp.clone();
-        minus.params[p] -= h;
-        let numeric = (plus.pair_loss_and_gradient(&batch, ln, &mut scratch)
-            - minus.pair_loss_and_gradient(&batch, ln, &mut scratch))
-            / (2.0 * h);
-        let rel = (grad[p] - numeric).abs() / grad[p].abs().max(numeric.abs()).max(1e-3);
-        worst = worst.max(rel);
-    }
+    let mut probe = mlp.clone();
+    let worst = msnet_testkit::worst_gradient_error(&mlp.params, &grad, 1e-5, |params| {
+        probe.params.copy_from_slice(params);
+        probe.pair_loss_and_gradient(&batch, ln, &mut scratch)
+    });
     assert!(worst < 1e-6, "{worst}");
 }
 

@@ -18,21 +18,11 @@ fn analytic_gradient_matches_central_differences() {
     let mut grad = vec![0.0; mlp.params.len()];
     mlp.loss_and_gradient(&x, &t, &mut grad);
     let mut scratch = vec![0.0; mlp.params.len()];
-    let mut worst = 0.0_f64;
-    #[allow(clippy::needless_range_loop)]
-    // p indexes the parameter being perturbed and its gradient
-    for p in 0..mlp.params.len() {
-        let h = 1e-5;
-        let mut plus = mlp.clone();
-        plus.params[p] += h;
-        let mut minus = mlp.clone();
-        minus.params[p] -= h;
-        let numeric = (plus.loss_and_gradient(&x, &t, &mut scratch)
-            - minus.loss_and_gradient(&x, &t, &mut scratch))
-            / (2.0 * h);
-        let rel = (grad[p] - numeric).abs() / grad[p].abs().max(numeric.abs()).max(1e-3);
-        worst = worst.max(rel);
-    }
+    let mut probe = mlp.clone();
+    let worst = msnet_testkit::worst_gradient_error(&mlp.params, &grad, 1e-5, |params| {
+        probe.params.copy_from_slice(params);
+        probe.loss_and_gradient(&x, &t, &mut scratch)
+    });
     println!(
         "worst relative gradient error over {} parameters: {worst:.2e}",
         mlp.params.len()
