@@ -24,10 +24,13 @@ use crate::ChannelData;
 
 /// Pairs per step ([`PairConfig::count`]).
 pub const PAIR_COUNT: usize = 256;
-/// The fraction of the iterations after which the pair loss is added ([`PairConfig::start`]): the first quarter
-/// trains on ln J alone, so that the network's J, whose exponential the pair loss differentiates, is already
-/// near the table's.
-pub const PAIR_START: f64 = 0.25;
+/// The fraction of the iterations after which the pair loss is added ([`PairConfig::start`]): 0, from the first
+/// step (the clamp of [`crate::Mlp::pair_loss_and_gradient`] keeps the untrained network's pairs from diverging).
+/// Starting after the first quarter (ln J alone until then, session 17's first choice) was worse on four seed
+/// and table pairs of five: lowfat milk's order-3+ render against the table's, pipeline table seeds 1 / 2 / 3
+/// 0.0563 / 0.0299 / 0.0475 from the start against 0.0502 / 0.0480 / 0.0671, the 400 000-photon scene table
+/// seeds 1 / 2 0.0402 / 0.0362 against 0.0500 / 0.0691.
+pub const PAIR_START: f64 = 0.0;
 
 /// How the pair loss is used.
 #[derive(Debug, Clone, Copy, PartialEq)]

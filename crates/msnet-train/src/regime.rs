@@ -105,10 +105,11 @@ pub const NEAR_JITTER: f64 = 1.0;
 
 /// The image-pair loss's weight on far-reaching grids ([`Regime::pair_weight`], [`crate::pairs`]): 1. Lowfat
 /// milk's order-3+ render with the networks against the full table's (512 frames, training seeds 1 / 2 / 3,
-/// session 17): on the lowfat pipeline's table (32 × 50 × 16 × 8, 57 632 photons) 0.0502 / 0.0480 / 0.0671
-/// against 0.0793 / 0.0795 / 0.0904 with the ln-J loss alone, on the thick sphere's 400 000-photon scene table
-/// (64 × 100 × 32 × 16) 0.0500 / 0.0691 / 0.0936 against 0.0807 / 0.1107 / 0.0850. Weight 4 on the latter:
-/// 0.0589 (seed 1). Training the pipeline's table took 136.7 s against 108.4 s without (seed 1, two cores).
+/// session 17, pairs from the first step): on the lowfat pipeline's table (32 × 50 × 16 × 8, 57 632 photons)
+/// 0.0563 / 0.0299 / 0.0475 against 0.0793 / 0.0795 / 0.0904 with the ln-J loss alone, on the thick sphere's
+/// 400 000-photon scene table (64 × 100 × 32 × 16) 0.0402 / 0.0362 / 0.0509 against 0.0807 / 0.1107 / 0.0850.
+/// Weight 4 (pairs after the first quarter, on the latter, seed 1): 0.0589 against weight 1's 0.0500. Training
+/// the pipeline's table took 136.7 s against 108.4 s without (pairs after the first quarter, seed 1, two cores).
 pub const FAR_PAIR_WEIGHT: f64 = 1.0;
 
 /// msnet-train's defaults for a table, decided once by whether it is [`far_reaching`].

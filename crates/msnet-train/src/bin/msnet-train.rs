@@ -77,7 +77,7 @@ struct Args {
     /// that the renderer's boundary model takes (x' the receiver mirrored about the extrapolated boundary),
     /// trained on a canonical lit half-space with the table's calibrated k; 0 trains on ln J alone (the
     /// paper's loss). Needs the table's boundary calibration. Default: 1 on grids reaching beyond 200 mfp (lowfat
-    /// milk's pipeline table, seeds 1 / 2 / 3: the order-3+ render 0.050 / 0.048 / 0.067 from the table's against
+    /// milk's pipeline table, seeds 1 / 2 / 3: the order-3+ render 0.056 / 0.030 / 0.048 from the table's against
     /// 0.079 / 0.080 / 0.090 without), 0 on the others (whole milk's render is within 3 % of the table's without
     /// it, and the pairs would double its training).
     #[arg(long)]
