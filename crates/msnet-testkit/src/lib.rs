@@ -237,6 +237,28 @@ pub fn gauss_legendre_unit(n: usize) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The worst relative error of an analytic gradient `analytic` of `loss` at `params` against central differences
+/// of step `h`, per parameter |g − numeric| / max(|g|, |numeric|, 1e-3).
+pub fn worst_gradient_error(
+    params: &[f64],
+    analytic: &[f64],
+    h: f64,
+    mut loss: impl FnMut(&[f64]) -> f64,
+) -> f64 {
+    let mut shifted = params.to_vec();
+    let mut worst = 0.0_f64;
+    for (p, &g) in analytic.iter().enumerate() {
+        shifted[p] = params[p] + h;
+        let plus = loss(&shifted);
+        shifted[p] = params[p] - h;
+        let minus = loss(&shifted);
+        shifted[p] = params[p];
+        let numeric = (plus - minus) / (2.0 * h);
+        worst = worst.max((g - numeric).abs() / g.abs().max(numeric.abs()).max(1e-3));
+    }
+    worst
+}
+
 #[cfg(test)]
 mod tests {
 
@@ -290,26 +312,4 @@ mod tests {
         let bad = chi2_sphere(200_000, 11, 11, uniform(0.05), |_| 1.0 / (4.0 * PI));
         assert!(bad.p_value < 1e-6, "{bad:?}");
     }
-}
-
-/// The worst relative error of an analytic gradient `analytic` of `loss` at `params` against central differences
-/// of step `h`, per parameter |g − numeric| / max(|g|, |numeric|, 1e-3).
-pub fn worst_gradient_error(
-    params: &[f64],
-    analytic: &[f64],
-    h: f64,
-    mut loss: impl FnMut(&[f64]) -> f64,
-) -> f64 {
-    let mut shifted = params.to_vec();
-    let mut worst = 0.0_f64;
-    for (p, &g) in analytic.iter().enumerate() {
-        shifted[p] = params[p] + h;
-        let plus = loss(&shifted);
-        shifted[p] = params[p] - h;
-        let minus = loss(&shifted);
-        shifted[p] = params[p];
-        let numeric = (plus - minus) / (2.0 * h);
-        worst = worst.max((g - numeric).abs() / g.abs().max(numeric.abs()).max(1e-3));
-    }
-    worst
 }
