@@ -286,18 +286,13 @@ fn mutated_inputs_through_the_renderer() {
             "32",
         ],
     );
-    let meta: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(table.join("table.json")).unwrap()).unwrap();
+    let meta = table_meta(&table);
     for (i, (label, text)) in msnet_tests::json_mutations(&meta, &mut rng, 30)
         .iter()
         .enumerate()
     {
         let t = dir.join(format!("t{i}"));
-        std::fs::create_dir_all(&t).unwrap();
-        for f in ["table.npy", "table_stderr.npy"] {
-            std::fs::copy(table.join(f), t.join(f)).unwrap();
-        }
-        std::fs::write(t.join("table.json"), text).unwrap();
+        table_with_meta(&table, &t, text);
         let out = dir.join(format!("t{i}.exr"));
         check(
             &mut runs,

@@ -47,9 +47,7 @@ fn trained(runs: &mut Runs, tag: &str) -> Trained {
 
 /// A copy of `table`'s values whose table.json declares 4001 φ points: a grid its data does not fit.
 fn table_with_a_huge_phi_axis(dir: &Path, table: &Path) -> std::path::PathBuf {
-    let meta: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(table.join("table.json")).unwrap()).unwrap();
-    let mut big = meta.clone();
+    let mut big = table_meta(table);
     for c in 0..3 {
         big["axes"][c]["phi"] = serde_json::json!(
             (0..=4000)
@@ -132,18 +130,13 @@ fn train_refuses_absurd_flags_and_extreme_axes_before_writing() {
         &["--emphasis"],
     );
     let extreme = dir.join("extreme-table");
-    std::fs::create_dir_all(&extreme).unwrap();
-    for f in ["table.npy", "table_stderr.npy"] {
-        std::fs::copy(table.join(f), extreme.join(f)).unwrap();
-    }
-    let mut meta: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(table.join("table.json")).unwrap()).unwrap();
+    let mut meta = table_meta(&table);
     for c in 0..3 {
         for e in meta["axes"][c]["rho"].as_array_mut().unwrap() {
             *e = (e.as_f64().unwrap() * 1e40).into();
         }
     }
-    std::fs::write(extreme.join("table.json"), meta.to_string()).unwrap();
+    table_with_meta(&table, &extreme, &meta.to_string());
     runs.error(
         "msnet-train",
         &[
@@ -166,19 +159,14 @@ fn train_refuses_absurd_flags_and_extreme_axes_before_writing() {
         &["--pair-weight"],
     );
     let uncalibrated = dir.join("uncalibrated-table");
-    std::fs::create_dir_all(&uncalibrated).unwrap();
-    for f in ["table.npy", "table_stderr.npy"] {
-        std::fs::copy(table.join(f), uncalibrated.join(f)).unwrap();
-    }
-    let mut meta: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(table.join("table.json")).unwrap()).unwrap();
+    let mut meta = table_meta(&table);
     assert!(
         meta.as_object_mut()
             .unwrap()
             .remove("boundary-calibration")
             .is_some()
     );
-    std::fs::write(uncalibrated.join("table.json"), meta.to_string()).unwrap();
+    table_with_meta(&table, &uncalibrated, &meta.to_string());
     runs.error(
         "msnet-train",
         &[

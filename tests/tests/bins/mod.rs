@@ -136,6 +136,20 @@ pub fn precompute(runs: &mut Runs, dir: &Path, seed: &str) {
     );
 }
 
+/// The `table.json` of the table in `table`, parsed.
+pub fn table_meta(table: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(table.join("table.json")).unwrap()).unwrap()
+}
+
+/// A copy of the table in `table` at `out` with `meta_text` as its `table.json`.
+pub fn table_with_meta(table: &Path, out: &Path, meta_text: &str) {
+    std::fs::create_dir_all(out).unwrap();
+    for f in ["table.npy", "table_stderr.npy"] {
+        std::fs::copy(table.join(f), out.join(f)).unwrap();
+    }
+    std::fs::write(out.join("table.json"), meta_text).unwrap();
+}
+
 /// A tiny scene (`w`x`h`) from the thick-sphere fixture, written into `dir`.
 pub fn tiny_scene(dir: &Path, w: u64, h: u64) -> PathBuf {
     let text = std::fs::read_to_string(workspace_root().join("fixtures/scenes/thick-sphere.json"))
