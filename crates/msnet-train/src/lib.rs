@@ -372,8 +372,11 @@ pub fn train_channel_with_progress(
     let mut pair_rng = Pcg64Mcg::seed_from_u64(
         config.seed.wrapping_mul(0xD1B5_4A32_D192_ED03) ^ (channel as u64 + 0x9A1C),
     );
-    let (mut pair_batch, mut pair_grad) =
-        (pairs::PairBatch::default(), vec![0.0; mlp.params.len()]);
+    let (mut pair_batch, mut pair_scales, mut pair_grad) = (
+        pairs::PairBatch::default(),
+        Vec::new(),
+        vec![0.0; mlp.params.len()],
+    );
     let mut running = 0.0;
     let mut running_n = 0;
     for it in 1..=config.iterations {
@@ -413,6 +416,8 @@ pub fn train_channel_with_progress(
                             mlp.pair_loss_and_gradient(
                                 &pair_batch,
                                 (data.ln_mean, data.ln_std),
+                                None,
+                                &mut pair_scales,
                                 &mut pair_grad,
                             );
                         }

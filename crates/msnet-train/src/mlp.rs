@@ -272,20 +272,30 @@ impl Mlp {
         }
     }
 
-    /// The image-pair loss ([`crate::pairs`]) over `pairs` and its gradient (written to `grad`): with the
-    /// networks' J = exp(μ + σ y) (`ln` = (μ, σ), the targets' standardisation), per pair the relative error of
-    /// the difference r = (N(x) − N(x′)) / T(x) − target, and the loss mean r² / σ²; a pair with |r| above
-    /// [`PAIR_CLAMP`] counts PAIR_CLAMP² and adds no gradient (the ln-J loss brings it back)
-    /// (standardised units, as the ln-J loss, where an error r in J is r / σ in y).
+    /// The image-pair loss ([`crate::pairs`]) over `pairs` and its gradient (written to `grad`). With the
+    /// networks' J = exp(μ + σ y) (`ln` = (μ, σ), the targets' standardisation) and ΔN = N(x) − N(x′), ΔT the
+    /// table's: per pair the relative error r = (ΔN − ΔT) / D and the weight w = a D / mean(a D), a the pair's
+    /// area over its density and D = max(ΔN, [`crate::pairs::DIFFERENCE_FLOOR`] N(x)); the loss is mean w r² / σ²
+    /// (standardised units, as the ln-J loss, where an error r in J is r / σ in y). w r² = a (ΔN − ΔT)² / D, a
+    /// pixel's squared error in units of the pair's light. D comes from the network, not the table, and is held
+    /// fixed in the gradient: over the table's noise, a D the noisy ΔT set would pull ΔN to the harmonic mean of
+    /// ΔT, below its mean (with D = max(ΔT, 0.05 T(x)) lowfat milk's networks rendered 0.7–2.3 % below the
+    /// table, and weighting the pairs 4 × lowered them further). A pair with |r| above [`PAIR_CLAMP`] counts
+    /// PAIR_CLAMP² and adds no gradient (the ln-J loss brings it back). `scales`, where given, are the D to use
+    /// (the gradient check's frozen ones); the D used are left in `used`.
     pub fn pair_loss_and_gradient(
         &self,
         pairs: &crate::pairs::PairBatch,
         ln: (f64, f64),
+        scales: Option<&[f64]>,
+        used: &mut Vec<f64>,
         grad: &mut [f64],
     ) -> f64 {
         on_widest_vectors!(self.pair_loss_and_gradient_body(
             pairs: &crate::pairs::PairBatch,
             ln: (f64, f64),
+            scales: Option<&[f64]>,
+            used: &mut Vec<f64>,
             grad: &mut [f64]
         ) -> f64)
     }
@@ -295,34 +305,50 @@ impl Mlp {
         &self,
         pairs: &crate::pairs::PairBatch,
         (mu, sigma): (f64, f64),
+        scales: Option<&[f64]>,
+        used: &mut Vec<f64>,
         grad: &mut [f64],
     ) -> f64 {
         let p = pairs.len();
-        if p == 0 {
-            grad.fill(0.0);
-            return 0.0;
-        }
         let x = pairs.x.each_ref().map(|c| c.as_slice());
         let (h1, h2, y) = self.forward_cached_body(x, 2 * p);
-        let mut dy = vec![0.0; 2 * p];
-        let mut loss = 0.0;
-        for i in 0..p {
-            let na = (mu + sigma * y[i]).exp();
+        let j = |s: usize| (mu + sigma * y[s]).exp();
+        let net = |i: usize| {
             let nb = if pairs.mirror_inside[i] {
-                (mu + sigma * y[p + i]).exp()
+                j(p + i)
             } else {
                 0.0
             };
-            let r = (na - nb) * pairs.scale[i] - pairs.target[i];
-            let weight = pairs.weight[i];
+            (j(i), nb)
+        };
+        used.clear();
+        used.extend((0..p).map(|i| match scales {
+            Some(d) => d[i],
+            None => {
+                let (na, nb) = net(i);
+                (na - nb).max(crate::pairs::DIFFERENCE_FLOOR * na)
+            }
+        }));
+        let mean = (0..p).map(|i| pairs.area[i] * used[i]).sum::<f64>() / p.max(1) as f64;
+        if p == 0 || !(mean > 0.0 && mean.is_finite()) {
+            grad.fill(0.0);
+            return 0.0;
+        }
+        let mut dy = vec![0.0; 2 * p];
+        let mut loss = 0.0;
+        for i in 0..p {
+            let (na, nb) = net(i);
+            let d = used[i];
+            let r = (na - nb - pairs.difference[i]) / d;
+            let weight = pairs.area[i] * d / mean;
             if !(r.abs() <= PAIR_CLAMP) {
                 loss += weight * PAIR_CLAMP * PAIR_CLAMP;
                 continue;
             }
             loss += weight * r * r;
-            let d = 2.0 * weight * r * pairs.scale[i] / (p as f64 * sigma);
-            dy[i] = d * na;
-            dy[p + i] = -d * nb;
+            let g = 2.0 * weight * r / (d * p as f64 * sigma);
+            dy[i] = g * na;
+            dy[p + i] = -g * nb;
         }
         self.backward_body(x, &h1, &h2, &dy, grad);
         loss / (p as f64 * sigma * sigma)

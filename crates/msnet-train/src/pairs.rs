@@ -9,9 +9,10 @@
 //! distant light, seen by a camera ([`fill_half_space_pairs`]). Its z_b comes from the table's own boundary
 //! calibration (k, fitted by the precompute stage to an exact simulation), the lateral scale of the sources from
 //! the material (one transport mean free path); nothing in it depends on the scene rendered. Each step adds
-//! [`PairConfig::count`] pairs' loss Σ wᵢ ((N(xᵢ) − N(xᵢ′)) − (T(xᵢ) − T(xᵢ′)))² / T(xᵢ)², N the network's J,
-//! T the table's multilinear interpolation, to the ln-J loss, in its standardised units
-//! ([`crate::Mlp::pair_loss_and_gradient`]).
+//! [`PairConfig::count`] pairs' loss Σ aᵢ (ΔNᵢ − ΔTᵢ)² / Dᵢ to the ln-J loss, in its standardised units: ΔN =
+//! N(x) − N(x′) with N the network's J, ΔT the same of T, the table's multilinear interpolation, aᵢ the pair's
+//! area over its density (its weight in a pixel's sum) and D the network's own difference, held fixed
+//! ([`crate::Mlp::pair_loss_and_gradient`]): a pixel's squared error, in units of each pair's light.
 
 use glam::DVec3;
 use msnet_table::SourceCoords;
@@ -31,6 +32,9 @@ pub const PAIR_COUNT: usize = 256;
 /// 0.0563 / 0.0299 / 0.0475 from the start against 0.0502 / 0.0480 / 0.0671, the 400 000-photon scene table
 /// seeds 1 / 2 0.0402 / 0.0362 against 0.0500 / 0.0691.
 pub const PAIR_START: f64 = 0.0;
+/// The smallest difference D a pair's error is taken relative to, as a fraction of the network's J at the
+/// receiver ([`crate::Mlp::pair_loss_and_gradient`]).
+pub const DIFFERENCE_FLOOR: f64 = 0.05;
 
 /// How the pair loss is used.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -63,35 +67,33 @@ impl PairConfig {
     }
 }
 
-/// One step's pairs: `x` holds the receivers, then their mirror points (`x[i][s]`); per pair the target
-/// (T(x) − T(x′)) / T(x), 1 / T(x), and whether the mirror point lies on the grid (outside it J is 0 for the
-/// networks as for the table).
+/// One step's pairs: `x` holds the receivers, then their mirror points (`x[i][s]`); per pair the table's
+/// difference T(x) − T(x′), the sources' area over the offset's density (the pair's weight in a pixel's sum), and
+/// whether the mirror point lies on the grid (outside it J is 0 for the networks as for the table).
 #[derive(Debug, Clone, Default)]
 pub struct PairBatch {
     pub x: [Vec<f64>; INPUTS],
-    pub target: Vec<f64>,
-    pub scale: Vec<f64>,
+    pub difference: Vec<f64>,
+    pub area: Vec<f64>,
     pub mirror_inside: Vec<bool>,
-    /// Per pair, its weight in the loss (mean 1 over the batch).
-    pub weight: Vec<f64>,
 }
 
 impl PairBatch {
     pub fn len(&self) -> usize {
-        self.target.len()
+        self.difference.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.target.is_empty()
+        self.difference.is_empty()
     }
 }
 
 /// Draw `count` pairs as the camera of a half-space lit by a distant light sees them: the boundary z = 0 (outward
 /// normal +z), a source at the origin entering along ω (incidence cosine μᵢ ∝ μ), a receiver at optical depth
-/// t μ_c below a point of the surface offset from the source by s (area density ∝ e^{−s/ℓ}, uniform azimuth), t
-/// exponential (the camera ray's transmittance × σt), and the direction to the camera w (μ_c uniform, azimuth
-/// uniform); the mirror point about the plane z = z_b with w mirrored. Each pair weighs area / pdf × T(x)
-/// (normalised to mean 1): a lit pixel's sum of the pairs' differences, each relative to T(x).
+/// t μ_c below a point of the surface offset from the source by s (area density ∝ (s² + ℓ²)^{−3/2}, uniform
+/// azimuth: [`half_space_pair`]), t exponential (the camera ray's transmittance × σt), and the direction to the
+/// camera w (μ_c uniform, azimuth uniform); the mirror point about the plane z = z_b with w mirrored. A lit
+/// pixel's light is the mean over the pairs of area / pdf × (J(x) − J(x′)).
 pub fn fill_half_space_pairs(
     data: &ChannelData,
     z_b: f64,
@@ -105,14 +107,13 @@ pub fn fill_half_space_pairs(
     let table = data.table;
     let mut a_rows = Vec::with_capacity(count);
     let mut b_rows = Vec::with_capacity(count);
-    out.target.clear();
-    out.scale.clear();
+    out.difference.clear();
+    out.area.clear();
     out.mirror_inside.clear();
-    out.weight.clear();
     let mut tries = 0usize;
     while a_rows.len() < count && tries < 64 * count {
         tries += 1;
-        let u: [f64; 7] = std::array::from_fn(|_| rng.random::<f64>());
+        let u: [f64; 6] = std::array::from_fn(|_| rng.random::<f64>());
         let pair = half_space_pair(u, z_b, scale);
         let c = pair.receiver;
         if !covers(c.rho, c.z, rho_max, z_min, z_max) {
@@ -131,14 +132,9 @@ pub fn fill_half_space_pairs(
         };
         a_rows.push(data.norm.inputs_f64([c.rho, c.z, c.theta, c.phi]));
         b_rows.push(data.norm.inputs_f64([m.rho, m.z, m.theta, m.phi]));
-        out.target.push((t_a - t_b) / t_a);
-        out.scale.push(1.0 / t_a);
+        out.difference.push(t_a - t_b);
+        out.area.push(pair.area_over_pdf);
         out.mirror_inside.push(inside);
-        out.weight.push(pair.area_over_pdf * t_a);
-    }
-    let mean = out.weight.iter().sum::<f64>() / out.weight.len().max(1) as f64;
-    if mean > 0.0 && mean.is_finite() {
-        out.weight.iter_mut().for_each(|w| *w /= mean);
     }
     for (i, column) in out.x.iter_mut().enumerate() {
         column.clear();
@@ -152,7 +148,7 @@ pub fn fill_half_space_pairs(
 pub struct HalfSpacePair {
     pub receiver: SourceCoords,
     pub mirror: SourceCoords,
-    /// The sources' area over the offset's density at this one (2π ℓ² e^{s/ℓ}).
+    /// The sources' area over the offset's density at this one (2π (s² + ℓ²)^{3/2} / ℓ).
     pub area_over_pdf: f64,
     /// The beam's direction ω, the receiver x (the source at the origin, the boundary z = 0, the medium below)
     /// and the direction to the camera w.
@@ -161,20 +157,25 @@ pub struct HalfSpacePair {
     pub w: DVec3,
 }
 
-/// The pair of [`fill_half_space_pairs`] drawn from seven uniforms `u`: μᵢ = √u₀, the offset s from the density
-/// s e^{−s/ℓ} / ℓ² (the sum of two exponentials, u₁ u₂) at azimuth 2π u₃, μ_c = u₄ at azimuth 2π u₅, and the
-/// camera ray's optical length t = −ln(1 − u₆) to the receiver.
-pub fn half_space_pair(u: [f64; 7], z_b: f64, scale: f64) -> HalfSpacePair {
+/// The pair of [`fill_half_space_pairs`] drawn from six uniforms `u`: μᵢ = √u₀, the offset s from the density
+/// s ℓ / (s² + ℓ²)^{3/2} (by inversion of its distribution 1 − ℓ / √(s² + ℓ²) at u₁) at azimuth 2π u₂, μ_c = u₃
+/// at azimuth 2π u₄, and the camera ray's optical length t = −ln(1 − u₅) to the receiver.
+///
+/// The offsets' density falls as 1/s² where a half-space's diffuse exitance does (1/s³ per area beyond the
+/// extrapolation distance, inside the diffusion length): the pairs land where a pixel's light comes from. The
+/// earlier density s e^{−s/ℓ} / ℓ² fell off exponentially, and the pairs beyond 9 ℓ (0.1 % of the draws) held
+/// 13–36 % of the weight on lowfat milk's pipeline table: about one pair of a step's 256 carried its gradient.
+pub fn half_space_pair(u: [f64; 6], z_b: f64, scale: f64) -> HalfSpacePair {
     let tau = std::f64::consts::TAU;
     let mu_i = u[0].sqrt();
     let beam = DVec3::new((1.0 - mu_i * mu_i).max(0.0).sqrt(), 0.0, -mu_i);
-    let s = -scale * (u[1] * u[2]).max(1e-300).ln();
-    let azimuth = tau * u[3];
-    let mu_c = u[4].max(1e-6);
-    let cam_azimuth = tau * u[5];
+    let s = scale * ((1.0 - u[1]).powi(-2) - 1.0).max(0.0).sqrt();
+    let azimuth = tau * u[2];
+    let mu_c = u[3].max(1e-6);
+    let cam_azimuth = tau * u[4];
     let sc = (1.0 - mu_c * mu_c).max(0.0).sqrt();
     let w = DVec3::new(sc * cam_azimuth.cos(), sc * cam_azimuth.sin(), mu_c);
-    let t = -(1.0 - u[6]).ln();
+    let t = -(1.0 - u[5]).ln();
     let x = DVec3::new(s * azimuth.cos(), s * azimuth.sin(), 0.0) + w * (-t);
     // The receiver and its direction mirrored about the extrapolated plane z = z_b: the renderer's image source
     // (at 2 z_b n, travelling along ω mirrored) seen from x, by the reflection that maps one onto the other.
@@ -183,7 +184,7 @@ pub fn half_space_pair(u: [f64; 7], z_b: f64, scale: f64) -> HalfSpacePair {
     HalfSpacePair {
         receiver: SourceCoords::new(x, beam, w),
         mirror: SourceCoords::new(mirrored, beam, w_m),
-        area_over_pdf: tau * scale * scale * (s / scale).exp(),
+        area_over_pdf: tau * (s * s + scale * scale).powf(1.5) / scale,
         beam,
         x,
         w,

@@ -5,13 +5,14 @@ use glam::DVec3;
 use msnet_table::SourceCoords;
 use msnet_table::boundary::mirror;
 use msnet_train::Mlp;
-use msnet_train::pairs::{PairBatch, half_space_pair};
+use msnet_train::pairs::{DIFFERENCE_FLOOR, PairBatch, half_space_pair};
 use msnet_weights::network::PAPER_ARCHITECTURE;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
-/// The image-pair loss's gradient (`Mlp::pair_loss_and_gradient`) against central differences of its loss, with
-/// one mirror point off the grid (its network term left out).
+/// The image-pair loss's gradient (`Mlp::pair_loss_and_gradient`) against central differences of its loss with
+/// the scales D it used held fixed, with one mirror point off the grid (its network term left out); and the loss
+/// itself against the formula: mean of w r², w = a D / mean(a D), r = (ΔN − ΔT) / D, D = max(ΔN, 0.05 N(x)).
 #[test]
 fn the_pair_loss_gradient_matches_central_differences() {
     let mut rng = Pcg64Mcg::seed_from_u64(11);
@@ -21,45 +22,50 @@ fn the_pair_loss_gradient_matches_central_differences() {
     for column in &mut batch.x {
         column.extend((0..2 * pairs).map(|_| rng.random_range(-1.0..1.0)));
     }
-    batch.target = (0..pairs).map(|_| rng.random_range(-0.3..0.6)).collect();
-    batch.scale = (0..pairs).map(|_| rng.random_range(0.5..1.5)).collect();
     batch.mirror_inside = (0..pairs).map(|i| i != 2).collect();
-    batch.weight = (0..pairs).map(|_| rng.random_range(0.2..2.0)).collect();
+    batch.area = (0..pairs).map(|_| rng.random_range(0.2..2.0)).collect();
     let ln = (-0.2, 0.4);
-    let mut grad = vec![0.0; mlp.params.len()];
-    let loss = mlp.pair_loss_and_gradient(&batch, ln, &mut grad);
-    // Every pair's error inside the clamp, so every pair adds to the gradient; the loss is their mean square.
     let y = mlp.forward(&batch.x);
     let j = |s: usize| (ln.0 + ln.1 * y[s]).exp();
+    let mirror = |i: usize| {
+        if batch.mirror_inside[i] {
+            j(pairs + i)
+        } else {
+            0.0
+        }
+    };
+    // Targets within 30 % of the network's differences, so that every pair adds to the gradient.
+    batch.difference = (0..pairs)
+        .map(|i| (j(i) - mirror(i)) * rng.random_range(0.7..1.3))
+        .collect();
+    let mut grad = vec![0.0; mlp.params.len()];
+    let mut used = Vec::new();
+    let loss = mlp.pair_loss_and_gradient(&batch, ln, None, &mut used, &mut grad);
+    let d: Vec<f64> = (0..pairs)
+        .map(|i| (j(i) - mirror(i)).max(DIFFERENCE_FLOOR * j(i)))
+        .collect();
+    assert_eq!(used, d);
+    let mean = (0..pairs).map(|i| batch.area[i] * d[i]).sum::<f64>() / pairs as f64;
     let r: Vec<f64> = (0..pairs)
-        .map(|i| {
-            let mirror = if batch.mirror_inside[i] {
-                j(pairs + i)
-            } else {
-                0.0
-            };
-            (j(i) - mirror) * batch.scale[i] - batch.target[i]
-        })
+        .map(|i| (j(i) - mirror(i) - batch.difference[i]) / d[i])
         .collect();
     assert!(
         r.iter().all(|r| r.abs() < msnet_train::mlp::PAIR_CLAMP),
         "{r:?}"
     );
-    let mean_square = r
-        .iter()
-        .zip(&batch.weight)
-        .map(|(r, w)| w * r * r)
+    let expected = (0..pairs)
+        .map(|i| batch.area[i] * d[i] / mean * r[i] * r[i])
         .sum::<f64>()
         / (pairs as f64 * ln.1 * ln.1);
     assert!(
-        (loss - mean_square).abs() <= 1e-12 * mean_square,
-        "{loss} {mean_square}"
+        (loss - expected).abs() <= 1e-12 * expected,
+        "{loss} {expected}"
     );
-    let mut scratch = vec![0.0; mlp.params.len()];
+    let (mut scratch, mut scratch_used) = (vec![0.0; mlp.params.len()], Vec::new());
     let mut probe = mlp.clone();
     let worst = msnet_testkit::worst_gradient_error(&mlp.params, &grad, 1e-5, |params| {
         probe.params.copy_from_slice(params);
-        probe.pair_loss_and_gradient(&batch, ln, &mut scratch)
+        probe.pair_loss_and_gradient(&batch, ln, Some(&used), &mut scratch_used, &mut scratch)
     });
     assert!(worst < 1e-6, "{worst}");
 }
@@ -77,7 +83,7 @@ fn half_space_pairs_are_the_receiver_and_its_image_source() {
     let radius = 10.0;
     let (mut disc, mut disc2, draws) = (0.0, 0.0, 200_000);
     for _ in 0..draws {
-        let u: [f64; 7] = std::array::from_fn(|_| rng.random::<f64>());
+        let u: [f64; 6] = std::array::from_fn(|_| rng.random::<f64>());
         let pair = half_space_pair(u, z_b, scale);
         assert!(pair.x.z <= 0.0 && pair.beam.dot(n) < 0.0 && pair.w.dot(n) > 0.0);
         let at = |c: SourceCoords| [c.rho, c.z, c.theta, c.phi];
