@@ -186,6 +186,10 @@ pub struct WeightsMeta {
     /// The image-pair loss the networks were trained with (`msnet_train::pairs`), where they were.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pair_loss: Option<PairLossRecord>,
+    /// The fraction of the last iterations whose parameters were averaged into the weights (0: the last
+    /// step's; absent in files from before the averaging).
+    #[serde(default)]
+    pub average: f64,
 }
 
 /// `weights.json` `pair-loss`: the image-pair loss's weight against the ln-J loss, pairs per step, the fraction

@@ -50,7 +50,7 @@ pub use batch::{Batch, Sampler, jittered_sample};
 pub use draws::{Cumulative, DEFAULT_EMPHASIS, DEFAULT_ENERGY, EMPHASIS_REFRESH, emphasis_weights};
 pub use mlp::{Adam, Mlp};
 pub use regime::{
-    FAR_BATCH, FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, FAR_PAIR_WEIGHT, NEAR_BATCH,
+    AVERAGE, FAR_BATCH, FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, FAR_PAIR_WEIGHT, NEAR_BATCH,
     NEAR_ITERATIONS, NEAR_JITTER, Regime, far_reaching,
 };
 
@@ -92,6 +92,11 @@ pub struct TrainConfig {
     pub jitter: f64,
     /// The image-pair loss added to the ln-J loss ([`pairs`]); `None`: the ln-J loss alone.
     pub pairs: Option<pairs::PairConfig>,
+    /// The fraction of the last iterations whose parameters are averaged (uniformly, after each step) into the
+    /// trained network, stochastic weight averaging; 0 (the paper's, and the default here; msnet-train takes
+    /// [`Regime::average`]) keeps the last step's. The loss curve follows the running parameters; the final
+    /// figures are the averaged network's.
+    pub average: f64,
 }
 
 impl Default for TrainConfig {
@@ -109,6 +114,7 @@ impl Default for TrainConfig {
             energy: DEFAULT_ENERGY,
             jitter: 0.0,
             pairs: None,
+            average: 0.0,
         }
     }
 }
@@ -379,6 +385,8 @@ pub fn train_channel_with_progress(
     );
     let mut running = 0.0;
     let mut running_n = 0;
+    let average_after = (1.0 - config.average.clamp(0.0, 1.0)) * config.iterations as f64;
+    let (mut average, mut averaged) = (vec![0.0; mlp.params.len()], 0.0);
     for it in 1..=config.iterations {
         if refresh_at(it) {
             sampler.refresh(&ChannelNet {
@@ -436,6 +444,12 @@ pub fn train_channel_with_progress(
         }
         adam.set_learning_rate(learning_rate_at(config, it));
         adam.step(&mut mlp.params, &grad);
+        if config.average > 0.0 && it as f64 > average_after {
+            averaged += 1.0;
+            for (m, p) in average.iter_mut().zip(&mlp.params) {
+                *m += (p - *m) / averaged;
+            }
+        }
         running += loss;
         running_n += 1;
         if it % config.log_every == 0 || it == config.iterations {
@@ -447,6 +461,9 @@ pub fn train_channel_with_progress(
             running = 0.0;
             running_n = 0;
         }
+    }
+    if averaged > 0.0 {
+        mlp.params.copy_from_slice(&average);
     }
     log.final_validation_loss = mlp.mean_squared_error(data, &data.validation) * scale2;
     let net = ChannelNet {

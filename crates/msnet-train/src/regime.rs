@@ -104,13 +104,31 @@ pub const FAR_ENERGY: f64 = 0.5;
 pub const NEAR_JITTER: f64 = 1.0;
 
 /// The image-pair loss's weight on far-reaching grids ([`Regime::pair_weight`], [`crate::pairs`]): 1. Lowfat
-/// milk's order-3+ render with the networks against the full table's (512 frames, training seeds 1 / 2 / 3,
-/// session 17, pairs from the first step): on the lowfat pipeline's table (32 × 50 × 16 × 8, 57 632 photons)
-/// 0.0563 / 0.0299 / 0.0475 against 0.0793 / 0.0795 / 0.0904 with the ln-J loss alone, on the thick sphere's
-/// 400 000-photon scene table (64 × 100 × 32 × 16) 0.0402 / 0.0362 / 0.0509 against 0.0807 / 0.1107 / 0.0850.
-/// Weight 4 (pairs after the first quarter, on the latter, seed 1): 0.0589 against weight 1's 0.0500. Training
-/// the pipeline's table took 136.7 s against 108.4 s without (pairs after the first quarter, seed 1, two cores).
+/// milk's order-3+ render with the networks against the full table's (512 frames, training seeds 1 / 2 / 3):
+/// session 17, with the first pair loss (offsets ∝ e^{−s/ℓ}, errors relative to T(x)), on the lowfat pipeline's
+/// table (32 × 50 × 16 × 8, 57 632 photons) 0.0563 / 0.0299 / 0.0475 against 0.0793 / 0.0795 / 0.0904 with the
+/// ln-J loss alone, on the thick sphere's 400 000-photon scene table (64 × 100 × 32 × 16) 0.0402 / 0.0362 /
+/// 0.0509 against 0.0807 / 0.1107 / 0.0850. Session 18, today's loss and [`AVERAGE`], the pipeline's table:
+/// weight 1 0.0264 / 0.0243 / 0.0326, weight 2 0.0243 / 0.0265 / 0.0327 (the same on average), 1024 pairs per
+/// step (seed 1) 0.0327 in 1.8× the training time; weight 0 (the ln-J loss alone, averaged) 0.0832 / 0.0902 /
+/// 0.0855.
 pub const FAR_PAIR_WEIGHT: f64 = 1.0;
+
+/// The fraction of the last iterations whose parameters are averaged into the networks, on every grid
+/// ([`Regime::average`], [`crate::TrainConfig::average`], stochastic weight averaging): 0.2. The last step's
+/// parameters are one draw of where the noisy steps leave them, and the seeds' spread in the render was most of
+/// the networks' error. Order-3+ render with the networks against the full table's (64², 512 frames, render seed
+/// 3, training seeds 1 / 2 / 3, session 18, the pair loss of [`crate::pairs`] on lowfat milk):
+///
+/// | table | last step | **average of the last 20 %** | of the last 50 % |
+/// |---|---|---|---|
+/// | lowfat pipeline's (32 × 50 × 16 × 8, 57 632 photons) | 0.0349 / 0.0387 / 0.0438 | **0.0264 / 0.0243 / 0.0326** | 0.0330 / 0.0216 / 0.0349 |
+/// | lowfat, thick sphere's 400 000-photon scene table (64 × 100 × 32 × 16) | 0.0402 / 0.0362 / 0.0509 (the previous pair loss) | **0.0362 / 0.0234 / 0.0273** | |
+/// | whole milk's pipeline table (out/pipe-s15) | 0.0301 / 0.0230 / 0.0155 | **0.0170 / 0.0157 / 0.0202** | |
+///
+/// The channels' levels come within 1 % of the table's (lowfat pipeline table: 0.994–1.007). Whole milk's
+/// training took 17–21 s on two cores, as before.
+pub const AVERAGE: f64 = 0.2;
 
 /// msnet-train's defaults for a table, decided once by whether it is [`far_reaching`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -141,6 +159,9 @@ pub struct Regime {
     /// the others, where the networks' render is already within 3 % of the table's and the pairs would double
     /// the steps of 256 cells.
     pub pair_weight: f64,
+    /// The fraction of the last iterations whose parameters are averaged into the networks: [`AVERAGE`] on
+    /// every grid.
+    pub average: f64,
 }
 
 impl Regime {
@@ -154,6 +175,7 @@ impl Regime {
                 batch: FAR_BATCH,
                 jitter: 0.0,
                 pair_weight: FAR_PAIR_WEIGHT,
+                average: AVERAGE,
             }
         } else {
             Self {
@@ -164,6 +186,7 @@ impl Regime {
                 batch: NEAR_BATCH,
                 jitter: NEAR_JITTER,
                 pair_weight: 0.0,
+                average: AVERAGE,
             }
         }
     }

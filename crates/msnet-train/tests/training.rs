@@ -63,36 +63,61 @@ fn synthetic_table() -> Table {
     table
 }
 
+/// The last step's network and the average of the last half's both fit a smooth function to the same bounds.
 #[test]
 fn training_recovers_a_smooth_function() {
     let table = synthetic_table();
     // Half the batches uniform: this test is about the log-domain fit everywhere (the default emphasis, 0.99,
     // trades the dim cells' log error for the bright cells' linear error, which the renderer sees).
-    let config = TrainConfig {
-        iterations: 4000,
-        batch: 512,
-        seed: 4,
-        emphasis: 0.5,
+    for average in [0.0, 0.5] {
+        let config = TrainConfig {
+            iterations: 4000,
+            batch: 512,
+            seed: 4,
+            emphasis: 0.5,
+            average,
+            ..TrainConfig::default()
+        };
+        let trained = train(&table, &config).unwrap();
+        for log in &trained.logs {
+            println!(
+                "average {average}, {}: validation MSE(ln J) {:.2e}, linear rel. L2 {:.2} %",
+                log.channel,
+                log.final_validation_loss,
+                100.0 * log.validation_linear_rel_l2
+            );
+            // ln J spans ~8 units here; an RMS log error below 0.05 is a fit to ~5 %.
+            assert!(log.final_validation_loss < 2.5e-3, "{log:?}");
+            assert!(log.validation_linear_rel_l2 < 0.05, "{log:?}");
+            assert!(
+                log.validation_loss.last().unwrap() < &log.validation_loss[0],
+                "the loss went down"
+            );
+        }
+        // Same seed, same weights.
+        assert_eq!(train(&table, &config).unwrap().model, trained.model);
+    }
+}
+
+/// Averaging the parameters of the last step alone gives the last step's network to the bit; averaging more
+/// steps gives another valid one.
+#[test]
+fn averaging_the_last_step_alone_is_the_last_steps_network() {
+    let table = synthetic_table();
+    let last = TrainConfig {
+        iterations: 300,
+        batch: 256,
+        seed: 8,
         ..TrainConfig::default()
     };
-    let trained = train(&table, &config).unwrap();
-    for log in &trained.logs {
-        println!(
-            "{}: validation MSE(ln J) {:.2e}, linear rel. L2 {:.2} %",
-            log.channel,
-            log.final_validation_loss,
-            100.0 * log.validation_linear_rel_l2
-        );
-        // ln J spans ~8 units here; an RMS log error below 0.05 is a fit to ~5 %.
-        assert!(log.final_validation_loss < 2.5e-3, "{log:?}");
-        assert!(log.validation_linear_rel_l2 < 0.05, "{log:?}");
-        assert!(
-            log.validation_loss.last().unwrap() < &log.validation_loss[0],
-            "the loss went down"
-        );
-    }
-    // Same seed, same weights.
-    assert_eq!(train(&table, &config).unwrap().model, trained.model);
+    let model = |average: f64| {
+        train(&table, &TrainConfig { average, ..last })
+            .unwrap()
+            .model
+    };
+    let plain = model(0.0);
+    assert_eq!(model(1.0 / 300.0), plain);
+    assert_ne!(model(0.3), plain);
 }
 
 #[test]
@@ -189,6 +214,7 @@ fn the_weights_do_not_depend_on_the_thread_count() {
         energy: 0.3,
         emphasis_refresh: 70,
         jitter: 0.5,
+        average: 0.3,
         pairs: Some(PairConfig::for_material(
             1.0,
             [0.7; 3],
@@ -390,6 +416,7 @@ fn the_regime_follows_the_grid_extent() {
         assert_eq!(regime.batch, batch, "reach {reach}");
         let jitter = if reach > 200.0 { 0.0 } else { 1.0 };
         assert_eq!(regime.jitter, jitter, "reach {reach}");
+        assert_eq!(regime.average, msnet_train::AVERAGE, "reach {reach}");
     }
 }
 

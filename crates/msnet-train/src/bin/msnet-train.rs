@@ -77,11 +77,18 @@ struct Args {
     /// that the renderer's boundary model takes (x' the receiver mirrored about the extrapolated boundary),
     /// trained on a canonical lit half-space with the table's calibrated k; 0 trains on ln J alone (the
     /// paper's loss). Needs the table's boundary calibration. Default: 1 on grids reaching beyond 200 mfp (lowfat
-    /// milk's pipeline table, seeds 1 / 2 / 3: the order-3+ render 0.056 / 0.030 / 0.048 from the table's against
-    /// 0.079 / 0.080 / 0.090 without), 0 on the others (whole milk's render is within 3 % of the table's without
-    /// it, and the pairs would double its training).
+    /// milk's pipeline table, seeds 1 / 2 / 3, with --average's default: the order-3+ render 0.026 / 0.024 / 0.033
+    /// from the table's against 0.083 / 0.090 / 0.086 without), 0 on the others (whole milk's render is within
+    /// 3 % of the table's without it, and the pairs would double its training).
     #[arg(long)]
     pair_weight: Option<f64>,
+    /// Average the parameters over the last FRACTION of the iterations (stochastic weight averaging) and
+    /// write that network instead of the last step's; 0 keeps the last step's (the paper's). Default 0.2: the
+    /// order-3+ render against the table's, training seeds 1 / 2 / 3, lowfat milk's pipeline table 0.026 /
+    /// 0.024 / 0.033 against 0.035 / 0.039 / 0.044 with the last step's, whole milk's 0.017 / 0.016 / 0.020
+    /// against 0.030 / 0.023 / 0.016.
+    #[arg(long, value_name = "FRACTION")]
+    average: Option<f64>,
     /// Warp of the spatial inputs (ρ, z) before their map to [-1, 1]. polar (what auto picks) gives the networks
     /// the distance from the source, as (r / extent)^(1/4), and the half-angle sine of the position's angle to the
     /// beam: on whole milk's 60-mfp table (seeds 1-5) the order-3+ render against a converged table 0.040-0.062
@@ -170,6 +177,12 @@ fn run(args: Args) -> Result<()> {
             "--pair-weight {weight} must be a finite number >= 0"
         );
     }
+    if let Some(average) = args.average {
+        anyhow::ensure!(
+            (0.0..=1.0).contains(&average),
+            "--average {average} must lie in [0, 1]"
+        );
+    }
     if let Some(jitter) = args.jitter {
         anyhow::ensure!(
             (0.0..=1.0).contains(&jitter),
@@ -195,10 +208,11 @@ fn run(args: Args) -> Result<()> {
         jitter: args.jitter.unwrap_or(regime.jitter),
         warp,
         pairs: pair_loss(&args, &regime, &table_meta)?,
+        average: args.average.unwrap_or(regime.average),
         ..TrainConfig::default()
     };
     eprintln!(
-        "msnet-train: training 3 networks, {} iterations of {} cells, inputs warped by {warp:?}, energy draws {}, jittered draws {}, image-pair loss {} ...",
+        "msnet-train: training 3 networks, {} iterations of {} cells, inputs warped by {warp:?}, energy draws {}, jittered draws {}, image-pair loss {}, parameters averaged over the last {:.0} % ...",
         config.iterations,
         config.batch,
         config.energy,
@@ -208,7 +222,8 @@ fn run(args: Args) -> Result<()> {
             p.weight,
             p.count,
             100.0 * p.start
-        ))
+        )),
+        100.0 * config.average
     );
     let start = Instant::now();
     let bar = ProgressBar::new(3 * config.iterations as u64).with_style(
@@ -281,6 +296,7 @@ fn run(args: Args) -> Result<()> {
                 "energy": config.energy,
                 "jitter": config.jitter,
                 "pair-loss": pair_record,
+                "average": config.average,
                 "code-version": code_version(),
             }))?
             .as_bytes(),
@@ -289,6 +305,7 @@ fn run(args: Args) -> Result<()> {
         channels: channels.clone(),
         boundary_calibration: table_meta.boundary_calibration.clone(),
         pair_loss: pair_record,
+        average: config.average,
     };
     // One set: a kill leaves the previous weights or these, never this file with that sidecar.
     let log = json_bytes(&args.out.join("train_log.json"), &trained.logs)?;
