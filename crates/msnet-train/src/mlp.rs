@@ -313,21 +313,23 @@ impl Mlp {
         let x = pairs.x.each_ref().map(|c| c.as_slice());
         let (h1, h2, y) = self.forward_cached_body(x, 2 * p);
         let j = |s: usize| (mu + sigma * y[s]).exp();
-        let net = |i: usize| {
-            let nb = if pairs.mirror_inside[i] {
-                j(p + i)
-            } else {
-                0.0
-            };
-            (j(i), nb)
-        };
+        // The networks' J at each receiver and its mirror point (0 off the grid).
+        let nets: Vec<(f64, f64)> = (0..p)
+            .map(|i| {
+                (
+                    j(i),
+                    if pairs.mirror_inside[i] {
+                        j(p + i)
+                    } else {
+                        0.0
+                    },
+                )
+            })
+            .collect();
         used.clear();
-        used.extend((0..p).map(|i| match scales {
+        used.extend(nets.iter().enumerate().map(|(i, &(na, nb))| match scales {
             Some(d) => d[i],
-            None => {
-                let (na, nb) = net(i);
-                (na - nb).max(crate::pairs::DIFFERENCE_FLOOR * na)
-            }
+            None => crate::pairs::difference_scale(na, nb),
         }));
         let mean = (0..p).map(|i| pairs.area[i] * used[i]).sum::<f64>() / p.max(1) as f64;
         if p == 0 || !(mean > 0.0 && mean.is_finite()) {
@@ -336,8 +338,7 @@ impl Mlp {
         }
         let mut dy = vec![0.0; 2 * p];
         let mut loss = 0.0;
-        for i in 0..p {
-            let (na, nb) = net(i);
+        for (i, &(na, nb)) in nets.iter().enumerate() {
             let d = used[i];
             let r = (na - nb - pairs.difference[i]) / d;
             let weight = pairs.area[i] * d / mean;

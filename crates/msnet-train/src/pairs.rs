@@ -36,6 +36,12 @@ pub const PAIR_START: f64 = 0.0;
 /// receiver ([`crate::Mlp::pair_loss_and_gradient`]).
 pub const DIFFERENCE_FLOOR: f64 = 0.05;
 
+/// The difference D a pair's error is taken relative to: the network's own, max(N(x) − N(x′),
+/// [`DIFFERENCE_FLOOR`] N(x)), from its J at the receiver and at the mirror point.
+pub fn difference_scale(n_receiver: f64, n_mirror: f64) -> f64 {
+    (n_receiver - n_mirror).max(DIFFERENCE_FLOOR * n_receiver)
+}
+
 /// How the pair loss is used.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PairConfig {
