@@ -134,6 +134,11 @@ fn train_refuses_absurd_flags_and_extreme_axes_before_writing() {
         &["--table", &t, "--out", &w_dir, "--average", "1.5"],
         &["--average"],
     );
+    runs.error(
+        "msnet-train",
+        &["--table", &t, "--out", &w_dir, "--learning-rate", "0"],
+        &["--learning-rate"],
+    );
     let extreme = dir.join("extreme-table");
     let mut meta = table_meta(&table);
     for c in 0..3 {

@@ -89,6 +89,10 @@ struct Args {
     /// against 0.030 / 0.023 / 0.016.
     #[arg(long, value_name = "FRACTION")]
     average: Option<f64>,
+    /// Adam's learning rate at the first step, cosine-decayed to 1 % of it at the last
+    /// (msnet_train::learning_rate_at). Default: the paper's 0.01.
+    #[arg(long, value_name = "RATE", default_value_t = msnet_train::LEARNING_RATE)]
+    learning_rate: f64,
     /// Warp of the spatial inputs (ρ, z) before their map to [-1, 1]. polar (what auto picks) gives the networks
     /// the distance from the source, as (r / extent)^(1/4), and the half-angle sine of the position's angle to the
     /// beam: on whole milk's 60-mfp table (seeds 1-5) the order-3+ render against a converged table 0.040-0.062
@@ -183,6 +187,11 @@ fn run(args: Args) -> Result<()> {
             "--average {average} must lie in [0, 1]"
         );
     }
+    anyhow::ensure!(
+        args.learning_rate.is_finite() && args.learning_rate > 0.0,
+        "--learning-rate {} must be a finite number > 0",
+        args.learning_rate
+    );
     if let Some(jitter) = args.jitter {
         anyhow::ensure!(
             (0.0..=1.0).contains(&jitter),
@@ -209,6 +218,7 @@ fn run(args: Args) -> Result<()> {
         warp,
         pairs: pair_loss(&args, &regime, &table_meta)?,
         average: args.average.unwrap_or(regime.average),
+        learning_rate: args.learning_rate,
         ..TrainConfig::default()
     };
     eprintln!(
