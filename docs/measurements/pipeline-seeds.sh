@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# The networks of several training seeds on a pipeline's own table, against that table's order-3+ render, with the
+# figures training writes per channel, and whether any of those figures ranks the seeds as the render does (the
+# question of choosing among seeds without rendering; session 19, issue 15). For PIPE_DIR (a `cargo xtask pipeline`
+# output folder: its scene.json and table/), renders the table's order 3+ at 64^2 (512 frames, render seed 3), trains
+# msnet-train's defaults plus FLAGS for each seed, renders the networks with the same render seed and prints the
+# relative RMSE against the table's (all channels, as msnet-render's --compare-to, and per channel) beside each
+# channel's validation L2 (held-out cells), validation ln-J loss, decoded-table L2 and energy L1 (weights.json);
+# then, per channel, Kendall's tau between each figure and the render error over the seeds.
+# Measured (session 19, `cargo xtask pipeline --material lowfatmilk`, seeds 1-6): render 0.0264 / 0.0243 / 0.0326 /
+# 0.0315 / 0.0277 / 0.0297; tau per channel R / G / B: validation L2 +0.20 / +0.47 / -0.47, validation ln-J -0.07 /
+# +0.33 / -0.07, decoded-table L2 +0.33 / +0.20 / -0.47, energy L1 +0.47 / -0.20 / +0.20, pair RMS +0.33 / +0.33 /
+# +0.47; seeds 7-12: 0.0302 / 0.0272 / 0.0335 / 0.0312 / 0.0320 / 0.0313, pair RMS tau -0.33 / -0.73 / +0.07: none
+# ranks the seeds (docs/method.md, "Lowfat milk, session 19").
+# Usage: docs/measurements/pipeline-seeds.sh PIPE_DIR [SEEDS] [OUT_DIR] [FLAGS...]   (defaults "1 2 3 4 5 6",
+#        out/pipeline-seeds; lowfat milk: ~100 s of training and ~20 s of rendering per seed on 2 cores, after
+#        `cargo build --release --workspace --bins --examples`; needs numpy and OpenEXR for Python). A run with other
+#        FLAGS needs its own OUT_DIR.
+set -euo pipefail
+ROOT=$(cd "$(dirname "$0")/../.." && pwd); B=$ROOT/target/release
+PIPE=$(cd "${1:?usage: pipeline-seeds.sh PIPE_DIR [SEEDS] [OUT_DIR] [FLAGS...]}" && pwd)
+SEEDS=${2:-1 2 3 4 5 6}; OUT=${3:-$ROOT/out/pipeline-seeds}; shift $(( $# > 3 ? 3 : $# )); FLAGS=("$@")
+mkdir -p "$OUT"; cd "$OUT"
+python3 -c "
+import json
+s = json.load(open('$PIPE/scene.json')); s['camera']['width'] = s['camera']['height'] = 64
+json.dump(s, open('scene64.json', 'w'))"
+[ -f table3.json ] || $B/msnet-render --scene scene64.json --ms table --table "$PIPE/table" --orders 3+ --spp 512 \
+  --seed 3 --out table3.exr > /dev/null 2>&1
+for seed in $SEEDS; do
+  w=w-$seed
+  [ -f $w/weights.msnn ] || $B/msnet-train --table "$PIPE/table" --out $w --seed $seed "${FLAGS[@]}" > $w.log 2>&1
+  $B/msnet-render --scene scene64.json --ms network --weights $w/weights.msnn --orders 3+ --spp 512 --seed 3 \
+    --out net-$seed.exr --compare-to table3.exr > /dev/null 2>&1
+done
+# The held-out half-space pair figure of every seed's networks (msnet_train::pairs::pair_figures), per channel.
+ws=(); for seed in $SEEDS; do ws+=(w-$seed/weights.msnn); done
+$B/examples/pair_figure --table "$PIPE/table" "${ws[@]}" > pair-figures.txt
+python3 - $SEEDS <<'PY'
+import itertools, json, sys
+import numpy as np
+import OpenEXR
+load = lambda p: OpenEXR.File(p).channels()['RGB'].pixels.astype(np.float64)
+ref = load('table3.order3plus.exr')
+seeds = sys.argv[1:]
+figures = {'validation L2': 'validation-rel-l2-linear', 'validation ln-J': 'validation-loss-log',
+           'decoded-table L2': 'table-rel-l2-linear', 'energy L1': 'table-energy-rel-l1'}
+render, fig = [], {k: [] for k in figures}
+for s in seeds:
+    img = load(f'net-{s}.order3plus.exr')
+    per = [np.sqrt(((img[..., c] - ref[..., c]) ** 2).mean()) / ref[..., c].mean() for c in range(3)]
+    ch = json.load(open(f'w-{s}/weights.json'))['channels']
+    total = json.load(open(f'net-{s}.json'))['rel-rmse-vs-compare']
+    render.append(per)
+    for k, key in figures.items():
+        fig[k].append([c.get(key, float('nan')) for c in ch])
+    print(f'seed {s}: render {total:.4f} (R / G / B {" / ".join(f"{v:.4f}" for v in per)}); '
+          + '; '.join(f'{k} {" / ".join(f"{c[key]:.4f}" for c in ch)}' for k, key in figures.items()))
+def tau(a, b):
+    pairs = list(itertools.combinations(range(len(a)), 2))
+    return sum(np.sign((a[i] - a[j]) * (b[i] - b[j])) for i, j in pairs) / max(len(pairs), 1)
+# pair-figures.txt: 'w-SEED/weights.msnn channel C: pair rms X, level Y'.
+fig['pair RMS'] = [[0.0] * 3 for _ in seeds]
+for line in open('pair-figures.txt'):
+    name, rest = line.split(' channel ')
+    c, rest = rest.split(': pair rms ')
+    fig['pair RMS'][seeds.index(name.split('/')[0][2:])][int(c)] = float(rest.split(',')[0])
+print('pair RMS ' + '; '.join(f'seed {s} ' + ' / '.join(f'{v:.4f}' for v in f) for s, f in zip(seeds, fig['pair RMS'])))
+for k in fig:
+    print(f'Kendall tau, {k} against the render error, R / G / B: '
+          + ' / '.join(f'{tau([r[c] for r in render], [f[c] for f in fig[k]]):+.2f}' for c in range(3)))
+PY
