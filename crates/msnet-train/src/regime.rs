@@ -100,8 +100,9 @@ pub const FAR_ENERGY: f64 = 0.5;
 /// decoded-table L2 of 19.8 / 18.5 / 15.3 % (6.6 / 6.2 / 6.3 % at 0); with the pair loss and the averaging
 /// (session 19, the lowfat pipeline's table, seeds 1 / 2) 0.3 gave 0.0345 / 0.0278 against 0.0264 / 0.0243.
 /// Jittered along ρ alone (z, θ, φ at the centre) the networks came out bright instead: 0.053 / 0.047 / 0.061,
-/// 1.00–1.03 of the table. The cost was whole milk's training 27.3 s on two cores against 21.5 s without (the same minutes), from the 16-cell lookups; with the
-/// two-pass batches of [`crate::batch`] (session 16) it is 15.5–19.9 s with them.
+/// 1.00–1.03 of the table. The cost was whole milk's training 27.3 s on two cores against 21.5 s without (the
+/// same minutes), from the 16-cell lookups; with the two-pass batches of [`crate::batch`] (session 16) it is
+/// 15.5–19.9 s with them.
 pub const NEAR_JITTER: f64 = 1.0;
 
 /// The image-pair loss's weight on far-reaching grids ([`Regime::pair_weight`], [`crate::pairs`]): 1. Lowfat
