@@ -455,6 +455,7 @@ fn weights_json() {
         boundary_calibration: Some(calibration()),
         pair_loss: None,
         average: 0.0,
+        huber: Some(1.0),
     };
     let good = serde_json::to_string_pretty(&meta).unwrap();
     let doc: Value = serde_json::from_str(&good).unwrap();

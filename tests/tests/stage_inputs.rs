@@ -139,6 +139,11 @@ fn train_refuses_absurd_flags_and_extreme_axes_before_writing() {
         &["--table", &t, "--out", &w_dir, "--learning-rate", "0"],
         &["--learning-rate"],
     );
+    runs.error(
+        "msnet-train",
+        &["--table", &t, "--out", &w_dir, "--huber", "NaN"],
+        &["--huber"],
+    );
     let extreme = dir.join("extreme-table");
     let mut meta = table_meta(&table);
     for c in 0..3 {

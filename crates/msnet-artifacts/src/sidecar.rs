@@ -190,6 +190,10 @@ pub struct WeightsMeta {
     /// step's; absent in files from before the averaging).
     #[serde(default)]
     pub average: f64,
+    /// Where the ln-J loss turned from squared to linear, in natural-log units of J (the Huber threshold);
+    /// absent for the squared error throughout (the paper's loss, and files from before the threshold).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub huber: Option<f64>,
 }
 
 /// `weights.json` `pair-loss`: the image-pair loss's weight against the ln-J loss, pairs per step, the fraction

@@ -1,5 +1,6 @@
 //! `msnet-train` fits the paper's networks to a table: one `4 → 20 → 20 → 1` tanh network per colour channel,
-//! trained on ln J with an L2 loss and Adam (learning rate 0.01, cosine-decayed: see [`learning_rate_at`]), 70 % of the cells for training and 30 % held out,
+//! trained on ln J with an L2 loss (or the Huber loss: [`TrainConfig::huber`]) and Adam (learning rate 0.01,
+//! cosine-decayed: see [`learning_rate_at`]), 70 % of the cells for training and 30 % held out,
 //! mini-batches of cells drawn at random (with replacement) from the training cells: [`TrainConfig`]'s default is
 //! the paper's 10 000 steps of [`DEFAULT_BATCH`], the `msnet-train` binary takes [`Regime`]'s (40 000 steps of
 //! [`NEAR_BATCH`] cells, or of [`DEFAULT_BATCH`] on far-reaching grids) and its polar input map. All arithmetic is
@@ -22,6 +23,11 @@
 //! **Jittered draws.** With [`TrainConfig::jitter`] a drawn cell is trained at a uniform point inside it against
 //! the table's multilinear interpolation there ([`jittered_sample`]) instead of at its centre: trained at the
 //! centres only, the networks were right there and dark between them ([`NEAR_JITTER`]).
+//!
+//! **Outliers.** With [`TrainConfig::huber`] finite the ln-J loss is the Huber loss: squared up to a residual of
+//! `huber` in ln J, linear beyond, so that a cell the table left empty or saw one photon in, where the network's
+//! smooth field and the floored target are orders of magnitude apart, pulls no harder than a cell at the threshold
+//! ([`FAR_HUBER`] has the measurements).
 //!
 //! **Image pairs.** With [`TrainConfig::pairs`] each step also trains the difference J(x) − J(x′) of a receiver and
 //! its mirror image about the extrapolated boundary, which the renderer's image model takes ([`pairs`]): on
@@ -50,8 +56,8 @@ pub use batch::{Batch, Sampler, jittered_sample};
 pub use draws::{Cumulative, DEFAULT_EMPHASIS, DEFAULT_ENERGY, EMPHASIS_REFRESH, emphasis_weights};
 pub use mlp::{Adam, Mlp};
 pub use regime::{
-    AVERAGE, FAR_BATCH, FAR_ENERGY, FAR_EXTENT, FAR_ITERATIONS, FAR_PAIR_WEIGHT, NEAR_BATCH,
-    NEAR_ITERATIONS, NEAR_JITTER, Regime, far_reaching,
+    AVERAGE, FAR_BATCH, FAR_ENERGY, FAR_EXTENT, FAR_HUBER, FAR_ITERATIONS, FAR_PAIR_WEIGHT,
+    NEAR_BATCH, NEAR_ITERATIONS, NEAR_JITTER, Regime, far_reaching,
 };
 
 /// Cells per Adam step.
@@ -99,6 +105,10 @@ pub struct TrainConfig {
     /// [`Regime::average`]) keeps the last step's. The loss curve follows the running parameters; the final
     /// figures are the averaged network's.
     pub average: f64,
+    /// Where the ln-J loss turns from squared to linear ([`Mlp::loss_and_gradient`]), in natural-log units of J
+    /// (a residual of `huber` is a factor e^huber): `f64::INFINITY` (the paper's L2, and the default here;
+    /// msnet-train takes [`Regime::huber`]) keeps the squared error everywhere. Must be > 0.
+    pub huber: f64,
 }
 
 impl Default for TrainConfig {
@@ -117,6 +127,7 @@ impl Default for TrainConfig {
             jitter: 0.0,
             pairs: None,
             average: 0.0,
+            huber: f64::INFINITY,
         }
     }
 }
@@ -159,6 +170,10 @@ pub enum TrainError {
     TooFewCells { channel: &'static str, cells: usize },
     #[error("the trained networks are not a valid model: {0}")]
     Model(WeightsError),
+    #[error(
+        "the Huber threshold {0} is not a positive number (f64::INFINITY for the squared error)"
+    )]
+    Huber(f64),
 }
 
 /// The fewest usable cells a channel can be trained on.
@@ -355,6 +370,8 @@ pub fn train_channel_with_progress(
         .take(CURVE_VALIDATION_CELLS)
         .collect();
     let scale2 = (data.norm.output_scale as f64).powi(2);
+    // The Huber threshold in the targets' standardised units.
+    let huber = config.huber / data.ln_std;
     let mut log = ChannelLog {
         channel: ["R", "G", "B"][channel].into(),
         iterations: vec![],
@@ -405,7 +422,7 @@ pub fn train_channel_with_progress(
             .pairs
             .filter(|pc| it as f64 > pc.start * config.iterations as f64);
         let (loss, ((), ())) = rayon::join(
-            || mlp.loss_and_gradient_chunked(&current.x, &current.y, &mut grad),
+            || mlp.loss_and_gradient_chunked(&current.x, &current.y, huber, &mut grad),
             || {
                 rayon::join(
                     || {
@@ -520,6 +537,9 @@ pub fn train_with_progress(
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Trained, TrainError> {
     check_table(table, config.warp)?;
+    if !(config.huber > 0.0) {
+        return Err(TrainError::Huber(config.huber));
+    }
     let done = std::sync::atomic::AtomicUsize::new(0);
     let report = |n: usize| progress(done.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n);
     let data: Vec<ChannelData> = (0..3)

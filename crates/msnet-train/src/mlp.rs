@@ -131,15 +131,18 @@ impl Mlp {
         (a1, a2, y)
     }
 
-    /// Mean squared error over a batch and its gradient with respect to every parameter (written to `grad`).
+    /// Mean loss over a batch and its gradient with respect to every parameter (written to `grad`): the squared
+    /// error (y − t)² of each sample where |y − t| ≤ `huber`, and 2 huber |y − t| − huber² beyond it (the Huber
+    /// loss, whose gradient stops growing there). `f64::INFINITY` gives the mean squared error, the paper's loss.
     pub fn loss_and_gradient(
         &self,
         x: &[Vec<f64>; INPUTS],
         target: &[f64],
+        huber: f64,
         grad: &mut [f64],
     ) -> f64 {
         let n = target.len();
-        self.squared_error_and_gradient(x.each_ref().map(|c| c.as_slice()), target, n, grad)
+        self.squared_error_and_gradient(x.each_ref().map(|c| c.as_slice()), target, huber, n, grad)
             / n as f64
     }
 
@@ -149,6 +152,7 @@ impl Mlp {
         &self,
         x: &[Vec<f64>; INPUTS],
         target: &[f64],
+        huber: f64,
         grad: &mut [f64],
     ) -> f64 {
         let n = target.len();
@@ -158,7 +162,7 @@ impl Mlp {
                 let r = c * CHUNK..((c + 1) * CHUNK).min(n);
                 let mut g = vec![0.0; grad.len()];
                 let xs = x.each_ref().map(|col| &col[r.clone()]);
-                let e = self.squared_error_and_gradient(xs, &target[r], n, &mut g);
+                let e = self.squared_error_and_gradient(xs, &target[r], huber, n, &mut g);
                 (e, g)
             })
             .collect();
@@ -173,19 +177,22 @@ impl Mlp {
         sum / n as f64
     }
 
-    /// Σ (y − t)² over `target` and its gradient divided by `n` (the whole batch's size), written to `grad`:
-    /// the same body compiled for the widest vectors the CPU has (AVX-512F, AVX2, or the baseline), without fused
-    /// multiply-adds or reassociation, so every CPU gives the same bits.
+    /// Σ of the Huber loss of y − t ([`Mlp::loss_and_gradient`]) over `target` and its gradient divided by `n`
+    /// (the whole batch's size), written to `grad`: the same body compiled for the widest vectors the CPU has
+    /// (AVX-512F, AVX2, or the baseline), without fused multiply-adds or reassociation, so every CPU gives the
+    /// same bits.
     fn squared_error_and_gradient(
         &self,
         x: [&[f64]; INPUTS],
         target: &[f64],
+        huber: f64,
         batch: usize,
         grad: &mut [f64],
     ) -> f64 {
         on_widest_vectors!(self.squared_error_and_gradient_body(
             x: [&[f64]; INPUTS],
             target: &[f64],
+            huber: f64,
             batch: usize,
             grad: &mut [f64]
         ) -> f64)
@@ -196,21 +203,29 @@ impl Mlp {
         &self,
         x: [&[f64]; INPUTS],
         target: &[f64],
+        huber: f64,
         batch: usize,
         grad: &mut [f64],
     ) -> f64 {
         let n = target.len();
         let (h1, h2, y) = self.forward_cached_body(x, n);
-        // dL/dy for L = mean (y − t)².
+        // dL/dy for L = mean of (y − t)², linear beyond |y − t| = huber.
         let dy: Vec<f64> = y
             .iter()
             .zip(target)
-            .map(|(y, t)| 2.0 * (y - t) / batch as f64)
+            .map(|(y, t)| 2.0 * (y - t).max(-huber).min(huber) / batch as f64)
             .collect();
         let loss = y
             .iter()
             .zip(target)
-            .map(|(y, t)| (y - t).powi(2))
+            .map(|(y, t)| {
+                let d = (y - t).abs();
+                if d <= huber {
+                    d * d
+                } else {
+                    2.0 * huber * d - huber * huber
+                }
+            })
             .sum::<f64>();
         self.backward_body(x, &h1, &h2, &dy, grad);
         loss
@@ -534,8 +549,8 @@ mod tests {
             vec![0.0; arch.parameter_count()],
             vec![0.0; arch.parameter_count()],
         );
-        let e_fast = mlp.squared_error_and_gradient(cols, &target, n, &mut g_fast);
-        let e_base = mlp.squared_error_and_gradient_body(cols, &target, n, &mut g_base);
+        let e_fast = mlp.squared_error_and_gradient(cols, &target, 1.0, n, &mut g_fast);
+        let e_base = mlp.squared_error_and_gradient_body(cols, &target, 1.0, n, &mut g_base);
         assert_eq!(e_fast.to_bits(), e_base.to_bits());
         assert!(
             g_fast

@@ -132,6 +132,15 @@ pub const FAR_PAIR_WEIGHT: f64 = 1.0;
 /// training took 17–21 s on two cores, as before.
 pub const AVERAGE: f64 = 0.2;
 
+/// Where the ln-J loss turns linear on far-reaching grids ([`Regime::huber`], [`crate::TrainConfig::huber`]): 1,
+/// a factor e in J. On lowfat milk's pipeline table the few largest squared residuals of a step come from cells
+/// the table left empty or saw one photon in, at the grid's far corners and on its axis (J = 0, floored to the
+/// channel's smallest value, against the network's 10⁻¹⁰–10⁻⁶ there: ln-residuals of 4–18): the 0.1 % largest of
+/// 32 768 draws held 26–43 % of the squared ln-J loss, so a step's gradient followed a handful of cells no render
+/// sees. Beyond a factor e such a residual now pulls with a constant force. The measurements are in
+/// docs/method.md ("Lowfat milk, session 20").
+pub const FAR_HUBER: f64 = 1.0;
+
 /// msnet-train's defaults for a table, decided once by whether it is [`far_reaching`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Regime {
@@ -164,6 +173,9 @@ pub struct Regime {
     /// The fraction of the last iterations whose parameters are averaged into the networks: [`AVERAGE`] on
     /// every grid.
     pub average: f64,
+    /// Where the ln-J loss turns linear (natural-log units): [`FAR_HUBER`] on far-reaching grids, infinity (the
+    /// squared error throughout) on the others.
+    pub huber: f64,
 }
 
 impl Regime {
@@ -178,6 +190,7 @@ impl Regime {
                 jitter: 0.0,
                 pair_weight: FAR_PAIR_WEIGHT,
                 average: AVERAGE,
+                huber: FAR_HUBER,
             }
         } else {
             Self {
@@ -189,6 +202,7 @@ impl Regime {
                 jitter: NEAR_JITTER,
                 pair_weight: 0.0,
                 average: AVERAGE,
+                huber: f64::INFINITY,
             }
         }
     }

@@ -7,27 +7,69 @@ use msnet_weights::network::{INPUTS, PAPER_ARCHITECTURE};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
+/// The gradient of the ln-J loss against central differences of the loss, for the squared error and for the
+/// Huber loss with a threshold most of the samples' residuals lie beyond.
 #[test]
 fn analytic_gradient_matches_central_differences() {
-    let mut rng = Pcg64Mcg::seed_from_u64(9);
+    for huber in [f64::INFINITY, 0.3] {
+        let mut rng = Pcg64Mcg::seed_from_u64(9);
+        let mlp = Mlp::init(PAPER_ARCHITECTURE, &mut rng);
+        let n = 7;
+        let x: [Vec<f64>; INPUTS] =
+            std::array::from_fn(|_| (0..n).map(|_| rng.random_range(-1.0..1.0)).collect());
+        let t: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let beyond = mlp
+            .forward(&x)
+            .iter()
+            .zip(&t)
+            .filter(|(y, t)| (*y - *t).abs() > huber)
+            .count();
+        assert!(
+            huber.is_infinite() || beyond >= n / 2,
+            "{beyond} of {n} beyond {huber}"
+        );
+        let mut grad = vec![0.0; mlp.params.len()];
+        mlp.loss_and_gradient(&x, &t, huber, &mut grad);
+        let mut scratch = vec![0.0; mlp.params.len()];
+        let mut probe = mlp.clone();
+        let worst = msnet_testkit::worst_gradient_error(&mlp.params, &grad, 1e-5, |params| {
+            probe.params.copy_from_slice(params);
+            probe.loss_and_gradient(&x, &t, huber, &mut scratch)
+        });
+        println!(
+            "huber {huber}: worst relative gradient error over {} parameters: {worst:.2e}",
+            mlp.params.len()
+        );
+        assert!(worst < 1e-6, "huber {huber}: {worst}");
+    }
+}
+
+/// Beyond the Huber threshold δ a sample's loss is 2δ|d| − δ² (d = y − t) and its gradient is the squared
+/// error's for a target at distance δ: an outlier pulls no harder than a sample at the threshold.
+#[test]
+fn the_huber_loss_is_linear_beyond_its_threshold() {
+    let mut rng = Pcg64Mcg::seed_from_u64(12);
     let mlp = Mlp::init(PAPER_ARCHITECTURE, &mut rng);
-    let n = 7;
-    let x: [Vec<f64>; INPUTS] =
-        std::array::from_fn(|_| (0..n).map(|_| rng.random_range(-1.0..1.0)).collect());
-    let t: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
-    let mut grad = vec![0.0; mlp.params.len()];
-    mlp.loss_and_gradient(&x, &t, &mut grad);
-    let mut scratch = vec![0.0; mlp.params.len()];
-    let mut probe = mlp.clone();
-    let worst = msnet_testkit::worst_gradient_error(&mlp.params, &grad, 1e-5, |params| {
-        probe.params.copy_from_slice(params);
-        probe.loss_and_gradient(&x, &t, &mut scratch)
-    });
-    println!(
-        "worst relative gradient error over {} parameters: {worst:.2e}",
-        mlp.params.len()
-    );
-    assert!(worst < 1e-6, "{worst}");
+    let x: [Vec<f64>; INPUTS] = std::array::from_fn(|_| vec![rng.random_range(-1.0..1.0)]);
+    let y = mlp.forward(&x)[0];
+    let huber = 0.25;
+    for d in [7.0, -12.0] {
+        let (mut g_huber, mut g_near) = (vec![0.0; mlp.params.len()], vec![0.0; mlp.params.len()]);
+        let loss = mlp.loss_and_gradient(&x, &[y - d], huber, &mut g_huber);
+        let expected = 2.0 * huber * f64::abs(d) - huber * huber;
+        assert!(
+            (loss - expected).abs() <= 1e-12 * expected,
+            "{loss} vs {expected}"
+        );
+        mlp.loss_and_gradient(&x, &[y - huber * d.signum()], f64::INFINITY, &mut g_near);
+        let scale = g_near.iter().fold(0.0_f64, |m, g| m.max(g.abs()));
+        for (p, (a, b)) in g_huber.iter().zip(&g_near).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-12 * scale,
+                "d {d}, parameter {p}: {a} vs {b}"
+            );
+        }
+    }
 }
 
 /// A table-shaped smooth function: exponential falloff in ρ and z, anisotropy in θ, a little φ dependence,
@@ -215,6 +257,7 @@ fn the_weights_do_not_depend_on_the_thread_count() {
         emphasis_refresh: 70,
         jitter: 0.5,
         average: 0.3,
+        huber: 0.5,
         pairs: Some(PairConfig::for_material(
             1.0,
             [0.7; 3],
@@ -321,8 +364,8 @@ fn the_chunked_gradient_is_the_whole_batch_gradient() {
         std::array::from_fn(|_| (0..n).map(|_| rng.random_range(-1.0..1.0)).collect());
     let t: Vec<f64> = (0..n).map(|_| rng.random_range(-2.0..2.0)).collect();
     let (mut whole, mut chunked) = (vec![0.0; mlp.params.len()], vec![0.0; mlp.params.len()]);
-    let a = mlp.loss_and_gradient(&x, &t, &mut whole);
-    let b = mlp.loss_and_gradient_chunked(&x, &t, &mut chunked);
+    let a = mlp.loss_and_gradient(&x, &t, 0.5, &mut whole);
+    let b = mlp.loss_and_gradient_chunked(&x, &t, 0.5, &mut chunked);
     assert!((a - b).abs() <= 1e-13 * a, "{a} vs {b}");
     let scale = whole.iter().fold(0.0_f64, |m, g| m.max(g.abs()));
     for (p, (g, h)) in whole.iter().zip(&chunked).enumerate() {
@@ -417,6 +460,12 @@ fn the_regime_follows_the_grid_extent() {
         let jitter = if reach > 200.0 { 0.0 } else { 1.0 };
         assert_eq!(regime.jitter, jitter, "reach {reach}");
         assert_eq!(regime.average, msnet_train::AVERAGE, "reach {reach}");
+        let huber = if reach > 200.0 {
+            msnet_train::FAR_HUBER
+        } else {
+            f64::INFINITY
+        };
+        assert_eq!(regime.huber, huber, "reach {reach}");
     }
 }
 

@@ -93,6 +93,12 @@ struct Args {
     /// (msnet_train::learning_rate_at). Default: the paper's 0.01.
     #[arg(long, value_name = "RATE", default_value_t = msnet_train::LEARNING_RATE)]
     learning_rate: f64,
+    /// Where the ln-J loss turns from squared to linear (the Huber loss), in natural-log units of J: a residual
+    /// beyond a factor e^LN then pulls with a constant force. `inf` keeps the squared error throughout (the
+    /// paper's loss). Default: 1 on grids reaching beyond 200 mfp (msnet_train::FAR_HUBER: there a handful of
+    /// empty or one-photon cells held a step's gradient), inf on the others.
+    #[arg(long, value_name = "LN")]
+    huber: Option<f64>,
     /// Warp of the spatial inputs (ρ, z) before their map to [-1, 1]. polar (what auto picks) gives the networks
     /// the distance from the source, as (r / extent)^(1/4), and the half-angle sine of the position's angle to the
     /// beam: on whole milk's 60-mfp table (seeds 1-5) the order-3+ render against a converged table 0.040-0.062
@@ -192,6 +198,12 @@ fn run(args: Args) -> Result<()> {
         "--learning-rate {} must be a finite number > 0",
         args.learning_rate
     );
+    if let Some(huber) = args.huber {
+        anyhow::ensure!(
+            huber > 0.0,
+            "--huber {huber} must be a number > 0 (inf for the squared error throughout)"
+        );
+    }
     if let Some(jitter) = args.jitter {
         anyhow::ensure!(
             (0.0..=1.0).contains(&jitter),
@@ -219,10 +231,11 @@ fn run(args: Args) -> Result<()> {
         pairs: pair_loss(&args, &regime, &table_meta)?,
         average: args.average.unwrap_or(regime.average),
         learning_rate: args.learning_rate,
+        huber: args.huber.unwrap_or(regime.huber),
         ..TrainConfig::default()
     };
     eprintln!(
-        "msnet-train: training 3 networks, {} iterations of {} cells, inputs warped by {warp:?}, energy draws {}, jittered draws {}, image-pair loss {}, parameters averaged over the last {:.0} % ...",
+        "msnet-train: training 3 networks, {} iterations of {} cells, inputs warped by {warp:?}, energy draws {}, jittered draws {}, image-pair loss {}, parameters averaged over the last {:.0} %, ln-J loss {} ...",
         config.iterations,
         config.batch,
         config.energy,
@@ -233,7 +246,12 @@ fn run(args: Args) -> Result<()> {
             p.count,
             100.0 * p.start
         )),
-        100.0 * config.average
+        100.0 * config.average,
+        if config.huber.is_finite() {
+            format!("linear beyond a factor e^{}", config.huber)
+        } else {
+            "squared".to_string()
+        }
     );
     let start = Instant::now();
     let bar = ProgressBar::new(3 * config.iterations as u64).with_style(
@@ -279,6 +297,7 @@ fn run(args: Args) -> Result<()> {
             hash: file_hash(&dir.join(META_FILE))?,
         },
     );
+    let huber_record = config.huber.is_finite().then_some(config.huber);
     let meta = WeightsMeta {
         format_version: FORMAT_VERSION,
         architecture: "3 x (4 -> 20 -> 20 -> 1), tanh hidden, linear output, ln J standardised"
@@ -307,6 +326,7 @@ fn run(args: Args) -> Result<()> {
                 "jitter": config.jitter,
                 "pair-loss": pair_record,
                 "average": config.average,
+                "huber": huber_record,
                 "code-version": code_version(),
             }))?
             .as_bytes(),
@@ -316,6 +336,7 @@ fn run(args: Args) -> Result<()> {
         boundary_calibration: table_meta.boundary_calibration.clone(),
         pair_loss: pair_record,
         average: config.average,
+        huber: huber_record,
     };
     // One set: a kill leaves the previous weights or these, never this file with that sidecar.
     let log = json_bytes(&args.out.join("train_log.json"), &trained.logs)?;
