@@ -190,8 +190,8 @@ pub struct WeightsMeta {
     /// step's; absent in files from before the averaging).
     #[serde(default)]
     pub average: f64,
-    /// Where the ln-J loss turned from squared to linear, in natural-log units of J (the Huber threshold);
-    /// absent for the squared error throughout (the paper's loss, and files from before the threshold).
+    /// Where the ln-J loss turned from squared to linear, in standard deviations of the targets' ln J (the Huber
+    /// threshold); absent for the squared error throughout (the paper's loss, and files from before the threshold).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub huber: Option<f64>,
 }

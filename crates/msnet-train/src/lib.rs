@@ -25,9 +25,9 @@
 //! centres only, the networks were right there and dark between them ([`NEAR_JITTER`]).
 //!
 //! **Outliers.** With [`TrainConfig::huber`] finite the ln-J loss is the Huber loss: squared up to a residual of
-//! `huber` in ln J, linear beyond, so that a cell the table left empty or saw one photon in, where the network's
-//! smooth field and the floored target are orders of magnitude apart, pulls no harder than a cell at the threshold
-//! ([`FAR_HUBER`] has the measurements).
+//! `huber` standard deviations of the targets, linear beyond, so that a cell the table left empty or saw one photon
+//! in, where the network's smooth field and the floored target are orders of magnitude apart, pulls no harder than
+//! a cell at the threshold ([`FAR_HUBER`] has the measurements).
 //!
 //! **Image pairs.** With [`TrainConfig::pairs`] each step also trains the difference J(x) − J(x′) of a receiver and
 //! its mirror image about the extrapolated boundary, which the renderer's image model takes ([`pairs`]): on
@@ -105,9 +105,10 @@ pub struct TrainConfig {
     /// [`Regime::average`]) keeps the last step's. The loss curve follows the running parameters; the final
     /// figures are the averaged network's.
     pub average: f64,
-    /// Where the ln-J loss turns from squared to linear ([`Mlp::loss_and_gradient`]), in natural-log units of J
-    /// (a residual of `huber` is a factor e^huber): `f64::INFINITY` (the paper's L2, and the default here;
-    /// msnet-train takes [`Regime::huber`]) keeps the squared error everywhere. Must be > 0.
+    /// Where the ln-J loss turns from squared to linear ([`Mlp::loss_and_gradient`]), in the targets' standardised
+    /// units: standard deviations of ln J over the channel's usable cells ([`ChannelData::ln_std`]).
+    /// `f64::INFINITY` (the paper's L2, and the default here; msnet-train takes [`Regime::huber`]) keeps the squared
+    /// error everywhere. Must be > 0.
     pub huber: f64,
 }
 
@@ -370,8 +371,6 @@ pub fn train_channel_with_progress(
         .take(CURVE_VALIDATION_CELLS)
         .collect();
     let scale2 = (data.norm.output_scale as f64).powi(2);
-    // The Huber threshold in the targets' standardised units.
-    let huber = config.huber / data.ln_std;
     let mut log = ChannelLog {
         channel: ["R", "G", "B"][channel].into(),
         iterations: vec![],
@@ -422,7 +421,7 @@ pub fn train_channel_with_progress(
             .pairs
             .filter(|pc| it as f64 > pc.start * config.iterations as f64);
         let (loss, ((), ())) = rayon::join(
-            || mlp.loss_and_gradient_chunked(&current.x, &current.y, huber, &mut grad),
+            || mlp.loss_and_gradient_chunked(&current.x, &current.y, config.huber, &mut grad),
             || {
                 rayon::join(
                     || {

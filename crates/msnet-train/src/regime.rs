@@ -132,14 +132,15 @@ pub const FAR_PAIR_WEIGHT: f64 = 1.0;
 /// training took 17–21 s on two cores, as before.
 pub const AVERAGE: f64 = 0.2;
 
-/// Where the ln-J loss turns linear on far-reaching grids ([`Regime::huber`], [`crate::TrainConfig::huber`]): 1,
-/// a factor e in J. On lowfat milk's pipeline table the few largest squared residuals of a step come from cells
+/// Where the ln-J loss turns linear on far-reaching grids ([`Regime::huber`], [`crate::TrainConfig::huber`]): a
+/// quarter of the targets' standard deviation (lowfat milk's pipeline table: ln J spreads by 4.5 / 4.7 / 4.9, so a
+/// factor e^1.1–e^1.2 in J). On lowfat milk's pipeline table the few largest squared residuals of a step come from cells
 /// the table left empty or saw one photon in, at the grid's far corners and on its axis (J = 0, floored to the
 /// channel's smallest value, against the network's 10⁻¹⁰–10⁻⁶ there: ln-residuals of 4–18): the 0.1 % largest of
 /// 32 768 draws held 26–43 % of the squared ln-J loss, so a step's gradient followed a handful of cells no render
-/// sees. Beyond a factor e such a residual now pulls with a constant force. The measurements are in
-/// docs/method.md ("Lowfat milk, session 20").
-pub const FAR_HUBER: f64 = 1.0;
+/// sees (`examples/residual_shares.rs`). Beyond the threshold such a residual now pulls with a constant force.
+/// The measurements are in docs/method.md ("Lowfat milk, session 20").
+pub const FAR_HUBER: f64 = 0.25;
 
 /// msnet-train's defaults for a table, decided once by whether it is [`far_reaching`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -173,8 +174,8 @@ pub struct Regime {
     /// The fraction of the last iterations whose parameters are averaged into the networks: [`AVERAGE`] on
     /// every grid.
     pub average: f64,
-    /// Where the ln-J loss turns linear (natural-log units): [`FAR_HUBER`] on far-reaching grids, infinity (the
-    /// squared error throughout) on the others.
+    /// Where the ln-J loss turns linear (standard deviations of the targets): [`FAR_HUBER`] on far-reaching grids,
+    /// infinity (the squared error throughout) on the others.
     pub huber: f64,
 }
 

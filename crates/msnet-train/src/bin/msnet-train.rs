@@ -93,11 +93,12 @@ struct Args {
     /// (msnet_train::learning_rate_at). Default: the paper's 0.01.
     #[arg(long, value_name = "RATE", default_value_t = msnet_train::LEARNING_RATE)]
     learning_rate: f64,
-    /// Where the ln-J loss turns from squared to linear (the Huber loss), in natural-log units of J: a residual
-    /// beyond a factor e^LN then pulls with a constant force. `inf` keeps the squared error throughout (the
-    /// paper's loss). Default: 1 on grids reaching beyond 200 mfp (msnet_train::FAR_HUBER: there a handful of
-    /// empty or one-photon cells held a step's gradient), inf on the others.
-    #[arg(long, value_name = "LN")]
+    /// Where the ln-J loss turns from squared to linear (the Huber loss), in standard deviations of ln J over
+    /// the channel's cells (lowfat milk's pipeline table: 4.5-4.9, so 0.25 is a factor e^1.1-e^1.2 in J): a larger
+    /// residual then pulls with a constant force. `inf` keeps the squared error throughout (the paper's loss).
+    /// Default: 0.25 on grids reaching beyond 200 mfp (msnet_train::FAR_HUBER: there a handful of empty or
+    /// one-photon cells held a step's gradient), inf on the others.
+    #[arg(long, value_name = "SD")]
     huber: Option<f64>,
     /// Warp of the spatial inputs (ρ, z) before their map to [-1, 1]. polar (what auto picks) gives the networks
     /// the distance from the source, as (r / extent)^(1/4), and the half-angle sine of the position's angle to the
@@ -248,7 +249,7 @@ fn run(args: Args) -> Result<()> {
         )),
         100.0 * config.average,
         if config.huber.is_finite() {
-            format!("linear beyond a factor e^{}", config.huber)
+            format!("linear beyond {} standard deviations of ln J", config.huber)
         } else {
             "squared".to_string()
         }
