@@ -139,7 +139,11 @@ pub const AVERAGE: f64 = 0.2;
 /// channel's smallest value, against the network's 10⁻¹⁰–10⁻⁶ there: ln-residuals of 4–18): the 0.1 % largest of
 /// 32 768 draws held 26–43 % of the squared ln-J loss, so a step's gradient followed a handful of cells no render
 /// sees (`examples/residual_shares.rs`). Beyond the threshold such a residual now pulls with a constant force.
-/// The measurements are in docs/method.md ("Lowfat milk, session 20").
+/// Lowfat milk's order-3+ render with the networks against the full table's (64², 512 frames, render seed 3),
+/// training seeds 1–18: mean 0.0276 against 0.0303 with the L2 loss, 14 of 18 within 3 % against 7, better on 11
+/// seeds of 18 (seeds 13–18, run after the choice: 0.0281 against 0.0313); the worst seed 0.0374 against 0.0341.
+/// At 1 in ln J (0.20–0.22 standard deviations) seeds 1–8 gave the L2 loss's mean, 0.0287: only means over many
+/// seeds tell these settings apart (docs/method.md, "Lowfat milk, session 20").
 pub const FAR_HUBER: f64 = 0.25;
 
 /// msnet-train's defaults for a table, decided once by whether it is [`far_reaching`].
