@@ -142,7 +142,7 @@ impl Mlp {
         grad: &mut [f64],
     ) -> f64 {
         let n = target.len();
-        self.squared_error_and_gradient(x.each_ref().map(|c| c.as_slice()), target, huber, n, grad)
+        self.huber_loss_and_gradient(x.each_ref().map(|c| c.as_slice()), target, huber, n, grad)
             / n as f64
     }
 
@@ -162,7 +162,7 @@ impl Mlp {
                 let r = c * CHUNK..((c + 1) * CHUNK).min(n);
                 let mut g = vec![0.0; grad.len()];
                 let xs = x.each_ref().map(|col| &col[r.clone()]);
-                let e = self.squared_error_and_gradient(xs, &target[r], huber, n, &mut g);
+                let e = self.huber_loss_and_gradient(xs, &target[r], huber, n, &mut g);
                 (e, g)
             })
             .collect();
@@ -181,7 +181,7 @@ impl Mlp {
     /// (the whole batch's size), written to `grad`: the same body compiled for the widest vectors the CPU has
     /// (AVX-512F, AVX2, or the baseline), without fused multiply-adds or reassociation, so every CPU gives the
     /// same bits.
-    fn squared_error_and_gradient(
+    fn huber_loss_and_gradient(
         &self,
         x: [&[f64]; INPUTS],
         target: &[f64],
@@ -189,7 +189,7 @@ impl Mlp {
         batch: usize,
         grad: &mut [f64],
     ) -> f64 {
-        on_widest_vectors!(self.squared_error_and_gradient_body(
+        on_widest_vectors!(self.huber_loss_and_gradient_body(
             x: [&[f64]; INPUTS],
             target: &[f64],
             huber: f64,
@@ -199,7 +199,7 @@ impl Mlp {
     }
 
     #[inline(always)]
-    fn squared_error_and_gradient_body(
+    fn huber_loss_and_gradient_body(
         &self,
         x: [&[f64]; INPUTS],
         target: &[f64],
@@ -549,8 +549,8 @@ mod tests {
             vec![0.0; arch.parameter_count()],
             vec![0.0; arch.parameter_count()],
         );
-        let e_fast = mlp.squared_error_and_gradient(cols, &target, 1.0, n, &mut g_fast);
-        let e_base = mlp.squared_error_and_gradient_body(cols, &target, 1.0, n, &mut g_base);
+        let e_fast = mlp.huber_loss_and_gradient(cols, &target, 1.0, n, &mut g_fast);
+        let e_base = mlp.huber_loss_and_gradient_body(cols, &target, 1.0, n, &mut g_base);
         assert_eq!(e_fast.to_bits(), e_base.to_bits());
         assert!(
             g_fast
