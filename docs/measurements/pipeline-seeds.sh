@@ -11,7 +11,10 @@
 # 0.0315 / 0.0277 / 0.0297; tau per channel R / G / B: validation L2 +0.20 / +0.47 / -0.47, validation ln-J -0.07 /
 # +0.33 / -0.07, decoded-table L2 +0.33 / +0.20 / -0.47, energy L1 +0.47 / -0.20 / +0.20, pair RMS +0.33 / +0.33 /
 # +0.47; seeds 7-12: 0.0302 / 0.0272 / 0.0335 / 0.0312 / 0.0320 / 0.0313, pair RMS tau -0.33 / -0.73 / +0.07: none
-# ranks the seeds (docs/method.md, "Lowfat milk, session 19").
+# ranks the seeds (docs/method.md, "Lowfat milk, session 19"). Session 20's default, the Huber ln-J loss
+# (msnet_train::FAR_HUBER), seeds 1-18: 0.0212 / 0.0279 / 0.0245 / 0.0324 / 0.0281 / 0.0222 / 0.0241 / 0.0252 /
+# 0.0374 / 0.0334 / 0.0262 / 0.0260 / 0.0310 / 0.0283 / 0.0288 / 0.0291 / 0.0226 / 0.0290 (mean 0.0276); FLAGS
+# `--huber inf` gives the L2 loss's (mean 0.0303 over the same seeds).
 # Usage: docs/measurements/pipeline-seeds.sh PIPE_DIR [SEEDS] [OUT_DIR] [FLAGS...]   (defaults "1 2 3 4 5 6",
 #        out/pipeline-seeds; lowfat milk: ~100 s of training and ~20 s of rendering per seed on 2 cores, after
 #        `cargo build --release --workspace --bins --examples`; needs numpy and OpenEXR for Python). A run with other
