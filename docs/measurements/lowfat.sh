@@ -5,6 +5,8 @@
 # no calibration, so no renders). Trains with msnet-train's defaults plus FLAGS for each training seed; prints each
 # channel's decoded-table linear rel. L2 and energy rel. L1 and, with RENDER=1, the networks' order-3+ render of that scene against the
 # full table's (64^2, 512 frames, same seed).
+# Measured (session 20, the Huber ln-J loss, msnet_train::FAR_HUBER): MATERIAL_GRID=1 seeds 1 / 2 4.16 / 4.27 / 4.45,
+# 4.70 / 4.59 / 4.66 % (energy L1 3.29 / 3.16 / 2.87, 3.19 / 3.08 / 2.97 %).
 # Measured (session 13, the polar input map): MATERIAL_GRID=1 4.4 / 4.7 / 4.6, 5.2 / 4.2 / 5.2, 4.0 / 4.3 / 4.6 %
 # (energy L1 3.8 / 3.7 / 3.3, 3.9 / 3.6 / 3.7, 3.9 / 3.5 / 3.5 %); RENDER=1 5.4 / 5.2 / 5.9, 5.9 / 5.3 / 5.1,
 # 6.1 / 5.1 / 4.9 %, render 0.132 / 0.127 / 0.110 (with --batch 256, seed 1: 6.5 / 6.2 / 6.3 %, 0.151).
