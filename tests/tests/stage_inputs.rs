@@ -124,26 +124,18 @@ fn train_refuses_absurd_flags_and_extreme_axes_before_writing() {
         ],
         &["--iterations", "--batch"],
     );
-    runs.error(
-        "msnet-train",
-        &["--table", &t, "--out", &w_dir, "--emphasis", "NaN"],
-        &["--emphasis"],
-    );
-    runs.error(
-        "msnet-train",
-        &["--table", &t, "--out", &w_dir, "--average", "1.5"],
-        &["--average"],
-    );
-    runs.error(
-        "msnet-train",
-        &["--table", &t, "--out", &w_dir, "--learning-rate", "0"],
-        &["--learning-rate"],
-    );
-    runs.error(
-        "msnet-train",
-        &["--table", &t, "--out", &w_dir, "--huber", "NaN"],
-        &["--huber"],
-    );
+    for (flag, value) in [
+        ("--emphasis", "NaN"),
+        ("--average", "1.5"),
+        ("--learning-rate", "0"),
+        ("--huber", "NaN"),
+    ] {
+        runs.error(
+            "msnet-train",
+            &["--table", &t, "--out", &w_dir, flag, value],
+            &[flag],
+        );
+    }
     let extreme = dir.join("extreme-table");
     let mut meta = table_meta(&table);
     for c in 0..3 {

@@ -101,7 +101,7 @@ fn main() -> anyhow::Result<()> {
             }
             listed.push(k);
             let [ir, iz, it, ip] = data.cells[k];
-            let flat = ((ir * g.z.len() + iz) * g.theta.len() + it) * g.phi.len() + ip;
+            let flat = table.cell_index(data.cells[k]);
             let rel = if data.value[k] > 0.0 {
                 format!("{:.2}", errors[flat] as f64 / data.value[k])
             } else {

@@ -134,11 +134,12 @@ pub const AVERAGE: f64 = 0.2;
 
 /// Where the ln-J loss turns linear on far-reaching grids ([`Regime::huber`], [`crate::TrainConfig::huber`]): a
 /// quarter of the targets' standard deviation (lowfat milk's pipeline table: ln J spreads by 4.5 / 4.7 / 4.9, so a
-/// factor e^1.1–e^1.2 in J). On lowfat milk's pipeline table the few largest squared residuals of a step come from cells
-/// the table left empty or saw one photon in, at the grid's far corners and on its axis (J = 0, floored to the
-/// channel's smallest value, against the network's 10⁻¹⁰–10⁻⁶ there: ln-residuals of 4–18): the 0.1 % largest of
-/// 32 768 draws held 26–43 % of the squared ln-J loss, so a step's gradient followed a handful of cells no render
-/// sees (`examples/residual_shares.rs`). Beyond the threshold such a residual now pulls with a constant force.
+/// factor e^1.1–e^1.2 in J). On lowfat milk's pipeline table the largest squared residuals of a step come from
+/// cells the table left empty or saw one photon in, at the grid's far corners and on its axis (J = 0, floored to
+/// the channel's smallest value, or one photon's deposit, against the network's 10⁻¹³–10⁻⁶ there: ln-residuals of
+/// 2–17): with the L2 loss the 0.1 % largest of 32 768 draws held 31 / 29 / 65 % of the squared ln-J loss (R / G /
+/// B, seed 1's networks, `examples/residual_shares.rs`), so a step's gradient followed a handful of cells no render
+/// sees. Beyond the threshold such a residual now pulls with a constant force.
 /// Lowfat milk's order-3+ render with the networks against the full table's (64², 512 frames, render seed 3),
 /// training seeds 1–18: mean 0.0276 against 0.0303 with the L2 loss, 14 of 18 within 3 % against 7, better on 11
 /// seeds of 18 (seeds 13–18, run after the choice: 0.0281 against 0.0313); the worst seed 0.0374 against 0.0341.
