@@ -14,7 +14,12 @@
 # ranks the seeds (docs/method.md, "Lowfat milk, session 19"). Session 20's default, the Huber ln-J loss
 # (msnet_train::FAR_HUBER), seeds 1-18: 0.0212 / 0.0279 / 0.0245 / 0.0324 / 0.0281 / 0.0222 / 0.0241 / 0.0252 /
 # 0.0374 / 0.0334 / 0.0262 / 0.0260 / 0.0310 / 0.0283 / 0.0288 / 0.0291 / 0.0226 / 0.0290 (mean 0.0276); FLAGS
-# `--huber inf` gives the L2 loss's (mean 0.0303 over the same seeds).
+# `--huber inf` gives the L2 loss's (mean 0.0303 over the same seeds). Session 21: each channel's render level (its
+# sum over the table render's) against the half-space pairs' level per band of theta (pair_figure's eight bands):
+# over seeds 1-18 the levels are 1.0064 / 1.0007 / 0.9998 +- 0.0040 / 0.0041 / 0.0039 and follow the band of the
+# scene's light-to-camera angle, 112-135 degrees (correlation +0.74 / +0.48 / +0.70; the neighbouring bands'
+# correlations are negative, so the bands trade level among themselves). FLAGS `--pair-weight 2` (out/ps-pw2): mean
+# 0.0267, 15 of 18 within 3 %, paired -0.0009 +- 0.0012 against the default: not a change beyond the seeds' spread.
 # Usage: docs/measurements/pipeline-seeds.sh PIPE_DIR [SEEDS] [OUT_DIR] [FLAGS...]   (defaults "1 2 3 4 5 6",
 #        out/pipeline-seeds; lowfat milk: ~100 s of training and ~20 s of rendering per seed on 2 cores, after
 #        `cargo build --release --workspace --bins --examples`; needs numpy and OpenEXR for Python). A run with other
@@ -48,10 +53,11 @@ ref = load('table3.order3plus.exr')
 seeds = sys.argv[1:]
 figures = {'validation L2': 'validation-rel-l2-linear', 'validation ln-J': 'validation-loss-log',
            'decoded-table L2': 'table-rel-l2-linear', 'energy L1': 'table-energy-rel-l1'}
-render, fig = [], {k: [] for k in figures}
+render, fig, level = [], {k: [] for k in figures}, []
 for s in seeds:
     img = load(f'net-{s}.order3plus.exr')
     per = [np.sqrt(((img[..., c] - ref[..., c]) ** 2).mean()) / ref[..., c].mean() for c in range(3)]
+    level.append([img[..., c].sum() / ref[..., c].sum() for c in range(3)])
     ch = json.load(open(f'w-{s}/weights.json'))['channels']
     total = json.load(open(f'net-{s}.json'))['rel-rmse-vs-compare']
     render.append(per)
@@ -62,14 +68,26 @@ for s in seeds:
 def tau(a, b):
     pairs = list(itertools.combinations(range(len(a)), 2))
     return sum(np.sign((a[i] - a[j]) * (b[i] - b[j])) for i, j in pairs) / max(len(pairs), 1)
-# pair-figures.txt: 'w-SEED/weights.msnn channel C: pair rms X, level Y'.
+# pair-figures.txt: 'w-SEED/weights.msnn channel C: pair rms X, level Y, by theta band L0 / L1 / ...'.
 fig['pair RMS'] = [[0.0] * 3 for _ in seeds]
+bands = [[None] * 3 for _ in seeds]
 for line in open('pair-figures.txt'):
     name, rest = line.split(' channel ')
     c, rest = rest.split(': pair rms ')
-    fig['pair RMS'][seeds.index(name.split('/')[0][2:])][int(c)] = float(rest.split(',')[0])
+    i = seeds.index(name.split('/')[0][2:])
+    fig['pair RMS'][i][int(c)] = float(rest.split(',')[0])
+    bands[i][int(c)] = [float(v) for v in rest.split('by theta band ')[1].split(' / ')]
 print('pair RMS ' + '; '.join(f'seed {s} ' + ' / '.join(f'{v:.4f}' for v in f) for s, f in zip(seeds, fig['pair RMS'])))
 for k in fig:
     print(f'Kendall tau, {k} against the render error, R / G / B: '
           + ' / '.join(f'{tau([r[c] for r in render], [f[c] for f in fig[k]]):+.2f}' for c in range(3)))
+# The render's level per channel (its sum over the table render's) against the half-space pairs' level in each band
+# of theta (the receiver's direction from the beam): which band's level a render's follows.
+if len(seeds) > 2:
+    for c in range(3):
+        lv = np.array([l[c] for l in level])
+        by = np.array([b[c] for b in bands])
+        r = [np.corrcoef(lv, by[:, k])[0, 1] for k in range(by.shape[1])]
+        print(f'channel {c}: render level {lv.mean():.4f} +- {lv.std(ddof=1):.4f} over the seeds; correlation with the '
+              'half-space level by theta band (0 to pi): ' + ' / '.join(f'{v:+.2f}' for v in r))
 PY

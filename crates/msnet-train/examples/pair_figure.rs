@@ -1,7 +1,8 @@
 //! The image-pair loss's figures on a fixed, held-out set of half-space pairs ([`msnet_train::pairs`]), per
 //! channel, for one or more weight files against their table: the weighted RMS of the pairs' relative error
 //! (the loss's r and w, D from each network) and the level, the ratio of the networks' pixel sum
-//! Σ area/pdf × ΔN to the table's.
+//! Σ area/pdf × ΔN to the table's, over all pairs and per band of the receiver's direction θ from the beam (a
+//! render's level follows the band of its light-to-camera angle: docs/method.md, "Lowfat milk, session 21").
 //!
 //! `cargo run --release -p msnet-train --example pair_figure -- --table T W1.msnn [W2.msnn ...]`
 use std::path::PathBuf;
@@ -24,6 +25,9 @@ struct Args {
     pairs: usize,
     #[arg(long, default_value_t = 7)]
     seed: u64,
+    /// Bands of equal width in θ ∈ [0, π] for the per-band levels.
+    #[arg(long, default_value_t = 8)]
+    theta_bands: usize,
     /// The weight files (`weights.msnn`) trained on the table.
     weights: Vec<PathBuf>,
 }
@@ -53,12 +57,14 @@ fn main() -> anyhow::Result<()> {
         .iter()
         .map(|p| CompactModel::read(p))
         .collect::<Result<_, _>>()?;
+    let bands = args.theta_bands.max(1);
     for c in 0..3 {
         let g = &table.grids[c];
         let (rho_max, z_min, z_max) = (g.rho.max(), g.z.min(), g.z.max());
         let mut rng = Pcg64Mcg::seed_from_u64(args.seed ^ ((c as u64) << 32));
-        // Per model: Σ w r², Σ w, Σ a ΔN, Σ a ΔT.
+        // Per model: Σ w r², Σ w, Σ a ΔN, Σ a ΔT; per model and θ band: Σ a ΔN, Σ a ΔT.
         let mut sums = vec![[0.0f64; 4]; models.len()];
+        let mut band_sums = vec![vec![[0.0f64; 2]; bands]; models.len()];
         let mut n = 0;
         while n < args.pairs {
             let u: [f64; 6] = std::array::from_fn(|_| rng.random::<f64>());
@@ -78,7 +84,8 @@ fn main() -> anyhow::Result<()> {
                 0.0
             };
             n += 1;
-            for (model, s) in models.iter().zip(sums.iter_mut()) {
+            let band = ((a.theta / std::f64::consts::PI * bands as f64) as usize).min(bands - 1);
+            for ((model, s), b) in models.iter().zip(sums.iter_mut()).zip(band_sums.iter_mut()) {
                 let net = &model.channels[c];
                 let q = |x: SourceCoords| {
                     net.eval([x.rho as f32, x.z as f32, x.theta as f32, x.phi as f32]) as f64
@@ -92,14 +99,18 @@ fn main() -> anyhow::Result<()> {
                 s[1] += w;
                 s[2] += p.area_over_pdf * (na - nb);
                 s[3] += p.area_over_pdf * (ta - tb);
+                b[band][0] += p.area_over_pdf * (na - nb);
+                b[band][1] += p.area_over_pdf * (ta - tb);
             }
         }
-        for (path, s) in args.weights.iter().zip(&sums) {
+        for ((path, s), b) in args.weights.iter().zip(&sums).zip(&band_sums) {
+            let by_band: Vec<String> = b.iter().map(|b| format!("{:.4}", b[0] / b[1])).collect();
             println!(
-                "{} channel {c}: pair rms {:.4}, level {:.4}",
+                "{} channel {c}: pair rms {:.4}, level {:.4}, by theta band {}",
                 path.display(),
                 (s[0] / s[1]).sqrt(),
-                s[2] / s[3]
+                s[2] / s[3],
+                by_band.join(" / ")
             );
         }
     }
