@@ -63,7 +63,8 @@ for s in seeds:
     render.append(per)
     for k, key in figures.items():
         fig[k].append([c.get(key, float('nan')) for c in ch])
-    print(f'seed {s}: render {total:.4f} (R / G / B {" / ".join(f"{v:.4f}" for v in per)}); '
+    print(f'seed {s}: render {total:.4f} (R / G / B {" / ".join(f"{v:.4f}" for v in per)}; level '
+          + ' / '.join(f'{v:.4f}' for v in level[-1]) + '); '
           + '; '.join(f'{k} {" / ".join(f"{c[key]:.4f}" for c in ch)}' for k, key in figures.items()))
 def tau(a, b):
     pairs = list(itertools.combinations(range(len(a)), 2))
