@@ -9,12 +9,13 @@ protocol of docs/measurements/pipeline-seeds.sh (the table's scene at 64 x 64, 5
 
 Usage: docs/measurements/level-attribution.py TABLE_DIR A.msnn B.msnn [CHANNEL] [OUT_DIR]
   e.g. out/pipe-lowfat/table with the seed-1 and seed-9 networks of pipeline-seeds.sh, channel 0 (R); OUT_DIR
-  defaults to out/level-attribution. Needs target/release (msnet-render, msnet-weights) and numpy + OpenEXR. About
-  20 renders of ~1 s.
+  defaults to out/level-attribution. Needs target/release (msnet-render, msnet-weights) and numpy + OpenEXR. 35
+  renders, about 3 minutes on two cores.
 Measured (session 21, the lowfat pipeline's table, seeds 1 and 9 with the Huber loss, R): the decoded tables render
-1.0044 and 1.0198 of the table's level; of the +0.0153, rho index 4-8 (3.3-13 mfp) holds +0.0076, z index 25-31
-(0-12 mfp ahead of the source) +0.0089, theta index 8-12 (90-135 degrees from the beam) +0.0141, phi index 0-2
-(0-45 degrees) +0.0092: light travelling back toward the surface within one transport mean free path of the source.
+1.0044 and 1.0198 of the table's level. Of the +0.0153, rho index 4-8 (3.3-13 mfp) holds +0.0076; z index 25-31
+(0-12 mfp ahead of the source) +0.0089; theta index 10-12 (112-135 degrees from the beam, where the scene's camera
+sees the lit spot, about 114 degrees from the light's direction) +0.0118; phi index 0-2 (0-45 degrees) +0.0093. The
+four worst blocks together, 48 cells, hold +0.0024: the difference is spread over the theta band.
 """
 import hashlib
 import json
