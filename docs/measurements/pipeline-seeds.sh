@@ -18,7 +18,7 @@
 # sum over the table render's) against the half-space pairs' level per band of theta (pair_figure's eight bands):
 # over seeds 1-18 the levels are 1.0064 / 1.0007 / 0.9998 +- 0.0040 / 0.0041 / 0.0039 and follow the band of the
 # scene's light-to-camera angle, 112-135 degrees (correlation +0.74 / +0.48 / +0.70; the neighbouring bands'
-# correlations are negative, so the bands trade level among themselves). FLAGS `--pair-weight 2` (out/ps-pw2): mean
+# correlations are negative, so the bands trade level among themselves). FLAGS `--pair-weight 2` (out/ps-s21-pw2): mean
 # 0.0267, 15 of 18 within 3 %, paired -0.0009 +- 0.0012 against the default: not a change beyond the seeds' spread.
 # Usage: docs/measurements/pipeline-seeds.sh PIPE_DIR [SEEDS] [OUT_DIR] [FLAGS...]   (defaults "1 2 3 4 5 6",
 #        out/pipeline-seeds; lowfat milk: ~100 s of training and ~20 s of rendering per seed on 2 cores, after
