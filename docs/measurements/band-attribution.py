@@ -15,7 +15,6 @@ Measured (session 12's square-root networks, seed 1): rel. RMSE by band within 1
 13's defaults (polar inputs, 40 000 steps of 256; out/table-floor-s13b/w-1): 0.005 / 0.010 / 0.025 / 0.025 / 0.006,
 all 0.037; D's error at 3-10 mfp 0.040 / 0.047 / 0.046 against 0.091 / 0.070 / 0.079.
 """
-import hashlib
 import json
 import os
 import shutil
@@ -23,6 +22,7 @@ import subprocess
 import sys
 
 import numpy as np
+from spliced_table import write_table
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
 BIN = os.path.join(ROOT, 'target', 'release')
@@ -80,12 +80,7 @@ for lo, hi in BANDS:
         D, DN = pair_difference(J, zc, 0.7104 * k[c]), pair_difference(N, zc, 0.7104 * k[c])
         dd = np.sqrt((m * (DN - D) ** 2)[sel].sum() / (m * D ** 2)[sel].sum())
         errors.append((dj, dd))
-    os.makedirs(folder, exist_ok=True)
-    np.save(os.path.join(folder, 'table.npy'), hybrid)
-    shutil.copy(os.path.join(fine, 'table_stderr.npy'), folder)
-    m = json.loads(json.dumps(meta))
-    m['inputs']['table.npy']['hash'] = hashlib.sha256(open(os.path.join(folder, 'table.npy'), 'rb').read()).hexdigest()
-    json.dump(m, open(os.path.join(folder, 'table.json'), 'w'), indent=1)
+    write_table(folder, hybrid, fine)
     exr = os.path.join(out, name + '.exr')
     subprocess.run([f'{BIN}/msnet-render', '--scene', os.path.join(floor, 'scene64.json'), '--orders', '3+',
                     '--spp', '2048', '--ms-boundary', 'images', '--seed', '3', '--boundary-k',

@@ -17,7 +17,6 @@ Measured (session 21, the lowfat pipeline's table, seeds 1 and 9 with the Huber 
 sees the lit spot, about 114 degrees from the light's direction) +0.0118; phi index 0-2 (0-45 degrees) +0.0093. The
 four worst blocks together, 48 cells, hold +0.0024: the difference is spread over the theta band.
 """
-import hashlib
 import json
 import os
 import shutil
@@ -26,6 +25,7 @@ import sys
 
 import numpy as np
 import OpenEXR
+from spliced_table import write_table
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
 BIN = os.path.join(ROOT, 'target', 'release')
@@ -62,20 +62,13 @@ for key, w in (('a', wa), ('b', wb)):
                    stdout=subprocess.DEVNULL)
     decoded[key] = np.load(os.path.join(d, 'table.npy'))
 spliced = os.path.join(out, 'spliced')
-if os.path.exists(spliced):
-    shutil.rmtree(spliced)
-shutil.copytree(os.path.join(out, 'decoded-a'), spliced)
-meta = json.load(open(os.path.join(spliced, 'table.json')))
 
 
 def level(mask):
     """The channel's level with the cells of `mask` taken from B."""
     t = decoded['a'].copy()
     t[ch][mask] = decoded['b'][ch][mask]
-    path = os.path.join(spliced, 'table.npy')
-    np.save(path, t)
-    meta['inputs']['table.npy']['hash'] = hashlib.sha256(open(path, 'rb').read()).hexdigest()
-    json.dump(meta, open(os.path.join(spliced, 'table.json'), 'w'))
+    write_table(spliced, t, os.path.join(out, 'decoded-a'))
     return render(['--ms', 'table', '--table', spliced], 'spliced')[..., ch].sum() / reference
 
 

@@ -62,8 +62,8 @@ fn main() -> anyhow::Result<()> {
         let g = &table.grids[c];
         let (rho_max, z_min, z_max) = (g.rho.max(), g.z.min(), g.z.max());
         let mut rng = Pcg64Mcg::seed_from_u64(args.seed ^ ((c as u64) << 32));
-        // Per model: Σ w r², Σ w, Σ a ΔN, Σ a ΔT; per model and θ band: Σ a ΔN, Σ a ΔT.
-        let mut sums = vec![[0.0f64; 4]; models.len()];
+        // Per model: Σ w r², Σ w; per model and θ band: Σ a ΔN, Σ a ΔT (the level's sums are the bands' total).
+        let mut sums = vec![[0.0f64; 2]; models.len()];
         let mut band_sums = vec![vec![[0.0f64; 2]; bands]; models.len()];
         let mut n = 0;
         while n < args.pairs {
@@ -97,19 +97,19 @@ fn main() -> anyhow::Result<()> {
                 let w = p.area_over_pdf * d;
                 s[0] += w * r.clamp(-PAIR_CLAMP, PAIR_CLAMP).powi(2);
                 s[1] += w;
-                s[2] += p.area_over_pdf * (na - nb);
-                s[3] += p.area_over_pdf * (ta - tb);
                 b[band][0] += p.area_over_pdf * (na - nb);
                 b[band][1] += p.area_over_pdf * (ta - tb);
             }
         }
         for ((path, s), b) in args.weights.iter().zip(&sums).zip(&band_sums) {
             let by_band: Vec<String> = b.iter().map(|b| format!("{:.4}", b[0] / b[1])).collect();
+            let networks: f64 = b.iter().map(|b| b[0]).sum();
+            let table: f64 = b.iter().map(|b| b[1]).sum();
             println!(
                 "{} channel {c}: pair rms {:.4}, level {:.4}, by theta band {}",
                 path.display(),
                 (s[0] / s[1]).sqrt(),
-                s[2] / s[3],
+                networks / table,
                 by_band.join(" / ")
             );
         }
