@@ -19,8 +19,8 @@ pub enum TableWork {
 pub struct Quality {
     pub grid: &'static str,
     pub table: TableWork,
-    /// msnet-train's --iterations (`None`: its own choice, 40 000 steps of 256 cells, or of 1024 on grids beyond
-    /// 200 mfp).
+    /// msnet-train's --iterations (`None`: its own choice, 40 000 steps of 256 cells, or of 1024 on far tables,
+    /// `msnet_train::far_regime`).
     pub iterations: Option<usize>,
     pub size: u32,
     pub reference_spp: usize,

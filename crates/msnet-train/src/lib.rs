@@ -57,7 +57,8 @@ pub use draws::{Cumulative, DEFAULT_EMPHASIS, DEFAULT_ENERGY, EMPHASIS_REFRESH, 
 pub use mlp::{Adam, Mlp};
 pub use regime::{
     AVERAGE, FAR_BATCH, FAR_ENERGY, FAR_EXTENT, FAR_HUBER, FAR_ITERATIONS, FAR_PAIR_WEIGHT,
-    NEAR_BATCH, NEAR_ITERATIONS, NEAR_JITTER, Regime, far_reaching,
+    NEAR_BATCH, NEAR_ITERATIONS, NEAR_JITTER, PEAKED_CELLS, PEAKED_WEIGHT, Regime, far_reaching,
+    far_regime, peaked,
 };
 
 /// Cells per Adam step.

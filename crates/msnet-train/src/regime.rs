@@ -1,7 +1,8 @@
-//! The training regime a table calls for: grids that reach far (weakly absorbing media) get refreshed emphasis
-//! weights, a share of energy draws and 40 000 steps of the full batch; the others 40 000 steps of a quarter of it
-//! (the paper's 10 000 × 1024 cells in smaller steps), drawn at uniform points of their cells against the table's
-//! interpolation; every grid gets the polar input map. msnet-train's defaults
+//! The training regime a table calls for: far tables ([`far_regime`]: grids that reach far, weakly absorbing media,
+//! or whose J² weight is peaked in a sliver of the grid, forward-scattering media) get refreshed emphasis weights, a
+//! share of energy draws, the image-pair and Huber losses and 40 000 steps of the full batch; the others 40 000
+//! steps of a quarter of it (the paper's 10 000 × 1024 cells in smaller steps), drawn at uniform points of their
+//! cells against the table's interpolation; every grid gets the polar input map. msnet-train's defaults
 //! come from here.
 
 use msnet_table::Table;
@@ -24,6 +25,59 @@ pub fn far_reaching(table: &Table) -> bool {
         .map(|g| g.rho.max().max(g.z.max()).max(-g.z.min()))
         .fold(0.0, f64::max);
     reach > FAR_EXTENT
+}
+
+/// A table is [`peaked`] when, in some channel, the cells holding this share of the J² weight (Σ measure × J²,
+/// the linear-domain L2 error's weight) are fewer than [`PEAKED_CELLS`] of the grid.
+pub const PEAKED_WEIGHT: f64 = 0.9;
+
+/// The share of the grid's cells below which a table is [`peaked`]: 2 %. Measured on the 32 × 50 × 16 × 8 grid
+/// (R / G / B, the share of cells holding [`PEAKED_WEIGHT`] of measure × J²): whole milk's pipeline table (isotropic
+/// reduced coefficients, 41 mfp) 31.2 / 26.6 / 12.4 %; lowfat milk's (g 0.93 / 0.90 / 0.86) pipeline table (210 mfp)
+/// 0.021 / 0.040 / 0.47 %, and its table for a sphere 2 mm across (26 mfp, the grid reaching as far) 0.12 / 0.19 /
+/// 0.40 %. The
+/// threshold sits in the gap between them, a factor 4 above the peaked tables and 6 below the broad one.
+pub const PEAKED_CELLS: f64 = 0.02;
+
+/// Whether some channel's J² weight lies in a sliver of the grid ([`PEAKED_CELLS`]): a forward-scattering medium's
+/// lobe along the beam. There the near regime's jittered L2 fit, chosen on whole milk's broad field, leaves the
+/// networks far from the table even on a grid that does not reach far: lowfat milk's table for that 2-mm sphere (
+/// session 22, seeds 1 / 2), decoded-table L2 R / G / B 15.5 / 14.4 / 13.0 and 15.5 / 14.1 / 12.1 %, energy L1 up to
+/// 21 %, with the near regime; 4.9 / 5.0 / 5.0 and 5.1 / 4.9 / 4.6 %, energy L1 2.7–5.6 %, with the far one. The
+/// order-3+ render of that sphere lit from behind (64², 16 384 frames, against the table's): levels 1.015 / 1.058 /
+/// 0.994 and 1.075 / 0.988 / 1.017 against 0.980 / 1.003 / 1.002 and 0.986 / 1.008 / 0.989. An all-zero channel is
+/// not peaked.
+pub fn peaked(table: &Table) -> bool {
+    (0..table.grids.len()).any(|c| {
+        let measures = table.cell_measures(c);
+        let mut w: Vec<f64> = table
+            .channel_view(c)
+            .iter()
+            .zip(&measures)
+            .map(|(&j, &m)| m * (j as f64).powi(2))
+            .filter(|w| w.is_finite() && *w > 0.0)
+            .collect();
+        let total: f64 = w.iter().sum();
+        if !(total > 0.0 && total.is_finite()) {
+            return false;
+        }
+        w.sort_unstable_by(|a, b| b.total_cmp(a));
+        let mut sum = 0.0;
+        let holding = w
+            .iter()
+            .take_while(|&&v| {
+                let below = sum < PEAKED_WEIGHT * total;
+                sum += v;
+                below
+            })
+            .count();
+        (holding as f64) < PEAKED_CELLS * measures.len() as f64
+    })
+}
+
+/// Whether a table gets the far [`Regime`]: it is [`far_reaching`] or [`peaked`].
+pub fn far_regime(table: &Table) -> bool {
+    far_reaching(table) || peaked(table)
 }
 
 /// Adam steps on far-reaching grids ([`Regime::iterations`]): 40 000. lowfatmilk's default table (1030 mfp, seeds
@@ -186,7 +240,7 @@ pub struct Regime {
 
 impl Regime {
     pub fn for_table(table: &Table) -> Self {
-        if far_reaching(table) {
+        if far_regime(table) {
             Self {
                 warp: InputWarp::Polar,
                 emphasis_refresh: EMPHASIS_REFRESH,

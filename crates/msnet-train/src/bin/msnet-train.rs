@@ -30,14 +30,14 @@ struct Args {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
-    /// Adam steps per channel. Default: 40 000 (msnet_train::Regime). On grids reaching beyond 200 mfp (weakly
-    /// absorbing media: lowfatmilk's default table, R / G / B decoded-table L2 11.9 / 9.7 / 9.5 % at 10 000,
+    /// Adam steps per channel. Default: 40 000 (msnet_train::Regime). On far tables (msnet_train::far_regime:
+    /// grids reaching beyond 200 mfp, or whose J² weight lies in under 2 % of the cells; lowfatmilk's default table, R / G / B decoded-table L2 11.9 / 9.7 / 9.5 % at 10 000,
     /// 7.3 / 7.5 / 6.8 % at 20 000, 4.4 / 5.1 / 5.5 % at 40 000, seed 1, about 2 minutes on 2 cores) of 1024 cells;
     /// on the others of 256 (the paper's 10 000 x 1024 cells in four times the steps: whole milk's order-3+ render
     /// against a converged table 0.031-0.049 over five seeds against 0.040-0.062, in 14-16 s).
     #[arg(long)]
     iterations: Option<usize>,
-    /// Cells per Adam step. Default: 1024 on grids reaching beyond 200 mfp (msnet_train::FAR_BATCH: 2048 was no
+    /// Cells per Adam step. Default: 1024 on far tables (msnet_train::FAR_BATCH: 2048 was no
     /// gain beyond the seeds' spread), 256 on the others.
     #[arg(long)]
     batch: Option<usize>,
@@ -50,15 +50,15 @@ struct Args {
     emphasis: f64,
     /// Every this many iterations, re-weight the emphasised draws ∝ cell measure × max(J, J_N)² with the
     /// network's current J_N, so that cells where it is far too bright (next to a forward lobe's peak) get drawn;
-    /// 0 never. Default: 1000 for grids reaching beyond 200 mfp (lowfatmilk's default table, 10 000 iterations,
+    /// 0 never. Default: 1000 for far tables (lowfatmilk's default table, 10 000 iterations,
     /// seeds 1 / 2, R / G / B decoded-table L2 36.1 / 20.5 / 17.2 and 69.6 / 29.4 / 21.7 % -> 11.9 / 9.7 / 9.5 and
     /// 17.2 / 10.8 / 10.4 %),
     /// 0 otherwise (whole milk's 60-mfp table: no gain beyond the seeds' spread).
     #[arg(long)]
     emphasis_refresh: Option<usize>,
     /// Fraction of each batch drawn with probability ∝ cell measure × J (where the field's energy is: the far,
-    /// diffuse part that a render integrates) instead, taken out of --emphasis's fraction. Default: 0.5 for grids
-    /// reaching beyond 200 mfp (with the polar inputs the lowfat scene table's order-3+ render against the full
+    /// diffuse part that a render integrates) instead, taken out of --emphasis's fraction. Default: 0.5 for far
+    /// tables (with the polar inputs the lowfat scene table's order-3+ render against the full
     /// table's 0.087-0.108 over three seeds, against 0.110-0.132 at 0.3), 0 otherwise. On the thick sphere's 210-mfp lowfat table (seed 1, 20 000
     /// iterations) 0 / 0.3 / 0.6 give decoded-table L2 R 7.7 / 16.1 / 17.7 % and energy L1 R 54 / 11.5 / 10.3 %,
     /// the order-3+ render against the full table's (64², 512 frames) 0.54 / 0.25 / 0.29; on lowfatmilk's default
@@ -67,7 +67,7 @@ struct Args {
     #[arg(long)]
     energy: Option<f64>,
     /// Fraction of the drawn cells trained at a uniform point inside the cell, against the table's multilinear
-    /// interpolation there, instead of at the cell's centre. Default: 1 on grids that do not reach beyond 200 mfp
+    /// interpolation there, instead of at the cell's centre. Default: 1 on the tables that are not far
     /// (whole milk's pipeline table, seeds 1 / 2 / 3: the order-3+ render 0.029 / 0.023 / 0.015 from the table's
     /// against 0.045 / 0.025 / 0.039 at 0, no longer 1-2 % dark; the decoded tables move the other way), 0 on the
     /// others (lowfat milk's scene table: render 0.117 against 0.102, decoded-table L2 19.8 % against 6.6 %).
@@ -76,7 +76,7 @@ struct Args {
     /// Weight of the image-pair loss against the ln-J loss (msnet_train::pairs): the difference J(x) - J(x')
     /// that the renderer's boundary model takes (x' the receiver mirrored about the extrapolated boundary),
     /// trained on a canonical lit half-space with the table's calibrated k; 0 trains on ln J alone (the
-    /// paper's loss). Needs the table's boundary calibration. Default: 1 on grids reaching beyond 200 mfp (lowfat
+    /// paper's loss). Needs the table's boundary calibration. Default: 1 on far tables (lowfat
     /// milk's pipeline table, seeds 1 / 2 / 3, with --average's default: the order-3+ render 0.026 / 0.024 / 0.033
     /// from the table's against 0.083 / 0.090 / 0.086 without), 0 on the others (whole milk's render is within
     /// 3 % of the table's without it, and the pairs would double its training).
@@ -96,7 +96,7 @@ struct Args {
     /// Where the ln-J loss turns from squared to linear (the Huber loss), in standard deviations of ln J over
     /// the channel's cells (lowfat milk's pipeline table: 4.5-4.9, so 0.25 is a factor e^1.1-e^1.2 in J): a larger
     /// residual then pulls with a constant force. `inf` keeps the squared error throughout (the paper's loss).
-    /// Default: 0.25 on grids reaching beyond 200 mfp (msnet_train::FAR_HUBER: there a handful of empty or
+    /// Default: 0.25 on far tables (msnet_train::FAR_HUBER: there a handful of empty or
     /// one-photon cells held a step's gradient), inf on the others.
     #[arg(long, value_name = "SD")]
     huber: Option<f64>,
