@@ -44,9 +44,12 @@ pub const PEAKED_CELLS: f64 = 0.02;
 /// networks far from the table even on a grid that does not reach far: lowfat milk's table for that 2-mm sphere (
 /// session 22, seeds 1 / 2), decoded-table L2 R / G / B 15.5 / 14.4 / 13.0 and 15.5 / 14.1 / 12.1 %, energy L1 up to
 /// 21 %, with the near regime; 4.9 / 5.0 / 5.0 and 5.1 / 4.9 / 4.6 %, energy L1 2.7–5.6 %, with the far one. The
-/// order-3+ render of that sphere lit from behind (64², 16 384 frames, against the table's): levels 1.015 / 1.058 /
-/// 0.994 and 1.075 / 0.988 / 1.017 against 0.980 / 1.003 / 1.002 and 0.986 / 1.008 / 0.989. An all-zero channel is
-/// not peaked.
+/// order-3+ render of that sphere (the pipeline's scene at 1 mm a unit, 64², 16 384 frames, render seed 3) against
+/// the table's, relative RMSE R / G / B: 0.216 / 0.319 / 0.114 and 0.408 / 0.069 / 0.068 with the near regime (R
+/// levels 0.938 and 1.184), **0.028 / 0.014 / 0.015 and 0.025 / 0.014 / 0.010** with the far one (levels within
+/// 1 %; the table's two render seeds differ by 0.037 / 0.034 / 0.031). Lit from behind, the levels 1.015 / 1.058 /
+/// 0.994 and 1.075 / 0.988 / 1.017 against 0.980 / 1.003 / 1.002 and 0.986 / 1.008 / 0.989 (there the renders'
+/// noise, 0.07–0.14, hides the rest). An all-zero channel is not peaked.
 pub fn peaked(table: &Table) -> bool {
     (0..table.grids.len()).any(|c| {
         let measures = table.cell_measures(c);
