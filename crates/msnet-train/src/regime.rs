@@ -35,8 +35,9 @@ pub const PEAKED_WEIGHT: f64 = 0.9;
 /// (R / G / B, the share of cells holding [`PEAKED_WEIGHT`] of measure × J²): whole milk's pipeline table (isotropic
 /// reduced coefficients, 41 mfp) 31.2 / 26.6 / 12.4 %; lowfat milk's (g 0.93 / 0.90 / 0.86) pipeline table (210 mfp)
 /// 0.021 / 0.040 / 0.47 %, and its table for a sphere 2 mm across (26 mfp, the grid reaching as far) 0.12 / 0.19 /
-/// 0.40 %. The
-/// threshold sits in the gap between them, a factor 4 above the peaked tables and 6 below the broad one.
+/// 0.40 %; the fixtures' scene tables (1e8 events, session 22, inline analysis) milk sphere (g 0, 7.6 mfp) 36–39 %,
+/// thin slab (g 0.3) 16–18 %, thick box (g 0) 10–30 %, forward box (g 0.9, 49 mfp) 0.12–0.16 %. The threshold sits
+/// in the gap between the broad fields (10 % and more) and the forward lobes (0.5 % and less).
 pub const PEAKED_CELLS: f64 = 0.02;
 
 /// Whether some channel's J² weight lies in a sliver of the grid ([`PEAKED_CELLS`]): a forward-scattering medium's
