@@ -50,7 +50,9 @@ pub const PEAKED_CELLS: f64 = 0.02;
 /// levels 0.938 and 1.184), **0.028 / 0.014 / 0.015 and 0.025 / 0.014 / 0.010** with the far one (levels within
 /// 1 %; the table's two render seeds differ by 0.037 / 0.034 / 0.031). Lit from behind, the levels 1.015 / 1.058 /
 /// 0.994 and 1.075 / 0.988 / 1.017 against 0.980 / 1.003 / 1.002 and 0.986 / 1.008 / 0.989 (there the renders'
-/// noise, 0.07–0.14, hides the rest). An all-zero channel is not peaked.
+/// noise, 0.07–0.14, hides the rest). The forward-box fixture's table (g 0.9, 49 mfp, seed 1; 64², 4096 frames):
+/// L2 15.1–16.9 % and the render 0.33–0.35 from the table's with the near regime, 4.8–5.6 % and 0.016–0.027 with
+/// the far one. An all-zero channel is not peaked.
 pub fn peaked(table: &Table) -> bool {
     (0..table.grids.len()).any(|c| {
         let measures = table.cell_measures(c);
