@@ -10,7 +10,8 @@ use msnet_weights::network::InputWarp;
 
 use crate::draws::{DEFAULT_ENERGY, EMPHASIS_REFRESH};
 
-/// Grids reaching beyond this (mfp) are far-reaching ([`far_reaching`]): the far [`Regime`].
+/// Grids reaching beyond this (mfp) are far-reaching ([`far_reaching`]), one of the two ways to the far [`Regime`]
+/// ([`far_regime`]).
 pub const FAR_EXTENT: f64 = 200.0;
 
 /// Whether any channel's grid reaches beyond [`FAR_EXTENT`] mfp: a weakly absorbing medium whose peak next to the
@@ -42,8 +43,8 @@ pub const PEAKED_CELLS: f64 = 0.02;
 
 /// Whether some channel's J² weight lies in a sliver of the grid ([`PEAKED_CELLS`]): a forward-scattering medium's
 /// lobe along the beam. There the near regime's jittered L2 fit, chosen on whole milk's broad field, leaves the
-/// networks far from the table even on a grid that does not reach far: lowfat milk's table for that 2-mm sphere (
-/// session 22, seeds 1 / 2), decoded-table L2 R / G / B 15.5 / 14.4 / 13.0 and 15.5 / 14.1 / 12.1 %, energy L1 up to
+/// networks far from the table even on a grid that does not reach far: lowfat milk's table for that 2-mm sphere
+/// (session 22, seeds 1 / 2), decoded-table L2 R / G / B 15.5 / 14.4 / 13.0 and 15.5 / 14.1 / 12.1 %, energy L1 up to
 /// 21 %, with the near regime; 4.9 / 5.0 / 5.0 and 5.1 / 4.9 / 4.6 %, energy L1 2.7–5.6 %, with the far one. The
 /// order-3+ render of that sphere (the pipeline's scene at 1 mm a unit, 64², 16 384 frames, render seed 3) against
 /// the table's, relative RMSE R / G / B: 0.216 / 0.319 / 0.114 and 0.408 / 0.069 / 0.068 with the near regime (R
@@ -86,7 +87,7 @@ pub fn far_regime(table: &Table) -> bool {
     far_reaching(table) || peaked(table)
 }
 
-/// Adam steps on far-reaching grids ([`Regime::iterations`]): 40 000. lowfatmilk's default table (1030 mfp, seeds
+/// Adam steps on far tables ([`Regime::iterations`]): 40 000. lowfatmilk's default table (1030 mfp, seeds
 /// 1 / 2 / 3, decoded-table L2 R / G / B) at 10 000: 11.9 / 9.7 / 9.5, 17.2 / 10.8 / 10.4, 12.8 / 8.8 / 9.8 %; at
 /// 20 000 (without energy draws): 6.9 / 6.2 / 7.2, 6.9 / 7.1 / 7.1, 6.3 / 6.3 / 6.4 % (82 s of training on 2 cores
 /// against 41 s). With the energy draws ([`FAR_ENERGY`]) at 20 000: 7.3 / 7.5 / 6.8, 6.3 / 6.2 / 7.2,
@@ -100,7 +101,7 @@ pub fn far_regime(table: &Table) -> bool {
 /// with the signed fourth root, before the polar input map.)
 pub const FAR_ITERATIONS: usize = 40_000;
 
-/// Adam steps on grids that do not reach far ([`Regime::iterations`]): 40 000 of [`NEAR_BATCH`] cells, the same
+/// Adam steps on the tables that are not far ([`Regime::iterations`]): 40 000 of [`NEAR_BATCH`] cells, the same
 /// cells as the paper's 10 000 steps of [`crate::DEFAULT_BATCH`] ([`crate::DEFAULT_ITERATIONS`]) in four times the
 /// steps. Whole milk's 60-mfp table (the thick sphere's, the polar map, seeds 1–5; order-3+ render against a
 /// converged 64×100×32×16 table with `docs/measurements/fine-reference.sh`'s fixed boundary parameters; decoded-table
@@ -115,7 +116,7 @@ pub const FAR_ITERATIONS: usize = 40_000;
 /// 0.075 / 0.050 / 0.059 against 0.065 / 0.073 / 0.052).
 pub const NEAR_ITERATIONS: usize = 40_000;
 
-/// Cells per Adam step on far-reaching grids ([`FAR_ITERATIONS`]): [`crate::DEFAULT_BATCH`], 1024. Measured in
+/// Cells per Adam step on far tables ([`FAR_ITERATIONS`]): [`crate::DEFAULT_BATCH`], 1024. Measured in
 /// session 16 (order-3+ render against the full table's, 64², 512 frames, seed 3; training seeds 1 / 2 / 3), 2048
 /// against 1024: on lowfat milk's 400 000-photon scene table (64 × 100 × 32 × 16, 210–287 mfp) 0.0565 / 0.0872 /
 /// 0.0707 against 0.0807 / 0.1107 / 0.0850, decoded-table L2 (R) 5.0 / 5.8 / 5.0 % against 6.2 / 6.1 / 5.4 %; on
@@ -126,10 +127,10 @@ pub const NEAR_ITERATIONS: usize = 40_000;
 /// 0.0574.
 pub const FAR_BATCH: usize = crate::DEFAULT_BATCH;
 
-/// Cells per Adam step on grids that do not reach far ([`NEAR_ITERATIONS`]): 256.
+/// Cells per Adam step on the tables that are not far ([`NEAR_ITERATIONS`]): 256.
 pub const NEAR_BATCH: usize = 256;
 
-/// The share of energy draws (∝ measure × J) on far-reaching grids ([`Regime::energy`]): 0.5. There the field's
+/// The share of energy draws (∝ measure × J) on far tables ([`Regime::energy`]): 0.5. There the field's
 /// energy lies far from the J² draws (on the thick sphere's 210-mfp lowfat table 90 % of measure × J is beyond
 /// 30 mfp), and the J²-trained networks miss it. Chosen among 0 / 0.3 / 0.6 by the decoded tables' worse of two
 /// figures per channel, the linear L2 (J²-weighted) and the energy L1 (measure × J-weighted), at 20 000
@@ -144,7 +145,7 @@ pub const NEAR_BATCH: usize = 256;
 pub const FAR_ENERGY: f64 = 0.5;
 
 /// The share of draws trained at a uniform point of their cell against the table's multilinear interpolation
-/// ([`crate::TrainConfig::jitter`]) on grids that do not reach far: 1. Trained at the cell centres only, the
+/// ([`crate::TrainConfig::jitter`]) on the tables that are not far: 1. Trained at the cell centres only, the
 /// networks were 1–2 % darker than their table in the image model's order-3+ render while right at the centres
 /// (decoded on the table's grid 0.998 / 0.993 / 1.000 of the table's render) and in the infinite model: decoded
 /// on grids twice as fine in ρ they were as dark as evaluated directly (0.987 / 0.980 / 0.984; twice as fine in
@@ -165,7 +166,7 @@ pub const FAR_ENERGY: f64 = 0.5;
 /// 15.5–19.9 s with them.
 pub const NEAR_JITTER: f64 = 1.0;
 
-/// The image-pair loss's weight on far-reaching grids ([`Regime::pair_weight`], [`crate::pairs`]): 1. Lowfat
+/// The image-pair loss's weight on far tables ([`Regime::pair_weight`], [`crate::pairs`]): 1. Lowfat
 /// milk's order-3+ render with the networks against the full table's (512 frames, training seeds 1 / 2 / 3):
 /// session 17, with the first pair loss (offsets ∝ e^{−s/ℓ}, errors relative to T(x)), on the lowfat pipeline's
 /// table (32 × 50 × 16 × 8, 57 632 photons) 0.0563 / 0.0299 / 0.0475 against 0.0793 / 0.0795 / 0.0904 with the
@@ -192,7 +193,7 @@ pub const FAR_PAIR_WEIGHT: f64 = 1.0;
 /// training took 17–21 s on two cores, as before.
 pub const AVERAGE: f64 = 0.2;
 
-/// Where the ln-J loss turns linear on far-reaching grids ([`Regime::huber`], [`crate::TrainConfig::huber`]): a
+/// Where the ln-J loss turns linear on far tables ([`Regime::huber`], [`crate::TrainConfig::huber`]): a
 /// quarter of the targets' standard deviation (lowfat milk's pipeline table: ln J spreads by 4.5 / 4.7 / 4.9, so a
 /// factor e^1.1–e^1.2 in J). On lowfat milk's pipeline table the largest squared residuals of a step come from
 /// cells the table left empty or saw one photon in, at the grid's far corners and on its axis (J = 0, floored to
@@ -217,29 +218,29 @@ pub struct Regime {
     /// 13.3 %, fourth root 11.9 / 9.7 / 9.5 %), near grids the signed square root (whole milk's 60-mfp table with
     /// the fourth root: 3.65 / 3.34 / 2.78 %, render 0.097 against the table's, seed 1).
     pub warp: InputWarp,
-    /// Iterations between refreshes of the emphasised draws: [`EMPHASIS_REFRESH`] on far-reaching grids, 0
+    /// Iterations between refreshes of the emphasised draws: [`EMPHASIS_REFRESH`] on far tables, 0
     /// (never) otherwise.
     pub emphasis_refresh: usize,
-    /// The share of energy draws: [`FAR_ENERGY`] on far-reaching grids, [`DEFAULT_ENERGY`] (none) otherwise: on
+    /// The share of energy draws: [`FAR_ENERGY`] on far tables, [`DEFAULT_ENERGY`] (none) otherwise: on
     /// whole milk's 60-mfp table the J² draws already reach the field's energy (the networks' energy within 1.2 %
     /// of the table's with none), and 0.3 made the networks' order-3+ render worse against a table of ten times
     /// the photons (0.094 / 0.102 against 0.059 / 0.074, seeds 1 / 2), though both decoded-table figures improved
     /// (`DEFAULT_ENERGY`'s docs).
     pub energy: f64,
-    /// Adam steps: [`FAR_ITERATIONS`] on far-reaching grids, [`NEAR_ITERATIONS`] otherwise.
+    /// Adam steps: [`FAR_ITERATIONS`] on far tables, [`NEAR_ITERATIONS`] otherwise.
     pub iterations: usize,
-    /// Cells per step: [`FAR_BATCH`] on far-reaching grids, [`NEAR_BATCH`] otherwise.
+    /// Cells per step: [`FAR_BATCH`] on far tables, [`NEAR_BATCH`] otherwise.
     pub batch: usize,
-    /// The share of jittered draws: [`NEAR_JITTER`] on grids that do not reach far, 0 on the others.
+    /// The share of jittered draws: [`NEAR_JITTER`] on the tables that are not far, 0 on far tables.
     pub jitter: f64,
-    /// The image-pair loss's weight ([`crate::pairs`]): [`FAR_PAIR_WEIGHT`] on far-reaching grids, 0 (none) on
+    /// The image-pair loss's weight ([`crate::pairs`]): [`FAR_PAIR_WEIGHT`] on far tables, 0 (none) on
     /// the others, where the networks' render is already within 3 % of the table's and the pairs would double
     /// the steps of 256 cells.
     pub pair_weight: f64,
     /// The fraction of the last iterations whose parameters are averaged into the networks: [`AVERAGE`] on
     /// every grid.
     pub average: f64,
-    /// Where the ln-J loss turns linear (standard deviations of the targets): [`FAR_HUBER`] on far-reaching grids,
+    /// Where the ln-J loss turns linear (standard deviations of the targets): [`FAR_HUBER`] on far tables,
     /// infinity (the squared error throughout) on the others.
     pub huber: f64,
 }
