@@ -18,7 +18,8 @@ use crate::ChannelData;
 /// (the same networks with the paper's infinite model are 0.015–0.026 from the table).
 pub const DEFAULT_EMPHASIS: f64 = 0.99;
 /// Iterations between re-weightings of the emphasised draws with the network's current values
-/// ([`emphasis_weights`]) on far tables ([`crate::Regime::emphasis_refresh`], [`crate::far_regime`]): 1000. Measured (`docs/measurements/lowfat.sh`, `docs/measurements/network-seeds.sh`,
+/// ([`emphasis_weights`]) on far tables ([`crate::Regime::emphasis_refresh`], [`crate::far_regime`]): 1000.
+/// Measured (`docs/measurements/lowfat.sh`, `docs/measurements/network-seeds.sh`,
 /// 10 000 iterations, decoded-table linear rel. L2 R / G / B): lowfatmilk's default table (1030 mfp, fourth-root
 /// warp), seeds 1 / 2, never 36.1 / 20.5 / 17.2 and 69.6 / 29.4 / 21.7 %, every 1000: 11.9 / 9.7 / 9.5 and
 /// 17.2 / 10.8 / 10.4 % (square-root warp, seed 1: 43.0 / 47.4 / 33.8 → 16.7 / 16.3 / 13.3 %); whole milk's
@@ -31,8 +32,9 @@ pub const DEFAULT_EMPHASIS: f64 = 0.99;
 /// averaging, never refreshing gave lowfat milk's pipeline table the same order-3+ render against the table's
 /// (session 19, seeds 1–6: 0.0251 / 0.0282 / 0.0268 / 0.0364 / 0.0274 / 0.0273, mean 0.0285, against 0.0287).
 pub const EMPHASIS_REFRESH: usize = 1000;
-/// Fraction of each batch drawn ∝ measure × J ([`crate::TrainConfig::energy`]) on the tables that are not far: 0 (the
-/// far ones, [`crate::far_regime`], take [`crate::FAR_ENERGY`]). The J² draws fit the bright cells next to the source, which carry
+/// Fraction of each batch drawn ∝ measure × J ([`crate::TrainConfig::energy`]) on the tables that are not far: 0
+/// (the far ones, [`crate::far_regime`], take [`crate::FAR_ENERGY`]). The J² draws fit the bright cells next to the
+/// source, which carry
 /// the linear L2 error; the field's energy (measure × J) can lie far from them (lowfat milk), but on whole milk's
 /// 60-mfp table it does not: there, seeds 1 / 2, none gives decoded-table L2 3.4 / 3.0 / 3.6 and
 /// 3.2 / 3.2 / 3.7 %, energy L1 4.6 / 3.9 / 6.2 and 4.0 / 4.5 / 6.6 %; 0.3 gives L2 3.3 / 3.2 / 3.8 and

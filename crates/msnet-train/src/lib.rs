@@ -3,8 +3,8 @@
 //! cosine-decayed: see [`learning_rate_at`]), 70 % of the cells for training and 30 % held out,
 //! mini-batches of cells drawn at random (with replacement) from the training cells: [`TrainConfig`]'s default is
 //! the paper's 10 000 steps of [`DEFAULT_BATCH`], the `msnet-train` binary takes [`Regime`]'s (40 000 steps of
-//! [`NEAR_BATCH`] cells, or of [`DEFAULT_BATCH`] on far tables, [`far_regime`]) and its polar input map. All arithmetic is
-//! f64; the result is stored as f32 by `msnet-weights`.
+//! [`NEAR_BATCH`] cells, or of [`DEFAULT_BATCH`] on far tables, [`far_regime`]) and its polar input map. All
+//! arithmetic is f64; the result is stored as f32 by `msnet-weights`.
 //!
 //! **Empty and noisy cells.** ln 0 does not exist, so every cell's target is `ln max(J, floor)` with
 //! `floor` = the smallest positive value of the channel: empty cells teach the network "as dark as the table

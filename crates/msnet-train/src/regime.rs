@@ -68,17 +68,17 @@ pub fn peaked(table: &Table) -> bool {
         if !(total > 0.0 && total.is_finite()) {
             return false;
         }
-        w.sort_unstable_by(|a, b| b.total_cmp(a));
-        let mut sum = 0.0;
-        let holding = w
-            .iter()
-            .take_while(|&&v| {
-                let below = sum < PEAKED_WEIGHT * total;
-                sum += v;
-                below
-            })
-            .count();
-        (holding as f64) < PEAKED_CELLS * measures.len() as f64
+        // Fewer than PEAKED_CELLS · n cells hold PEAKED_WEIGHT of it exactly when the largest `most` of them do,
+        // `most` the largest whole number below PEAKED_CELLS · n: a partial selection, not a sort.
+        let most = ((PEAKED_CELLS * measures.len() as f64).ceil() as usize).saturating_sub(1);
+        if most == 0 {
+            return false;
+        }
+        if most >= w.len() {
+            return true;
+        }
+        w.select_nth_unstable_by(most - 1, |a, b| b.total_cmp(a));
+        w[..most].iter().sum::<f64>() >= PEAKED_WEIGHT * total
     })
 }
 

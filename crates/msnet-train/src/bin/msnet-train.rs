@@ -31,8 +31,9 @@ struct Args {
     #[arg(long)]
     out: PathBuf,
     /// Adam steps per channel. Default: 40 000 (msnet_train::Regime). On far tables (msnet_train::far_regime:
-    /// grids reaching beyond 200 mfp, or whose J² weight lies in under 2 % of the cells; lowfatmilk's default table, R / G / B decoded-table L2 11.9 / 9.7 / 9.5 % at 10 000,
-    /// 7.3 / 7.5 / 6.8 % at 20 000, 4.4 / 5.1 / 5.5 % at 40 000, seed 1, about 2 minutes on 2 cores) of 1024 cells;
+    /// grids reaching beyond 200 mfp, or whose J² weight lies in under 2 % of the cells; lowfatmilk's default
+    /// table, R / G / B decoded-table L2 11.9 / 9.7 / 9.5 % at 10 000, 7.3 / 7.5 / 6.8 % at 20 000,
+    /// 4.4 / 5.1 / 5.5 % at 40 000, seed 1, about 2 minutes on 2 cores) of 1024 cells;
     /// on the others of 256 (the paper's 10 000 x 1024 cells in four times the steps: whole milk's order-3+ render
     /// against a converged table 0.031-0.049 over five seeds against 0.040-0.062, in 14-16 s).
     #[arg(long)]
