@@ -85,17 +85,15 @@ impl Equiangular {
 pub struct Mixture {
     pub exp: Exponential,
     pub eq: Equiangular,
-    a: f64,
-    b: f64,
 }
 
 impl Mixture {
-    pub fn new(o: DVec3, d: DVec3, a: f64, b: f64, sigma: f64, p: DVec3) -> Self {
+    /// The segment's exponential sampler `exp` (built once per segment, as it does not depend on the point)
+    /// mixed with equiangular sampling toward `p` along o + t d on the same interval.
+    pub fn new(exp: Exponential, o: DVec3, d: DVec3, p: DVec3) -> Self {
         Self {
-            exp: Exponential::new(a, b, sigma),
-            eq: Equiangular::new(o, d, a, b, p),
-            a,
-            b,
+            exp,
+            eq: Equiangular::new(o, d, exp.a, exp.b, p),
         }
     }
 
@@ -105,7 +103,7 @@ impl Mixture {
         } else {
             self.eq.sample(u)
         }
-        .clamp(self.a, self.b);
+        .clamp(self.exp.a, self.exp.b);
         DistanceSample {
             t,
             pdf: 0.5 * (self.exp.pdf(t) + self.eq.pdf(t)),

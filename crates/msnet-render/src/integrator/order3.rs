@@ -15,6 +15,8 @@
 //! fresh source at q along ω weighted by e^{−σt L}. So each field becomes J∞(x; p, ω) − e^{−σt L} J∞(x; q, ω),
 //! the images' too (the image of the segment [p, q] is [p′, p′ + L ω′]), before the clamp.
 
+use std::ops::Range;
+
 use glam::DVec3;
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
@@ -46,8 +48,11 @@ pub(crate) struct NetworkScratch {
     /// Per query: its source and its coefficient per channel (the image's sign, times −e^{−σt L} for a cut
     /// beam's fresh source at the exit).
     query_coefficient: Vec<(u32, [f32; 3])>,
-    /// The current source's fields: table coordinates and coefficient per channel ([`collect_terms`]).
-    terms: Vec<([SourceCoords; 3], [f64; 3])>,
+    /// Every source's fields ([`collect_fields`]) and their table coordinates per channel; per source, the range
+    /// of its fields and whether it has images (its sum is then clamped at zero).
+    fields: Vec<FieldTerm>,
+    coords: Vec<[SourceCoords; 3]>,
+    fields_of: Vec<(Range<usize>, bool)>,
     /// The networks' answers for one channel.
     out: Vec<f32>,
 }
@@ -130,9 +135,9 @@ fn order3_from_path_segments<'a>(
 ) -> Rgb {
     let (o, d, scene) = (seg.o, seg.d, field.scene);
     scratch.sources.clear();
+    let distance = Exponential::new(seg.t0, seg.t1, sigma_bar);
     for (p, place) in sources.filter(|(p, _)| p.carries_power()) {
-        let s = Mixture::new(o, d, seg.t0, seg.t1, sigma_bar, p.origin)
-            .sample(rng.random(), rng.random());
+        let s = Mixture::new(distance, o, d, p.origin).sample(rng.random(), rng.random());
         let ct = seg.transmittance(scene, s.t);
         scratch.sources.push(SourceQuery {
             origin: p.origin,
@@ -315,11 +320,12 @@ fn evaluate_sources(
     sources: &[SourceQuery],
     scratch: &mut NetworkScratch,
 ) -> Rgb {
-    let mut out = Rgb::ZERO;
-    scratch.weight.clear();
-    scratch.inputs.iter_mut().flatten().for_each(Vec::clear);
-    scratch.query_coefficient.clear();
-    for (index, q) in sources.iter().enumerate() {
+    // First every source's fields as positions and directions (the images need the boundary), then all their
+    // coordinates in one loop: its iterations are independent, so the processor overlaps the arctangents'
+    // dependent arithmetic across queries instead of waiting on each.
+    scratch.fields.clear();
+    scratch.fields_of.clear();
+    for q in sources {
         let survival = match (planes, q.place) {
             (Some(planes), SourcePlace::Entry(n)) => {
                 planes.images(scene, (q.origin, q.dir, n), q.x, &mut scratch.images);
@@ -334,76 +340,113 @@ fn evaluate_sources(
                 None
             }
         };
-        collect_terms(q, survival, &scratch.images, w_out, &mut scratch.terms);
-        let clamp = !scratch.images.is_empty();
-        let weight = q.weight;
-        match ms {
-            MsSource::Table(table) => {
+        let start = scratch.fields.len();
+        collect_fields(q, survival, &scratch.images, &mut scratch.fields);
+        scratch
+            .fields_of
+            .push((start..scratch.fields.len(), !scratch.images.is_empty()));
+    }
+    scratch.coords.clear();
+    scratch
+        .coords
+        .extend(scratch.fields.iter().map(|f| f.coords(w_out)));
+    let mut out = Rgb::ZERO;
+    match ms {
+        MsSource::Table(table) => {
+            for (q, (range, clamp)) in sources.iter().zip(&scratch.fields_of) {
                 let v: Rgb = Rgb::from_fn(|k| {
                     let st = scene.sigma_t[k];
                     let mut j = 0.0;
-                    for (coords, coefficient) in &scratch.terms {
+                    for (field, coords) in scratch.fields[range.clone()]
+                        .iter()
+                        .zip(&scratch.coords[range.clone()])
+                    {
                         let c = &coords[k];
-                        j += coefficient[k] * table.lookup(k, st * c.rho, st * c.z, c.theta, c.phi);
+                        j += field.coefficient[k]
+                            * table.lookup(k, st * c.rho, st * c.z, c.theta, c.phi);
                     }
-                    if clamp {
+                    if *clamp {
                         j = j.max(0.0);
                     }
-                    weight[k] * j
+                    q.weight[k] * j
                 });
                 out += v.finite_or_zero();
             }
-            MsSource::Network(_) => {
-                let src = index as u32;
-                for (coords, coefficient) in &scratch.terms {
+        }
+        MsSource::Network(model) => {
+            scratch.weight.clear();
+            scratch.inputs.iter_mut().flatten().for_each(Vec::clear);
+            scratch.query_coefficient.clear();
+            for (src, (q, (range, _))) in sources.iter().zip(&scratch.fields_of).enumerate() {
+                let src = src as u32;
+                for (field, coords) in scratch.fields[range.clone()]
+                    .iter()
+                    .zip(&scratch.coords[range.clone()])
+                {
                     for (k, columns) in scratch.inputs.iter_mut().enumerate() {
                         push_optical_query(columns, &coords[k], scene.sigma_t[k]);
                     }
                     scratch
                         .query_coefficient
-                        .push((src, coefficient.map(|v| v as f32)));
+                        .push((src, field.coefficient.map(|v| v as f32)));
                 }
-                scratch.weight.push(weight);
+                scratch.weight.push(q.weight);
             }
-            MsSource::None | MsSource::VrlAllOrders => {}
+            if !scratch.query_coefficient.is_empty() {
+                out += network_batch(model, planes.is_some(), scratch);
+            }
         }
-    }
-    if let MsSource::Network(model) = ms
-        && !scratch.query_coefficient.is_empty()
-    {
-        out += network_batch(model, planes.is_some(), scratch);
+        MsSource::None | MsSource::VrlAllOrders => {}
     }
     out
 }
 
-/// The fields one source adds at its receiver, into `out` (cleared first): per channel, the table coordinates and
-/// the coefficient of the real source, then of each image, each followed by its cut beam's fresh source at the exit
-/// where the beam is cut (`survival`, module docs). The real source and its exit are the same in every channel, so
-/// their coordinates are computed once; the images move with each channel's z_b. The angles are
-/// [`SourceCoords::with_fast_angles`]' (within 1e-9 rad of libm's, far below what a table cell or the networks'
-/// float32 inputs resolve).
-fn collect_terms(
+/// One field a source adds at its receiver, before its table coordinates: the receiver's offset from the field's
+/// source and that source's direction, per channel (`shared`: the same in every channel, for the real source and
+/// its exit), and the field's coefficient per channel.
+#[derive(Debug, Clone, Copy)]
+struct FieldTerm {
+    at: [(DVec3, DVec3); 3],
+    shared: bool,
+    coefficient: [f64; 3],
+}
+
+impl FieldTerm {
+    /// The table coordinates per channel, with [`SourceCoords::with_fast_angles`]' angles (within 1e-9 rad of
+    /// libm's, far below what a table cell or the networks' float32 inputs resolve).
+    #[inline]
+    fn coords(&self, w_out: DVec3) -> [SourceCoords; 3] {
+        let of = |(rel, dir): (DVec3, DVec3)| SourceCoords::with_fast_angles(rel, dir, w_out);
+        if self.shared {
+            [of(self.at[0]); 3]
+        } else {
+            self.at.map(of)
+        }
+    }
+}
+
+/// The fields one source adds at its receiver, appended to `out`: per channel, the real source, then each image,
+/// each followed by its cut beam's fresh source at the exit where the beam is cut (`survival`, module docs). The
+/// real source and its exit are the same in every channel; the images move with each channel's z_b.
+fn collect_fields(
     q: &SourceQuery,
     survival: Option<Rgb>,
     images: &SignedImages,
-    w_out: DVec3,
-    out: &mut Vec<([SourceCoords; 3], [f64; 3])>,
+    out: &mut Vec<FieldTerm>,
 ) {
-    out.clear();
-    let coords =
-        |origin: DVec3, dir: DVec3| SourceCoords::with_fast_angles(q.x - origin, dir, w_out);
     let mut field = |per_channel: [(DVec3, DVec3); 3], shared: bool, sign: f64| {
-        let at = |shift: f64| -> [SourceCoords; 3] {
-            if shared {
-                let (o, d) = per_channel[0];
-                [coords(o + d * shift, d); 3]
-            } else {
-                per_channel.map(|(o, d)| coords(o + d * shift, d))
-            }
-        };
-        out.push((at(0.0), [sign; 3]));
+        let at = |shift: f64| per_channel.map(|(o, d)| (q.x - (o + d * shift), d));
+        out.push(FieldTerm {
+            at: at(0.0),
+            shared,
+            coefficient: [sign; 3],
+        });
         if let Some(s) = survival {
-            out.push((at(q.chord), std::array::from_fn(|k| -sign * s[k])));
+            out.push(FieldTerm {
+                at: at(q.chord),
+                shared,
+                coefficient: std::array::from_fn(|k| -sign * s[k]),
+            });
         }
     };
     field([(q.origin, q.dir); 3], true, 1.0);

@@ -18,16 +18,18 @@ pub(crate) fn single_scattering(
 ) -> Rgb {
     let mut out = Rgb::ZERO;
     let (o, d) = (seg.o, seg.d);
+    let distance = Exponential::new(seg.t0, seg.t1, sigma_bar);
     for light in &scene.lights {
         let sample = match *light {
             Light::Point { position, .. } | Light::Spot { position, .. } => {
-                Mixture::new(o, d, seg.t0, seg.t1, sigma_bar, position)
-                    .sample(rng.random(), rng.random())
+                Mixture::new(distance, o, d, position).sample(rng.random(), rng.random())
             }
             Light::Directional { .. } => {
-                let e = Exponential::new(seg.t0, seg.t1, sigma_bar);
-                let t = e.sample(rng.random());
-                DistanceSample { t, pdf: e.pdf(t) }
+                let t = distance.sample(rng.random());
+                DistanceSample {
+                    t,
+                    pdf: distance.pdf(t),
+                }
             }
         };
         let x = o + d * sample.t;

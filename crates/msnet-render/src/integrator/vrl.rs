@@ -22,8 +22,9 @@ pub(crate) fn lit_by_vrls(
     rng: &mut Pcg64Mcg,
 ) -> Rgb {
     let mut sum = Rgb::ZERO;
+    let distance = Exponential::new(seg.t0, seg.t1, sigma_bar);
     for p in vrls.iter().filter(|p| p.carries_power()) {
-        if let Some(v) = vrl_estimate(scene, p, seg, sigma_bar, sampling, rng) {
+        if let Some(v) = vrl_estimate(scene, p, seg, sigma_bar, distance, sampling, rng) {
             sum += v;
         }
     }
@@ -31,12 +32,13 @@ pub(crate) fn lit_by_vrls(
 }
 
 /// One sample of a VRL's light scattered once more on the camera segment. `sigma_bar` is the channels' mean
-/// extinction, which the distance samplers use.
+/// extinction, which the distance samplers use, and `distance` the camera segment's exponential sampler in it.
 fn vrl_estimate(
     scene: &RenderScene,
     p: &LightPath,
     seg: &CameraSegment,
     sigma_bar: f64,
+    distance: Exponential,
     sampling: VrlSampling,
     rng: &mut Pcg64Mcg,
 ) -> Option<Rgb> {
@@ -45,7 +47,7 @@ fn vrl_estimate(
         VrlSampling::Joint => {
             let (u, pdf_u) = sample_on_vrl(p, o, d, sigma_bar, rng);
             let y = p.origin + p.dir * u;
-            let s = Mixture::new(o, d, t0, t1, sigma_bar, y).sample(rng.random(), rng.random());
+            let s = Mixture::new(distance, o, d, y).sample(rng.random(), rng.random());
             (u, pdf_u, s)
         }
         VrlSampling::Uniform => {
