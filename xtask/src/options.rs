@@ -26,7 +26,8 @@ pub struct Quality {
     pub reference_spp: usize,
     /// Wall-time budgets of the error-against-time series, seconds.
     pub seconds: &'static [f64],
-    /// Frames of each order-3+ gate render.
+    /// Frames of each order-3+ gate render (the report's compressed-against-full-table figures; the CI gate
+    /// runs the quick quality's).
     pub gate_spp: usize,
 }
 
@@ -55,7 +56,12 @@ pub fn quality(name: &str) -> Result<Quality> {
             size: 64,
             reference_spp: 4096,
             seconds: &[1.0, 4.0, 16.0],
-            gate_spp: 64,
+            // At 64 frames the report's figure was mostly the renders' noise: lowfat milk's networks 0.0325 from
+            // the full table's render on render seeds 7 and 8, of which 0.0262 noise and 0.0192 the networks'
+            // own (the two seeds' noise-free estimate, docs/measurements/noise-free-rmse.py); at 512 frames
+            // 0.0214 / 0.0213, the noise 0.0094 and the same 0.0192 (whole milk: 0.0240 and 0.0168, its
+            // networks' own 0.0157 at both). 512 frames of order 3+ at 64^2 take 1-2 s a render.
+            gate_spp: 512,
         },
         "paper" => Quality {
             grid: "64x100x32x16",
@@ -64,7 +70,7 @@ pub fn quality(name: &str) -> Result<Quality> {
             size: 128,
             reference_spp: 8192,
             seconds: &[1.0, 4.0, 16.0, 64.0],
-            gate_spp: 64,
+            gate_spp: 512,
         },
         other => bail!("--quality {other}: expected quick, default or paper"),
     })

@@ -314,6 +314,7 @@ pub fn run(o: &Options) -> Result<Outcome> {
         table_dir: &table_dir,
         weights_dir: &weights_dir,
         gate: gate.as_ref(),
+        gate_frames: q.gate_spp,
     })?;
     println!("xtask: report in {}", out.join("report.md").display());
     Ok(Outcome {

@@ -20,6 +20,8 @@ pub struct Input<'a> {
     pub table_dir: &'a Path,
     pub weights_dir: &'a Path,
     pub gate: Option<&'a [PathBuf; 3]>,
+    /// Frames of each gate render.
+    pub gate_frames: usize,
 }
 
 fn f(v: &Value) -> f64 {
@@ -90,7 +92,8 @@ pub fn write(i: &Input) -> Result<()> {
         }
     }
     if let Some(gate) = i.gate {
-        md.push_str("\n### Compressed against full-table renders (order 3+ only, same seed and samples)\n\n| source | relative RMSE against the full-table render |\n|---|---|\n");
+        let frames = i.gate_frames;
+        md.push_str(&format!("\n### Compressed against full-table renders (order 3+ only, same seed and samples, {frames} frames)\n\n| source | relative RMSE against the full-table render |\n|---|---|\n"));
         for (name, p) in ["decoded", "network"].iter().zip(&gate[1..]) {
             let meta = crate::pipeline::read_image_meta(p)?;
             md.push_str(&format!(
