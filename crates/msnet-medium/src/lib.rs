@@ -31,6 +31,7 @@ mod rgb;
 
 pub use frame::Frame;
 pub use material::{GValue, Material, MaterialError, PRESET_NAMES};
-pub use medium::{CHANNEL_NAMES, CHANNELS, Medium, MediumError, OpticalMedium, Rgb};
+pub use medium::{Medium, MediumError, OpticalMedium};
 pub use phase::{HenyeyGreenstein, PhaseSample, isotropic_pdf, sample_uniform_sphere};
 pub use random::stream_seed;
+pub use rgb::{CHANNEL_NAMES, CHANNELS, Rgb};

@@ -1,11 +1,6 @@
 use crate::phase::HenyeyGreenstein;
 pub use crate::rgb::Rgb;
 
-/// Number of colour channels (R, G, B) everywhere in msnet.
-pub const CHANNELS: usize = 3;
-/// Channel names, in storage order.
-pub const CHANNEL_NAMES: [&str; CHANNELS] = ["R", "G", "B"];
-
 /// Why a set of coefficients is not a medium.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MediumError {

@@ -4,7 +4,10 @@
 
 use std::ops::{Add, AddAssign, Div, Index, IndexMut, Mul, MulAssign, Neg, Sub};
 
-use crate::medium::CHANNELS;
+/// Number of colour channels (R, G, B) everywhere in msnet.
+pub const CHANNELS: usize = 3;
+/// Channel names, in storage order.
+pub const CHANNEL_NAMES: [&str; CHANNELS] = ["R", "G", "B"];
 
 /// One value per colour channel (R, G, B), in f64. Serialised as a JSON array of three numbers.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]

@@ -16,6 +16,7 @@ use super::order3::{
     order3_from_scattering_vertices,
 };
 use super::path::{PathLimits, walk};
+use super::segment::CameraSegment;
 use super::single::single_scattering;
 use super::surface::{add_direct_reflection, facing_normal};
 use super::vrl::lit_by_vrls;
@@ -23,23 +24,6 @@ use crate::config::{IndirectEstimator, LowOrders, MsSource, RenderConfig, Source
 use crate::geometry::boundary_interval;
 use crate::scene::{RenderScene, Rgb};
 use crate::terms::{PerTerm, Term};
-
-/// The part [t0, t1] of the camera ray o + t d inside the medium (and before the first surface).
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct CameraSegment {
-    pub o: DVec3,
-    pub d: DVec3,
-    pub t0: f64,
-    pub t1: f64,
-}
-
-impl CameraSegment {
-    /// Transmittance per channel from the segment's entry to the point at ray parameter t.
-    #[inline]
-    pub fn transmittance(&self, scene: &RenderScene, t: f64) -> Rgb {
-        scene.sigma_t.transmittance(t - self.t0)
-    }
-}
 
 /// What every camera ray of a frame shares: the scene, the configuration, J's source and the frame's light paths.
 pub(crate) struct FastFrame<'a> {

@@ -38,9 +38,10 @@ use glam::DVec3;
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
-use super::fast::{CameraSegment, FastFrame, FastScratch, entry_samples};
+use super::fast::{FastFrame, FastScratch, entry_samples};
 use super::order3::{Emitters, Field, order3_from_entry_samples};
 use super::path::{PathLimits, walk};
+use super::segment::CameraSegment;
 use super::surface::{cosine_bounce, facing_normal};
 use crate::config::{MsSource, SourceSampling};
 use crate::scene::Rgb;

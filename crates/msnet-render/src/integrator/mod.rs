@@ -3,6 +3,7 @@
 //! - [`path`]: the reference path tracer, split by term;
 //! - [`throughput`]: the hero-channel spectral throughput and Russian roulette it and the light paths share;
 //! - [`light_paths`]: light paths of the fast method (emission, continuation through the medium);
+//! - [`segment`]: the camera ray's segment through the medium, which the fast method's estimators integrate along;
 //! - [`fast`]: the fast method for one camera ray, calling [`surface`], [`single`], [`vrl`] and [`order3`].
 //!
 //! Every frame draws its own light paths (seeded by frame) and every pixel its own random stream (seeded by frame
@@ -15,6 +16,7 @@ pub mod indirect;
 pub mod light_paths;
 pub mod order3;
 pub mod path;
+pub mod segment;
 pub mod single;
 pub mod surface;
 pub mod throughput;

@@ -22,9 +22,9 @@ use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
 use super::entry_points::{MAX_LIGHT_AXES, RadialProfile, sample_entry_point};
-use super::fast::CameraSegment;
 use super::images::{ImagePlanes, SignedImages};
 use super::light_paths::LightPath;
+use super::segment::CameraSegment;
 use super::surface::{add_direct_reflection, facing_normal, gather_direction};
 use crate::config::MsSource;
 use crate::geometry::boundary_interval;
@@ -322,7 +322,7 @@ fn evaluate_sources(
 ) -> Rgb {
     // First every source's fields as positions and directions (the images need the boundary), then all their
     // coordinates in one loop: its iterations are independent, so the processor overlaps the arctangents'
-    // dependent arithmetic across queries instead of waiting on each (docs/method.md, "Speed, session 23").
+    // dependent arithmetic across queries instead of waiting on each (docs/method.md, "Speed").
     scratch.fields.clear();
     scratch.fields_of.clear();
     for q in sources {

@@ -5,7 +5,7 @@
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
-use super::fast::CameraSegment;
+use super::segment::CameraSegment;
 use crate::sampling::{DistanceSample, Exponential, Mixture};
 use crate::scene::{Light, RenderScene, Rgb};
 

@@ -6,8 +6,8 @@ use glam::DVec3;
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
-use super::fast::CameraSegment;
 use super::light_paths::LightPath;
+use super::segment::CameraSegment;
 use crate::config::VrlSampling;
 use crate::sampling::{DistanceSample, Equiangular, Exponential, Mixture};
 use crate::scene::{RenderScene, Rgb};
