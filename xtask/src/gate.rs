@@ -21,9 +21,8 @@ use serde_json::{Value, json};
 
 use msnet_artifacts::sidecar::ImageMeta;
 
-use crate::pipeline::{
-    self, GATE_SEED, Options, Runner, read_image_meta, read_json, workspace_root,
-};
+use crate::files::{read_image_meta, read_json, workspace_root};
+use crate::pipeline::{self, GATE_SEED, Options, Runner};
 
 /// The stored reference, relative to the workspace root.
 pub const REFERENCE: &str = "fixtures/regression/quick-thick-sphere.json";

@@ -8,10 +8,12 @@
 //! (the contract crates: `msnet-artifacts` for the scene loader and content hashes, `msnet-medium` for the
 //! presets) so that it compiles in seconds.
 
+mod files;
 mod gate;
 mod options;
 mod pipeline;
 mod plan;
+mod plot;
 mod report;
 mod runner;
 
@@ -24,7 +26,7 @@ Tasks:
            [--seconds LIST] [--size N] [--photons N] [--grid RxZxTxP]
            [--reference-spp N | --reference-seconds S]
       Plans and runs every stage for one material and scene: precompute the order >= 3 table, train the
-      networks, render a long path-traced reference and, at equal wall-time budgets, path tracing, VRLs for all
+      networks, render two independent path-traced references and, at equal wall-time budgets, path tracing, VRLs for all
       orders, VRL + full table, VRL + decoded networks and VRL + networks directly; then writes report.md, report.json and
       error_vs_time.svg. Stages a scene does not need are skipped (the plan says why); stages whose inputs are
       unchanged are not run again. Defaults: the embedded thick sphere of whole milk on its floor (fixtures/scenes/thick-sphere.json), --quality default,
@@ -32,7 +34,9 @@ Tasks:
       --photons the table's photons (default quality: as many as 5e8 scattering events take, about
       360 000 in whole milk, 58 000 in lowfat milk), --grid the table's grid RHOxZxTHETAxPHI (default
       quality 32x50x16x8, paper 64x100x32x16),
-      --reference-spp the reference's samples per pixel (--reference-seconds: its wall time instead).
+      --reference-spp each reference's samples per pixel (default quality 12288; --reference-seconds: each one's
+      wall time instead). Every error is given raw, against the first reference, and noise-free, against the truth
+      without the references' noise (DESIGN.md section 7); a row below the references' own noise is unresolved.
   gate [--out DIR]
       Runs the quick pipeline on the embedded scene and checks its compressed renders (decoded, network) against
       the full-table render, and the full-table render against fixtures/regression/quick-thick-sphere.json.

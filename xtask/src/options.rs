@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 
-use crate::pipeline::workspace_root;
+use crate::files::workspace_root;
 
 /// How many photons the table gets.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,13 +48,18 @@ pub fn quality(name: &str) -> Result<Quality> {
             // The table's noise is the fast method's floor: on the thick sphere in whole milk two tables of
             // 40 000 photons render order 3+ 0.049 apart and the fast method's order 3+ was 0.088 from the path
             // tracer's at 16 s; with 400 000 (0.016 apart) 0.061, and vrl+table's 16 s image matched 29 s of path
-            // tracing instead of 20 s (out/pipe-s14-40k, -400k). A budget of events rather than photons: 5e8 is
-            // ~360 000 photons of whole milk (50 s) but ~58 000 of lowfat milk, whose walks are six times
-            // longer and whose render did not gain from 400 000 (5.6 minutes; out/pipe-lowfat-s14).
+            // tracing instead of 20 s (`cargo xtask pipeline --photons 40000`, and `400000`). A budget of events
+            // rather than photons: 5e8 is ~360 000 photons of whole milk (50 s) but ~58 000 of lowfat milk,
+            // whose walks are six times longer and whose render did not gain from 400 000 (5.6 minutes;
+            // `--material lowfatmilk --photons 400000`).
             table: TableWork::Events(5e8),
             iterations: None,
             size: 64,
-            reference_spp: 4096,
+            // Two references of 12 288 frames each (about 70 s each on 2 cores): each one's own noise 0.013 on the
+            // default scene, below the best row's noise-free error (VRL + networks at 16 s, about 0.019), so every
+            // row of the default report is resolved (DESIGN.md §7). 4 096 frames (0.022) left the 16-s rows
+            // measuring the reference.
+            reference_spp: 12_288,
             seconds: &[1.0, 4.0, 16.0],
             // At 64 frames the report's figure was mostly the renders' noise: lowfat milk's networks 0.0325 from
             // the full table's render on render seeds 7 and 8, of which 0.0262 noise and 0.0192 the networks'

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use serde_json::{Value, json};
 
+use crate::files::{read_image_meta, read_typed};
 pub use crate::options::{Options, TableWork, quality};
 use crate::plan::{MS_NEGLIGIBLE, model_plan, render_methods, scene_needs};
 use crate::report;
@@ -14,15 +15,11 @@ pub use crate::runner::{Runner, bin_dir};
 /// the fast method is meant to win, and one whose every term it computes.
 const DEFAULT_SCENE: &str = include_str!("../../fixtures/scenes/thick-sphere.json");
 
+/// Seeds of the two independent path-traced references.
+pub const REFERENCE_SEEDS: [u64; 2] = [999, 1999];
+
 /// Seed of the gate renders (the blessed reference uses another: see `gate.rs`).
 pub const GATE_SEED: u64 = 7;
-
-pub fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("xtask sits in the workspace")
-        .to_path_buf()
-}
 
 /// What a pipeline run produced, for the gate.
 pub struct Outcome {
@@ -198,39 +195,50 @@ pub fn run(o: &Options) -> Result<Outcome> {
         r.skip("train", "no table");
     }
 
-    // Reference and the error-against-time series.
+    // Two independent references (another seed each, the same frames): every row's error against the truth
+    // without their noise comes from both (DESIGN.md §7).
     let renders = out.join("renders");
-    let reference = renders.join("reference.exr");
-    let mut reference_args = vec![
-        "--scene".into(),
-        s(&scene_path),
-        "--out".into(),
-        s(&reference),
-        "--method".into(),
-        "pt".into(),
-        "--seed".into(),
-        "999".into(),
-    ];
-    match o.reference_seconds {
-        Some(secs) => reference_args.extend([
-            "--spp".into(),
-            "1000000000".into(),
-            "--time-budget".into(),
-            secs.to_string(),
-        ]),
-        None => reference_args.extend([
-            "--spp".into(),
-            o.reference_spp.unwrap_or(q.reference_spp).to_string(),
-        ]),
+    let references = REFERENCE_SEEDS.map(|seed| {
+        let name = if seed == REFERENCE_SEEDS[0] {
+            "reference"
+        } else {
+            "reference2"
+        };
+        (name, seed, renders.join(format!("{name}.exr")))
+    });
+    for (name, seed, file) in &references {
+        let mut a = vec![
+            "--scene".into(),
+            s(&scene_path),
+            "--out".into(),
+            s(file),
+            "--method".into(),
+            "pt".into(),
+            "--seed".into(),
+            seed.to_string(),
+        ];
+        match o.reference_seconds {
+            Some(secs) => a.extend([
+                "--spp".into(),
+                "1000000000".into(),
+                "--time-budget".into(),
+                secs.to_string(),
+            ]),
+            None => a.extend([
+                "--spp".into(),
+                o.reference_spp.unwrap_or(q.reference_spp).to_string(),
+            ]),
+        }
+        r.stage(
+            name,
+            "msnet-render",
+            &a,
+            std::slice::from_ref(&scene_path),
+            "",
+            std::slice::from_ref(file),
+        )?;
     }
-    r.stage(
-        "reference",
-        "msnet-render",
-        &reference_args,
-        std::slice::from_ref(&scene_path),
-        "",
-        std::slice::from_ref(&reference),
-    )?;
+    let [(_, _, reference), (_, _, reference2)] = references;
     let sources = Sources {
         scene: &scene_path,
         table_dir: &table_dir,
@@ -260,9 +268,11 @@ pub fn run(o: &Options) -> Result<Outcome> {
                 budget.to_string(),
                 "--reference".into(),
                 s(&reference),
+                "--reference2".into(),
+                s(&reference2),
             ];
             a.extend(extra.iter().cloned());
-            let mut inputs = vec![scene_path.clone(), reference.clone()];
+            let mut inputs = vec![scene_path.clone(), reference.clone(), reference2.clone()];
             if name.starts_with("vrl+") || name.starts_with("paper+") {
                 inputs.push(table_dir.join("table.json"));
                 inputs.push(weights.clone());
@@ -276,7 +286,13 @@ pub fn run(o: &Options) -> Result<Outcome> {
                 std::slice::from_ref(&file),
             )?;
             let meta = read_image_meta(&file.with_extension("json"))?;
-            rows.push((method_index, json!({"method": name, "budget-s": budget, "frames": meta.frames, "wall-time-s": meta.wall_time_s, "rel-rmse": meta.rel_rmse, "rel-rmse-same-terms": meta.rel_rmse_same_terms, "rel-rmse-per-term": meta.rel_rmse_per_term, "regions": meta.regions, "ms-boundary": meta.ms_boundary, "ms-sources": meta.ms_sources, "low-orders": meta.low_orders, "indirect": meta.indirect, "exact-bounces": meta.exact_bounces, "terms": meta.terms, "image": file.with_extension("png").file_name().map(|f| f.to_string_lossy().to_string())})));
+            let noise_free = meta.noise_free.clone().with_context(|| {
+                format!(
+                    "{}: no noise-free errors, though two references were given",
+                    file.with_extension("json").display()
+                )
+            })?;
+            rows.push((method_index, json!({"method": name, "budget-s": budget, "frames": meta.frames, "wall-time-s": meta.wall_time_s, "rel-rmse": meta.rel_rmse, "rel-rmse-same-terms": meta.rel_rmse_same_terms, "rel-rmse-per-term": meta.rel_rmse_per_term, "rel-rmse-noise-free": noise_free.image.map(|e| e.rel_rmse), "resolved": noise_free.image.map(|e| e.resolved), "reference-noise": noise_free.image.map(|e| e.reference_noise), "noise-free": noise_free, "regions": meta.regions, "ms-boundary": meta.ms_boundary, "ms-sources": meta.ms_sources, "low-orders": meta.low_orders, "indirect": meta.indirect, "exact-bounces": meta.exact_bounces, "terms": meta.terms, "image": file.with_extension("png").file_name().map(|f| f.to_string_lossy().to_string())})));
         }
     }
     rows.sort_by_key(|(method_index, _)| *method_index);
@@ -399,30 +415,4 @@ pub fn order3_renders(
         sidecars.push(file.with_extension("json"));
     }
     Ok(<[PathBuf; 3]>::try_from(sidecars).expect("three renders"))
-}
-
-/// A render's `image.json`, through its struct: a missing or mistyped field is an error naming the file.
-pub fn read_image_meta(path: &Path) -> Result<msnet_artifacts::sidecar::ImageMeta> {
-    read_typed(path)
-}
-
-/// A sidecar through its struct in msnet-artifacts (table.json, weights.json, image.json): a missing or mistyped
-/// field is an error naming the file and the field.
-pub fn read_typed<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| {
-        let kind = std::any::type_name::<T>()
-            .rsplit("::")
-            .next()
-            .unwrap_or("sidecar");
-        format!("{}: not a valid {kind}", path.display())
-    })
-}
-
-pub fn read_json(path: &Path) -> Result<Value> {
-    serde_json::from_str(
-        &std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?,
-    )
-    .with_context(|| format!("{}: not valid JSON", path.display()))
 }

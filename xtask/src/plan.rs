@@ -195,7 +195,7 @@ pub fn order3_estimate(albedo: Rgb, sigma_t: Rgb, chord: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pipeline::workspace_root;
+    use crate::files::workspace_root;
 
     fn fixture(name: &str) -> msnet_artifacts::scene::LoadedScene {
         msnet_artifacts::scene::load_scene(

@@ -1,11 +1,11 @@
 //! report.md, report.json and error_vs_time.svg of a pipeline run.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
-use plotters::prelude::*;
 use serde_json::{Value, json};
+
+use crate::plot::svg_plot;
 
 pub struct Input<'a> {
     pub out: &'a Path,
@@ -51,7 +51,7 @@ pub fn write(i: &Input) -> Result<()> {
     }
     md.push_str("\n## Sizes and times\n\n");
     if let (Some(b), Some(t)) = (table_bytes, i.precompute_s) {
-        let photons = crate::pipeline::read_typed::<msnet_artifacts::sidecar::TableMeta>(
+        let photons = crate::files::read_typed::<msnet_artifacts::sidecar::TableMeta>(
             &i.table_dir.join("table.json"),
         )
         .map_or(String::new(), |meta| {
@@ -95,7 +95,7 @@ pub fn write(i: &Input) -> Result<()> {
         let frames = i.gate_frames;
         md.push_str(&format!("\n### Compressed against full-table renders (order 3+ only, same seed and samples, {frames} frames)\n\n| source | relative RMSE against the full-table render |\n|---|---|\n"));
         for (name, p) in ["decoded", "network"].iter().zip(&gate[1..]) {
-            let meta = crate::pipeline::read_image_meta(p)?;
+            let meta = crate::files::read_image_meta(p)?;
             md.push_str(&format!(
                 "| {name} | {:.4} |\n",
                 meta.rel_rmse_vs_compare.unwrap_or(f64::NAN)
@@ -103,8 +103,9 @@ pub fn write(i: &Input) -> Result<()> {
         }
     }
 
+    md.push_str(&reference_section(i.out, i.rows));
     let pt_fit = path_tracer_fit(i.rows);
-    md.push_str("\n## Error against run time\n\nRelative RMSE after equal wall-time budgets against the long path-traced reference: against its full image (every term, the light between the planes and the medium included), and against the sum of its images of the terms the method computes (the same for every method but paper+network, which leaves out the indirect term as the paper does). The order-3+ and indirect columns are each term alone against the reference's image of it (noise and bias of the term's estimator). *PT time for this error*: the wall time path tracing needs for the same full-image error, from the fit e = a/√t to the path tracer's rows (a speed-up above the budget means the method is ahead).\n\n| method | budget (s) | frames | wall time (s) | rel. RMSE | rel. RMSE, same terms | order 3+ rel. RMSE | indirect rel. RMSE | PT time for this error (s) | per-term times (s) |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("\n## Error against run time\n\nRelative RMSE after equal wall-time budgets. *Noise-free*: against the truth, without the references' noise (DESIGN.md §7: ½(e₁² + e₂²) minus the references' own noise², e₁ and e₂ the errors against the two references); *unresolved* where it is below the reference's noise (a longer reference would be needed to tell it from its own noise). *Raw*: against the first reference, its noise included. The full image has every term, the light between the planes and the medium included; *same terms* is against the sum of the references' images of the terms the method computes (the same for every method but paper+network, which leaves out the indirect term as the paper does). The order-3+ and indirect columns are each term alone against the references' images of it (noise and bias of the term's estimator), noise-free with the raw figure after it. *PT time for this error*: the wall time path tracing needs for the same noise-free full-image error, from the fit e = a/√t to the path tracer's own noise-free rows (above the budget: the method is ahead; for an unresolved row, at least the time whose error is the reference's noise).\n\n| method | budget (s) | frames | wall time (s) | noise-free rel. RMSE | raw rel. RMSE | noise-free, same terms | order 3+ noise-free (raw) | indirect noise-free (raw) | PT time for this error (s) | per-term times (s) |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     for row in i.rows {
         let terms = row["terms"]
             .as_object()
@@ -116,18 +117,34 @@ pub fn write(i: &Input) -> Result<()> {
                     .join(", ")
             })
             .unwrap_or_default();
-        let equal = pt_fit.map_or(f64::NAN, |a| (a / f(&row["rel-rmse"])).powi(2));
+        let per_term = |term: &str| {
+            let nf = &row["noise-free"]["per-term"][term];
+            let raw = &row["rel-rmse-per-term"][term];
+            if nf.is_object() {
+                format!("{} ({})", noise_free_figure(nf), figure(raw))
+            } else {
+                figure(raw)
+            }
+        };
         md.push_str(&format!(
-            "| {} | {} | {} | {:.2} | {:.4} | {:.4} | {} | {} | {:.2} | {terms} |\n",
+            "| {} | {} | {} | {:.2} | {} | {:.4} | {} | {} | {} | {} | {terms} |\n",
             row["method"].as_str().unwrap_or("?"),
             row["budget-s"],
             row["frames"],
             f(&row["wall-time-s"]),
+            noise_free_figure(&row["noise-free"]["image"]),
             f(&row["rel-rmse"]),
-            f(&row["rel-rmse-same-terms"]),
-            figure(&row["rel-rmse-per-term"]["order3plus"]),
-            figure(&row["rel-rmse-per-term"]["indirect"]),
-            equal
+            noise_free_figure(&row["noise-free"]["same-terms"]),
+            per_term("order3plus"),
+            per_term("indirect"),
+            pt_time(pt_fit, &row["noise-free"]["image"]),
+        ));
+    }
+    let unresolved: Vec<String> = unresolved_rows(i.rows);
+    if !unresolved.is_empty() {
+        md.push_str(&format!(
+            "\nNot resolved by the references (their noise-free full-image error is below the reference's noise; a longer reference, `--reference-spp`, resolves them): {}.\n",
+            unresolved.join(", ")
         ));
     }
     md.push_str("\n![error against run time](error_vs_time.svg)\n");
@@ -158,9 +175,9 @@ pub fn write(i: &Input) -> Result<()> {
     md.push_str("\n| long path tracing |");
     for r in &at_largest {
         md.push_str(&format!(
-            " rel. RMSE {:.4} ({:.4} on its own terms), {} frames |",
+            " rel. RMSE {} noise-free ({:.4} raw), {} frames |",
+            noise_free_figure(&r["noise-free"]["image"]),
             f(&r["rel-rmse"]),
-            f(&r["rel-rmse-same-terms"]),
             r["frames"]
         ));
     }
@@ -187,27 +204,126 @@ pub fn write(i: &Input) -> Result<()> {
     }
     md.push_str(&term_bias_section(i.out, &at_largest));
     std::fs::write(i.out.join("report.md"), md)?;
+    let reference_noise = i
+        .rows
+        .iter()
+        .find_map(|r| r["noise-free"]["image"]["reference-noise"].as_f64());
     std::fs::write(
         i.out.join("report.json"),
         serde_json::to_string_pretty(&json!({
             "material": i.material, "quality": i.quality, "plan": i.plan, "estimate": i.estimate,
             "precompute-s": i.precompute_s, "train-s": i.train_s, "table-bytes": table_bytes,
-            "weights-bytes": weights_bytes, "weights": weights_meta, "error-vs-time": i.rows}))?,
+            "weights-bytes": weights_bytes, "weights": weights_meta,
+            "reference-noise": reference_noise, "reference-noise-per-term": reference_noise_per_term(i.rows),
+            "unresolved": unresolved, "error-vs-time": i.rows}))?,
     )?;
-    std::fs::write(i.out.join("error_vs_time.svg"), svg_plot(i.rows)?)?;
+    std::fs::write(
+        i.out.join("error_vs_time.svg"),
+        svg_plot(i.rows, reference_noise)?,
+    )?;
     Ok(())
 }
 
-/// The path tracer's error model e = a/√t fitted to its rows (least squares in log space), or `None` without rows.
+/// The path tracer's error model e = a/√t fitted to its resolved noise-free rows (least squares in log space),
+/// or `None` without such rows.
 fn path_tracer_fit(rows: &[Value]) -> Option<f64> {
     let logs: Vec<f64> = rows
         .iter()
-        .filter(|r| r["method"] == "pt")
-        .filter_map(|r| Some((r["rel-rmse"].as_f64()?, r["wall-time-s"].as_f64()?)))
+        .filter(|r| r["method"] == "pt" && r["resolved"] == true)
+        .filter_map(|r| {
+            Some((
+                r["rel-rmse-noise-free"].as_f64()?,
+                r["wall-time-s"].as_f64()?,
+            ))
+        })
         .filter(|(e, t)| *e > 0.0 && *t > 0.0)
         .map(|(e, t)| e.ln() + 0.5 * t.ln())
         .collect();
     (!logs.is_empty()).then(|| (logs.iter().sum::<f64>() / logs.len() as f64).exp())
+}
+
+/// The path-tracing time for a row's noise-free error under the fit `a`: (a / e)²; for an unresolved row a lower
+/// bound, the time whose error is the reference's noise.
+fn pt_time(fit: Option<f64>, nf: &Value) -> String {
+    let (Some(a), Some(e), Some(noise)) =
+        (fit, nf["rel-rmse"].as_f64(), nf["reference-noise"].as_f64())
+    else {
+        return "—".into();
+    };
+    if nf["resolved"] == true {
+        format!("{:.2}", (a / e).powi(2))
+    } else {
+        format!("> {:.2}", (a / noise).powi(2))
+    }
+}
+
+/// A noise-free figure to four decimals, "unresolved" after it where it is below the reference's noise; "—"
+/// where there is none.
+fn noise_free_figure(nf: &Value) -> String {
+    match (nf["rel-rmse"].as_f64(), nf["resolved"].as_bool()) {
+        (Some(e), Some(true)) => format!("{e:.4}"),
+        (Some(e), _) => format!("{e:.4} unresolved"),
+        _ => "—".into(),
+    }
+}
+
+/// The rows whose noise-free full-image error the references do not resolve, as "method budget s".
+fn unresolved_rows(rows: &[Value]) -> Vec<String> {
+    rows.iter()
+        .filter(|r| r["noise-free"]["image"]["resolved"] != true)
+        .map(|r| {
+            format!(
+                "{} {} s",
+                r["method"].as_str().unwrap_or("?"),
+                r["budget-s"]
+            )
+        })
+        .collect()
+}
+
+/// Each term's reference noise (one reference's relative noise in that term), from the rows that have it.
+fn reference_noise_per_term(rows: &[Value]) -> serde_json::Map<String, Value> {
+    let mut noise = serde_json::Map::new();
+    for r in rows {
+        if let Some(terms) = r["noise-free"]["per-term"].as_object() {
+            for (term, nf) in terms {
+                if let Some(n) = nf["reference-noise"].as_f64() {
+                    noise.entry(term.clone()).or_insert(json!(n));
+                }
+            }
+        }
+    }
+    noise
+}
+
+/// The references' description: frames, seeds, time, and their own noise per term.
+fn reference_section(out: &Path, rows: &[Value]) -> String {
+    let metas: Vec<_> = ["reference", "reference2"]
+        .iter()
+        .filter_map(|n| crate::files::read_image_meta(&out.join(format!("renders/{n}.json"))).ok())
+        .collect();
+    let noise = rows
+        .iter()
+        .find_map(|r| r["noise-free"]["image"]["reference-noise"].as_f64());
+    let per_term = reference_noise_per_term(rows);
+    let mut md = String::from("\n## References\n\n");
+    for m in &metas {
+        md.push_str(&format!(
+            "- path tracing, {} frames (seed {}), {:.1} s\n",
+            m.frames, m.seed, m.wall_time_s
+        ));
+    }
+    if let Some(n) = noise {
+        let terms = per_term
+            .iter()
+            .map(|(t, v)| format!("{t} {:.4}", f(v)))
+            .collect::<Vec<_>>()
+            .join(", ");
+        md.push_str(&format!(
+            "\nEach reference's own relative noise (√(½ mean (R₁ − R₂)²) / mean R): full image {n:.4}; per term: {terms}.\n"
+        ));
+    }
+    md
 }
 
 /// The terms whose bias the report gives per method: the ones the fast method estimates rather than shares with
@@ -217,12 +333,21 @@ const BIAS_TERMS: [&str; 4] = ["order1", "order2", "order3plus", "indirect"];
 /// Per method at the largest budget and per term: the term's mean per channel and per region against the
 /// reference's own image of that term, with the boundary model and sources each method used.
 fn term_bias_section(out: &Path, rows: &[&Value]) -> String {
-    let Ok(reference) = crate::pipeline::read_image_meta(&out.join("renders/reference.json"))
+    let Ok(mut reference) = crate::files::read_image_meta(&out.join("renders/reference.json"))
     else {
         return String::new();
     };
+    // Both references' means where there are two: half the noise of one.
+    if let Ok(second) = crate::files::read_image_meta(&out.join("renders/reference2.json")) {
+        for (term, t) in reference.terms.iter_mut() {
+            if let Some(t2) = second.terms.get(term) {
+                t.mean = 0.5 * (t.mean + t2.mean);
+                t.mean_rgb = std::array::from_fn(|c| 0.5 * (t.mean_rgb[c] + t2.mean_rgb[c]));
+            }
+        }
+    }
     let mut md = String::from(
-        "\n## Bias by term, channel and region\n\nEach term's mean, method / path-traced reference's own image of that term, per channel over the image and per region (interior: the pixel's ray crosses ≥ 80 % of the longest chord; silhouette: ≤ 30 %), at the largest budget, with the boundary model and the sources each method used. The ratios include each render's noise (compare the term's relative RMSE). For order 3+, above 1 is light that the bounded medium loses through its boundary and the model keeps; the indirect term is the light between the planes and the medium.\n\n",
+        "\n## Bias by term, channel and region\n\nEach term's mean, method / the path-traced references' own images of that term (the mean of both), per channel over the image and per region (interior: the pixel's ray crosses ≥ 80 % of the longest chord; silhouette: ≤ 30 %), at the largest budget, with the boundary model and the sources each method used. The ratios include each render's noise (compare the term's relative RMSE). For order 3+, above 1 is light that the bounded medium loses through its boundary and the model keeps; the indirect term is the light between the planes and the medium.\n\n",
     );
     md.push_str(&missing_terms(rows, &reference.terms));
     md.push_str("| method | term | boundary model | sources | orders 1-2 / indirect | R | G | B | interior | silhouette |\n|---|---|---|---|---|---|---|---|---|---|\n");
@@ -290,111 +415,6 @@ fn missing_terms(
     }
 }
 
-/// Whole decades [10^floor(min), 10^ceil(max)] covering positive values, at least one decade wide ([1, 10] when
-/// there are none).
-fn decade_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let logs: Vec<f64> = values.filter(|v| *v > 0.0).map(f64::log10).collect();
-    let lo = logs.iter().cloned().fold(f64::INFINITY, f64::min);
-    let hi = logs.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    if !lo.is_finite() || !hi.is_finite() {
-        return (1.0, 10.0);
-    }
-    (
-        10f64.powf(lo.floor()),
-        10f64.powf(hi.ceil().max(lo.floor() + 1.0)),
-    )
-}
-
-/// One point of a method's curve: wall time, error against the full reference, error on its own terms.
-type Point = (f64, f64, Option<f64>);
-
-/// A log-log plot of relative RMSE against wall time with plotters, one colour per method, a marker per budget:
-/// solid against the full reference, dashed against the reference's images of the method's own terms (drawn
-/// only where they differ).
-fn svg_plot(rows: &[Value]) -> Result<String> {
-    let mut methods: BTreeMap<String, Vec<Point>> = BTreeMap::new();
-    for r in rows {
-        let (Some(name), Some(t), Some(e)) = (
-            r["method"].as_str(),
-            r["wall-time-s"].as_f64(),
-            r["rel-rmse"].as_f64(),
-        ) else {
-            continue;
-        };
-        let same = r["rel-rmse-same-terms"].as_f64().map(|v| v.max(1e-6));
-        methods
-            .entry(name.to_string())
-            .or_default()
-            .push((t.max(1e-3), e.max(1e-6), same));
-    }
-    let all = || methods.values().flatten();
-    let (x0, x1) = decade_range(all().map(|p| p.0));
-    let (y0, y1) = decade_range(all().flat_map(|p| [Some(p.1), p.2]).flatten());
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (720, 460)).into_drawing_area();
-        let plot_error = |e: &dyn std::fmt::Display| anyhow::anyhow!("error_vs_time.svg: {e}");
-        root.fill(&WHITE).map_err(|e| plot_error(&e))?;
-        let mut chart = ChartBuilder::on(&root)
-            .margin(16)
-            .x_label_area_size(40)
-            .y_label_area_size(64)
-            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
-            .map_err(|e| plot_error(&e))?;
-        chart
-            .configure_mesh()
-            .x_desc(
-                "wall time (s); dashed: against the reference's images of the method's own terms",
-            )
-            .y_desc("relative RMSE")
-            .x_label_formatter(&|v| format!("{v}"))
-            .y_label_formatter(&|v| format!("{v:.0e}"))
-            .draw()
-            .map_err(|e| plot_error(&e))?;
-        for (i, (name, points)) in methods.iter().enumerate() {
-            let color = Palette99::pick(i).to_rgba();
-            chart
-                .draw_series(LineSeries::new(
-                    points.iter().map(|p| (p.0, p.1)),
-                    color.stroke_width(2),
-                ))
-                .map_err(|e| plot_error(&e))?
-                .label(name.as_str())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
-            chart
-                .draw_series(
-                    points
-                        .iter()
-                        .map(|p| Circle::new((p.0, p.1), 3, color.filled())),
-                )
-                .map_err(|e| plot_error(&e))?;
-            let differs = points
-                .iter()
-                .any(|p| p.2.is_some_and(|v| (v / p.1 - 1.0).abs() > 1e-9));
-            if differs {
-                chart
-                    .draw_series(DashedLineSeries::new(
-                        points.iter().filter_map(|p| Some((p.0, p.2?))),
-                        6,
-                        4,
-                        color.stroke_width(2),
-                    ))
-                    .map_err(|e| plot_error(&e))?;
-            }
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| plot_error(&e))?;
-        root.present().map_err(|e| plot_error(&e))?;
-    }
-    Ok(svg)
-}
-
 /// The boundary model's calibrated constants (from weights.json, a copy of table.json's), as one report line.
 fn boundary_calibration_line(c: &msnet_artifacts::sidecar::BoundaryCalibrationRecord) -> String {
     let three = |v: [f64; 3], digits: usize| {
@@ -441,6 +461,39 @@ fn boundary_calibration_line(c: &msnet_artifacts::sidecar::BoundaryCalibrationRe
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn row(method: &str, seconds: f64, noise_free: f64, noise: f64) -> Value {
+        let nf = json!({"rel-rmse": noise_free, "reference-noise": noise, "resolved": noise_free >= noise});
+        json!({"method": method, "wall-time-s": seconds, "rel-rmse-noise-free": noise_free,
+               "resolved": noise_free >= noise, "noise-free": {"image": nf}})
+    }
+
+    /// Path tracing's noise-free rows on e = 0.2/√t give back a = 0.2, so a method's row reads off the time path
+    /// tracing needs for its error; an unresolved path-tracing row does not enter the fit, and an unresolved row
+    /// reads as a lower bound.
+    #[test]
+    fn pt_time_reads_the_path_tracers_noise_free_curve() {
+        let noise = 0.01;
+        let rows = [
+            row("pt", 1.0, 0.2, noise),
+            row("pt", 4.0, 0.1, noise),
+            row("pt", 400.0, 0.005, noise),
+            row("vrl+network", 4.0, 0.05, noise),
+        ];
+        let a = path_tracer_fit(&rows).unwrap();
+        assert!((a - 0.2).abs() < 1e-12, "{a}");
+        assert_eq!(pt_time(Some(a), &rows[3]["noise-free"]["image"]), "16.00");
+        let unresolved = row("vrl+table", 4.0, 0.004, noise);
+        assert_eq!(
+            pt_time(Some(a), &unresolved["noise-free"]["image"]),
+            "> 400.00"
+        );
+        assert_eq!(
+            noise_free_figure(&unresolved["noise-free"]["image"]),
+            "0.0040 unresolved"
+        );
+        assert_eq!(unresolved_rows(&[rows[3].clone(), unresolved]).len(), 1);
+    }
 
     /// A method without the indirect term is listed with that term's share of the reference; one that computes
     /// every term is not, and the path tracer is never.

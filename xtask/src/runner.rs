@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use msnet_artifacts::{content_hash, file_hash};
 
-use crate::pipeline::workspace_root;
+use crate::files::workspace_root;
 
 /// The stage binaries, by package.
 pub const BINARIES: [(&str, &str); 4] = [

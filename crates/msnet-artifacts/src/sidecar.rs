@@ -244,6 +244,33 @@ pub struct RegionRecord {
     pub ratios: BTreeMap<String, RatioRecord>,
 }
 
+/// An error against the truth without the references' noise (DESIGN.md §7), from two independent references R₁,
+/// R₂ of the same frames: `½(E[(I − R₁)²] + E[(I − R₂)²]) − ½E[(R₁ − R₂)²]` estimates `E[(I − T)²]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct NoiseFreeRecord {
+    /// √ of that estimate (0 where the estimate is negative: the error is lost in the references' noise) over
+    /// the references' mean.
+    pub rel_rmse: f64,
+    /// One reference's own relative noise, √(½E[(R₁ − R₂)²]) over the references' mean.
+    pub reference_noise: f64,
+    /// Whether `rel_rmse` is at least `reference_noise`: below it the figure is not resolved (a longer
+    /// reference would be needed to tell it apart from 0).
+    pub resolved: bool,
+}
+
+/// The figures against a second, independent reference (`msnet-render --reference2`): the raw error against
+/// it, and the noise-free errors from both references for the image, for the sum of the render's terms and
+/// for each term against the references' own images of it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub struct NoiseFreeErrors {
+    pub rel_rmse_reference2: Option<f64>,
+    pub image: Option<NoiseFreeRecord>,
+    pub same_terms: Option<NoiseFreeRecord>,
+    pub per_term: BTreeMap<String, Option<NoiseFreeRecord>>,
+}
+
 /// `image.json`, the sidecar of a render.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -291,6 +318,9 @@ pub struct ImageMeta {
     pub rel_rmse_same_terms: Option<f64>,
     pub rel_rmse_per_term: Option<BTreeMap<String, Option<f64>>>,
     pub regions: Option<BTreeMap<String, RegionRecord>>,
+    /// Against `--reference` and `--reference2` together: the errors without the references' noise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_free: Option<NoiseFreeErrors>,
     /// Against `--compare-to`.
     pub rel_rmse_vs_compare: Option<f64>,
     pub inputs: BTreeMap<String, InputRef>,

@@ -208,6 +208,35 @@ pub fn relative_rmse(image: &[f64], reference: &[f64]) -> Option<f64> {
     Some(mse.sqrt() / mean).filter(|e| mean > 0.0 && e.is_finite())
 }
 
+/// The relative RMSE of `image` against the truth without the references' noise (DESIGN.md §7), from two
+/// independent references of the same scene and frames: `½(E[(I − R₁)²] + E[(I − R₂)²]) − ½E[(R₁ − R₂)²]`
+/// estimates `E[(I − T)²]` (each reference's noise adds its variance σ² to its own squared error, and
+/// `E[(R₁ − R₂)²] = 2σ²`), over the references' mean. Sums in f64 over pixels and channels. `None` where the
+/// references have no light or a figure is not finite.
+pub fn noise_free_rmse(
+    image: &[f64],
+    reference: &[f64],
+    reference2: &[f64],
+) -> Option<msnet_artifacts::sidecar::NoiseFreeRecord> {
+    let n = reference.len() as f64;
+    let (mut to_both, mut between, mut sum) = (0.0, 0.0, 0.0);
+    for ((i, a), b) in image.iter().zip(reference).zip(reference2) {
+        to_both += 0.5 * ((i - a).powi(2) + (i - b).powi(2));
+        between += (a - b).powi(2);
+        sum += 0.5 * (a + b);
+    }
+    let mean = sum / n;
+    let noise_variance = 0.5 * between / n;
+    let error_variance = to_both / n - noise_variance;
+    let record = msnet_artifacts::sidecar::NoiseFreeRecord {
+        rel_rmse: error_variance.max(0.0).sqrt() / mean,
+        reference_noise: noise_variance.sqrt() / mean,
+        resolved: error_variance >= noise_variance,
+    };
+    (mean > 0.0 && record.rel_rmse.is_finite() && record.reference_noise.is_finite())
+        .then_some(record)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -217,5 +246,69 @@ mod tests {
         assert_eq!(relative_rmse(&[2.0, 2.0], &[1.0, 1.0]), Some(1.0));
         assert_eq!(relative_rmse(&[1.0, 1.0], &[0.0, 0.0]), None);
         assert_eq!(relative_rmse(&[1.0, 1.0], &[-1.0, 0.5]), None);
+    }
+
+    /// References whose noises are orthogonal to each other and to the image's error, with equal energy (Walsh
+    /// patterns over each group of four values, on which the error is constant): what independence gives in
+    /// expectation holds here exactly, so the estimate is the error against the truth to rounding.
+    #[test]
+    fn noise_free_rmse_is_exact_for_orthogonal_reference_noise() {
+        let n = 400;
+        let truth: Vec<f64> = (0..n).map(|k| 1.0 + (k as f64 * 0.37).sin().abs()).collect();
+        let group = |k: usize| (k / 4) as f64;
+        let image: Vec<f64> = (0..n).map(|k| truth[k] + 0.03 * (group(k) * 0.7).sin()).collect();
+        let amplitude = |k: usize| 0.3 * (1.0 + (group(k) * 1.3).cos().abs());
+        let (w1, w2) = ([1.0, 1.0, -1.0, -1.0], [1.0, -1.0, 1.0, -1.0]);
+        let r1: Vec<f64> = (0..n).map(|k| truth[k] + amplitude(k) * w1[k % 4]).collect();
+        let r2: Vec<f64> = (0..n).map(|k| truth[k] + amplitude(k) * w2[k % 4]).collect();
+        // The estimate's divisor is the references' mean, which here is the truth's only where w1 + w2 sums to
+        // zero over a group: it does, so the mean is the truth's too.
+        let exact = relative_rmse(&image, &truth).unwrap();
+        let got = noise_free_rmse(&image, &r1, &r2).unwrap();
+        assert!((got.rel_rmse - exact).abs() < 1e-12, "{got:?} against {exact}");
+        let noise_rms = ((0..n).map(|k| amplitude(k).powi(2)).sum::<f64>() / n as f64).sqrt();
+        let mean = truth.iter().sum::<f64>() / n as f64;
+        assert!((got.reference_noise - noise_rms / mean).abs() < 1e-12);
+        // The image's error (about 1.3 %) is far below the references' noise (about 28 %): not resolved, and
+        // the raw error against one reference is mostly that noise.
+        assert!(!got.resolved);
+        assert!(relative_rmse(&image, &r1).unwrap() > 10.0 * exact);
+    }
+
+    /// Independent Gaussian references: the estimate agrees with the exact error within its standard error.
+    #[test]
+    fn noise_free_rmse_is_unbiased_for_independent_references() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(3);
+        let mut gaussian = move || {
+            // Box–Muller.
+            let (u, v): (f64, f64) = (1.0 - rng.random::<f64>(), rng.random::<f64>());
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        };
+        let n = 200_000;
+        let (sigma, bias) = (0.3, 0.1);
+        let image: Vec<f64> = (0..n)
+            .map(|k| 1.0 + if k % 2 == 0 { bias } else { -bias })
+            .collect();
+        let mut noisy = || -> Vec<f64> { (0..n).map(|_| 1.0 + sigma * gaussian()).collect() };
+        let (r1, r2) = (noisy(), noisy());
+        let got = noise_free_rmse(&image, &r1, &r2).unwrap();
+        // Per value the estimate is β² − βσ(z₁ + z₂) + σ²z₁z₂ (β = ±bias, z Gaussian): mean β², variance
+        // 2σ²β² + σ⁴; the image's estimate is the mean of n of them. (Its divisor, the references' mean, is
+        // 1 within σ/√n = 7e-4, well inside the tolerance.)
+        let se = ((2.0 * sigma * sigma * bias * bias + sigma.powi(4)) / n as f64).sqrt();
+        let estimate = got.rel_rmse.powi(2);
+        assert!(
+            (estimate - bias * bias).abs() < 4.0 * se + 2e-3 * bias * bias,
+            "e² {estimate} against {} (4 SE = {})",
+            bias * bias,
+            4.0 * se
+        );
+        // ½(R₁ − R₂)² averages to σ² with a relative standard error √(2/n) = 0.32 %; its root half that.
+        assert!((got.reference_noise - sigma).abs() < 4.0 * 0.0016 * sigma);
+        assert!(
+            !got.resolved,
+            "a 10 % error under 30 % noise is not resolved"
+        );
     }
 }

@@ -210,6 +210,12 @@ pub(crate) struct Args {
     /// A reference EXR: the relative RMSE of the image against it goes into the sidecar (DESIGN.md §7).
     #[arg(long)]
     pub(crate) reference: Option<PathBuf>,
+    /// A second reference, rendered independently of --reference (another seed, same frames): the sidecar then
+    /// also gives the errors against the truth without the references' noise ("noise-free": ½(E[(I − R₁)²] +
+    /// E[(I − R₂)²]) − ½E[(R₁ − R₂)²]), each reference's own noise, and whether each figure is resolved (at
+    /// least that noise). Needs --reference.
+    #[arg(long, requires = "reference")]
+    pub(crate) reference2: Option<PathBuf>,
 }
 
 pub(crate) fn parse_terms(text: &str) -> Result<Vec<Term>> {

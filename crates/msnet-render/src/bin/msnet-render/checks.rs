@@ -22,9 +22,6 @@ pub(crate) fn check_outputs_spare_inputs(args: &Args) -> Result<()> {
             args.out.display()
         );
     }
-    let same = |a: &std::path::Path, b: &std::path::Path| {
-        a == b || matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
-    };
     let mut outputs = vec![
         args.out.clone(),
         args.out.with_extension("json"),
@@ -42,6 +39,10 @@ pub(crate) fn check_outputs_spare_inputs(args: &Args) -> Result<()> {
     if let Some(r) = &args.reference {
         inputs.push(("--reference", r.clone()));
         inputs.extend(TERMS.map(|t| ("--reference (a term image)", term_path(r, t))));
+    }
+    if let Some(r) = &args.reference2 {
+        inputs.push(("--reference2", r.clone()));
+        inputs.extend(TERMS.map(|t| ("--reference2 (a term image)", term_path(r, t))));
     }
     if let Some(c) = &args.compare_to {
         inputs.push(("--compare-to", c.clone()));
@@ -177,9 +178,16 @@ pub(crate) fn warn_where_order3_is_unreliable(
 
 /// The images a render is compared against, read and checked before the render (so a bad one fails before
 /// any output is replaced).
+/// Whether two paths name one file (as given, or once resolved).
+fn same(a: &std::path::Path, b: &std::path::Path) -> bool {
+    a == b || matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+}
+
 pub(crate) struct References {
     /// --reference and the reference's own images of this render's terms (where it wrote them).
     pub(crate) reference: Option<(Vec<f64>, TermImages)>,
+    /// --reference2, the same way.
+    pub(crate) reference2: Option<(Vec<f64>, TermImages)>,
     pub(crate) compare_to: Option<Vec<f64>>,
 }
 
@@ -190,42 +198,61 @@ pub(crate) fn read_references(
     h: usize,
 ) -> Result<References> {
     let read = |p: &std::path::Path| msnet_render::image::read_exr_sized(p, w, h);
-    let reference = match &args.reference {
-        Some(r) => {
-            let data = read(r)?;
-            // A relative error needs a reference with light in it: an all-zero one has none to be relative to.
-            if !data.iter().any(|&v| v > 0.0) {
-                bail!(
-                    "--reference {}: every pixel is zero, so there is no relative error to measure against it",
-                    r.display()
-                );
-            }
-            let mut ref_terms = BTreeMap::new();
-            for &t in terms {
-                let ref_term = term_path(r, t);
-                if ref_term.exists() {
-                    ref_terms.insert(t, read(&ref_term)?);
-                }
-            }
-            Some((data, ref_terms))
+    // A relative error needs a reference with light in it: an all-zero one has none to be relative to.
+    let read_lit = |flag: &str, p: &std::path::Path| -> Result<Vec<f64>> {
+        let data = read(p)?;
+        if !data.iter().any(|&v| v > 0.0) {
+            bail!(
+                "{flag} {}: every pixel is zero, so there is no relative error to measure against it",
+                p.display()
+            );
         }
-        None => None,
+        Ok(data)
     };
-    let compare_to = match &args.compare_to {
-        Some(c) => {
-            let data = read(c)?;
-            if !data.iter().any(|&v| v > 0.0) {
-                bail!(
-                    "--compare-to {}: every pixel is zero, so there is no relative error to measure against it",
-                    c.display()
-                );
+    let with_terms = |flag: &str, r: &std::path::Path| -> Result<(Vec<f64>, TermImages)> {
+        let data = read_lit(flag, r)?;
+        let mut ref_terms = BTreeMap::new();
+        for &t in terms {
+            let ref_term = term_path(r, t);
+            if ref_term.exists() {
+                ref_terms.insert(t, read(&ref_term)?);
             }
-            Some(data)
         }
-        None => None,
+        Ok((data, ref_terms))
     };
+    if let (Some(a), Some(b)) = (&args.reference, &args.reference2)
+        && same(a, b)
+    {
+        bail!(
+            "--reference2 {}: the same file as --reference; the noise-free error needs two independently rendered references (another --seed)",
+            b.display()
+        );
+    }
+    let reference = args
+        .reference
+        .as_deref()
+        .map(|r| with_terms("--reference", r))
+        .transpose()?;
+    let reference2 = args
+        .reference2
+        .as_deref()
+        .map(|r| with_terms("--reference2", r))
+        .transpose()?;
+    if let (Some((a, _)), Some((b, _))) = (&reference, &reference2)
+        && a == b
+    {
+        bail!(
+            "--reference2: its image is identical to --reference's, so it is not an independent reference (render it with another --seed)",
+        );
+    }
+    let compare_to = args
+        .compare_to
+        .as_deref()
+        .map(|c| read_lit("--compare-to", c))
+        .transpose()?;
     Ok(References {
         reference,
+        reference2,
         compare_to,
     })
 }

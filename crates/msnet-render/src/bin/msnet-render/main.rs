@@ -13,7 +13,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use msnet_artifacts::scene::load_scene;
 use msnet_artifacts::sidecar::{ImageMeta, image_meta_path};
 use msnet_artifacts::{code_version, json_bytes, report};
-use msnet_render::analysis::compare;
+use msnet_render::analysis::{Reference, compare};
 use msnet_render::image::{encode_exr, encode_png};
 use msnet_render::{Method, MsSource, RenderScene, SourceSampling, TERMS, Term, render};
 
@@ -73,9 +73,17 @@ fn run(args: Args) -> Result<()> {
     let png = args.out.with_extension("png");
     outputs.push((png.clone(), encode_png(&png, w, h, &total)?));
     let term_info = term_outputs(&args, &acc, &terms, fast, &mut outputs)?;
-    let comparison = references
-        .reference
-        .map(|(data, ref_terms)| compare(&scene, &acc, &total, &terms, &data, &ref_terms));
+    let comparison = references.reference.as_ref().map(|(image, ref_terms)| {
+        let second = references
+            .reference2
+            .as_ref()
+            .map(|(image, terms)| Reference { image, terms });
+        let first = Reference {
+            image,
+            terms: ref_terms,
+        };
+        compare(&scene, &acc, &total, &terms, &first, second.as_ref())
+    });
     let rel_rmse_vs_compare = references
         .compare_to
         .and_then(|c| msnet_render::image::relative_rmse(&total, &c));
@@ -121,6 +129,7 @@ fn run(args: Args) -> Result<()> {
         rel_rmse: comparison.as_ref().and_then(|c| c.rel_rmse),
         rel_rmse_same_terms: comparison.as_ref().and_then(|c| c.rel_rmse_same_terms),
         rel_rmse_per_term: comparison.as_ref().map(|c| c.per_term.clone()),
+        noise_free: comparison.as_ref().and_then(|c| c.noise_free.clone()),
         regions: comparison.map(|c| c.regions),
         rel_rmse_vs_compare,
         inputs: input_records(&args, &loaded.hash)?,
