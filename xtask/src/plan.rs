@@ -26,12 +26,14 @@ pub struct Needs {
     /// Whether light can pass between the planes and the medium or between two planes (the indirect term): a
     /// plane and a scattering medium, or two planes.
     pub indirect: bool,
+    /// Whether the fast method renders this boundary (not a mesh yet: the path tracer alone does).
+    pub fast_method: bool,
 }
 
 /// The pure part of the plan: what the scene needs.
 pub fn scene_needs(loaded: &LoadedScene) -> Needs {
     let scattering = loaded.medium.sigma_s().iter().any(|&v| v > 0.0);
-    let chord = mean_chord(&loaded.scene.medium.boundary);
+    let chord = loaded.filled().mean_chord();
     let order3_share = order3_estimate(loaded.medium.albedo(), loaded.medium.sigma_t(), chord);
     let planes = loaded.scene.surfaces.len();
     Needs {
@@ -40,8 +42,13 @@ pub fn scene_needs(loaded: &LoadedScene) -> Needs {
         order3_share,
         order3: scattering && order3_share >= MS_NEGLIGIBLE,
         indirect: (scattering && planes > 0) || planes > 1,
+        fast_method: !matches!(loaded.scene.medium.boundary, Boundary::Mesh { .. }),
     }
 }
+
+/// Why the pipeline renders a mesh scene by path tracing alone.
+pub const NO_FAST_METHOD: &str =
+    "the fast method does not render a mesh boundary yet: path tracing only";
 
 /// A render of the error-against-time series: its name and msnet-render flags.
 pub type Method = (&'static str, Vec<String>);
@@ -57,7 +64,9 @@ pub fn render_methods(
     let flags = |f: &[&str]| f.iter().map(|v| v.to_string()).collect::<Vec<_>>();
     let mut methods = vec![("pt", flags(&["--method", "pt"]))];
     let mut skips = Vec::new();
-    if needs.order3 {
+    if !needs.fast_method {
+        skips.push(("every fast method", NO_FAST_METHOD));
+    } else if needs.order3 {
         // VRLs for all orders (Novák et al. 2012): the paper's comparison, no precomputation.
         // One light path per frame: every path carries all its bounces as VRLs, so a frame of 64 would take
         // minutes in an optically thick medium and overshoot the smallest time budget.
@@ -158,6 +167,9 @@ pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
         Boundary::Sphere { .. } => {
             "a sphere: one image about the tilted tangent plane; k and the tilt blend calibrated by precompute against an exact simulation of this sphere (total and exit distribution), k carried to oblique beams by the same simulation at five incidence angles; z_b following the Milne depth profile; each source's beam cut where it leaves the medium; in table.json"
         }
+        Boundary::Mesh { .. } => {
+            "a triangle mesh: the fast method does not render meshes yet (the path tracer does)"
+        }
         Boundary::Box { .. } => {
             "a box: images about the entry face and the receiver's two nearest faces, and their wedges; k calibrated by precompute against an exact half-space simulation, at normal and five oblique incidence angles; z_b following the Milne depth profile; each source's beam cut where it leaves the medium; in table.json"
         }
@@ -165,7 +177,7 @@ pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
     let lights_inside = loaded.scene.lights.iter().any(|l| match l {
         msnet_artifacts::scene::LightDesc::Point { position, .. }
         | msnet_artifacts::scene::LightDesc::Spot { position, .. } => {
-            loaded.scene.medium.boundary.contains(*position)
+            loaded.filled().contains(*position)
         }
         msnet_artifacts::scene::LightDesc::Directional { .. } => false,
     });
@@ -177,11 +189,6 @@ pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
     format!(
         "fast method: orders 1-2 by {low}{indirect}; order >= 3 with the boundary-aware image model ({shape}), sources: {sources}; exact first bounces K = 1 (msnet-render --exact-bounces K > 1 traces the first K bounces and takes the table from the K-th scattering vertex, but needs the light paths' sources, about 30x the camera-driven sources' cost per frame, and on the forward box, the scene it was meant for, moved order 3+ only from 1.155 / 1.135 / 1.118 of the path tracer's to 1.128 / 1.119 / 1.101 at K = 2, with K = 3 and 5 no better and 6-9x noisier). The paper's model (infinite medium, light-path sources, VRLs) is rendered as paper+network for comparison."
     )
-}
-
-/// Cauchy's mean chord of a convex body, 4V/S: the typical path length of light crossing it.
-pub fn mean_chord(boundary: &Boundary) -> f64 {
-    boundary.mean_chord()
 }
 
 /// The share of orders ≥ 3 relative to order 1, estimated as (α (1 − e^(−σt ℓ̄)))² for the worst channel: each

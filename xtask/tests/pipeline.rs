@@ -243,3 +243,34 @@ fn absorbing_and_thin_scenes_skip_what_they_do_not_need() {
         assert_eq!(status(&p, "vrl 0.1 s"), "run");
     }
 }
+
+/// A mesh scene (its file named relative to the scene) runs the path tracer alone, and says why.
+#[test]
+fn a_mesh_scene_is_path_traced_and_its_plan_says_why() {
+    let file = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../fixtures/scenes/mesh-sphere.json"
+    );
+    let out = tmp("mesh");
+    run_ok(&[
+        "pipeline",
+        "--scene",
+        file,
+        "--quality",
+        "quick",
+        "--seconds",
+        "0.1",
+        "--size",
+        "12",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let p = plan(&out);
+    assert!(status(&p, "precompute").contains("mesh boundary"), "{p:?}");
+    assert!(
+        status(&p, "every fast method").contains("mesh boundary"),
+        "{p:?}"
+    );
+    assert_eq!(status(&p, "pt 0.1 s"), "run", "{p:?}");
+    assert!(!p.iter().any(|s| s.0.starts_with("vrl")), "{p:?}");
+}

@@ -9,6 +9,7 @@
 //! - [`set`]: several files written as one set (staged in a folder, committed after a `READY` marker), so that
 //!   a killed writer leaves the previous set or the new one, never a mix, and no temporaries after the next run;
 //! - [`limits`]: the memory a stage may plan to use, checked before sizes from files or flags are allocated;
+//! - [`mesh`]: triangle meshes (OBJ, PLY) for a medium's boundary, checked closed, oriented and finite;
 //! - [`report`]: an error and its causes on one line, each message once (what the binaries print);
 //! - [`load_material`]: a material by preset name or by file path.
 //!
@@ -16,6 +17,7 @@
 
 pub mod io;
 pub mod limits;
+pub mod mesh;
 pub mod npy;
 pub mod scene;
 pub mod set;

@@ -8,6 +8,7 @@ use msnet_medium::{GValue, Material, MaterialError, Medium, MediumError};
 use serde::{Deserialize, Serialize};
 
 use crate::io::{ArtifactError, content_hash};
+use crate::mesh::{TriangleMesh, load_mesh};
 
 type V3 = [f64; 3];
 
@@ -53,43 +54,77 @@ pub struct MediumDesc {
     pub interface: Interface,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Boundary {
-    Sphere { center: V3, radius: f64 },
-    Box { min: V3, max: V3 },
+    Sphere {
+        center: V3,
+        radius: f64,
+    },
+    Box {
+        min: V3,
+        max: V3,
+    },
+    /// A closed triangle mesh (`.obj` or `.ply`, relative to the scene file), placed as `p · scale + translate`.
+    Mesh {
+        file: String,
+        #[serde(default = "unit_scale")]
+        scale: f64,
+        #[serde(default)]
+        translate: V3,
+    },
 }
 
-impl Boundary {
-    /// Whether a point lies strictly inside the medium.
+fn unit_scale() -> f64 {
+    1.0
+}
+
+/// What a loaded scene's medium fills: an analytic shape, or the mesh read from the scene's `boundary.file`.
+#[derive(Debug, Clone, Copy)]
+pub enum Filled<'a> {
+    Sphere { center: V3, radius: f64 },
+    Box { min: V3, max: V3 },
+    Mesh(&'a TriangleMesh),
+}
+
+impl Filled<'_> {
+    /// Whether a point lies strictly inside the medium (a mesh: by the parity of a ray's crossings).
     pub fn contains(&self, p: [f64; 3]) -> bool {
         match *self {
-            Boundary::Sphere { center, radius } => {
+            Filled::Sphere { center, radius } => {
                 (0..3).map(|i| (p[i] - center[i]).powi(2)).sum::<f64>() < radius * radius
             }
-            Boundary::Box { min, max } => (0..3).all(|i| p[i] > min[i] && p[i] < max[i]),
+            Filled::Box { min, max } => (0..3).all(|i| p[i] > min[i] && p[i] < max[i]),
+            Filled::Mesh(mesh) => mesh.contains(p),
         }
     }
 
-    /// Cauchy's mean chord of the convex body, 4V/S: the typical path length of light crossing it.
+    /// Cauchy's mean chord 4V/S: the typical path length of light crossing a convex body (for a mesh, of its
+    /// chords' pieces inside).
     pub fn mean_chord(&self) -> f64 {
         match *self {
-            Boundary::Sphere { radius, .. } => 4.0 / 3.0 * radius,
-            Boundary::Box { min, max } => {
+            Filled::Sphere { radius, .. } => 4.0 / 3.0 * radius,
+            Filled::Box { min, max } => {
                 let [a, b, c] = [0, 1, 2].map(|i| max[i] - min[i]);
                 4.0 * a * b * c / (2.0 * (a * b + b * c + c * a))
             }
+            Filled::Mesh(mesh) => 4.0 * mesh.volume / mesh.area,
         }
     }
 
-    /// The largest distance between two points of the medium.
+    /// The largest distance between two points of the medium (a mesh: its bounding box's diagonal, an upper
+    /// bound).
     pub fn diameter(&self) -> f64 {
         match *self {
-            Boundary::Sphere { radius, .. } => 2.0 * radius,
-            Boundary::Box { min, max } => (0..3)
+            Filled::Sphere { radius, .. } => 2.0 * radius,
+            Filled::Box { min, max } => (0..3)
                 .map(|i| (max[i] - min[i]).powi(2))
                 .sum::<f64>()
                 .sqrt(),
+            Filled::Mesh(mesh) => {
+                let (lo, hi) = mesh.bounds();
+                (0..3).map(|i| (hi[i] - lo[i]).powi(2)).sum::<f64>().sqrt()
+            }
         }
     }
 }
@@ -136,21 +171,41 @@ pub struct LoadedScene {
     pub scene: Scene,
     /// Coefficients per scene unit.
     pub medium: Medium,
+    /// The scene text's hash, with the mesh file's where the boundary is one.
     pub hash: String,
+    /// The boundary's mesh, read and checked, where the boundary is one.
+    pub mesh: Option<TriangleMesh>,
 }
 
-/// Read and validate a scene file.
+impl LoadedScene {
+    /// What the medium fills.
+    pub fn filled(&self) -> Filled<'_> {
+        match (&self.scene.medium.boundary, &self.mesh) {
+            (&Boundary::Sphere { center, radius }, _) => Filled::Sphere { center, radius },
+            (&Boundary::Box { min, max }, _) => Filled::Box { min, max },
+            (Boundary::Mesh { .. }, Some(mesh)) => Filled::Mesh(mesh),
+            (Boundary::Mesh { .. }, None) => unreachable!("a loaded mesh scene holds its mesh"),
+        }
+    }
+}
+
+/// Read and validate a scene file (a mesh boundary's file is found relative to the scene file's folder).
 pub fn load_scene(path: &Path) -> Result<LoadedScene, ArtifactError> {
     let text = std::fs::read_to_string(path).map_err(|source| ArtifactError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    parse_scene(&text).map_err(|e| match e {
+    parse_scene_in(&text, path.parent()).map_err(|e| match e {
         SceneError::Json(source) => ArtifactError::Json {
             path: path.to_path_buf(),
             source,
         },
         SceneError::Invalid(m) => ArtifactError::invalid(path, m.to_string()),
+        // The scene names the mesh file, and the mesh's own error names it again with what is wrong.
+        SceneError::Mesh(e) => ArtifactError::invalid(
+            path,
+            format!("field medium.boundary.file: {}", crate::report(&e)),
+        ),
     })
 }
 
@@ -160,6 +215,9 @@ pub enum SceneError {
     Json(#[from] serde_json::Error),
     #[error(transparent)]
     Invalid(#[from] InvalidField),
+    /// The boundary's mesh file (the error names it).
+    #[error(transparent)]
+    Mesh(ArtifactError),
 }
 
 /// A field of a scene that fails validation: its path in the file (e.g. `lights[0].intensity[1]`) and what is
@@ -224,12 +282,33 @@ fn invalid(field: impl Into<String>, problem: FieldProblem) -> InvalidField {
 
 /// Parse and validate a scene's text.
 pub fn parse_scene(text: &str) -> Result<LoadedScene, SceneError> {
+    parse_scene_in(text, None)
+}
+
+/// [`parse_scene`] with a mesh boundary's relative file name resolved in `dir` (the current folder without one).
+pub fn parse_scene_in(text: &str, dir: Option<&Path>) -> Result<LoadedScene, SceneError> {
     let scene: Scene = serde_json::from_str(text)?;
     let medium = scene.validate()?;
+    let mut hash = content_hash(text.as_bytes());
+    let mesh = match &scene.medium.boundary {
+        Boundary::Mesh {
+            file,
+            scale,
+            translate,
+        } => {
+            let path = dir.map_or_else(|| Path::new(file).to_path_buf(), |d| d.join(file));
+            let mesh = load_mesh(&path, *scale, *translate).map_err(SceneError::Mesh)?;
+            let file_hash = crate::io::file_hash(&path).map_err(SceneError::Mesh)?;
+            hash = content_hash(format!("{hash} {file_hash}").as_bytes());
+            Some(mesh)
+        }
+        _ => None,
+    };
     Ok(LoadedScene {
         scene,
         medium,
-        hash: content_hash(text.as_bytes()),
+        hash,
+        mesh,
     })
 }
 
@@ -336,6 +415,12 @@ impl Scene {
             Boundary::Sphere { center, radius } => {
                 finite3("medium.boundary.center", center)?;
                 positive("medium.boundary.radius", radius)?;
+            }
+            Boundary::Mesh {
+                scale, translate, ..
+            } => {
+                positive("medium.boundary.scale", scale)?;
+                finite3("medium.boundary.translate", translate)?;
             }
             Boundary::Box { min, max } => {
                 finite3("medium.boundary.min", min)?;
@@ -476,7 +561,7 @@ mod tests {
         let s = parse_scene(GOOD).unwrap();
         assert_eq!(s.scene.camera.width, 128);
         assert!((s.medium.sigma_t()[0] - 2.5511).abs() < 1e-12);
-        assert_eq!(s.scene.medium.boundary.diameter(), 2.0);
+        assert_eq!(s.filled().diameter(), 2.0);
         let preset = GOOD.replace(
             r#""sigma_s": [2.55, 3.21, 3.77], "sigma_a": [0.0011, 0.0024, 0.014], "g": 0.0,"#,
             r#""material": "wholemilk", "scene_unit_mm": 2.0,"#,

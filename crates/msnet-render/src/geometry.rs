@@ -1,15 +1,53 @@
 //! Rays, the medium's boundary, planes, and the camera.
 
+use std::sync::Arc;
+
 use glam::DVec3;
-use msnet_artifacts::scene::{Boundary, CameraDesc};
+use msnet_artifacts::scene::{Boundary, CameraDesc, LoadedScene};
 use msnet_medium::{Frame, Rgb};
 
-/// Interval of a ray's parameter inside the medium boundary, clipped to t ≥ 0; `None` when the ray misses it or
-/// only grazes it: an interval shorter than 1e-12 of the boundary's size is a miss, so a ray leaving from a point
-/// on the boundary (rounded a hair inside) does not see a zero-length medium again and again.
-pub fn boundary_interval(boundary: &Boundary, o: DVec3, d: DVec3) -> Option<(f64, f64)> {
+use crate::mesh::MeshShape;
+
+/// The medium's boundary as the renderer queries it: an analytic sphere or box, or a triangle mesh with its
+/// hierarchy ([`MeshShape`]).
+#[derive(Debug, Clone)]
+pub enum Shape {
+    Sphere { center: [f64; 3], radius: f64 },
+    Box { min: [f64; 3], max: [f64; 3] },
+    Mesh(Arc<MeshShape>),
+}
+
+impl Shape {
+    pub fn new(loaded: &LoadedScene) -> Self {
+        match (&loaded.scene.medium.boundary, &loaded.mesh) {
+            (&Boundary::Sphere { center, radius }, _) => Shape::Sphere { center, radius },
+            (&Boundary::Box { min, max }, _) => Shape::Box { min, max },
+            (Boundary::Mesh { .. }, Some(mesh)) => Shape::Mesh(Arc::new(MeshShape::new(mesh))),
+            (Boundary::Mesh { .. }, None) => unreachable!("a loaded mesh scene holds its mesh"),
+        }
+    }
+
+    /// Cauchy's mean chord 4V/S ([`msnet_artifacts::scene::Filled::mean_chord`]).
+    pub fn mean_chord(&self) -> f64 {
+        match self {
+            &Shape::Sphere { radius, .. } => 4.0 / 3.0 * radius,
+            &Shape::Box { min, max } => {
+                let [a, b, c] = [0, 1, 2].map(|i| max[i] - min[i]);
+                4.0 * a * b * c / (2.0 * (a * b + b * c + c * a))
+            }
+            Shape::Mesh(mesh) => 4.0 * mesh.volume / mesh.area,
+        }
+    }
+}
+
+/// The first interval of a ray's parameter inside the medium boundary, clipped to t ≥ 0; `None` when the ray
+/// misses it or only grazes it: an interval shorter than 1e-12 of the boundary's size is a miss, so a ray leaving
+/// from a point on the boundary (rounded a hair inside) does not see a zero-length medium again and again. A mesh
+/// need not be convex: a ray may have more intervals after this one, found by asking again from its end.
+pub fn boundary_interval(boundary: &Shape, o: DVec3, d: DVec3) -> Option<(f64, f64)> {
     match *boundary {
-        Boundary::Sphere { center, radius } => {
+        Shape::Mesh(ref mesh) => mesh.first_interval(o, d),
+        Shape::Sphere { center, radius } => {
             let oc = o - DVec3::from(center);
             let b = oc.dot(d);
             let c = oc.length_squared() - radius * radius;
@@ -26,7 +64,7 @@ pub fn boundary_interval(boundary: &Boundary, o: DVec3, d: DVec3) -> Option<(f64
             }
             Some((t0, t1))
         }
-        Boundary::Box { min, max } => {
+        Shape::Box { min, max } => {
             let (mut t0, mut t1) = (0.0_f64, f64::INFINITY);
             for i in 0..3 {
                 let inv = 1.0 / d[i];
@@ -53,7 +91,7 @@ pub fn boundary_interval(boundary: &Boundary, o: DVec3, d: DVec3) -> Option<(f64
 /// The two points where the whole line through `q` along `a` (unit) meets the boundary, in the order of `a`;
 /// `None` when it misses it or only grazes it ([`boundary_interval`]).
 #[inline]
-pub fn line_hits(boundary: &Boundary, q: DVec3, a: DVec3) -> Option<(DVec3, DVec3)> {
+pub fn line_hits(boundary: &Shape, q: DVec3, a: DVec3) -> Option<(DVec3, DVec3)> {
     let (center, radius) = bounding_sphere(boundary);
     // Start the line behind the whole boundary so that both hits have t > 0.
     let back = (q - center).dot(a).abs() + 2.0 * radius + 1.0;
@@ -63,13 +101,13 @@ pub fn line_hits(boundary: &Boundary, q: DVec3, a: DVec3) -> Option<(DVec3, DVec
 }
 
 /// For a point `p` on the boundary, the line's other hit along ±`a` (unit): on a sphere p − 2((p − c)·a) a, a
-/// dot product instead of an intersection (a tangent line gives p again); on a box the farther of
-/// [`line_hits`]' two points, `None` where that line only grazes the box.
+/// dot product instead of an intersection (a tangent line gives p again); on a box or a mesh the farther of
+/// [`line_hits`]' two points, `None` where that line only grazes it.
 #[inline]
-pub fn other_line_hit(boundary: &Boundary, p: DVec3, a: DVec3) -> Option<DVec3> {
+pub fn other_line_hit(boundary: &Shape, p: DVec3, a: DVec3) -> Option<DVec3> {
     match *boundary {
-        Boundary::Sphere { center, .. } => Some(p - a * (2.0 * (p - DVec3::from(center)).dot(a))),
-        Boundary::Box { .. } => {
+        Shape::Sphere { center, .. } => Some(p - a * (2.0 * (p - DVec3::from(center)).dot(a))),
+        Shape::Box { .. } | Shape::Mesh(_) => {
             let (h0, h1) = line_hits(boundary, p, a)?;
             Some(if (h0 - p).length_squared() > (h1 - p).length_squared() {
                 h0
@@ -80,24 +118,30 @@ pub fn other_line_hit(boundary: &Boundary, p: DVec3, a: DVec3) -> Option<DVec3> 
     }
 }
 
-/// Whether a point is inside the boundary.
-pub fn inside(boundary: &Boundary, p: DVec3) -> bool {
+/// Whether a point is inside the boundary (a mesh: whether a ray from it first leaves the medium).
+pub fn inside(boundary: &Shape, p: DVec3) -> bool {
     match *boundary {
-        Boundary::Sphere { center, radius } => {
+        Shape::Sphere { center, radius } => {
             (p - DVec3::from(center)).length_squared() < radius * radius
         }
-        Boundary::Box { min, max } => (0..3).all(|i| p[i] > min[i] && p[i] < max[i]),
+        Shape::Box { min, max } => (0..3).all(|i| p[i] > min[i] && p[i] < max[i]),
+        Shape::Mesh(ref mesh) => mesh.inside(p),
     }
 }
 
 /// Distance from a point inside the boundary to the nearest boundary point (0 on or outside it): for a box the
 /// nearest face, which also measures edges and corners correctly from inside.
-pub fn distance_to_boundary(boundary: &Boundary, p: DVec3) -> f64 {
+pub fn distance_to_boundary(boundary: &Shape, p: DVec3) -> f64 {
     match *boundary {
-        Boundary::Sphere { center, radius } => {
-            (radius - (p - DVec3::from(center)).length()).max(0.0)
+        Shape::Sphere { center, radius } => (radius - (p - DVec3::from(center)).length()).max(0.0),
+        Shape::Mesh(ref mesh) => {
+            if mesh.inside(p) {
+                mesh.nearest(p).1
+            } else {
+                0.0
+            }
         }
-        Boundary::Box { min, max } => (0..3)
+        Shape::Box { min, max } => (0..3)
             .map(|i| (p[i] - min[i]).min(max[i] - p[i]))
             .fold(f64::INFINITY, f64::min)
             .max(0.0),
@@ -105,11 +149,13 @@ pub fn distance_to_boundary(boundary: &Boundary, p: DVec3) -> f64 {
 }
 
 /// The outward unit normal of the boundary at a point on (or near) it: for a box, the normal of the face nearest
-/// to the point (at an edge or a corner, the face it is nearest to by rounding: either is a valid choice).
-pub fn boundary_normal(boundary: &Boundary, p: DVec3) -> DVec3 {
+/// to the point (at an edge or a corner, the face it is nearest to by rounding: either is a valid choice); for a
+/// mesh, the normal of the triangle nearest to the point.
+pub fn boundary_normal(boundary: &Shape, p: DVec3) -> DVec3 {
     match *boundary {
-        Boundary::Sphere { center, .. } => (p - DVec3::from(center)).normalize_or(DVec3::Z),
-        Boundary::Box { min, max } => {
+        Shape::Sphere { center, .. } => (p - DVec3::from(center)).normalize_or(DVec3::Z),
+        Shape::Mesh(ref mesh) => mesh.nearest(p).2,
+        Shape::Box { min, max } => {
             let mut best = (f64::INFINITY, DVec3::Z);
             for i in 0..3 {
                 let mut axis = DVec3::ZERO;
@@ -126,13 +172,12 @@ pub fn boundary_normal(boundary: &Boundary, p: DVec3) -> DVec3 {
 }
 
 /// Bounding sphere of the boundary.
-pub fn bounding_sphere(boundary: &Boundary) -> (DVec3, f64) {
+pub fn bounding_sphere(boundary: &Shape) -> (DVec3, f64) {
+    let around = |a: DVec3, b: DVec3| ((a + b) * 0.5, (b - a).length() * 0.5);
     match *boundary {
-        Boundary::Sphere { center, radius } => (center.into(), radius),
-        Boundary::Box { min, max } => {
-            let (a, b) = (DVec3::from(min), DVec3::from(max));
-            ((a + b) * 0.5, (b - a).length() * 0.5)
-        }
+        Shape::Sphere { center, radius } => (center.into(), radius),
+        Shape::Box { min, max } => around(min.into(), max.into()),
+        Shape::Mesh(ref mesh) => around(mesh.min, mesh.max),
     }
 }
 
@@ -144,7 +189,7 @@ mod tests {
     /// tangent line gives the point itself; on a box it is the farther of the line's hits.
     #[test]
     fn the_other_hit_of_a_line_through_a_boundary_point() {
-        let sphere = Boundary::Sphere {
+        let sphere = Shape::Sphere {
             center: [0.3, -0.2, 0.1],
             radius: 1.5,
         };
@@ -164,7 +209,7 @@ mod tests {
         }
         let p = c + DVec3::Z * 1.5;
         assert_eq!(other_line_hit(&sphere, p, DVec3::X), Some(p));
-        let b = Boundary::Box {
+        let b = Shape::Box {
             min: [-1.0, -0.5, -2.0],
             max: [1.0, 0.5, 2.0],
         };
@@ -193,7 +238,7 @@ mod tests {
 
     #[test]
     fn distances_and_normals() {
-        let sphere = Boundary::Sphere {
+        let sphere = Shape::Sphere {
             center: [1.0, 0.0, 0.0],
             radius: 2.0,
         };
@@ -204,7 +249,7 @@ mod tests {
         );
         let n = boundary_normal(&sphere, DVec3::new(1.0, 2.0, 0.0));
         assert!((n - DVec3::Y).length() < 1e-15);
-        let b = Boundary::Box {
+        let b = Shape::Box {
             min: [-1.0, -0.1, -1.0],
             max: [1.0, 0.1, 1.0],
         };

@@ -254,18 +254,29 @@ mod tests {
     #[test]
     fn noise_free_rmse_is_exact_for_orthogonal_reference_noise() {
         let n = 400;
-        let truth: Vec<f64> = (0..n).map(|k| 1.0 + (k as f64 * 0.37).sin().abs()).collect();
+        let truth: Vec<f64> = (0..n)
+            .map(|k| 1.0 + (k as f64 * 0.37).sin().abs())
+            .collect();
         let group = |k: usize| (k / 4) as f64;
-        let image: Vec<f64> = (0..n).map(|k| truth[k] + 0.03 * (group(k) * 0.7).sin()).collect();
+        let image: Vec<f64> = (0..n)
+            .map(|k| truth[k] + 0.03 * (group(k) * 0.7).sin())
+            .collect();
         let amplitude = |k: usize| 0.3 * (1.0 + (group(k) * 1.3).cos().abs());
         let (w1, w2) = ([1.0, 1.0, -1.0, -1.0], [1.0, -1.0, 1.0, -1.0]);
-        let r1: Vec<f64> = (0..n).map(|k| truth[k] + amplitude(k) * w1[k % 4]).collect();
-        let r2: Vec<f64> = (0..n).map(|k| truth[k] + amplitude(k) * w2[k % 4]).collect();
+        let r1: Vec<f64> = (0..n)
+            .map(|k| truth[k] + amplitude(k) * w1[k % 4])
+            .collect();
+        let r2: Vec<f64> = (0..n)
+            .map(|k| truth[k] + amplitude(k) * w2[k % 4])
+            .collect();
         // The estimate's divisor is the references' mean, which here is the truth's only where w1 + w2 sums to
         // zero over a group: it does, so the mean is the truth's too.
         let exact = relative_rmse(&image, &truth).unwrap();
         let got = noise_free_rmse(&image, &r1, &r2).unwrap();
-        assert!((got.rel_rmse - exact).abs() < 1e-12, "{got:?} against {exact}");
+        assert!(
+            (got.rel_rmse - exact).abs() < 1e-12,
+            "{got:?} against {exact}"
+        );
         let noise_rms = ((0..n).map(|k| amplitude(k).powi(2)).sum::<f64>() / n as f64).sqrt();
         let mean = truth.iter().sum::<f64>() / n as f64;
         assert!((got.reference_noise - noise_rms / mean).abs() < 1e-12);

@@ -5,7 +5,8 @@
 //! - [`film`]: the accumulated per-term images, frame totals, block sums and their statistics;
 //! - [`integrator`]: the frame loop and one file per estimator (path tracer, light paths, the fast method's
 //!   surface, single-scattering, VRL and order ≥ 3 terms);
-//! - [`geometry`]: the boundary (sphere, box), planes, the pinhole camera;
+//! - [`geometry`]: the boundary (sphere, box, mesh), planes, the pinhole camera;
+//! - [`mesh`]: a triangle-mesh boundary's hierarchy and its watertight ray queries;
 //! - [`scene`]: the renderer's scene and the queries all estimators share (transmittance, light at a point);
 //! - [`sampling`]: distance samplers (exponential, equiangular, mixture) and direction/disk samplers;
 //! - [`image`]: EXR and PNG output and the relative RMSE of DESIGN.md §7;
@@ -20,6 +21,7 @@ pub mod film;
 pub mod geometry;
 pub mod image;
 pub mod integrator;
+pub mod mesh;
 pub mod regions;
 pub mod sampling;
 pub mod scene;

@@ -2,10 +2,10 @@
 //! (nearest surface, transmittance, light arriving at a point).
 
 use glam::DVec3;
-use msnet_artifacts::scene::{Boundary, LightDesc, LoadedScene, SurfaceDesc};
+use msnet_artifacts::scene::{LightDesc, LoadedScene, SurfaceDesc};
 use msnet_medium::{Frame, HenyeyGreenstein, Medium};
 
-use crate::geometry::{Camera, Plane, boundary_interval};
+use crate::geometry::{Camera, Plane, Shape, boundary_interval};
 
 pub use msnet_medium::Rgb;
 
@@ -93,7 +93,7 @@ impl Light {
 #[derive(Debug, Clone)]
 pub struct RenderScene {
     pub camera: Camera,
-    pub boundary: Boundary,
+    pub boundary: Shape,
     pub medium: Medium,
     pub sigma_s: Rgb,
     pub sigma_t: Rgb,
@@ -145,7 +145,8 @@ impl RenderScene {
             .filter(|&&st| st > 0.0)
             .map(|st| 1.0 / st)
             .fold(f64::INFINITY, f64::min);
-        let (center, radius) = crate::geometry::bounding_sphere(&s.medium.boundary);
+        let boundary = Shape::new(loaded);
+        let (center, radius) = crate::geometry::bounding_sphere(&boundary);
         let mut size = DVec3::from(s.camera.origin)
             .length()
             .max(center.length() + radius);
@@ -176,7 +177,7 @@ impl RenderScene {
             .collect();
         Self {
             camera: Camera::new(&s.camera),
-            boundary: s.medium.boundary,
+            boundary,
             sigma_s: medium.sigma_s(),
             sigma_t,
             phase: std::array::from_fn(|c| medium.phase(c)),
@@ -203,12 +204,24 @@ impl RenderScene {
         best
     }
 
-    /// Length of the segment o + t d, t ∈ [0, t_max], inside the medium.
+    /// Length of the segment o + t d, t ∈ [0, t_max], inside the medium: every interval of it (a mesh need not
+    /// be convex).
     pub fn length_in_medium(&self, o: DVec3, d: DVec3, t_max: f64) -> f64 {
-        match boundary_interval(&self.boundary, o, d) {
-            Some((a, b)) => (b.min(t_max) - a).max(0.0),
-            None => 0.0,
+        let mut length = 0.0;
+        let mut from = 0.0;
+        // Each interval starts past the last one's end; a closed mesh has finitely many.
+        while let Some((a, b)) = boundary_interval(&self.boundary, o + d * from, d) {
+            let (a, b) = (from + a, from + b);
+            if a >= t_max {
+                break;
+            }
+            length += (b.min(t_max) - a).max(0.0);
+            if !matches!(self.boundary, Shape::Mesh(_)) || b >= t_max {
+                break;
+            }
+            from = b;
         }
+        length
     }
 
     /// Transmittance per channel from x toward a light (planes block, the medium attenuates).

@@ -30,7 +30,7 @@ fn table_for(loaded: &msnet_artifacts::scene::LoadedScene, photons: u64) -> (Tab
     let albedo = loaded.medium.albedo().0;
     let g = loaded.medium.g().0;
     let sigma_t = loaded.medium.sigma_t();
-    let diameter = loaded.scene.medium.boundary.diameter();
+    let diameter = loaded.filled().diameter();
     let extent: [f64; 3] = std::array::from_fn(|c| diameter * sigma_t[c]);
     let config = PrecomputeConfig {
         albedo,
@@ -45,7 +45,7 @@ fn table_for(loaded: &msnet_artifacts::scene::LoadedScene, photons: u64) -> (Tab
         Boundary::Sphere { radius, .. } => Canonical::Sphere {
             radius: radius * sigma_t[c],
         },
-        Boundary::Box { .. } => Canonical::HalfSpace {
+        Boundary::Box { .. } | Boundary::Mesh { .. } => Canonical::HalfSpace {
             kill_radius: config.kill_radius[c],
         },
     });

@@ -493,16 +493,18 @@ fn the_fast_indirect_term_matches_the_path_tracer_with_vrls_for_all_orders_and_b
 
 #[test]
 fn a_ray_leaving_from_the_boundary_sees_no_medium() {
-    use msnet_artifacts::scene::Boundary;
-    use msnet_render::geometry::boundary_interval;
-    let sphere = Boundary::Sphere {
+    use msnet_render::geometry::{Shape, boundary_interval};
+    let sphere = Shape::Sphere {
         center: [0.1, 0.2, 0.3],
         radius: 0.7,
     };
-    let cube = Boundary::Box {
+    let cube = Shape::Box {
         min: [-1.0, -0.1, -1.0],
         max: [1.0, 0.1, 1.0],
     };
+    let mesh = Shape::Mesh(std::sync::Arc::new(msnet_render::mesh::MeshShape::new(
+        &msnet_artifacts::mesh::tessellated_sphere([0.1, 0.2, 0.3], 0.7, 4),
+    )));
     use rand::{RngExt, SeedableRng};
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(3);
     for _ in 0..10_000 {
@@ -512,6 +514,7 @@ fn a_ray_leaving_from_the_boundary_sees_no_medium() {
         for (b, o) in [
             (&sphere, DVec3::new(0.1, 0.2, 0.3)),
             (&cube, DVec3::new(0.2, 0.0, -0.3)),
+            (&mesh, DVec3::new(0.1, 0.25, 0.3)),
         ] {
             let (_, t1) = boundary_interval(b, o, d).unwrap();
             assert!(

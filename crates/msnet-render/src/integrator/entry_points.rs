@@ -346,7 +346,7 @@ fn entry_pdf(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use msnet_artifacts::scene::Boundary;
+    use crate::geometry::Shape;
 
     /// The density is the sampler's: ∫ over the boundary of pdf_A dA = P(probe hits) (the fraction of probes
     /// that hit, by counting; the integral by uniform area sampling of the boundary), and for a test function f
@@ -429,9 +429,9 @@ mod tests {
     }
 
     /// A point uniform on the boundary's area, its outward normal, and the total area.
-    fn uniform_boundary_point(boundary: &Boundary, rng: &mut Pcg64Mcg) -> (DVec3, DVec3, f64) {
+    fn uniform_boundary_point(boundary: &Shape, rng: &mut Pcg64Mcg) -> (DVec3, DVec3, f64) {
         match *boundary {
-            Boundary::Sphere { center, radius } => {
+            Shape::Sphere { center, radius } => {
                 let n = msnet_medium::sample_uniform_sphere([rng.random(), rng.random()]);
                 (
                     DVec3::from(center) + n * radius,
@@ -439,7 +439,7 @@ mod tests {
                     4.0 * std::f64::consts::PI * radius * radius,
                 )
             }
-            Boundary::Box { min, max } => {
+            Shape::Box { min, max } => {
                 let (lo, hi) = (DVec3::from(min), DVec3::from(max));
                 let e = hi - lo;
                 let faces = [
@@ -469,6 +469,7 @@ mod tests {
                 }
                 (p, n, total)
             }
+            Shape::Mesh(_) => unreachable!("the tests' scenes are analytic"),
         }
     }
 }

@@ -22,7 +22,6 @@
 //!   faces are accounted for without a switch between them.
 
 use glam::DVec3;
-use msnet_artifacts::scene::Boundary;
 
 use msnet_table::boundary::{
     ExtrapolationProfile, INCIDENCE_COSINES, NEGLIGIBLE_SURVIVAL, blended_plane_normal,
@@ -30,7 +29,7 @@ use msnet_table::boundary::{
 };
 
 use crate::config::{BoundaryModel, FirstFlight};
-use crate::geometry::{boundary_normal, distance_to_boundary};
+use crate::geometry::{Shape, boundary_normal, distance_to_boundary};
 use crate::scene::{RenderScene, Rgb};
 
 /// How the mirror images of a source are placed (from the [`BoundaryModel`] and the boundary's shape).
@@ -80,9 +79,9 @@ impl ImagePlanes {
                 0.0
             }
         });
-        let rule = match (model, scene.boundary) {
+        let rule = match (model, &scene.boundary) {
             (BoundaryModel::TangentImage { .. }, _) => ImageRule::Tangent,
-            (BoundaryModel::Images { .. }, Boundary::Box { min, max }) => ImageRule::BoxFaces {
+            (BoundaryModel::Images { .. }, &Shape::Box { min, max }) => ImageRule::BoxFaces {
                 min: min.into(),
                 max: max.into(),
             },

@@ -3,20 +3,17 @@
 // Each test binary compiles this module and uses a subset of it.
 #![allow(dead_code)]
 
-use msnet_artifacts::scene::{LoadedScene, parse_scene};
+use msnet_artifacts::scene::{LoadedScene, parse_scene, parse_scene_in};
 use msnet_render::{Accumulated, Method, MsSource, RenderConfig, RenderScene, Term, render};
 
 /// A fixture scene (`fixtures/scenes/NAME.json`) at `size` × `size` pixels.
 pub fn fixture(name: &str, size: u32) -> LoadedScene {
-    let text = std::fs::read_to_string(format!(
-        "{}/../../fixtures/scenes/{name}.json",
-        env!("CARGO_MANIFEST_DIR")
-    ))
-    .unwrap();
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes");
+    let text = std::fs::read_to_string(dir.join(format!("{name}.json"))).unwrap();
     let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
     v["camera"]["width"] = size.into();
     v["camera"]["height"] = size.into();
-    parse_scene(&v.to_string()).unwrap()
+    parse_scene_in(&v.to_string(), Some(&dir)).unwrap()
 }
 
 /// Compare two renders' image sums of `term` (the frames are independent, the pixels of one frame are not, so the

@@ -180,12 +180,13 @@ fn run(args: Args) -> Result<()> {
                 .unwrap_or_else(|| "scene-medium".into());
             let sphere_radius = match scene.scene.medium.boundary {
                 Boundary::Sphere { radius, .. } => Some(radius),
-                Boundary::Box { .. } => None,
+                // A box or a mesh: the half-space, the canonical case of a locally flat boundary.
+                Boundary::Box { .. } | Boundary::Mesh { .. } => None,
             };
             (
                 name,
                 scene.medium,
-                Some(scene.scene.medium.boundary.diameter()),
+                Some(scene.filled().diameter()),
                 sphere_radius,
             )
         }
