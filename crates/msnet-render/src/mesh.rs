@@ -28,16 +28,37 @@ pub struct Hit {
     pub entering: bool,
 }
 
+/// An interior node of the hierarchy: its two children's bounds (f32, rounded outward) and what each child is,
+/// 64 bytes, one cache line, so that a child is fetched only when the ray hits its box.
 #[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
 struct Node {
-    min: DVec3,
-    max: DVec3,
-    /// A leaf's first triangle, or an interior node's second child (its first is the next node).
-    start: u32,
-    /// Triangles of a leaf; 0 for an interior node.
+    lo: [[f32; 3]; 2],
+    hi: [[f32; 3]; 2],
+    /// Per child: an interior node's index, or a leaf's first triangle.
+    child: [u32; 2],
+    /// Per child: 0 for an interior node, else the leaf's triangles.
+    count: [u16; 2],
+}
+
+/// A subtree as its parent records it.
+#[derive(Debug, Clone, Copy)]
+struct ChildRef {
+    lo: [f32; 3],
+    hi: [f32; 3],
+    index: u32,
     count: u16,
-    /// An interior node's split axis: its first child lies toward the axis' smaller values.
-    axis: u16,
+}
+
+/// The largest f32 not above `v`, and the smallest not below it: bounds that contain the f64 box.
+fn round_down(v: f64) -> f32 {
+    let f = v as f32;
+    if f64::from(f) > v { f.next_down() } else { f }
+}
+
+fn round_up(v: f64) -> f32 {
+    let f = v as f32;
+    if f64::from(f) < v { f.next_up() } else { f }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -98,7 +119,8 @@ impl MeshShape {
             .map(|t| (t.v[0] + t.v[1] + t.v[2]) / 3.0)
             .collect();
         let mut order: Vec<u32> = (0..triangles.len() as u32).collect();
-        build(&triangles, &centroids, &mut order, 0, &mut nodes);
+        // The root is always an interior node, node 0 (a closed mesh has at least four triangles, two a child).
+        build(&triangles, &centroids, &mut order, 0, 0, &mut nodes);
         triangles = order.iter().map(|&i| triangles[i as usize]).collect();
         MeshShape {
             nodes,
@@ -124,46 +146,53 @@ impl MeshShape {
         let inv = d.recip();
         let mut best: Option<Hit> = None;
         let mut t_far = t_max;
-        let mut stack = [0u32; 128];
+        let mut stack = [(0u32, 0.0f64); 128];
         let mut top = 1;
         while top > 0 {
             top -= 1;
-            let index = stack[top];
+            let (index, t_in) = stack[top];
+            if t_in > t_far {
+                continue;
+            }
             let node = &self.nodes[index as usize];
-            if !box_hit(node.min, node.max, o, inv, t_min, t_far) {
-                continue;
-            }
-            if node.count == 0 {
-                // Depth-first layout: the first child follows its parent. The nearer child goes on top.
-                let (first, second) = (index + 1, node.start);
-                let (near, far) = if d[node.axis as usize] < 0.0 {
-                    (second, first)
-                } else {
-                    (first, second)
-                };
-                stack[top] = far;
-                stack[top + 1] = near;
-                top += 2;
-                continue;
-            }
-            for k in node.start..node.start + u32::from(node.count) {
-                let tri = &self.triangles[k as usize];
-                let entering = tri.n.dot(d) < 0.0;
-                let wanted = match facing {
-                    Facing::Any => true,
-                    Facing::Entering => entering,
-                    Facing::Leaving => !entering,
-                };
-                if !wanted {
+            let enter =
+                |i: usize, t_far: f64| box_entry(node.lo[i], node.hi[i], o, inv, t_min, t_far);
+            let (e0, e1) = (enter(0, t_far), enter(1, t_far));
+            let order = match (e0, e1) {
+                (Some(a), Some(b)) if b < a => [(1, e1), (0, e0)],
+                _ => [(0, e0), (1, e1)],
+            };
+            // Leaves now, nearer first; interior children onto the stack, the nearer on top.
+            for &(i, entry) in &order {
+                if entry.is_none() || node.count[i] == 0 {
                     continue;
                 }
-                if let Some(t) = ray.hit(tri, t_min, t_far) {
-                    t_far = t;
-                    best = Some(Hit {
-                        t,
-                        triangle: k,
-                        entering,
-                    });
+                let first = node.child[i];
+                for k in first..first + u32::from(node.count[i]) {
+                    let tri = &self.triangles[k as usize];
+                    let entering = tri.n.dot(d) < 0.0;
+                    let wanted = match facing {
+                        Facing::Any => true,
+                        Facing::Entering => entering,
+                        Facing::Leaving => !entering,
+                    };
+                    if !wanted {
+                        continue;
+                    }
+                    if let Some(t) = ray.hit(tri, t_min, t_far) {
+                        t_far = t;
+                        best = Some(Hit {
+                            t,
+                            triangle: k,
+                            entering,
+                        });
+                    }
+                }
+            }
+            for &(i, entry) in order.iter().rev() {
+                if let (Some(t), 0) = (entry, node.count[i]) {
+                    stack[top] = (node.child[i], t);
+                    top += 1;
                 }
             }
         }
@@ -211,28 +240,34 @@ impl MeshShape {
     /// The nearest point of the surface to `p`, its distance and the outward normal of its triangle.
     pub fn nearest(&self, p: DVec3) -> (DVec3, f64, DVec3) {
         let mut best = (p, f64::INFINITY, DVec3::Z);
-        let mut stack = [0u32; 128];
+        let mut stack = [(0u32, 0.0f64); 128];
         let mut top = 1;
         while top > 0 {
             top -= 1;
-            let index = stack[top];
+            let (index, gap) = stack[top];
+            if gap >= best.1 {
+                continue;
+            }
             let node = &self.nodes[index as usize];
-            let gap = (node.min - p).max(p - node.max).max(DVec3::ZERO);
-            if gap.length_squared() >= best.1 * best.1 {
-                continue;
-            }
-            if node.count == 0 {
-                stack[top] = node.start;
-                stack[top + 1] = index + 1;
-                top += 2;
-                continue;
-            }
-            let leaf = node.start as usize..node.start as usize + usize::from(node.count);
-            for tri in &self.triangles[leaf] {
-                let q = closest_point_on_triangle(p, tri.v);
-                let dist = (q - p).length();
-                if dist < best.1 {
-                    best = (q, dist, tri.n);
+            for i in 0..2 {
+                let lo = DVec3::from_array(node.lo[i].map(f64::from));
+                let hi = DVec3::from_array(node.hi[i].map(f64::from));
+                let gap = (lo - p).max(p - hi).max(DVec3::ZERO).length();
+                if !(gap < best.1) {
+                    continue;
+                }
+                if node.count[i] == 0 {
+                    stack[top] = (node.child[i], gap);
+                    top += 1;
+                    continue;
+                }
+                let first = node.child[i] as usize;
+                for tri in &self.triangles[first..first + usize::from(node.count[i])] {
+                    let q = closest_point_on_triangle(p, tri.v);
+                    let dist = (q - p).length();
+                    if dist < best.1 {
+                        best = (q, dist, tri.n);
+                    }
                 }
             }
         }
@@ -240,16 +275,18 @@ impl MeshShape {
     }
 }
 
-/// Build the subtree over `order[..]` (triangles by index into `triangles`), appended to `nodes` depth first;
-/// `offset` is where `order` starts in the final triangle order.
+/// Build the subtree over `order[..]` (triangles by index into `triangles`; `offset` is where `order` starts in the
+/// final triangle order): a leaf of at most [`LEAF_TRIANGLES`] (never the root), or an interior node appended to
+/// `nodes`. Below a
+/// depth of 48 the split is the list's halves whatever the heuristic says, so the traversal's stack of 128 holds.
 fn build(
     triangles: &[Triangle],
     centroids: &[DVec3],
     order: &mut [u32],
     offset: u32,
+    depth: u32,
     nodes: &mut Vec<Node>,
-) -> u32 {
-    let index = nodes.len() as u32;
+) -> ChildRef {
     let (mut min, mut max) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
     let (mut cmin, mut cmax) = (min, max);
     for &i in order.iter() {
@@ -260,15 +297,14 @@ fn build(
         cmin = cmin.min(centroids[i as usize]);
         cmax = cmax.max(centroids[i as usize]);
     }
-    nodes.push(Node {
-        min,
-        max,
-        start: offset,
-        count: order.len() as u16,
-        axis: 0,
-    });
-    if order.len() <= LEAF_TRIANGLES {
-        return index;
+    let (lo, hi) = (min.to_array().map(round_down), max.to_array().map(round_up));
+    if order.len() <= LEAF_TRIANGLES && depth > 0 {
+        return ChildRef {
+            lo,
+            hi,
+            index: offset,
+            count: order.len() as u16,
+        };
     }
     let extent = cmax - cmin;
     let axis = if extent.x >= extent.y && extent.x >= extent.z {
@@ -278,8 +314,7 @@ fn build(
     } else {
         2
     };
-    let split = if extent[axis] <= 0.0 {
-        // Every centroid in one place: split the list in half.
+    let split = if extent[axis] <= 0.0 || depth >= 48 {
         order.len() / 2
     } else {
         // Binned SAH: the bin boundary with the least area-weighted triangle count.
@@ -287,11 +322,12 @@ fn build(
             let f = (centroids[i as usize][axis] - cmin[axis]) / extent[axis];
             ((f * BINS as f64) as usize).min(BINS - 1)
         };
-        let mut bins = [(
+        let empty = (
             0usize,
             DVec3::splat(f64::INFINITY),
             DVec3::splat(f64::NEG_INFINITY),
-        ); BINS];
+        );
+        let mut bins = [empty; BINS];
         for &i in order.iter() {
             let b = &mut bins[bin_of(i)];
             b.0 += 1;
@@ -300,24 +336,17 @@ fn build(
                 b.2 = b.2.max(v);
             }
         }
+        let side = |range: std::ops::Range<usize>| {
+            range.fold(empty, |acc, b| {
+                (
+                    acc.0 + bins[b].0,
+                    acc.1.min(bins[b].1),
+                    acc.2.max(bins[b].2),
+                )
+            })
+        };
         let mut best = (f64::INFINITY, 0);
         for cut in 1..BINS {
-            let side = |range: std::ops::Range<usize>| {
-                range.fold(
-                    (
-                        0usize,
-                        DVec3::splat(f64::INFINITY),
-                        DVec3::splat(f64::NEG_INFINITY),
-                    ),
-                    |acc, b| {
-                        (
-                            acc.0 + bins[b].0,
-                            acc.1.min(bins[b].1),
-                            acc.2.max(bins[b].2),
-                        )
-                    },
-                )
-            };
             let (l, r) = (side(0..cut), side(cut..BINS));
             if l.0 == 0 || r.0 == 0 {
                 continue;
@@ -340,26 +369,58 @@ fn build(
             left
         }
     };
+    let index = nodes.len() as u32;
+    nodes.push(Node {
+        lo: [[0.0; 3]; 2],
+        hi: [[0.0; 3]; 2],
+        child: [0; 2],
+        count: [0; 2],
+    });
     let (first, second) = order.split_at_mut(split);
-    build(triangles, centroids, first, offset, nodes);
-    let second_index = build(triangles, centroids, second, offset + split as u32, nodes);
+    let children = [
+        build(triangles, centroids, first, offset, depth + 1, nodes),
+        build(
+            triangles,
+            centroids,
+            second,
+            offset + split as u32,
+            depth + 1,
+            nodes,
+        ),
+    ];
     let node = &mut nodes[index as usize];
-    node.start = second_index;
-    node.count = 0;
-    node.axis = axis as u16;
-    index
+    for (i, c) in children.iter().enumerate() {
+        node.lo[i] = c.lo;
+        node.hi[i] = c.hi;
+        node.child[i] = c.index;
+        node.count[i] = c.count;
+    }
+    ChildRef {
+        lo,
+        hi,
+        index,
+        count: 0,
+    }
 }
 
-/// The ray's slab test against a box, the far distance widened by 2γ₃ so that rounding never culls a hit box.
+/// The ray's entry distance into a box (its slab test), or `None` where it misses the box within (t_min, t_max);
+/// the far distance is widened by 2γ₃ so that rounding never culls a box the ray hits.
 #[inline]
-fn box_hit(min: DVec3, max: DVec3, o: DVec3, inv: DVec3, t_min: f64, t_max: f64) -> bool {
-    let (a, b) = ((min - o) * inv, (max - o) * inv);
+fn box_entry(
+    lo: [f32; 3],
+    hi: [f32; 3],
+    o: DVec3,
+    inv: DVec3,
+    t_min: f64,
+    t_max: f64,
+) -> Option<f64> {
+    let lo = DVec3::new(f64::from(lo[0]), f64::from(lo[1]), f64::from(lo[2]));
+    let hi = DVec3::new(f64::from(hi[0]), f64::from(hi[1]), f64::from(hi[2]));
+    let (a, b) = ((lo - o) * inv, (hi - o) * inv);
     // 0 × ∞ is NaN where the ray runs in a slab's plane; min/max then take the other bound.
-    let near = a.min(b);
-    let far = a.max(b);
-    let t0 = near.max_element().max(t_min);
-    let t1 = far.min_element().min(t_max) * (1.0 + 2.0 * GAMMA3);
-    t0 <= t1
+    let t0 = a.min(b).max_element().max(t_min);
+    let t1 = a.max(b).min_element().min(t_max) * (1.0 + 2.0 * GAMMA3);
+    (t0 <= t1).then_some(t0)
 }
 
 /// A ray prepared for the watertight test: the axis of its largest component becomes z, and the ray is sheared
@@ -452,116 +513,4 @@ fn closest_point_on_triangle(p: DVec3, v: [DVec3; 3]) -> DVec3 {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use msnet_artifacts::mesh::{tessellated_sphere, torus};
-    use rand::{RngExt, SeedableRng};
-
-    fn brute_force(shape: &MeshShape, o: DVec3, d: DVec3, t_min: f64) -> Option<(f64, bool)> {
-        let ray = WatertightRay::new(o, d);
-        shape
-            .triangles
-            .iter()
-            .filter_map(|t| Some((ray.hit(t, t_min, f64::INFINITY)?, t.n.dot(d) < 0.0)))
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-    }
-
-    /// The hierarchy finds the closest hit every triangle tested one by one finds, on a concave mesh.
-    #[test]
-    fn the_hierarchy_finds_the_brute_force_closest_hit() {
-        let shape = MeshShape::new(&torus([0.1, -0.2, 0.3], 1.0, 0.35, 48, 24));
-        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(5);
-        let mut hits = 0;
-        for _ in 0..4000 {
-            let o = DVec3::new(
-                rng.random_range(-2.0..2.0),
-                rng.random_range(-2.0..2.0),
-                rng.random_range(-1.0..1.0),
-            );
-            let d = msnet_medium::sample_uniform_sphere([rng.random(), rng.random()]);
-            let got = shape
-                .closest_hit(o, d, 0.0, f64::INFINITY, Facing::Any)
-                .map(|h| (h.t, h.entering));
-            assert_eq!(got, brute_force(&shape, o, d, 0.0), "from {o} along {d}");
-            hits += usize::from(got.is_some());
-        }
-        assert!(hits > 500, "too few rays hit to test anything: {hits}");
-    }
-
-    /// Rays from the centre of a tessellated sphere aimed exactly at its vertices and at the midpoints of its
-    /// edges (where two or more triangles meet) always leave through the surface: none slips between triangles.
-    #[test]
-    fn no_ray_slips_through_a_shared_edge_or_vertex() {
-        let mesh = tessellated_sphere([0.0; 3], 1.0, 3);
-        let shape = MeshShape::new(&mesh);
-        let o = DVec3::ZERO;
-        let mut targets: Vec<DVec3> = mesh.vertices.iter().map(|&v| DVec3::from(v)).collect();
-        for t in &mesh.triangles {
-            for j in 0..3 {
-                let (a, b) = (
-                    mesh.vertices[t[j] as usize],
-                    mesh.vertices[t[(j + 1) % 3] as usize],
-                );
-                targets.push((DVec3::from(a) + DVec3::from(b)) * 0.5);
-            }
-        }
-        for target in targets {
-            let d = (target - o).normalize();
-            let hit = shape.closest_hit(o, d, 0.0, f64::INFINITY, Facing::Any);
-            assert!(
-                hit.is_some_and(|h| !h.entering),
-                "slipped through toward {target}"
-            );
-            assert!(shape.inside(o + d * 0.5));
-        }
-    }
-
-    /// A line through a torus across its hole crosses it four times: two intervals, each of the tube's width
-    /// (exact up to the tessellation), found one after the other; a point in the hole is outside.
-    #[test]
-    fn a_ray_through_a_torus_finds_both_intervals() {
-        let (major, minor) = (1.0, 0.3);
-        let shape = MeshShape::new(&torus([0.0; 3], major, minor, 256, 64));
-        let (o, d) = (DVec3::new(-3.0, 0.01, 0.0), DVec3::X);
-        let (a0, b0) = shape.first_interval(o, d).unwrap();
-        let (a1, b1) = shape
-            .first_interval(o + d * b0, d)
-            .map(|(a, b)| (a + b0, b + b0))
-            .unwrap();
-        let expected = [
-            3.0 - major - minor,
-            3.0 - major + minor,
-            3.0 + major - minor,
-            3.0 + major + minor,
-        ];
-        for (got, want) in [a0, b0, a1, b1].iter().zip(expected) {
-            assert!((got - want).abs() < 1e-3, "{got} against {want}");
-        }
-        assert!(shape.first_interval(o + d * b1, d).is_none());
-        assert!(!shape.inside(DVec3::ZERO));
-        assert!(shape.inside(DVec3::new(major, 0.0, 0.0)));
-        assert!(!shape.inside(DVec3::new(major, 0.0, 0.5)));
-    }
-
-    /// The nearest surface point matches every triangle tested one by one.
-    #[test]
-    fn the_nearest_point_matches_brute_force() {
-        let mesh = torus([0.0; 3], 1.0, 0.4, 32, 16);
-        let shape = MeshShape::new(&mesh);
-        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(9);
-        for _ in 0..500 {
-            let p = DVec3::new(
-                rng.random_range(-2.0..2.0),
-                rng.random_range(-2.0..2.0),
-                rng.random_range(-1.0..1.0),
-            );
-            let (q, dist, _) = shape.nearest(p);
-            let best = shape
-                .triangles
-                .iter()
-                .map(|t| (closest_point_on_triangle(p, t.v) - p).length())
-                .fold(f64::INFINITY, f64::min);
-            assert!((dist - best).abs() < 1e-12 && ((q - p).length() - dist).abs() < 1e-12);
-        }
-    }
-}
+mod tests;

@@ -1,0 +1,114 @@
+//! The scene loader and its validation, field by field.
+
+use super::*;
+
+const GOOD: &str = r#"{
+  "camera": {"origin": [0, 0.6, 5], "target": [0, -0.2, 0], "up": [0, 1, 0], "fov_y_deg": 40, "width": 128, "height": 128},
+  "medium": {"sigma_s": [2.55, 3.21, 3.77], "sigma_a": [0.0011, 0.0024, 0.014], "g": 0.0,
+             "boundary": {"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}, "interface": "index_matched"},
+  "lights": [{"type": "point", "position": [2, 3, 2], "intensity": [30, 30, 30]}],
+  "surfaces": [{"shape": "plane", "point": [0, -1, 0], "normal": [0, 1, 0], "size": 10, "albedo": [0.5, 0.5, 0.5]}]
+}"#;
+
+fn error_of(text: &str) -> String {
+    match parse_scene(text) {
+        Ok(_) => panic!("accepted: {text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn the_design_example_parses() {
+    let s = parse_scene(GOOD).unwrap();
+    assert_eq!(s.scene.camera.width, 128);
+    assert!((s.medium.sigma_t()[0] - 2.5511).abs() < 1e-12);
+    assert_eq!(s.filled().diameter(), 2.0);
+    let preset = GOOD.replace(
+        r#""sigma_s": [2.55, 3.21, 3.77], "sigma_a": [0.0011, 0.0024, 0.014], "g": 0.0,"#,
+        r#""material": "wholemilk", "scene_unit_mm": 2.0,"#,
+    );
+    let s = parse_scene(&preset).unwrap();
+    assert!((s.medium.sigma_s()[0] - 5.1).abs() < 1e-12);
+}
+
+#[test]
+fn validation_errors_are_typed() {
+    let bad = GOOD.replace("\"intensity\": [30, 30, 30]", "\"intensity\": [30, -1, 30]");
+    match parse_scene(&bad) {
+        Err(SceneError::Invalid(InvalidField {
+            field,
+            problem: FieldProblem::Negative(v),
+        })) => assert_eq!((field.as_str(), v), ("lights[0].intensity[1]", -1.0)),
+        other => panic!("{other:?}"),
+    }
+    let big = GOOD.replace("\"width\": 128", "\"width\": 20000");
+    assert!(matches!(
+        parse_scene(&big),
+        Err(SceneError::Invalid(InvalidField {
+            problem: FieldProblem::ImageTooLarge { width: 20000, .. },
+            ..
+        }))
+    ));
+    let nowhere = GOOD.replace("\"target\": [0, -0.2, 0]", "\"target\": [0, 0.6, 5]");
+    let e = parse_scene(&nowhere).unwrap_err();
+    assert!(matches!(
+        e,
+        SceneError::Invalid(InvalidField {
+            problem: FieldProblem::LooksNowhere,
+            ..
+        })
+    ));
+    assert_eq!(
+        e.to_string(),
+        "field camera.target: equals camera.origin, so the camera looks nowhere"
+    );
+}
+
+#[test]
+fn bad_scenes_name_the_field() {
+    for (from, to, expect) in [
+        ("\"width\": 128", "\"width\": 0", "camera.width"),
+        ("\"up\": [0, 1, 0]", "\"up\": [0, 0, 0]", "camera.up"),
+        (
+            "\"target\": [0, -0.2, 0]",
+            "\"target\": [0, 0.6, 5]",
+            "camera.target",
+        ),
+        (
+            "\"intensity\": [30, 30, 30]",
+            "\"intensity\": [30, -1, 30]",
+            "lights[0].intensity[1]",
+        ),
+        (
+            "\"radius\": 1.0",
+            "\"radius\": -1.0",
+            "medium.boundary.radius",
+        ),
+        (
+            "\"normal\": [0, 1, 0]",
+            "\"normal\": [0, 0, 0]",
+            "surfaces[0].normal",
+        ),
+        (
+            "\"type\": \"point\"",
+            "\"type\": \"area\"",
+            "unknown variant `area`",
+        ),
+        (
+            "\"interface\": \"index_matched\"",
+            "\"interface\": {\"dielectric\": 1.3}",
+            "medium.interface",
+        ),
+        ("\"g\": 0.0", "\"g\": 1.0", "g[0]"),
+        (
+            "\"fov_y_deg\": 40",
+            "\"fov_y_deg\": 40, \"zoom\": 2",
+            "unknown field `zoom`",
+        ),
+    ] {
+        let bad = GOOD.replace(from, to);
+        assert_ne!(bad, GOOD, "{from}");
+        let e = error_of(&bad);
+        assert!(e.contains(expect), "{expect}: {e}");
+    }
+}

@@ -1,0 +1,113 @@
+//! The hierarchy's queries against brute force and against shapes whose crossings are known.
+
+use super::*;
+use msnet_artifacts::mesh::{tessellated_sphere, torus};
+use rand::{RngExt, SeedableRng};
+
+fn brute_force(shape: &MeshShape, o: DVec3, d: DVec3, t_min: f64) -> Option<(f64, bool)> {
+    let ray = WatertightRay::new(o, d);
+    shape
+        .triangles
+        .iter()
+        .filter_map(|t| Some((ray.hit(t, t_min, f64::INFINITY)?, t.n.dot(d) < 0.0)))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+/// The hierarchy finds the closest hit every triangle tested one by one finds, on a concave mesh.
+#[test]
+fn the_hierarchy_finds_the_brute_force_closest_hit() {
+    let shape = MeshShape::new(&torus([0.1, -0.2, 0.3], 1.0, 0.35, 48, 24));
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(5);
+    let mut hits = 0;
+    for _ in 0..4000 {
+        let o = DVec3::new(
+            rng.random_range(-2.0..2.0),
+            rng.random_range(-2.0..2.0),
+            rng.random_range(-1.0..1.0),
+        );
+        let d = msnet_medium::sample_uniform_sphere([rng.random(), rng.random()]);
+        let got = shape
+            .closest_hit(o, d, 0.0, f64::INFINITY, Facing::Any)
+            .map(|h| (h.t, h.entering));
+        assert_eq!(got, brute_force(&shape, o, d, 0.0), "from {o} along {d}");
+        hits += usize::from(got.is_some());
+    }
+    assert!(hits > 500, "too few rays hit to test anything: {hits}");
+}
+
+/// Rays from the centre of a tessellated sphere aimed exactly at its vertices and at the midpoints of its
+/// edges (where two or more triangles meet) always leave through the surface: none slips between triangles.
+#[test]
+fn no_ray_slips_through_a_shared_edge_or_vertex() {
+    let mesh = tessellated_sphere([0.0; 3], 1.0, 3);
+    let shape = MeshShape::new(&mesh);
+    let o = DVec3::ZERO;
+    let mut targets: Vec<DVec3> = mesh.vertices.iter().map(|&v| DVec3::from(v)).collect();
+    for t in &mesh.triangles {
+        for j in 0..3 {
+            let (a, b) = (
+                mesh.vertices[t[j] as usize],
+                mesh.vertices[t[(j + 1) % 3] as usize],
+            );
+            targets.push((DVec3::from(a) + DVec3::from(b)) * 0.5);
+        }
+    }
+    for target in targets {
+        let d = (target - o).normalize();
+        let hit = shape.closest_hit(o, d, 0.0, f64::INFINITY, Facing::Any);
+        assert!(
+            hit.is_some_and(|h| !h.entering),
+            "slipped through toward {target}"
+        );
+        assert!(shape.inside(o + d * 0.5));
+    }
+}
+
+/// A line through a torus across its hole crosses it four times: two intervals, each of the tube's width
+/// (exact up to the tessellation), found one after the other; a point in the hole is outside.
+#[test]
+fn a_ray_through_a_torus_finds_both_intervals() {
+    let (major, minor) = (1.0, 0.3);
+    let shape = MeshShape::new(&torus([0.0; 3], major, minor, 256, 64));
+    let (o, d) = (DVec3::new(-3.0, 0.01, 0.0), DVec3::X);
+    let (a0, b0) = shape.first_interval(o, d).unwrap();
+    let (a1, b1) = shape
+        .first_interval(o + d * b0, d)
+        .map(|(a, b)| (a + b0, b + b0))
+        .unwrap();
+    let expected = [
+        3.0 - major - minor,
+        3.0 - major + minor,
+        3.0 + major - minor,
+        3.0 + major + minor,
+    ];
+    for (got, want) in [a0, b0, a1, b1].iter().zip(expected) {
+        assert!((got - want).abs() < 1e-3, "{got} against {want}");
+    }
+    assert!(shape.first_interval(o + d * b1, d).is_none());
+    assert!(!shape.inside(DVec3::ZERO));
+    assert!(shape.inside(DVec3::new(major, 0.0, 0.0)));
+    assert!(!shape.inside(DVec3::new(major, 0.0, 0.5)));
+}
+
+/// The nearest surface point matches every triangle tested one by one.
+#[test]
+fn the_nearest_point_matches_brute_force() {
+    let mesh = torus([0.0; 3], 1.0, 0.4, 32, 16);
+    let shape = MeshShape::new(&mesh);
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(9);
+    for _ in 0..500 {
+        let p = DVec3::new(
+            rng.random_range(-2.0..2.0),
+            rng.random_range(-2.0..2.0),
+            rng.random_range(-1.0..1.0),
+        );
+        let (q, dist, _) = shape.nearest(p);
+        let best = shape
+            .triangles
+            .iter()
+            .map(|t| (closest_point_on_triangle(p, t.v) - p).length())
+            .fold(f64::INFINITY, f64::min);
+        assert!((dist - best).abs() < 1e-12 && ((q - p).length() - dist).abs() < 1e-12);
+    }
+}
