@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# Order 3+ of a non-absorbing medium many mfp across (DESIGN.md §8's stiff case; msnet-render warns there): an
-# albedo-1, g = 0 sphere of radius 1 with sigma_s = SIGMA (mfp per scene unit), seen as the thick-sphere fixture
-# without its floor at SIZE^2 pixels; tables of PHOTONS photons (32x50x16x8, with the sphere calibration) for
-# training-free fast renders (full table, image model, 256 frames) against a path-traced reference of 150 s.
-# Measured (session 9): SIGMA 100, SIZE 16, 20 000 photons, table seeds 1 / 2: fast/PT 0.968 / 0.982;
-# SIGMA 30, SIZE 64: 0.986 (one table). With 2 000-8 000 photons the same case gave 0.83-1.43.
+# The fast method's order 3+ against the path tracer's in a non-absorbing sphere many mfp across.
+# DESIGN.md §8's stiff case (msnet-render warns there): an albedo-1, g = 0 sphere of radius 1 with sigma_s = SIGMA
+# (mfp per scene unit), seen as the thick-sphere fixture without its floor at SIZE^2 pixels; tables of PHOTONS photons
+# (32x50x16x8, with the sphere calibration) for training-free fast renders (full table, image model, 256 frames)
+# against a path-traced reference of 150 s. Measured (recorded in commit 916e583): SIGMA 100, SIZE 16, 20 000 photons,
+# table seeds 1 / 2: fast/PT 0.968 / 0.982; SIGMA 30, SIZE 64: 0.986 (one table). With 2 000-8 000 photons the same
+# case gave 0.83-1.43.
 # Usage: docs/measurements/albedo1.sh [SIGMA] [SIZE] [PHOTONS] [TABLE_SEEDS] [OUT_DIR]
 #        (defaults 100, 16, 20000, "1 2", out/albedo1; about 2 minutes per table at SIGMA 100 and 3 minutes of
 #        path tracing, on 2 cores after `cargo build --release`)

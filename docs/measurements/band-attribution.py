@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Where the networks' order-3+ render error comes from, by distance from the source (session 13).
+"""Where the networks' order-3+ render error comes from, by distance from the source.
 
 Decodes the networks onto a converged table's grid, then renders that table with the cells of one band of distance
 r = sqrt(rho^2 + z^2) (cell centres, mfp) taken from the networks, and compares each render with the converged table's
@@ -10,10 +10,11 @@ T a = (rho, -z - 2 z_b, pi - theta, phi) at normal incidence, z_b = 0.7104 k mfp
 Usage: docs/measurements/band-attribution.py [FINE_TABLE] [WEIGHTS] [OUT_DIR]
   defaults out/table-floor/tfine, out/table-floor/w-1/weights.msnn, out/band-attribution; needs fine-reference.sh's
   renders (fixed-tfine-2048.exr and scene64.json beside FINE_TABLE) and target/release. Each render takes ~10 s.
-Measured (session 12's square-root networks, seed 1): rel. RMSE by band within 1 mfp 0.011, 1-3 0.024, 3-10 0.069,
-10-30 0.032, beyond 30 0.007, all 0.059; D's error (G) 1.6 / 2.3 / 3.5 / 5.0 / 5.4x J's in the same bands. Session
-13's defaults (polar inputs, 40 000 steps of 256; out/table-floor-s13b/w-1): 0.005 / 0.010 / 0.025 / 0.025 / 0.006,
-all 0.037; D's error at 3-10 mfp 0.040 / 0.047 / 0.046 against 0.091 / 0.070 / 0.079.
+Measured (recorded in commit dedaa62; the signed square-root networks of before the polar inputs, seed 1): rel. RMSE
+by band within 1 mfp 0.011, 1-3 0.024, 3-10 0.069, 10-30 0.032, beyond 30 0.007, all 0.059; D's error (G) 1.6 / 2.3 /
+3.5 / 5.0 / 5.4x J's in the same bands. The polar inputs with 40 000 steps of 256 (the near-regime defaults since;
+table-floor.sh's w-1 trained with them): 0.005 / 0.010 / 0.025 / 0.025 / 0.006, all 0.037; D's error at 3-10 mfp 0.040
+/ 0.047 / 0.046 against 0.091 / 0.070 / 0.079.
 """
 import json
 import os

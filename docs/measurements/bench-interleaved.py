@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
-"""Two builds of a criterion bench on a machine whose speed drifts: BEFORE and AFTER (bench executables, e.g. the
-`target/release/deps/render-*` that `cargo bench -p msnet-render --bench render --no-run` prints, one of them built
-from the older commit in a worktree with its own CARGO_TARGET_DIR), run alternately ROUNDS times on one core
-(RAYON_NUM_THREADS=1), FILTER selecting the benchmarks. Prints, per round and build, each `..._network...` figure
-over its `..._table...` twin from the same run (the renderer's networks-over-table ratio), then every benchmark's
-throughputs and median per build.
-Measured (session 23, `render` bench, e31f772 against 4af7c14, three runs of four rounds): order3_network medians
-4.44 / 3.77 / 3.74 against 5.25 / 3.93 / 5.04 M queries/s; network over table 1.81-3.61x against 2.19-3.22x
-(docs/method.md, "Speed, session 23").
+"""Two builds of a criterion bench run alternately on one core, to compare them on a host whose speed drifts.
+
+BEFORE and AFTER (bench executables, e.g. the `target/release/deps/render-*` that `cargo bench -p msnet-render --bench
+render --no-run` prints, one of them built from the older commit in a worktree with its own CARGO_TARGET_DIR), run
+alternately ROUNDS times on one core (RAYON_NUM_THREADS=1), FILTER selecting the benchmarks. Prints, per round and
+build, each `..._network...` figure over its `..._table...` twin from the same run (the renderer's networks-over-table
+ratio), then every benchmark's throughputs and median per build.
+Measured (`render` bench on an AMD EPYC with AVX-512, e31f772 against 4af7c14, three runs of four rounds):
+order3_network medians 4.44 / 3.77 / 3.74 against 5.25 / 3.93 / 5.04 M queries/s; network over table 1.81-3.61x
+against 2.19-3.22x (docs/method.md, "Speed").
 Usage: docs/measurements/bench-interleaved.py BEFORE AFTER [ROUNDS] [FILTER]
        (defaults 4 and 'order3_(table|network)(_images)?$'; about 40 s a round for the default filter)"""
 import os

@@ -9,13 +9,14 @@ noise in the same figures).
 Per channel: the decoded table's linear rel. L2 (measure x J^2-weighted, weights.json's table-rel-l2-linear), its
 energy rel. L1 (sum m |dJ| / sum m J, table-energy-rel-l1), the energy ratio networks / table, and per band of the
 distance from the source (mfp, cell centres) the band's share of the table's energy (measure x J), the networks'
-energy over the table's there and the band's energy L1 (sum m |dJ| / sum m J over the band). Session 11, the lowfat sphere's scene table (docs/measurements/lowfat.sh's out/lowfat):
-networks with the far regime's energy draws (seed 1) 0.98-1.07 of the table in every band; without them
-(--energy 0) R 1.23 at 30-100 mfp and 0.38 beyond 100 mfp, where 94 % of R's energy is (energy ratio 0.77). Whole milk's pipeline-size table: energy ratio
-0.988-1.012 without energy draws. Session 12, whole milk's pipeline table (out/table-floor/t40k-1) against its
-networks (w-1) and a 400 000-photon table (t400k-3), band L1 (channels' range): within 1 mfp 4.3-5.5 % against
-2.9-3.3 %, 1-10 mfp 1.4-2.2 % against 0.9-1.4 %, 10-30 mfp 1.6-4.9 % against 1.0-1.2 %, 30-100 mfp 9.1-18.5 %
-against 1.5-2.6 %.
+energy over the table's there and the band's energy L1 (sum m |dJ| / sum m J over the band). Measured (recorded in
+commit 376bb0c) on the lowfat sphere's scene table (docs/measurements/lowfat.sh's out/lowfat): networks with the far
+regime's energy draws (seed 1) 0.98-1.07 of the table in every band; without them (--energy 0) R 1.23 at 30-100 mfp
+and 0.38 beyond 100 mfp, where 94 % of R's energy is (energy ratio 0.77). Whole milk's pipeline-size table: energy
+ratio 0.988-1.012 without energy draws. Measured (recorded in commit 0f048ae) on whole milk's pipeline-size table
+(table-floor.sh's t40k-1) against its networks (w-1) and a 400 000-photon table (t400k-3), band L1 (channels' range):
+within 1 mfp 4.3-5.5 % against 2.9-3.3 %, 1-10 mfp 1.4-2.2 % against 0.9-1.4 %, 10-30 mfp 1.6-4.9 % against 1.0-1.2 %,
+30-100 mfp 9.1-18.5 % against 1.5-2.6 %.
 """
 import json, os, subprocess, sys, tempfile
 

@@ -1,13 +1,16 @@
 #!/usr/bin/env python3
-"""Where two renders differ: per channel relative RMSE, the squared error by brightness decile of the reference, and
-the brightest pixels (issue 15's lowfat analysis). Needs numpy and the OpenEXR package (`pip install OpenEXR`).
+"""Where two renders differ: per channel, and by the reference's brightness.
+
+Per channel relative RMSE, the squared error by brightness decile of the reference, and the brightest pixels
+(issue 15's lowfat analysis). Needs numpy and the OpenEXR package (`pip install OpenEXR`).
 
 Usage: docs/measurements/image-errors.py REFERENCE.exr IMAGE.exr [IMAGE.exr ...]
 (e.g. the order-3+ images of docs/measurements/lowfat.sh with RENDER=1: table3.order3plus.exr and
 net-SEED.order3plus.exr). Relative RMSE as msnet-render's: RMS of the difference over the reference's mean.
-Session 11, the lowfat sphere's scene table, networks of training seeds 1 / 2 / 3 with the far regime's defaults:
-per channel R 0.376 / 0.237 / 0.244, G 0.184 / 0.198 / 0.193, B 0.134 / 0.164 / 0.189; 94 % of seed 1's squared
-error in the brightest 10 % of pixels (the lit spot), where the networks are 0.97 of the table (channel mean).
+Measured (recorded in commit 376bb0c) on the lowfat sphere's scene table, networks of training seeds 1 / 2 / 3 with
+the far regime's defaults: per channel R 0.376 / 0.237 / 0.244, G 0.184 / 0.198 / 0.193, B 0.134 / 0.164 / 0.189; 94 %
+of seed 1's squared error in the brightest 10 % of pixels (the lit spot), where the networks are 0.97 of the table
+(channel mean).
 """
 import sys
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Equal wall time on a machine whose speed drifts: path tracing, the fast method with the networks and with the
+# Equal-time renders of path tracing, networks and table one after the other, for a host whose speed drifts.
+# Path tracing, the fast method with the networks and with the
 # full table, rendered one after the other at the same budget, REPS times with a seed per repeat, each against a
 # pipeline run's long path-traced reference (full-image relative RMSE and the order-3+ and indirect terms alone).
 # P: a `cargo xtask pipeline` output folder (its scene, table, weights and reference); B: the stage binaries.

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The networks between the table's cell centres (session 15, msnet_train::NEAR_JITTER): on a pipeline run's table
+# How the networks behave between the table's cell centres, with and without jittered training draws.
+# msnet_train::NEAR_JITTER's measurement: on a pipeline run's table
 # (default: out/pipeline, `cargo xtask pipeline` first), order-3+ renders with fixed boundary parameters (the
 # table's k, no tilt blend, no incidence scale: every render differs by its J source alone), 64^2 as the pipeline,
 # FRAMES frames, render seed 3, each against the table's render (rel. RMSE, and mean over the image per channel):
@@ -7,7 +8,7 @@
 #      one axis at a time (where between the centres such networks differ from the table's interpolation);
 #   2. networks trained with --jitter J for each J in JITTERS and each training seed in SEEDS, evaluated directly
 #      and decoded on the table's grid.
-# Measured (session 15, the thick sphere's 364 352-photon table, FRAMES=1024), networks / table:
+# Measured (recorded in commit de2b5e1; the thick sphere's 364 352-photon table, FRAMES=1024), networks / table:
 #   decoded on the table's grid 0.998 / 0.993 / 1.000 (0.013); rho x2 0.987 / 0.980 / 0.984 (0.054); rho x4
 #   0.985 / 0.976 / 0.979 (0.067); z x2 1.001 / 0.996 / 1.005 (0.028); theta x2, phi x2 as the table's grid.
 #   Seeds 1 / 2 / 3, direct (decoded): jitter 0 0.0445 / 0.0246 / 0.0391 (0.013 / 0.022 / 0.027); 0.5 0.0201 /

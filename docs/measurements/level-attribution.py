@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Which cells make two networks' order-3+ renders differ in level (session 21).
+"""Which cells make two networks' order-3+ renders differ in level.
 
 Decodes two weight files A and B onto their table's grid (`msnet-weights decode`), then renders, for one channel,
 A's decoded table with the cells of one block of the grid taken from B's, and prints how far each block moves the
@@ -8,14 +8,14 @@ axis at a time (the other three whole), then the four axes' worst blocks togethe
 protocol of docs/measurements/pipeline-seeds.sh (the table's scene at 64 x 64, 512 frames, render seed 3).
 
 Usage: docs/measurements/level-attribution.py TABLE_DIR A.msnn B.msnn [CHANNEL] [OUT_DIR]
-  e.g. out/pipe-lowfat/table with the seed-1 and seed-9 networks of pipeline-seeds.sh, channel 0 (R); OUT_DIR
-  defaults to out/level-attribution. Needs target/release (msnet-render, msnet-weights) and numpy + OpenEXR. 35
-  renders, about 3 minutes on two cores.
-Measured (session 21, the lowfat pipeline's table, seeds 1 and 9 with the Huber loss, R): the decoded tables render
-1.0044 and 1.0198 of the table's level. Of the +0.0153, rho index 4-8 (3.3-13 mfp) holds +0.0076; z index 25-31
-(0-12 mfp ahead of the source) +0.0089; theta index 10-12 (112-135 degrees from the beam, where the scene's camera
-sees the lit spot, about 114 degrees from the light's direction) +0.0118; phi index 0-2 (0-45 degrees) +0.0093. The
-four worst blocks together, 48 cells, hold +0.0024: the difference is spread over the theta band.
+  e.g. the table/ of `cargo xtask pipeline --material lowfatmilk` with the seed-1 and seed-9 networks of
+  pipeline-seeds.sh, channel 0 (R); OUT_DIR defaults to out/level-attribution. Needs target/release (msnet-render,
+  msnet-weights) and numpy + OpenEXR. 35 renders, about 3 minutes on two cores.
+Measured (recorded in commit e393b4a; the lowfat pipeline's table, seeds 1 and 9 with the Huber loss, R): the decoded
+tables render 1.0044 and 1.0198 of the table's level. Of the +0.0153, rho index 4-8 (3.3-13 mfp) holds +0.0076; z
+index 25-31 (0-12 mfp ahead of the source) +0.0089; theta index 10-12 (112-135 degrees from the beam, where the
+scene's camera sees the lit spot, about 114 degrees from the light's direction) +0.0118; phi index 0-2 (0-45 degrees)
++0.0093. The four worst blocks together, 48 cells, hold +0.0024: the difference is spread over the theta band.
 """
 import json
 import os

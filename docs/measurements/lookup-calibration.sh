@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# Order-3+ bias per fixture with k calibrated by the table's cell averages against the renderer's lookup.
 # The boundary calibration's evaluation rule: order-3+ fast / path tracer per fixture, with k fitted by the table's
 # cell averages (before) and by the renderer's multilinear lookup (after, what msnet-precompute stores), on the same
 # table and the same seeds. The cell-rule k comes from the calibration example (its own 200k-photon half-space run).

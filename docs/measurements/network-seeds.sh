@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# How far the networks' order-3+ render is from the full table's, per training seed: the thick sphere's table
+# How far the networks' order-3+ render is from the full table's, per training seed (whole milk, thick sphere).
+# The thick sphere's table
 # (32x50x16x8, 40k photons, as the default pipeline), its order-3+ render at 64^2 (512 frames, render seed 3), and
 # for each training seed the networks' render with the same render seed, compared with --compare-to (the report's
 # relative RMSE) and per channel (mean over the image, networks / table).

@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
-"""How much of a relative RMSE between two renders is their noise: from two independent render seeds A and B (each
-pair rendered with the same seed), E_s = IMAGE_s - REFERENCE_s. The noises of E_A and E_B are independent, so
-mean(E_A E_B) estimates the squared difference of the converged images, and sqrt(mean(E_A E_B)) / mean(REFERENCE)
-is the relative RMSE without the noise (msnet-render's --compare-to figure keeps it); the rest, in quadrature, is
-the noise. Needs numpy and the OpenEXR package.
+"""A relative RMSE between two renders without their noise, from two render seeds.
+
+From two independent render seeds A and B (each pair rendered with the same seed), E_s = IMAGE_s - REFERENCE_s. The
+noises of E_A and E_B are independent, so mean(E_A E_B) estimates the squared difference of the converged images, and
+sqrt(mean(E_A E_B)) / mean(REFERENCE) is the relative RMSE without the noise (msnet-render's --compare-to figure keeps
+it); the rest, in quadrature, is the noise. Needs numpy and the OpenEXR package.
 
 Usage: docs/measurements/noise-free-rmse.py REF_A.exr REF_B.exr IMAGE_A.exr IMAGE_B.exr
-Measured (session 19, lowfat milk's pipeline table, order 3+ at 64^2, 512 frames, render seeds 3 and 4, the
+Measured (commit a93d730, lowfat milk's pipeline table, order 3+ at 64^2, 512 frames, render seeds 3 and 4, the
 networks of training seeds 1 and 3): 0.0264 / 0.0258 -> 0.0242 without the noise, and 0.0326 / 0.0318 -> 0.0307;
 the noise part 0.0097 in both.
 """

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Noise of a render at a wall-time budget: two renders with different seeds, relative RMSE between them / sqrt 2,
+# The noise of a render at a wall-time budget, from two render seeds.
+# Two renders with different seeds, relative RMSE between them / sqrt 2,
 # and the per-term mean ratio to a reference render's sidecar (REF.json beside REF.exr).
 # Usage: docs/measurements/noise.sh LABEL SCENE REF.exr SECONDS [msnet-render flags...]
 # e.g.   docs/measurements/noise.sh camera4 fixtures/scenes/thick-sphere.json out/pt.exr 2 --orders 3+ --ms table --table out/table

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Order-3+ bias of the fast method's boundary models against the path tracer on the fixture scenes (the table of
-# the session-3 notes): per scene a table for the scene (32x50x16x8, 40k photons, with its boundary calibration), a
-# 4096-frame path-traced order-3+ reference, and 256-frame fast renders with each boundary model (camera sources).
+# Order-3+ bias of the fast method's boundary models against the path tracer on the fixture scenes.
+# (The table in docs/method.md, "How good it is"; first recorded in commit 88fac82.) Per scene a table for the scene
+# (32x50x16x8, 40k photons, with its boundary calibration), a 4096-frame path-traced order-3+ reference, and 256-frame
+# fast renders with each boundary model (camera sources).
 # Usage: docs/measurements/order3-bias.sh [OUT_DIR]   (about 4 minutes on 2 cores, after `cargo build --release`)
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd); B=$ROOT/target/release; S=$ROOT/fixtures/scenes

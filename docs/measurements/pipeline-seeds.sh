@@ -1,25 +1,25 @@
 #!/usr/bin/env bash
-# The networks of several training seeds on a pipeline's own table, against that table's order-3+ render, with the
-# figures training writes per channel, and whether any of those figures ranks the seeds as the render does (the
-# question of choosing among seeds without rendering; session 19, issue 15). For PIPE_DIR (a `cargo xtask pipeline`
+# Several training seeds' networks on a pipeline's table against that table's order-3+ render.
+# With the figures training writes per channel, and whether any of those figures ranks the seeds as the render does
+# (the question of choosing among seeds without rendering; issue 15). For PIPE_DIR (a `cargo xtask pipeline`
 # output folder: its scene.json and table/), renders the table's order 3+ at 64^2 (512 frames, render seed 3), trains
 # msnet-train's defaults plus FLAGS for each seed, renders the networks with the same render seed and prints the
 # relative RMSE against the table's (all channels, as msnet-render's --compare-to, and per channel) beside each
 # channel's validation L2 (held-out cells), validation ln-J loss, decoded-table L2 and energy L1 (weights.json);
 # then, per channel, Kendall's tau between each figure and the render error over the seeds.
-# Measured (session 19, `cargo xtask pipeline --material lowfatmilk`, seeds 1-6): render 0.0264 / 0.0243 / 0.0326 /
-# 0.0315 / 0.0277 / 0.0297; tau per channel R / G / B: validation L2 +0.20 / +0.47 / -0.47, validation ln-J -0.07 /
-# +0.33 / -0.07, decoded-table L2 +0.33 / +0.20 / -0.47, energy L1 +0.47 / -0.20 / +0.20, pair RMS +0.33 / +0.33 /
-# +0.47; seeds 7-12: 0.0302 / 0.0272 / 0.0335 / 0.0312 / 0.0320 / 0.0313, pair RMS tau -0.33 / -0.73 / +0.07: none
-# ranks the seeds (docs/method.md, "Lowfat milk, session 19"). Session 20's default, the Huber ln-J loss
-# (msnet_train::FAR_HUBER), seeds 1-18: 0.0212 / 0.0279 / 0.0245 / 0.0324 / 0.0281 / 0.0222 / 0.0241 / 0.0252 /
-# 0.0374 / 0.0334 / 0.0262 / 0.0260 / 0.0310 / 0.0283 / 0.0288 / 0.0291 / 0.0226 / 0.0290 (mean 0.0276); FLAGS
-# `--huber inf` gives the L2 loss's (mean 0.0303 over the same seeds). Session 21: each channel's render level (its
-# sum over the table render's) against the half-space pairs' level per band of theta (pair_figure's eight bands):
-# over seeds 1-18 the levels are 1.0064 / 1.0007 / 0.9998 +- 0.0040 / 0.0041 / 0.0039 and follow the band of the
-# scene's light-to-camera angle, 112-135 degrees (correlation +0.74 / +0.48 / +0.70; the neighbouring bands'
-# correlations are negative, so the bands trade level among themselves). FLAGS `--pair-weight 2` (out/ps-s21-pw2): mean
-# 0.0267, 15 of 18 within 3 %, paired -0.0009 +- 0.0012 against the default: not a change beyond the seeds' spread.
+# Measured (commit a93d730, `cargo xtask pipeline --material lowfatmilk`, the L2 ln-J loss, seeds 1-6): render 0.0264
+# / 0.0243 / 0.0326 / 0.0315 / 0.0277 / 0.0297; tau per channel R / G / B: validation L2 +0.20 / +0.47 / -0.47,
+# validation ln-J -0.07 / +0.33 / -0.07, decoded-table L2 +0.33 / +0.20 / -0.47, energy L1 +0.47 / -0.20 / +0.20, pair
+# RMS +0.33 / +0.33 / +0.47; seeds 7-12: 0.0302 / 0.0272 / 0.0335 / 0.0312 / 0.0320 / 0.0313, pair RMS tau -0.33 /
+# -0.73 / +0.07: none ranks the seeds (docs/method.md). The default since, the Huber ln-J loss
+# (msnet_train::FAR_HUBER), seeds 1-18: 0.0212 / 0.0279 / 0.0245 / 0.0324 / 0.0281 / 0.0222 / 0.0241 / 0.0252 / 0.0374
+# / 0.0334 / 0.0262 / 0.0260 / 0.0310 / 0.0283 / 0.0288 / 0.0291 / 0.0226 / 0.0290 (mean 0.0276); FLAGS `--huber inf`
+# gives the L2 loss's (mean 0.0303 over the same seeds). Commit e393b4a: each channel's render level (its sum over the
+# table render's) against the half-space pairs' level per band of theta (pair_figure's eight bands): over seeds 1-18
+# the levels are 1.0064 / 1.0007 / 0.9998 +- 0.0040 / 0.0041 / 0.0039 and follow the band of the scene's
+# light-to-camera angle, 112-135 degrees (correlation +0.74 / +0.48 / +0.70; the neighbouring bands' correlations are
+# negative, so the bands trade level among themselves). FLAGS `--pair-weight 2` (its own OUT_DIR): mean 0.0267, 15 of
+# 18 within 3 %, paired -0.0009 +- 0.0012 against the default: not a change beyond the seeds' spread.
 # Usage: docs/measurements/pipeline-seeds.sh PIPE_DIR [SEEDS] [OUT_DIR] [FLAGS...]   (defaults "1 2 3 4 5 6",
 #        out/pipeline-seeds; lowfat milk: ~100 s of training and ~20 s of rendering per seed on 2 cores, after
 #        `cargo build --release --workspace --bins --examples`; needs numpy and OpenEXR for Python). A run with other

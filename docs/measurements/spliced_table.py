@@ -1,6 +1,7 @@
-"""A table folder the renderer accepts, written from an array of cell values (the measurement scripts' spliced
-tables): table.npy, the stderr copied from the table it was spliced from, and that table's table.json with the new
-table.npy's hash (msnet-render refuses a table.npy whose content does not match the hash its table.json records).
+"""Writes a table folder the renderer accepts from an array of cell values (the scripts' spliced tables).
+
+The folder holds table.npy, the stderr copied from the table it was spliced from, and that table's table.json with the
+new table.npy's hash (msnet-render refuses a table.npy whose content does not match the hash its table.json records).
 Imported by band-attribution.py and level-attribution.py."""
 import hashlib
 import json

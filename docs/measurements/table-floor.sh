@@ -1,19 +1,19 @@
 #!/usr/bin/env bash
-# How far the full table's own order-3+ render is from the truth, next to the networks' (issue 15: "the networks'
-# order-3+ render within 3 % of the full table's"). The thick sphere in whole milk, its table as the pipeline builds
-# it (32x50x16x8, 40 000 photons) with precompute seeds 1 and 2, and two tables of ten times the photons (seeds 3,
-# 4) as the reference; networks trained on table 1 (msnet-train's defaults, training seeds 1-3). Every render is
-# order 3+ with the image model, 64^2, FRAMES frames, render seed 3 (the same sampling in every render), so the
-# pairs differ by their fields only; each line is one pair's relative RMSE (image.rs's: RMS difference over the
-# reference's mean) and the order-3+ mean per channel.
-# Measured (session 11, FRAMES=2048; 8192 moved no pair by more than 0.001, 512 by under 0.003): the 400 000-photon
-# tables against each other 0.016; table 1 against table 2 0.049; tables 1 / 2 against the 400 000-photon table
-# 0.059 / 0.065; the networks (training seeds 1 / 2 / 3) against table 1 0.068 / 0.068 / 0.056, against the
-# 400 000-photon table 0.059 / 0.074 / 0.069 (session 13's defaults, polar inputs and 40 000 steps of 256:
-# 0.044 / 0.045 / 0.033 and 0.057 / 0.056 / 0.055). A full table of the pipeline's size is itself about 0.06 from the
-# truth (sqrt(0.059^2 - 0.016^2 / 2) = 0.058), and the networks are about as far: a 3 % match to the full table
-# would mean matching its noise. The same training on the 400 000-photon table t400k-3 ("net400", session 14):
-# 0.042 / 0.033 / 0.035 from it, 0.034 / 0.028 / 0.032 from t400k-4 (decoded-table L2 0.8-1.3 %).
+# How far the full table's own order-3+ render is from the truth, next to the networks'.
+# (Issue 15: "the networks' order-3+ render within 3 % of the full table's".) The thick sphere in whole milk, its
+# table as the pipeline builds it (32x50x16x8, 40 000 photons) with precompute seeds 1 and 2, and two tables of ten
+# times the photons (seeds 3, 4) as the reference; networks trained on table 1 (msnet-train's defaults, training seeds
+# 1-3). Every render is order 3+ with the image model, 64^2, FRAMES frames, render seed 3 (the same sampling in every
+# render), so the pairs differ by their fields only; each line is one pair's relative RMSE (image.rs's: RMS difference
+# over the reference's mean) and the order-3+ mean per channel.
+# Measured (commit 747c4db, FRAMES=2048; 8192 moved no pair by more than 0.001, 512 by under 0.003): the 400
+# 000-photon tables against each other 0.016; table 1 against table 2 0.049; tables 1 / 2 against the 400 000-photon
+# table 0.059 / 0.065; the networks (training seeds 1 / 2 / 3) against table 1 0.068 / 0.068 / 0.056, against the 400
+# 000-photon table 0.059 / 0.074 / 0.069 (polar inputs and 40 000 steps of 256, commit dedaa62: 0.044 / 0.045 / 0.033
+# and 0.057 / 0.056 / 0.055). A full table of the pipeline's size is itself about 0.06 from the truth (sqrt(0.059^2 -
+# 0.016^2 / 2) = 0.058), and the networks are about as far: a 3 % match to the full table would mean matching its
+# noise. The same training on the 400 000-photon table t400k-3 ("net400", commit b95eee7): 0.042 / 0.033 / 0.035 from
+# it, 0.034 / 0.028 / 0.032 from t400k-4 (decoded-table L2 0.8-1.3 %).
 # Usage: docs/measurements/table-floor.sh [FRAMES] [OUT_DIR]   (defaults 2048, out/table-floor; about 6 minutes on 2
 #        cores after `cargo build --release`: the two large tables take 50 s each, each render 8 s at 2048 frames)
 set -euo pipefail

@@ -1,18 +1,19 @@
 #!/usr/bin/env python3
-"""One term of a render against the reference's image of it: per channel the ratio of the sums and each image's
-relative standard error of that sum (from the .var.exr beside each term image), then split into the medium's
-pixels (where the reference's order 1 is nonzero) and the rest (the floor), and the rest by bands of 8 rows.
-Tells a bias from noise where msnet-render's region ratios (interior / silhouette) do not reach: the floor.
-Needs numpy and the OpenEXR package (`pip install OpenEXR`).
+"""One term of a render against the reference's image of it, with both standard errors, on the medium and the floor.
+
+Per channel the ratio of the sums and each image's relative standard error of that sum (from the .var.exr beside each
+term image), then split into the medium's pixels (where the reference's order 1 is nonzero) and the rest (the floor),
+and the rest by bands of 8 rows. Tells a bias from noise where msnet-render's region ratios (interior / silhouette) do
+not reach: the floor. Needs numpy and the OpenEXR package (`pip install OpenEXR`).
 
 Usage: docs/measurements/term-ratios.py REFERENCE_PREFIX RENDER_PREFIX TERM
 (prefixes without .exr: e.g. out/pipeline/renders/reference and a render written with --out FAST.exr, TERM one of
 surface, order1, order2, order3plus, indirect).
-Session 12, the default scene's indirect term (`msnet-render --scene out/pipe-s12/scene.json --orders indirect
---ms table --table out/pipe-s12/table --spp 1000000000 --time-budget 60 --seed 11 --out /tmp/ind-whole.exr`):
-0.977 / 0.977 / 0.977 with relative standard errors of 0.03-0.04 %; the sphere's pixels 0.990 (77 % of the term),
-the floor's 0.933, 0.886 in the rows next to the contact. Lowfat milk's order 2 (`--orders 2 --ms none`, 60 s):
-1.001 / 0.996 / 0.995 over the image, the 150-s reference's relative standard errors 2.1 / 1.6 / 1.2 %.
+Measured (commit 0cdcd60), the default scene's indirect term (`msnet-render --scene out/pipeline/scene.json --orders
+indirect --ms table --table out/pipeline/table --spp 1000000000 --time-budget 60 --seed 11 --out /tmp/ind-whole.exr`):
+0.977 / 0.977 / 0.977 with relative standard errors of 0.03-0.04 %; the sphere's pixels 0.990 (77 % of the term), the
+floor's 0.933, 0.886 in the rows next to the contact. Lowfat milk's order 2 (`--orders 2 --ms none`, 60 s): 1.001 /
+0.996 / 0.995 over the image, the 150-s reference's relative standard errors 2.1 / 1.6 / 1.2 %.
 """
 import sys
 

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# Every fixture: each term of the fast method against the path tracer's, and both errors at equal time.
 # Per fixture scene: every term of the fast method (defaults) against the path tracer's own term (whole image,
 # interior, silhouette), and the error of both at equal wall time against a longer path-traced reference.
 # Usage: docs/measurements/terms-equal-time.sh [SECONDS] [REFERENCE_SECONDS] [OUT_DIR]   (defaults 2, 20)

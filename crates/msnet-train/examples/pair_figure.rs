@@ -2,7 +2,7 @@
 //! channel, for one or more weight files against their table: the weighted RMS of the pairs' relative error
 //! (the loss's r and w, D from each network) and the level, the ratio of the networks' pixel sum
 //! Σ area/pdf × ΔN to the table's, over all pairs and per band of the receiver's direction θ from the beam (a
-//! render's level follows the band of its light-to-camera angle: docs/method.md, "Lowfat milk, session 21").
+//! render's level follows the band of its light-to-camera angle: docs/method.md, "Tried and not kept").
 //!
 //! `cargo run --release -p msnet-train --example pair_figure -- --table T W1.msnn [W2.msnn ...]`
 use std::path::PathBuf;

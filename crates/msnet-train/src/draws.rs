@@ -28,9 +28,9 @@ pub const DEFAULT_EMPHASIS: f64 = 0.99;
 /// 2.6 / 3.0 / 3.3 %, render 0.091 / 0.067 / 0.050: no gain beyond the seeds' spread, and seed 1 (the pipeline's)
 /// worse (its gate render against the table 0.0907 → 0.1087, the networks' 16-s row 0.0337 → 0.0400), so near grids
 /// keep the J² weights. Every 250 or 500 was
-/// worse on lowfatmilk (seed 1, R 30 and 23 %: the draws chase the last errors). With session 18's pair loss and
+/// worse on lowfatmilk (seed 1, R 30 and 23 %: the draws chase the last errors). With the pair loss and
 /// averaging, never refreshing gave lowfat milk's pipeline table the same order-3+ render against the table's
-/// (session 19, seeds 1–6: 0.0251 / 0.0282 / 0.0268 / 0.0364 / 0.0274 / 0.0273, mean 0.0285, against 0.0287).
+/// (seeds 1–6: 0.0251 / 0.0282 / 0.0268 / 0.0364 / 0.0274 / 0.0273, mean 0.0285, against 0.0287).
 pub const EMPHASIS_REFRESH: usize = 1000;
 /// Fraction of each batch drawn ∝ measure × J ([`crate::TrainConfig::energy`]) on the tables that are not far: 0
 /// (the far ones, [`crate::far_regime`], take [`crate::FAR_ENERGY`]). The J² draws fit the bright cells next to the

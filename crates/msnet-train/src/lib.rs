@@ -66,7 +66,7 @@ pub const DEFAULT_BATCH: usize = 1024;
 /// The paper's iteration count.
 pub const DEFAULT_ITERATIONS: usize = 10_000;
 /// The paper's learning rate (msnet-train's `--learning-rate` default). Lowfat milk's order-3+ render with the
-/// networks against the pipeline table's (session 19, 64², 512 frames, training seeds 1 / 2): 0.003 gives
+/// networks against the pipeline table's (64², 512 frames, training seeds 1 / 2): 0.003 gives
 /// 0.0363 / 0.0406 and 0.02 0.0302 / 0.0326, against 0.0264 / 0.0243 at 0.01.
 pub const LEARNING_RATE: f64 = 0.01;
 /// Fraction of cells held out for validation.

@@ -5,7 +5,7 @@
 //! time, without fused multiply-adds, so the weights are the same bits on every CPU (training the default pipeline's
 //! table: 17.5–21.3 s → 12.3–13.2 s wall on two cores; the 39 MB default table 19.3 → 16.4 s). The parameter order
 //! is the one of `msnet_weights::network`. A sample-major backward pass (a sample's units side by side in vectors,
-//! the sums of four rows at once, the same bits) was measured slower in session 16: one gradient of 256 samples
+//! the sums of four rows at once, the same bits) was measured slower: one gradient of 256 samples
 //! 142–179 µs against 126–137 µs for this one, three interleaved pairs; the forward pass alone took 64–70 µs of this
 //! one's 126–150 µs.
 

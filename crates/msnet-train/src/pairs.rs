@@ -27,7 +27,7 @@ use crate::ChannelData;
 pub const PAIR_COUNT: usize = 256;
 /// The fraction of the iterations after which the pair loss is added ([`PairConfig::start`]): 0, from the first
 /// step (the clamp of [`crate::Mlp::pair_loss_and_gradient`] keeps the untrained network's pairs from diverging).
-/// Starting after the first quarter (ln J alone until then, session 17's first choice) was worse on four seed
+/// Starting after the first quarter (ln J alone until then, the first choice) was worse on four seed
 /// and table pairs of five: lowfat milk's order-3+ render against the table's, pipeline table seeds 1 / 2 / 3
 /// 0.0563 / 0.0299 / 0.0475 from the start against 0.0502 / 0.0480 / 0.0671, the 400 000-photon scene table
 /// seeds 1 / 2 0.0402 / 0.0362 against 0.0500 / 0.0691.

@@ -36,7 +36,7 @@ pub const PEAKED_WEIGHT: f64 = 0.9;
 /// (R / G / B, the share of cells holding [`PEAKED_WEIGHT`] of measure × J²): whole milk's pipeline table (isotropic
 /// reduced coefficients, 41 mfp) 31.2 / 26.6 / 12.4 %; lowfat milk's (g 0.93 / 0.90 / 0.86) pipeline table (210 mfp)
 /// 0.021 / 0.040 / 0.47 %, and its table for a sphere 2 mm across (26 mfp, the grid reaching as far) 0.12 / 0.19 /
-/// 0.40 %; the fixtures' scene tables (1e8 events, session 22, inline analysis) milk sphere (g 0, 7.6 mfp) 36–39 %,
+/// 0.40 %; the fixtures' scene tables (1e8 events) milk sphere (g 0, 7.6 mfp) 36–39 %,
 /// thin slab (g 0.3) 16–18 %, thick box (g 0) 10–30 %, forward box (g 0.9, 49 mfp) 0.12–0.16 %. The threshold sits
 /// in the gap between the broad fields (10 % and more) and the forward lobes (0.5 % and less).
 pub const PEAKED_CELLS: f64 = 0.02;
@@ -44,7 +44,7 @@ pub const PEAKED_CELLS: f64 = 0.02;
 /// Whether some channel's J² weight lies in a sliver of the grid ([`PEAKED_CELLS`]): a forward-scattering medium's
 /// lobe along the beam. There the near regime's jittered L2 fit, chosen on whole milk's broad field, leaves the
 /// networks far from the table even on a grid that does not reach far: lowfat milk's table for that 2-mm sphere
-/// (session 22, seeds 1 / 2), decoded-table L2 R / G / B 15.5 / 14.4 / 13.0 and 15.5 / 14.1 / 12.1 %, energy L1 up to
+/// (seeds 1 / 2), decoded-table L2 R / G / B 15.5 / 14.4 / 13.0 and 15.5 / 14.1 / 12.1 %, energy L1 up to
 /// 21 %, with the near regime; 4.9 / 5.0 / 5.0 and 5.1 / 4.9 / 4.6 %, energy L1 2.7–5.6 %, with the far one. The
 /// order-3+ render of that sphere (the pipeline's scene at 1 mm a unit, 64², 16 384 frames, render seed 3) against
 /// the table's, relative RMSE R / G / B: 0.216 / 0.319 / 0.114 and 0.408 / 0.069 / 0.068 with the near regime (R
@@ -111,13 +111,13 @@ pub const FAR_ITERATIONS: usize = 40_000;
 /// 0.046 / 0.049 (0.040), L2 1.5–2.0 %, 14–16 s**; 80 000 × 128 0.058 / 0.034 / 0.058 (seeds 1–3), 16–18 s. The
 /// full tables the networks learnt are 0.038 / 0.047 from the converged one. At equal time on the pipeline's scene
 /// (16 s, seed 1, one after the other in the same minutes, three repeats) 0.0268 / 0.0281 / 0.0293 against
-/// 0.0284 / 0.0308 / 0.0307 for session 12's square-root networks in the same minutes. With the signed square root
+/// 0.0284 / 0.0308 / 0.0307 for the signed-square-root networks in the same minutes. With the signed square root
 /// 20 000 and 40 000 steps of 1024 had lowered the L2 (to 2 %) but not the render (0.074 / 0.055 / 0.052 and
 /// 0.075 / 0.050 / 0.059 against 0.065 / 0.073 / 0.052).
 pub const NEAR_ITERATIONS: usize = 40_000;
 
-/// Cells per Adam step on far tables ([`FAR_ITERATIONS`]): [`crate::DEFAULT_BATCH`], 1024. Measured in
-/// session 16 (order-3+ render against the full table's, 64², 512 frames, seed 3; training seeds 1 / 2 / 3), 2048
+/// Cells per Adam step on far tables ([`FAR_ITERATIONS`]): [`crate::DEFAULT_BATCH`], 1024. Measured
+/// (order-3+ render against the full table's, 64², 512 frames, seed 3; training seeds 1 / 2 / 3), 2048
 /// against 1024: on lowfat milk's 400 000-photon scene table (64 × 100 × 32 × 16, 210–287 mfp) 0.0565 / 0.0872 /
 /// 0.0707 against 0.0807 / 0.1107 / 0.0850, decoded-table L2 (R) 5.0 / 5.8 / 5.0 % against 6.2 / 6.1 / 5.4 %; on
 /// the lowfat pipeline's own table (32 × 50 × 16 × 8, 57 632 photons) 0.0887 / 0.1067 / 0.0662 against 0.0793 /
@@ -138,7 +138,7 @@ pub const NEAR_BATCH: usize = 256;
 /// R 6.3 / 20.5 % at 0 (seed 3), 7.3 / 5.7 % at 0.3, 13.7 / 5.2 % at 0.6 (0.3 on seeds 2 / 3: R 6.3 / 5.4,
 /// 5.6 / 5.4 %, G 9.6 % the worst figure); the 210-mfp scene table R 7.7 / 54.1 %, 16.1 / 11.5 %, 17.7 / 10.3 %.
 /// The order-3+ render on that scene table, against the full table's: 0.54 / 0.25 / 0.29 (0.3 on seeds 2 / 3:
-/// 0.20 / 0.21, L2 R 9.7 / 10.3 %). Re-measured with the polar inputs and 40 000 iterations (session 14, seeds
+/// 0.20 / 0.21, L2 R 9.7 / 10.3 %). Re-measured with the polar inputs and 40 000 iterations (seeds
 /// 1 / 2 / 3, the render): 0.5 gives 0.102 / 0.087 / 0.108 where 0.3 gave 0.132 / 0.127 / 0.110 (0 on seed 1:
 /// 0.310), at a decoded-table L2 of 5.2–6.6 % against 4.9–6.1 %; on the default table (1030 mfp, seed 1) L2
 /// 4.4 / 5.5 / 5.0 % and energy L1 3.4 / 3.5 / 3.0 % against 4.4 / 4.7 / 4.6 and 3.8 / 3.7 / 3.3 %.
@@ -159,19 +159,19 @@ pub const FAR_ENERGY: f64 = 0.5;
 /// the piecewise-multilinear field passes above its kinks at the centres. Far-reaching grids keep 0: on the
 /// thick sphere's lowfat scene table (seed 1) jitter 1 gave a render 0.117 from the table's (0.102 at 0) and a
 /// decoded-table L2 of 19.8 / 18.5 / 15.3 % (6.6 / 6.2 / 6.3 % at 0); with the pair loss and the averaging
-/// (session 19, the lowfat pipeline's table, seeds 1 / 2) 0.3 gave 0.0345 / 0.0278 against 0.0264 / 0.0243.
+/// (the lowfat pipeline's table, seeds 1 / 2) 0.3 gave 0.0345 / 0.0278 against 0.0264 / 0.0243.
 /// Jittered along ρ alone (z, θ, φ at the centre) the networks came out bright instead: 0.053 / 0.047 / 0.061,
 /// 1.00–1.03 of the table. The cost was whole milk's training 27.3 s on two cores against 21.5 s without (the
-/// same minutes), from the 16-cell lookups; with the two-pass batches of [`crate::batch`] (session 16) it is
+/// same minutes), from the 16-cell lookups; with the two-pass batches of [`crate::batch`] it is
 /// 15.5–19.9 s with them.
 pub const NEAR_JITTER: f64 = 1.0;
 
 /// The image-pair loss's weight on far tables ([`Regime::pair_weight`], [`crate::pairs`]): 1. Lowfat
 /// milk's order-3+ render with the networks against the full table's (512 frames, training seeds 1 / 2 / 3):
-/// session 17, with the first pair loss (offsets ∝ e^{−s/ℓ}, errors relative to T(x)), on the lowfat pipeline's
+/// with the first pair loss (offsets ∝ e^{−s/ℓ}, errors relative to T(x)), on the lowfat pipeline's
 /// table (32 × 50 × 16 × 8, 57 632 photons) 0.0563 / 0.0299 / 0.0475 against 0.0793 / 0.0795 / 0.0904 with the
 /// ln-J loss alone, on the thick sphere's 400 000-photon scene table (64 × 100 × 32 × 16) 0.0402 / 0.0362 /
-/// 0.0509 against 0.0807 / 0.1107 / 0.0850. Session 18, today's loss and [`AVERAGE`], the pipeline's table:
+/// 0.0509 against 0.0807 / 0.1107 / 0.0850; with today's loss and [`AVERAGE`], the pipeline's table:
 /// weight 1 0.0264 / 0.0243 / 0.0326, weight 2 0.0243 / 0.0265 / 0.0327 (the same on average), 1024 pairs per
 /// step (seed 1) 0.0327 in 1.8× the training time; weight 0 (the ln-J loss alone, averaged) 0.0832 / 0.0902 /
 /// 0.0855.
@@ -181,13 +181,13 @@ pub const FAR_PAIR_WEIGHT: f64 = 1.0;
 /// ([`Regime::average`], [`crate::TrainConfig::average`], stochastic weight averaging): 0.2. The last step's
 /// parameters are one draw of where the noisy steps leave them, and the seeds' spread in the render was most of
 /// the networks' error. Order-3+ render with the networks against the full table's (64², 512 frames, render seed
-/// 3, training seeds 1 / 2 / 3, session 18, the pair loss of [`crate::pairs`] on lowfat milk):
+/// 3, training seeds 1 / 2 / 3, the pair loss of [`crate::pairs`] on lowfat milk):
 ///
 /// | table | last step | **average of the last 20 %** | of the last 50 % |
 /// |---|---|---|---|
 /// | lowfat pipeline's (32 × 50 × 16 × 8, 57 632 photons) | 0.0349 / 0.0387 / 0.0438 | **0.0264 / 0.0243 / 0.0326** | 0.0330 / 0.0216 / 0.0349 |
 /// | lowfat, thick sphere's 400 000-photon scene table (64 × 100 × 32 × 16) | 0.0402 / 0.0362 / 0.0509 (the previous pair loss) | **0.0362 / 0.0234 / 0.0273** | |
-/// | whole milk's pipeline table (out/pipe-s15) | 0.0301 / 0.0230 / 0.0155 | **0.0170 / 0.0157 / 0.0202** | |
+/// | whole milk's pipeline table | 0.0301 / 0.0230 / 0.0155 | **0.0170 / 0.0157 / 0.0202** | |
 ///
 /// The channels' levels come within 1 % of the table's (lowfat pipeline table: 0.994–1.007). Whole milk's
 /// training took 17–21 s on two cores, as before.
@@ -205,7 +205,7 @@ pub const AVERAGE: f64 = 0.2;
 /// training seeds 1–18: mean 0.0276 against 0.0303 with the L2 loss, 14 of 18 within 3 % against 7, better on 11
 /// seeds of 18 (seeds 13–18, run after the choice: 0.0281 against 0.0313); the worst seed 0.0374 against 0.0341.
 /// At 1 in ln J (0.20–0.22 standard deviations) seeds 1–8 gave the L2 loss's mean, 0.0287: only means over many
-/// seeds tell these settings apart (docs/method.md, "Lowfat milk, session 20").
+/// seeds tell these settings apart (`docs/measurements/pipeline-seeds.sh`).
 pub const FAR_HUBER: f64 = 0.25;
 
 /// msnet-train's defaults for a table, decided once by whether it is [`far_reaching`].

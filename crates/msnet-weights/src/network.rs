@@ -54,7 +54,7 @@ pub enum InputWarp {
     /// mostly a function of r (the diffusion asymptote e^(−κr)/r), which the first layer then sees as one input
     /// instead of building it from ρ and z, and s resolves a forward-scattering medium's lobe along the beam (s ≈ α/2
     /// near the axis, where the cosine would crowd it into a sliver next to 1) without a trigonometric function.
-    /// Measured (session 12's training otherwise, 10 000 steps of 1024 on whole milk; decoded-table L2 R / G / B; order-3+ render with the
+    /// Measured (the training otherwise 10 000 steps of 1024 on whole milk; decoded-table L2 R / G / B; order-3+ render with the
     /// image model): whole milk's 60-mfp table (the thick sphere's), seeds 1–5, against a converged 64×100×32×16
     /// table: 0.062 / 0.043 / 0.040 / 0.045 / 0.061 with L2 1.7–3.2 %, against 0.065 / 0.073 / 0.052 / 0.083 / 0.066
     /// and 3.0–4.5 % with [`InputWarp::SignedSqrt`] (the full table of the same photons: 0.038); lowfat milk's
