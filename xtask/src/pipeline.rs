@@ -11,7 +11,7 @@ use crate::plan::{MS_NEGLIGIBLE, NO_FAST_METHOD, model_plan, render_methods, sce
 use crate::report;
 pub use crate::runner::{Runner, bin_dir};
 
-/// The embedded default: an optically thick sphere of whole milk (8 mm radius, 20–30 mfp), no floor: a scene where
+/// The embedded default: an optically thick sphere of whole milk (8 mm radius, 41–61 mfp across) on a floor: a scene where
 /// the fast method is meant to win, and one whose every term it computes.
 const DEFAULT_SCENE: &str = include_str!("../../fixtures/scenes/thick-sphere.json");
 
