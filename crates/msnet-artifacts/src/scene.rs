@@ -254,6 +254,10 @@ pub enum FieldProblem {
     ImageTooLarge { width: u32, height: u32, limit: u32 },
     #[error("{max} is not above min[{axis}] = {min}")]
     NotAboveMin { axis: usize, min: f64, max: f64 },
+    #[error(
+        "{value:e} is above {limit:e}: the image's values could not stay finite in the EXR's 32-bit floats"
+    )]
+    TooBright { value: f64, limit: f64 },
     #[error("dielectric (ior {0}) is not supported yet; use \"index_matched\"")]
     Unsupported(f64),
     #[error("required with medium.material")]
@@ -328,6 +332,25 @@ fn non_negative3(field: &str, v: V3) -> Result<(), InvalidField> {
         Some(i) => Err(invalid(
             format!("{field}[{i}]"),
             FieldProblem::Negative(v[i]),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// The largest intensity, irradiance or radiance a light may have: a pixel sums up to ~10⁹ contributions of at
+/// most this over a squared distance, and the image is written as 32-bit floats (largest 3.4·10³⁸).
+pub const MAX_EMISSION: f64 = 1e20;
+
+/// A light's emission: non-negative, finite and at most [`MAX_EMISSION`].
+fn emission3(field: &str, v: V3) -> Result<(), InvalidField> {
+    non_negative3(field, v)?;
+    match v.iter().position(|&x| x > MAX_EMISSION) {
+        Some(i) => Err(invalid(
+            format!("{field}[{i}]"),
+            FieldProblem::TooBright {
+                value: v[i],
+                limit: MAX_EMISSION,
+            },
         )),
         None => Ok(()),
     }
@@ -480,7 +503,7 @@ impl Scene {
                     intensity,
                 } => {
                     finite3(&field("position"), position)?;
-                    non_negative3(&field("intensity"), intensity)?;
+                    emission3(&field("intensity"), intensity)?;
                 }
                 LightDesc::Spot {
                     position,
@@ -490,7 +513,7 @@ impl Scene {
                 } => {
                     finite3(&field("position"), position)?;
                     unit3(&field("direction"), direction)?;
-                    non_negative3(&field("intensity"), intensity)?;
+                    emission3(&field("intensity"), intensity)?;
                     if !(cutoff_deg > 0.0 && cutoff_deg <= 180.0) {
                         return Err(invalid(
                             field("cutoff_deg"),
@@ -506,7 +529,7 @@ impl Scene {
                     irradiance,
                 } => {
                     unit3(&field("direction"), direction)?;
-                    non_negative3(&field("irradiance"), irradiance)?;
+                    emission3(&field("irradiance"), irradiance)?;
                 }
             }
         }

@@ -85,6 +85,16 @@ fn bad_scenes_name_the_field() {
             "medium.boundary.radius",
         ),
         (
+            "\"intensity\": [30, 30, 30]",
+            "\"intensity\": [30, 1e308, 30]",
+            "lights[0].intensity[1]: 1e308 is above 1e20",
+        ),
+        (
+            "\"shape\": \"sphere\", \"center\": [0, 0, 0], \"radius\": 1.0",
+            "\"shape\": \"mesh\", \"file\": \"x.obj\", \"scale\": 0",
+            "medium.boundary.scale",
+        ),
+        (
             "\"normal\": [0, 1, 0]",
             "\"normal\": [0, 0, 0]",
             "surfaces[0].normal",

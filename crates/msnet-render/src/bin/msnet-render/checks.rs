@@ -273,18 +273,23 @@ pub(crate) fn read_references(
     })
 }
 
-/// A render is finite or it is an error: never an image of NaN or infinity with exit 0.
+/// A render is finite or it is an error: never an image of NaN or infinity with exit 0, nor one whose values (or
+/// per-pixel variances) overflow the EXR's 32-bit floats into infinity.
 pub(crate) fn check_finite(acc: &Accumulated, terms: &[Term]) -> Result<()> {
+    let fits = |v: f64| v.is_finite() && v.abs() <= f64::from(f32::MAX);
     for &t in terms {
-        let mean = acc.mean(t);
-        if let Some(k) = mean.iter().position(|v| !v.is_finite()) {
-            bail!(
-                "the {} term is {} at pixel ({}, {}); nothing was written",
-                t.name(),
-                mean[k],
-                (k / 3) % acc.width,
-                (k / 3) / acc.width
-            );
+        let variance = acc.variance_of_mean(t);
+        for (what, image) in [("term", Some(acc.mean(t))), ("term's variance", variance)] {
+            let Some(image) = image else { continue };
+            if let Some(k) = image.iter().position(|&v| !fits(v)) {
+                bail!(
+                    "the {} {what} is {:e} at pixel ({}, {}), not a finite 32-bit float; nothing was written",
+                    t.name(),
+                    image[k],
+                    (k / 3) % acc.width,
+                    (k / 3) / acc.width
+                );
+            }
         }
     }
     Ok(())
