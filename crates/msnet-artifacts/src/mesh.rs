@@ -19,7 +19,7 @@ use crate::limits::human_bytes;
 
 pub use files::write_obj;
 use files::{read_obj, read_ply};
-pub use procedural::{tessellated_sphere, torus};
+pub use procedural::{blob, tessellated_sphere, torus};
 
 /// A closed, outward-oriented triangle mesh in scene units.
 #[derive(Debug, Clone, PartialEq)]

@@ -88,3 +88,23 @@ pub fn torus(center: [f64; 3], major: f64, minor: f64, around: u32, across: u32)
     }
     check_mesh(vertices, triangles).expect("the torus is closed and oriented")
 }
+
+/// A smooth star-shaped blob: the unit sphere subdivided `level` times (8 · 4^level triangles), each vertex moved
+/// along its direction u to radius `radius` · (1 + 0.2 sin(3 u_x + 1) sin(2 u_y) + 0.15 cos(4 u_z − u_x)), so it has
+/// bumps and dents of several sizes (concave between them) and stays star-shaped about `center`.
+pub fn blob(center: [f64; 3], radius: f64, level: u32) -> TriangleMesh {
+    let unit = tessellated_sphere([0.0; 3], 1.0, level);
+    let placed = unit
+        .vertices
+        .iter()
+        .map(|u| {
+            let r = radius
+                * (1.0
+                    + 0.2 * (3.0 * u[0] + 1.0).sin() * (2.0 * u[1]).sin()
+                    + 0.15 * (4.0 * u[2] - u[0]).cos());
+            std::array::from_fn(|k| center[k] + r * u[k])
+        })
+        .collect();
+    check_mesh(placed, unit.triangles)
+        .expect("a star-shaped displacement keeps the sphere closed and oriented")
+}
