@@ -87,7 +87,8 @@ pub fn compare(
             })
             .collect(),
     });
-    // The regions' means against both references' mean where there are two (half the noise of one).
+    // The regions' means against both references' mean where there are two (half the noise of one), each image
+    // averaged once for both regions.
     let average = |a: &[f64], b: Option<&[f64]>| -> Vec<f64> {
         match b {
             Some(b) => a.iter().zip(b).map(|(x, y)| 0.5 * (x + y)).collect(),
@@ -95,6 +96,13 @@ pub fn compare(
         }
     };
     let region_reference = average(reference.image, reference2.map(|r| r.image));
+    let region_terms: Vec<(Term, Vec<f64>, Vec<f64>)> = reference_terms
+        .iter()
+        .map(|(t, img)| {
+            let second = reference2.and_then(|r| r.terms.get(t)).map(Vec::as_slice);
+            (*t, acc.mean(*t), average(img, second))
+        })
+        .collect();
     let pixels = classify_pixels(scene);
     let ratio = |render: f64, reference: f64| RatioRecord {
         render,
@@ -107,10 +115,9 @@ pub fn compare(
         let (theirs, _) = region_mean(&region_reference, &pixels, region);
         let mut ratios = BTreeMap::new();
         ratios.insert("total".to_string(), ratio(ours, theirs));
-        for (t, img) in reference_terms {
-            let second = reference2.and_then(|r| r.terms.get(t)).map(Vec::as_slice);
-            let (ours, _) = region_mean(&acc.mean(*t), &pixels, region);
-            let (theirs, _) = region_mean(&average(img, second), &pixels, region);
+        for (t, render, reference) in &region_terms {
+            let (ours, _) = region_mean(render, &pixels, region);
+            let (theirs, _) = region_mean(reference, &pixels, region);
             ratios.insert(t.name().to_string(), ratio(ours, theirs));
         }
         regions.insert(

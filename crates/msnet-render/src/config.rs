@@ -130,7 +130,7 @@ impl LowOrders {
     /// evaluation per light path per camera ray, so paths render 2.3× the frames; the same slab without its floor,
     /// 0.117 / 0.118 paths vs 0.048 / 0.045 VRLs (path tracer 0.060 / 0.065): there orders 1 and 2 are the image.
     pub fn for_scene(scene: &RenderScene) -> Self {
-        if scene.mean_sigma_t() * scene.boundary.mean_chord() >= 1.0 || !scene.planes.is_empty() {
+        if scene.mean_sigma_t() * scene.mean_chord >= 1.0 || !scene.planes.is_empty() {
             LowOrders::Path
         } else {
             LowOrders::Vrl
@@ -225,7 +225,7 @@ impl IndirectEstimator {
             .map(|c| scene.sigma_t[c] - scene.phase[c].g() * scene.sigma_s[c])
             .sum::<f64>()
             / 3.0;
-        if reduced * scene.boundary.mean_chord() >= INDIRECT_FAST_FROM_TRANSPORT_SIZE {
+        if reduced * scene.mean_chord >= INDIRECT_FAST_FROM_TRANSPORT_SIZE {
             IndirectEstimator::Fast
         } else {
             IndirectEstimator::Path

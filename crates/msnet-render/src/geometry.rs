@@ -26,18 +26,6 @@ impl Shape {
             (Boundary::Mesh { .. }, None) => unreachable!("a loaded mesh scene holds its mesh"),
         }
     }
-
-    /// Cauchy's mean chord 4V/S ([`msnet_artifacts::scene::Filled::mean_chord`]).
-    pub fn mean_chord(&self) -> f64 {
-        match self {
-            &Shape::Sphere { radius, .. } => 4.0 / 3.0 * radius,
-            &Shape::Box { min, max } => {
-                let [a, b, c] = [0, 1, 2].map(|i| max[i] - min[i]);
-                4.0 * a * b * c / (2.0 * (a * b + b * c + c * a))
-            }
-            Shape::Mesh(mesh) => 4.0 * mesh.volume / mesh.area,
-        }
-    }
 }
 
 /// The first interval of a ray's parameter inside the medium boundary, clipped to t ≥ 0; `None` when the ray

@@ -94,6 +94,9 @@ impl Light {
 pub struct RenderScene {
     pub camera: Camera,
     pub boundary: Shape,
+    /// Cauchy's mean chord 4V/S of the medium ([`msnet_artifacts::scene::Filled::mean_chord`]), for the rules
+    /// that pick estimators by optical size.
+    pub mean_chord: f64,
     pub medium: Medium,
     pub sigma_s: Rgb,
     pub sigma_t: Rgb,
@@ -178,6 +181,7 @@ impl RenderScene {
         Self {
             camera: Camera::new(&s.camera),
             boundary,
+            mean_chord: loaded.filled().mean_chord(),
             sigma_s: medium.sigma_s(),
             sigma_t,
             phase: std::array::from_fn(|c| medium.phase(c)),

@@ -117,7 +117,7 @@ pub(crate) const VRL_OPTICAL_SIZE_LIMIT: f64 = 200.0;
 
 /// Warn where the configuration makes VRLs carry orders in a medium too dense for them.
 pub(crate) fn warn_where_vrls_collapse(scene: &RenderScene, config: &RenderConfig, ms: &MsSource) {
-    let optical = scene.mean_sigma_t() * scene.boundary.mean_chord();
+    let optical = scene.mean_sigma_t() * scene.mean_chord;
     if config.method != Method::Fast || !(optical > VRL_OPTICAL_SIZE_LIMIT) {
         return;
     }
@@ -163,7 +163,7 @@ pub(crate) fn warn_where_order3_is_unreliable(
         .map(|c| scene.sigma_s[c] / scene.sigma_t[c])
         .filter(|a| a.is_finite())
         .fold(0.0, f64::max);
-    let optical = scene.mean_sigma_t() * scene.boundary.mean_chord();
+    let optical = scene.mean_sigma_t() * scene.mean_chord;
     if albedo > NEAR_LOSSLESS_ALBEDO && optical > NEAR_LOSSLESS_OPTICAL_SIZE {
         let model = if config.boundary.k().is_some() {
             "the image model subtracts two nearly equal fields there, so the term follows the table's noise (on an albedo-1 sphere 100 mfp in radius: 0.83-1.43 of the path tracer across four tables of 2 000-8 000 photons, 0.97-0.98 with 20 000; use at least that many)"
