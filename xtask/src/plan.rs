@@ -179,7 +179,8 @@ pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
         | msnet_artifacts::scene::LightDesc::Spot { position, .. } => {
             loaded.filled().contains(*position)
         }
-        msnet_artifacts::scene::LightDesc::Directional { .. } => false,
+        // Area lights lie outside the medium (the scene loader checks), light from infinity too.
+        _ => false,
     });
     let sources = if lights_inside {
         "the light paths' entry points (a light inside the medium: camera-driven entry sampling needs all light to enter through the boundary)"

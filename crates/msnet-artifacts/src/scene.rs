@@ -10,6 +10,9 @@ use serde::{Deserialize, Serialize};
 use crate::io::{ArtifactError, content_hash};
 use crate::mesh::{TriangleMesh, load_mesh};
 
+mod lights;
+pub use lights::LightDesc;
+
 type V3 = [f64; 3];
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -112,6 +115,17 @@ impl Filled<'_> {
         }
     }
 
+    /// The medium's axis-aligned bounds (min, max).
+    pub fn bounds(&self) -> (V3, V3) {
+        match *self {
+            Filled::Sphere { center, radius } => {
+                (center.map(|c| c - radius), center.map(|c| c + radius))
+            }
+            Filled::Box { min, max } => (min, max),
+            Filled::Mesh(mesh) => mesh.bounds(),
+        }
+    }
+
     /// The largest distance between two points of the medium (a mesh: its bounding box's diagonal, an upper
     /// bound).
     pub fn diameter(&self) -> f64 {
@@ -135,22 +149,6 @@ pub enum Interface {
     #[default]
     IndexMatched,
     Dielectric(f64),
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
-pub enum LightDesc {
-    /// Intensity in W/sr per channel.
-    Point { position: V3, intensity: V3 },
-    /// A point light limited to a cone of half-angle `cutoff_deg` about `direction`.
-    Spot {
-        position: V3,
-        direction: V3,
-        cutoff_deg: f64,
-        intensity: V3,
-    },
-    /// Parallel light travelling along `direction`, irradiance per channel on a plane facing it.
-    Directional { direction: V3, irradiance: V3 },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -260,6 +258,14 @@ pub enum FieldProblem {
     TooBright { value: f64, limit: f64 },
     #[error("dielectric (ior {0}) is not supported yet; use \"index_matched\"")]
     Unsupported(f64),
+    #[error("edge_u and edge_v are parallel: the quad has no area")]
+    ParallelEdges,
+    #[error("a second environment light: a scene has at most one")]
+    SecondEnvironment,
+    #[error(
+        "an area light must lie outside the medium's bounding box (min {lo:?}, max {hi:?}); its bounds overlap it"
+    )]
+    LightOverlapsMedium { lo: V3, hi: V3 },
     #[error("required with medium.material")]
     RequiredWithMaterial,
     #[error("only used with medium.material")]
@@ -308,12 +314,14 @@ pub fn parse_scene_in(text: &str, dir: Option<&Path>) -> Result<LoadedScene, Sce
         }
         _ => None,
     };
-    Ok(LoadedScene {
+    let loaded = LoadedScene {
         scene,
         medium,
         hash,
         mesh,
-    })
+    };
+    loaded.scene.check_area_lights_outside(&loaded.filled())?;
+    Ok(loaded)
 }
 
 fn finite3(field: &str, v: V3) -> Result<(), InvalidField> {
@@ -492,48 +500,6 @@ impl Scene {
             (Some(_), _, _) => Err(invalid("medium", FieldProblem::BothMediumForms)),
             _ => Err(invalid("medium", FieldProblem::NoMediumForm)),
         }
-    }
-
-    fn validate_lights(&self) -> Result<(), InvalidField> {
-        for (i, light) in self.lights.iter().enumerate() {
-            let field = |name: &str| format!("lights[{i}].{name}");
-            match *light {
-                LightDesc::Point {
-                    position,
-                    intensity,
-                } => {
-                    finite3(&field("position"), position)?;
-                    emission3(&field("intensity"), intensity)?;
-                }
-                LightDesc::Spot {
-                    position,
-                    direction,
-                    cutoff_deg,
-                    intensity,
-                } => {
-                    finite3(&field("position"), position)?;
-                    unit3(&field("direction"), direction)?;
-                    emission3(&field("intensity"), intensity)?;
-                    if !(cutoff_deg > 0.0 && cutoff_deg <= 180.0) {
-                        return Err(invalid(
-                            field("cutoff_deg"),
-                            FieldProblem::OutOfRange {
-                                value: cutoff_deg,
-                                range: "(0, 180]",
-                            },
-                        ));
-                    }
-                }
-                LightDesc::Directional {
-                    direction,
-                    irradiance,
-                } => {
-                    unit3(&field("direction"), direction)?;
-                    emission3(&field("irradiance"), irradiance)?;
-                }
-            }
-        }
-        Ok(())
     }
 
     fn validate_surfaces(&self) -> Result<(), InvalidField> {

@@ -2,91 +2,22 @@
 //! (nearest surface, transmittance, light arriving at a point).
 
 use glam::DVec3;
-use msnet_artifacts::scene::{LightDesc, LoadedScene, SurfaceDesc};
+use msnet_artifacts::scene::{LoadedScene, SurfaceDesc};
 use msnet_medium::{Frame, HenyeyGreenstein, Medium};
+use rand_pcg::Pcg64Mcg;
 
 use crate::geometry::{Camera, Plane, Shape, boundary_interval};
 
+pub use crate::lights::{Light, LightSample};
 pub use msnet_medium::Rgb;
 
-/// A light source, in scene units.
+/// One sample of a light arriving at a point, with the transmittance to it: the direction toward it, the
+/// estimate of its light, and the solid-angle pdf of the direction (`None` for a delta light).
 #[derive(Debug, Clone, Copy)]
-pub enum Light {
-    Point {
-        position: DVec3,
-        intensity: Rgb,
-    },
-    Spot {
-        position: DVec3,
-        direction: DVec3,
-        cos_cutoff: f64,
-        intensity: Rgb,
-    },
-    Directional {
-        direction: DVec3,
-        irradiance: Rgb,
-    },
-}
-
-/// Light arriving at a point: the unit direction toward the light, the distance, the unoccluded radiance-like
-/// factor (I/d² or E), before transmittance.
-#[derive(Debug, Clone, Copy)]
-pub struct LightSample {
+pub struct Incident {
     pub to_light: DVec3,
-    pub distance: f64,
     pub value: Rgb,
-}
-
-impl Light {
-    /// Whether the light emits along the direction of travel `dir`: always, except outside a spot's cone.
-    pub fn emits_along(&self, dir: DVec3) -> bool {
-        match *self {
-            Light::Spot {
-                direction,
-                cos_cutoff,
-                ..
-            } => dir.dot(direction) >= cos_cutoff,
-            _ => true,
-        }
-    }
-
-    pub fn sample_at(&self, x: DVec3) -> Option<LightSample> {
-        match *self {
-            Light::Point {
-                position,
-                intensity,
-            }
-            | Light::Spot {
-                position,
-                intensity,
-                ..
-            } => {
-                let v = position - x;
-                let d2 = v.length_squared();
-                if d2 <= 0.0 {
-                    return None;
-                }
-                let distance = d2.sqrt();
-                let to_light = v / distance;
-                if !self.emits_along(-to_light) {
-                    return None;
-                }
-                Some(LightSample {
-                    to_light,
-                    distance,
-                    value: intensity.map(|i| i / d2),
-                })
-            }
-            Light::Directional {
-                direction,
-                irradiance,
-            } => Some(LightSample {
-                to_light: -direction,
-                distance: f64::INFINITY,
-                value: irradiance,
-            }),
-        }
-    }
+    pub pdf: Option<f64>,
 }
 
 /// A scene ready to render.
@@ -103,6 +34,9 @@ pub struct RenderScene {
     pub phase: [HenyeyGreenstein; 3],
     pub lights: Vec<Light>,
     pub planes: Vec<Plane>,
+    /// A radius about the origin that holds the camera, the medium, the planes and the area lights: where
+    /// light from infinity starts its paths.
+    pub world_radius: f64,
     /// How far a ray that leaves a surface starts off it ([`crate::geometry::ray_offset`]).
     pub ray_offset: f64,
 }
@@ -111,37 +45,7 @@ impl RenderScene {
     pub fn new(loaded: &LoadedScene) -> Self {
         let s = &loaded.scene;
         let medium = loaded.medium;
-        let lights = s
-            .lights
-            .iter()
-            .map(|l| match *l {
-                LightDesc::Point {
-                    position,
-                    intensity,
-                } => Light::Point {
-                    position: position.into(),
-                    intensity: intensity.into(),
-                },
-                LightDesc::Spot {
-                    position,
-                    direction,
-                    cutoff_deg,
-                    intensity,
-                } => Light::Spot {
-                    position: position.into(),
-                    direction: DVec3::from(direction).normalize(),
-                    cos_cutoff: cutoff_deg.to_radians().cos(),
-                    intensity: intensity.into(),
-                },
-                LightDesc::Directional {
-                    direction,
-                    irradiance,
-                } => Light::Directional {
-                    direction: DVec3::from(direction).normalize(),
-                    irradiance: irradiance.into(),
-                },
-            })
-            .collect();
+        let lights: Vec<Light> = s.lights.iter().map(Light::new).collect();
         let sigma_t = medium.sigma_t();
         let min_mfp = sigma_t
             .iter()
@@ -158,6 +62,13 @@ impl RenderScene {
         } in &s.surfaces
         {
             size = size.max(DVec3::from(*point).length() + side * 0.5);
+        }
+        for l in &s.lights {
+            if let Some((lo, hi)) = l.area_bounds() {
+                size = size
+                    .max(DVec3::from(lo).length())
+                    .max(DVec3::from(hi).length());
+            }
         }
         let ray_offset = crate::geometry::ray_offset(size, min_mfp);
         let planes = s
@@ -188,6 +99,7 @@ impl RenderScene {
             medium,
             lights,
             planes,
+            world_radius: size,
             ray_offset,
         }
     }
@@ -228,21 +140,52 @@ impl RenderScene {
         length
     }
 
-    /// Transmittance per channel from x toward a light (planes block, the medium attenuates).
+    /// Nearest area light hit before `t_max`: (t, light index).
+    pub fn nearest_emitter(&self, o: DVec3, d: DVec3, t_max: f64) -> Option<(f64, usize)> {
+        let mut best: Option<(f64, usize)> = None;
+        for (i, l) in self.lights.iter().enumerate() {
+            if let Some(t) = l.hit(o, d, self.ray_offset, best.map_or(t_max, |b| b.0)) {
+                best = Some((t, i));
+            }
+        }
+        best
+    }
+
+    /// The environment light's radiance, if the scene has one.
+    pub fn environment(&self) -> Option<Rgb> {
+        self.lights.iter().find_map(|l| match *l {
+            Light::Environment { radiance } => Some(radiance),
+            _ => None,
+        })
+    }
+
+    /// Transmittance per channel from x toward a light (planes and area lights block, the medium attenuates).
     pub fn shadow_transmittance(&self, x: DVec3, ls: &LightSample) -> Option<Rgb> {
-        if self.nearest_surface(x, ls.to_light, ls.distance).is_some() {
+        // The light's own surface is at `distance`: stop a ray offset short of it.
+        let reach = ls.distance - self.ray_offset;
+        if self.nearest_surface(x, ls.to_light, reach).is_some()
+            || self.nearest_emitter(x, ls.to_light, reach).is_some()
+        {
             return None;
         }
         let len = self.length_in_medium(x, ls.to_light, ls.distance);
         Some(self.sigma_t.map(|s| (-s * len).exp()))
     }
 
-    /// Light from every source arriving at x, with transmittance, as (direction toward the light, value) pairs.
-    pub fn incident(&self, x: DVec3) -> impl Iterator<Item = (DVec3, Rgb)> + '_ {
+    /// One sample of the light from every source arriving at x, with transmittance.
+    pub fn incident<'a>(
+        &'a self,
+        x: DVec3,
+        rng: &'a mut Pcg64Mcg,
+    ) -> impl Iterator<Item = Incident> + 'a {
         self.lights.iter().filter_map(move |l| {
-            let ls = l.sample_at(x)?;
+            let ls = l.sample_from(x, rng)?;
             let tr = self.shadow_transmittance(x, &ls)?;
-            Some((ls.to_light, ls.value * tr))
+            Some(Incident {
+                to_light: ls.to_light,
+                value: ls.value * tr,
+                pdf: ls.pdf,
+            })
         })
     }
 
@@ -252,7 +195,7 @@ impl RenderScene {
             Light::Point { position, .. } | Light::Spot { position, .. } => {
                 !crate::geometry::inside(&self.boundary, position)
             }
-            Light::Directional { .. } => true,
+            _ => true,
         })
     }
 

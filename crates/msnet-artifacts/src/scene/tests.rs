@@ -10,11 +10,33 @@ const GOOD: &str = r#"{
   "surfaces": [{"shape": "plane", "point": [0, -1, 0], "normal": [0, 1, 0], "size": 10, "albedo": [0.5, 0.5, 0.5]}]
 }"#;
 
+const POINT: &str = r#"{"type": "point", "position": [2, 3, 2], "intensity": [30, 30, 30]}"#;
+
 fn error_of(text: &str) -> String {
     match parse_scene(text) {
         Ok(_) => panic!("accepted: {text}"),
         Err(e) => e.to_string(),
     }
+}
+
+#[test]
+fn area_and_environment_lights_parse() {
+    let lights = r#"{"type": "sphere", "center": [0, 3, 0], "radius": 0.5, "radiance": [1, 2, 3]},
+        {"type": "quad", "corner": [-1, 2, -1], "edge_u": [2, 0, 0], "edge_v": [0, 0, 2], "radiance": [4, 4, 4]},
+        {"type": "environment", "radiance": [0.1, 0.1, 0.1]}"#;
+    let loaded = parse_scene(&GOOD.replace(POINT, lights)).unwrap();
+    assert_eq!(
+        loaded.scene.lights[0],
+        LightDesc::Sphere {
+            center: [0.0, 3.0, 0.0],
+            radius: 0.5,
+            radiance: [1.0, 2.0, 3.0]
+        }
+    );
+    assert!(matches!(
+        loaded.scene.lights[2],
+        LightDesc::Environment { .. }
+    ));
 }
 
 #[test]
@@ -110,6 +132,46 @@ fn bad_scenes_name_the_field() {
             "medium.interface",
         ),
         ("\"g\": 0.0", "\"g\": 1.0", "g[0]"),
+        (
+            POINT,
+            r#"{"type": "sphere", "center": [0, 3, 0], "radius": 0, "radiance": [1, 1, 1]}"#,
+            "lights[0].radius: 0 must be positive",
+        ),
+        (
+            POINT,
+            r#"{"type": "sphere", "center": [0, 1.5, 0], "radius": 1, "radiance": [1, 1, 1]}"#,
+            "lights[0]: an area light must lie outside the medium's bounding box",
+        ),
+        (
+            POINT,
+            r#"{"type": "sphere", "center": [0, 3, 0], "radius": 0.5, "radiance": [1, NaN, 1]}"#,
+            "expected value",
+        ),
+        (
+            POINT,
+            r#"{"type": "quad", "corner": [0, 3, 0], "edge_u": [1, 0, 0], "edge_v": [2, 0, 0], "radiance": [1, 1, 1]}"#,
+            "lights[0].edge_v: edge_u and edge_v are parallel",
+        ),
+        (
+            POINT,
+            r#"{"type": "quad", "corner": [0, 3, 0], "edge_u": [1, 0, 0], "edge_v": [0, 0, 1], "radiance": [1, 1e21, 1]}"#,
+            "lights[0].radiance[1]: 1e21 is above 1e20",
+        ),
+        (
+            POINT,
+            r#"{"type": "quad", "corner": [-1, 0, -1], "edge_u": [2, 0, 0], "edge_v": [0, 0, 2], "radiance": [1, 1, 1]}"#,
+            "lights[0]: an area light must lie outside",
+        ),
+        (
+            POINT,
+            r#"{"type": "environment", "radiance": [1, 1, 1]}, {"type": "environment", "radiance": [2, 2, 2]}"#,
+            "lights[1].type: a second environment light",
+        ),
+        (
+            POINT,
+            r#"{"type": "environment", "radiance": [-1, 1, 1]}"#,
+            "lights[0].radiance[0]: negative value -1",
+        ),
         (
             "\"fov_y_deg\": 40",
             "\"fov_y_deg\": 40, \"zoom\": 2",

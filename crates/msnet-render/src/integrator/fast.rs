@@ -129,9 +129,12 @@ impl FastFrame<'_> {
         let scene = self.scene;
         let mut out = PerTerm::<Rgb>::default();
         let surface = scene.nearest_surface(o, d, f64::INFINITY);
-        let t_surf = surface.map_or(f64::INFINITY, |s| s.0);
+        let emitter = scene.nearest_emitter(o, d, surface.map_or(f64::INFINITY, |s| s.0));
+        let surface = surface.filter(|_| emitter.is_none());
+        let t_surf = emitter.or(surface).map_or(f64::INFINITY, |s| s.0);
 
-        // Surfaces seen directly, shadowed by the medium.
+        // Surfaces seen directly, shadowed by the medium; area lights and the environment seen by a camera ray
+        // (a ray off a plane that meets a light is the plane's light sample, counted there).
         timed(
             want[Term::Surface],
             Term::Surface,
@@ -139,18 +142,19 @@ impl FastFrame<'_> {
             &mut scratch.seconds,
             || {
                 let mut v = Rgb::ZERO;
+                let tr = scene
+                    .sigma_t
+                    .map(|s| (-s * scene.length_in_medium(o, d, t_surf)).exp());
                 if let Some((t, i)) = surface {
                     let plane = scene.planes[i];
-                    let cam_len = scene.length_in_medium(o, d, t);
-                    let tr = scene.sigma_t.map(|s| (-s * cam_len).exp());
-                    add_direct_reflection(
-                        &mut v,
-                        scene,
-                        &plane,
-                        o + d * t,
-                        facing_normal(&plane, d),
-                        tr,
-                    );
+                    let at = (&plane, o + d * t, facing_normal(&plane, d));
+                    add_direct_reflection(&mut v, scene, at, tr, false, rng);
+                } else if bounces == 0 {
+                    let radiance = match emitter {
+                        Some((_, i)) => scene.lights[i].radiance_toward(d),
+                        None => scene.environment().unwrap_or(Rgb::ZERO),
+                    };
+                    v += radiance * tr;
                 }
                 v
             },

@@ -34,14 +34,43 @@ impl LightPath {
     }
 }
 
-/// An emitted ray toward the medium: origin, direction and the power it carries (for `n` rays per light).
+/// A direction uniform in the cone from `from` that holds the sphere (`center`, `radius`), and the cone's solid
+/// angle; the whole sphere of directions from inside it.
+fn toward_sphere(from: DVec3, center: DVec3, radius: f64, rng: &mut Pcg64Mcg) -> (DVec3, f64) {
+    let to_c = center - from;
+    let dist = to_c.length();
+    if dist > radius * 1.000_001 {
+        let cos_max = (1.0 - (radius / dist).powi(2)).max(0.0).sqrt();
+        let local = sample_uniform_cone(cos_max, [rng.random(), rng.random()]);
+        (
+            Frame::from_z(to_c / dist).to_world(local),
+            cone_solid_angle(cos_max),
+        )
+    } else {
+        (
+            sample_uniform_sphere([rng.random(), rng.random()]),
+            4.0 * std::f64::consts::PI,
+        )
+    }
+}
+
+/// An emitted ray toward the medium: origin, direction and the power it carries (for `n` rays per light). Rays
+/// are aimed at the medium's bounding sphere (`center`, `radius`): from a point light uniformly in the cone that
+/// holds it; from an area light, from a uniform point of its surface, likewise (power L cos θ × area × cone / n,
+/// none from a quad's back or into a sphere light's own surface); from a directional or environment light, from
+/// a uniform point of the disk that covers the sphere, starting `far` from it (outside every plane).
 fn emit_toward_medium(
     light: &Light,
-    center: DVec3,
-    radius: f64,
+    (center, radius, far): (DVec3, f64, f64),
     n: usize,
     rng: &mut Pcg64Mcg,
 ) -> (DVec3, DVec3, Rgb) {
+    let from_infinity = |direction: DVec3, rng: &mut Pcg64Mcg| {
+        let f = Frame::from_z(direction);
+        center - direction * far
+            + f.to_world(sample_uniform_disk(radius, [rng.random(), rng.random()]))
+    };
+    let disk = std::f64::consts::PI * radius * radius;
     match *light {
         Light::Point {
             position,
@@ -52,22 +81,7 @@ fn emit_toward_medium(
             intensity,
             ..
         } => {
-            let to_c = center - position;
-            let dist = to_c.length();
-            let (dir, solid_angle) = if dist > radius * 1.000_001 {
-                // Uniform in the cone that holds the bounding sphere.
-                let cos_max = (1.0 - (radius / dist).powi(2)).max(0.0).sqrt();
-                let local = sample_uniform_cone(cos_max, [rng.random(), rng.random()]);
-                (
-                    Frame::from_z(to_c / dist).to_world(local),
-                    cone_solid_angle(cos_max),
-                )
-            } else {
-                (
-                    sample_uniform_sphere([rng.random(), rng.random()]),
-                    4.0 * std::f64::consts::PI,
-                )
-            };
+            let (dir, solid_angle) = toward_sphere(position, center, radius, rng);
             let p = if light.emits_along(dir) {
                 intensity.map(|i| i * solid_angle / n as f64)
             } else {
@@ -78,13 +92,40 @@ fn emit_toward_medium(
         Light::Directional {
             direction,
             irradiance,
+        } => (
+            from_infinity(direction, rng),
+            direction,
+            irradiance.map(|e| e * disk / n as f64),
+        ),
+        Light::Environment { radiance } => {
+            let direction = sample_uniform_sphere([rng.random(), rng.random()]);
+            let power = radiance * (4.0 * std::f64::consts::PI * disk / n as f64);
+            (from_infinity(direction, rng), direction, power)
+        }
+        Light::Sphere {
+            center: c,
+            radius: r,
+            radiance,
         } => {
-            // Uniform on the disk facing the light that covers the bounding sphere.
-            let f = Frame::from_z(direction);
-            let o = center - direction * (radius * 2.0 + 1.0)
-                + f.to_world(sample_uniform_disk(radius, [rng.random(), rng.random()]));
-            let area = std::f64::consts::PI * radius * radius;
-            (o, direction, irradiance.map(|e| e * area / n as f64))
+            let normal = sample_uniform_sphere([rng.random(), rng.random()]);
+            let y = c + normal * r;
+            let (dir, solid_angle) = toward_sphere(y, center, radius, rng);
+            let area = 4.0 * std::f64::consts::PI * r * r;
+            let cos = dir.dot(normal).max(0.0);
+            (y, dir, radiance * (cos * area * solid_angle / n as f64))
+        }
+        Light::Quad {
+            corner,
+            edge_u,
+            edge_v,
+            normal,
+            area,
+            radiance,
+        } => {
+            let y = corner + edge_u * rng.random::<f64>() + edge_v * rng.random::<f64>();
+            let (dir, solid_angle) = toward_sphere(y, center, radius, rng);
+            let cos = dir.dot(normal).max(0.0);
+            (y, dir, radiance * (cos * area * solid_angle / n as f64))
         }
     }
 }
@@ -93,10 +134,11 @@ fn emit_toward_medium(
 /// blocked by a plane carry no power but still count in the normalisation.
 pub fn trace_light_paths(scene: &RenderScene, n: usize, rng: &mut Pcg64Mcg) -> Vec<LightPath> {
     let (center, radius) = bounding_sphere(&scene.boundary);
+    let far = 2.0 * (scene.world_radius + center.length() + radius) + 1.0;
     let mut paths = Vec::with_capacity(n * scene.lights.len());
     for light in &scene.lights {
         for _ in 0..n {
-            let (origin, dir, power) = emit_toward_medium(light, center, radius, n, rng);
+            let (origin, dir, power) = emit_toward_medium(light, (center, radius, far), n, rng);
             let Some((t0, t1)) = boundary_interval(&scene.boundary, origin, dir) else {
                 continue;
             };
@@ -105,7 +147,10 @@ pub fn trace_light_paths(scene: &RenderScene, n: usize, rng: &mut Pcg64Mcg) -> V
             } else {
                 t0
             };
-            if start > 0.0 && scene.nearest_surface(origin, dir, start).is_some() {
+            if start > 0.0
+                && (scene.nearest_surface(origin, dir, start).is_some()
+                    || scene.nearest_emitter(origin, dir, start).is_some())
+            {
                 continue;
             }
             let entry = origin + dir * start;

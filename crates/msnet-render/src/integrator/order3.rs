@@ -214,7 +214,7 @@ pub(crate) fn order3_from_entry_samples(
         match &mut emitters {
             Emitters::Lights => {
                 for light in &scene.lights {
-                    let Some(ls) = light.sample_at(outside) else {
+                    let Some(ls) = light.sample_from(outside, rng) else {
                         continue;
                     };
                     let cos = ls.to_light.dot(entry.normal);
@@ -251,9 +251,9 @@ fn light_directions(
     let mut dirs = [DVec3::ZERO; MAX_LIGHT_AXES];
     let mut count = 0;
     if let Emitters::Lights = emitters {
-        for ls in scene.lights.iter().filter_map(|l| l.sample_at(x)) {
-            if count < MAX_LIGHT_AXES && ls.to_light.is_finite() {
-                dirs[count] = ls.to_light;
+        for axis in scene.lights.iter().filter_map(|l| l.axis_from(x)) {
+            if count < MAX_LIGHT_AXES && axis.is_finite() {
+                dirs[count] = axis;
                 count += 1;
             }
         }
@@ -279,7 +279,14 @@ fn plane_light(
     let plane = scene.planes[i];
     let (y, facing) = (outside + w * t, facing_normal(&plane, w));
     let mut radiance = rest(y, facing, i, rng);
-    add_direct_reflection(&mut radiance, scene, &plane, y, facing, Rgb::ONE);
+    add_direct_reflection(
+        &mut radiance,
+        scene,
+        (&plane, y, facing),
+        Rgb::ONE,
+        false,
+        rng,
+    );
     Some((w, radiance * (std::f64::consts::PI * factor)))
 }
 

@@ -4,10 +4,11 @@
 use glam::DVec3;
 use rand_pcg::Pcg64Mcg;
 
-use super::surface::{add_direct_reflection, cosine_bounce, facing_normal};
+use super::surface::{add_direct_reflection, bounce_pdf, cosine_bounce, facing_normal};
 use super::throughput::{SpectralThroughput, continue_path};
 use crate::config::RenderConfig;
 use crate::geometry::boundary_interval;
+use crate::lights::balance_weight;
 use crate::scene::{RenderScene, Rgb};
 use crate::terms::{PerTerm, Term};
 
@@ -73,9 +74,37 @@ pub(crate) struct SurfaceStop {
     pub scatterings: u32,
 }
 
+/// Where the ray being traced was sampled, for crediting the emission it finds on an area or environment light:
+/// the vertex it left, the solid-angle pdf of its direction there (`None` for a camera ray: it is the only
+/// technique that sees a light directly) and the term that vertex's light goes to.
+#[derive(Debug, Clone, Copy)]
+struct RayOrigin {
+    x: DVec3,
+    pdf: Option<f64>,
+    term: Term,
+}
+
+impl RayOrigin {
+    /// The weight of emission found by this ray on light `light` at distance `t` from `x`, against the
+    /// light's own sample at `x` (the balance heuristic; 1 for a camera ray).
+    fn emission_weight(&self, scene: &RenderScene, light: Option<usize>, d: DVec3, t: f64) -> f64 {
+        let Some(p) = self.pdf else { return 1.0 };
+        let light_pdf = match light {
+            Some(i) => scene.lights[i].pdf_toward(self.x, d, t),
+            None => 1.0 / (4.0 * std::f64::consts::PI),
+        };
+        balance_weight(p, light_pdf)
+    }
+}
+
 /// One path from (o, d) within `limits` (roulette from `config`): its contributions sorted by term, and where it
 /// stopped on a surface if `limits` does not bounce.
-/// (96 lines: one loop over the path's events, kept whole; split, its state would travel through every piece.)
+///
+/// Area and environment lights are reached two ways, weighted by the balance heuristic: by the light's sample at
+/// each vertex, and by the next ray (phase or cosine sampled) meeting the light. Where the walk does not trace
+/// the next ray (the last useful scattering, a surface it stops at) the light's sample counts whole.
+/// (A long function: one loop over the path's events, kept whole; split, its state would travel through every
+/// piece.)
 pub(crate) fn walk(
     scene: &RenderScene,
     mut o: DVec3,
@@ -90,15 +119,22 @@ pub(crate) fn walk(
     let mut scatterings = 0u32;
     let mut had_surface = false;
     let last_useful = limits.last_useful_scattering();
+    let mut from = RayOrigin {
+        x: o,
+        pdf: None,
+        term: Term::Surface,
+    };
     // Every iteration moves the path on; 100 000 of them is a path that cannot end (a guard, never reached in tests).
     for depth in 0..100_000 {
         let surface = scene.nearest_surface(o, d, f64::INFINITY);
-        let t_surf = surface.map_or(f64::INFINITY, |s| s.0);
+        let emitter = scene.nearest_emitter(o, d, surface.map_or(f64::INFINITY, |s| s.0));
+        let surface = surface.filter(|_| emitter.is_none());
+        let t_stop = emitter.or(surface).map_or(f64::INFINITY, |s| s.0);
         let mut scattered = false;
         if let Some((t0, t1)) =
-            boundary_interval(&scene.boundary, o, d).filter(|&(t0, _)| t0 < t_surf)
+            boundary_interval(&scene.boundary, o, d).filter(|&(t0, _)| t0 < t_stop)
         {
-            let t_end = t1.min(t_surf);
+            let t_end = t1.min(t_stop);
             let s = beta.free_flight(scene, rng);
             if t0 + s < t_end {
                 if scatterings >= limits.max_scatterings {
@@ -109,20 +145,32 @@ pub(crate) fn walk(
                 scatterings += 1;
                 scattered = true;
                 let term = Term::of_scattering(scatterings, had_surface);
+                let traces_on = scatterings < last_useful;
                 // Next-event estimation to every light.
                 if limits.wants[term] {
                     let b = beta.value();
-                    for (to_light, value) in scene.incident(o) {
-                        let v = b * scene.phase_eval(to_light.dot(d)) * value;
+                    for inc in scene.incident(o, rng) {
+                        let phase = scene.phase_eval(inc.to_light.dot(d));
+                        let w = match inc.pdf {
+                            Some(p) if traces_on => balance_weight(p, phase.mean()),
+                            _ => 1.0,
+                        };
+                        let v = b * phase * inc.value * w;
                         out[term] += v.finite_or_zero();
                     }
                 }
+                let d_in = d;
                 d = beta.scatter_direction(scene, d, rng);
+                from = RayOrigin {
+                    x: o,
+                    pdf: Some(scene.phase_eval(d.dot(d_in)).mean()),
+                    term,
+                };
             } else {
                 let len = t_end - t0;
                 let tr = scene.sigma_t.transmittance(len);
                 beta.step(tr, tr);
-                if t_end < t_surf {
+                if t_end < t_stop {
                     // Left the medium before any surface: continue from the exit point.
                     o += d * t_end;
                     continue_path(&mut beta, depth, config, rng);
@@ -134,6 +182,20 @@ pub(crate) fn walk(
             }
         }
         if !scattered {
+            if surface.is_none() {
+                // The ray ends on an area light or leaves to the environment.
+                let light = emitter.map(|e| e.1);
+                let radiance = match emitter {
+                    Some((_, i)) => scene.lights[i].radiance_toward(d),
+                    None => scene.environment().unwrap_or(Rgb::ZERO),
+                };
+                if limits.wants[from.term] && radiance != Rgb::ZERO {
+                    let t_from = emitter.map_or(f64::INFINITY, |e| (o + d * e.0 - from.x).length());
+                    let w = from.emission_weight(scene, light, d, t_from);
+                    out[from.term] += (beta.value() * radiance * w).finite_or_zero();
+                }
+                break;
+            }
             let Some((t, i)) = surface else { break };
             let plane = scene.planes[i];
             o += d * t;
@@ -143,8 +205,10 @@ pub(crate) fn walk(
             } else {
                 Term::Indirect
             };
+            let traces_on = limits.bounce_surfaces && scatterings < last_useful;
             if limits.wants[term] {
-                add_direct_reflection(&mut out[term], scene, &plane, o, n, beta.value());
+                let at = (&plane, o, n);
+                add_direct_reflection(&mut out[term], scene, at, beta.value(), traces_on, rng);
             }
             had_surface = true;
             if !limits.bounce_surfaces {
@@ -158,6 +222,11 @@ pub(crate) fn walk(
                 return (out, Some(stop));
             }
             d = cosine_bounce(n, rng);
+            from = RayOrigin {
+                x: o,
+                pdf: Some(bounce_pdf(n, d)),
+                term,
+            };
             o += n * scene.ray_offset;
             // The cosine-weighted pdf is the same for every channel.
             beta.step(plane.albedo, Rgb::ONE);

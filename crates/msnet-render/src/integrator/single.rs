@@ -1,13 +1,14 @@
 //! Order 1 of the fast method: single scattering on the camera segment with next-event estimation to every light
-//! (one distance sample per light: equiangular + exponential toward a point light, exponential for a directional
-//! one), exact transmittance to the medium's boundary.
+//! (one distance sample per light: equiangular + exponential toward a point light or an area light's centre,
+//! exponential for a directional or environment light; then one sample of the light), exact transmittance to the
+//! medium's boundary.
 
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
 use super::segment::CameraSegment;
 use crate::sampling::{DistanceSample, Exponential, Mixture};
-use crate::scene::{Light, RenderScene, Rgb};
+use crate::scene::{RenderScene, Rgb};
 
 /// One sample per light of the light scattered once toward the camera along `seg`.
 pub(crate) fn single_scattering(
@@ -20,11 +21,10 @@ pub(crate) fn single_scattering(
     let (o, d) = (seg.o, seg.d);
     let distance = Exponential::new(seg.t0, seg.t1, sigma_bar);
     for light in &scene.lights {
-        let sample = match *light {
-            Light::Point { position, .. } | Light::Spot { position, .. } => {
-                Mixture::new(distance, o, d, position).sample(rng.random(), rng.random())
-            }
-            Light::Directional { .. } => {
+        // Equiangular + exponential toward a light with a position, exponential for lights at infinity.
+        let sample = match light.aim_point() {
+            Some(p) => Mixture::new(distance, o, d, p).sample(rng.random(), rng.random()),
+            None => {
                 let t = distance.sample(rng.random());
                 DistanceSample {
                     t,
@@ -33,7 +33,7 @@ pub(crate) fn single_scattering(
             }
         };
         let x = o + d * sample.t;
-        if let Some(ls) = light.sample_at(x)
+        if let Some(ls) = light.sample_from(x, rng)
             && let Some(tr) = scene.shadow_transmittance(x, &ls)
         {
             let ct = seg.transmittance(scene, sample.t);

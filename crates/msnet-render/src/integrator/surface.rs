@@ -8,6 +8,7 @@ use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
 use crate::geometry::Plane;
+use crate::lights::balance_weight;
 use crate::sampling::sample_cosine_hemisphere;
 use crate::scene::{RenderScene, Rgb};
 
@@ -20,23 +21,36 @@ pub(crate) fn facing_normal(plane: &Plane, d: DVec3) -> DVec3 {
     }
 }
 
-/// Add to `into`, light by light, what the plane reflects at `x` (normal `n`) from every light, times `factor`
-/// (the path's throughput up to the plane): `factor · albedo/π · cos θ_light · (light value with transmittance)`.
+/// Add to `into`, light by light, what the plane reflects at `x` (normal `n`) from one sample of every light,
+/// times `factor` (the path's throughput up to the plane): `factor · albedo/π · cos θ_light · (light value with
+/// transmittance)`. With `mis`, an area light's sample is weighted by the balance heuristic against the cosine
+/// bounce that will also find it ([`bounce_pdf`]); without, the caller's path ends here and the sample counts
+/// whole.
 pub(crate) fn add_direct_reflection(
     into: &mut Rgb,
     scene: &RenderScene,
-    plane: &Plane,
-    x: DVec3,
-    n: DVec3,
+    (plane, x, n): (&Plane, DVec3, DVec3),
     factor: Rgb,
+    mis: bool,
+    rng: &mut Pcg64Mcg,
 ) {
-    for (to_light, value) in scene.incident(x + n * scene.ray_offset) {
-        let cos = to_light.dot(n);
+    for inc in scene.incident(x + n * scene.ray_offset, rng) {
+        let cos = inc.to_light.dot(n);
         if cos > 0.0 {
-            let v = factor * plane.albedo / std::f64::consts::PI * cos * value;
+            let w = match inc.pdf {
+                Some(p) if mis => balance_weight(p, cos * std::f64::consts::FRAC_1_PI),
+                _ => 1.0,
+            };
+            let v = factor * plane.albedo / std::f64::consts::PI * cos * inc.value * w;
             *into += v.finite_or_zero();
         }
     }
+}
+
+/// The solid-angle pdf of [`cosine_bounce`] about `n` for the direction `d`, for weighting what the bounce finds
+/// on an area light against the light's own sample.
+pub(crate) fn bounce_pdf(n: DVec3, d: DVec3) -> f64 {
+    d.dot(n).max(0.0) * std::f64::consts::FRAC_1_PI
 }
 
 /// A cosine-weighted direction off the plane on the side of `n`. The estimator's weight is the albedo (the

@@ -1,0 +1,167 @@
+//! Area and environment lights against exact results:
+//!
+//! - the white furnace: a non-absorbing medium inside a constant environment of radiance L is invisible (every
+//!   camera ray sees L), for the path tracer (light samples and phase-sampled rays weighted by MIS) and for the
+//!   fast method with VRLs for every order (light paths emitted from the environment);
+//! - a sphere light of radius r and radiance L lights every point that sees all of it as a point light of
+//!   intensity π r² L at its centre does: the floor's image is the same;
+//! - a quad light's floor matches the closed-form irradiance of a parallel rectangle, averaged over each pixel's
+//!   area by quadrature.
+//!
+//! Each tolerance is 4 standard errors of the render's image sum (estimated from its frames).
+
+mod common;
+
+use glam::DVec3;
+use msnet_artifacts::scene::parse_scene;
+use msnet_render::{Method, MsSource, RenderScene, Term};
+
+const SIZE: u32 = 8;
+
+fn scene_text(medium: &str, lights: &str, floor: bool) -> String {
+    let floor = if floor { common::FLOOR } else { "" };
+    format!(
+        r#"{{"camera": {{"origin": [0, 0.6, 5], "target": [0, -0.2, 0], "up": [0, 1, 0], "fov_y_deg": 40, "width": {SIZE}, "height": {SIZE}}},
+            "medium": {medium}, "lights": [{lights}] {floor}}}"#
+    )
+}
+
+fn scene(medium: &str, lights: &str, floor: bool) -> RenderScene {
+    RenderScene::new(&parse_scene(&scene_text(medium, lights, floor)).unwrap())
+}
+
+/// The image sum of the given terms over the frames, and its standard error.
+fn image_sum(acc: &msnet_render::Accumulated, terms: &[Term]) -> (f64, f64) {
+    let totals: Vec<f64> = (0..acc.frames)
+        .map(|f| terms.iter().map(|&t| acc.frame_totals[t][f]).sum())
+        .collect();
+    let (m, se) = msnet_render::film::mean_and_stderr(&totals);
+    (m, se.expect("two frames or more"))
+}
+
+const ALL: [Term; 5] = msnet_render::TERMS;
+
+#[test]
+fn a_non_absorbing_medium_in_a_constant_environment_is_invisible() {
+    // Chromatic, optically 1 to 8 mfp in radius; once with one g, once with a g per channel (the hero
+    // channel's phase sampling then weighted by the channels' phase functions).
+    for g in ["0.5", "[0.0, 0.5, 0.8]"] {
+        let medium = format!(
+            r#"{{"sigma_s": [1.0, 3.0, 8.0], "sigma_a": [0, 0, 0], "g": {g}, "boundary": {{"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}}}}"#
+        );
+        let s = scene(
+            &medium,
+            r#"{"type": "environment", "radiance": [1, 1, 1]}"#,
+            false,
+        );
+        let expected = 3.0 * (SIZE * SIZE) as f64;
+        for (method, ms, frames) in [
+            (Method::PathTrace, MsSource::None, 400),
+            (Method::Fast, MsSource::VrlAllOrders, 1500),
+        ] {
+            let acc = common::run(&s, method, &ALL, frames, &ms, 7);
+            let (sum, se) = image_sum(&acc, &ALL);
+            println!("g = {g}, {method:?}: {sum:.3} ± {se:.3} (expected {expected})");
+            assert!(
+                (sum - expected).abs() < 4.0 * se,
+                "g = {g}, {method:?}: the furnace's image sum is {sum:.3} ± {se:.3}, not {expected}"
+            );
+            // The test sees a bias of 3 % of the image (at least 4 standard errors).
+            assert!(se < 0.0075 * expected, "{method:?}: standard error {se}");
+        }
+    }
+}
+
+#[test]
+fn a_sphere_light_lights_the_floor_as_a_point_light_of_intensity_pi_r2_l() {
+    // A small medium far from the light's cone to the floor, so only the floor's direct light is compared; the
+    // light is above the camera's view.
+    let medium = r#"{"sigma_s": [1, 1, 1], "sigma_a": [0.1, 0.1, 0.1], "g": 0, "boundary": {"shape": "sphere", "center": [4, 3, -4], "radius": 0.2}}"#;
+    let (r, l) = (0.4_f64, 3.0_f64);
+    let sphere = scene(
+        medium,
+        &format!(
+            r#"{{"type": "sphere", "center": [0.5, 3.0, 0], "radius": {r}, "radiance": [{l}, {l}, {l}]}}"#
+        ),
+        true,
+    );
+    let i = std::f64::consts::PI * r * r * l;
+    let point = scene(
+        medium,
+        &format!(r#"{{"type": "point", "position": [0.5, 3.0, 0], "intensity": [{i}, {i}, {i}]}}"#),
+        true,
+    );
+    for method in [Method::PathTrace, Method::Fast] {
+        let terms = [Term::Surface];
+        let a = common::run(&sphere, method, &terms, 300, &MsSource::None, 3);
+        let b = common::run(&point, method, &terms, 300, &MsSource::None, 4);
+        let ((sa, ea), (sb, eb)) = (image_sum(&a, &terms), image_sum(&b, &terms));
+        let se = (ea * ea + eb * eb).sqrt();
+        println!("{method:?}: sphere light {sa:.4} ± {ea:.4}, point light {sb:.4} ± {eb:.4}");
+        assert!(
+            (sa - sb).abs() < 4.0 * se,
+            "{method:?}: sphere light {sa:.4}, point light {sb:.4}, {:.1} standard errors apart",
+            (sa - sb).abs() / se
+        );
+        assert!(se < 0.01 * sb, "{method:?}: standard error {se}");
+    }
+}
+
+/// π × the form factor from a point to the rectangle [0, a] × [0, b] parallel to it at height h, one corner
+/// above the point (odd in a and in b, so signed sides add up any rectangle).
+fn corner_irradiance_factor(a: f64, b: f64, h: f64) -> f64 {
+    let (a, b) = (a / h, b / h);
+    let (sa, sb) = ((1.0 + a * a).sqrt(), (1.0 + b * b).sqrt());
+    0.5 * (a / sa * (b / sa).atan() + b / sb * (a / sb).atan())
+}
+
+#[test]
+fn a_quad_light_lights_the_floor_with_the_closed_form_irradiance() {
+    let medium = r#"{"sigma_s": [1, 1, 1], "sigma_a": [0.1, 0.1, 0.1], "g": 0, "boundary": {"shape": "sphere", "center": [4, 3, -4], "radius": 0.2}}"#;
+    // A 1.2 × 0.8 quad facing down at height 3.5 above the floor (y = −1), radiance 2, above the camera's view.
+    let (x0, x1, z0, z1, y, l) = (-0.4, 0.8, -0.6, 0.2, 2.5, 2.0);
+    let light = format!(
+        r#"{{"type": "quad", "corner": [{x0}, {y}, {z0}], "edge_u": [{}, 0, 0], "edge_v": [0, 0, {}], "radiance": [{l}, {l}, {l}]}}"#,
+        x1 - x0,
+        z1 - z0
+    );
+    let s = scene(medium, &light, true);
+    let albedo = 0.5;
+    let h = y - (-1.0);
+    let irradiance = |p: DVec3| {
+        let f = |a: f64, b: f64| corner_irradiance_factor(a, b, h);
+        let (ax, bx, az, bz) = (x0 - p.x, x1 - p.x, z0 - p.z, z1 - p.z);
+        l * (f(bx, bz) - f(ax, bz) - f(bx, az) + f(ax, az))
+    };
+    // The expected image sum: each pixel's value averaged over its area on a 24 × 24 grid.
+    let grid = 24;
+    let mut expected = 0.0;
+    for py in 0..SIZE {
+        for px in 0..SIZE {
+            let mut v = 0.0;
+            for j in 0..grid {
+                for k in 0..grid {
+                    let d = s.camera.direction(
+                        px as f64 + (k as f64 + 0.5) / grid as f64,
+                        py as f64 + (j as f64 + 0.5) / grid as f64,
+                    );
+                    if let Some((t, _)) = s.nearest_surface(s.camera.origin, d, f64::INFINITY) {
+                        v += albedo / std::f64::consts::PI * irradiance(s.camera.origin + d * t);
+                    }
+                }
+            }
+            expected += 3.0 * v / (grid * grid) as f64;
+        }
+    }
+    for method in [Method::PathTrace, Method::Fast] {
+        let terms = [Term::Surface];
+        let acc = common::run(&s, method, &terms, 400, &MsSource::None, 5);
+        let (sum, se) = image_sum(&acc, &terms);
+        println!("{method:?}: {sum:.4} ± {se:.4}, closed form {expected:.4}");
+        assert!(
+            (sum - expected).abs() < 4.0 * se,
+            "{method:?}: {sum:.4} ± {se:.4} against the closed form's {expected:.4}"
+        );
+        assert!(se < 0.01 * expected, "{method:?}: standard error {se}");
+    }
+}
