@@ -2,7 +2,8 @@
 """Whether our path tracer agrees with Mitsuba 3's volumetric path tracer on a scene (a mesh boundary included).
 
 Builds the Mitsuba scene from our scene JSON (index-matched boundary: a `null` BSDF around a homogeneous medium with
-sigma_t and albedo per channel and an isotropic or HG phase; point lights; square diffuse planes as rectangles; the
+sigma_t and albedo per channel and an isotropic or HG phase; point lights, sphere and quad area lights (black
+shapes with an area emitter) and a constant environment; square diffuse planes as rectangles; the
 pinhole camera with its vertical field of view and a box pixel filter), renders it twice with the `scalar_rgb`
 variant's `volpath` (two seeds, SPP samples per pixel each), renders ours twice (`msnet-render --method pt`, seeds 1
 and 2, the same samples), and prints per channel the mean ratio Mitsuba / ours with its standard error, and the
@@ -70,11 +71,31 @@ def mitsuba_scene(scene, scene_dir, size, spp, seed):
                     'film': {'type': 'hdrfilm', 'width': size, 'height': size, 'rfilter': {'type': 'box'},
                              'pixel_format': 'rgb'}},
          'medium_shape': shape}
+    black = {'type': 'diffuse', 'reflectance': {'type': 'rgb', 'value': [0, 0, 0]}}
     for i, light in enumerate(scene.get('lights', [])):
-        if light['type'] != 'point':
-            raise SystemExit(f"light {i}: only point lights in this check")
-        d[f'light{i}'] = {'type': 'point', 'position': light['position'],
-                          'intensity': {'type': 'rgb', 'value': light['intensity']}}
+        kind = light['type']
+        if kind == 'point':
+            d[f'light{i}'] = {'type': 'point', 'position': light['position'],
+                              'intensity': {'type': 'rgb', 'value': light['intensity']}}
+        elif kind == 'sphere':
+            # Ours are opaque and black apart from their emission.
+            d[f'light{i}'] = {'type': 'sphere', 'center': light['center'], 'radius': light['radius'],
+                              'bsdf': black,
+                              'emitter': {'type': 'area', 'radiance': {'type': 'rgb', 'value': light['radiance']}}}
+        elif kind == 'quad':
+            # Mitsuba's rectangle [-1, 1]^2 in z = 0 emits toward +z: map it onto corner + a u + b v.
+            u, v = np.array(light['edge_u'], dtype=float), np.array(light['edge_v'], dtype=float)
+            n = np.cross(u, v)
+            n /= np.linalg.norm(n)
+            centre = np.array(light['corner'], dtype=float) + (u + v) / 2
+            m = np.identity(4)
+            m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = u / 2, v / 2, n, centre
+            d[f'light{i}'] = {'type': 'rectangle', 'to_world': mi.ScalarTransform4f(m.tolist()), 'bsdf': black,
+                              'emitter': {'type': 'area', 'radiance': {'type': 'rgb', 'value': light['radiance']}}}
+        elif kind == 'environment':
+            d[f'light{i}'] = {'type': 'constant', 'radiance': {'type': 'rgb', 'value': light['radiance']}}
+        else:
+            raise SystemExit(f"light {i}: {kind} lights are not in this check")
     for i, s in enumerate(scene.get('surfaces', [])):
         n = np.array(s['normal'], dtype=float)
         n /= np.linalg.norm(n)

@@ -26,8 +26,6 @@ pub struct Needs {
     /// Whether light can pass between the planes and the medium or between two planes (the indirect term): a
     /// plane and a scattering medium, or two planes.
     pub indirect: bool,
-    /// Whether the fast method renders this boundary (not a mesh yet: the path tracer alone does).
-    pub fast_method: bool,
 }
 
 /// The pure part of the plan: what the scene needs.
@@ -42,13 +40,8 @@ pub fn scene_needs(loaded: &LoadedScene) -> Needs {
         order3_share,
         order3: scattering && order3_share >= MS_NEGLIGIBLE,
         indirect: (scattering && planes > 0) || planes > 1,
-        fast_method: !matches!(loaded.scene.medium.boundary, Boundary::Mesh { .. }),
     }
 }
-
-/// Why the pipeline renders a mesh scene by path tracing alone.
-pub const NO_FAST_METHOD: &str =
-    "the fast method does not render a mesh boundary yet: path tracing only";
 
 /// A render of the error-against-time series: its name and msnet-render flags.
 pub type Method = (&'static str, Vec<String>);
@@ -64,9 +57,7 @@ pub fn render_methods(
     let flags = |f: &[&str]| f.iter().map(|v| v.to_string()).collect::<Vec<_>>();
     let mut methods = vec![("pt", flags(&["--method", "pt"]))];
     let mut skips = Vec::new();
-    if !needs.fast_method {
-        skips.push(("every fast method", NO_FAST_METHOD));
-    } else if needs.order3 {
+    if needs.order3 {
         // VRLs for all orders (Novák et al. 2012): the paper's comparison, no precomputation.
         // One light path per frame: every path carries all its bounces as VRLs, so a frame of 64 would take
         // minutes in an optically thick medium and overshoot the smallest time budget.
@@ -168,7 +159,7 @@ pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
             "a sphere: one image about the tilted tangent plane; k and the tilt blend calibrated by precompute against an exact simulation of this sphere (total and exit distribution), k carried to oblique beams by the same simulation at five incidence angles; z_b following the Milne depth profile; each source's beam cut where it leaves the medium; in table.json"
         }
         Boundary::Mesh { .. } => {
-            "a triangle mesh: the fast method does not render meshes yet (the path tracer does)"
+            "a triangle mesh: one image about the tilted tangent plane at the boundary point nearest the receiver (found through the mesh's hierarchy); k and the tilt blend calibrated by precompute against an exact simulation of a sphere of the mesh's mean chord 4V/S (radius 3/4 of it), k carried to oblique beams at five incidence angles; z_b following the Milne depth profile; each source's beam cut where it leaves the medium; camera-driven entry points from probe lines with every crossing of the mesh as a candidate; in table.json"
         }
         Boundary::Box { .. } => {
             "a box: images about the entry face and the receiver's two nearest faces, and their wedges; k calibrated by precompute against an exact half-space simulation, at normal and five oblique incidence angles; z_b following the Milne depth profile; each source's beam cut where it leaves the medium; in table.json"

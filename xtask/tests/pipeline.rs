@@ -244,9 +244,10 @@ fn absorbing_and_thin_scenes_skip_what_they_do_not_need() {
     }
 }
 
-/// A mesh scene (its file named relative to the scene) runs the path tracer alone, and says why.
+/// A mesh scene (its file named relative to the scene) runs the whole pipeline: the table sized and calibrated
+/// for it (a sphere of its mean chord), and the fast method beside the path tracer.
 #[test]
-fn a_mesh_scene_is_path_traced_and_its_plan_says_why() {
+fn a_mesh_scene_runs_the_whole_pipeline() {
     let file = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../fixtures/scenes/mesh-sphere.json"
@@ -266,11 +267,12 @@ fn a_mesh_scene_is_path_traced_and_its_plan_says_why() {
         out.to_str().unwrap(),
     ]);
     let p = plan(&out);
-    assert!(status(&p, "precompute").contains("mesh boundary"), "{p:?}");
-    assert!(
-        status(&p, "every fast method").contains("mesh boundary"),
-        "{p:?}"
-    );
+    assert_eq!(status(&p, "precompute"), "run", "{p:?}");
     assert_eq!(status(&p, "pt 0.1 s"), "run", "{p:?}");
-    assert!(!p.iter().any(|s| s.0.starts_with("vrl")), "{p:?}");
+    assert_eq!(status(&p, "vrl+network 0.1 s"), "run", "{p:?}");
+    let table: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("table/table.json")).unwrap())
+            .unwrap();
+    let method = table["boundary-calibration"]["method"].as_str().unwrap();
+    assert!(method.contains("mean chord"), "{method}");
 }

@@ -2,9 +2,12 @@
 //! `RAYON_NUM_THREADS=1`; every query is single-threaded anyway):
 //!
 //! - `closest_hit/{sphere_131k,torus_110k}`: closest hits per second of 4 096 rays from a sphere of radius 3 toward
-//!   random points inside radius 1, on the unit sphere as 131 072 triangles and a torus of 110 592;
+//!   random points inside radius 1, on the unit sphere as 131 072 triangles and a torus of 110 592, and on the
+//!   torus fixture's 9 216 (whose hierarchy fits in the core's cache);
 //! - `closest_hit/analytic_sphere`: the same rays against the sphere in closed form (`boundary_interval`);
 //! - `first_interval/sphere_131k`: the renderer's query, the first interval in the medium (two hits);
+//! - `torus_9k/all_intervals`: every interval of the same rays through the torus fixture by one traversal (the
+//!   entry points' probe lines), and `torus_9k/nearest`: the nearest surface point of points near the torus;
 //! - `load_obj/sphere_131k`: reading, welding and checking that mesh from an OBJ file (triangles per second);
 //!   `load_obj/sphere_131k_hierarchy`: building its hierarchy.
 
@@ -29,9 +32,10 @@ fn rays(n: usize) -> Vec<(DVec3, DVec3)> {
 
 fn bench(c: &mut Criterion) {
     let rays = rays(4096);
-    let meshes: [(&str, TriangleMesh); 2] = [
+    let meshes: [(&str, TriangleMesh); 3] = [
         ("sphere_131k", tessellated_sphere([0.0; 3], 1.0, 7)),
         ("torus_110k", torus([0.0; 3], 0.7, 0.3, 384, 144)),
+        ("torus_9k", torus([0.0; 3], 1.0, 0.4, 96, 48)),
     ];
     let mut g = c.benchmark_group("closest_hit");
     g.throughput(Throughput::Elements(rays.len() as u64));
@@ -66,6 +70,32 @@ fn bench(c: &mut Criterion) {
             rays.iter()
                 .filter_map(|&(o, d)| shape.first_interval(o, d))
                 .count()
+        })
+    });
+    g.finish();
+
+    // The fast method's queries on the torus fixture: every interval of a line (the entry points' probes), and
+    // the nearest surface point of a receiver (its boundary normal and depth).
+    let torus = MeshShape::new(&meshes[2].1);
+    let mut g = c.benchmark_group("torus_9k");
+    g.throughput(Throughput::Elements(rays.len() as u64));
+    g.bench_function("all_intervals", |b| {
+        let mut out = Vec::new();
+        b.iter(|| {
+            rays.iter()
+                .map(|&(o, d)| {
+                    out.clear();
+                    torus.intervals_from_outside(o, d, &mut out);
+                    out.len()
+                })
+                .sum::<usize>()
+        })
+    });
+    g.bench_function("nearest", |b| {
+        b.iter(|| {
+            rays.iter()
+                .map(|&(o, d)| torus.nearest(o + d * 2.5).1)
+                .sum::<f64>()
         })
     });
     g.finish();

@@ -88,6 +88,23 @@ pub fn line_hits(boundary: &Shape, q: DVec3, a: DVec3) -> Option<(DVec3, DVec3)>
     Some((origin + a * t0, origin + a * t1))
 }
 
+/// Every point where the whole line through `q` along `a` (unit) crosses the boundary, in the order of `a`: two
+/// for a sphere or a box ([`line_hits`]), any even number for a mesh (a torus up to four).
+pub fn all_line_hits(boundary: &Shape, q: DVec3, a: DVec3) -> Vec<DVec3> {
+    let Shape::Mesh(mesh) = boundary else {
+        return line_hits(boundary, q, a).map_or_else(Vec::new, |(h0, h1)| vec![h0, h1]);
+    };
+    let (center, radius) = bounding_sphere(boundary);
+    let back = (q - center).dot(a).abs() + 2.0 * radius + 1.0;
+    let origin = q - a * back;
+    let mut intervals = Vec::new();
+    mesh.intervals_from_outside(origin, a, &mut intervals);
+    intervals
+        .iter()
+        .flat_map(|&(t0, t1)| [origin + a * t0, origin + a * t1])
+        .collect()
+}
+
 /// For a point `p` on the boundary, the line's other hit along ±`a` (unit): on a sphere p − 2((p − c)·a) a, a
 /// dot product instead of an intersection (a tangent line gives p again); on a box or a mesh the farther of
 /// [`line_hits`]' two points, `None` where that line only grazes it.

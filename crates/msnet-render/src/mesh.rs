@@ -79,7 +79,12 @@ pub struct MeshShape {
     pub size: f64,
     pub volume: f64,
     pub area: f64,
+    /// Unique per hierarchy built (clones share it: they answer alike), the key of the per-thread memos.
+    id: u64,
 }
+
+/// The next [`MeshShape`]'s id.
+static NEXT_MESH_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// Largest triangles per leaf.
 const LEAF_TRIANGLES: usize = 4;
@@ -130,6 +135,7 @@ impl MeshShape {
             size: (max - min).max_element(),
             volume: mesh.volume,
             area: mesh.area,
+            id: NEXT_MESH_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         }
     }
 
@@ -199,6 +205,83 @@ impl MeshShape {
         best
     }
 
+    /// Every crossing of the ray o + t d with t in (t_min, t_max), by one traversal without pruning (a closed mesh
+    /// has few along a line): (t, whether the ray enters there), sorted by t.
+    fn crossings(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        (t_min, t_max): (f64, f64),
+        hits: &mut Vec<(f64, bool)>,
+    ) {
+        let ray = WatertightRay::new(o, d);
+        let inv = d.recip();
+        let mut stack = [0u32; 128];
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let node = &self.nodes[stack[top] as usize];
+            for i in 0..2 {
+                if box_entry(node.lo[i], node.hi[i], o, inv, t_min, t_max).is_none() {
+                    continue;
+                }
+                if node.count[i] == 0 {
+                    stack[top] = node.child[i];
+                    top += 1;
+                    continue;
+                }
+                let first = node.child[i];
+                for k in first..first + u32::from(node.count[i]) {
+                    let tri = &self.triangles[k as usize];
+                    if let Some(t) = ray.hit(tri, t_min, t_max) {
+                        hits.push((t, tri.n.dot(d) < 0.0));
+                    }
+                }
+            }
+        }
+        hits.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+
+    /// The intervals of sorted `crossings` for a ray that starts inside (`inside`) or outside: a pass from outside
+    /// to inside opens an interval, the next pass out closes it (a second crossing the same way, where the ray
+    /// meets a shared edge, is passed over); an interval shorter than 1e-12 of the mesh's size is a graze, as in
+    /// [`Self::first_interval`].
+    fn pair_crossings(&self, crossings: &[(f64, bool)], inside: bool, mut f: impl FnMut(f64, f64)) {
+        let mut entry = inside.then_some(0.0);
+        for &(t, entering) in crossings {
+            match (entry, entering) {
+                (None, true) => entry = Some(t),
+                (Some(t0), false) => {
+                    if t - t0 > 1e-12 * self.size {
+                        f(t0, t);
+                    }
+                    entry = None;
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// Every interval of the ray o + t d (t ≥ 0) inside the medium, in order, by one traversal that collects every
+    /// crossing ([`Self::crossings`], [`Self::pair_crossings`]). The origin must be outside.
+    pub fn intervals_from_outside(&self, o: DVec3, d: DVec3, out: &mut Vec<(f64, f64)>) {
+        let mut hits = Vec::new();
+        self.crossings(o, d, (0.0, f64::INFINITY), &mut hits);
+        self.pair_crossings(&hits, false, |a, b| out.push((a, b)));
+    }
+
+    /// The length of o + t d, t in [0, t_max], inside the medium, by one traversal: the ray starts inside where
+    /// its first crossing leaves the medium (crossings within [`Self::self_hit_distance`] of the origin are the
+    /// surface it starts on, as in [`Self::first_interval`]).
+    pub fn length_inside(&self, o: DVec3, d: DVec3, t_max: f64) -> f64 {
+        let mut hits = Vec::new();
+        self.crossings(o, d, (self.self_hit_distance(), f64::INFINITY), &mut hits);
+        let inside = hits.first().is_some_and(|h| !h.1);
+        let mut length = 0.0;
+        self.pair_crossings(&hits, inside, |a, b| length += (b.min(t_max) - a).max(0.0));
+        length
+    }
+
     /// Hits closer than this to a ray's origin are the surface the ray leaves (a point on it, rounded to either
     /// side), not a crossing: 1e-9 of the mesh's size.
     pub fn self_hit_distance(&self) -> f64 {
@@ -227,6 +310,11 @@ impl MeshShape {
 
     /// Whether `p` is inside: a ray from it (in a direction irrational to every axis) first leaves the medium.
     pub fn inside(&self, p: DVec3) -> bool {
+        let key = (self.id, p.to_array().map(f64::to_bits));
+        INSIDE.with(|m| m.borrow_mut().get_or(key, || self.inside_uncached(p)))
+    }
+
+    fn inside_uncached(&self, p: DVec3) -> bool {
         let d = DVec3::new(0.577_350_3, 0.577_350_2, 0.577_350_4).normalize();
         self.closest_hit(p, d, 0.0, f64::INFINITY, Facing::Any)
             .is_some_and(|h| !h.entering)
@@ -237,8 +325,16 @@ impl MeshShape {
         self.triangles[triangle as usize].n
     }
 
-    /// The nearest point of the surface to `p`, its distance and the outward normal of its triangle.
+    /// The nearest point of the surface to `p`, its distance and the outward normal of its triangle. The fast
+    /// method asks this of the same point several times in a row (the receiver's normal, its depth, its images),
+    /// so the last few answers are kept per thread ([`Memo`]).
     pub fn nearest(&self, p: DVec3) -> (DVec3, f64, DVec3) {
+        let key = (self.id, p.to_array().map(f64::to_bits));
+        NEAREST.with(|m| m.borrow_mut().get_or(key, || self.nearest_uncached(p)))
+    }
+
+    /// [`Self::nearest`] by one traversal: children nearer to p first, so that the bound tightens early.
+    fn nearest_uncached(&self, p: DVec3) -> (DVec3, f64, DVec3) {
         let mut best = (p, f64::INFINITY, DVec3::Z);
         let mut stack = [(0u32, 0.0f64); 128];
         let mut top = 1;
@@ -249,16 +345,15 @@ impl MeshShape {
                 continue;
             }
             let node = &self.nodes[index as usize];
-            for i in 0..2 {
+            let gaps = [0, 1].map(|i| {
                 let lo = DVec3::from_array(node.lo[i].map(f64::from));
                 let hi = DVec3::from_array(node.hi[i].map(f64::from));
-                let gap = (lo - p).max(p - hi).max(DVec3::ZERO).length();
-                if !(gap < best.1) {
-                    continue;
-                }
-                if node.count[i] == 0 {
-                    stack[top] = (node.child[i], gap);
-                    top += 1;
+                (lo - p).max(p - hi).max(DVec3::ZERO).length()
+            });
+            let order = if gaps[1] < gaps[0] { [1, 0] } else { [0, 1] };
+            // Leaves now, nearer first; interior children onto the stack, the nearer on top.
+            for &i in &order {
+                if node.count[i] == 0 || !(gaps[i] < best.1) {
                     continue;
                 }
                 let first = node.child[i] as usize;
@@ -270,9 +365,52 @@ impl MeshShape {
                     }
                 }
             }
+            for &i in order.iter().rev() {
+                if node.count[i] == 0 && gaps[i] < best.1 {
+                    stack[top] = (node.child[i], gaps[i]);
+                    top += 1;
+                }
+            }
         }
         best
     }
+}
+
+/// The last few answers of a query per thread, keyed by the mesh's id and the query point's bits: a pure
+/// function's memo, so every answer is the one the query computes.
+struct Memo<V: Copy> {
+    entries: [Option<(MemoKey, V)>; MEMO_ENTRIES],
+    next: usize,
+}
+
+type MemoKey = (u64, [u64; 3]);
+
+/// Entries of a [`Memo`]: a receiver and an entry point, each asked about a few times.
+const MEMO_ENTRIES: usize = 4;
+
+impl<V: Copy> Memo<V> {
+    const fn new() -> Self {
+        Self {
+            entries: [None; MEMO_ENTRIES],
+            next: 0,
+        }
+    }
+
+    fn get_or(&mut self, key: MemoKey, compute: impl FnOnce() -> V) -> V {
+        if let Some((_, v)) = self.entries.iter().flatten().find(|e| e.0 == key) {
+            return *v;
+        }
+        let v = compute();
+        self.entries[self.next] = Some((key, v));
+        self.next = (self.next + 1) % MEMO_ENTRIES;
+        v
+    }
+}
+
+thread_local! {
+    static NEAREST: std::cell::RefCell<Memo<(DVec3, f64, DVec3)>> =
+        const { std::cell::RefCell::new(Memo::new()) };
+    static INSIDE: std::cell::RefCell<Memo<bool>> = const { std::cell::RefCell::new(Memo::new()) };
 }
 
 /// Build the subtree over `order[..]` (triangles by index into `triangles`; `offset` is where `order` starts in the

@@ -123,21 +123,12 @@ impl RenderScene {
     /// Length of the segment o + t d, t ∈ [0, t_max], inside the medium: every interval of it (a mesh need not
     /// be convex).
     pub fn length_in_medium(&self, o: DVec3, d: DVec3, t_max: f64) -> f64 {
-        let mut length = 0.0;
-        let mut from = 0.0;
-        // Each interval starts past the last one's end; a closed mesh has finitely many.
-        while let Some((a, b)) = boundary_interval(&self.boundary, o + d * from, d) {
-            let (a, b) = (from + a, from + b);
-            if a >= t_max {
-                break;
-            }
-            length += (b.min(t_max) - a).max(0.0);
-            if !matches!(self.boundary, Shape::Mesh(_)) || b >= t_max {
-                break;
-            }
-            from = b;
+        if let Shape::Mesh(mesh) = &self.boundary {
+            return mesh.length_inside(o, d, t_max);
         }
-        length
+        boundary_interval(&self.boundary, o, d)
+            .filter(|&(a, _)| a < t_max)
+            .map_or(0.0, |(a, b)| (b.min(t_max) - a).max(0.0))
     }
 
     /// Nearest area light hit before `t_max`: (t, light index).

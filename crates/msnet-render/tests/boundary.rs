@@ -24,7 +24,7 @@ fn fixture(name: &str, size: u32) -> (RenderScene, msnet_artifacts::scene::Loade
 
 /// The scene's table as msnet-precompute makes it (extent = the medium's diameter in mfp, walks ended beyond it)
 /// on a small grid, and its boundary calibration as msnet-precompute makes it (on a sphere, the sphere's: k and
-/// the tilt blend; on a box, the half-space's k; both with the Milne depth profile, which [`order3`] renders
+/// the tilt blend; on a mesh, those of the sphere of its mean chord; on a box, the half-space's k; both with the Milne depth profile, which [`order3`] renders
 /// with), as the default image model.
 fn table_for(loaded: &msnet_artifacts::scene::LoadedScene, photons: u64) -> (Table, BoundaryModel) {
     let albedo = loaded.medium.albedo().0;
@@ -45,7 +45,10 @@ fn table_for(loaded: &msnet_artifacts::scene::LoadedScene, photons: u64) -> (Tab
         Boundary::Sphere { radius, .. } => Canonical::Sphere {
             radius: radius * sigma_t[c],
         },
-        Boundary::Box { .. } | Boundary::Mesh { .. } => Canonical::HalfSpace {
+        Boundary::Mesh { .. } => Canonical::Sphere {
+            radius: 0.75 * loaded.filled().mean_chord() * sigma_t[c],
+        },
+        Boundary::Box { .. } => Canonical::HalfSpace {
             kill_radius: config.kill_radius[c],
         },
     });
@@ -396,5 +399,36 @@ fn the_fast_methods_whole_image_of_the_milk_sphere_is_within_ten_percent() {
         let (r, e) = ratio(fast[c], pt[c]);
         println!("milk sphere whole image, channel {c}: fast / path tracer = {r:.3} ± {e:.3}");
         assert!((r - 1.0).abs() < 0.10 + 3.0 * e, "channel {c}: {r} ± {e}");
+    }
+}
+
+/// The fast method's order 3+ on the unit sphere as 8 192 triangles is the analytic sphere's, within the two
+/// renders' standard errors, with the same table and image model: camera-driven entry points drawn from every
+/// crossing of the mesh's probe lines, and the light paths' entry points (one path per interval of a ray).
+#[test]
+fn the_fast_method_renders_the_tessellated_sphere_as_the_analytic_sphere() {
+    let (analytic, loaded) = fixture("milk-sphere", 12);
+    let (mesh, _) = fixture("mesh-sphere", 12);
+    let (table, images) = table_for(&loaded, 20_000);
+    let ms = MsSource::Table(Box::new(table));
+    for (sources, frames) in [
+        (SourceSampling::Camera { samples: 4 }, 400),
+        (SourceSampling::LightPaths, 256),
+    ] {
+        let a = order3(&analytic, &ms, images, sources, frames, 21);
+        let b = order3(&mesh, &ms, images, sources, frames, 22);
+        // Light paths are shared by a frame's pixels: the image sum's error from the frames' spread.
+        let (sa, sb, se) = common::image_sums(&a, &b, Term::Order3Plus);
+        let z = (sa - sb) / se;
+        println!("{sources:?}: analytic {sa:.4}, mesh {sb:.4}, z = {z:+.2}");
+        assert!(
+            z.abs() < 4.0,
+            "{sources:?}: the mesh is {z:.2} standard errors off"
+        );
+        // Sensitive to a difference of 12 % (4 standard errors of at most 3 %).
+        assert!(
+            se < 0.03 * sa,
+            "{sources:?}: standard error {se:.4} of {sa:.4}"
+        );
     }
 }

@@ -18,7 +18,10 @@
 //!
 //! with f₂ the planar density of the offset; the last factor needs the other hit of each axis's line through p.
 //! A line through a convex body meets its boundary exactly twice (once at a tangent, a set of measure zero), so
-//! the density is exact for spheres and boxes.
+//! the density is exact for spheres and boxes. A line through a mesh may cross it 2k times (a torus up to four):
+//! every crossing is a candidate, the preferred one by the same rule taken with [`NEAR_HIT`] and the others
+//! sharing the rest equally, and the density evaluates that rule on each axis's whole line through p, so it
+//! stays exact.
 //!
 //! **Probes toward the light.** In a forward-scattering medium J is peaked along the beam, so a receiver is lit
 //! mostly from the entry point where the straight line toward the light crosses the boundary, which can be the far
@@ -49,7 +52,8 @@ use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
 use crate::geometry::{
-    boundary_interval, boundary_normal, distance_to_boundary, line_hits, other_line_hit,
+    Shape, all_line_hits, boundary_interval, boundary_normal, distance_to_boundary, line_hits,
+    other_line_hit,
 };
 use crate::scene::RenderScene;
 
@@ -274,11 +278,20 @@ pub(crate) fn sample_entry_point(
     let r = axes.sample_radius(a, profile, scale, [u[0], u[1], u[2], lobe_u]);
     let phi = 2.0 * std::f64::consts::PI * rng.random::<f64>();
     let q = x + (e1 * phi.cos() + e2 * phi.sin()) * r;
-    let (h0, h1) = line_hits(&scene.boundary, q, axis)?;
-    let p = if rng.random::<f64>() < choice_probability(rule, x, h0, h1) {
-        h0
+    let p = if let Shape::Mesh(_) = scene.boundary {
+        pick_of_many(
+            &all_line_hits(&scene.boundary, q, axis),
+            rule,
+            x,
+            rng.random(),
+        )?
     } else {
-        h1
+        let (h0, h1) = line_hits(&scene.boundary, q, axis)?;
+        if rng.random::<f64>() < choice_probability(rule, x, h0, h1) {
+            h0
+        } else {
+            h1
+        }
     };
     let normal = boundary_normal(&scene.boundary, p);
     let pdf_area = entry_pdf(scene, profile, scale, &axes, x, p, normal);
@@ -289,9 +302,58 @@ pub(crate) fn sample_entry_point(
     })
 }
 
-/// The probability that a probe along `a` through p picks p: p is one of the line's two hits, chosen by `rule`.
-/// A line that only grazes the boundary gives ½.
+/// The rank of hit `h` under `rule` (smaller is preferred): the distance to x, or for [`HitRule::Along`] minus
+/// the parameter along the axis.
+fn rank_key(rule: HitRule, x: DVec3, h: DVec3) -> f64 {
+    match rule {
+        HitRule::Nearer => (h - x).length(),
+        HitRule::Along(a) => -(h - x).dot(a),
+    }
+}
+
+/// The probability of hit `i` of a mesh's line through `hits` (any even number of them): [`NEAR_HIT`] for the
+/// preferred one under `rule`, the rest shared equally by the others, 1 for a single hit. Two hits give the
+/// convex shapes' rule ([`choice_probability`]) but for exact ties, which have measure zero on a mesh.
+fn many_choice_probability(hits: &[DVec3], i: usize, rule: HitRule, x: DVec3) -> f64 {
+    if hits.len() < 2 {
+        return 1.0;
+    }
+    let best = (0..hits.len())
+        .min_by(|&a, &b| rank_key(rule, x, hits[a]).total_cmp(&rank_key(rule, x, hits[b])))
+        .unwrap_or(0);
+    if i == best {
+        NEAR_HIT
+    } else {
+        (1.0 - NEAR_HIT) / (hits.len() - 1) as f64
+    }
+}
+
+/// One of a mesh line's hits drawn by [`many_choice_probability`] from the uniform `u`.
+fn pick_of_many(hits: &[DVec3], rule: HitRule, x: DVec3, u: f64) -> Option<DVec3> {
+    let mut acc = 0.0;
+    for (i, &h) in hits.iter().enumerate() {
+        acc += many_choice_probability(hits, i, rule, x);
+        if u < acc {
+            return Some(h);
+        }
+    }
+    hits.last().copied()
+}
+
+/// The probability that a probe along `a` through p picks p: p is one of the line's hits (two on a sphere or a
+/// box), chosen by `rule`. A line that only grazes the boundary gives ½.
 fn hit_choice_probability(scene: &RenderScene, x: DVec3, p: DVec3, a: DVec3, rule: HitRule) -> f64 {
+    if let Shape::Mesh(_) = scene.boundary {
+        let hits = all_line_hits(&scene.boundary, p, a);
+        let Some(i) = (0..hits.len()).min_by(|&i, &j| {
+            (hits[i] - p)
+                .length_squared()
+                .total_cmp(&(hits[j] - p).length_squared())
+        }) else {
+            return 0.5;
+        };
+        return many_choice_probability(&hits, i, rule, x);
+    }
     match other_line_hit(&scene.boundary, p, a) {
         Some(other) => choice_probability(rule, x, p, other),
         None => 0.5,

@@ -16,12 +16,11 @@ use super::order3::{
     order3_from_scattering_vertices,
 };
 use super::path::{PathLimits, walk};
-use super::segment::CameraSegment;
+use super::segment::{CameraSegment, camera_segments};
 use super::single::single_scattering;
 use super::surface::{add_direct_reflection, facing_normal};
 use super::vrl::lit_by_vrls;
 use crate::config::{IndirectEstimator, LowOrders, MsSource, RenderConfig, SourceSampling};
-use crate::geometry::boundary_interval;
 use crate::scene::{RenderScene, Rgb};
 use crate::terms::{PerTerm, Term};
 
@@ -159,16 +158,16 @@ impl FastFrame<'_> {
                 v
             },
         );
-        let seg = boundary_interval(&scene.boundary, o, d)
-            .filter(|&(t0, _)| t0 < t_surf)
-            .map(|(t0, t1)| CameraSegment {
-                o,
-                d,
-                t0,
-                t1: t1.min(t_surf),
-            });
-        if let Some(seg) = &seg {
-            self.low_orders(seg, want, bounces, rng, &mut out, &mut scratch.seconds);
+        let segments = camera_segments(scene, o, d, t_surf);
+        for (i, seg) in segments.iter().enumerate() {
+            self.low_orders(
+                (seg, i == 0),
+                want,
+                bounces,
+                rng,
+                &mut out,
+                &mut scratch.seconds,
+            );
             self.order3(seg, want, bounces, rng, &mut out, scratch);
         }
         if want[Term::Indirect] && !scene.planes.is_empty() {
@@ -178,7 +177,7 @@ impl FastFrame<'_> {
                     let limits = PathLimits::for_terms(PerTerm::from_fn(|t| t == Term::Indirect));
                     walk(scene, o, d, self.config, &limits, rng).0[Term::Indirect]
                 }
-                _ => self.indirect((o, d), surface, seg.as_ref(), bounces, rng, scratch),
+                _ => self.indirect((o, d), surface, &segments, bounces, rng, scratch),
             };
             out[Term::Indirect] += v;
             scratch.seconds.add(Term::Indirect, clock, 1.0);
@@ -186,12 +185,12 @@ impl FastFrame<'_> {
         out
     }
 
-    /// Orders 1 and 2 on the camera segment, by the configured estimator; rays that left a plane (`bounces` > 0)
+    /// Orders 1 and 2 on the camera segment (`first`: the ray's first), by the configured estimator; rays that left a plane (`bounces` > 0)
     /// always take a camera walk: one walk costs what one VRL evaluation costs, while the VRL estimator loops
     /// over every light path of the frame, and each such ray is averaged with many others anyway.
     fn low_orders(
         &self,
-        seg: &CameraSegment,
+        (seg, first): (&CameraSegment, bool),
         want: &PerTerm<bool>,
         bounces: u32,
         rng: &mut Pcg64Mcg,
@@ -214,6 +213,8 @@ impl FastFrame<'_> {
                     lit_by_vrls(scene, self.paths, seg, sigma_bar, config.vrl_sampling, rng)
                 });
             }
+            // The walk follows the camera ray through all of its segments: once, from the first.
+            LowOrders::Path if !first => {}
             LowOrders::Path => {
                 let wants =
                     PerTerm::from_fn(|t| matches!(t, Term::Order1 | Term::Order2) && want[t]);

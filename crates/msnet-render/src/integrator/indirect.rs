@@ -64,14 +64,14 @@ impl FastFrame<'_> {
         &self,
         (o, d): (DVec3, DVec3),
         surface: Option<(f64, usize)>,
-        seg: Option<&CameraSegment>,
+        segments: &[CameraSegment],
         bounces: u32,
         rng: &mut Pcg64Mcg,
         scratch: &mut FastScratch,
     ) -> Rgb {
         let mut v = Rgb::ZERO;
-        if let Some(seg) = seg {
-            v += self.planes_then_medium(seg, bounces, rng, scratch);
+        for (i, seg) in segments.iter().enumerate() {
+            v += self.planes_then_medium(seg, i == 0, bounces, rng, scratch);
         }
         if let Some((t, i)) = surface {
             let plane = &self.scene.planes[i];
@@ -83,10 +83,12 @@ impl FastFrame<'_> {
         v
     }
 
-    /// Part (2) of the module docs: light from the planes that scatters in the medium before reaching `seg`.
+    /// Part (2) of the module docs: light from the planes that scatters in the medium before reaching `seg`
+    /// (the camera walk, which follows the ray through all its segments, from the `first` one only).
     fn planes_then_medium(
         &self,
         seg: &CameraSegment,
+        first: bool,
         bounces: u32,
         rng: &mut Pcg64Mcg,
         scratch: &mut FastScratch,
@@ -102,12 +104,15 @@ impl FastFrame<'_> {
             },
             bounce_surfaces: false,
         };
-        let (walked, stop) = walk(scene, seg.o, seg.d, self.config, &limits, rng);
-        let mut v = walked[Term::Indirect];
-        if let Some(stop) = stop.filter(|s| s.scatterings > 0) {
-            // The plane's light other than its reflection of the lights (that is in `walked`).
-            let r = self.reflected(stop.x, stop.n, stop.plane, bounces, rng, scratch);
-            v += stop.throughput * r;
+        let mut v = Rgb::ZERO;
+        if first {
+            let (walked, stop) = walk(scene, seg.o, seg.d, self.config, &limits, rng);
+            v += walked[Term::Indirect];
+            if let Some(stop) = stop.filter(|s| s.scatterings > 0) {
+                // The plane's light other than its reflection of the lights (that is in `walked`).
+                let r = self.reflected(stop.x, stop.n, stop.plane, bounces, rng, scratch);
+                v += stop.throughput * r;
+            }
         }
         if precomputed {
             let samples = entry_samples(

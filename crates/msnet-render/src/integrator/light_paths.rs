@@ -9,7 +9,7 @@ use rand_pcg::Pcg64Mcg;
 
 use super::throughput::{SpectralThroughput, continue_path};
 use crate::config::RenderConfig;
-use crate::geometry::{boundary_interval, boundary_normal, bounding_sphere, inside};
+use crate::geometry::{Shape, boundary_interval, boundary_normal, bounding_sphere, inside};
 use crate::sampling::{cone_solid_angle, sample_uniform_cone, sample_uniform_disk};
 use crate::scene::{Light, RenderScene, Rgb};
 
@@ -130,8 +130,9 @@ fn emit_toward_medium(
     }
 }
 
-/// Trace `n` paths per light from the lights into the medium. Paths whose first segment misses the medium or is
-/// blocked by a plane carry no power but still count in the normalisation.
+/// Trace `n` paths per light from the lights into the medium: one light path per interval of the emitted ray in
+/// the medium (one for a convex boundary). Rays that miss the medium or are blocked by a plane or an area light
+/// add no path but still count in the normalisation.
 pub fn trace_light_paths(scene: &RenderScene, n: usize, rng: &mut Pcg64Mcg) -> Vec<LightPath> {
     let (center, radius) = bounding_sphere(&scene.boundary);
     let far = 2.0 * (scene.world_radius + center.length() + radius) + 1.0;
@@ -139,29 +140,38 @@ pub fn trace_light_paths(scene: &RenderScene, n: usize, rng: &mut Pcg64Mcg) -> V
     for light in &scene.lights {
         for _ in 0..n {
             let (origin, dir, power) = emit_toward_medium(light, (center, radius, far), n, rng);
-            let Some((t0, t1)) = boundary_interval(&scene.boundary, origin, dir) else {
-                continue;
-            };
-            let start = if inside(&scene.boundary, origin) {
-                0.0
-            } else {
-                t0
-            };
-            if start > 0.0
-                && (scene.nearest_surface(origin, dir, start).is_some()
-                    || scene.nearest_emitter(origin, dir, start).is_some())
-            {
-                continue;
+            // Every interval of the ray in the medium (a mesh may have several), each carrying what the ones
+            // before it let through.
+            let (mut from, mut carried) = (0.0, power);
+            while let Some((a, b)) = boundary_interval(&scene.boundary, origin + dir * from, dir) {
+                let (t0, t1) = (from + a, from + b);
+                let start = if from == 0.0 && inside(&scene.boundary, origin) {
+                    0.0
+                } else {
+                    t0
+                };
+                let at = origin + dir * from;
+                if start > 0.0
+                    && (scene.nearest_surface(at, dir, start - from).is_some()
+                        || scene.nearest_emitter(at, dir, start - from).is_some())
+                {
+                    break;
+                }
+                let entry = origin + dir * start;
+                paths.push(LightPath {
+                    origin: entry,
+                    dir,
+                    length: t1 - start,
+                    power: carried,
+                    entry_normal: (start > 0.0).then(|| boundary_normal(&scene.boundary, entry)),
+                    scatterings: 0,
+                });
+                if !matches!(scene.boundary, Shape::Mesh(_)) {
+                    break;
+                }
+                carried *= scene.sigma_t.transmittance(t1 - start);
+                from = t1;
             }
-            let entry = origin + dir * start;
-            paths.push(LightPath {
-                origin: entry,
-                dir,
-                length: t1 - start,
-                power,
-                entry_normal: (start > 0.0).then(|| boundary_normal(&scene.boundary, entry)),
-                scatterings: 0,
-            });
         }
     }
     paths

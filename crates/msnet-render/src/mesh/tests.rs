@@ -111,3 +111,76 @@ fn the_nearest_point_matches_brute_force() {
         assert!((dist - best).abs() < 1e-12 && ((q - p).length() - dist).abs() < 1e-12);
     }
 }
+
+/// One traversal's intervals are the intervals found one after the other by `first_interval`, on rays from
+/// outside a torus (up to two intervals) and a tessellated sphere.
+#[test]
+fn collected_intervals_match_the_first_interval_chain() {
+    let torus = MeshShape::new(&torus([0.0; 3], 1.0, 0.4, 48, 24));
+    let sphere = MeshShape::new(&tessellated_sphere([0.0; 3], 1.0, 3));
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(9);
+    let mut two = 0;
+    for k in 0..3000 {
+        let shape = if k % 3 == 0 { &sphere } else { &torus };
+        let o = 4.0 * msnet_medium::sample_uniform_sphere([rng.random(), rng.random()]);
+        let target = DVec3::new(
+            rng.random_range(-1.2..1.2),
+            rng.random_range(-1.2..1.2),
+            rng.random_range(-0.5..0.5),
+        );
+        let d = (target - o).normalize();
+        let mut chain = Vec::new();
+        let mut from = 0.0;
+        while let Some((a, b)) = shape.first_interval(o + d * from, d) {
+            chain.push((from + a, from + b));
+            from += b;
+        }
+        let mut collected = Vec::new();
+        shape.intervals_from_outside(o, d, &mut collected);
+        assert_eq!(collected.len(), chain.len(), "from {o} along {d}");
+        for (c, f) in collected.iter().zip(&chain) {
+            assert!(
+                (c.0 - f.0).abs() < 1e-9 && (c.1 - f.1).abs() < 1e-9,
+                "{c:?} against {f:?}"
+            );
+        }
+        two += usize::from(chain.len() == 2);
+    }
+    assert!(two > 100, "too few rays crossed the torus twice: {two}");
+}
+
+/// The length inside by one traversal is the sum of the `first_interval` chain's pieces, from points inside and
+/// outside a torus, with and without a t_max that cuts an interval.
+#[test]
+fn the_length_inside_matches_the_first_interval_chain() {
+    let shape = MeshShape::new(&torus([0.0; 3], 1.0, 0.4, 48, 24));
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(13);
+    let mut inside = 0;
+    for _ in 0..3000 {
+        let o = DVec3::new(
+            rng.random_range(-1.5..1.5),
+            rng.random_range(-1.5..1.5),
+            rng.random_range(-0.5..0.5),
+        );
+        let d = msnet_medium::sample_uniform_sphere([rng.random(), rng.random()]);
+        let t_max = if rng.random::<f64>() < 0.5 {
+            f64::INFINITY
+        } else {
+            rng.random_range(0.0..3.0)
+        };
+        let mut chain = 0.0;
+        let mut from = 0.0;
+        while let Some((a, b)) = shape.first_interval(o + d * from, d) {
+            let (a, b) = (from + a, from + b);
+            chain += (b.min(t_max) - a).max(0.0);
+            from = b;
+        }
+        let got = shape.length_inside(o, d, t_max);
+        assert!(
+            (got - chain).abs() < 1e-9,
+            "from {o} along {d}: {got} against {chain}"
+        );
+        inside += usize::from(shape.inside(o));
+    }
+    assert!(inside > 200, "too few origins inside: {inside}");
+}

@@ -63,8 +63,8 @@ struct Args {
     #[arg(long, default_value_t = 50_000)]
     calibration_photons: u64,
     /// The calibration's canonical problem: `auto` takes a sphere of the scene's radius when --scene's medium is
-    /// a sphere (the renderer's tilted-plane image on that sphere is what is matched), and the half-space
-    /// otherwise; `half-space` always takes the half-space (the calibration before spheres had their own)
+    /// a sphere (the renderer's tilted-plane image on that sphere is what is matched), a sphere of the same mean
+    /// chord 4V/S when it is a mesh, and the half-space for a box; `half-space` always takes the half-space (the calibration before spheres had their own)
     #[arg(long, value_enum, default_value = "auto")]
     calibration_case: CalibrationCase,
     /// How the image's extrapolation distance depends on the receiver's depth in the model the calibration fits:
@@ -180,8 +180,11 @@ fn run(args: Args) -> Result<()> {
                 .unwrap_or_else(|| "scene-medium".into());
             let sphere_radius = match scene.scene.medium.boundary {
                 Boundary::Sphere { radius, .. } => Some(radius),
-                // A box or a mesh: the half-space, the canonical case of a locally flat boundary.
-                Boundary::Box { .. } | Boundary::Mesh { .. } => None,
+                // A mesh: the sphere of its mean chord 4V/S (radius 3/4 of it), the canonical body of its
+                // size and curvature on average; a tessellated sphere gets its own sphere's calibration.
+                Boundary::Mesh { .. } => Some(0.75 * scene.filled().mean_chord()),
+                // A box: the half-space, the canonical case of a locally flat boundary.
+                Boundary::Box { .. } => None,
             };
             (
                 name,
@@ -429,7 +432,7 @@ fn calibrate(
         Canonical::HalfSpace { .. } => false,
     };
     let canonical = if sphere {
-        "a sphere of the scene's radius"
+        "a sphere of the scene's radius (a mesh: of its mean chord)"
     } else {
         "an index-matched half-space"
     };
@@ -457,7 +460,7 @@ fn calibrate(
             let record = BoundaryCalibrationRecord {
                 method: if sphere {
                     format!(
-                        "k per channel such that the table with the tilted-plane image (z_b = k / sigma_t'), evaluated as the renderer does on a sphere (multilinear lookup), reproduces the exact order >= 3 exitance of a pencil beam entering an index-matched sphere of the scene's radius ({:.4} / {:.4} / {:.4} mfp) at normal incidence",
+                        "k per channel such that the table with the tilted-plane image (z_b = k / sigma_t'), evaluated as the renderer does on a sphere (multilinear lookup), reproduces the exact order >= 3 exitance of a pencil beam entering an index-matched sphere of the scene's radius, for a mesh of radius 3/4 of its mean chord 4V/S ({:.4} / {:.4} / {:.4} mfp) at normal incidence",
                         radius_of(cases[0]),
                         radius_of(cases[1]),
                         radius_of(cases[2])

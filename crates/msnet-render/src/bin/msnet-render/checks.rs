@@ -176,29 +176,13 @@ pub(crate) fn warn_where_order3_is_unreliable(
     }
 }
 
-/// The images a render is compared against, read and checked before the render (so a bad one fails before
-/// any output is replaced).
-/// The fast method's estimators take one interval of a camera ray in the medium and a sphere's or a box's
-/// boundary model: a mesh is refused before anything is written.
-pub(crate) fn check_method_handles_boundary(
-    args: &Args,
-    scene: &RenderScene,
-    method: Method,
-) -> Result<()> {
-    if method == Method::Fast && matches!(scene.boundary, msnet_render::geometry::Shape::Mesh(_)) {
-        bail!(
-            "{}: the fast method (--method vrl) does not render a mesh boundary yet; --method pt renders it",
-            args.scene.display()
-        );
-    }
-    Ok(())
-}
-
 /// Whether two paths name one file (as given, or once resolved).
 fn same(a: &std::path::Path, b: &std::path::Path) -> bool {
     a == b || matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
 }
 
+/// The images a render is compared against, read and checked before the render (so a bad one fails before
+/// any output is replaced).
 pub(crate) struct References {
     /// --reference and the reference's own images of this render's terms (where it wrote them).
     pub(crate) reference: Option<(Vec<f64>, TermImages)>,

@@ -41,7 +41,6 @@ fn run(args: Args) -> Result<()> {
         MethodArg::Pt => Method::PathTrace,
         MethodArg::Vrl => Method::Fast,
     };
-    check_method_handles_boundary(&args, &scene, method)?;
     let mut terms = match &args.orders {
         Some(t) => parse_terms(t)?,
         None => TERMS.to_vec(),
