@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Whether our path tracer agrees with Mitsuba 3's volumetric path tracer on a scene (a mesh boundary included).
 
-Builds the Mitsuba scene from our scene JSON (index-matched boundary: a `null` BSDF around a homogeneous medium with
+Builds the Mitsuba scene from our scene JSON (an index-matched boundary as a `null` BSDF, a dielectric one as
+Mitsuba's smooth `dielectric`, around a homogeneous medium with
 sigma_t and albedo per channel and an isotropic or HG phase; point lights, sphere and quad area lights (black
 shapes with an area emitter) and a constant environment; square diffuse planes as rectangles; the
 pinhole camera with its vertical field of view and a box pixel filter), renders it twice with the `scalar_rgb`
@@ -60,7 +61,11 @@ def mitsuba_scene(scene, scene_dir, size, spp, seed):
         shape = {'type': b['file'].rsplit('.', 1)[-1], 'filename': os.path.join(scene_dir, b['file']),
                  'face_normals': True,
                  'to_world': mi.ScalarTransform4f().translate(translate).scale(scale)}
-    shape['bsdf'] = {'type': 'null'}
+    interface = med.get('interface', 'index_matched')
+    if isinstance(interface, dict) and interface.get('dielectric', 1.0) != 1.0:
+        shape['bsdf'] = {'type': 'dielectric', 'int_ior': float(interface['dielectric']), 'ext_ior': 1.0}
+    else:
+        shape['bsdf'] = {'type': 'null'}
     shape['interior'] = medium
     d = {'type': 'scene',
          'integrator': {'type': 'volpath', 'max_depth': -1},

@@ -26,6 +26,9 @@ pub struct Needs {
     /// Whether light can pass between the planes and the medium or between two planes (the indirect term): a
     /// plane and a scattering medium, or two planes.
     pub indirect: bool,
+    /// Whether the fast method renders this boundary (it takes the boundary index-matched: a dielectric one is
+    /// path traced alone).
+    pub fast_method: bool,
 }
 
 /// The pure part of the plan: what the scene needs.
@@ -40,8 +43,13 @@ pub fn scene_needs(loaded: &LoadedScene) -> Needs {
         order3_share,
         order3: scattering && order3_share >= MS_NEGLIGIBLE,
         indirect: (scattering && planes > 0) || planes > 1,
+        fast_method: loaded.dielectric_ior().is_none(),
     }
 }
+
+/// Why the pipeline renders a scene with a dielectric boundary by path tracing alone.
+pub const NO_FAST_METHOD: &str =
+    "the fast method takes the boundary index-matched: a dielectric boundary is path traced only";
 
 /// A render of the error-against-time series: its name and msnet-render flags.
 pub type Method = (&'static str, Vec<String>);
@@ -57,7 +65,9 @@ pub fn render_methods(
     let flags = |f: &[&str]| f.iter().map(|v| v.to_string()).collect::<Vec<_>>();
     let mut methods = vec![("pt", flags(&["--method", "pt"]))];
     let mut skips = Vec::new();
-    if needs.order3 {
+    if !needs.fast_method {
+        skips.push(("every fast method", NO_FAST_METHOD));
+    } else if needs.order3 {
         // VRLs for all orders (Novák et al. 2012): the paper's comparison, no precomputation.
         // One light path per frame: every path carries all its bounces as VRLs, so a frame of 64 would take
         // minutes in an optically thick medium and overshoot the smallest time budget.

@@ -276,3 +276,34 @@ fn a_mesh_scene_runs_the_whole_pipeline() {
     let method = table["boundary-calibration"]["method"].as_str().unwrap();
     assert!(method.contains("mean chord"), "{method}");
 }
+
+/// A scene with a dielectric boundary runs the path tracer alone, and says why.
+#[test]
+fn a_dielectric_scene_is_path_traced_and_its_plan_says_why() {
+    let file = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../fixtures/scenes/milk-sphere-dielectric.json"
+    );
+    let out = tmp("dielectric");
+    run_ok(&[
+        "pipeline",
+        "--scene",
+        file,
+        "--quality",
+        "quick",
+        "--seconds",
+        "0.1",
+        "--size",
+        "12",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let p = plan(&out);
+    assert!(status(&p, "precompute").contains("dielectric"), "{p:?}");
+    assert!(
+        status(&p, "every fast method").contains("dielectric"),
+        "{p:?}"
+    );
+    assert_eq!(status(&p, "pt 0.1 s"), "run", "{p:?}");
+    assert!(!p.iter().any(|s| s.0.starts_with("vrl")), "{p:?}");
+}

@@ -148,7 +148,16 @@ impl Filled<'_> {
 pub enum Interface {
     #[default]
     IndexMatched,
+    /// A smooth dielectric surface of this index of refraction (inside; outside is 1); the paper's method and
+    /// the fast method take the boundary index-matched.
     Dielectric(f64),
+}
+
+impl Interface {
+    /// Whether light crosses the boundary unbent: index-matched, or a dielectric of index exactly 1.
+    pub fn is_index_matched(&self) -> bool {
+        matches!(self, Interface::IndexMatched | Interface::Dielectric(1.0))
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -176,6 +185,15 @@ pub struct LoadedScene {
 }
 
 impl LoadedScene {
+    /// The dielectric interface's index of refraction (inside over outside), `None` where the boundary is
+    /// index-matched; an index of exactly 1 is index-matched too ([`Interface::is_index_matched`]).
+    pub fn dielectric_ior(&self) -> Option<f64> {
+        match self.scene.medium.interface {
+            Interface::Dielectric(ior) if ior != 1.0 => Some(ior),
+            _ => None,
+        }
+    }
+
     /// What the medium fills.
     pub fn filled(&self) -> Filled<'_> {
         match (&self.scene.medium.boundary, &self.mesh) {
@@ -256,8 +274,10 @@ pub enum FieldProblem {
         "{value:e} is above {limit:e}: the image's values could not stay finite in the EXR's 32-bit floats"
     )]
     TooBright { value: f64, limit: f64 },
-    #[error("dielectric (ior {0}) is not supported yet; use \"index_matched\"")]
-    Unsupported(f64),
+    #[error(
+        "the camera is inside a medium with a dielectric boundary: it must look at it from outside"
+    )]
+    CameraInsideDielectric,
     #[error("edge_u and edge_v are parallel: the quad has no area")]
     ParallelEdges,
     #[error("a second environment light: a scene has at most one")]
@@ -279,6 +299,9 @@ pub enum FieldProblem {
     #[error("{0}")]
     Medium(MediumError),
 }
+
+/// The largest index of refraction a dielectric interface may have (diamond is 2.4).
+pub const MAX_IOR: f64 = 10.0;
 
 /// The largest image side a scene may ask for.
 pub const MAX_IMAGE_SIDE: u32 = 16384;
@@ -321,6 +344,9 @@ pub fn parse_scene_in(text: &str, dir: Option<&Path>) -> Result<LoadedScene, Sce
         mesh,
     };
     loaded.scene.check_area_lights_outside(&loaded.filled())?;
+    if loaded.dielectric_ior().is_some() && loaded.filled().contains(loaded.scene.camera.origin) {
+        return Err(invalid("camera.origin", FieldProblem::CameraInsideDielectric).into());
+    }
     Ok(loaded)
 }
 
@@ -468,8 +494,16 @@ impl Scene {
                 }
             }
         }
-        if let Interface::Dielectric(ior) = m.interface {
-            return Err(invalid("medium.interface", FieldProblem::Unsupported(ior)));
+        if let Interface::Dielectric(ior) = m.interface
+            && !(ior > 0.0 && ior.is_finite() && ior <= MAX_IOR)
+        {
+            return Err(invalid(
+                "medium.interface.dielectric",
+                FieldProblem::OutOfRange {
+                    value: ior,
+                    range: "(0, 10]",
+                },
+            ));
         }
         let medium_error = |e| invalid("medium", FieldProblem::Medium(e));
         match (&m.material, m.sigma_s, m.sigma_a) {

@@ -6,6 +6,7 @@
 //! - [`integrator`]: the frame loop and one file per estimator (path tracer, light paths, the fast method's
 //!   surface, single-scattering, VRL and order ≥ 3 terms);
 //! - [`geometry`]: the boundary (sphere, box, mesh), planes, the pinhole camera;
+//! - [`interface`]: the boundary as a smooth dielectric: Fresnel, reflection, refraction;
 //! - [`lights`]: point, spot, directional, sphere, quad and environment lights: samples, pdfs, hits;
 //! - [`mesh`]: a triangle-mesh boundary's hierarchy and its watertight ray queries;
 //! - [`scene`]: the renderer's scene and the queries all estimators share (transmittance, light at a point);
@@ -22,6 +23,7 @@ pub mod film;
 pub mod geometry;
 pub mod image;
 pub mod integrator;
+pub mod interface;
 pub mod lights;
 pub mod mesh;
 pub mod regions;

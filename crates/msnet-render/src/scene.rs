@@ -37,6 +37,8 @@ pub struct RenderScene {
     /// A radius about the origin that holds the camera, the medium, the planes and the area lights: where
     /// light from infinity starts its paths.
     pub world_radius: f64,
+    /// The boundary's index of refraction where it is a dielectric interface (`None`: index-matched).
+    pub ior: Option<f64>,
     /// How far a ray that leaves a surface starts off it ([`crate::geometry::ray_offset`]).
     pub ray_offset: f64,
 }
@@ -100,6 +102,7 @@ impl RenderScene {
             lights,
             planes,
             world_radius: size,
+            ior: loaded.dielectric_ior(),
             ray_offset,
         }
     }
@@ -160,6 +163,10 @@ impl RenderScene {
             return None;
         }
         let len = self.length_in_medium(x, ls.to_light, ls.distance);
+        // A dielectric boundary bends the light: a straight shadow ray through it does not reach the light.
+        if self.ior.is_some() && len > 0.0 {
+            return None;
+        }
         Some(self.sigma_t.map(|s| (-s * len).exp()))
     }
 

@@ -3,6 +3,7 @@
 //! - the white furnace: a non-absorbing medium inside a constant environment of radiance L is invisible (every
 //!   camera ray sees L), for the path tracer (light samples and phase-sampled rays weighted by MIS) and for the
 //!   fast method with VRLs for every order (light paths emitted from the environment);
+//! - the same behind a dielectric boundary (Fresnel loses nothing);
 //! - a sphere light of radius r and radiance L lights every point that sees all of it as a point light of
 //!   intensity π r² L at its centre does: the floor's image is the same;
 //! - a quad light's floor matches the closed-form irradiance of a parallel rectangle, averaged over each pixel's
@@ -69,6 +70,41 @@ fn a_non_absorbing_medium_in_a_constant_environment_is_invisible() {
             // The test sees a bias of 3 % of the image (at least 4 standard errors).
             assert!(se < 0.0075 * expected, "{method:?}: standard error {se}");
         }
+    }
+}
+
+#[test]
+fn a_non_absorbing_medium_behind_a_dielectric_boundary_is_invisible_too() {
+    // Fresnel reflection and refraction lose nothing: the furnace stays uniform, total internal reflection and
+    // all (the path tracer; the fast method takes the boundary index-matched).
+    for (shape, ior) in [
+        (
+            r#""shape": "sphere", "center": [0, 0, 0], "radius": 1.0"#,
+            1.5,
+        ),
+        (
+            r#""shape": "box", "min": [-0.8, -0.6, -0.7], "max": [0.8, 0.6, 0.7]"#,
+            1.33,
+        ),
+    ] {
+        let medium = format!(
+            r#"{{"sigma_s": [0.5, 3.0, 8.0], "sigma_a": [0, 0, 0], "g": 0.3, "boundary": {{{shape}}}, "interface": {{"dielectric": {ior}}}}}"#
+        );
+        let s = scene(
+            &medium,
+            r#"{"type": "environment", "radiance": [1, 1, 1]}"#,
+            false,
+        );
+        let expected = 3.0 * (SIZE * SIZE) as f64;
+        let acc = common::run(&s, Method::PathTrace, &ALL, 100, &MsSource::None, 8);
+        let (sum, se) = image_sum(&acc, &ALL);
+        println!("{shape}, n = {ior}: {sum:.6} ± {se:.2e} (expected {expected})");
+        // No light sample reaches through the interface, so every path ends on the environment with its whole
+        // weight of 1: the estimate is exact, to rounding, whatever the path did inside.
+        assert!(
+            (sum - expected).abs() <= 4.0 * se + 1e-9 * expected,
+            "n = {ior}: the furnace's image sum is {sum:.6} ± {se:.2e}, not {expected}"
+        );
     }
 }
 

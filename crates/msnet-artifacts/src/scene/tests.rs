@@ -20,6 +20,25 @@ fn error_of(text: &str) -> String {
 }
 
 #[test]
+fn dielectric_interfaces_parse_and_a_camera_inside_one_is_refused() {
+    let dielectric = GOOD.replace("\"index_matched\"", "{\"dielectric\": 1.35}");
+    let loaded = parse_scene(&dielectric).unwrap();
+    assert_eq!(loaded.dielectric_ior(), Some(1.35));
+    // An index of 1 is index-matched.
+    let one = GOOD.replace("\"index_matched\"", "{\"dielectric\": 1.0}");
+    assert_eq!(parse_scene(&one).unwrap().dielectric_ior(), None);
+    let inside = dielectric.replace(
+        "\"origin\": [0, 0.6, 5], \"target\": [0, -0.2, 0]",
+        "\"origin\": [0, 0.2, 0], \"target\": [0, -0.2, 0.5]",
+    );
+    assert_ne!(inside, dielectric);
+    let e = error_of(&inside);
+    assert!(e.contains("camera.origin: the camera is inside"), "{e}");
+    // Index-matched, the camera may be inside.
+    assert!(parse_scene(&inside.replace("{\"dielectric\": 1.35}", "\"index_matched\"")).is_ok());
+}
+
+#[test]
 fn area_and_environment_lights_parse() {
     let lights = r#"{"type": "sphere", "center": [0, 3, 0], "radius": 0.5, "radiance": [1, 2, 3]},
         {"type": "quad", "corner": [-1, 2, -1], "edge_u": [2, 0, 0], "edge_v": [0, 0, 2], "radiance": [4, 4, 4]},
@@ -128,8 +147,18 @@ fn bad_scenes_name_the_field() {
         ),
         (
             "\"interface\": \"index_matched\"",
-            "\"interface\": {\"dielectric\": 1.3}",
-            "medium.interface",
+            "\"interface\": {\"dielectric\": 0}",
+            "medium.interface.dielectric: 0 is not in (0, 10]",
+        ),
+        (
+            "\"interface\": \"index_matched\"",
+            "\"interface\": {\"dielectric\": -1.3}",
+            "medium.interface.dielectric: -1.3 is not in (0, 10]",
+        ),
+        (
+            "\"interface\": \"index_matched\"",
+            "\"interface\": {\"dielectric\": NaN}",
+            "expected value",
         ),
         ("\"g\": 0.0", "\"g\": 1.0", "g[0]"),
         (

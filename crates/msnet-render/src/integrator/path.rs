@@ -2,12 +2,14 @@
 //! every surface hit, one hero channel per path (see [`SpectralThroughput`]), contributions sorted by [`Term`].
 
 use glam::DVec3;
+use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
 use super::surface::{add_direct_reflection, bounce_pdf, cosine_bounce, facing_normal};
 use super::throughput::{SpectralThroughput, continue_path};
 use crate::config::RenderConfig;
-use crate::geometry::boundary_interval;
+use crate::geometry::{boundary_interval, boundary_normal};
+use crate::interface::cross_interface;
 use crate::lights::balance_weight;
 use crate::scene::{RenderScene, Rgb};
 use crate::terms::{PerTerm, Term};
@@ -97,6 +99,21 @@ impl RayOrigin {
     }
 }
 
+/// A ray along `d` meeting the dielectric boundary at `p`: reflected or refracted by Fresnel's odds
+/// ([`cross_interface`]), and started a ray offset off the surface on the side it goes to.
+fn cross_dielectric(
+    scene: &RenderScene,
+    p: DVec3,
+    d: DVec3,
+    ior: f64,
+    rng: &mut Pcg64Mcg,
+) -> (DVec3, DVec3) {
+    let n = boundary_normal(&scene.boundary, p);
+    let (d_new, _) = cross_interface(d, n, ior, rng.random());
+    let side = if d_new.dot(n) > 0.0 { 1.0 } else { -1.0 };
+    (p + n * (side * scene.ray_offset), d_new)
+}
+
 /// One path from (o, d) within `limits` (roulette from `config`): its contributions sorted by term, and where it
 /// stopped on a surface if `limits` does not bounce.
 ///
@@ -134,6 +151,14 @@ pub(crate) fn walk(
         if let Some((t0, t1)) =
             boundary_interval(&scene.boundary, o, d).filter(|&(t0, _)| t0 < t_stop)
         {
+            if let Some(ior) = scene.ior
+                && t0 > 0.0
+            {
+                // From outside onto a dielectric boundary: reflected or refracted there.
+                (o, d) = cross_dielectric(scene, o + d * t0, d, ior, rng);
+                from.pdf = None;
+                continue;
+            }
             let t_end = t1.min(t_stop);
             let s = beta.free_flight(scene, rng);
             if t0 + s < t_end {
@@ -171,8 +196,13 @@ pub(crate) fn walk(
                 let tr = scene.sigma_t.transmittance(len);
                 beta.step(tr, tr);
                 if t_end < t_stop {
-                    // Left the medium before any surface: continue from the exit point.
+                    // Left the medium before any surface: continue from the exit point (a dielectric boundary
+                    // reflects or refracts it there).
                     o += d * t_end;
+                    if let Some(ior) = scene.ior {
+                        (o, d) = cross_dielectric(scene, o, d, ior, rng);
+                        from.pdf = None;
+                    }
                     continue_path(&mut beta, depth, config, rng);
                     if beta.is_zero() {
                         break;

@@ -76,6 +76,30 @@ pub(crate) const BYTES_PER_LIGHT_PATH: f64 = 256.0;
 pub(crate) const MAX_WORK: f64 = 1e13;
 
 /// Check what the scene's resolution and the size flags imply before anything is allocated or traced.
+/// The boundary's interface against the method: the fast method takes it index-matched, so a dielectric one is
+/// refused before anything is written; an index of exactly 1 is index-matched, and said so.
+pub(crate) fn check_interface(
+    args: &Args,
+    loaded: &msnet_artifacts::scene::LoadedScene,
+    method: Method,
+) -> Result<()> {
+    use msnet_artifacts::scene::Interface;
+    if loaded.scene.medium.interface == Interface::Dielectric(1.0) {
+        eprintln!(
+            "msnet-render: note: {}: medium.interface has index 1: rendered index-matched",
+            args.scene.display()
+        );
+    }
+    if let (Method::Fast, Some(ior)) = (method, loaded.dielectric_ior()) {
+        bail!(
+            "{}: the fast method (--method vrl) takes the boundary index-matched; a dielectric one (index {ior}) is \
+             rendered by --method pt",
+            args.scene.display()
+        );
+    }
+    Ok(())
+}
+
 pub(crate) fn check_sizes(args: &Args, width: usize, height: usize, lights: usize) -> Result<()> {
     let pixels = width as f64 * height as f64;
     msnet_artifacts::limits::check_memory(

@@ -41,6 +41,7 @@ fn run(args: Args) -> Result<()> {
         MethodArg::Pt => Method::PathTrace,
         MethodArg::Vrl => Method::Fast,
     };
+    check_interface(&args, &loaded, method)?;
     let mut terms = match &args.orders {
         Some(t) => parse_terms(t)?,
         None => TERMS.to_vec(),
