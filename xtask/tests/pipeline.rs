@@ -244,19 +244,18 @@ fn absorbing_and_thin_scenes_skip_what_they_do_not_need() {
     }
 }
 
-/// A mesh scene (its file named relative to the scene) runs the whole pipeline: the table sized and calibrated
-/// for it (a sphere of its mean chord), and the fast method beside the path tracer.
-#[test]
-fn a_mesh_scene_runs_the_whole_pipeline() {
-    let file = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../fixtures/scenes/mesh-sphere.json"
+/// The quick pipeline at 12² and 0.1 s on the fixture `fixtures/scenes/NAME.json` (its files named relative to
+/// it), in a fresh folder: its output folder and plan.
+fn quick_pipeline_on(name: &str) -> (PathBuf, Vec<(String, String)>) {
+    let file = format!(
+        "{}/../fixtures/scenes/{name}.json",
+        env!("CARGO_MANIFEST_DIR")
     );
-    let out = tmp("mesh");
+    let out = tmp(name);
     run_ok(&[
         "pipeline",
         "--scene",
-        file,
+        &file,
         "--quality",
         "quick",
         "--seconds",
@@ -267,6 +266,14 @@ fn a_mesh_scene_runs_the_whole_pipeline() {
         out.to_str().unwrap(),
     ]);
     let p = plan(&out);
+    (out, p)
+}
+
+/// A mesh scene runs the whole pipeline: the table sized and calibrated for it (a sphere of its mean chord), and
+/// the fast method beside the path tracer.
+#[test]
+fn a_mesh_scene_runs_the_whole_pipeline() {
+    let (out, p) = quick_pipeline_on("mesh-sphere");
     assert_eq!(status(&p, "precompute"), "run", "{p:?}");
     assert_eq!(status(&p, "pt 0.1 s"), "run", "{p:?}");
     assert_eq!(status(&p, "vrl+network 0.1 s"), "run", "{p:?}");
@@ -280,25 +287,7 @@ fn a_mesh_scene_runs_the_whole_pipeline() {
 /// A scene with a dielectric boundary runs the path tracer alone, and says why.
 #[test]
 fn a_dielectric_scene_is_path_traced_and_its_plan_says_why() {
-    let file = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../fixtures/scenes/milk-sphere-dielectric.json"
-    );
-    let out = tmp("dielectric");
-    run_ok(&[
-        "pipeline",
-        "--scene",
-        file,
-        "--quality",
-        "quick",
-        "--seconds",
-        "0.1",
-        "--size",
-        "12",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let p = plan(&out);
+    let (_, p) = quick_pipeline_on("milk-sphere-dielectric");
     assert!(status(&p, "precompute").contains("dielectric"), "{p:?}");
     assert!(
         status(&p, "every fast method").contains("dielectric"),

@@ -54,6 +54,136 @@ pub fn cross_interface(d: DVec3, n_out: DVec3, ior: f64, u: f64) -> (DVec3, bool
     }
 }
 
+/// One way light from a point `y` outside a dielectric sphere reaches a point `x` inside it, refracted once at
+/// `p`: the direction from x toward p, the distance inside, Fresnel's transmittance, and the beam's spread
+/// dω_x/dA⊥_y (the solid angle at x over the area it covers across the ray at y), which replaces 1/d² of a
+/// straight connection.
+#[derive(Debug, Clone, Copy)]
+pub struct RefractedPath {
+    pub p: DVec3,
+    pub to_p: DVec3,
+    pub inside: f64,
+    pub transmittance: f64,
+    pub spread: f64,
+}
+
+/// Angles scanned along the arc of the sphere that y sees, for the stationary points of the optical path.
+const ARC_SAMPLES: usize = 48;
+
+/// Every refracted path from `y` (outside) to `x` (inside) through the sphere (`center`, `radius`) of index
+/// `ior`, at most `N`: by Fermat's principle the refraction points are the stationary points of the optical path
+/// n|p − x| + |y − p| on the great circle through the plane of c, x and y, on the arc that y sees; each is found by
+/// bisection of the path's derivative between the arc samples where it changes sign, and its spread by central
+/// differences of the beam traced from x (Walter et al. 2009 find the same connection for triangle meshes).
+pub fn refracted_paths<const N: usize>(
+    (center, radius): (DVec3, f64),
+    ior: f64,
+    x: DVec3,
+    y: DVec3,
+) -> [Option<RefractedPath>; N] {
+    let mut out = [None; N];
+    let cy = y - center;
+    let dist_y = cy.length();
+    if !(dist_y > radius) || (x - center).length() >= radius {
+        return out;
+    }
+    let e1 = cy / dist_y;
+    let cx = x - center;
+    let e2 = (cx - e1 * cx.dot(e1))
+        .try_normalize()
+        .unwrap_or_else(|| msnet_medium::Frame::from_z(e1).x);
+    let point = |phi: f64| center + (e1 * phi.cos() + e2 * phi.sin()) * radius;
+    let slope = |phi: f64| {
+        let p = point(phi);
+        let tangent = (e2 * phi.cos() - e1 * phi.sin()) * radius;
+        ior * (p - x).normalize().dot(tangent) + (p - y).normalize().dot(tangent)
+    };
+    // The arc whose points y sees: cos φ > r / |y − c|.
+    let phi_max = (radius / dist_y).acos();
+    let at = |k: usize| -phi_max + 2.0 * phi_max * k as f64 / ARC_SAMPLES as f64;
+    let mut found = 0;
+    for k in 0..ARC_SAMPLES {
+        let (mut a, mut b) = (at(k), at(k + 1));
+        let (mut fa, fb) = (slope(a), slope(b));
+        if fa == 0.0 || fa.signum() == fb.signum() {
+            continue;
+        }
+        for _ in 0..60 {
+            let m = 0.5 * (a + b);
+            let fm = slope(m);
+            if fm.signum() == fa.signum() {
+                (a, fa) = (m, fm);
+            } else {
+                b = m;
+            }
+        }
+        let p = point(0.5 * (a + b));
+        if let Some(path) = refracted_path((center, radius), ior, x, y, p)
+            && found < N
+        {
+            out[found] = Some(path);
+            found += 1;
+        }
+    }
+    out
+}
+
+/// The refracted path through the refraction point `p` found for x and y: its Fresnel transmittance and spread.
+fn refracted_path(
+    (center, radius): (DVec3, f64),
+    ior: f64,
+    x: DVec3,
+    y: DVec3,
+    p: DVec3,
+) -> Option<RefractedPath> {
+    let to_p = (p - x).try_normalize()?;
+    let n = (p - center) / radius;
+    let (q0, w0) = leave_sphere((center, radius), ior, x, to_p)?;
+    // The light leaves toward y: the direction of the refracted ray must point at it.
+    if (y - q0).normalize().dot(w0) < 1.0 - 1e-6 || (y - p).dot(n) <= 0.0 {
+        return None;
+    }
+    let frame = msnet_medium::Frame::from_z(to_p);
+    let delta = 1e-4;
+    // Where the beam's edge rays cross the plane through y across w0.
+    let across = |w: DVec3| -> Option<DVec3> {
+        let (q, v) = leave_sphere((center, radius), ior, x, w.normalize())?;
+        let t = (y - q).dot(w0) / v.dot(w0);
+        Some(q + v * t)
+    };
+    let du = (across(to_p + frame.x * delta)? - across(to_p - frame.x * delta)?) * 0.5;
+    let dv = (across(to_p + frame.y * delta)? - across(to_p - frame.y * delta)?) * 0.5;
+    let area = du.cross(dv).length();
+    if !(area > 0.0) {
+        return None;
+    }
+    let cos_inside = to_p.dot(n);
+    Some(RefractedPath {
+        p,
+        to_p,
+        inside: (p - x).length(),
+        transmittance: 1.0 - fresnel_reflectance(cos_inside, 1.0 / ior),
+        spread: delta * delta / area,
+    })
+}
+
+/// From `x` inside the sphere along `w`: where the ray leaves it and its refracted direction (`None` on total
+/// internal reflection).
+fn leave_sphere(
+    (center, radius): (DVec3, f64),
+    ior: f64,
+    x: DVec3,
+    w: DVec3,
+) -> Option<(DVec3, DVec3)> {
+    let oc = x - center;
+    let b = oc.dot(w);
+    let c = oc.length_squared() - radius * radius;
+    let t = -b + (b * b - c).max(0.0).sqrt();
+    let q = x + w * t;
+    let n = (q - center) / radius;
+    refract(w, -n, 1.0 / ior).map(|v| (q, v))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -81,6 +211,41 @@ mod tests {
         let critical = (1.0 / n).asin();
         assert_eq!(fresnel_reflectance((critical + 1e-3).cos(), 1.0 / n), 1.0);
         assert!(fresnel_reflectance((critical - 1e-3).cos(), 1.0 / n) < 1.0);
+    }
+
+    /// The refracted connection obeys Snell's law, and its spread has the flat interface's paraxial value
+    /// 1/(d + n h)² (depth d, height h) on a huge sphere, and the straight line's 1/|x − y|² at n = 1.
+    #[test]
+    fn the_refracted_connection_obeys_snell_and_spreads_as_known() {
+        let (c, r) = (DVec3::ZERO, 1.0);
+        let (x, y) = (DVec3::new(0.2, -0.3, 0.1), DVec3::new(2.0, 3.0, 2.0));
+        let [path, _] = refracted_paths::<2>((c, r), 1.35, x, y);
+        let path = path.expect("a connection");
+        let n = path.p / r;
+        let out = (y - path.p).normalize();
+        let sin_in = path.to_p.cross(n).length();
+        let sin_out = out.cross(n).length();
+        assert!((1.35 * sin_in - sin_out).abs() < 1e-9, "{sin_in} {sin_out}");
+        assert!(path.to_p.cross(n).normalize().dot(out.cross(n).normalize()) > 1.0 - 1e-9);
+        // Flat limit: a sphere of radius 1e4, x at depth 1 straight below y at height 2.
+        let big = 1e4;
+        let (x, y) = (
+            DVec3::new(0.0, 0.0, big - 1.0),
+            DVec3::new(0.0, 0.0, big + 2.0),
+        );
+        let [path, _] = refracted_paths::<2>((c, big), 1.5, x, y);
+        let spread = path.unwrap().spread;
+        let exact = 1.0 / (1.0 + 1.5 * 2.0_f64).powi(2);
+        assert!(
+            (spread / exact - 1.0).abs() < 1e-3,
+            "{spread} against {exact}"
+        );
+        // Index 1: the straight line.
+        let (x, y) = (DVec3::new(0.1, 0.2, -0.3), DVec3::new(-1.0, 2.5, 1.5));
+        let [path, _] = refracted_paths::<2>((c, r), 1.0, x, y);
+        let path = path.unwrap();
+        assert!((path.spread * (y - x).length_squared() - 1.0).abs() < 1e-6);
+        assert!((path.to_p - (y - x).normalize()).length() < 1e-6);
     }
 
     #[test]

@@ -7,6 +7,7 @@ use msnet_medium::{Frame, HenyeyGreenstein, Medium};
 use rand_pcg::Pcg64Mcg;
 
 use crate::geometry::{Camera, Plane, Shape, boundary_interval};
+use crate::interface::refracted_paths;
 
 pub use crate::lights::{Light, LightSample};
 pub use msnet_medium::Rgb;
@@ -170,19 +171,83 @@ impl RenderScene {
         Some(self.sigma_t.map(|s| (-s * len).exp()))
     }
 
-    /// One sample of the light from every source arriving at x, with transmittance.
+    /// One sample of the light from every source arriving at x, with transmittance. Inside a dielectric sphere a
+    /// point or spot light's light arrives refracted ([`Self::refracted_incident`]); an area light's and the
+    /// environment's light there is found by the path tracer's rays that leave the medium instead.
     pub fn incident<'a>(
         &'a self,
         x: DVec3,
         rng: &'a mut Pcg64Mcg,
     ) -> impl Iterator<Item = Incident> + 'a {
-        self.lights.iter().filter_map(move |l| {
-            let ls = l.sample_from(x, rng)?;
-            let tr = self.shadow_transmittance(x, &ls)?;
+        let refracting = match (self.ior, &self.boundary) {
+            (Some(ior), &Shape::Sphere { center, radius }) => {
+                let c = DVec3::from(center);
+                ((x - c).length() < radius).then_some((c, radius, ior))
+            }
+            _ => None,
+        };
+        self.lights
+            .iter()
+            .flat_map(move |l| {
+                if let Some(sphere) = refracting {
+                    return self.refracted_incident(x, l, sphere);
+                }
+                let straight = l.sample_from(x, rng).and_then(|ls| {
+                    let tr = self.shadow_transmittance(x, &ls)?;
+                    Some(Incident {
+                        to_light: ls.to_light,
+                        value: ls.value * tr,
+                        pdf: ls.pdf,
+                    })
+                });
+                [straight, None]
+            })
+            .flatten()
+    }
+
+    /// The light of a point or spot light reaching `x` inside a dielectric sphere (`center`, `radius`, index
+    /// `ior`), refracted where it enters ([`refracted_paths`]): I × Fresnel's transmittance × the beam's spread
+    /// dω_x/dA⊥_y × the transmittance inside, the spread taking 1/d²'s place. By étendue the physical
+    /// irradiance has n² dω_x/dA⊥_y; the renderer carries radiance inside divided by n² (its rays cross the
+    /// interface unscaled), so the factors meet. Nothing for other lights.
+    fn refracted_incident(
+        &self,
+        x: DVec3,
+        light: &Light,
+        (center, radius, ior): (DVec3, f64, f64),
+    ) -> [Option<Incident>; 2] {
+        let (Light::Point {
+            position,
+            intensity,
+        }
+        | Light::Spot {
+            position,
+            intensity,
+            ..
+        }) = *light
+        else {
+            return [None; 2];
+        };
+        refracted_paths::<2>((center, radius), ior, x, position).map(|path| {
+            let path = path?;
+            let out = position - path.p;
+            let dist = out.length();
+            let dir = out / dist;
+            if !light.emits_along(-dir) {
+                return None;
+            }
+            let from = path.p + dir * self.ray_offset;
+            let reach = dist - 2.0 * self.ray_offset;
+            if self.nearest_surface(from, dir, reach).is_some()
+                || self.nearest_emitter(from, dir, reach).is_some()
+            {
+                return None;
+            }
+            let factor = path.transmittance * path.spread;
             Some(Incident {
-                to_light: ls.to_light,
-                value: ls.value * tr,
-                pdf: ls.pdf,
+                to_light: path.to_p,
+                value: self.sigma_t.transmittance(path.inside) * intensity * factor,
+                pdf: None,
             })
         })
     }

@@ -109,6 +109,49 @@ fn a_non_absorbing_medium_behind_a_dielectric_boundary_is_invisible_too() {
 }
 
 #[test]
+fn a_point_light_through_a_dielectric_boundary_is_the_limit_of_a_shrinking_sphere_light() {
+    // Inside a dielectric sphere, a point light's light arrives by its refracted connection; a small sphere
+    // light's (intensity π r² L) only by the path tracer's rays that leave the medium and meet it. The two
+    // estimators share nothing, and agree as r → 0 (here r/d ≈ 0.07: a sphere light lights an unobstructed
+    // point exactly as the point light does; through the curved interface the two differ by well under 1 %).
+    let medium = r#"{"sigma_s": [2.0, 2.5, 3.0], "sigma_a": [0.05, 0.05, 0.05], "g": 0.3, "boundary": {"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}, "interface": {"dielectric": 1.35}}"#;
+    let (r, i) = (0.3_f64, 30.0_f64);
+    let l = i / (std::f64::consts::PI * r * r);
+    let point = scene(
+        medium,
+        &format!(r#"{{"type": "point", "position": [2, 3, 2], "intensity": [{i}, {i}, {i}]}}"#),
+        false,
+    );
+    let sphere = scene(
+        medium,
+        &format!(
+            r#"{{"type": "sphere", "center": [2, 3, 2], "radius": {r}, "radiance": [{l}, {l}, {l}]}}"#
+        ),
+        false,
+    );
+    let terms = [Term::Order1, Term::Order2, Term::Order3Plus];
+    let a = common::run(&point, Method::PathTrace, &terms, 1000, &MsSource::None, 3);
+    let b = common::run(
+        &sphere,
+        Method::PathTrace,
+        &terms,
+        120_000,
+        &MsSource::None,
+        4,
+    );
+    let ((sa, ea), (sb, eb)) = (image_sum(&a, &terms), image_sum(&b, &terms));
+    let se = (ea * ea + eb * eb).sqrt();
+    println!("point light {sa:.4} ± {ea:.4}, sphere light {sb:.4} ± {eb:.4}");
+    assert!(
+        (sa - sb).abs() < 4.0 * se,
+        "point light {sa:.4}, sphere light {sb:.4}: {:.1} standard errors apart",
+        (sa - sb).abs() / se
+    );
+    // The test sees a 12 % difference (n² = 1.82 were a factor of it wrong).
+    assert!(se < 0.03 * sa, "standard error {se:.4} of {sa:.4}");
+}
+
+#[test]
 fn a_sphere_light_lights_the_floor_as_a_point_light_of_intensity_pi_r2_l() {
     // A small medium far from the light's cone to the floor, so only the floor's direct light is compared; the
     // light is above the camera's view.
