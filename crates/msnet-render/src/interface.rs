@@ -128,8 +128,10 @@ pub fn refracted_paths<const N: usize>(
     out
 }
 
-/// The refracted path through the refraction point `p` found for x and y: its Fresnel transmittance and spread.
-fn refracted_path(
+/// The refracted path from x through the refraction point `p` to y (`None` if the ray from x toward p does not
+/// leave toward y): its Fresnel transmittance and spread. [`refracted_paths`] finds p; a path tracer's ray that
+/// left through p and met a light at y asks it for the spread its weight needs.
+pub fn refracted_path(
     (center, radius): (DVec3, f64),
     ior: f64,
     x: DVec3,

@@ -310,6 +310,47 @@ impl Light {
         self.sample_at(x, u)
     }
 
+    /// A point of an area light's surface, uniform in area (a sphere light's whole sphere, a quad's
+    /// parallelogram), from the uniform numbers `u`: the point, the surface's normal there (the side it emits
+    /// from) and the area density. `None` for the other lights.
+    pub fn sample_surface(&self, u: [f64; 2]) -> Option<(DVec3, DVec3, f64)> {
+        match *self {
+            Light::Sphere { center, radius, .. } => {
+                let n = sample_uniform_sphere(u);
+                Some((center + n * radius, n, 1.0 / (4.0 * PI * radius * radius)))
+            }
+            Light::Quad {
+                corner,
+                edge_u,
+                edge_v,
+                normal,
+                area,
+                ..
+            } => Some((corner + edge_u * u[0] + edge_v * u[1], normal, 1.0 / area)),
+            _ => None,
+        }
+    }
+
+    /// The area density of [`Light::sample_surface`], and the emitting side's normal at a point `y` of the
+    /// light's surface.
+    pub fn surface_density_at(&self, y: DVec3) -> Option<(DVec3, f64)> {
+        match *self {
+            Light::Sphere { center, radius, .. } => {
+                Some(((y - center) / radius, 1.0 / (4.0 * PI * radius * radius)))
+            }
+            Light::Quad { normal, area, .. } => Some((normal, 1.0 / area)),
+            _ => None,
+        }
+    }
+
+    /// The radiance an area light emits (from its front, for a quad).
+    pub fn radiance(&self) -> Option<Rgb> {
+        match *self {
+            Light::Sphere { radiance, .. } | Light::Quad { radiance, .. } => Some(radiance),
+            _ => None,
+        }
+    }
+
     /// The solid-angle pdf with which [`Light::sample_at`] at `x` draws the direction `d`, for a ray that meets
     /// the light at ray parameter `t` (an area light; ∞ for the environment). 0 for delta lights.
     pub fn pdf_toward(&self, x: DVec3, d: DVec3, t: f64) -> f64 {

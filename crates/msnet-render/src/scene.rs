@@ -4,6 +4,7 @@
 use glam::DVec3;
 use msnet_artifacts::scene::{LoadedScene, SurfaceDesc};
 use msnet_medium::{Frame, HenyeyGreenstein, Medium};
+use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
 use crate::geometry::{Camera, Plane, Shape, boundary_interval};
@@ -40,6 +41,9 @@ pub struct RenderScene {
     pub world_radius: f64,
     /// The boundary's index of refraction where it is a dielectric interface (`None`: index-matched).
     pub ior: Option<f64>,
+    /// Whether light samples reach through a dielectric sphere by their refracted connection (on by default);
+    /// off, only rays that leave the medium find the lights there, as in Mitsuba 3 (for comparisons).
+    pub refracted_light_samples: bool,
     /// How far a ray that leaves a surface starts off it ([`crate::geometry::ray_offset`]).
     pub ray_offset: f64,
 }
@@ -104,6 +108,7 @@ impl RenderScene {
             planes,
             world_radius: size,
             ior: loaded.dielectric_ior(),
+            refracted_light_samples: true,
             ray_offset,
         }
     }
@@ -172,15 +177,16 @@ impl RenderScene {
     }
 
     /// One sample of the light from every source arriving at x, with transmittance. Inside a dielectric sphere a
-    /// point or spot light's light arrives refracted ([`Self::refracted_incident`]); an area light's and the
-    /// environment's light there is found by the path tracer's rays that leave the medium instead.
+    /// point, spot or area light's light arrives refracted ([`Self::refracted_incident`],
+    /// [`Self::refracted_area_incident`]); the environment's light there is found by the path tracer's rays that
+    /// leave the medium instead.
     pub fn incident<'a>(
         &'a self,
         x: DVec3,
         rng: &'a mut Pcg64Mcg,
     ) -> impl Iterator<Item = Incident> + 'a {
         let refracting = match (self.ior, &self.boundary) {
-            (Some(ior), &Shape::Sphere { center, radius }) => {
+            (Some(ior), &Shape::Sphere { center, radius }) if self.refracted_light_samples => {
                 let c = DVec3::from(center);
                 ((x - c).length() < radius).then_some((c, radius, ior))
             }
@@ -190,7 +196,13 @@ impl RenderScene {
             .iter()
             .flat_map(move |l| {
                 if let Some(sphere) = refracting {
-                    return self.refracted_incident(x, l, sphere);
+                    return match l {
+                        Light::Sphere { .. } | Light::Quad { .. } => {
+                            let u = [rng.random(), rng.random()];
+                            [self.refracted_area_incident(x, l, sphere, u), None]
+                        }
+                        _ => self.refracted_incident(x, l, sphere),
+                    };
                 }
                 let straight = l.sample_from(x, rng).and_then(|ls| {
                     let tr = self.shadow_transmittance(x, &ls)?;
@@ -203,6 +215,44 @@ impl RenderScene {
                 [straight, None]
             })
             .flatten()
+    }
+
+    /// One sample of an area light's light reaching `x` inside a dielectric sphere: a point y of the light's
+    /// surface uniform in area (from `u`), connected to x by its refracted path: L cos θ_y × Fresnel's
+    /// transmittance × the spread × the transmittance inside / the area density. Its pdf, for the balance
+    /// heuristic against a phase-sampled ray that leaves through the same point and meets y, is the area
+    /// density over dω_x/dA_y = spread × cos θ_y.
+    fn refracted_area_incident(
+        &self,
+        x: DVec3,
+        light: &Light,
+        (center, radius, ior): (DVec3, f64, f64),
+        u: [f64; 2],
+    ) -> Option<Incident> {
+        let (y, n_y, density) = light.sample_surface(u)?;
+        let radiance = light.radiance()?;
+        let [path] = refracted_paths::<1>((center, radius), ior, x, y);
+        let path = path?;
+        let out = y - path.p;
+        let dist = out.length();
+        let dir = out / dist;
+        let cos_y = -dir.dot(n_y);
+        if !(cos_y > 0.0) {
+            return None;
+        }
+        let from = path.p + dir * self.ray_offset;
+        let reach = dist - 2.0 * self.ray_offset;
+        if self.nearest_surface(from, dir, reach).is_some()
+            || self.nearest_emitter(from, dir, reach).is_some()
+        {
+            return None;
+        }
+        let per_area = path.transmittance * path.spread * cos_y;
+        Some(Incident {
+            to_light: path.to_p,
+            value: self.sigma_t.transmittance(path.inside) * radiance * (per_area / density),
+            pdf: Some(density / (path.spread * cos_y)),
+        })
     }
 
     /// The light of a point or spot light reaching `x` inside a dielectric sphere (`center`, `radius`, index

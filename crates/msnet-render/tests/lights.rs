@@ -109,11 +109,14 @@ fn a_non_absorbing_medium_behind_a_dielectric_boundary_is_invisible_too() {
 }
 
 #[test]
-fn a_point_light_through_a_dielectric_boundary_is_the_limit_of_a_shrinking_sphere_light() {
-    // Inside a dielectric sphere, a point light's light arrives by its refracted connection; a small sphere
-    // light's (intensity π r² L) only by the path tracer's rays that leave the medium and meet it. The two
-    // estimators share nothing, and agree as r → 0 (here r/d ≈ 0.07: a sphere light lights an unobstructed
-    // point exactly as the point light does; through the curved interface the two differ by well under 1 %).
+fn light_samples_through_a_dielectric_boundary_agree_with_the_rays_that_leave_it() {
+    // Inside a dielectric sphere a light sample reaches the light by its refracted connection; without them
+    // (as in Mitsuba 3) only the path tracer's rays that leave the medium and meet the light find it. The two
+    // share no estimator: (1) a point light (light samples alone can find it) against a small sphere light of
+    // intensity π r² L found by escaping rays alone, its limit as r → 0 (here r/d ≈ 0.07: a sphere light
+    // lights an unobstructed point as the point light does; through the curved interface the two differ by
+    // well under 1 %); (2) the sphere light with light samples and the balance heuristic against the same
+    // light by escaping rays alone.
     let medium = r#"{"sigma_s": [2.0, 2.5, 3.0], "sigma_a": [0.05, 0.05, 0.05], "g": 0.3, "boundary": {"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}, "interface": {"dielectric": 1.35}}"#;
     let (r, i) = (0.3_f64, 30.0_f64);
     let l = i / (std::f64::consts::PI * r * r);
@@ -129,26 +132,34 @@ fn a_point_light_through_a_dielectric_boundary_is_the_limit_of_a_shrinking_spher
         ),
         false,
     );
+    let mut escaping = sphere.clone();
+    escaping.refracted_light_samples = false;
     let terms = [Term::Order1, Term::Order2, Term::Order3Plus];
-    let a = common::run(&point, Method::PathTrace, &terms, 1000, &MsSource::None, 3);
-    let b = common::run(
-        &sphere,
+    let by_escape = common::run(
+        &escaping,
         Method::PathTrace,
         &terms,
         120_000,
         &MsSource::None,
         4,
     );
-    let ((sa, ea), (sb, eb)) = (image_sum(&a, &terms), image_sum(&b, &terms));
-    let se = (ea * ea + eb * eb).sqrt();
-    println!("point light {sa:.4} ± {ea:.4}, sphere light {sb:.4} ± {eb:.4}");
-    assert!(
-        (sa - sb).abs() < 4.0 * se,
-        "point light {sa:.4}, sphere light {sb:.4}: {:.1} standard errors apart",
-        (sa - sb).abs() / se
-    );
-    // The test sees a 12 % difference (n² = 1.82 were a factor of it wrong).
-    assert!(se < 0.03 * sa, "standard error {se:.4} of {sa:.4}");
+    let (sb, eb) = image_sum(&by_escape, &terms);
+    for (name, s, frames) in [
+        ("point light", &point, 1000),
+        ("sphere light, light samples", &sphere, 2000),
+    ] {
+        let a = common::run(s, Method::PathTrace, &terms, frames, &MsSource::None, 3);
+        let (sa, ea) = image_sum(&a, &terms);
+        let se = (ea * ea + eb * eb).sqrt();
+        println!("{name} {sa:.4} ± {ea:.4}, sphere light by escaping rays {sb:.4} ± {eb:.4}");
+        assert!(
+            (sa - sb).abs() < 4.0 * se,
+            "{name} {sa:.4}, by escaping rays {sb:.4}: {:.1} standard errors apart",
+            (sa - sb).abs() / se
+        );
+        // The test sees a 12 % difference (n² = 1.82 were a factor of it wrong).
+        assert!(se < 0.03 * sa, "{name}: standard error {se:.4} of {sa:.4}");
+    }
 }
 
 #[test]

@@ -8,8 +8,10 @@ use rand_pcg::Pcg64Mcg;
 use super::surface::{add_direct_reflection, bounce_pdf, cosine_bounce, facing_normal};
 use super::throughput::{SpectralThroughput, continue_path};
 use crate::config::RenderConfig;
+use crate::geometry::Shape;
 use crate::geometry::{boundary_interval, boundary_normal};
-use crate::interface::cross_interface;
+use crate::interface::{cross_interface, refracted_path};
+use crate::lights::Light;
 use crate::lights::balance_weight;
 use crate::scene::{RenderScene, Rgb};
 use crate::terms::{PerTerm, Term};
@@ -84,18 +86,59 @@ struct RayOrigin {
     x: DVec3,
     pdf: Option<f64>,
     term: Term,
+    /// Where the ray left a dielectric sphere by one refraction since `x` (the only interface event a light
+    /// sample through it also makes); any other interface event sets `pdf` to `None` instead.
+    exit: Option<DVec3>,
 }
 
 impl RayOrigin {
-    /// The weight of emission found by this ray on light `light` at distance `t` from `x`, against the
-    /// light's own sample at `x` (the balance heuristic; 1 for a camera ray).
-    fn emission_weight(&self, scene: &RenderScene, light: Option<usize>, d: DVec3, t: f64) -> f64 {
+    fn new(x: DVec3, pdf: Option<f64>, term: Term) -> Self {
+        Self {
+            x,
+            pdf,
+            term,
+            exit: None,
+        }
+    }
+
+    /// The weight of emission found by this ray at `y` on light `light` (`None`: the environment), against
+    /// the light's own sample at `x` (the balance heuristic; 1 for a camera ray, and 1 for the environment
+    /// seen through a dielectric, which no light sample reaches).
+    fn emission_weight(
+        &self,
+        scene: &RenderScene,
+        light: Option<usize>,
+        d: DVec3,
+        y: DVec3,
+    ) -> f64 {
         let Some(p) = self.pdf else { return 1.0 };
-        let light_pdf = match light {
-            Some(i) => scene.lights[i].pdf_toward(self.x, d, t),
-            None => 1.0 / (4.0 * std::f64::consts::PI),
+        let light_pdf = match (light, self.exit) {
+            (Some(i), None) => scene.lights[i].pdf_toward(self.x, d, (y - self.x).length()),
+            (None, None) => 1.0 / (4.0 * std::f64::consts::PI),
+            (Some(i), Some(q)) => refracted_light_pdf(scene, &scene.lights[i], self.x, q, y),
+            (None, Some(_)) => return 1.0,
         };
         balance_weight(p, light_pdf)
+    }
+}
+
+/// The solid-angle density at `x` (inside a dielectric sphere) with which the scene's light sample picks the
+/// refracted path through `q` to the point `y` of an area light: its area density over dω_x/dA_y.
+fn refracted_light_pdf(scene: &RenderScene, light: &Light, x: DVec3, q: DVec3, y: DVec3) -> f64 {
+    let (Some(ior), Shape::Sphere { center, radius }) = (scene.ior, &scene.boundary) else {
+        return 0.0;
+    };
+    let Some((n_y, density)) = light.surface_density_at(y) else {
+        return 0.0;
+    };
+    let Some(path) = refracted_path((DVec3::from(*center), *radius), ior, x, y, q) else {
+        return 0.0;
+    };
+    let cos_y = (q - y).normalize().dot(n_y);
+    if cos_y > 0.0 {
+        density / (path.spread * cos_y)
+    } else {
+        0.0
     }
 }
 
@@ -107,11 +150,11 @@ fn cross_dielectric(
     d: DVec3,
     ior: f64,
     rng: &mut Pcg64Mcg,
-) -> (DVec3, DVec3) {
+) -> (DVec3, DVec3, bool) {
     let n = boundary_normal(&scene.boundary, p);
-    let (d_new, _) = cross_interface(d, n, ior, rng.random());
+    let (d_new, same_side) = cross_interface(d, n, ior, rng.random());
     let side = if d_new.dot(n) > 0.0 { 1.0 } else { -1.0 };
-    (p + n * (side * scene.ray_offset), d_new)
+    (p + n * (side * scene.ray_offset), d_new, !same_side)
 }
 
 /// One path from (o, d) within `limits` (roulette from `config`): its contributions sorted by term, and where it
@@ -136,11 +179,7 @@ pub(crate) fn walk(
     let mut scatterings = 0u32;
     let mut had_surface = false;
     let last_useful = limits.last_useful_scattering();
-    let mut from = RayOrigin {
-        x: o,
-        pdf: None,
-        term: Term::Surface,
-    };
+    let mut from = RayOrigin::new(o, None, Term::Surface);
     // Every iteration moves the path on; 100 000 of them is a path that cannot end (a guard, never reached in tests).
     for depth in 0..100_000 {
         let surface = scene.nearest_surface(o, d, f64::INFINITY);
@@ -155,7 +194,7 @@ pub(crate) fn walk(
                 && t0 > 0.0
             {
                 // From outside onto a dielectric boundary: reflected or refracted there.
-                (o, d) = cross_dielectric(scene, o + d * t0, d, ior, rng);
+                (o, d, _) = cross_dielectric(scene, o + d * t0, d, ior, rng);
                 from.pdf = None;
                 continue;
             }
@@ -186,11 +225,7 @@ pub(crate) fn walk(
                 }
                 let d_in = d;
                 d = beta.scatter_direction(scene, d, rng);
-                from = RayOrigin {
-                    x: o,
-                    pdf: Some(scene.phase_eval(d.dot(d_in)).mean()),
-                    term,
-                };
+                from = RayOrigin::new(o, Some(scene.phase_eval(d.dot(d_in)).mean()), term);
             } else {
                 let len = t_end - t0;
                 let tr = scene.sigma_t.transmittance(len);
@@ -200,8 +235,17 @@ pub(crate) fn walk(
                     // reflects or refracts it there).
                     o += d * t_end;
                     if let Some(ior) = scene.ior {
-                        (o, d) = cross_dielectric(scene, o, d, ior, rng);
-                        from.pdf = None;
+                        let p = o;
+                        let refracted;
+                        (o, d, refracted) = cross_dielectric(scene, p, d, ior, rng);
+                        // One refraction out of a sphere is what a light sample through it makes too.
+                        let sampled = scene.refracted_light_samples
+                            && matches!(scene.boundary, Shape::Sphere { .. });
+                        if refracted && sampled && from.exit.is_none() {
+                            from.exit = Some(p);
+                        } else {
+                            from.pdf = None;
+                        }
                     }
                     continue_path(&mut beta, depth, config, rng);
                     if beta.is_zero() {
@@ -220,8 +264,8 @@ pub(crate) fn walk(
                     None => scene.environment().unwrap_or(Rgb::ZERO),
                 };
                 if limits.wants[from.term] && radiance != Rgb::ZERO {
-                    let t_from = emitter.map_or(f64::INFINITY, |e| (o + d * e.0 - from.x).length());
-                    let w = from.emission_weight(scene, light, d, t_from);
+                    let y = o + d * t_stop;
+                    let w = from.emission_weight(scene, light, d, y);
                     out[from.term] += (beta.value() * radiance * w).finite_or_zero();
                 }
                 break;
@@ -252,11 +296,7 @@ pub(crate) fn walk(
                 return (out, Some(stop));
             }
             d = cosine_bounce(n, rng);
-            from = RayOrigin {
-                x: o,
-                pdf: Some(bounce_pdf(n, d)),
-                term,
-            };
+            from = RayOrigin::new(o, Some(bounce_pdf(n, d)), term);
             o += n * scene.ray_offset;
             // The cosine-weighted pdf is the same for every channel.
             beta.step(plane.albedo, Rgb::ONE);

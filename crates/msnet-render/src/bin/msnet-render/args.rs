@@ -200,6 +200,11 @@ pub(crate) struct Args {
     /// (sigma_t' x mean chord >= 20: fast).
     #[arg(long, value_enum, default_value = "auto")]
     pub(crate) indirect: IndirectArg,
+    /// Light samples through a dielectric sphere boundary: `on` connects each light to a point inside by its
+    /// refracted path; `off` leaves the lights to the rays that leave the medium, as Mitsuba 3 does (for
+    /// comparisons: a point light's light inside is then missing).
+    #[arg(long, value_enum, default_value = "on")]
+    pub(crate) refracted_light_samples: Switch,
     /// Write each term's per-frame sums over 4 x 4 image blocks into the sidecar ("blocks"), for the regression gate.
     #[arg(long)]
     pub(crate) block_stats: bool,
@@ -467,4 +472,11 @@ pub(crate) fn render_config(
         },
         ..RenderConfig::default()
     })
+}
+
+/// A feature on or off.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum Switch {
+    On,
+    Off,
 }

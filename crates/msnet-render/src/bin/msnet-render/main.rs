@@ -36,7 +36,8 @@ fn run(args: Args) -> Result<()> {
         loaded.scene.camera.height as usize,
     );
     check_sizes(&args, width, height, loaded.scene.lights.len())?;
-    let scene = RenderScene::new(&loaded);
+    let mut scene = RenderScene::new(&loaded);
+    scene.refracted_light_samples = args.refracted_light_samples == Switch::On;
     let method = match args.method {
         MethodArg::Pt => Method::PathTrace,
         MethodArg::Vrl => Method::Fast,
