@@ -68,12 +68,12 @@ pub struct RefractedPath {
 }
 
 /// Angles scanned along the arc of the sphere that y sees, for the stationary points of the optical path.
-const ARC_SAMPLES: usize = 48;
+const ARC_SAMPLES: usize = 24;
 
 /// Every refracted path from `y` (outside) to `x` (inside) through the sphere (`center`, `radius`) of index
 /// `ior`, at most `N`: by Fermat's principle the refraction points are the stationary points of the optical path
-/// n|p − x| + |y − p| on the great circle through the plane of c, x and y, on the arc that y sees; each is found by
-/// bisection of the path's derivative between the arc samples where it changes sign, and its spread by central
+/// n|p − x| + |y − p| on the great circle through the plane of c, x and y, on the arc that y sees; each is found
+/// between the arc samples where the path's derivative changes sign, by regula falsi, and its spread by central
 /// differences of the beam traced from x (Walter et al. 2009 find the same connection for triangle meshes).
 pub fn refracted_paths<const N: usize>(
     (center, radius): (DVec3, f64),
@@ -104,20 +104,34 @@ pub fn refracted_paths<const N: usize>(
     let mut found = 0;
     for k in 0..ARC_SAMPLES {
         let (mut a, mut b) = (at(k), at(k + 1));
-        let (mut fa, fb) = (slope(a), slope(b));
+        let (mut fa, mut fb) = (slope(a), slope(b));
         if fa == 0.0 || fa.signum() == fb.signum() {
             continue;
         }
-        for _ in 0..60 {
-            let m = 0.5 * (a + b);
+        // Regula falsi with the Illinois step (Dowell and Jarratt 1971): bracketed like bisection, superlinear.
+        let mut last = 0i8;
+        let mut m = 0.5 * (a + b);
+        for _ in 0..40 {
+            m = (a * fb - b * fa) / (fb - fa);
             let fm = slope(m);
-            if fm.signum() == fa.signum() {
-                (a, fa) = (m, fm);
+            if fm == 0.0 || (b - a).abs() < 1e-13 {
+                break;
+            }
+            if fm.signum() == fb.signum() {
+                (b, fb) = (m, fm);
+                if last == -1 {
+                    fa *= 0.5;
+                }
+                last = -1;
             } else {
-                b = m;
+                (a, fa) = (m, fm);
+                if last == 1 {
+                    fb *= 0.5;
+                }
+                last = 1;
             }
         }
-        let p = point(0.5 * (a + b));
+        let p = point(m);
         if let Some(path) = refracted_path((center, radius), ior, x, y, p)
             && found < N
         {
