@@ -157,6 +157,45 @@ fn precompute_refuses_absurd_sizes_and_work_quickly() {
 /// `--events` is a work budget: the photons follow from the work estimate (events per walk of the medium and
 /// size), so four times the events give four times the photons (up to the multiple of 16 they are rounded to),
 /// and table.json records the count used.
+/// A dielectric boundary: the fast method refuses it by name before it reads a table or writes anything, and the
+/// path tracer renders it.
+#[test]
+fn render_refuses_a_dielectric_boundary_for_the_fast_method() {
+    let mut runs = Runs::new("msnet-render (dielectric)");
+    let dir = temp_dir("bin-dielectric");
+    let scene = tiny_scene(&dir, 12, 10);
+    let text = std::fs::read_to_string(&scene).unwrap();
+    let glass = dir.join("dielectric.json");
+    std::fs::write(
+        &glass,
+        text.replace("\"index_matched\"", "{\"dielectric\":1.35}"),
+    )
+    .unwrap();
+    assert_ne!(std::fs::read_to_string(&glass).unwrap(), text);
+    let (g, out) = (s(&glass), s(&dir.join("render").join("img.exr")));
+    let missing = s(&dir.join("no-table"));
+    let args = [
+        "--scene",
+        g.as_str(),
+        "--out",
+        out.as_str(),
+        "--ms",
+        "table",
+        "--table",
+        missing.as_str(),
+    ];
+    runs.error("msnet-render", &args, &["dielectric", "--method pt"]);
+    assert!(
+        !dir.join("render").exists(),
+        "a refused render wrote its folder"
+    );
+    let mut pt = args[..4].to_vec();
+    pt.extend(["--method", "pt", "--spp", "2"]);
+    runs.success("msnet-render", &pt);
+    runs.finish();
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn precompute_events_budget_sets_the_photons() {
     let dir = temp_dir("events-budget");

@@ -546,32 +546,6 @@ fn render_refuses_bad_inputs_before_writing() {
         sidecar["rel-rmse"].as_f64().is_some_and(f64::is_finite),
         "{sidecar}"
     );
-    // A dielectric boundary: the fast method refuses it by name (before writing), the path tracer renders it.
-    let text = std::fs::read_to_string(&scene).unwrap();
-    let glass = dir.join("dielectric.json");
-    std::fs::write(
-        &glass,
-        text.replace("\"index_matched\"", "{\"dielectric\":1.35}"),
-    )
-    .unwrap();
-    assert_ne!(std::fs::read_to_string(&glass).unwrap(), text);
-    let glass_out = s(&dir.join("dielectric").join("img.exr"));
-    let g = s(&glass);
-    let args = [
-        "--scene",
-        g.as_str(),
-        "--out",
-        glass_out.as_str(),
-        "--ms",
-        "table",
-        "--table",
-        t.as_str(),
-    ];
-    runs.error("msnet-render", &args, &["dielectric", "--method pt"]);
-    assert!(!dir.join("dielectric").join("img.exr").exists());
-    let mut pt = args[..4].to_vec();
-    pt.extend(["--method", "pt", "--spp", "2"]);
-    runs.success("msnet-render", &pt);
     runs.finish();
     std::fs::remove_dir_all(&dir).unwrap();
 }

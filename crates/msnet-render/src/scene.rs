@@ -217,6 +217,15 @@ impl RenderScene {
             .flatten()
     }
 
+    /// Whether a plane or an area light blocks the straight way from the boundary point `p` along `dir` to a light
+    /// `dist` away (the refracted connection's part outside the medium).
+    fn blocked_outside(&self, p: DVec3, dir: DVec3, dist: f64) -> bool {
+        let from = p + dir * self.ray_offset;
+        let reach = dist - 2.0 * self.ray_offset;
+        self.nearest_surface(from, dir, reach).is_some()
+            || self.nearest_emitter(from, dir, reach).is_some()
+    }
+
     /// One sample of an area light's light reaching `x` inside a dielectric sphere: a point y of the light's
     /// surface uniform in area (from `u`), connected to x by its refracted path: L cos θ_y × Fresnel's
     /// transmittance × the spread × the transmittance inside / the area density. Its pdf, for the balance
@@ -240,11 +249,7 @@ impl RenderScene {
         if !(cos_y > 0.0) {
             return None;
         }
-        let from = path.p + dir * self.ray_offset;
-        let reach = dist - 2.0 * self.ray_offset;
-        if self.nearest_surface(from, dir, reach).is_some()
-            || self.nearest_emitter(from, dir, reach).is_some()
-        {
+        if self.blocked_outside(path.p, dir, dist) {
             return None;
         }
         let per_area = path.transmittance * path.spread * cos_y;
@@ -286,11 +291,7 @@ impl RenderScene {
             if !light.emits_along(-dir) {
                 return None;
             }
-            let from = path.p + dir * self.ray_offset;
-            let reach = dist - 2.0 * self.ray_offset;
-            if self.nearest_surface(from, dir, reach).is_some()
-                || self.nearest_emitter(from, dir, reach).is_some()
-            {
+            if self.blocked_outside(path.p, dir, dist) {
                 return None;
             }
             let factor = path.transmittance * path.spread;

@@ -102,30 +102,19 @@ fn emit_toward_medium(
             let power = radiance * (4.0 * std::f64::consts::PI * disk / n as f64);
             (from_infinity(direction, rng), direction, power)
         }
-        Light::Sphere {
-            center: c,
-            radius: r,
-            radiance,
-        } => {
-            let normal = sample_uniform_sphere([rng.random(), rng.random()]);
-            let y = c + normal * r;
-            let (dir, solid_angle) = toward_sphere(y, center, radius, rng);
-            let area = 4.0 * std::f64::consts::PI * r * r;
-            let cos = dir.dot(normal).max(0.0);
-            (y, dir, radiance * (cos * area * solid_angle / n as f64))
-        }
-        Light::Quad {
-            corner,
-            edge_u,
-            edge_v,
-            normal,
-            area,
-            radiance,
-        } => {
-            let y = corner + edge_u * rng.random::<f64>() + edge_v * rng.random::<f64>();
+        Light::Sphere { radiance, .. } | Light::Quad { radiance, .. } => {
+            // Every area light has a surface; the else is for the type system.
+            let Some((y, normal, density)) = light.sample_surface([rng.random(), rng.random()])
+            else {
+                return (center, DVec3::Z, Rgb::ZERO);
+            };
             let (dir, solid_angle) = toward_sphere(y, center, radius, rng);
             let cos = dir.dot(normal).max(0.0);
-            (y, dir, radiance * (cos * area * solid_angle / n as f64))
+            (
+                y,
+                dir,
+                radiance * (cos * solid_angle / (density * n as f64)),
+            )
         }
     }
 }
