@@ -207,27 +207,11 @@ fn a_killed_run_resumes_without_corrupt_artifacts() {
 
 #[test]
 fn absorbing_and_thin_scenes_skip_what_they_do_not_need() {
-    let fixtures = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/scenes");
     for (scene, skipped_because) in [
         ("absorber", "does not scatter"),
         ("thin-slab", "negligible"),
     ] {
-        let out = tmp(scene);
-        let file = format!("{fixtures}/{scene}.json");
-        run_ok(&[
-            "pipeline",
-            "--scene",
-            &file,
-            "--quality",
-            "quick",
-            "--seconds",
-            "0.1",
-            "--size",
-            "16",
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        let p = plan(&out);
+        let (_, p) = quick_pipeline_on(scene, 16);
         println!("{scene}: {p:?}");
         assert!(
             status(&p, "precompute").starts_with("skipped")
@@ -244,9 +228,9 @@ fn absorbing_and_thin_scenes_skip_what_they_do_not_need() {
     }
 }
 
-/// The quick pipeline at 12² and 0.1 s on the fixture `fixtures/scenes/NAME.json` (its files named relative to
-/// it), in a fresh folder: its output folder and plan.
-fn quick_pipeline_on(name: &str) -> (PathBuf, Vec<(String, String)>) {
+/// The quick pipeline at `size`² and 0.1 s on the fixture `fixtures/scenes/NAME.json` (its files named relative
+/// to it), in a fresh folder: its output folder and plan.
+fn quick_pipeline_on(name: &str, size: u32) -> (PathBuf, Vec<(String, String)>) {
     let file = format!(
         "{}/../fixtures/scenes/{name}.json",
         env!("CARGO_MANIFEST_DIR")
@@ -261,7 +245,7 @@ fn quick_pipeline_on(name: &str) -> (PathBuf, Vec<(String, String)>) {
         "--seconds",
         "0.1",
         "--size",
-        "12",
+        &size.to_string(),
         "--out",
         out.to_str().unwrap(),
     ]);
@@ -273,7 +257,7 @@ fn quick_pipeline_on(name: &str) -> (PathBuf, Vec<(String, String)>) {
 /// the fast method beside the path tracer.
 #[test]
 fn a_mesh_scene_runs_the_whole_pipeline() {
-    let (out, p) = quick_pipeline_on("mesh-sphere");
+    let (out, p) = quick_pipeline_on("mesh-sphere", 12);
     assert_eq!(status(&p, "precompute"), "run", "{p:?}");
     assert_eq!(status(&p, "pt 0.1 s"), "run", "{p:?}");
     assert_eq!(status(&p, "vrl+network 0.1 s"), "run", "{p:?}");
@@ -287,7 +271,7 @@ fn a_mesh_scene_runs_the_whole_pipeline() {
 /// A scene with a dielectric boundary runs the path tracer alone, and says why.
 #[test]
 fn a_dielectric_scene_is_path_traced_and_its_plan_says_why() {
-    let (_, p) = quick_pipeline_on("milk-sphere-dielectric");
+    let (_, p) = quick_pipeline_on("milk-sphere-dielectric", 12);
     assert!(status(&p, "precompute").contains("dielectric"), "{p:?}");
     assert!(
         status(&p, "every fast method").contains("dielectric"),
