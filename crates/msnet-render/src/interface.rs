@@ -5,6 +5,8 @@
 
 use glam::DVec3;
 
+use crate::geometry::Shape;
+
 /// Fresnel's reflectance for light arriving at cos θᵢ (≥ 0) from the normal onto a medium of relative index
 /// `eta` (transmitted side over incident side): 1 beyond the critical angle.
 pub fn fresnel_reflectance(cos_i: f64, eta: f64) -> f64 {
@@ -200,6 +202,155 @@ fn leave_sphere(
     refract(w, -n, 1.0 / ior).map(|v| (q, v))
 }
 
+/// Every refracted path from `y` (outside) to `x` (inside) through the faces of the box (`min`, `max`) of index
+/// `ior`, at most `N`: one per face that y sees, where the optical path's stationary point lies on the face.
+pub fn refracted_box_paths<const N: usize>(
+    (min, max): (DVec3, DVec3),
+    ior: f64,
+    x: DVec3,
+    y: DVec3,
+) -> [Option<RefractedPath>; N] {
+    let mut out = [None; N];
+    let mut found = 0;
+    for axis in 0..3 {
+        for (plane, sign) in [(min[axis], -1.0), (max[axis], 1.0)] {
+            if found < N
+                && let Some(path) = refracted_face_path((axis, plane, sign), ior, x, y)
+                && (0..3).all(|k| k == axis || (min[k]..=max[k]).contains(&path.p[k]))
+            {
+                out[found] = Some(path);
+                found += 1;
+            }
+        }
+    }
+    out
+}
+
+/// The refracted path from `x` to `y` through the plane `p[axis] = plane` whose outward side is `sign`, if y is on
+/// that side and x on the other: Fermat's stationary point of n √(d² + s²) + √(h² + (D − s)²) along the line from
+/// x's foot toward y's (unique: the path is convex in s), by regula falsi, and the flat interface's spread in
+/// closed form, dω_x/dA⊥_y = sin θₜ / (D (d cos θᵢ / cos² θₜ + h n cos θₜ / cos² θᵢ)), from the meridional and
+/// sagittal widths of the beam (1/(d + n h)² at normal incidence).
+pub fn refracted_face_path(
+    (axis, plane, sign): (usize, f64, f64),
+    ior: f64,
+    x: DVec3,
+    y: DVec3,
+) -> Option<RefractedPath> {
+    let (d, h) = ((plane - x[axis]) * sign, (y[axis] - plane) * sign);
+    if !(d > 0.0 && h > 0.0) {
+        return None;
+    }
+    let mut normal = DVec3::ZERO;
+    normal[axis] = sign;
+    let (mut xf, mut yf) = (x, y);
+    xf[axis] = plane;
+    yf[axis] = plane;
+    let lateral = yf - xf;
+    let big_d = lateral.length();
+    let slope = |s: f64| {
+        ior * s / (d * d + s * s).sqrt() - (big_d - s) / (h * h + (big_d - s).powi(2)).sqrt()
+    };
+    let s = if big_d > 1e-12 * (d + h) {
+        let (mut a, mut b, mut fa, mut fb) = (0.0, big_d, slope(0.0), slope(big_d));
+        let mut m = 0.5 * big_d;
+        let mut last = 0i8;
+        for _ in 0..60 {
+            m = (a * fb - b * fa) / (fb - fa);
+            let fm = slope(m);
+            if fm == 0.0 || b - a < 1e-14 * big_d {
+                break;
+            }
+            if fm.signum() == fb.signum() {
+                (b, fb) = (m, fm);
+                if last == -1 {
+                    fa *= 0.5;
+                }
+                last = -1;
+            } else {
+                (a, fa) = (m, fm);
+                if last == 1 {
+                    fb *= 0.5;
+                }
+                last = 1;
+            }
+        }
+        m
+    } else {
+        0.0
+    };
+    let p = if big_d > 0.0 {
+        xf + lateral * (s / big_d)
+    } else {
+        xf
+    };
+    let to_p = (p - x).normalize();
+    let (cos_t, cos_i) = (to_p.dot(normal), (y - p).normalize().dot(normal));
+    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+    let spread = if sin_t > 1e-9 {
+        sin_t / (big_d * (d * cos_i / (cos_t * cos_t) + h * ior * cos_t / (cos_i * cos_i)))
+    } else {
+        1.0 / (d + ior * h).powi(2)
+    };
+    Some(RefractedPath {
+        p,
+        to_p,
+        inside: (p - x).length(),
+        transmittance: 1.0 - fresnel_reflectance(cos_t, 1.0 / ior),
+        spread,
+    })
+}
+
+/// A boundary whose refracted connections are found exactly: a sphere or a box (a mesh's are not, yet).
+#[derive(Debug, Clone, Copy)]
+pub enum Refractor {
+    Sphere { center: DVec3, radius: f64 },
+    Box { min: DVec3, max: DVec3 },
+}
+
+impl Refractor {
+    pub fn of(boundary: &Shape) -> Option<Self> {
+        match *boundary {
+            Shape::Sphere { center, radius } => Some(Refractor::Sphere {
+                center: center.into(),
+                radius,
+            }),
+            Shape::Box { min, max } => Some(Refractor::Box {
+                min: min.into(),
+                max: max.into(),
+            }),
+            Shape::Mesh(_) => None,
+        }
+    }
+
+    /// Every refracted path from `y` outside to `x` inside, at most `N`.
+    pub fn paths<const N: usize>(
+        &self,
+        ior: f64,
+        x: DVec3,
+        y: DVec3,
+    ) -> [Option<RefractedPath>; N] {
+        match *self {
+            Refractor::Sphere { center, radius } => refracted_paths((center, radius), ior, x, y),
+            Refractor::Box { min, max } => refracted_box_paths((min, max), ior, x, y),
+        }
+    }
+
+    /// The refracted path from `x` that leaves through the boundary point `q` toward `y`.
+    pub fn path_through(&self, ior: f64, x: DVec3, y: DVec3, q: DVec3) -> Option<RefractedPath> {
+        match *self {
+            Refractor::Sphere { center, radius } => refracted_path((center, radius), ior, x, y, q),
+            Refractor::Box { min, max } => {
+                // The face q lies on: the nearest of the six planes.
+                let (axis, plane, sign) = (0..3)
+                    .flat_map(|k| [(k, min[k], -1.0), (k, max[k], 1.0)])
+                    .min_by(|a, b| (q[a.0] - a.1).abs().total_cmp(&(q[b.0] - b.1).abs()))?;
+                refracted_face_path((axis, plane, sign), ior, x, y)
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -262,6 +413,45 @@ mod tests {
         let path = path.unwrap();
         assert!((path.spread * (y - x).length_squared() - 1.0).abs() < 1e-6);
         assert!((path.to_p - (y - x).normalize()).length() < 1e-6);
+    }
+
+    /// Through a flat face: Snell's law at the connection, and the closed-form spread against central
+    /// differences of the beam refracted by the plane, at several incidence angles.
+    #[test]
+    fn the_flat_face_connection_obeys_snell_and_its_spread_matches_the_traced_beam() {
+        let (plane, ior) = (1.0, 1.4);
+        let x = DVec3::new(0.1, -0.2, 0.4);
+        for y in [
+            DVec3::new(0.1, -0.2, 3.0),
+            DVec3::new(1.5, 0.3, 2.2),
+            DVec3::new(-4.0, 2.0, 1.5),
+        ] {
+            let path = refracted_face_path((2, plane, 1.0), ior, x, y).unwrap();
+            let out = (y - path.p).normalize();
+            let sin_in = (1.0 - path.to_p.z * path.to_p.z).sqrt();
+            let sin_out = (1.0 - out.z * out.z).sqrt();
+            assert!(
+                (ior * sin_in - sin_out).abs() < 1e-9,
+                "{y}: {sin_in} {sin_out}"
+            );
+            // The beam from x through the plane, crossing the plane through y across the central ray.
+            let across = |w: DVec3| {
+                let w = w.normalize();
+                let q = x + w * ((plane - x.z) / w.z);
+                let v = refract(w, -DVec3::Z, 1.0 / ior).unwrap();
+                q + v * ((y - q).dot(out) / v.dot(out))
+            };
+            let f = msnet_medium::Frame::from_z(path.to_p);
+            let delta = 1e-5;
+            let du = (across(path.to_p + f.x * delta) - across(path.to_p - f.x * delta)) * 0.5;
+            let dv = (across(path.to_p + f.y * delta) - across(path.to_p - f.y * delta)) * 0.5;
+            let traced = delta * delta / du.cross(dv).length();
+            assert!(
+                (path.spread / traced - 1.0).abs() < 1e-5,
+                "{y}: {} against {traced}",
+                path.spread
+            );
+        }
     }
 
     #[test]

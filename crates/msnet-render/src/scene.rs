@@ -7,11 +7,16 @@ use msnet_medium::{Frame, HenyeyGreenstein, Medium};
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
+use crate::geometry::inside;
 use crate::geometry::{Camera, Plane, Shape, boundary_interval};
-use crate::interface::refracted_paths;
+use crate::interface::Refractor;
 
 pub use crate::lights::{Light, LightSample};
 pub use msnet_medium::Rgb;
+
+/// The most refracted paths from one light point to one receiver that the light samples take: three faces of a
+/// box can face a point outside it.
+const MAX_REFRACTED: usize = 3;
 
 /// One sample of a light arriving at a point, with the transmittance to it: the direction toward it, the
 /// estimate of its light, and the solid-angle pdf of the direction (`None` for a delta light).
@@ -176,7 +181,7 @@ impl RenderScene {
         Some(self.sigma_t.map(|s| (-s * len).exp()))
     }
 
-    /// One sample of the light from every source arriving at x, with transmittance. Inside a dielectric sphere a
+    /// One sample of the light from every source arriving at x, with transmittance. Inside a dielectric sphere or box a
     /// point, spot or area light's light arrives refracted ([`Self::refracted_incident`],
     /// [`Self::refracted_area_incident`]); the environment's light there is found by the path tracer's rays that
     /// leave the medium instead.
@@ -185,10 +190,9 @@ impl RenderScene {
         x: DVec3,
         rng: &'a mut Pcg64Mcg,
     ) -> impl Iterator<Item = Incident> + 'a {
-        let refracting = match (self.ior, &self.boundary) {
-            (Some(ior), &Shape::Sphere { center, radius }) if self.refracted_light_samples => {
-                let c = DVec3::from(center);
-                ((x - c).length() < radius).then_some((c, radius, ior))
+        let refracting = match (self.ior, Refractor::of(&self.boundary)) {
+            (Some(ior), Some(r)) if self.refracted_light_samples && inside(&self.boundary, x) => {
+                Some((r, ior))
             }
             _ => None,
         };
@@ -199,7 +203,7 @@ impl RenderScene {
                     return match l {
                         Light::Sphere { .. } | Light::Quad { .. } => {
                             let u = [rng.random(), rng.random()];
-                            [self.refracted_area_incident(x, l, sphere, u), None]
+                            self.refracted_area_incident(x, l, sphere, u)
                         }
                         _ => self.refracted_incident(x, l, sphere),
                     };
@@ -212,7 +216,9 @@ impl RenderScene {
                         pdf: ls.pdf,
                     })
                 });
-                [straight, None]
+                let mut one = [None; MAX_REFRACTED];
+                one[0] = straight;
+                one
             })
             .flatten()
     }
@@ -226,7 +232,7 @@ impl RenderScene {
             || self.nearest_emitter(from, dir, reach).is_some()
     }
 
-    /// One sample of an area light's light reaching `x` inside a dielectric sphere: a point y of the light's
+    /// One sample of an area light's light reaching `x` inside a dielectric sphere or box: a point y of the light's
     /// surface uniform in area (from `u`), connected to x by its refracted path: L cos θ_y × Fresnel's
     /// transmittance × the spread × the transmittance inside / the area density. Its pdf, for the balance
     /// heuristic against a phase-sampled ray that leaves through the same point and meets y, is the area
@@ -235,33 +241,33 @@ impl RenderScene {
         &self,
         x: DVec3,
         light: &Light,
-        (center, radius, ior): (DVec3, f64, f64),
+        (refractor, ior): (Refractor, f64),
         u: [f64; 2],
-    ) -> Option<Incident> {
-        let (y, n_y, density) = light.sample_surface(u)?;
-        let radiance = light.radiance()?;
-        let [path] = refracted_paths::<1>((center, radius), ior, x, y);
-        let path = path?;
-        let out = y - path.p;
-        let dist = out.length();
-        let dir = out / dist;
-        let cos_y = -dir.dot(n_y);
-        if !(cos_y > 0.0) {
-            return None;
-        }
-        if self.blocked_outside(path.p, dir, dist) {
-            return None;
-        }
-        let per_area = path.transmittance * path.spread * cos_y;
-        Some(Incident {
-            to_light: path.to_p,
-            value: self.sigma_t.transmittance(path.inside) * radiance * (per_area / density),
-            pdf: Some(density / (path.spread * cos_y)),
+    ) -> [Option<Incident>; MAX_REFRACTED] {
+        let (Some((y, n_y, density)), Some(radiance)) = (light.sample_surface(u), light.radiance())
+        else {
+            return [None; MAX_REFRACTED];
+        };
+        refractor.paths::<MAX_REFRACTED>(ior, x, y).map(|path| {
+            let path = path?;
+            let out = y - path.p;
+            let dist = out.length();
+            let dir = out / dist;
+            let cos_y = -dir.dot(n_y);
+            if !(cos_y > 0.0) || self.blocked_outside(path.p, dir, dist) {
+                return None;
+            }
+            let per_area = path.transmittance * path.spread * cos_y;
+            Some(Incident {
+                to_light: path.to_p,
+                value: self.sigma_t.transmittance(path.inside) * radiance * (per_area / density),
+                pdf: Some(density / (path.spread * cos_y)),
+            })
         })
     }
 
-    /// The light of a point or spot light reaching `x` inside a dielectric sphere (`center`, `radius`, index
-    /// `ior`), refracted where it enters ([`refracted_paths`]): I × Fresnel's transmittance × the beam's spread
+    /// The light of a point or spot light reaching `x` inside a dielectric sphere or box (index `ior`),
+    /// refracted where it enters ([`Refractor::paths`]): I × Fresnel's transmittance × the beam's spread
     /// dω_x/dA⊥_y × the transmittance inside, the spread taking 1/d²'s place. By étendue the physical
     /// irradiance has n² dω_x/dA⊥_y; the renderer carries radiance inside divided by n² (its rays cross the
     /// interface unscaled), so the factors meet. Nothing for other lights.
@@ -269,8 +275,8 @@ impl RenderScene {
         &self,
         x: DVec3,
         light: &Light,
-        (center, radius, ior): (DVec3, f64, f64),
-    ) -> [Option<Incident>; 2] {
+        (refractor, ior): (Refractor, f64),
+    ) -> [Option<Incident>; MAX_REFRACTED] {
         let (Light::Point {
             position,
             intensity,
@@ -281,26 +287,28 @@ impl RenderScene {
             ..
         }) = *light
         else {
-            return [None; 2];
+            return [None; MAX_REFRACTED];
         };
-        refracted_paths::<2>((center, radius), ior, x, position).map(|path| {
-            let path = path?;
-            let out = position - path.p;
-            let dist = out.length();
-            let dir = out / dist;
-            if !light.emits_along(-dir) {
-                return None;
-            }
-            if self.blocked_outside(path.p, dir, dist) {
-                return None;
-            }
-            let factor = path.transmittance * path.spread;
-            Some(Incident {
-                to_light: path.to_p,
-                value: self.sigma_t.transmittance(path.inside) * intensity * factor,
-                pdf: None,
+        refractor
+            .paths::<MAX_REFRACTED>(ior, x, position)
+            .map(|path| {
+                let path = path?;
+                let out = position - path.p;
+                let dist = out.length();
+                let dir = out / dist;
+                if !light.emits_along(-dir) {
+                    return None;
+                }
+                if self.blocked_outside(path.p, dir, dist) {
+                    return None;
+                }
+                let factor = path.transmittance * path.spread;
+                Some(Incident {
+                    to_light: path.to_p,
+                    value: self.sigma_t.transmittance(path.inside) * intensity * factor,
+                    pdf: None,
+                })
             })
-        })
     }
 
     /// Whether every light is outside the medium (so that all light enters through its boundary).

@@ -110,14 +110,36 @@ fn a_non_absorbing_medium_behind_a_dielectric_boundary_is_invisible_too() {
 
 #[test]
 fn light_samples_through_a_dielectric_boundary_agree_with_the_rays_that_leave_it() {
-    // Inside a dielectric sphere a light sample reaches the light by its refracted connection; without them
+    // Inside a dielectric sphere or box a light sample reaches the light by its refracted connection; without them
     // (as in Mitsuba 3) only the path tracer's rays that leave the medium and meet the light find it. The two
     // share no estimator: (1) a point light (light samples alone can find it) against a small sphere light of
     // intensity π r² L found by escaping rays alone, its limit as r → 0 (here r/d ≈ 0.07: a sphere light
     // lights an unobstructed point as the point light does; through the curved interface the two differ by
     // well under 1 %); (2) the sphere light with light samples and the balance heuristic against the same
     // light by escaping rays alone.
-    let medium = r#"{"sigma_s": [2.0, 2.5, 3.0], "sigma_a": [0.05, 0.05, 0.05], "g": 0.3, "boundary": {"shape": "sphere", "center": [0, 0, 0], "radius": 1.0}, "interface": {"dielectric": 1.35}}"#;
+    //
+    // A point light's sample takes one refraction; light that reflects inside the medium before reaching x
+    // (total internal reflection at a box's side faces) it misses, so (1) holds on the sphere, where that share
+    // is within the noise, and not in the box (9.5 % short there); (2) holds on both, the rays that leave
+    // after an internal reflection counting whole.
+    for (shape, point_light) in [
+        (
+            r#""shape": "sphere", "center": [0, 0, 0], "radius": 1.0"#,
+            true,
+        ),
+        (
+            r#""shape": "box", "min": [-0.8, -0.9, -0.7], "max": [0.8, 0.9, 0.7]"#,
+            false,
+        ),
+    ] {
+        let medium = format!(
+            r#"{{"sigma_s": [2.0, 2.5, 3.0], "sigma_a": [0.05, 0.05, 0.05], "g": 0.3, "boundary": {{{shape}}}, "interface": {{"dielectric": 1.35}}}}"#
+        );
+        light_samples_agree_with_escaping_rays(&medium, point_light);
+    }
+}
+
+fn light_samples_agree_with_escaping_rays(medium: &str, point_light: bool) {
     let (r, i) = (0.3_f64, 30.0_f64);
     let l = i / (std::f64::consts::PI * r * r);
     let point = scene(
@@ -144,10 +166,16 @@ fn light_samples_through_a_dielectric_boundary_agree_with_the_rays_that_leave_it
         4,
     );
     let (sb, eb) = image_sum(&by_escape, &terms);
-    for (name, s, frames) in [
+    let cases = [
         ("point light", &point, 1000),
-        ("sphere light, light samples", &sphere, 2000),
-    ] {
+        // The box's light samples are noisier (the spread falls steeply toward a face's grazing directions).
+        (
+            "sphere light, light samples",
+            &sphere,
+            if point_light { 2000 } else { 20_000 },
+        ),
+    ];
+    for (name, s, frames) in cases.into_iter().skip(usize::from(!point_light)) {
         let a = common::run(s, Method::PathTrace, &terms, frames, &MsSource::None, 3);
         let (sa, ea) = image_sum(&a, &terms);
         let se = (ea * ea + eb * eb).sqrt();

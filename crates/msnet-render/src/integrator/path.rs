@@ -8,11 +8,9 @@ use rand_pcg::Pcg64Mcg;
 use super::surface::{add_direct_reflection, bounce_pdf, cosine_bounce, facing_normal};
 use super::throughput::{SpectralThroughput, continue_path};
 use crate::config::RenderConfig;
-use crate::geometry::Shape;
 use crate::geometry::{boundary_interval, boundary_normal};
-use crate::interface::{cross_interface, refracted_path};
-use crate::lights::Light;
-use crate::lights::balance_weight;
+use crate::interface::{Refractor, cross_interface};
+use crate::lights::{Light, balance_weight};
 use crate::scene::{RenderScene, Rgb};
 use crate::terms::{PerTerm, Term};
 
@@ -86,7 +84,7 @@ struct RayOrigin {
     x: DVec3,
     pdf: Option<f64>,
     term: Term,
-    /// Where the ray left a dielectric sphere by one refraction since `x` (the only interface event a light
+    /// Where the ray left a dielectric sphere or box by one refraction since `x` (the only interface event a light
     /// sample through it also makes); any other interface event sets `pdf` to `None` instead.
     exit: Option<DVec3>,
 }
@@ -122,16 +120,16 @@ impl RayOrigin {
     }
 }
 
-/// The solid-angle density at `x` (inside a dielectric sphere) with which the scene's light sample picks the
+/// The solid-angle density at `x` (inside a dielectric sphere or box) with which the scene's light sample picks the
 /// refracted path through `q` to the point `y` of an area light: its area density over dω_x/dA_y.
 fn refracted_light_pdf(scene: &RenderScene, light: &Light, x: DVec3, q: DVec3, y: DVec3) -> f64 {
-    let (Some(ior), Shape::Sphere { center, radius }) = (scene.ior, &scene.boundary) else {
+    let (Some(ior), Some(refractor)) = (scene.ior, Refractor::of(&scene.boundary)) else {
         return 0.0;
     };
     let Some((n_y, density)) = light.surface_density_at(y) else {
         return 0.0;
     };
-    let Some(path) = refracted_path((DVec3::from(*center), *radius), ior, x, y, q) else {
+    let Some(path) = refractor.path_through(ior, x, y, q) else {
         return 0.0;
     };
     let cos_y = (q - y).normalize().dot(n_y);
@@ -238,9 +236,9 @@ pub(crate) fn walk(
                         let p = o;
                         let refracted;
                         (o, d, refracted) = cross_dielectric(scene, p, d, ior, rng);
-                        // One refraction out of a sphere is what a light sample through it makes too.
+                        // One refraction out of a sphere or a box is what a light sample through it makes too.
                         let sampled = scene.refracted_light_samples
-                            && matches!(scene.boundary, Shape::Sphere { .. });
+                            && Refractor::of(&scene.boundary).is_some();
                         if refracted && sampled && from.exit.is_none() {
                             from.exit = Some(p);
                         } else {
