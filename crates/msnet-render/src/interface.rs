@@ -105,34 +105,12 @@ pub fn refracted_paths<const N: usize>(
     let at = |k: usize| -phi_max + 2.0 * phi_max * k as f64 / ARC_SAMPLES as f64;
     let mut found = 0;
     for k in 0..ARC_SAMPLES {
-        let (mut a, mut b) = (at(k), at(k + 1));
-        let (mut fa, mut fb) = (slope(a), slope(b));
+        let (a, b) = (at(k), at(k + 1));
+        let (fa, fb) = (slope(a), slope(b));
         if fa == 0.0 || fa.signum() == fb.signum() {
             continue;
         }
-        // Regula falsi with the Illinois step (Dowell and Jarratt 1971): bracketed like bisection, superlinear.
-        let mut last = 0i8;
-        let mut m = 0.5 * (a + b);
-        for _ in 0..40 {
-            m = (a * fb - b * fa) / (fb - fa);
-            let fm = slope(m);
-            if fm == 0.0 || (b - a).abs() < 1e-13 {
-                break;
-            }
-            if fm.signum() == fb.signum() {
-                (b, fb) = (m, fm);
-                if last == -1 {
-                    fa *= 0.5;
-                }
-                last = -1;
-            } else {
-                (a, fa) = (m, fm);
-                if last == 1 {
-                    fb *= 0.5;
-                }
-                last = 1;
-            }
-        }
+        let m = illinois_root(slope, (a, fa), (b, fb), 40, 1e-13);
         let p = point(m);
         if let Some(path) = refracted_path((center, radius), ior, x, y, p)
             && found < N
@@ -252,30 +230,13 @@ pub fn refracted_face_path(
         ior * s / (d * d + s * s).sqrt() - (big_d - s) / (h * h + (big_d - s).powi(2)).sqrt()
     };
     let s = if big_d > 1e-12 * (d + h) {
-        let (mut a, mut b, mut fa, mut fb) = (0.0, big_d, slope(0.0), slope(big_d));
-        let mut m = 0.5 * big_d;
-        let mut last = 0i8;
-        for _ in 0..60 {
-            m = (a * fb - b * fa) / (fb - fa);
-            let fm = slope(m);
-            if fm == 0.0 || b - a < 1e-14 * big_d {
-                break;
-            }
-            if fm.signum() == fb.signum() {
-                (b, fb) = (m, fm);
-                if last == -1 {
-                    fa *= 0.5;
-                }
-                last = -1;
-            } else {
-                (a, fa) = (m, fm);
-                if last == 1 {
-                    fb *= 0.5;
-                }
-                last = 1;
-            }
-        }
-        m
+        illinois_root(
+            slope,
+            (0.0, slope(0.0)),
+            (big_d, slope(big_d)),
+            60,
+            1e-14 * big_d,
+        )
     } else {
         0.0
     };
@@ -299,6 +260,41 @@ pub fn refracted_face_path(
         transmittance: 1.0 - fresnel_reflectance(cos_t, 1.0 / ior),
         spread,
     })
+}
+
+/// The root of `f` between `a` and `b`, where it changes sign (`fa`, `fb` its values there): regula falsi with the
+/// Illinois step (Dowell and Jarratt 1971), bracketed like bisection and superlinear, for at most `iterations`
+/// steps or until the bracket is narrower than `tolerance`.
+fn illinois_root(
+    f: impl Fn(f64) -> f64,
+    (mut a, mut fa): (f64, f64),
+    (mut b, mut fb): (f64, f64),
+    iterations: usize,
+    tolerance: f64,
+) -> f64 {
+    let mut last = 0i8;
+    let mut m = 0.5 * (a + b);
+    for _ in 0..iterations {
+        m = (a * fb - b * fa) / (fb - fa);
+        let fm = f(m);
+        if fm == 0.0 || (b - a).abs() < tolerance {
+            break;
+        }
+        if fm.signum() == fb.signum() {
+            (b, fb) = (m, fm);
+            if last == -1 {
+                fa *= 0.5;
+            }
+            last = -1;
+        } else {
+            (a, fa) = (m, fm);
+            if last == 1 {
+                fb *= 0.5;
+            }
+            last = 1;
+        }
+    }
+    m
 }
 
 /// A boundary whose refracted connections are found exactly: a sphere or a box (a mesh's are not, yet).
