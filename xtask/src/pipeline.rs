@@ -38,20 +38,27 @@ pub fn run(o: &Options) -> Result<Outcome> {
     let out = o.out.canonicalize()?;
 
     // The scene, resized for the quality level, with the material named on the command line.
-    let scene_text = match &o.scene {
-        Some(p) => {
-            std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?
+    let mut scene: Value = match &o.scene {
+        // A Mitsuba XML scene is read (and checked) by the loader and goes on as the JSON scene it maps onto.
+        Some(p) if msnet_artifacts::scene::is_mitsuba_file(p) => {
+            serde_json::to_value(&msnet_artifacts::scene::load_scene(p)?.scene)?
         }
-        None => DEFAULT_SCENE.to_string(),
+        _ => {
+            let scene_text = match &o.scene {
+                Some(p) => std::fs::read_to_string(p)
+                    .with_context(|| format!("reading {}", p.display()))?,
+                None => DEFAULT_SCENE.to_string(),
+            };
+            serde_json::from_str(&scene_text).with_context(|| {
+                format!(
+                    "{}: not valid JSON",
+                    o.scene
+                        .as_ref()
+                        .map_or("the embedded scene".into(), |p| p.display().to_string())
+                )
+            })?
+        }
     };
-    let mut scene: Value = serde_json::from_str(&scene_text).with_context(|| {
-        format!(
-            "{}: not valid JSON",
-            o.scene
-                .as_ref()
-                .map_or("the embedded scene".into(), |p| p.display().to_string())
-        )
-    })?;
     // A mesh boundary's file is named relative to its scene file: the scene written into the output folder names
     // it by its full path.
     if let (Some(p), Some(file)) = (

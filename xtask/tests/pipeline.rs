@@ -211,7 +211,7 @@ fn absorbing_and_thin_scenes_skip_what_they_do_not_need() {
         ("absorber", "does not scatter"),
         ("thin-slab", "negligible"),
     ] {
-        let (_, p) = quick_pipeline_on(scene, 16);
+        let (_, p) = quick_pipeline_on(&format!("{scene}.json"), 16);
         println!("{scene}: {p:?}");
         assert!(
             status(&p, "precompute").starts_with("skipped")
@@ -230,11 +230,10 @@ fn absorbing_and_thin_scenes_skip_what_they_do_not_need() {
 
 /// The quick pipeline at `size`² and 0.1 s on the fixture `fixtures/scenes/NAME.json` (its files named relative
 /// to it), in a fresh folder: its output folder and plan.
-fn quick_pipeline_on(name: &str, size: u32) -> (PathBuf, Vec<(String, String)>) {
-    let file = format!(
-        "{}/../fixtures/scenes/{name}.json",
-        env!("CARGO_MANIFEST_DIR")
-    );
+/// `cargo xtask pipeline --quality quick` on a fixture scene (`file`: its name in fixtures/scenes, JSON or XML).
+fn quick_pipeline_on(file: &str, size: u32) -> (PathBuf, Vec<(String, String)>) {
+    let name = file.rsplit_once('.').map_or(file, |(stem, _)| stem);
+    let file = format!("{}/../fixtures/scenes/{file}", env!("CARGO_MANIFEST_DIR"));
     let out = tmp(name);
     run_ok(&[
         "pipeline",
@@ -257,7 +256,7 @@ fn quick_pipeline_on(name: &str, size: u32) -> (PathBuf, Vec<(String, String)>) 
 /// the fast method beside the path tracer.
 #[test]
 fn a_mesh_scene_runs_the_whole_pipeline() {
-    let (out, p) = quick_pipeline_on("mesh-sphere", 12);
+    let (out, p) = quick_pipeline_on("mesh-sphere.json", 12);
     assert_eq!(status(&p, "precompute"), "run", "{p:?}");
     assert_eq!(status(&p, "pt 0.1 s"), "run", "{p:?}");
     assert_eq!(status(&p, "vrl+network 0.1 s"), "run", "{p:?}");
@@ -268,10 +267,25 @@ fn a_mesh_scene_runs_the_whole_pipeline() {
     assert!(method.contains("mean chord"), "{method}");
 }
 
+/// A Mitsuba 3 XML scene (a rotated mesh, a point light, a floor) runs the whole pipeline as the JSON scene it
+/// maps onto.
+#[test]
+fn a_mitsuba_xml_scene_runs_the_whole_pipeline() {
+    let (out, p) = quick_pipeline_on("torus-tilted.xml", 12);
+    assert_eq!(status(&p, "precompute"), "run", "{p:?}");
+    assert_eq!(status(&p, "vrl+network 0.1 s"), "run", "{p:?}");
+    let scene: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("scene.json")).unwrap()).unwrap();
+    assert!(
+        scene["medium"]["boundary"]["to_world"].is_array(),
+        "{scene}"
+    );
+}
+
 /// A scene with a dielectric boundary runs the path tracer alone, and says why.
 #[test]
 fn a_dielectric_scene_is_path_traced_and_its_plan_says_why() {
-    let (_, p) = quick_pipeline_on("milk-sphere-dielectric", 12);
+    let (_, p) = quick_pipeline_on("milk-sphere-dielectric.json", 12);
     assert!(status(&p, "precompute").contains("dielectric"), "{p:?}");
     assert!(
         status(&p, "every fast method").contains("dielectric"),

@@ -102,11 +102,30 @@ pub const MAX_MESH_FILE_BYTES: u64 = 4 << 30;
 /// the hierarchy's nodes), for the memory check before a file's counts are believed.
 pub const BYTES_PER_TRIANGLE: f64 = 200.0;
 
+/// An affine map of points, three rows of four: `p' = A p + b` with `A` the first three columns and `b` the last.
+pub type Affine = [[f64; 4]; 3];
+
+/// `m` applied to the point `p`.
+pub fn apply_affine(m: &Affine, p: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|r| m[r][0] * p[0] + m[r][1] * p[1] + m[r][2] * p[2] + m[r][3])
+}
+
 /// Read a mesh file (`.obj` or `.ply`, by extension), place it in the scene (`p · scale + translate`) and check it.
 pub fn load_mesh(
     path: &Path,
     scale: f64,
     translate: [f64; 3],
+) -> Result<TriangleMesh, ArtifactError> {
+    load_mesh_transformed(path, scale, translate, None)
+}
+
+/// [`load_mesh`] with the placed points mapped by `to_world` too (a mirror is allowed: the check orients the
+/// triangles outward whatever the map's handedness).
+pub fn load_mesh_transformed(
+    path: &Path,
+    scale: f64,
+    translate: [f64; 3],
+    to_world: Option<&Affine>,
 ) -> Result<TriangleMesh, ArtifactError> {
     let bad = |message: String| ArtifactError::invalid(path, message);
     if !(scale.is_finite() && scale > 0.0) {
@@ -143,7 +162,10 @@ pub fn load_mesh(
     };
     let placed: Vec<[f64; 3]> = positions
         .iter()
-        .map(|p| std::array::from_fn(|k| p[k] * scale + translate[k]))
+        .map(|p| {
+            let placed = std::array::from_fn(|k| p[k] * scale + translate[k]);
+            to_world.map_or(placed, |m| apply_affine(m, placed))
+        })
         .collect();
     check_mesh(placed, triangles).map_err(bad)
 }

@@ -8,10 +8,15 @@ use msnet_medium::{GValue, Material, MaterialError, Medium, MediumError};
 use serde::{Deserialize, Serialize};
 
 use crate::io::{ArtifactError, content_hash};
-use crate::mesh::{TriangleMesh, load_mesh};
+pub use crate::mesh::Affine;
+use crate::mesh::{TriangleMesh, load_mesh_transformed};
 
 mod lights;
+pub mod mitsuba;
+mod surfaces;
 pub use lights::LightDesc;
+pub use mitsuba::{SceneDefaults, XmlError};
+pub use surfaces::SurfaceDesc;
 
 type V3 = [f64; 3];
 
@@ -68,13 +73,18 @@ pub enum Boundary {
         min: V3,
         max: V3,
     },
-    /// A closed triangle mesh (`.obj` or `.ply`, relative to the scene file), placed as `p · scale + translate`.
+    /// A closed triangle mesh (`.obj` or `.ply`, relative to the scene file), placed as `p · scale + translate`,
+    /// then by `to_world` where it is given.
     Mesh {
         file: String,
         #[serde(default = "unit_scale")]
         scale: f64,
         #[serde(default)]
         translate: V3,
+        /// An affine map (three rows of four: the linear part and the translation) applied after `scale` and
+        /// `translate`: a Mitsuba shape's `to_world` that is more than a scale and a translation.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        to_world: Option<Affine>,
     },
 }
 
@@ -160,18 +170,6 @@ impl Interface {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
-pub enum SurfaceDesc {
-    /// A square diffuse plane of side `size` centred on `point`.
-    Plane {
-        point: V3,
-        normal: V3,
-        size: f64,
-        albedo: V3,
-    },
-}
-
 /// A parsed, validated scene with its resolved medium.
 #[derive(Debug, Clone)]
 pub struct LoadedScene {
@@ -182,6 +180,8 @@ pub struct LoadedScene {
     pub hash: String,
     /// The boundary's mesh, read and checked, where the boundary is one.
     pub mesh: Option<TriangleMesh>,
+    /// What a Mitsuba scene file says beyond the scene (none for a JSON one).
+    pub defaults: SceneDefaults,
 }
 
 impl LoadedScene {
@@ -205,18 +205,31 @@ impl LoadedScene {
     }
 }
 
-/// Read and validate a scene file (a mesh boundary's file is found relative to the scene file's folder).
+/// Whether a scene file is Mitsuba XML (by its extension) rather than JSON.
+pub fn is_mitsuba_file(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("xml"))
+}
+
+/// Read and validate a scene file, JSON or Mitsuba XML by its extension (a mesh boundary's file is found relative
+/// to the scene file's folder).
 pub fn load_scene(path: &Path) -> Result<LoadedScene, ArtifactError> {
     let text = std::fs::read_to_string(path).map_err(|source| ArtifactError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    parse_scene_in(&text, path.parent()).map_err(|e| match e {
+    let parsed = if is_mitsuba_file(path) {
+        parse_mitsuba_scene_in(&text, path.parent())
+    } else {
+        parse_scene_in(&text, path.parent())
+    };
+    parsed.map_err(|e| match e {
         SceneError::Json(source) => ArtifactError::Json {
             path: path.to_path_buf(),
             source,
         },
         SceneError::Invalid(m) => ArtifactError::invalid(path, m.to_string()),
+        SceneError::Xml(e) => ArtifactError::invalid(path, e.to_string()),
         // The scene names the mesh file, and the mesh's own error names it again with what is wrong.
         SceneError::Mesh(e) => ArtifactError::invalid(
             path,
@@ -231,6 +244,8 @@ pub enum SceneError {
     Json(#[from] serde_json::Error),
     #[error(transparent)]
     Invalid(#[from] InvalidField),
+    #[error(transparent)]
+    Xml(#[from] XmlError),
     /// The boundary's mesh file (the error names it).
     #[error(transparent)]
     Mesh(ArtifactError),
@@ -280,6 +295,8 @@ pub enum FieldProblem {
     CameraInsideDielectric,
     #[error("edge_u and edge_v are parallel: the quad has no area")]
     ParallelEdges,
+    #[error("edge_u and edge_v are not perpendicular: a surface is a rectangle")]
+    NotPerpendicular,
     #[error("a second environment light: a scene has at most one")]
     SecondEnvironment,
     #[error(
@@ -321,6 +338,23 @@ pub fn parse_scene(text: &str) -> Result<LoadedScene, SceneError> {
 /// [`parse_scene`] with a mesh boundary's relative file name resolved in `dir` (the current folder without one).
 pub fn parse_scene_in(text: &str, dir: Option<&Path>) -> Result<LoadedScene, SceneError> {
     let scene: Scene = serde_json::from_str(text)?;
+    checked_scene(scene, SceneDefaults::default(), text, dir)
+}
+
+/// A Mitsuba 3 XML scene's text parsed ([`mitsuba::parse_mitsuba`]) and validated as a JSON one is, a mesh's
+/// `filename` resolved in `dir`.
+pub fn parse_mitsuba_scene_in(text: &str, dir: Option<&Path>) -> Result<LoadedScene, SceneError> {
+    let (scene, defaults) = mitsuba::parse_mitsuba(text)?;
+    checked_scene(scene, defaults, text, dir)
+}
+
+/// A parsed scene validated, its mesh read, hashed with the file's `text`.
+fn checked_scene(
+    scene: Scene,
+    defaults: SceneDefaults,
+    text: &str,
+    dir: Option<&Path>,
+) -> Result<LoadedScene, SceneError> {
     let medium = scene.validate()?;
     let mut hash = content_hash(text.as_bytes());
     let mesh = match &scene.medium.boundary {
@@ -328,9 +362,11 @@ pub fn parse_scene_in(text: &str, dir: Option<&Path>) -> Result<LoadedScene, Sce
             file,
             scale,
             translate,
+            to_world,
         } => {
             let path = dir.map_or_else(|| Path::new(file).to_path_buf(), |d| d.join(file));
-            let mesh = load_mesh(&path, *scale, *translate).map_err(SceneError::Mesh)?;
+            let mesh = load_mesh_transformed(&path, *scale, *translate, to_world.as_ref())
+                .map_err(SceneError::Mesh)?;
             let file_hash = crate::io::file_hash(&path).map_err(SceneError::Mesh)?;
             hash = content_hash(format!("{hash} {file_hash}").as_bytes());
             Some(mesh)
@@ -342,6 +378,7 @@ pub fn parse_scene_in(text: &str, dir: Option<&Path>) -> Result<LoadedScene, Sce
         medium,
         hash,
         mesh,
+        defaults,
     };
     loaded.scene.check_area_lights_outside(&loaded.filled())?;
     if loaded.dielectric_ior().is_some() && loaded.filled().contains(loaded.scene.camera.origin) {
@@ -534,29 +571,6 @@ impl Scene {
             (Some(_), _, _) => Err(invalid("medium", FieldProblem::BothMediumForms)),
             _ => Err(invalid("medium", FieldProblem::NoMediumForm)),
         }
-    }
-
-    fn validate_surfaces(&self) -> Result<(), InvalidField> {
-        for (i, surface) in self.surfaces.iter().enumerate() {
-            let SurfaceDesc::Plane {
-                point,
-                normal,
-                size,
-                albedo,
-            } = *surface;
-            let field = |name: &str| format!("surfaces[{i}].{name}");
-            finite3(&field("point"), point)?;
-            unit3(&field("normal"), normal)?;
-            non_negative3(&field("albedo"), albedo)?;
-            if let Some(c) = albedo.iter().position(|&a| a > 1.0) {
-                return Err(invalid(
-                    format!("surfaces[{i}].albedo[{c}]"),
-                    FieldProblem::AboveOne(albedo[c]),
-                ));
-            }
-            positive(&field("size"), size)?;
-        }
-        Ok(())
     }
 }
 

@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use glam::DVec3;
-use msnet_artifacts::scene::{Boundary, CameraDesc, LoadedScene};
+use msnet_artifacts::scene::{Boundary, CameraDesc, LoadedScene, SurfaceDesc};
 use msnet_medium::{Frame, Rgb};
 
 use crate::mesh::MeshShape;
@@ -266,12 +266,13 @@ mod tests {
     }
 }
 
-/// A square diffuse plane.
+/// A diffuse rectangle (a square plane of the scene, or a rectangle): its centre, its frame (z the normal, x and y
+/// along its edges) and its half extents along x and y.
 #[derive(Debug, Clone, Copy)]
 pub struct Plane {
     pub point: DVec3,
     pub frame: Frame,
-    pub half_size: f64,
+    pub half: [f64; 2],
     pub albedo: Rgb,
     /// Hits closer than this are ignored: the scene's [`ray_offset`].
     pub min_t: f64,
@@ -303,6 +304,33 @@ pub fn ray_offset(scene_size: f64, min_mfp: f64) -> f64 {
 }
 
 impl Plane {
+    /// The scene's surface, ignoring hits closer than `min_t`.
+    pub fn new(desc: &SurfaceDesc, min_t: f64) -> Self {
+        let (frame, half) = match *desc {
+            SurfaceDesc::Plane { normal, size, .. } => (
+                Frame::from_z(DVec3::from(normal).normalize()),
+                [size * 0.5; 2],
+            ),
+            SurfaceDesc::Rectangle { edge_u, edge_v, .. } => {
+                let (u, v) = (DVec3::from(edge_u), DVec3::from(edge_v));
+                let (x, z) = (u.normalize(), u.cross(v).normalize());
+                let frame = Frame {
+                    x,
+                    y: z.cross(x),
+                    z,
+                };
+                (frame, [u.length() * 0.5, v.length() * 0.5])
+            }
+        };
+        Plane {
+            point: desc.center_and_half_edges().0.into(),
+            frame,
+            half,
+            albedo: desc.albedo().into(),
+            min_t,
+        }
+    }
+
     /// Ray parameter of the hit, if within ([`Plane::min_t`], t_max).
     pub fn hit(&self, o: DVec3, d: DVec3, t_max: f64) -> Option<f64> {
         let n = self.frame.z;
@@ -315,7 +343,7 @@ impl Plane {
             return None;
         }
         let local = self.frame.to_local(o + d * t - self.point);
-        (local.x.abs() <= self.half_size && local.y.abs() <= self.half_size).then_some(t)
+        (local.x.abs() <= self.half[0] && local.y.abs() <= self.half[1]).then_some(t)
     }
 }
 

@@ -2,8 +2,8 @@
 //! (nearest surface, transmittance, light arriving at a point).
 
 use glam::DVec3;
-use msnet_artifacts::scene::{LoadedScene, SurfaceDesc};
-use msnet_medium::{Frame, HenyeyGreenstein, Medium};
+use msnet_artifacts::scene::LoadedScene;
+use msnet_medium::{HenyeyGreenstein, Medium};
 use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
@@ -69,11 +69,10 @@ impl RenderScene {
         let mut size = DVec3::from(s.camera.origin)
             .length()
             .max(center.length() + radius);
-        for SurfaceDesc::Plane {
-            point, size: side, ..
-        } in &s.surfaces
-        {
-            size = size.max(DVec3::from(*point).length() + side * 0.5);
+        for surface in &s.surfaces {
+            let (center, u, v) = surface.center_and_half_edges();
+            let reach = (DVec3::from(u) + DVec3::from(v)).length();
+            size = size.max(DVec3::from(center).length() + reach);
         }
         for l in &s.lights {
             if let Some((lo, hi)) = l.area_bounds() {
@@ -86,20 +85,7 @@ impl RenderScene {
         let planes = s
             .surfaces
             .iter()
-            .map(
-                |SurfaceDesc::Plane {
-                     point,
-                     normal,
-                     size,
-                     albedo,
-                 }| Plane {
-                    point: (*point).into(),
-                    frame: Frame::from_z(DVec3::from(*normal).normalize()),
-                    half_size: size * 0.5,
-                    albedo: (*albedo).into(),
-                    min_t: ray_offset,
-                },
-            )
+            .map(|surface| Plane::new(surface, ray_offset))
             .collect();
         Self {
             camera: Camera::new(&s.camera),

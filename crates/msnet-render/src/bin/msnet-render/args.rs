@@ -102,16 +102,37 @@ pub(crate) enum VrlSamplingArg {
     Uniform,
 }
 
+/// Frames when neither --spp nor the scene gives them.
+pub(crate) const DEFAULT_SPP: usize = 16;
+
+impl Args {
+    /// The image's path (clap requires --out without --export-mitsuba, and run() exports before it asks).
+    pub(crate) fn out(&self) -> &PathBuf {
+        self.out
+            .as_ref()
+            .expect("clap requires --out unless --export-mitsuba is given")
+    }
+
+    /// The frames: --spp, else the scene's default (set by run() from a Mitsuba scene), else [`DEFAULT_SPP`].
+    pub(crate) fn spp(&self) -> usize {
+        self.spp.unwrap_or(DEFAULT_SPP)
+    }
+}
+
 /// Render a scene: writes FILE.exr (all terms), FILE.TERM.exr per term, FILE.json and FILE.png.
 #[derive(Debug, Parser)]
 #[command(version)]
 pub(crate) struct Args {
-    /// The scene file (JSON, DESIGN.md §6).
+    /// The scene file: JSON (DESIGN.md §6) or Mitsuba 3 XML (`.xml`, the subset of DESIGN.md §6).
     #[arg(long)]
     pub(crate) scene: PathBuf,
     /// The image FILE.exr; FILE.json, FILE.png and FILE.TERM.exr go beside it. No output may replace an input.
-    #[arg(long)]
-    pub(crate) out: PathBuf,
+    #[arg(long, required_unless_present = "export_mitsuba")]
+    pub(crate) out: Option<PathBuf>,
+    /// Write the scene as Mitsuba 3 XML to this file (a volpath integrator without a depth cap, --spp samples
+    /// per pixel) and exit without rendering; a mesh boundary's file is named by its path from the XML's folder.
+    #[arg(long, value_name = "OUT.xml")]
+    pub(crate) export_mitsuba: Option<PathBuf>,
     /// Rendering method.
     #[arg(long, value_enum, default_value = "vrl")]
     pub(crate) method: MethodArg,
@@ -124,9 +145,10 @@ pub(crate) struct Args {
     /// Weight file (for --ms decoded and --ms network).
     #[arg(long)]
     pub(crate) weights: Option<PathBuf>,
-    /// Frames (samples per pixel); each frame traces a new set of light paths.
-    #[arg(long, default_value_t = 16)]
-    pub(crate) spp: usize,
+    /// Frames (samples per pixel); each frame traces a new set of light paths. Default: a Mitsuba scene's
+    /// sample_count, else 16.
+    #[arg(long)]
+    pub(crate) spp: Option<usize>,
     /// Light paths per light per frame (VRLs and order >= 3 sources).
     #[arg(long, default_value_t = 64)]
     pub(crate) light_paths: usize,
@@ -438,7 +460,7 @@ pub(crate) fn render_config(
     Ok(RenderConfig {
         method,
         terms: terms.to_vec(),
-        frames: args.spp.max(1),
+        frames: args.spp().max(1),
         light_paths: args.light_paths.max(1),
         seed: args.seed,
         time_budget: args.time_budget,

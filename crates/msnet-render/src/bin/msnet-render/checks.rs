@@ -16,20 +16,20 @@ use crate::outputs::*;
 /// Refuse an --out whose files (FILE.exr, FILE.json, FILE.png, FILE.TERM.exr, FILE.TERM.var.exr) would overwrite
 /// an input: `--out scene.exr` would otherwise replace `scene.json` with the sidecar.
 pub(crate) fn check_outputs_spare_inputs(args: &Args) -> Result<()> {
-    if args.out.is_dir() {
+    if args.out().is_dir() {
         bail!(
             "--out {}: a folder; give the image's file name (FILE.exr)",
-            args.out.display()
+            args.out().display()
         );
     }
     let mut outputs = vec![
-        args.out.clone(),
-        args.out.with_extension("json"),
-        args.out.with_extension("png"),
+        args.out().clone(),
+        args.out().with_extension("json"),
+        args.out().with_extension("png"),
     ];
     for t in TERMS {
-        outputs.push(term_path(&args.out, t));
-        outputs.push(variance_path(&args.out, t));
+        outputs.push(term_path(args.out(), t));
+        outputs.push(variance_path(args.out(), t));
     }
     let mut inputs = vec![("--scene", args.scene.clone())];
     if let Some(w) = &args.weights {
@@ -57,7 +57,7 @@ pub(crate) fn check_outputs_spare_inputs(args: &Args) -> Result<()> {
         if let Some(o) = outputs.iter().find(|o| same(o, input)) {
             bail!(
                 "--out {}: it would overwrite {} ({flag}); choose another output name",
-                args.out.display(),
+                args.out().display(),
                 o.display()
             );
         }
@@ -119,11 +119,11 @@ pub(crate) fn check_sizes(args: &Args, width: usize, height: usize, lights: usiz
         bail!("--time-budget {b}: must be a positive number of seconds");
     }
     let per_pixel = 1.0 + paths + args.entry_samples as f64;
-    let work = pixels * args.spp.max(1) as f64 * per_pixel;
+    let work = pixels * args.spp().max(1) as f64 * per_pixel;
     if args.time_budget.is_none() && !(work <= MAX_WORK) {
         bail!(
             "{width}x{height} pixels x --spp {} x (1 + --light-paths {} x {lights} lights + --entry-samples {}) = {work:.2e} samples, more than the limit {MAX_WORK:.0e} (days); lower them or give --time-budget",
-            args.spp,
+            args.spp(),
             args.light_paths,
             args.entry_samples
         );

@@ -28,9 +28,16 @@ fn main() {
     }
 }
 
-fn run(args: Args) -> Result<()> {
+fn run(mut args: Args) -> Result<()> {
+    if let Some(xml) = &args.export_mitsuba {
+        return export_mitsuba(&args, xml);
+    }
     check_outputs_spare_inputs(&args)?;
     let loaded = load_scene(&args.scene)?;
+    note_mitsuba_defaults(&args, &loaded);
+    if args.spp.is_none() {
+        args.spp = loaded.defaults.frames.map(|n| n as usize);
+    }
     let (width, height) = (
         loaded.scene.camera.width as usize,
         loaded.scene.camera.height as usize,
@@ -71,8 +78,8 @@ fn run(args: Args) -> Result<()> {
     let fast = method == Method::Fast;
     // Every output is encoded first and written at the end as one set (msnet_artifacts::set).
     let mut outputs: Vec<(PathBuf, Vec<u8>)> =
-        vec![(args.out.clone(), encode_exr(&args.out, w, h, &total)?)];
-    let png = args.out.with_extension("png");
+        vec![(args.out().clone(), encode_exr(args.out(), w, h, &total)?)];
+    let png = args.out().with_extension("png");
     outputs.push((png.clone(), encode_png(&png, w, h, &total)?));
     let term_info = term_outputs(&args, &acc, &terms, fast, &mut outputs)?;
     let comparison = references.reference.as_ref().map(|(image, ref_terms)| {
@@ -137,14 +144,14 @@ fn run(args: Args) -> Result<()> {
         inputs: input_records(&args, &loaded.hash)?,
         code_version: code_version().to_string(),
     };
-    let meta_path = image_meta_path(&args.out);
+    let meta_path = image_meta_path(args.out());
     outputs.push((meta_path.clone(), json_bytes(&meta_path, &sidecar)?));
-    write_outputs(&args.out, &outputs)?;
+    write_outputs(args.out(), &outputs)?;
     println!(
         "msnet-render: {} frames of {w}x{h} in {:.2} s -> {}",
         acc.frames,
         acc.wall_time_s,
-        args.out.display()
+        args.out().display()
     );
     Ok(())
 }

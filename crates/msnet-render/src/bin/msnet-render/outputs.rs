@@ -1,10 +1,13 @@
-//! The files a render writes (the image, one EXR and variance EXR per term, PNG, sidecar) as one set.
+//! The files a render writes (the image, one EXR and variance EXR per term, PNG, sidecar) as one set, and the
+//! scene as Mitsuba XML for --export-mitsuba.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use msnet_artifacts::file_hash;
+use msnet_artifacts::scene::mitsuba::write_mitsuba;
+use msnet_artifacts::scene::{Boundary, LoadedScene, load_scene};
 use msnet_artifacts::sidecar::{InputRef, TermRecord};
 use msnet_render::image::encode_exr;
 use msnet_render::{Accumulated, TERMS, Term};
@@ -65,13 +68,13 @@ pub(crate) fn term_outputs(
     let name_of = |p: &std::path::Path| p.file_name().map(|f| f.to_string_lossy().to_string());
     let mut records = BTreeMap::new();
     for t in TERMS.into_iter().filter(|t| terms.contains(t)) {
-        let path = term_path(&args.out, t);
+        let path = term_path(args.out(), t);
         let mean = acc.mean(t);
         outputs.push((path.clone(), encode_exr(&path, w, h, &mean)?));
         // One frame has no spread to measure: no variance image then.
         let var_path = match acc.variance_of_mean(t) {
             Some(var) => {
-                let var_path = variance_path(&args.out, t);
+                let var_path = variance_path(args.out(), t);
                 outputs.push((var_path.clone(), encode_exr(&var_path, w, h, &var)?));
                 Some(var_path)
             }
@@ -112,4 +115,68 @@ pub(crate) fn input_records(args: &Args, scene_hash: &str) -> Result<BTreeMap<St
         inputs.insert("weights".to_string(), input(wf, file_hash(wf)?));
     }
     Ok(inputs)
+}
+
+/// `--export-mitsuba`: the scene as Mitsuba 3 XML, written atomically; a mesh boundary's file named by its path
+/// from the XML's folder (absolute where the two folders share no root).
+pub(crate) fn export_mitsuba(args: &Args, xml: &Path) -> Result<()> {
+    let loaded = load_scene(&args.scene)?;
+    if xml == args.scene.as_path() {
+        bail!(
+            "--export-mitsuba {}: that is the scene itself",
+            xml.display()
+        );
+    }
+    let mesh_file = match &loaded.scene.medium.boundary {
+        Boundary::Mesh { file, .. } => {
+            let scene_dir = args.scene.parent().unwrap_or(Path::new(""));
+            let resolved = |p: &Path| p.canonicalize().or_else(|_| std::path::absolute(p));
+            let mesh = resolved(&scene_dir.join(file))?;
+            let out_dir = resolved(xml.parent().unwrap_or(Path::new("")))?;
+            Some(relative_path(&mesh, &out_dir).display().to_string())
+        }
+        _ => None,
+    };
+    let frames = args
+        .spp
+        .unwrap_or(loaded.defaults.frames.map_or(DEFAULT_SPP, |n| n as usize));
+    let text = write_mitsuba(&loaded, mesh_file.as_deref(), frames as u64)
+        .map_err(|e| anyhow::anyhow!("--scene {}: {e}", args.scene.display()))?;
+    msnet_artifacts::io::write_atomic(xml, text.as_bytes())?;
+    println!(
+        "msnet-render: {} as Mitsuba 3 XML -> {}",
+        args.scene.display(),
+        xml.display()
+    );
+    Ok(())
+}
+
+/// `path` from `dir` (both absolute): `../` for each of dir's components past their common root.
+fn relative_path(path: &Path, dir: &Path) -> PathBuf {
+    let (p, d): (Vec<_>, Vec<_>) = (path.components().collect(), dir.components().collect());
+    let common = p.iter().zip(&d).take_while(|(a, b)| a == b).count();
+    if common == 0 {
+        return path.to_path_buf();
+    }
+    let mut out = PathBuf::new();
+    for _ in common..d.len() {
+        out.push("..");
+    }
+    for c in &p[common..] {
+        out.push(c);
+    }
+    out
+}
+
+/// A Mitsuba scene's notes (what it says that has no counterpart here), on stderr.
+pub(crate) fn note_mitsuba_defaults(args: &Args, loaded: &LoadedScene) {
+    for note in &loaded.defaults.notes {
+        eprintln!("msnet-render: note: {}: {note}", args.scene.display());
+    }
+    if let Some(depth) = loaded.defaults.max_depth.filter(|&d| d >= 0) {
+        eprintln!(
+            "msnet-render: note: {}: the integrator's max_depth {depth} is not applied: the path tracer renders paths of every length (a Mitsuba image of the scene has none longer than {depth})",
+            args.scene.display()
+        );
+    }
 }
