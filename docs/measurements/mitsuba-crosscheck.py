@@ -13,6 +13,8 @@ Setup (Mitsuba 3 from the Python registry; scalar_rgb needs no LLVM):
     python3 -m venv V && V/bin/pip install mitsuba numpy OpenEXR
 Usage (after cargo build --release):
     V/bin/python3 docs/measurements/mitsuba-crosscheck.py fixtures/scenes/torus.json [SIZE] [SPP] [OUT_DIR]
+    V/bin/python3 docs/measurements/mitsuba-crosscheck.py --load-all [OUT_DIR]
+(the second exports every fixture scene and has Mitsuba load each, printing the plugins it made)
 (defaults 64, 1024, out/mitsuba-crosscheck; SIZE applies to JSON scenes, an XML scene keeps its film's size).
 """
 import json
@@ -34,7 +36,31 @@ def load_exr(path):
     return OpenEXR.File(path).channels()['RGB'].pixels.astype(np.float64)
 
 
+def load_all(out):
+    """Export every fixture scene and load each export in Mitsuba."""
+    render = os.path.join(ROOT, 'target', 'release', 'msnet-render')
+    fixtures = os.path.join(ROOT, 'fixtures', 'scenes')
+    os.makedirs(out, exist_ok=True)
+    failed = 0
+    for name in sorted(os.listdir(fixtures)):
+        if not name.endswith('.json'):
+            continue
+        xml = os.path.join(out, name[:-5] + '.xml')
+        subprocess.run([render, '--scene', os.path.join(fixtures, name), '--export-mitsuba', xml], check=True,
+                       stdout=subprocess.DEVNULL)
+        try:
+            scene = mi.load_file(xml)
+            print(f'{name}: loaded, {len(scene.shapes())} shapes, {len(scene.emitters())} emitters')
+        except Exception as e:  # Mitsuba raises its own exception types
+            failed += 1
+            print(f'{name}: FAILED: {e}')
+    print(f'{failed} failed')
+    sys.exit(1 if failed else 0)
+
+
 def main():
+    if sys.argv[1] == '--load-all':
+        load_all(sys.argv[2] if len(sys.argv) > 2 else os.path.join(ROOT, 'out', 'mitsuba-load-all'))
     scene_path = os.path.abspath(sys.argv[1])
     size = int(sys.argv[2]) if len(sys.argv) > 2 else 64
     spp = int(sys.argv[3]) if len(sys.argv) > 3 else 1024
