@@ -105,11 +105,13 @@ def main():
         ratio = mb / ma
         se = ratio * math.sqrt(va / ma ** 2 + vb / mb ** 2)
         print(f'| {name} | {ma:.5f} | {mb:.5f} | {ratio:.4f} | {se:.4f} |')
-    cross = ((ours[0] - theirs[0]) * (ours[1] - theirs[1])).mean()
+    products = (ours[0] - theirs[0]) * (ours[1] - theirs[1])
+    cross = products.mean()
+    cross_se = products.std() / math.sqrt(products.size)
     mean = a.mean()
     noise = lambda r: math.sqrt(((r[0] - r[1]) ** 2).mean() / 2) / mean
     print(f'relative RMSE between the converged images (noise-free): {math.sqrt(max(cross, 0.0)) / mean:.4f} '
-          f'(cross term {cross / mean ** 2:+.2e}); each render\'s own noise: ours {noise(ours):.4f}, '
+          f'(cross term {cross / mean ** 2:+.2e} +- {cross_se / mean ** 2:.1e}); each render\'s own noise: ours {noise(ours):.4f}, '
           f'Mitsuba {noise(theirs):.4f}')
     flipped = ((ours[0] - theirs[0][:, ::-1]) * (ours[1] - theirs[1][:, ::-1])).mean()
     print(f'(the same against Mitsuba mirrored left-right: {math.sqrt(max(flipped, 0.0)) / mean:.4f}, '
