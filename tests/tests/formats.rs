@@ -200,6 +200,7 @@ fn calibration() -> BoundaryCalibrationRecord {
         photons: 16,
         seed: 1,
         wall_time_s: 0.1,
+        dielectric: None,
     }
 }
 

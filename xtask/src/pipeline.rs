@@ -7,7 +7,7 @@ use serde_json::{Value, json};
 
 use crate::files::{read_image_meta, read_typed};
 pub use crate::options::{Options, TableWork, quality};
-use crate::plan::{MS_NEGLIGIBLE, NO_FAST_METHOD, model_plan, render_methods, scene_needs};
+use crate::plan::{MS_NEGLIGIBLE, model_plan, render_methods, scene_needs};
 use crate::report;
 pub use crate::runner::{Runner, bin_dir};
 
@@ -128,7 +128,7 @@ pub fn run(o: &Options) -> Result<Outcome> {
         needs.scattering,
         needs.chord,
         needs.order3_share,
-        needs.order3 && needs.fast_method,
+        needs.order3,
     );
     let estimate_text = format!(
         "orders >= 3 estimated at {:.2} % of order 1: (albedo (1 - exp(-sigma_t l)))^2 with the mean chord l = 4V/S = {chord:.3} scene units, worst channel (threshold {:.0} %)",
@@ -204,9 +204,7 @@ pub fn run(o: &Options) -> Result<Outcome> {
         let wm = msnet_artifacts::sidecar::read_weights_meta(&weights_dir.join("weights.json"))?;
         train_s = Some(wm.wall_time_s);
     } else {
-        let why = if !needs.fast_method {
-            NO_FAST_METHOD.to_string()
-        } else if scattering {
+        let why = if scattering {
             format!("{estimate_text}: negligible")
         } else {
             "the medium does not scatter (a pure absorber has no order >= 3 term)".into()

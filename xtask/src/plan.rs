@@ -26,9 +26,9 @@ pub struct Needs {
     /// Whether light can pass between the planes and the medium or between two planes (the indirect term): a
     /// plane and a scattering medium, or two planes.
     pub indirect: bool,
-    /// Whether the fast method renders this boundary (it takes the boundary index-matched: a dielectric one is
-    /// path traced alone).
-    pub fast_method: bool,
+    /// Whether the boundary is a dielectric one: the fast method then takes camera paths and camera-driven entry
+    /// points, and the light-path methods (VRLs for all orders, the paper's) are left out.
+    pub dielectric: bool,
 }
 
 /// The pure part of the plan: what the scene needs.
@@ -43,13 +43,12 @@ pub fn scene_needs(loaded: &LoadedScene) -> Needs {
         order3_share,
         order3: scattering && order3_share >= MS_NEGLIGIBLE,
         indirect: (scattering && planes > 0) || planes > 1,
-        fast_method: loaded.dielectric_ior().is_none(),
+        dielectric: loaded.dielectric_ior().is_some(),
     }
 }
 
-/// Why the pipeline renders a scene with a dielectric boundary by path tracing alone.
-pub const NO_FAST_METHOD: &str =
-    "the fast method takes the boundary index-matched: a dielectric boundary is path traced only";
+/// Why the pipeline leaves the light-path methods out behind a dielectric boundary.
+pub const LIGHT_PATHS_DO_NOT_REFRACT: &str = "their light paths do not refract: behind a dielectric boundary the fast method takes camera paths and camera-driven entry points";
 
 /// A render of the error-against-time series: its name and msnet-render flags.
 pub type Method = (&'static str, Vec<String>);
@@ -65,16 +64,18 @@ pub fn render_methods(
     let flags = |f: &[&str]| f.iter().map(|v| v.to_string()).collect::<Vec<_>>();
     let mut methods = vec![("pt", flags(&["--method", "pt"]))];
     let mut skips = Vec::new();
-    if !needs.fast_method {
-        skips.push(("every fast method", NO_FAST_METHOD));
-    } else if needs.order3 {
+    if needs.order3 {
         // VRLs for all orders (Novák et al. 2012): the paper's comparison, no precomputation.
         // One light path per frame: every path carries all its bounces as VRLs, so a frame of 64 would take
         // minutes in an optically thick medium and overshoot the smallest time budget.
-        methods.push((
-            "vrl-all",
-            flags(&["--ms", "vrl", "--light-paths", "1", "--low-orders", "vrl"]),
-        ));
+        if needs.dielectric {
+            skips.push(("vrl-all, paper+network", LIGHT_PATHS_DO_NOT_REFRACT));
+        } else {
+            methods.push((
+                "vrl-all",
+                flags(&["--ms", "vrl", "--light-paths", "1", "--low-orders", "vrl"]),
+            ));
+        }
         for (name, ms) in [
             ("vrl+table", "table"),
             ("vrl+decoded", "decoded"),
@@ -84,9 +85,11 @@ pub fn render_methods(
         }
         // The paper's method as published: the infinite-medium model from the light paths' entry points, single
         // scattering and VRLs for orders 1 and 2.
-        let mut paper = ms_args("network");
-        paper.extend(PAPER_FLAGS.iter().map(|f| f.to_string()));
-        methods.push(("paper+network", paper));
+        if !needs.dielectric {
+            let mut paper = ms_args("network");
+            paper.extend(PAPER_FLAGS.iter().map(|f| f.to_string()));
+            methods.push(("paper+network", paper));
+        }
     } else if needs.scattering {
         let orders = if needs.indirect {
             "surface,1,2,indirect"

@@ -282,15 +282,21 @@ fn a_mitsuba_xml_scene_runs_the_whole_pipeline() {
     );
 }
 
-/// A scene with a dielectric boundary runs the path tracer alone, and says why.
+/// A scene with a dielectric boundary runs the fast method with the table and the networks (camera paths and
+/// camera-driven entry points), and leaves out the light-path methods, saying why.
 #[test]
-fn a_dielectric_scene_is_path_traced_and_its_plan_says_why() {
-    let (_, p) = quick_pipeline_on("milk-sphere-dielectric.json", 12);
-    assert!(status(&p, "precompute").contains("dielectric"), "{p:?}");
+fn a_dielectric_scene_runs_the_fast_method_without_light_paths() {
+    let (out, p) = quick_pipeline_on("milk-sphere-dielectric.json", 12);
+    assert_eq!(status(&p, "precompute"), "run", "{p:?}");
+    assert_eq!(status(&p, "pt 0.1 s"), "run", "{p:?}");
+    assert_eq!(status(&p, "vrl+network 0.1 s"), "run", "{p:?}");
     assert!(
-        status(&p, "every fast method").contains("dielectric"),
+        status(&p, "vrl-all, paper+network").contains("do not refract"),
         "{p:?}"
     );
-    assert_eq!(status(&p, "pt 0.1 s"), "run", "{p:?}");
-    assert!(!p.iter().any(|s| s.0.starts_with("vrl")), "{p:?}");
+    let table: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("table/table.json")).unwrap())
+            .unwrap();
+    let scale = &table["boundary-calibration"]["dielectric"]["k-scale"];
+    assert!(scale.as_array().is_some_and(|s| s.len() == 3), "{table}");
 }

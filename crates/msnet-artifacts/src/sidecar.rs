@@ -140,6 +140,32 @@ pub struct BoundaryCalibrationRecord {
     pub photons: u64,
     pub seed: u64,
     pub wall_time_s: f64,
+    /// Behind a dielectric boundary (the scene's, where it has one): the factor on k per channel.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dielectric: Option<DielectricCalibrationRecord>,
+}
+
+/// The boundary model behind a dielectric boundary (msnet_table::boundary::dielectric): per channel the factor on
+/// k for which the model, its exit weighted by Fresnel's transmittance, reproduces the exact order ≥ 3 exitance
+/// of the calibration's canonical case with Fresnel's reflection at its boundary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct DielectricCalibrationRecord {
+    /// The boundary's index of refraction (inside over outside).
+    pub ior: f64,
+    pub k_scale: [f64; 3],
+    /// Per channel: the standard error of k_scale (0 where saturated).
+    pub k_scale_stderr: [f64; 3],
+    /// Per channel: k pinned at an end of its range (the exact value lies outside what the model reaches).
+    pub saturated: [bool; 3],
+    /// The exact exitance (per unit power let in) and its standard error.
+    pub reference_exitance: [f64; 3],
+    pub reference_stderr: [f64; 3],
+    /// What the model gives with the matched k, for comparison.
+    pub matched_model_exitance: [f64; 3],
+    /// Diffusion theory's factor A(n) on the extrapolation distance, for comparison.
+    pub diffusion_factor: f64,
+    pub wall_time_s: f64,
 }
 
 pub const TABLE_QUANTITY: &str = "inscattered-radiance";
@@ -460,6 +486,7 @@ mod tests {
             photons: 16,
             seed: 1,
             wall_time_s: 0.1,
+            dielectric: None,
         }
     }
 

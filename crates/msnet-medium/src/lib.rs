@@ -23,6 +23,7 @@
 //! ```
 
 mod frame;
+pub mod fresnel;
 mod material;
 mod medium;
 mod phase;

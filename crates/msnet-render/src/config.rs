@@ -129,8 +129,12 @@ impl LowOrders {
     /// 0.024 / 0.021): the floor and the light between it and the medium are most of that image, and VRLs cost one
     /// evaluation per light path per camera ray, so paths render 2.3× the frames; the same slab without its floor,
     /// 0.117 / 0.118 paths vs 0.048 / 0.045 VRLs (path tracer 0.060 / 0.065): there orders 1 and 2 are the image.
+    /// Behind a dielectric boundary always camera paths: the path tracer's walk refracts, the VRLs do not.
     pub fn for_scene(scene: &RenderScene) -> Self {
-        if scene.mean_sigma_t() * scene.mean_chord >= 1.0 || !scene.planes.is_empty() {
+        if scene.mean_sigma_t() * scene.mean_chord >= 1.0
+            || !scene.planes.is_empty()
+            || scene.ior.is_some()
+        {
             LowOrders::Path
         } else {
             LowOrders::Vrl
@@ -225,7 +229,8 @@ impl IndirectEstimator {
             .map(|c| scene.sigma_t[c] - scene.phase[c].g() * scene.sigma_s[c])
             .sum::<f64>()
             / 3.0;
-        if reduced * scene.mean_chord >= INDIRECT_FAST_FROM_TRANSPORT_SIZE {
+        // Behind a dielectric boundary the path tracer's: its walk refracts, the fast estimator's rays do not.
+        if reduced * scene.mean_chord >= INDIRECT_FAST_FROM_TRANSPORT_SIZE && scene.ior.is_none() {
             IndirectEstimator::Fast
         } else {
             IndirectEstimator::Path

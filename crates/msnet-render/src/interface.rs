@@ -5,21 +5,9 @@
 
 use glam::DVec3;
 
-use crate::geometry::Shape;
+pub use msnet_medium::fresnel::{diffusion_boundary_factor, fresnel_reflectance};
 
-/// Fresnel's reflectance for light arriving at cos θᵢ (≥ 0) from the normal onto a medium of relative index
-/// `eta` (transmitted side over incident side): 1 beyond the critical angle.
-pub fn fresnel_reflectance(cos_i: f64, eta: f64) -> f64 {
-    let cos_i = cos_i.clamp(0.0, 1.0);
-    let sin_t2 = (1.0 - cos_i * cos_i) / (eta * eta);
-    if sin_t2 >= 1.0 {
-        return 1.0;
-    }
-    let cos_t = (1.0 - sin_t2).sqrt();
-    let parallel = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
-    let perpendicular = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
-    0.5 * (parallel * parallel + perpendicular * perpendicular)
-}
+use crate::geometry::Shape;
 
 /// The mirror direction of `d` about the normal `n` (either side).
 pub fn reflect(d: DVec3, n: DVec3) -> DVec3 {

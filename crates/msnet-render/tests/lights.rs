@@ -3,7 +3,8 @@
 //! - the white furnace: a non-absorbing medium inside a constant environment of radiance L is invisible (every
 //!   camera ray sees L), for the path tracer (light samples and phase-sampled rays weighted by MIS) and for the
 //!   fast method with VRLs for every order (light paths emitted from the environment);
-//! - the same behind a dielectric boundary (Fresnel loses nothing);
+//! - the same behind a dielectric boundary (Fresnel loses nothing), and the fast method's camera rays through a
+//!   dielectric boundary around an empty medium see the environment undimmed;
 //! - a sphere light of radius r and radiance L lights every point that sees all of it as a point light of
 //!   intensity π r² L at its centre does: the floor's image is the same;
 //! - a quad light's floor matches the closed-form irradiance of a parallel rectangle, averaged over each pixel's
@@ -104,6 +105,41 @@ fn a_non_absorbing_medium_behind_a_dielectric_boundary_is_invisible_too() {
         assert!(
             (sum - expected).abs() <= 4.0 * se + 1e-9 * expected,
             "n = {ior}: the furnace's image sum is {sum:.6} ± {se:.2e}, not {expected}"
+        );
+    }
+}
+
+#[test]
+fn the_fast_methods_camera_rays_through_a_dielectric_boundary_lose_nothing() {
+    // An empty medium behind a dielectric boundary: every camera ray, reflected or refracted by Fresnel's odds
+    // at each meeting with the boundary (total internal reflection included), leaves for the environment with
+    // its whole weight, so every term but the surface's is zero and that one is L exactly.
+    for (shape, ior) in [
+        (
+            r#""shape": "sphere", "center": [0, 0, 0], "radius": 1.0"#,
+            1.5,
+        ),
+        (
+            r#""shape": "box", "min": [-0.8, -0.6, -0.7], "max": [0.8, 0.6, 0.7]"#,
+            2.4,
+        ),
+    ] {
+        let medium = format!(
+            r#"{{"sigma_s": [0, 0, 0], "sigma_a": [0, 0, 0], "boundary": {{{shape}}}, "interface": {{"dielectric": {ior}}}}}"#
+        );
+        let s = scene(
+            &medium,
+            r#"{"type": "environment", "radiance": [1, 1, 1]}"#,
+            false,
+        );
+        let expected = 3.0 * (SIZE * SIZE) as f64;
+        let acc = common::run(&s, Method::Fast, &ALL, 20, &MsSource::None, 9);
+        let (sum, _) = image_sum(&acc, &ALL);
+        let (surface, _) = image_sum(&acc, &[Term::Surface]);
+        assert!(
+            (sum - expected).abs() <= 1e-9 * expected
+                && (surface - expected).abs() <= 1e-9 * expected,
+            "n = {ior}: the image sum is {sum}, the surface term's {surface}, not {expected}"
         );
     }
 }

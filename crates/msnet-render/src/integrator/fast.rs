@@ -19,10 +19,11 @@ use super::path::{PathLimits, walk};
 use super::segment::{CameraSegment, camera_segments};
 use super::single::single_scattering;
 use super::surface::{add_direct_reflection, facing_normal};
+use super::through_interface::camera_interface_path;
 use super::vrl::lit_by_vrls;
 use crate::config::{IndirectEstimator, LowOrders, MsSource, RenderConfig, SourceSampling};
 use crate::scene::{RenderScene, Rgb};
-use crate::terms::{PerTerm, Term};
+use crate::terms::{PerTerm, TERMS, Term};
 
 /// What every camera ray of a frame shares: the scene, the configuration, J's source and the frame's light paths.
 pub(crate) struct FastFrame<'a> {
@@ -126,6 +127,9 @@ impl FastFrame<'_> {
         scratch: &mut FastScratch,
     ) -> PerTerm<Rgb> {
         let scene = self.scene;
+        if let Some(ior) = scene.ior {
+            return self.trace_through_interface(ior, o, d, want, rng, scratch);
+        }
         let mut out = PerTerm::<Rgb>::default();
         let surface = scene.nearest_surface(o, d, f64::INFINITY);
         let emitter = scene.nearest_emitter(o, d, surface.map_or(f64::INFINITY, |s| s.0));
@@ -185,6 +189,94 @@ impl FastFrame<'_> {
         out
     }
 
+    /// The `want`ed terms for the camera ray (o, d) behind a dielectric boundary of index `ior`: the surfaces and
+    /// lights it sees through and in the boundary ([`camera_interface_path`]), order ≥ 3 on each of its pieces
+    /// inside, and orders 1–2 and the indirect term by the path tracer's walk, which refracts as the ray does.
+    fn trace_through_interface(
+        &self,
+        ior: f64,
+        o: DVec3,
+        d: DVec3,
+        want: &PerTerm<bool>,
+        rng: &mut Pcg64Mcg,
+        scratch: &mut FastScratch,
+    ) -> PerTerm<Rgb> {
+        let scene = self.scene;
+        let mut out = PerTerm::<Rgb>::default();
+        let path = camera_interface_path(scene, ior, o, d, rng);
+        timed(
+            want[Term::Surface],
+            Term::Surface,
+            &mut out,
+            &mut scratch.seconds,
+            || {
+                let mut v = Rgb::ZERO;
+                let Some((o, d, beta)) = path.exit else {
+                    return v;
+                };
+                let surface = scene.nearest_surface(o, d, f64::INFINITY);
+                let emitter = scene.nearest_emitter(o, d, surface.map_or(f64::INFINITY, |s| s.0));
+                match (emitter, surface) {
+                    (Some((_, i)), _) => v += scene.lights[i].radiance_toward(d) * beta,
+                    (None, Some((t, i))) => {
+                        let plane = scene.planes[i];
+                        let at = (&plane, o + d * t, facing_normal(&plane, d));
+                        add_direct_reflection(&mut v, scene, at, beta, false, rng);
+                    }
+                    (None, None) => v += scene.environment().unwrap_or(Rgb::ZERO) * beta,
+                }
+                v
+            },
+        );
+        let wants = PerTerm::from_fn(|t| matches!(t, Term::Order1 | Term::Order2) && want[t]);
+        if wants[Term::Order1] || wants[Term::Order2] {
+            let limits = PathLimits {
+                wants,
+                max_scatterings: u32::MAX,
+                bounce_surfaces: false,
+            };
+            self.timed_walk(o, d, &limits, rng, &mut out, &mut scratch.seconds);
+        }
+        for seg in &path.segments {
+            self.order3(seg, want, 0, rng, &mut out, scratch);
+        }
+        if want[Term::Indirect] && !scene.planes.is_empty() {
+            let limits = PathLimits::for_terms(PerTerm::from_fn(|t| t == Term::Indirect));
+            self.timed_walk(o, d, &limits, rng, &mut out, &mut scratch.seconds);
+        }
+        out
+    }
+
+    /// The path tracer's walk from (o, d) within `limits`, its terms added to `out` and its time split among them
+    /// by their shares of the light.
+    fn timed_walk(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        limits: &PathLimits,
+        rng: &mut Pcg64Mcg,
+        out: &mut PerTerm<Rgb>,
+        seconds: &mut TermTimes,
+    ) {
+        let clock = seconds.start();
+        let (v, _) = walk(self.scene, o, d, self.config, limits, rng);
+        let total: f64 = TERMS
+            .iter()
+            .filter(|&&t| limits.wants[t])
+            .map(|&t| v[t].iter().sum::<f64>())
+            .sum();
+        let count = TERMS.iter().filter(|&&t| limits.wants[t]).count() as f64;
+        for &t in TERMS.iter().filter(|&&t| limits.wants[t]) {
+            out[t] += v[t];
+            let share = if total > 0.0 {
+                v[t].iter().sum::<f64>() / total
+            } else {
+                1.0 / count
+            };
+            seconds.add(t, clock, share);
+        }
+    }
+
     /// Orders 1 and 2 on the camera segment (`first`: the ray's first), by the configured estimator; rays that left a plane (`bounces` > 0)
     /// always take a camera walk: one walk costs what one VRL evaluation costs, while the VRL estimator loops
     /// over every light path of the frame, and each such ray is averaged with many others anyway.
@@ -226,18 +318,8 @@ impl FastFrame<'_> {
                     max_scatterings: u32::MAX,
                     bounce_surfaces: false,
                 };
-                let clock = seconds.start();
-                let (v, _) = walk(scene, seg.o, seg.d, config, &limits, rng);
                 // The path's two scatterings are timed together; the time is split by the terms' shares.
-                let a = v[Term::Order1].iter().sum::<f64>();
-                let b = v[Term::Order2].iter().sum::<f64>();
-                let share = if a + b > 0.0 { a / (a + b) } else { 0.5 };
-                for (t, w) in [(Term::Order1, share), (Term::Order2, 1.0 - share)] {
-                    if wants[t] {
-                        out[t] += v[t];
-                        seconds.add(t, clock, w);
-                    }
-                }
+                self.timed_walk(seg.o, seg.d, &limits, rng, out, seconds);
             }
         }
     }

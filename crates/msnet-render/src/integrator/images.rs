@@ -67,7 +67,8 @@ fn axis_vector(axis: usize, sign: f64) -> DVec3 {
 }
 
 impl ImagePlanes {
-    /// `None` for the infinite model. z_b = k/σt′ with σt′ = σt − g σs (scene units).
+    /// `None` for the infinite model. z_b = k/σt′ with σt′ = σt − g σs (scene units); behind a dielectric
+    /// boundary k is the one for it (`msnet_table::boundary::dielectric`).
     pub fn new(scene: &RenderScene, model: &BoundaryModel) -> Option<Self> {
         let k = model.k()?;
         let reduced: [f64; 3] =

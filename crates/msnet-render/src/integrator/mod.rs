@@ -19,7 +19,8 @@ pub mod path;
 pub mod segment;
 pub mod single;
 pub mod surface;
-pub mod throughput;
+pub mod through_interface;
+mod throughput;
 pub mod vrl;
 
 use rand::{RngExt, SeedableRng};

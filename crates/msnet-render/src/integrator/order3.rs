@@ -28,6 +28,7 @@ use super::segment::CameraSegment;
 use super::surface::{add_direct_reflection, facing_normal, gather_direction};
 use crate::config::MsSource;
 use crate::geometry::boundary_interval;
+use crate::interface::{fresnel_reflectance, refract};
 use crate::sampling::{Exponential, Mixture};
 use crate::scene::{RenderScene, Rgb};
 use msnet_table::SourceCoords;
@@ -224,7 +225,18 @@ pub(crate) fn order3_from_entry_samples(
                     let Some(tr) = scene.shadow_transmittance(outside, &ls) else {
                         continue;
                     };
-                    push(-ls.to_light, ls.value * tr * cos);
+                    match scene.ior {
+                        None => push(-ls.to_light, ls.value * tr * cos),
+                        // Behind a dielectric boundary the source is the power it transmits, along the
+                        // refracted direction.
+                        Some(ior) => {
+                            let Some(dir) = refract(-ls.to_light, entry.normal, ior) else {
+                                continue;
+                            };
+                            let t = 1.0 - fresnel_reflectance(cos, ior);
+                            push(dir, ls.value * tr * (cos * t));
+                        }
+                    }
                 }
             }
             Emitters::Planes(rest) => {

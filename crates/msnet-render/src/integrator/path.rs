@@ -142,7 +142,7 @@ fn refracted_light_pdf(scene: &RenderScene, light: &Light, x: DVec3, q: DVec3, y
 
 /// A ray along `d` meeting the dielectric boundary at `p`: reflected or refracted by Fresnel's odds
 /// ([`cross_interface`]), and started a ray offset off the surface on the side it goes to.
-fn cross_dielectric(
+pub(super) fn cross_dielectric(
     scene: &RenderScene,
     p: DVec3,
     d: DVec3,

@@ -2,6 +2,7 @@
 //! beam entering an index-matched half-space, or a sphere, at normal incidence.
 
 use glam::DVec3;
+use msnet_medium::fresnel::fresnel_reflectance;
 use msnet_medium::{HenyeyGreenstein, stream_seed};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -66,6 +67,35 @@ pub fn canonical_exitance_at(
     photons: u64,
     seed: u64,
 ) -> Result<ExitanceEstimate, HalfSpaceError> {
+    exitance_with(albedo, g, (case, 1.0), incidence, photons, seed)
+}
+
+/// [`canonical_exitance`] behind a smooth dielectric boundary of index `ior` (inside over outside): a photon that
+/// meets the boundary from inside is reflected back in with Fresnel's probability ([`fresnel_reflectance`], total
+/// internal reflection included) and leaves otherwise; the beam's unit power is the power the boundary let in.
+/// At `ior` = 1 this is [`canonical_exitance`], draw for draw.
+pub fn canonical_exitance_through(
+    albedo: f64,
+    g: f64,
+    case: Canonical,
+    ior: f64,
+    photons: u64,
+    seed: u64,
+) -> Result<ExitanceEstimate, HalfSpaceError> {
+    if !(ior > 0.0 && ior.is_finite()) {
+        return Err(HalfSpaceError::InvalidIor(ior));
+    }
+    exitance_with(albedo, g, (case, ior), 1.0, photons, seed)
+}
+
+fn exitance_with(
+    albedo: f64,
+    g: f64,
+    (case, ior): (Canonical, f64),
+    incidence: f64,
+    photons: u64,
+    seed: u64,
+) -> Result<ExitanceEstimate, HalfSpaceError> {
     if !(incidence > 0.0 && incidence <= 1.0) {
         return Err(HalfSpaceError::InvalidIncidence(incidence));
     }
@@ -100,6 +130,7 @@ pub fn canonical_exitance_at(
         hg,
         kill_radius_sq,
         sphere_radius,
+        ior,
         start: DVec3::new(
             (1.0 - incidence * incidence).max(0.0).sqrt(),
             0.0,
@@ -162,6 +193,16 @@ struct HalfSpaceWalker {
     sphere_radius: Option<f64>,
     /// The beam's direction at the entry point (+z at normal incidence).
     start: DVec3,
+    /// The boundary's index of refraction, inside over outside (1: index-matched, no reflection).
+    ior: f64,
+}
+
+impl HalfSpaceWalker {
+    /// Whether a photon meeting the boundary from inside at cos θ = `mu` to the outward normal is reflected
+    /// back in (never at a matched boundary, and then no random number is drawn).
+    fn reflects(&self, mu: f64, rng: &mut Pcg64Mcg) -> bool {
+        self.ior != 1.0 && rng.random::<f64>() < fresnel_reflectance(mu, 1.0 / self.ior)
+    }
 }
 
 impl HalfSpaceWalker {
@@ -179,6 +220,13 @@ impl HalfSpaceWalker {
             match self.sphere_radius {
                 None => {
                     if pos.z + dir.z * t < 0.0 {
+                        if self.reflects(-dir.z, rng) {
+                            // Mirrored at the boundary point; the free path starts afresh (memoryless).
+                            pos += dir * (-pos.z / dir.z);
+                            pos.z = 0.0;
+                            dir.z = -dir.z;
+                            continue;
+                        }
                         tally.exit(scatterings, weight, -dir.z);
                         return;
                     }
@@ -192,6 +240,13 @@ impl HalfSpaceWalker {
                         let s = -b + (b * b - (q.length_squared() - r * r)).max(0.0).sqrt();
                         let exit = q + dir * s;
                         let mu = (exit.dot(dir) / r).clamp(0.0, 1.0);
+                        if self.reflects(mu, rng) {
+                            let n = exit / r;
+                            // A hair inside, so that the next flight starts in the medium.
+                            pos = DVec3::new(0.0, 0.0, r) + exit * (1.0 - 1e-12);
+                            dir = (dir - n * (2.0 * dir.dot(n))).normalize();
+                            continue;
+                        }
                         tally.exit(scatterings, weight, mu);
                         if scatterings >= 3 {
                             tally.by_position[exit_position_bin(-exit.z / r)] += weight;

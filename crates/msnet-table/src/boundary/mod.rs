@@ -179,6 +179,8 @@ pub enum HalfSpaceError {
     InvalidSphereRadius(f64),
     #[error("incidence cosine {0} must be in (0, 1]")]
     InvalidIncidence(f64),
+    #[error("index of refraction {0} must be positive and finite")]
+    InvalidIor(f64),
 }
 
 /// The canonical problem a channel's k is calibrated on: a pencil beam at normal incidence into an index-matched
@@ -276,19 +278,23 @@ impl Calibration {
     }
 }
 
+mod dielectric;
 mod half_space;
 mod milne;
 mod model;
 mod oblique;
 mod sphere;
 
+pub use dielectric::{DielectricFit, calibrate_dielectric};
 pub use half_space::{
-    canonical_exitance, canonical_exitance_at, half_space_exitance, sphere_exitance,
+    canonical_exitance, canonical_exitance_at, canonical_exitance_through, half_space_exitance,
+    sphere_exitance,
 };
 pub use milne::{DepthProfile, ExtrapolationProfile, HOPF_INFINITY, HOPF_TABLE, hopf};
 pub use model::{
     LOOKUP_POINTS, ModelRule, exponential_integral, exponential_weight, image_model_exitance,
-    lookup_model_exitance, lookup_model_exitance_at, lookup_model_exitance_with, model_exitance,
+    lookup_model_exitance, lookup_model_exitance_at, lookup_model_exitance_through,
+    lookup_model_exitance_with, model_exitance,
 };
 pub use oblique::{
     INCIDENCE_COSINES, INCIDENCE_K_MAX_REL_STDERR, OBLIQUE_MODEL_SAMPLES, ObliqueModel,

@@ -5,6 +5,7 @@
 use std::f64::consts::PI;
 
 use msnet_medium::CHANNELS;
+use msnet_medium::fresnel::fresnel_reflectance;
 use rayon::prelude::*;
 
 use super::*;
@@ -168,6 +169,36 @@ pub fn lookup_model_exitance_with(
     gl: &[(f64, f64)],
     depth: DepthProfile,
 ) -> Result<f64, CalibrationError> {
+    lookup_exitance(table, c, z_b, gl, (depth, 1.0))
+}
+
+/// [`lookup_model_exitance_at`] behind a dielectric boundary of index `ior`: the radiance reaching the surface
+/// at cos θ = μ counts with Fresnel's transmittance 1 − R(μ) (the rest is reflected back in, part of the
+/// medium's own light that J stands for).
+pub fn lookup_model_exitance_through(
+    table: &Table,
+    c: usize,
+    z_b: f64,
+    depth: DepthProfile,
+    ior: f64,
+) -> Result<f64, CalibrationError> {
+    let h = 0.5 / 3f64.sqrt();
+    lookup_exitance(
+        table,
+        c,
+        z_b,
+        &[(0.5 - h, 0.5), (0.5 + h, 0.5)],
+        (depth, ior),
+    )
+}
+
+fn lookup_exitance(
+    table: &Table,
+    c: usize,
+    z_b: f64,
+    gl: &[(f64, f64)],
+    (depth, ior): (DepthProfile, f64),
+) -> Result<f64, CalibrationError> {
     if c >= CHANNELS {
         return Err(CalibrationError::ChannelOutOfRange(c));
     }
@@ -201,7 +232,12 @@ pub fn lookup_model_exitance_with(
                                 let z_image = depth.z_b_at(z_b, d);
                                 for &(xm, wm) in gl {
                                     let mu = m0 + (m1 - m0) * xm;
-                                    let wm = wm * (m1 - m0) * (-d / mu).exp();
+                                    let transmitted = if ior == 1.0 {
+                                        1.0
+                                    } else {
+                                        1.0 - fresnel_reflectance(mu, 1.0 / ior)
+                                    };
+                                    let wm = wm * (m1 - m0) * (-d / mu).exp() * transmitted;
                                     for &(xp, wp) in gl {
                                         let p = phi[ip] + (phi[ip + 1] - phi[ip]) * xp;
                                         let wp = wp * (phi[ip + 1] - phi[ip]) * 2.0;

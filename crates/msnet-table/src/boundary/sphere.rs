@@ -39,6 +39,7 @@ use std::f64::consts::PI;
 
 use glam::DVec3;
 use msnet_medium::CHANNELS;
+use msnet_medium::fresnel::fresnel_reflectance;
 use rayon::prelude::*;
 
 use super::*;
@@ -155,6 +156,19 @@ impl<'a> SphereQuadrature<'a> {
         radius: f64,
         depth: DepthProfile,
     ) -> Result<Self, CalibrationError> {
+        Self::new_through(table, c, radius, depth, 1.0)
+    }
+
+    /// The quadrature behind a dielectric boundary of index `ior`: the radiance reaching the surface counts with
+    /// Fresnel's transmittance at its exit cosine (the part reflected back in is the medium's own light, which
+    /// the model's J stands for).
+    pub fn new_through(
+        table: &'a Table,
+        c: usize,
+        radius: f64,
+        depth: DepthProfile,
+        ior: f64,
+    ) -> Result<Self, CalibrationError> {
         if c >= CHANNELS {
             return Err(CalibrationError::ChannelOutOfRange(c));
         }
@@ -245,10 +259,15 @@ impl<'a> SphereQuadrature<'a> {
                             let b = q.dot(w);
                             let s = -b + (b * b - q2).max(0.0).sqrt();
                             let exit = q + w * s;
+                            let transmitted = if ior == 1.0 {
+                                1.0
+                            } else {
+                                1.0 - fresnel_reflectance(exit.dot(w) / radius, 1.0 / ior)
+                            };
                             (
                                 w,
                                 real,
-                                weight * ww * (-s).exp(),
+                                weight * ww * (-s).exp() * transmitted,
                                 exit_position_bin(-exit.z / radius),
                             )
                         })

@@ -297,7 +297,11 @@ pub(crate) struct BoundarySettings {
     pub incidence_scale: Option<[[f64; INCIDENCE_COSINES.len()]; 3]>,
 }
 
-pub(crate) fn boundary_settings(args: &Args, ms: &MsSource) -> Result<BoundarySettings> {
+pub(crate) fn boundary_settings(
+    args: &Args,
+    ms: &MsSource,
+    ior: Option<f64>,
+) -> Result<BoundarySettings> {
     let profile_flag = args.extrapolation_profile.map(|p| match p {
         ProfileArg::Milne => ExtrapolationProfile::Milne,
         ProfileArg::Constant => ExtrapolationProfile::Constant,
@@ -317,6 +321,27 @@ pub(crate) fn boundary_settings(args: &Args, ms: &MsSource) -> Result<BoundarySe
     let k = match &args.boundary_k {
         Some(text) => parse_k(text)?,
         None => calibrated.as_ref().map_or([0.0; 3], |c| c.k),
+    };
+    // Behind a dielectric boundary the calibration's factor on k for that index, else diffusion theory's A(n).
+    let k = match (ior, &args.boundary_k) {
+        (Some(n), None) => {
+            let scale = match calibrated.as_ref().and_then(|c| c.dielectric.as_ref()) {
+                Some(d) if d.ior == n => d.k_scale,
+                other => {
+                    let a = msnet_render::interface::diffusion_boundary_factor(n);
+                    let why = match other {
+                        Some(d) => format!("its calibration is for index {}", d.ior),
+                        None => "its calibration has none".into(),
+                    };
+                    eprintln!(
+                        "msnet-render: note: the table's boundary model behind the dielectric boundary (index {n}): {why}, so k is scaled by diffusion theory's A(n) = {a:.3} (measured 12 % dark on the thick dielectric sphere; msnet-precompute --scene with this scene calibrates it)"
+                    );
+                    [a; 3]
+                }
+            };
+            std::array::from_fn(|c| k[c] * scale[c])
+        }
+        _ => k,
     };
     let blend = match &args.tilt_blend {
         Some(text) => {
@@ -456,7 +481,7 @@ pub(crate) fn render_config(
     terms: &[Term],
     ms: &MsSource,
 ) -> Result<RenderConfig> {
-    let boundary = boundary_settings(args, ms)?;
+    let boundary = boundary_settings(args, ms, scene.ior)?;
     Ok(RenderConfig {
         method,
         terms: terms.to_vec(),

@@ -90,12 +90,23 @@ pub(crate) fn check_interface(
             args.scene.display()
         );
     }
+    // Behind a dielectric boundary the fast method takes orders 1-2 and the indirect term from the path tracer's
+    // walk and order >= 3 from camera-driven entry points; the light-path estimators do not refract.
     if let (Method::Fast, Some(ior)) = (method, loaded.dielectric_ior()) {
-        bail!(
-            "{}: the fast method (--method vrl) takes the boundary index-matched; a dielectric one (index {ior}) is \
-             rendered by --method pt",
-            args.scene.display()
-        );
+        let light_paths = [
+            (args.ms == MsArg::Vrl, "--ms vrl"),
+            (args.ms_sources == SourcesArg::Light, "--ms-sources light"),
+            (args.exact_bounces > 1, "--exact-bounces above 1"),
+            (args.low_orders == LowOrdersArg::Vrl, "--low-orders vrl"),
+            (args.indirect == IndirectArg::Fast, "--indirect fast"),
+        ];
+        if let Some((_, flag)) = light_paths.iter().find(|(set, _)| *set) {
+            bail!(
+                "{}: {flag} traces light paths, which do not refract; behind a dielectric boundary (index {ior}) \
+                 the fast method takes camera paths and camera-driven entry points (the defaults)",
+                args.scene.display()
+            );
+        }
     }
     Ok(())
 }

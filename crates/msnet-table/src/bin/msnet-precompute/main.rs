@@ -1,4 +1,7 @@
-//! `msnet-precompute`: the order ≥ 3 infinite-medium table for a material (DESIGN.md §3, §10).
+//! `msnet-precompute`: the order ≥ 3 infinite-medium table for a material (DESIGN.md §3, §10); `calibration`
+//! fits the boundary model's constants on it.
+
+mod calibration;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -9,14 +12,11 @@ use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use msnet_artifacts::scene::{Boundary, load_scene};
 use msnet_artifacts::sidecar::{
-    BoundaryCalibrationRecord, FORMAT_VERSION, InputRef, MaterialRecord, TABLE_MIN_ORDER,
-    TABLE_QUANTITY, TABLE_UNITS, TableFigures, TableMeta,
+    FORMAT_VERSION, InputRef, MaterialRecord, TABLE_MIN_ORDER, TABLE_QUANTITY, TABLE_UNITS,
+    TableFigures, TableMeta,
 };
 use msnet_artifacts::{code_version, content_hash, load_material, report};
-use msnet_table::boundary::{
-    Canonical, DepthProfile, ExtrapolationProfile, INCIDENCE_COSINES, INCIDENCE_K_MAX_REL_STDERR,
-    ModelRule, calibrate_for_table, canonical_model_exitance,
-};
+use msnet_table::boundary::Canonical;
 use msnet_table::grid::{DEFAULT_RESOLUTION, EXTENT_DYNAMIC_RANGE, Grid, default_extent};
 use msnet_table::precompute::{
     PrecomputeConfig, exact_energy, expected_events, expected_events_per_walk, memory_bytes,
@@ -162,7 +162,7 @@ fn run(args: Args) -> Result<()> {
         bail!("--events {e}: must be a positive number of scattering events");
     }
     let mut inputs = BTreeMap::new();
-    let (record, medium, diameter, sphere_radius) = match &args.scene {
+    let (record, medium, diameter, sphere_radius, ior) = match &args.scene {
         Some(path) => {
             let scene = load_scene(path)?;
             inputs.insert(
@@ -191,6 +191,7 @@ fn run(args: Args) -> Result<()> {
                 scene.medium,
                 Some(scene.filled().diameter()),
                 sphere_radius,
+                scene.dielectric_ior(),
             )
         }
         None => {
@@ -205,6 +206,7 @@ fn run(args: Args) -> Result<()> {
             (
                 loaded.material.name.clone(),
                 loaded.material.medium_per_mm()?,
+                None,
                 None,
                 None,
             )
@@ -361,7 +363,7 @@ fn run(args: Args) -> Result<()> {
                 kill_radius: kill_radius[c],
             },
         });
-    let calibration = calibrate(&args, &result.table, albedo, g, cases);
+    let calibration = calibration::calibrate(&args, &result.table, (albedo, g), cases, ior);
     // Everything that determines the files, serialised stably (JSON of named fields, not Debug output).
     let inputs_text = serde_json::to_string(&serde_json::json!({
         "inputs": inputs,
@@ -415,142 +417,6 @@ fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// Calibrate the image boundary model on the table (msnet_table::boundary), with a progress line; a failure is a
-/// warning (the table is still good for the infinite model).
-fn calibrate(
-    args: &Args,
-    table: &msnet_table::Table,
-    albedo: [f64; 3],
-    g: [f64; 3],
-    cases: [Canonical; 3],
-) -> Option<BoundaryCalibrationRecord> {
-    if args.calibration_photons == 0 {
-        return None;
-    }
-    let sphere = match cases[0] {
-        Canonical::Sphere { .. } => true,
-        Canonical::HalfSpace { .. } => false,
-    };
-    let canonical = if sphere {
-        "a sphere of the scene's radius (a mesh: of its mean chord)"
-    } else {
-        "an index-matched half-space"
-    };
-    eprintln!(
-        "msnet-precompute: calibrating the boundary model: exact simulation of {canonical}, {} photons per channel ...",
-        args.calibration_photons
-    );
-    let start = Instant::now();
-    // A seed apart from the table's walks (the module keys its streams apart too).
-    let seed = args.seed.wrapping_add(0x5EED);
-    let profile = match args.extrapolation_profile {
-        ProfileArg::Milne => ExtrapolationProfile::Milne,
-        ProfileArg::Constant => ExtrapolationProfile::Constant,
-    };
-    match calibrate_for_table(
-        table,
-        albedo,
-        g,
-        cases,
-        (args.calibration_photons, seed),
-        profile,
-    ) {
-        Ok(cal) => {
-            let wall = start.elapsed().as_secs_f64();
-            let record = BoundaryCalibrationRecord {
-                method: if sphere {
-                    format!(
-                        "k per channel such that the table with the tilted-plane image (z_b = k / sigma_t'), evaluated as the renderer does on a sphere (multilinear lookup), reproduces the exact order >= 3 exitance of a pencil beam entering an index-matched sphere of the scene's radius, for a mesh of radius 3/4 of its mean chord 4V/S ({:.4} / {:.4} / {:.4} mfp) at normal incidence",
-                        radius_of(cases[0]),
-                        radius_of(cases[1]),
-                        radius_of(cases[2])
-                    )
-                } else {
-                    "k per channel such that the image-corrected table (z_b = k / sigma_t'), evaluated as the renderer does (multilinear lookup), reproduces the exact order >= 3 exitance of a pencil beam entering an index-matched half-space at normal incidence".into()
-                },
-                k: cal.each_ref().map(|c| c.k),
-                k_stderr: cal.each_ref().map(|c| c.k_stderr().unwrap_or(0.0)),
-                z_b_mfp: cal.each_ref().map(|c| c.z_b),
-                saturated: cal.each_ref().map(|c| c.saturated),
-                tilt_blend: cal.each_ref().map(|c| c.blend),
-                extrapolation_profile: Some(profile.name().to_string()),
-                incidence_cosines: Some(INCIDENCE_COSINES.to_vec()),
-                incidence_scale: Some(cal.each_ref().map(|c| c.incidence_scale.to_vec())),
-                exit_position_error: sphere.then(|| {
-                    cal.each_ref()
-                        .map(|c| c.position_error.map_or([f64::NAN; 2], |(a, b)| [a, b]))
-                }),
-                reference_exitance: cal.each_ref().map(|c| c.target),
-                reference_stderr: cal
-                    .each_ref()
-                    .map(|c| c.half_space.as_ref().map_or(0.0, |h| h.order3_plus.stderr)),
-                infinite_model_exitance: std::array::from_fn(|c| {
-                    canonical_model_exitance(
-                        table,
-                        c,
-                        f64::INFINITY,
-                        cases[c],
-                        ModelRule::CellAverages,
-                        DepthProfile::CONSTANT,
-                    )
-                    .unwrap_or(f64::NAN)
-                }),
-                photons: cal[0].half_space.as_ref().map_or(0, |h| h.photons),
-                seed,
-                wall_time_s: wall,
-            };
-            println!(
-                "msnet-precompute: boundary calibration in {wall:.1} s: k = {:.3} / {:.3} / {:.3} (z_b = {:.3} / {:.3} / {:.3} mfp); exact order >= 3 exitance {:.4} / {:.4} / {:.4}, infinite model {:.3} / {:.3} / {:.3}",
-                record.k[0],
-                record.k[1],
-                record.k[2],
-                record.z_b_mfp[0],
-                record.z_b_mfp[1],
-                record.z_b_mfp[2],
-                record.reference_exitance[0],
-                record.reference_exitance[1],
-                record.reference_exitance[2],
-                record.infinite_model_exitance[0],
-                record.infinite_model_exitance[1],
-                record.infinite_model_exitance[2],
-            );
-            if let Some(e) = record.exit_position_error {
-                println!(
-                    "msnet-precompute: sphere calibration: tilt blend {:.3} / {:.3} / {:.3}; exit-position error (RMS of ln model/exact) {:.3} / {:.3} / {:.3}, with the tilted plane alone {:.3} / {:.3} / {:.3}",
-                    record.tilt_blend[0],
-                    record.tilt_blend[1],
-                    record.tilt_blend[2],
-                    e[0][0],
-                    e[1][0],
-                    e[2][0],
-                    e[0][1],
-                    e[1][1],
-                    e[2][1],
-                );
-            }
-            if let Some(scale) = &record.incidence_scale {
-                println!(
-                    "msnet-precompute: k at incidence cosines {:?} over k: R {:.3?}, G {:.3?}, B {:.3?} (relative stderr of each angle's k: R {:.3?}, G {:.3?}, B {:.3?}; above {INCIDENCE_K_MAX_REL_STDERR} the previous angle's ratio is kept)",
-                    INCIDENCE_COSINES,
-                    scale[0],
-                    scale[1],
-                    scale[2],
-                    cal[0].incidence_k_rel_stderr,
-                    cal[1].incidence_k_rel_stderr,
-                    cal[2].incidence_k_rel_stderr
-                );
-            }
-            Some(record)
-        }
-        Err(e) => {
-            eprintln!(
-                "msnet-precompute: warning: boundary calibration failed ({e}); the table is written without it (image boundary models will need --boundary-k)"
-            );
-            None
-        }
-    }
-}
-
 /// The --extrapolation-profile choices.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 enum ProfileArg {
@@ -565,14 +431,6 @@ enum ProfileArg {
 enum CalibrationCase {
     Auto,
     HalfSpace,
-}
-
-/// The sphere radius of a canonical case (mfp), 0 for the half-space.
-fn radius_of(case: Canonical) -> f64 {
-    match case {
-        Canonical::Sphere { radius } => radius,
-        Canonical::HalfSpace { .. } => 0.0,
-    }
 }
 
 /// Median of stderr/value over the cells above 10⁻³ of the channel's peak.
