@@ -191,6 +191,11 @@ pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
     } else {
         "entry points sampled around each camera segment (camera-driven, 4 per pixel and frame)"
     };
+    if let Some(n) = loaded.dielectric_ior() {
+        return format!(
+            "fast method behind the dielectric boundary (index {n}): the camera ray reflected or refracted by Fresnel's odds where it meets the boundary, each straight piece inside a camera segment; orders 1-2 and the indirect term by the path tracer's walk (which refracts); order >= 3 with the boundary-aware image model ({shape}; k scaled per channel by precompute's calibration behind the dielectric boundary, the same exact simulation with Fresnel's reflection), sources: entry points sampled around each camera segment, each the power the boundary transmits along the refracted direction. The light-path methods (vrl-all, the paper's) are left out: their light paths do not refract."
+        );
+    }
     format!(
         "fast method: orders 1-2 by {low}{indirect}; order >= 3 with the boundary-aware image model ({shape}), sources: {sources}; exact first bounces K = 1 (msnet-render --exact-bounces K > 1 traces the first K bounces and takes the table from the K-th scattering vertex, but needs the light paths' sources, about 30x the camera-driven sources' cost per frame, and on the forward box, the scene it was meant for, moved order 3+ only from 1.155 / 1.135 / 1.118 of the path tracer's to 1.128 / 1.119 / 1.101 at K = 2, with K = 3 and 5 no better and 6-9x noisier). The paper's model (infinite medium, light-path sources, VRLs) is rendered as paper+network for comparison."
     )

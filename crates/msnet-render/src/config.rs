@@ -175,6 +175,10 @@ pub struct RenderConfig {
     pub time_budget: Option<f64>,
     /// Bounces before the path tracer's Russian roulette starts.
     pub max_depth_before_roulette: u32,
+    /// The path tracer's cap on interactions (scatterings, surface bounces, dielectric reflections and
+    /// refractions; a matched boundary is none), as Mitsuba's `max_depth`: the light of the k-th interaction counts
+    /// while k < max_depth (1: lights seen directly; 2: direct lighting). `None`: unbounded.
+    pub max_depth: Option<u32>,
     pub vrl_sampling: VrlSampling,
     /// The boundary model of the order ≥ 3 term from a table or the networks.
     pub boundary: BoundaryModel,
@@ -272,6 +276,7 @@ impl Default for RenderConfig {
             seed: 1,
             time_budget: None,
             max_depth_before_roulette: 8,
+            max_depth: None,
             vrl_sampling: VrlSampling::Joint,
             boundary: BoundaryModel::Infinite,
             first_flight: FirstFlight::Exact,

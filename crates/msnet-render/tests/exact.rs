@@ -256,3 +256,53 @@ fn a_non_absorbing_sphere_under_a_directional_light_loses_no_energy() {
         );
     }
 }
+
+#[test]
+fn a_depth_cap_keeps_exactly_the_orders_it_allows() {
+    // Mitsuba's max_depth: the light of the k-th interaction counts while k < max_depth. At 2 (direct lighting)
+    // the path tracer renders single scattering and the floor lit directly and nothing else; at 3 it adds order 2
+    // and the floor's light scattered once, and still no order 3. What it keeps matches the uncapped render's term
+    // within 4 standard errors.
+    let s = scene(&medium(0.3), POINT, common::FLOOR, 8);
+    let render_capped = |cap: Option<u32>, seed: u64| {
+        let config = RenderConfig {
+            method: Method::PathTrace,
+            terms: msnet_render::TERMS.to_vec(),
+            frames: 200,
+            seed,
+            max_depth: cap,
+            ..RenderConfig::default()
+        };
+        msnet_render::render(&s, &MsSource::None, &config, &|_| {})
+    };
+    let free = render_capped(None, 21);
+    for (cap, kept, dropped) in [
+        (
+            2,
+            vec![Term::Surface, Term::Order1],
+            vec![Term::Order2, Term::Order3Plus],
+        ),
+        (3, vec![Term::Order1, Term::Order2], vec![Term::Order3Plus]),
+    ] {
+        let capped = render_capped(Some(cap), 22);
+        for t in dropped {
+            assert_eq!(
+                capped.image_sum(t).0,
+                0.0,
+                "max_depth {cap}: {t:?} is not empty"
+            );
+        }
+        for t in kept {
+            let (a, b, se) = common::image_sums(&capped, &free, t);
+            assert!(
+                (a - b).abs() < 4.0 * se,
+                "max_depth {cap}: {t:?} {a} against {b} ± {se}"
+            );
+        }
+    }
+    // Lights seen directly only: a camera ray that meets the medium and scatters stops.
+    let capped = render_capped(Some(1), 23);
+    for t in [Term::Order1, Term::Order2, Term::Order3Plus, Term::Indirect] {
+        assert_eq!(capped.image_sum(t).0, 0.0, "max_depth 1: {t:?}");
+    }
+}

@@ -176,6 +176,13 @@ pub(crate) fn walk(
     let mut beta = SpectralThroughput::start(rng);
     let mut scatterings = 0u32;
     let mut had_surface = false;
+    // Interactions so far (scatterings, surface bounces, dielectric reflections and refractions), for the cap of
+    // a Mitsuba scene's max_depth: the light of the k-th counts while k < max_depth.
+    let mut interactions = 0u32;
+    let max_depth = config.max_depth.unwrap_or(u32::MAX);
+    if max_depth == 0 {
+        return (out, None);
+    }
     let last_useful = limits.last_useful_scattering();
     let mut from = RayOrigin::new(o, None, Term::Surface);
     // Every iteration moves the path on; 100 000 of them is a path that cannot end (a guard, never reached in tests).
@@ -194,12 +201,20 @@ pub(crate) fn walk(
                 // From outside onto a dielectric boundary: reflected or refracted there.
                 (o, d, _) = cross_dielectric(scene, o + d * t0, d, ior, rng);
                 from.pdf = None;
+                interactions += 1;
+                if interactions >= max_depth {
+                    break;
+                }
                 continue;
             }
             let t_end = t1.min(t_stop);
             let s = beta.free_flight(scene, rng);
             if t0 + s < t_end {
                 if scatterings >= limits.max_scatterings {
+                    break;
+                }
+                interactions += 1;
+                if interactions >= max_depth {
                     break;
                 }
                 beta.scatter_after(scene, s);
@@ -236,6 +251,10 @@ pub(crate) fn walk(
                         let p = o;
                         let refracted;
                         (o, d, refracted) = cross_dielectric(scene, p, d, ior, rng);
+                        interactions += 1;
+                        if interactions >= max_depth {
+                            break;
+                        }
                         // One refraction out of a sphere or a box is what a light sample through it makes too.
                         let sampled = scene.refracted_light_samples
                             && Refractor::of(&scene.boundary).is_some();
@@ -269,6 +288,10 @@ pub(crate) fn walk(
                 break;
             }
             let Some((t, i)) = surface else { break };
+            interactions += 1;
+            if interactions >= max_depth {
+                break;
+            }
             let plane = scene.planes[i];
             o += d * t;
             let n = facing_normal(&plane, d);

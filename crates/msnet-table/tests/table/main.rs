@@ -3,6 +3,7 @@
 
 mod boundary;
 mod common;
+mod dielectric;
 mod files;
 mod green;
 mod moments;

@@ -149,6 +149,11 @@ pub(crate) struct Args {
     /// sample_count, else 16.
     #[arg(long)]
     pub(crate) spp: Option<usize>,
+    /// The path tracer's cap on interactions per path (scatterings, surface bounces, dielectric reflections and
+    /// refractions), as Mitsuba's max_depth: 1 renders the lights seen directly, 2 direct lighting; -1 is
+    /// unbounded. Default: a Mitsuba scene's integrator's max_depth, else unbounded. The fast method takes none.
+    #[arg(long, allow_negative_numbers = true)]
+    pub(crate) max_depth: Option<i64>,
     /// Light paths per light per frame (VRLs and order >= 3 sources).
     #[arg(long, default_value_t = 64)]
     pub(crate) light_paths: usize,
@@ -486,6 +491,10 @@ pub(crate) fn render_config(
         method,
         terms: terms.to_vec(),
         frames: args.spp().max(1),
+        max_depth: match (method, args.max_depth) {
+            (Method::PathTrace, Some(d)) if d >= 0 => Some(u32::try_from(d).unwrap_or(u32::MAX)),
+            _ => None,
+        },
         light_paths: args.light_paths.max(1),
         seed: args.seed,
         time_budget: args.time_budget,

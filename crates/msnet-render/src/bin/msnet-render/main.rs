@@ -34,9 +34,12 @@ fn run(mut args: Args) -> Result<()> {
     }
     check_outputs_spare_inputs(&args)?;
     let loaded = load_scene(&args.scene)?;
-    note_mitsuba_defaults(&args, &loaded);
+    note_mitsuba_defaults(&args, &loaded, args.method == MethodArg::Pt);
     if args.spp.is_none() {
         args.spp = loaded.defaults.frames.map(|n| n as usize);
+    }
+    if args.max_depth.is_none() {
+        args.max_depth = loaded.defaults.max_depth;
     }
     let (width, height) = (
         loaded.scene.camera.width as usize,

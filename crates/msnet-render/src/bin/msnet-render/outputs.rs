@@ -168,14 +168,22 @@ fn relative_path(path: &Path, dir: &Path) -> PathBuf {
     out
 }
 
-/// A Mitsuba scene's notes (what it says that has no counterpart here), on stderr.
-pub(crate) fn note_mitsuba_defaults(args: &Args, loaded: &LoadedScene) {
+/// A Mitsuba scene's notes (what it says that has no counterpart here), on stderr; a finite max_depth is the
+/// path tracer's cap (`path_traced`), and has none in the fast method.
+pub(crate) fn note_mitsuba_defaults(args: &Args, loaded: &LoadedScene, path_traced: bool) {
     for note in &loaded.defaults.notes {
         eprintln!("msnet-render: note: {}: {note}", args.scene.display());
     }
     if let Some(depth) = loaded.defaults.max_depth.filter(|&d| d >= 0) {
+        let what = if path_traced {
+            format!(
+                "caps the path tracer's paths at {depth} interactions (--max-depth -1 lifts it)"
+            )
+        } else {
+            "is not applied: the fast method renders light of every order".to_string()
+        };
         eprintln!(
-            "msnet-render: note: {}: the integrator's max_depth {depth} is not applied: the path tracer renders paths of every length (a Mitsuba image of the scene has none longer than {depth})",
+            "msnet-render: note: {}: the integrator's max_depth {depth} {what}",
             args.scene.display()
         );
     }
