@@ -154,13 +154,10 @@ fn precompute_refuses_absurd_sizes_and_work_quickly() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// `--events` is a work budget: the photons follow from the work estimate (events per walk of the medium and
-/// size), so four times the events give four times the photons (up to the multiple of 16 they are rounded to),
-/// and table.json records the count used.
-/// A dielectric boundary: the fast method refuses it by name before it reads a table or writes anything, and the
-/// path tracer renders it.
+/// A dielectric boundary: the fast method refuses the estimators whose light paths do not refract by name,
+/// before it reads a table or writes anything, and the path tracer renders it.
 #[test]
-fn render_refuses_a_dielectric_boundary_for_the_fast_method() {
+fn render_refuses_light_path_estimators_behind_a_dielectric_boundary() {
     let mut runs = Runs::new("msnet-render (dielectric)");
     let dir = temp_dir("bin-dielectric");
     let scene = tiny_scene(&dir, 12, 10);
@@ -184,11 +181,20 @@ fn render_refuses_a_dielectric_boundary_for_the_fast_method() {
         "--table",
         missing.as_str(),
     ];
-    runs.error("msnet-render", &args, &["dielectric", "--method pt"]);
-    assert!(
-        !dir.join("render").exists(),
-        "a refused render wrote its folder"
-    );
+    for flags in [["--ms-sources", "light"], ["--low-orders", "vrl"]] {
+        let mut refused = args.to_vec();
+        refused.extend(flags);
+        let named = flags.join(" ");
+        runs.error(
+            "msnet-render",
+            &refused,
+            &[named.as_str(), "do not refract"],
+        );
+        assert!(
+            !dir.join("render").exists(),
+            "a refused render wrote its folder"
+        );
+    }
     let mut pt = args[..4].to_vec();
     pt.extend(["--method", "pt", "--spp", "2"]);
     runs.success("msnet-render", &pt);
@@ -196,6 +202,9 @@ fn render_refuses_a_dielectric_boundary_for_the_fast_method() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `--events` is a work budget: the photons follow from the work estimate (events per walk of the medium and
+/// size), so four times the events give four times the photons (up to the multiple of 16 they are rounded to),
+/// and table.json records the count used.
 #[test]
 fn precompute_events_budget_sets_the_photons() {
     let dir = temp_dir("events-budget");

@@ -157,6 +157,7 @@ pub struct DielectricCalibrationRecord {
     /// Per channel: the standard error of k_scale (0 where saturated).
     pub k_scale_stderr: [f64; 3],
     /// Per channel: k pinned at an end of its range (the exact value lies outside what the model reaches).
+    #[serde(default)]
     pub saturated: [bool; 3],
     /// The exact exitance (per unit power let in) and its standard error.
     pub reference_exitance: [f64; 3],

@@ -223,8 +223,10 @@ pub(crate) fn walk(
                 scattered = true;
                 let term = Term::of_scattering(scatterings, had_surface);
                 let traces_on = scatterings < last_useful;
-                // Next-event estimation to every light.
-                if limits.wants[term] {
+                // Next-event estimation to every light. Behind a dielectric boundary a light sample passes it
+                // once more, one interaction more toward the depth cap (as the ray that leaves would count it).
+                let refracts = scene.ior.is_some() as u32;
+                if limits.wants[term] && interactions + refracts < max_depth {
                     let b = beta.value();
                     for inc in scene.incident(o, rng) {
                         let phase = scene.phase_eval(inc.to_light.dot(d));
