@@ -490,9 +490,11 @@ fn weights_json() {
 fn scene_json() {
     let mut r = rng(6);
     let scenes = msnet_tests::workspace_root().join("fixtures/scenes");
+    // The JSON scenes (the Mitsuba XML ones have their own suite, tests/mitsuba_xml.rs).
     let mut files: Vec<_> = std::fs::read_dir(&scenes)
         .unwrap()
         .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
         .collect();
     files.sort();
     let dir = temp_dir("scenes");

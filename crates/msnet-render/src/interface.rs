@@ -234,9 +234,11 @@ pub fn refracted_face_path(
         xf
     };
     let to_p = (p - x).normalize();
-    let (cos_t, cos_i) = (to_p.dot(normal), (y - p).normalize().dot(normal));
-    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
-    let spread = if sin_t > 1e-9 {
+    // The angles from the path's legs (s across, d and h deep), not from the unit vectors: near normal incidence
+    // 1 − cos² would leave sin θₜ at the rounding's 1.5e−8 over a lateral distance of 0.
+    let (leg_in, leg_out) = ((d * d + s * s).sqrt(), (h * h + (big_d - s).powi(2)).sqrt());
+    let (cos_t, sin_t, cos_i) = (d / leg_in, s / leg_in, h / leg_out);
+    let spread = if big_d > 1e-12 * (d + h) && sin_t > 0.0 {
         sin_t / (big_d * (d * cos_i / (cos_t * cos_t) + h * ior * cos_t / (cos_i * cos_i)))
     } else {
         1.0 / (d + ior * h).powi(2)

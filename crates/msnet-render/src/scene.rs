@@ -17,6 +17,8 @@ pub use msnet_medium::Rgb;
 /// The most refracted paths from one light point to one receiver that the light samples take: three faces of a
 /// box can face a point outside it.
 const MAX_REFRACTED: usize = 3;
+/// How far, in world radii, a directional light's stand-in point light sits for the refracted light samples.
+const FAR_LIGHT: f64 = 1e6;
 
 /// One sample of a light arriving at a point, with the transmittance to it: the direction toward it, the
 /// estimate of its light, and the solid-angle pdf of the direction (`None` for a delta light).
@@ -256,24 +258,33 @@ impl RenderScene {
     /// refracted where it enters ([`Refractor::paths`]): I × Fresnel's transmittance × the beam's spread
     /// dω_x/dA⊥_y × the transmittance inside, the spread taking 1/d²'s place. By étendue the physical
     /// irradiance has n² dω_x/dA⊥_y; the renderer carries radiance inside divided by n² (its rays cross the
-    /// interface unscaled), so the factors meet. Nothing for other lights.
+    /// interface unscaled), so the factors meet. A directional light is a point light [`FAR_LIGHT`] world radii
+    /// away against its direction, of intensity E d²: its rays' directions across the medium then differ by under
+    /// 10⁻⁶ rad, and its irradiance by under 10⁻⁶ relative. Nothing for other lights.
     fn refracted_incident(
         &self,
         x: DVec3,
         light: &Light,
         (refractor, ior): (Refractor, f64),
     ) -> [Option<Incident>; MAX_REFRACTED] {
-        let (Light::Point {
-            position,
-            intensity,
-        }
-        | Light::Spot {
-            position,
-            intensity,
-            ..
-        }) = *light
-        else {
-            return [None; MAX_REFRACTED];
+        let (position, intensity) = match *light {
+            Light::Point {
+                position,
+                intensity,
+            }
+            | Light::Spot {
+                position,
+                intensity,
+                ..
+            } => (position, intensity),
+            Light::Directional {
+                direction,
+                irradiance,
+            } => {
+                let far = FAR_LIGHT * self.world_radius.max(1.0);
+                (x - direction * far, irradiance * (far * far))
+            }
+            _ => return [None; MAX_REFRACTED],
         };
         refractor
             .paths::<MAX_REFRACTED>(ior, x, position)

@@ -306,3 +306,44 @@ fn a_depth_cap_keeps_exactly_the_orders_it_allows() {
         assert_eq!(capped.image_sum(t).0, 0.0, "max_depth 1: {t:?}");
     }
 }
+
+#[test]
+fn single_scattering_in_a_dielectric_slab_matches_its_closed_form() {
+    // A thick slab (σt = 5, 2 deep: its far face sends back e⁻²⁰) of index n under a directional light at normal
+    // incidence, seen straight down through a 1° pixel. The light enters with Fresnel's T₀ = 1 − ((n − 1)/(n + 1))²
+    // and irradiance E/n² in the renderer's units (radiance over n² inside), scatters once back up with
+    // p(π) = (1 − g²)/(4π(1 + g)³), and leaves with T₀ (the camera ray's odds):
+    // L₁ = T₀² E σs p(π) (1 − e^{−2σt L}) / (2 σt n²).
+    let (sigma_s, sigma_a, g, depth, ior): (f64, f64, f64, f64, f64) = (4.0, 1.0, 0.3, 2.0, 1.35);
+    let text = format!(
+        r#"{{"camera": {{"origin": [0, 5, 0], "target": [0, 0, 0], "up": [0, 0, -1], "fov_y_deg": 1, "width": 1, "height": 1}},
+            "medium": {{"sigma_s": [{sigma_s}, {sigma_s}, {sigma_s}], "sigma_a": [{sigma_a}, {sigma_a}, {sigma_a}], "g": {g},
+                       "boundary": {{"shape": "box", "min": [-30, -{depth}, -30], "max": [30, 0, 30]}},
+                       "interface": {{"dielectric": {ior}}}}},
+            "lights": [{{"type": "directional", "direction": [0, -1, 0], "irradiance": [1, 1, 1]}}]}}"#
+    );
+    let s = RenderScene::new(&parse_scene(&text).unwrap());
+    let acc = run(
+        &s,
+        Method::PathTrace,
+        &[Term::Order1],
+        40_000,
+        &MsSource::None,
+        31,
+    );
+    let (sum, se) = acc.image_sum(Term::Order1);
+    let se = se.unwrap();
+    let sigma_t = sigma_s + sigma_a;
+    let t0 = 1.0 - ((ior - 1.0) / (ior + 1.0)).powi(2);
+    let phase = (1.0 - g * g) / (4.0 * std::f64::consts::PI * (1.0 + g).powi(3));
+    let exact = t0 * t0 * sigma_s * phase * (1.0 - (-2.0 * sigma_t * depth).exp())
+        / (2.0 * sigma_t * ior * ior);
+    // Three channels of one pixel.
+    let expected = 3.0 * exact;
+    println!("slab order 1: {sum:.6} ± {se:.6} against {expected:.6}");
+    assert!(
+        (sum - expected).abs() < 4.0 * se,
+        "{sum} ± {se} against {expected}"
+    );
+    assert!(se < 0.01 * expected, "standard error {se} of {expected}");
+}
