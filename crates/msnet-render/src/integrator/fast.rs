@@ -87,6 +87,32 @@ pub(super) fn entry_samples(samples: usize, bounces: u32) -> usize {
     if bounces == 0 { samples } else { 1 }
 }
 
+/// What the ray (o, d) meets outside the medium, times `tr`: the `surface` (a plane's index and distance) lit
+/// directly, else the `emitter` it meets or the environment where `lights_seen` (a camera ray; a ray off a plane
+/// that meets a light is the plane's light sample, counted there).
+fn seen_outside(
+    scene: &RenderScene,
+    (o, d): (DVec3, DVec3),
+    (surface, emitter): (Option<(f64, usize)>, Option<(f64, usize)>),
+    tr: Rgb,
+    lights_seen: bool,
+    rng: &mut Pcg64Mcg,
+) -> Rgb {
+    let mut v = Rgb::ZERO;
+    if let Some((t, i)) = surface {
+        let plane = scene.planes[i];
+        let at = (&plane, o + d * t, facing_normal(&plane, d));
+        add_direct_reflection(&mut v, scene, at, tr, false, rng);
+    } else if lights_seen {
+        let radiance = match emitter {
+            Some((_, i)) => scene.lights[i].radiance_toward(d),
+            None => scene.environment().unwrap_or(Rgb::ZERO),
+        };
+        v += radiance * tr;
+    }
+    v
+}
+
 /// Run `f` if `term` is wanted, adding its value to `out[term]` and its time to `seconds[term]`.
 fn timed(
     wanted: bool,
@@ -144,22 +170,10 @@ impl FastFrame<'_> {
             &mut out,
             &mut scratch.seconds,
             || {
-                let mut v = Rgb::ZERO;
                 let tr = scene
                     .sigma_t
                     .map(|s| (-s * scene.length_in_medium(o, d, t_surf)).exp());
-                if let Some((t, i)) = surface {
-                    let plane = scene.planes[i];
-                    let at = (&plane, o + d * t, facing_normal(&plane, d));
-                    add_direct_reflection(&mut v, scene, at, tr, false, rng);
-                } else if bounces == 0 {
-                    let radiance = match emitter {
-                        Some((_, i)) => scene.lights[i].radiance_toward(d),
-                        None => scene.environment().unwrap_or(Rgb::ZERO),
-                    };
-                    v += radiance * tr;
-                }
-                v
+                seen_outside(scene, (o, d), (surface, emitter), tr, bounces == 0, rng)
             },
         );
         let segments = camera_segments(scene, o, d, t_surf);
@@ -210,22 +224,13 @@ impl FastFrame<'_> {
             &mut out,
             &mut scratch.seconds,
             || {
-                let mut v = Rgb::ZERO;
                 let Some((o, d, beta)) = path.exit else {
-                    return v;
+                    return Rgb::ZERO;
                 };
                 let surface = scene.nearest_surface(o, d, f64::INFINITY);
                 let emitter = scene.nearest_emitter(o, d, surface.map_or(f64::INFINITY, |s| s.0));
-                match (emitter, surface) {
-                    (Some((_, i)), _) => v += scene.lights[i].radiance_toward(d) * beta,
-                    (None, Some((t, i))) => {
-                        let plane = scene.planes[i];
-                        let at = (&plane, o + d * t, facing_normal(&plane, d));
-                        add_direct_reflection(&mut v, scene, at, beta, false, rng);
-                    }
-                    (None, None) => v += scene.environment().unwrap_or(Rgb::ZERO) * beta,
-                }
-                v
+                let surface = surface.filter(|_| emitter.is_none());
+                seen_outside(scene, (o, d), (surface, emitter), beta, true, rng)
             },
         );
         let wants = PerTerm::from_fn(|t| matches!(t, Term::Order1 | Term::Order2) && want[t]);
