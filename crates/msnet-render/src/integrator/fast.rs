@@ -87,13 +87,16 @@ pub(super) fn entry_samples(samples: usize, bounces: u32) -> usize {
     if bounces == 0 { samples } else { 1 }
 }
 
+/// Where a ray stops on a plane or an area light: the distance and the index.
+type Stop = (f64, usize);
+
 /// What the ray (o, d) meets outside the medium, times `tr`: the `surface` (a plane's index and distance) lit
 /// directly, else the `emitter` it meets or the environment where `lights_seen` (a camera ray; a ray off a plane
 /// that meets a light is the plane's light sample, counted there).
 fn seen_outside(
     scene: &RenderScene,
     (o, d): (DVec3, DVec3),
-    (surface, emitter): (Option<(f64, usize)>, Option<(f64, usize)>),
+    (surface, emitter): (Option<Stop>, Option<Stop>),
     tr: Rgb,
     lights_seen: bool,
     rng: &mut Pcg64Mcg,
