@@ -201,6 +201,9 @@ pub struct RenderConfig {
     pub exact_bounces: u32,
     /// How the fast method computes the indirect term.
     pub indirect: IndirectEstimator,
+    /// The share q ∈ (0, 1] of the fast method's camera rays that take the indirect term in a frame, each weighted
+    /// 1/q: unbiased, q times the term's cost and about 1/q times its variance (1: every ray).
+    pub indirect_rate: f64,
 }
 
 /// How the fast method computes the indirect term (the light between the planes and the medium).
@@ -286,6 +289,7 @@ impl Default for RenderConfig {
             low_orders: LowOrders::Vrl,
             exact_bounces: 1,
             indirect: IndirectEstimator::Fast,
+            indirect_rate: 1.0,
         }
     }
 }

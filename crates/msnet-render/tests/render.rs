@@ -561,3 +561,33 @@ fn the_renderer_refuses_an_output_that_would_overwrite_its_scene() {
     );
     assert!(!dir.join("milk.exr").exists());
 }
+
+#[test]
+fn the_indirect_term_sampled_at_a_rate_keeps_its_mean() {
+    // A share q of the camera rays takes the indirect term, weighted 1/q: the same mean within 4 standard errors,
+    // and fewer evaluations (here: the estimate's frames are noisier).
+    let s = common::scene(&common::medium(0.0), common::POINT, common::FLOOR, 8);
+    let run_at = |q: f64, seed: u64| {
+        let config = RenderConfig {
+            method: Method::Fast,
+            terms: vec![Term::Indirect],
+            frames: 300,
+            seed,
+            indirect_rate: q,
+            ..RenderConfig::default()
+        };
+        msnet_render::render(&s, &MsSource::VrlAllOrders, &config, &|_| {})
+    };
+    let (all, some) = (run_at(1.0, 41), run_at(0.3, 42));
+    let (a, b, se) = common::image_sums(&all, &some, Term::Indirect);
+    assert!(
+        a > 0.0 && (a - b).abs() < 4.0 * se,
+        "{a} against {b} ± {se}"
+    );
+    let (_, se_all) = all.image_sum(Term::Indirect);
+    let (_, se_some) = some.image_sum(Term::Indirect);
+    assert!(
+        se_some.unwrap() > se_all.unwrap(),
+        "{se_some:?} against {se_all:?}"
+    );
+}

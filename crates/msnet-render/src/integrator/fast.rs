@@ -6,6 +6,7 @@
 use std::time::Instant;
 
 use glam::DVec3;
+use rand::RngExt;
 use rand_pcg::Pcg64Mcg;
 
 use super::entry_points::RadialProfile;
@@ -192,6 +193,9 @@ impl FastFrame<'_> {
             self.order3(seg, want, bounces, rng, &mut out, scratch);
         }
         if want[Term::Indirect] && !scene.planes.is_empty() {
+            let Some(weight) = self.indirect_weight(bounces, rng) else {
+                return out;
+            };
             let clock = scratch.seconds.start();
             let v = match self.config.indirect {
                 IndirectEstimator::Path if bounces == 0 => {
@@ -200,10 +204,21 @@ impl FastFrame<'_> {
                 }
                 _ => self.indirect((o, d), surface, &segments, bounces, rng, scratch),
             };
-            out[Term::Indirect] += v;
+            out[Term::Indirect] += v * weight;
             scratch.seconds.add(Term::Indirect, clock, 1.0);
         }
         out
+    }
+
+    /// Whether a ray after `bounces` plane bounces takes the indirect term this frame, and its weight: a camera
+    /// ray with probability [`RenderConfig::indirect_rate`] q, weighted 1/q (unbiased; no random number is drawn
+    /// at q = 1), the rays of the indirect term itself always.
+    fn indirect_weight(&self, bounces: u32, rng: &mut Pcg64Mcg) -> Option<f64> {
+        let q = self.config.indirect_rate;
+        if bounces > 0 || q >= 1.0 {
+            return Some(1.0);
+        }
+        (rng.random::<f64>() < q).then(|| 1.0 / q)
     }
 
     /// The `want`ed terms for the camera ray (o, d) behind a dielectric boundary of index `ior`: the surfaces and
@@ -248,9 +263,14 @@ impl FastFrame<'_> {
         for seg in &path.segments {
             self.order3(seg, want, 0, rng, &mut out, scratch);
         }
-        if want[Term::Indirect] && !scene.planes.is_empty() {
+        if want[Term::Indirect]
+            && !scene.planes.is_empty()
+            && let Some(weight) = self.indirect_weight(0, rng)
+        {
             let limits = PathLimits::for_terms(PerTerm::from_fn(|t| t == Term::Indirect));
-            self.timed_walk(o, d, &limits, rng, &mut out, &mut scratch.seconds);
+            let mut indirect = PerTerm::<Rgb>::default();
+            self.timed_walk(o, d, &limits, rng, &mut indirect, &mut scratch.seconds);
+            out[Term::Indirect] += indirect[Term::Indirect] * weight;
         }
         out
     }

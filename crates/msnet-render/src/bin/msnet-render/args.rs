@@ -227,6 +227,10 @@ pub(crate) struct Args {
     /// (sigma_t' x mean chord >= 20: fast).
     #[arg(long, value_enum, default_value = "auto")]
     pub(crate) indirect: IndirectArg,
+    /// The share q in (0, 1] of the fast method's camera rays that take the indirect term in a frame, each
+    /// weighted 1/q (unbiased: the term costs q times as much and is about 1/q times as noisy per frame).
+    #[arg(long, default_value_t = 1.0)]
+    pub(crate) indirect_rate: f64,
     /// Light samples through a dielectric sphere boundary: `on` connects each light to a point inside by its
     /// refracted path; `off` leaves the lights to the rays that leave the medium, as Mitsuba 3 does (for
     /// comparisons: a point light's light inside is then missing).
@@ -515,6 +519,13 @@ pub(crate) fn render_config(
             LowOrdersArg::Vrl => LowOrders::Vrl,
         },
         exact_bounces: args.exact_bounces,
+        indirect_rate: {
+            let q = args.indirect_rate;
+            if !(q > 0.0 && q <= 1.0) {
+                bail!("--indirect-rate {q}: the share of camera rays must be in (0, 1]");
+            }
+            q
+        },
         indirect: match args.indirect {
             IndirectArg::Auto => IndirectEstimator::for_scene(scene),
             IndirectArg::Fast => IndirectEstimator::Fast,
