@@ -10,6 +10,8 @@
 //!   a killed writer leaves the previous set or the new one, never a mix, and no temporaries after the next run;
 //! - [`limits`]: the memory a stage may plan to use, checked before sizes from files or flags are allocated;
 //! - [`mesh`]: triangle meshes (OBJ, PLY) for a medium's boundary, checked closed, oriented and finite;
+//! - [`scene`]: the scene file (JSON, or the Mitsuba 3 XML subset through [`scene::mitsuba`], which also writes a
+//!   scene back as Mitsuba XML), validated field by field;
 //! - [`report`]: an error and its causes on one line, each message once (what the binaries print);
 //! - [`load_material`]: a material by preset name or by file path.
 //!

@@ -2,7 +2,8 @@
 //!
 //! It holds the physics every other stage shares: the coefficients σs, σa per RGB channel (and what follows from
 //! them: σt, the single-scattering albedo, the mean free path, the conversion to optical units), the
-//! Henyey–Greenstein and isotropic phase functions, an orthonormal frame helper, and the measured material
+//! Henyey–Greenstein and isotropic phase functions, an orthonormal frame helper, Fresnel's reflectance of a smooth
+//! dielectric boundary with diffusion theory's boundary factor ([`fresnel`]), and the measured material
 //! presets of `fixtures/materials/`, embedded at compile time, and the seed mixer that keys every random stream
 //! of msnet by work item ([`stream_seed`]).
 //!
