@@ -43,6 +43,10 @@ fn image_sum(acc: &msnet_render::Accumulated, terms: &[Term]) -> (f64, f64) {
 
 const ALL: [Term; 5] = msnet_render::TERMS;
 
+/// The dielectric boundaries the furnaces try: a sphere and a box, the two shapes with light samples through them.
+const SPHERE: &str = r#""shape": "sphere", "center": [0, 0, 0], "radius": 1.0"#;
+const BOX: &str = r#""shape": "box", "min": [-0.8, -0.6, -0.7], "max": [0.8, 0.6, 0.7]"#;
+
 #[test]
 fn a_non_absorbing_medium_in_a_constant_environment_is_invisible() {
     // Chromatic, optically 1 to 8 mfp in radius; once with one g, once with a g per channel (the hero
@@ -77,17 +81,8 @@ fn a_non_absorbing_medium_in_a_constant_environment_is_invisible() {
 #[test]
 fn a_non_absorbing_medium_behind_a_dielectric_boundary_is_invisible_too() {
     // Fresnel reflection and refraction lose nothing: the furnace stays uniform, total internal reflection and
-    // all (the path tracer; the fast method takes the boundary index-matched).
-    for (shape, ior) in [
-        (
-            r#""shape": "sphere", "center": [0, 0, 0], "radius": 1.0"#,
-            1.5,
-        ),
-        (
-            r#""shape": "box", "min": [-0.8, -0.6, -0.7], "max": [0.8, 0.6, 0.7]"#,
-            1.33,
-        ),
-    ] {
+    // all (the path tracer; the fast method's order 3+ is a model, so it is checked against the path tracer).
+    for (shape, ior) in [(SPHERE, 1.5), (BOX, 1.33)] {
         let medium = format!(
             r#"{{"sigma_s": [0.5, 3.0, 8.0], "sigma_a": [0, 0, 0], "g": 0.3, "boundary": {{{shape}}}, "interface": {{"dielectric": {ior}}}}}"#
         );
@@ -114,16 +109,7 @@ fn the_fast_methods_camera_rays_through_a_dielectric_boundary_lose_nothing() {
     // An empty medium behind a dielectric boundary: every camera ray, reflected or refracted by Fresnel's odds
     // at each meeting with the boundary (total internal reflection included), leaves for the environment with
     // its whole weight, so every term but the surface's is zero and that one is L exactly.
-    for (shape, ior) in [
-        (
-            r#""shape": "sphere", "center": [0, 0, 0], "radius": 1.0"#,
-            1.5,
-        ),
-        (
-            r#""shape": "box", "min": [-0.8, -0.6, -0.7], "max": [0.8, 0.6, 0.7]"#,
-            2.4,
-        ),
-    ] {
+    for (shape, ior) in [(SPHERE, 1.5), (BOX, 2.4)] {
         let medium = format!(
             r#"{{"sigma_s": [0, 0, 0], "sigma_a": [0, 0, 0], "boundary": {{{shape}}}, "interface": {{"dielectric": {ior}}}}}"#
         );
