@@ -1,10 +1,11 @@
-//! A triangle-mesh boundary for ray queries: a bounding-volume hierarchy (binned surface-area heuristic, four
-//! triangles a leaf at most) over the triangles of a closed, outward-oriented [`TriangleMesh`], with the watertight
-//! ray–triangle test of Woop, Benthin and Wald (JCGT 2013), so that no ray slips between two triangles through
-//! their shared edge, and the box test's far distance widened by 2γ₃ as pbrt-v4 does, so that rounding never culls
-//! a box the ray hits. Every hit knows whether the ray enters or leaves the medium there (the sign of its
-//! direction against the outward normal): a mesh need not be convex, and a ray's intervals inside it are found
-//! one after the other, entering hit to leaving hit.
+//! A triangle-mesh boundary for ray queries: a four-wide bounding-volume hierarchy (built by the binned
+//! surface-area heuristic, four triangles a leaf at most, [`build`]) over the triangles of a closed,
+//! outward-oriented [`TriangleMesh`]. A node's four boxes are tested at once in f32, with its boxes padded and the
+//! ray's origin moved next to the mesh so that rounding never culls a box the ray hits ([`primitives`]); the
+//! triangles are tested in f64 by the watertight test of Woop, Benthin and Wald (JCGT 2013), so that no ray slips
+//! between two triangles through their shared edge. Every hit knows whether the ray enters or leaves the medium
+//! there (the sign of its direction against the outward normal): a mesh need not be convex, and a ray's
+//! intervals inside it are found one after the other, entering hit to leaving hit.
 
 use glam::DVec3;
 use msnet_artifacts::mesh::TriangleMesh;
@@ -28,51 +29,16 @@ pub struct Hit {
     pub entering: bool,
 }
 
-/// An interior node of the hierarchy: its two children's bounds (f32, rounded outward) and what each child is,
-/// 64 bytes, one cache line, so that a child is fetched only when the ray hits its box.
-#[derive(Debug, Clone, Copy)]
-#[repr(C, align(64))]
-struct Node {
-    lo: [[f32; 3]; 2],
-    hi: [[f32; 3]; 2],
-    /// Per child: an interior node's index, or a leaf's first triangle.
-    child: [u32; 2],
-    /// Per child: 0 for an interior node, else the leaf's triangles.
-    count: [u16; 2],
-}
-
-/// A subtree as its parent records it.
-#[derive(Debug, Clone, Copy)]
-struct ChildRef {
-    lo: [f32; 3],
-    hi: [f32; 3],
-    index: u32,
-    count: u16,
-}
-
-/// The largest f32 not above `v`, and the smallest not below it: bounds that contain the f64 box.
-fn round_down(v: f64) -> f32 {
-    let f = v as f32;
-    if f64::from(f) > v { f.next_down() } else { f }
-}
-
-fn round_up(v: f64) -> f32 {
-    let f = v as f32;
-    if f64::from(f) < v { f.next_up() } else { f }
-}
-
-#[derive(Debug, Clone, Copy)]
-struct Triangle {
-    v: [DVec3; 3],
-    /// Outward unit normal.
-    n: DVec3,
-}
-
 /// A closed mesh ready for ray queries.
 #[derive(Debug, Clone)]
 pub struct MeshShape {
-    nodes: Vec<Node>,
+    nodes: Vec<Node4>,
     triangles: Vec<Triangle>,
+    /// Per triangle (in the hierarchy's order), its outward unit normal.
+    normals: Vec<DVec3>,
+    /// The centre of the bounding box, which the nodes' boxes are relative to, and their pad.
+    anchor: DVec3,
+    pad: f64,
     /// The bounding box, and the largest of its sides.
     pub min: DVec3,
     pub max: DVec3,
@@ -86,29 +52,24 @@ pub struct MeshShape {
 /// The next [`MeshShape`]'s id.
 static NEXT_MESH_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
-/// Largest triangles per leaf.
-const LEAF_TRIANGLES: usize = 4;
-/// Bins of the surface-area heuristic per split.
-const BINS: usize = 12;
-/// pbrt-v4's γ₃ = 3ε/(1 − 3ε): the relative error bound of three rounded operations.
-const GAMMA3: f64 = 3.0 * f64::EPSILON / 2.0 / (1.0 - 3.0 * f64::EPSILON / 2.0);
+/// How far every box of the hierarchy is widened on each side, in mesh sizes: 20 times the f32 box test's
+/// worst rounding (see [`primitives`]).
+const BOX_PAD: f64 = 1e-5;
+/// Entries of a traversal's stack: three more a level at most, on a tree at most 80 levels deep.
+const STACK: usize = 256;
 
-fn surface_area(min: DVec3, max: DVec3) -> f64 {
-    let e = (max - min).max(DVec3::ZERO);
-    2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
-}
+/// A subtree waiting on a traversal's stack: an interior node's index or a leaf's first triangle, the leaf's
+/// triangles (0 for a node), and the ray's entry distance into its box (the box test's f32, or a nearest-point
+/// query's f64 gap).
+type Pending<T> = (u32, u32, T);
 
 impl MeshShape {
     pub fn new(mesh: &TriangleMesh) -> Self {
-        let mut triangles: Vec<Triangle> = mesh
+        let triangles: Vec<Triangle> = mesh
             .triangles
             .iter()
-            .map(|t| {
-                let v = t.map(|i| DVec3::from(mesh.vertices[i as usize]));
-                Triangle {
-                    v,
-                    n: (v[1] - v[0]).cross(v[2] - v[0]).normalize(),
-                }
+            .map(|t| Triangle {
+                v: t.map(|i| DVec3::from(mesh.vertices[i as usize])),
             })
             .collect();
         let (mut min, mut max) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
@@ -118,24 +79,73 @@ impl MeshShape {
                 max = max.max(v);
             }
         }
-        let mut nodes = Vec::with_capacity(2 * triangles.len() / LEAF_TRIANGLES + 1);
-        let centroids: Vec<DVec3> = triangles
+        let size = (max - min).max_element();
+        let (anchor, pad) = ((min + max) / 2.0, BOX_PAD * size);
+        let (nodes, order) = build_hierarchy(&triangles, anchor, pad);
+        let triangles: Vec<Triangle> = order.iter().map(|&i| triangles[i as usize]).collect();
+        let normals = triangles
             .iter()
-            .map(|t| (t.v[0] + t.v[1] + t.v[2]) / 3.0)
+            .map(|t| (t.v[1] - t.v[0]).cross(t.v[2] - t.v[0]).normalize())
             .collect();
-        let mut order: Vec<u32> = (0..triangles.len() as u32).collect();
-        // The root is always an interior node, node 0 (a closed mesh has at least four triangles, two a child).
-        build(&triangles, &centroids, &mut order, 0, 0, &mut nodes);
-        triangles = order.iter().map(|&i| triangles[i as usize]).collect();
         MeshShape {
             nodes,
             triangles,
+            normals,
+            anchor,
+            pad,
             min,
             max,
-            size: (max - min).max_element(),
+            size,
             volume: mesh.volume,
             area: mesh.area,
             id: NEXT_MESH_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+        }
+    }
+
+    /// The ray prepared for the box tests, or `None` where it misses the padded bounding box within
+    /// (t_min, t_max). An origin more than two sizes from the mesh is first moved along the ray to that box.
+    fn traversal_ray(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<TraversalRay> {
+        let (lo, hi) = (self.min - self.pad, self.max + self.pad);
+        let entry = box_entry(lo, hi, o, d.recip(), t_min, t_max)?;
+        let far_away = (o - self.anchor).length() > 2.0 * self.size;
+        Some(TraversalRay::new(
+            o,
+            d,
+            self.anchor,
+            if far_away { entry } else { 0.0 },
+        ))
+    }
+
+    /// The lanes of `node` the ray enters, pushed onto `stack` farthest first, so that the nearest is on top
+    /// (one or two lanes, the usual case, without a sort).
+    #[inline(always)]
+    fn push_entered(
+        node: &Node4,
+        entries: [f32; 4],
+        stack: &mut [Pending<f32>; STACK],
+        top: &mut usize,
+    ) {
+        let mut lanes = [(0.0f32, 0usize); 4];
+        let mut n = 0;
+        for (i, &t) in entries.iter().enumerate() {
+            if t != f32::INFINITY {
+                lanes[n] = (t, i);
+                n += 1;
+            }
+        }
+        match n {
+            0 => return,
+            1 => {}
+            2 => {
+                if lanes[0].0 < lanes[1].0 {
+                    lanes.swap(0, 1);
+                }
+            }
+            _ => lanes[..n].sort_unstable_by(|a, b| b.0.total_cmp(&a.0)),
+        }
+        for &(t, i) in &lanes[..n] {
+            stack[*top] = (node.child[i], node.count[i], t);
+            *top += 1;
         }
     }
 
@@ -149,56 +159,56 @@ impl MeshShape {
         facing: Facing,
     ) -> Option<Hit> {
         let ray = WatertightRay::new(o, d);
-        let inv = d.recip();
+        match ray.kz {
+            0 => self.closest_hit_along::<0>(&ray, d, (t_min, t_max), facing),
+            1 => self.closest_hit_along::<1>(&ray, d, (t_min, t_max), facing),
+            _ => self.closest_hit_along::<2>(&ray, d, (t_min, t_max), facing),
+        }
+    }
+
+    /// [`Self::closest_hit`] for a ray whose largest component is on axis `KZ`.
+    fn closest_hit_along<const KZ: usize>(
+        &self,
+        ray: &WatertightRay,
+        d: DVec3,
+        (t_min, t_max): (f64, f64),
+        facing: Facing,
+    ) -> Option<Hit> {
+        let boxes = self.traversal_ray(ray.origin(), d, t_min, t_max)?;
+        let near = boxes.near(t_min);
+        let (mut t_far, mut far) = (t_max, boxes.far(t_max));
         let mut best: Option<Hit> = None;
-        let mut t_far = t_max;
-        let mut stack = [(0u32, 0.0f64); 128];
+        let mut stack = [(0u32, 0u32, 0.0f32); STACK];
+        stack[0] = (0, 0, f32::NEG_INFINITY);
         let mut top = 1;
         while top > 0 {
             top -= 1;
-            let (index, t_in) = stack[top];
-            if t_in > t_far {
+            let (index, count, entry) = stack[top];
+            if entry > far {
                 continue;
             }
-            let node = &self.nodes[index as usize];
-            let enter =
-                |i: usize, t_far: f64| box_entry(node.lo[i], node.hi[i], o, inv, t_min, t_far);
-            let (e0, e1) = (enter(0, t_far), enter(1, t_far));
-            let order = match (e0, e1) {
-                (Some(a), Some(b)) if b < a => [(1, e1), (0, e0)],
-                _ => [(0, e0), (1, e1)],
-            };
-            // Leaves now, nearer first; interior children onto the stack, the nearer on top.
-            for &(i, entry) in &order {
-                if entry.is_none() || node.count[i] == 0 {
-                    continue;
-                }
-                let first = node.child[i];
-                for k in first..first + u32::from(node.count[i]) {
-                    let tri = &self.triangles[k as usize];
-                    let entering = tri.n.dot(d) < 0.0;
-                    let wanted = match facing {
-                        Facing::Any => true,
-                        Facing::Entering => entering,
-                        Facing::Leaving => !entering,
-                    };
-                    if !wanted {
-                        continue;
-                    }
-                    if let Some(t) = ray.hit(tri, t_min, t_far) {
-                        t_far = t;
-                        best = Some(Hit {
-                            t,
-                            triangle: k,
-                            entering,
-                        });
-                    }
-                }
+            if count == 0 {
+                let node = &self.nodes[index as usize];
+                Self::push_entered(node, boxes.entries(node, near, far), &mut stack, &mut top);
+                continue;
             }
-            for &(i, entry) in order.iter().rev() {
-                if let (Some(t), 0) = (entry, node.count[i]) {
-                    stack[top] = (node.child[i], t);
-                    top += 1;
+            for k in index..index + count {
+                let Some(t) = ray.hit_along::<KZ>(&self.triangles[k as usize], t_min, t_far) else {
+                    continue;
+                };
+                let entering = self.normals[k as usize].dot(d) < 0.0;
+                let wanted = match facing {
+                    Facing::Any => true,
+                    Facing::Entering => entering,
+                    Facing::Leaving => !entering,
+                };
+                if wanted {
+                    (t_far, far) = (t, boxes.far(t));
+                    best = Some(Hit {
+                        t,
+                        triangle: k,
+                        entering,
+                    });
                 }
             }
         }
@@ -215,31 +225,48 @@ impl MeshShape {
         hits: &mut Vec<(f64, bool)>,
     ) {
         let ray = WatertightRay::new(o, d);
-        let inv = d.recip();
-        let mut stack = [0u32; 128];
+        match ray.kz {
+            0 => self.crossings_along::<0>(&ray, d, (t_min, t_max), hits),
+            1 => self.crossings_along::<1>(&ray, d, (t_min, t_max), hits),
+            _ => self.crossings_along::<2>(&ray, d, (t_min, t_max), hits),
+        }
+        hits.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+
+    /// [`Self::crossings`], unsorted, for a ray whose largest component is on axis `KZ`.
+    fn crossings_along<const KZ: usize>(
+        &self,
+        ray: &WatertightRay,
+        d: DVec3,
+        (t_min, t_max): (f64, f64),
+        hits: &mut Vec<(f64, bool)>,
+    ) {
+        let Some(boxes) = self.traversal_ray(ray.origin(), d, t_min, t_max) else {
+            return;
+        };
+        let (near, far) = (boxes.near(t_min), boxes.far(t_max));
+        let mut stack = [(0u32, 0u32, 0.0f32); STACK];
         let mut top = 1;
         while top > 0 {
             top -= 1;
-            let node = &self.nodes[stack[top] as usize];
-            for i in 0..2 {
-                if box_entry(node.lo[i], node.hi[i], o, inv, t_min, t_max).is_none() {
-                    continue;
-                }
-                if node.count[i] == 0 {
-                    stack[top] = node.child[i];
-                    top += 1;
-                    continue;
-                }
-                let first = node.child[i];
-                for k in first..first + u32::from(node.count[i]) {
-                    let tri = &self.triangles[k as usize];
-                    if let Some(t) = ray.hit(tri, t_min, t_max) {
-                        hits.push((t, tri.n.dot(d) < 0.0));
+            let (index, count, _) = stack[top];
+            if count == 0 {
+                // Every lane the ray enters, in any order: nothing is pruned.
+                let node = &self.nodes[index as usize];
+                for (i, t) in boxes.entries(node, near, far).into_iter().enumerate() {
+                    if t != f32::INFINITY {
+                        stack[top] = (node.child[i], node.count[i], t);
+                        top += 1;
                     }
+                }
+                continue;
+            }
+            for k in index..index + count {
+                if let Some(t) = ray.hit_along::<KZ>(&self.triangles[k as usize], t_min, t_max) {
+                    hits.push((t, self.normals[k as usize].dot(d) < 0.0));
                 }
             }
         }
-        hits.sort_by(|a, b| a.0.total_cmp(&b.0));
     }
 
     /// The intervals of sorted `crossings` for a ray that starts inside (`inside`) or outside: a pass from outside
@@ -322,7 +349,7 @@ impl MeshShape {
 
     /// The outward unit normal of a hit's triangle.
     pub fn normal(&self, triangle: u32) -> DVec3 {
-        self.triangles[triangle as usize].n
+        self.normals[triangle as usize]
     }
 
     /// The nearest point of the surface to `p`, its distance and the outward normal of its triangle. The fast
@@ -336,40 +363,47 @@ impl MeshShape {
     /// [`Self::nearest`] by one traversal: children nearer to p first, so that the bound tightens early.
     fn nearest_uncached(&self, p: DVec3) -> (DVec3, f64, DVec3) {
         let mut best = (p, f64::INFINITY, DVec3::Z);
-        let mut stack = [(0u32, 0.0f64); 128];
+        let rel = p - self.anchor;
+        let mut stack = [(0u32, 0u32, 0.0f64); STACK];
         let mut top = 1;
         while top > 0 {
             top -= 1;
-            let (index, gap) = stack[top];
+            let (index, count, gap) = stack[top];
             if gap >= best.1 {
                 continue;
             }
-            let node = &self.nodes[index as usize];
-            let gaps = [0, 1].map(|i| {
-                let lo = DVec3::from_array(node.lo[i].map(f64::from));
-                let hi = DVec3::from_array(node.hi[i].map(f64::from));
-                (lo - p).max(p - hi).max(DVec3::ZERO).length()
-            });
-            let order = if gaps[1] < gaps[0] { [1, 0] } else { [0, 1] };
-            // Leaves now, nearer first; interior children onto the stack, the nearer on top.
-            for &i in &order {
-                if node.count[i] == 0 || !(gaps[i] < best.1) {
-                    continue;
-                }
-                let first = node.child[i] as usize;
-                for tri in &self.triangles[first..first + usize::from(node.count[i])] {
-                    let q = closest_point_on_triangle(p, tri.v);
+            if count > 0 {
+                for k in index as usize..(index + count) as usize {
+                    let q = closest_point_on_triangle(p, self.triangles[k].v);
                     let dist = (q - p).length();
                     if dist < best.1 {
-                        best = (q, dist, tri.n);
+                        best = (q, dist, self.normals[k]);
                     }
                 }
+                continue;
             }
-            for &i in order.iter().rev() {
-                if node.count[i] == 0 && gaps[i] < best.1 {
-                    stack[top] = (node.child[i], gaps[i]);
-                    top += 1;
+            let node = &self.nodes[index as usize];
+            let gaps = node.gaps_squared(rel);
+            let mut lanes = [(0.0f64, 0usize); 4];
+            let mut n = 0;
+            for (i, &gap2) in gaps.iter().enumerate() {
+                // An empty lane's gap is +∞.
+                if !(gap2 < best.1 * best.1) {
+                    continue;
                 }
+                let gap = gap2.sqrt();
+                // Farthest first, so that the nearest ends on top.
+                let mut k = n;
+                while k > 0 && lanes[k - 1].0 < gap {
+                    lanes[k] = lanes[k - 1];
+                    k -= 1;
+                }
+                lanes[k] = (gap, i);
+                n += 1;
+            }
+            for &(gap, i) in &lanes[..n] {
+                stack[top] = (node.child[i], node.count[i], gap);
+                top += 1;
             }
         }
         best
@@ -413,136 +447,12 @@ thread_local! {
     static INSIDE: std::cell::RefCell<Memo<bool>> = const { std::cell::RefCell::new(Memo::new()) };
 }
 
-/// Build the subtree over `order[..]` (triangles by index into `triangles`; `offset` is where `order` starts in the
-/// final triangle order): a leaf of at most [`LEAF_TRIANGLES`] (never the root), or an interior node appended to
-/// `nodes`. Below a
-/// depth of 48 the split is the list's halves whatever the heuristic says, so the traversal's stack of 128 holds.
-fn build(
-    triangles: &[Triangle],
-    centroids: &[DVec3],
-    order: &mut [u32],
-    offset: u32,
-    depth: u32,
-    nodes: &mut Vec<Node>,
-) -> ChildRef {
-    let (mut min, mut max) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-    let (mut cmin, mut cmax) = (min, max);
-    for &i in order.iter() {
-        for v in triangles[i as usize].v {
-            min = min.min(v);
-            max = max.max(v);
-        }
-        cmin = cmin.min(centroids[i as usize]);
-        cmax = cmax.max(centroids[i as usize]);
-    }
-    let (lo, hi) = (min.to_array().map(round_down), max.to_array().map(round_up));
-    if order.len() <= LEAF_TRIANGLES && depth > 0 {
-        return ChildRef {
-            lo,
-            hi,
-            index: offset,
-            count: order.len() as u16,
-        };
-    }
-    let extent = cmax - cmin;
-    let axis = if extent.x >= extent.y && extent.x >= extent.z {
-        0
-    } else if extent.y >= extent.z {
-        1
-    } else {
-        2
-    };
-    let split = if extent[axis] <= 0.0 || depth >= 48 {
-        order.len() / 2
-    } else {
-        // Binned SAH: the bin boundary with the least area-weighted triangle count.
-        let bin_of = |i: u32| {
-            let f = (centroids[i as usize][axis] - cmin[axis]) / extent[axis];
-            ((f * BINS as f64) as usize).min(BINS - 1)
-        };
-        let empty = (
-            0usize,
-            DVec3::splat(f64::INFINITY),
-            DVec3::splat(f64::NEG_INFINITY),
-        );
-        let mut bins = [empty; BINS];
-        for &i in order.iter() {
-            let b = &mut bins[bin_of(i)];
-            b.0 += 1;
-            for v in triangles[i as usize].v {
-                b.1 = b.1.min(v);
-                b.2 = b.2.max(v);
-            }
-        }
-        let side = |range: std::ops::Range<usize>| {
-            range.fold(empty, |acc, b| {
-                (
-                    acc.0 + bins[b].0,
-                    acc.1.min(bins[b].1),
-                    acc.2.max(bins[b].2),
-                )
-            })
-        };
-        let mut best = (f64::INFINITY, 0);
-        for cut in 1..BINS {
-            let (l, r) = (side(0..cut), side(cut..BINS));
-            if l.0 == 0 || r.0 == 0 {
-                continue;
-            }
-            let cost = l.0 as f64 * surface_area(l.1, l.2) + r.0 as f64 * surface_area(r.1, r.2);
-            if cost < best.0 {
-                best = (cost, cut);
-            }
-        }
-        let mut left = 0;
-        for k in 0..order.len() {
-            if bin_of(order[k]) < best.1 {
-                order.swap(k, left);
-                left += 1;
-            }
-        }
-        if left == 0 || left == order.len() {
-            order.len() / 2
-        } else {
-            left
-        }
-    };
-    let index = nodes.len() as u32;
-    nodes.push(Node {
-        lo: [[0.0; 3]; 2],
-        hi: [[0.0; 3]; 2],
-        child: [0; 2],
-        count: [0; 2],
-    });
-    let (first, second) = order.split_at_mut(split);
-    let children = [
-        build(triangles, centroids, first, offset, depth + 1, nodes),
-        build(
-            triangles,
-            centroids,
-            second,
-            offset + split as u32,
-            depth + 1,
-            nodes,
-        ),
-    ];
-    let node = &mut nodes[index as usize];
-    for (i, c) in children.iter().enumerate() {
-        node.lo[i] = c.lo;
-        node.hi[i] = c.hi;
-        node.child[i] = c.index;
-        node.count[i] = c.count;
-    }
-    ChildRef {
-        lo,
-        hi,
-        index,
-        count: 0,
-    }
-}
-
+mod build;
 mod primitives;
-use primitives::{WatertightRay, box_entry, closest_point_on_triangle};
+use build::build_hierarchy;
+use primitives::{
+    Node4, TraversalRay, Triangle, WatertightRay, box_entry, closest_point_on_triangle,
+};
 
 #[cfg(test)]
 mod tests;

@@ -278,13 +278,10 @@ pub(crate) fn sample_entry_point(
     let r = axes.sample_radius(a, profile, scale, [u[0], u[1], u[2], lobe_u]);
     let phi = 2.0 * std::f64::consts::PI * rng.random::<f64>();
     let q = x + (e1 * phi.cos() + e2 * phi.sin()) * r;
+    let mut line = Vec::new();
     let p = if let Shape::Mesh(_) = scene.boundary {
-        pick_of_many(
-            &all_line_hits(&scene.boundary, q, axis),
-            rule,
-            x,
-            rng.random(),
-        )?
+        line = all_line_hits(&scene.boundary, q, axis);
+        pick_of_many(&line, rule, x, rng.random())?
     } else {
         let (h0, h1) = line_hits(&scene.boundary, q, axis)?;
         if rng.random::<f64>() < choice_probability(rule, x, h0, h1) {
@@ -294,7 +291,8 @@ pub(crate) fn sample_entry_point(
         }
     };
     let normal = boundary_normal(&scene.boundary, p);
-    let pdf_area = entry_pdf(scene, profile, scale, &axes, x, p, normal);
+    // The probe's own line is p's line along that axis: its hits need not be found again.
+    let pdf_area = entry_pdf(scene, profile, scale, &axes, x, (p, normal), (a, &line));
     (pdf_area > 0.0 && pdf_area.is_finite()).then_some(EntrySample {
         p,
         normal,
@@ -341,10 +339,23 @@ fn pick_of_many(hits: &[DVec3], rule: HitRule, x: DVec3, u: f64) -> Option<DVec3
 }
 
 /// The probability that a probe along `a` through p picks p: p is one of the line's hits (two on a sphere or a
-/// box), chosen by `rule`. A line that only grazes the boundary gives ½.
-fn hit_choice_probability(scene: &RenderScene, x: DVec3, p: DVec3, a: DVec3, rule: HitRule) -> f64 {
+/// box), chosen by `rule`. A line that only grazes the boundary gives ½. On a mesh `known` are the line's hits
+/// where the caller has them (empty: found here).
+fn hit_choice_probability(
+    scene: &RenderScene,
+    (x, p): (DVec3, DVec3),
+    a: DVec3,
+    rule: HitRule,
+    known: &[DVec3],
+) -> f64 {
     if let Shape::Mesh(_) = scene.boundary {
-        let hits = all_line_hits(&scene.boundary, p, a);
+        let found;
+        let hits = if known.is_empty() {
+            found = all_line_hits(&scene.boundary, p, a);
+            &found
+        } else {
+            known
+        };
         let Some(i) = (0..hits.len()).min_by(|&i, &j| {
             (hits[i] - p)
                 .length_squared()
@@ -352,7 +363,7 @@ fn hit_choice_probability(scene: &RenderScene, x: DVec3, p: DVec3, a: DVec3, rul
         }) else {
             return 0.5;
         };
-        return many_choice_probability(&hits, i, rule, x);
+        return many_choice_probability(hits, i, rule, x);
     }
     match other_line_hit(&scene.boundary, p, a) {
         Some(other) => choice_probability(rule, x, p, other),
@@ -380,15 +391,16 @@ fn choice_probability(rule: HitRule, x: DVec3, p: DVec3, other: DVec3) -> f64 {
     }
 }
 
-/// The area density of [`sample_entry_point`] at p (normal `normal`), over all axes.
+/// The area density of [`sample_entry_point`] at p (normal `normal`), over all axes; `known` is an axis whose
+/// line through p has its mesh hits already found (empty where none has).
 fn entry_pdf(
     scene: &RenderScene,
     profile: &RadialProfile,
     scale: f64,
     axes: &ProbeAxes,
     x: DVec3,
-    p: DVec3,
-    normal: DVec3,
+    (p, normal): (DVec3, DVec3),
+    known: (usize, &[DVec3]),
 ) -> f64 {
     let rel = p - x;
     let mut pdf = 0.0;
@@ -399,7 +411,13 @@ fn entry_pdf(
             pdf += prob
                 * axes.planar_pdf(i, profile, scale, r)
                 * cos
-                * hit_choice_probability(scene, x, p, a, rule);
+                * hit_choice_probability(
+                    scene,
+                    (x, p),
+                    a,
+                    rule,
+                    if i == known.0 { known.1 } else { &[] },
+                );
         }
     }
     pdf
@@ -463,7 +481,8 @@ mod tests {
                 let (mut sum, mut sq, mut f_sum, mut f_sq) = (0.0, 0.0, 0.0, 0.0);
                 for _ in 0..n {
                     let (p, normal, area) = uniform_boundary_point(&scene.boundary, &mut rng);
-                    let v = entry_pdf(&scene, &profile, scale, &axes, x, p, normal) * area;
+                    let v =
+                        entry_pdf(&scene, &profile, scale, &axes, x, (p, normal), (0, &[])) * area;
                     sum += v;
                     sq += v * v;
                     let f = bump(p) * area;

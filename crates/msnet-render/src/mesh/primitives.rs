@@ -1,37 +1,182 @@
-//! The mesh hierarchy's ray–primitive tests: the slab test of a node's box, the watertight ray–triangle test of
-//! Woop, Benthin and Wald (JCGT 2013), and the nearest point of a triangle.
+//! The mesh hierarchy's ray–primitive tests: four boxes at once in f32 against a ray moved next to the mesh, the
+//! watertight ray–triangle test of Woop, Benthin and Wald (JCGT 2013) in f64, and the nearest point of a triangle.
+//!
+//! Why the f32 box test never culls a box the ray hits: the nodes' boxes are relative to the mesh's centre and
+//! padded by [`super::BOX_PAD`] of the mesh's size on every side, and the ray's origin is moved along the ray to
+//! the padded root box before it is rounded to f32. Every coordinate the test touches is then within a few mesh
+//! sizes of zero, so each slab distance is off by at most about 8 f32 roundings of a few sizes — far less than
+//! the pad, which a point of the unpadded box keeps from every padded face. The far limit is rounded up and the
+//! near one down.
 
 use glam::DVec3;
 
-use super::{GAMMA3, Triangle};
+/// pbrt-v4's γ₃ = 3ε/(1 − 3ε): the relative error bound of three rounded operations.
+const GAMMA3: f64 = 3.0 * f64::EPSILON / 2.0 / (1.0 - 3.0 * f64::EPSILON / 2.0);
 
-/// The ray's entry distance into a box (its slab test), or `None` where it misses the box within (t_min, t_max);
-/// the far distance is widened by 2γ₃ so that rounding never culls a box the ray hits.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Triangle {
+    pub(super) v: [DVec3; 3],
+}
+
+/// A node of the four-wide hierarchy: its children's boxes as f32 lanes (per axis, four children), relative to
+/// the mesh's anchor and padded, and what each child is; two cache lines. An empty lane's box is inverted
+/// (low +∞, high −∞), which no ray hits.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+pub(super) struct Node4 {
+    pub(super) lo: [[f32; 4]; 3],
+    pub(super) hi: [[f32; 4]; 3],
+    /// Per child: an interior node's index, or a leaf's first triangle.
+    pub(super) child: [u32; 4],
+    /// Per child: 0 for an interior node or an empty lane, else the leaf's triangles.
+    pub(super) count: [u32; 4],
+}
+
+/// The largest f32 not above `v`, and the smallest not below it.
+fn round_down(v: f64) -> f32 {
+    let f = v as f32;
+    if f64::from(f) > v { f.next_down() } else { f }
+}
+
+fn round_up(v: f64) -> f32 {
+    let f = v as f32;
+    if f64::from(f) < v { f.next_up() } else { f }
+}
+
+impl Node4 {
+    pub(super) const EMPTY: Node4 = Node4 {
+        lo: [[f32::INFINITY; 4]; 3],
+        hi: [[f32::NEG_INFINITY; 4]; 3],
+        child: [0; 4],
+        count: [0; 4],
+    };
+
+    /// Lane `lane` holds the box [min, max] (relative to the anchor) widened by `pad`, rounded outward.
+    pub(super) fn set_lane(
+        &mut self,
+        lane: usize,
+        min: DVec3,
+        max: DVec3,
+        pad: f64,
+        child: u32,
+        count: u32,
+    ) {
+        for a in 0..3 {
+            self.lo[a][lane] = round_down(min[a] - pad);
+            self.hi[a][lane] = round_up(max[a] + pad);
+        }
+        self.child[lane] = child;
+        self.count[lane] = count;
+    }
+
+    /// Per lane, the squared distance from `p` (relative to the anchor) to the child's box, in f64: 0 inside it,
+    /// +∞ for an empty lane.
+    #[inline(always)]
+    pub(super) fn gaps_squared(&self, p: DVec3) -> [f64; 4] {
+        let mut gap2 = [0.0f64; 4];
+        for a in 0..3 {
+            for (i, g2) in gap2.iter_mut().enumerate() {
+                let below = f64::from(self.lo[a][i]) - p[a];
+                let above = p[a] - f64::from(self.hi[a][i]);
+                let g = below.max(above).max(0.0);
+                *g2 += g * g;
+            }
+        }
+        gap2
+    }
+}
+
+/// A ray prepared for the f32 box tests: its origin moved by `shift` along it and taken relative to the anchor,
+/// its direction's reciprocal, and which face of each slab it meets first.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct TraversalRay {
+    o: [f32; 3],
+    inv: [f32; 3],
+    negative: [bool; 3],
+    /// The ray parameter where the f32 origin lies; box distances are relative to it.
+    pub(super) shift: f64,
+}
+
+impl TraversalRay {
+    pub(super) fn new(o: DVec3, d: DVec3, anchor: DVec3, shift: f64) -> Self {
+        let rel = (o + d * shift) - anchor;
+        let d32 = d.to_array().map(|x| x as f32);
+        TraversalRay {
+            o: rel.to_array().map(|x| x as f32),
+            inv: d32.map(|x| 1.0 / x),
+            negative: d32.map(|x| x.is_sign_negative()),
+            shift,
+        }
+    }
+
+    /// The bound f32 comparisons use for ray parameter `t` (f64, of the original ray): rounded up for a far
+    /// limit, down for a near one.
+    pub(super) fn far(&self, t: f64) -> f32 {
+        round_up(t - self.shift)
+    }
+
+    pub(super) fn near(&self, t: f64) -> f32 {
+        round_down(t - self.shift)
+    }
+
+    /// Per lane, the ray's entry distance (relative to `shift`) into the child's box within (near, far), or +∞
+    /// where it misses. A slab whose plane holds the origin gives NaN, which the comparisons pass over, so that
+    /// slab does not cull.
+    #[inline(always)]
+    pub(super) fn entries(&self, node: &Node4, near: f32, far: f32) -> [f32; 4] {
+        let mut t0 = [near; 4];
+        let mut t1 = [far; 4];
+        for a in 0..3 {
+            let (first, second) = if self.negative[a] {
+                (&node.hi[a], &node.lo[a])
+            } else {
+                (&node.lo[a], &node.hi[a])
+            };
+            for i in 0..4 {
+                let tn = (first[i] - self.o[a]) * self.inv[a];
+                let tf = (second[i] - self.o[a]) * self.inv[a];
+                t0[i] = if tn > t0[i] { tn } else { t0[i] };
+                t1[i] = if tf < t1[i] { tf } else { t1[i] };
+            }
+        }
+        let mut out = [f32::INFINITY; 4];
+        for i in 0..4 {
+            if t0[i] <= t1[i] {
+                out[i] = t0[i];
+            }
+        }
+        out
+    }
+}
+
+/// The ray's entry distance into a box in f64 (its slab test), or `None` where it misses the box within
+/// (t_min, t_max); the far distance is widened by 2γ₃ so that rounding never culls a box the ray hits.
 #[inline]
 pub(super) fn box_entry(
-    lo: [f32; 3],
-    hi: [f32; 3],
+    lo: DVec3,
+    hi: DVec3,
     o: DVec3,
     inv: DVec3,
     t_min: f64,
     t_max: f64,
 ) -> Option<f64> {
-    let lo = DVec3::new(f64::from(lo[0]), f64::from(lo[1]), f64::from(lo[2]));
-    let hi = DVec3::new(f64::from(hi[0]), f64::from(hi[1]), f64::from(hi[2]));
     let (a, b) = ((lo - o) * inv, (hi - o) * inv);
     // 0 × ∞ is NaN where the ray runs in a slab's plane; min/max then take the other bound.
     let t0 = a.min(b).max_element().max(t_min);
     let t1 = a.max(b).min_element().min(t_max) * (1.0 + 2.0 * GAMMA3);
     (t0 <= t1).then_some(t0)
 }
-
 /// A ray prepared for the watertight test: the axis of its largest component becomes z, and the ray is sheared
 /// so that it runs along z; a triangle is hit when the origin lies inside its projection, decided by the signs
-/// of three edge functions computed in one consistent way for the edge that two triangles share.
+/// of three edge functions computed in one consistent way for the edge that two triangles share. (Woop et al.
+/// swap x and y where the ray points down its axis, to keep the edge functions' sign for a front face; that
+/// negates all three exactly, so the hit and its t are the same without it, and the facing comes from the
+/// triangle's normal instead.)
 #[derive(Debug, Clone, Copy)]
 pub(super) struct WatertightRay {
     o: DVec3,
-    k: [usize; 3],
+    /// The axis that becomes z.
+    pub(super) kz: usize,
     shear: DVec3,
 }
 
@@ -45,25 +190,42 @@ impl WatertightRay {
         } else {
             2
         };
-        let (mut kx, mut ky) = ((kz + 1) % 3, (kz + 2) % 3);
-        // Keep the winding: swap x and y where the ray points down its axis.
-        if d[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
         WatertightRay {
             o,
-            k: [kx, ky, kz],
+            kz,
             shear: DVec3::new(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]),
         }
     }
 
-    /// The ray parameter of the hit, if the triangle is hit with t in (t_min, t_max).
-    #[inline]
+    pub(super) fn origin(&self) -> DVec3 {
+        self.o
+    }
+
+    /// The ray parameter of the hit, if the triangle is hit with t in (t_min, t_max) (the tests' brute force;
+    /// the traversals call [`Self::hit_along`]).
+    #[cfg(test)]
     pub(super) fn hit(&self, tri: &Triangle, t_min: f64, t_max: f64) -> Option<f64> {
-        let [kx, ky, kz] = self.k;
+        match self.kz {
+            0 => self.hit_along::<0>(tri, t_min, t_max),
+            1 => self.hit_along::<1>(tri, t_min, t_max),
+            _ => self.hit_along::<2>(tri, t_min, t_max),
+        }
+    }
+
+    /// [`Self::hit`] for a ray whose largest component is on axis `KZ` (the traversal picks it once per ray, so
+    /// that the coordinates' permutation is fixed at compile time).
+    #[inline(always)]
+    pub(super) fn hit_along<const KZ: usize>(
+        &self,
+        tri: &Triangle,
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<f64> {
+        let (kx, ky) = ((KZ + 1) % 3, (KZ + 2) % 3);
         let s = self.shear;
         let rel = tri.v.map(|v| v - self.o);
-        let p = rel.map(|r| (r[kx] - s.x * r[kz], r[ky] - s.y * r[kz], s.z * r[kz]));
+        let p = rel.map(|r| (r[kx] - s.x * r[KZ], r[ky] - s.y * r[KZ], s.z * r[KZ]));
         let (a, b, c) = (p[0], p[1], p[2]);
         let u = c.0 * b.1 - c.1 * b.0;
         let v = a.0 * c.1 - a.1 * c.0;

@@ -9,7 +9,8 @@ fn brute_force(shape: &MeshShape, o: DVec3, d: DVec3, t_min: f64) -> Option<(f64
     shape
         .triangles
         .iter()
-        .filter_map(|t| Some((ray.hit(t, t_min, f64::INFINITY)?, t.n.dot(d) < 0.0)))
+        .zip(&shape.normals)
+        .filter_map(|(t, n)| Some((ray.hit(t, t_min, f64::INFINITY)?, n.dot(d) < 0.0)))
         .min_by(|a, b| a.0.total_cmp(&b.0))
 }
 
@@ -183,4 +184,55 @@ fn the_length_inside_matches_the_first_interval_chain() {
         inside += usize::from(shape.inside(o));
     }
     assert!(inside > 200, "too few origins inside: {inside}");
+}
+
+/// The f32 box tests run on a ray moved next to the mesh: rays from a million mesh sizes away (a directional
+/// light's far origin), and rays along the axes lying exactly in the planes of boxes' faces (through vertices
+/// of an axis-aligned grid), find the closest hit every triangle tested one by one finds.
+#[test]
+fn far_origins_and_rays_in_box_planes_find_the_brute_force_hit() {
+    let shape = MeshShape::new(&tessellated_sphere([3.0, -2.0, 1.0], 0.5, 4));
+    let centre = DVec3::new(3.0, -2.0, 1.0);
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(21);
+    let mut hits = 0;
+    for _ in 0..2000 {
+        let d = msnet_medium::sample_uniform_sphere([rng.random(), rng.random()]);
+        let aim = centre + 0.6 * msnet_medium::sample_uniform_sphere([rng.random(), rng.random()]);
+        let o = aim - d * 1e6;
+        let got = shape
+            .closest_hit(o, d, 0.0, f64::INFINITY, Facing::Any)
+            .map(|h| (h.t, h.entering));
+        assert_eq!(got, brute_force(&shape, o, d, 0.0), "from {o} along {d}");
+        hits += usize::from(got.is_some());
+    }
+    // Axis rays through the vertices' own coordinates: their origins lie in the planes of leaf boxes' faces.
+    // Where the ray grazes the sphere at a vertex, triangles facing both ways meet it at one t: either is right.
+    for (k, v) in shape
+        .triangles
+        .iter()
+        .flat_map(|t| t.v)
+        .enumerate()
+        .step_by(7)
+    {
+        let d = [DVec3::X, DVec3::NEG_Y, DVec3::Z][k % 3];
+        let o = v - d * 2.0;
+        let got = shape.closest_hit(o, d, 0.0, f64::INFINITY, Facing::Any);
+        let want = brute_force(&shape, o, d, 0.0);
+        assert_eq!(got.map(|h| h.t), want.map(|w| w.0), "from {o} along {d}");
+        if let Some(h) = got {
+            let ray = WatertightRay::new(o, d);
+            let facings_at_t = shape
+                .triangles
+                .iter()
+                .zip(&shape.normals)
+                .filter(|(t, _)| ray.hit(t, 0.0, f64::INFINITY) == Some(h.t))
+                .map(|(_, n)| n.dot(d) < 0.0);
+            assert!(
+                facings_at_t.into_iter().any(|e| e == h.entering),
+                "from {o} along {d}"
+            );
+        }
+        hits += usize::from(got.is_some());
+    }
+    assert!(hits > 1000, "too few rays hit to test anything: {hits}");
 }
