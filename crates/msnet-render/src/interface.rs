@@ -8,6 +8,7 @@ use glam::DVec3;
 pub use msnet_medium::fresnel::{diffusion_boundary_factor, fresnel_reflectance};
 
 use crate::geometry::Shape;
+use crate::mesh::MeshShape;
 
 /// The mirror direction of `d` about the normal `n` (either side).
 pub fn reflect(d: DVec3, n: DVec3) -> DVec3 {
@@ -192,26 +193,36 @@ pub fn refracted_box_paths<const N: usize>(
     out
 }
 
-/// The refracted path from `x` to `y` through the plane `p[axis] = plane` whose outward side is `sign`, if y is on
-/// that side and x on the other: Fermat's stationary point of n √(d² + s²) + √(h² + (D − s)²) along the line from
-/// x's foot toward y's (unique: the path is convex in s), by regula falsi, and the flat interface's spread in
-/// closed form, dω_x/dA⊥_y = sin θₜ / (D (d cos θᵢ / cos² θₜ + h n cos θₜ / cos² θᵢ)), from the meridional and
-/// sagittal widths of the beam (1/(d + n h)² at normal incidence).
+/// The refracted path from `x` to `y` through the plane `p[axis] = plane` whose outward side is `sign`
+/// ([`refracted_plane_path`]).
 pub fn refracted_face_path(
     (axis, plane, sign): (usize, f64, f64),
     ior: f64,
     x: DVec3,
     y: DVec3,
 ) -> Option<RefractedPath> {
-    let (d, h) = ((plane - x[axis]) * sign, (y[axis] - plane) * sign);
+    let (mut point, mut normal) = (DVec3::ZERO, DVec3::ZERO);
+    point[axis] = plane;
+    normal[axis] = sign;
+    refracted_plane_path((point, normal), ior, x, y)
+}
+
+/// The refracted path from `x` to `y` through the plane through `point` of outward unit normal `normal`, if y is
+/// on the outward side and x on the other: Fermat's stationary point of n √(d² + s²) + √(h² + (D − s)²) along
+/// the line from x's foot toward y's (unique: the path is convex in s), by regula falsi, and the flat
+/// interface's spread in closed form, dω_x/dA⊥_y = sin θₜ / (D (d cos θᵢ / cos² θₜ + h n cos θₜ / cos² θᵢ)),
+/// from the meridional and sagittal widths of the beam (1/(d + n h)² at normal incidence).
+pub fn refracted_plane_path(
+    (point, normal): (DVec3, DVec3),
+    ior: f64,
+    x: DVec3,
+    y: DVec3,
+) -> Option<RefractedPath> {
+    let (d, h) = (normal.dot(point - x), normal.dot(y - point));
     if !(d > 0.0 && h > 0.0) {
         return None;
     }
-    let mut normal = DVec3::ZERO;
-    normal[axis] = sign;
-    let (mut xf, mut yf) = (x, y);
-    xf[axis] = plane;
-    yf[axis] = plane;
+    let (xf, yf) = (x + normal * d, y - normal * h);
     let lateral = yf - xf;
     let big_d = lateral.length();
     let slope = |s: f64| {
@@ -287,29 +298,39 @@ fn illinois_root(
     m
 }
 
-/// A boundary whose refracted connections are found exactly: a sphere or a box (a mesh's are not, yet).
+/// A boundary whose refracted connections light samples find: a sphere's and a box's exactly, a mesh's by the
+/// walk of [`mesh_paths`].
 #[derive(Debug, Clone, Copy)]
-pub enum Refractor {
+pub enum Refractor<'a> {
     Sphere { center: DVec3, radius: f64 },
     Box { min: DVec3, max: DVec3 },
+    Mesh(&'a MeshShape),
 }
 
-impl Refractor {
-    pub fn of(boundary: &Shape) -> Option<Self> {
-        match *boundary {
-            Shape::Sphere { center, radius } => Some(Refractor::Sphere {
+impl<'a> Refractor<'a> {
+    pub fn of(boundary: &'a Shape) -> Option<Self> {
+        match boundary {
+            &Shape::Sphere { center, radius } => Some(Refractor::Sphere {
                 center: center.into(),
                 radius,
             }),
-            Shape::Box { min, max } => Some(Refractor::Box {
+            &Shape::Box { min, max } => Some(Refractor::Box {
                 min: min.into(),
                 max: max.into(),
             }),
-            Shape::Mesh(_) => None,
+            Shape::Mesh(mesh) => Some(Refractor::Mesh(mesh)),
         }
     }
 
-    /// Every refracted path from `y` outside to `x` inside, at most `N`.
+    /// Whether area lights take light samples through this boundary, weighed by the balance heuristic against
+    /// the rays that leave it: a sphere's and a box's connections are all found, and a mesh's search misses some
+    /// (`mesh_paths`), so behind a mesh only point, spot and directional lights take them (short by what the
+    /// search misses) and area lights are found by the rays that leave the medium alone, unbiased.
+    pub fn samples_area_lights(&self) -> bool {
+        !matches!(self, Refractor::Mesh(_))
+    }
+
+    /// Every refracted path from `y` outside to `x` inside, at most `N` (on a mesh, those its search finds).
     pub fn paths<const N: usize>(
         &self,
         ior: f64,
@@ -319,6 +340,7 @@ impl Refractor {
         match *self {
             Refractor::Sphere { center, radius } => refracted_paths((center, radius), ior, x, y),
             Refractor::Box { min, max } => refracted_box_paths((min, max), ior, x, y),
+            Refractor::Mesh(mesh) => refracted_mesh_paths(mesh, ior, x, y),
         }
     }
 
@@ -333,9 +355,13 @@ impl Refractor {
                     .min_by(|a, b| (q[a.0] - a.1).abs().total_cmp(&(q[b.0] - b.1).abs()))?;
                 refracted_face_path((axis, plane, sign), ior, x, y)
             }
+            Refractor::Mesh(mesh) => refracted_mesh_path_through(mesh, ior, x, y, q),
         }
     }
 }
+
+mod mesh_paths;
+pub use mesh_paths::{MAX_MESH_PATHS, refracted_mesh_path_through, refracted_mesh_paths};
 
 #[cfg(test)]
 mod tests {

@@ -34,8 +34,10 @@ pub struct Hit {
 pub struct MeshShape {
     nodes: Vec<Node4>,
     triangles: Vec<Triangle>,
-    /// Per triangle (in the hierarchy's order), its outward unit normal.
+    /// Per triangle (in the hierarchy's order), its outward unit normal, and the triangles across its three
+    /// edges (`u32::MAX` where an edge has no single other triangle).
     normals: Vec<DVec3>,
+    neighbours: Vec<[u32; 3]>,
     /// The centre of the bounding box, which the nodes' boxes are relative to, and their pad.
     anchor: DVec3,
     pad: f64,
@@ -87,10 +89,12 @@ impl MeshShape {
             .iter()
             .map(|t| (t.v[1] - t.v[0]).cross(t.v[2] - t.v[0]).normalize())
             .collect();
+        let neighbours = edge_neighbours(mesh, &order);
         MeshShape {
             nodes,
             triangles,
             normals,
+            neighbours,
             anchor,
             pad,
             min,
@@ -347,6 +351,34 @@ impl MeshShape {
             .is_some_and(|h| !h.entering)
     }
 
+    pub fn triangle_count(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// The triangles across the edges of `triangle` (`u32::MAX` for none).
+    pub fn neighbours(&self, triangle: u32) -> [u32; 3] {
+        self.neighbours[triangle as usize]
+    }
+
+    /// The distance from a point to a triangle.
+    pub fn distance_to_triangle(&self, triangle: u32, p: DVec3) -> f64 {
+        (closest_point_on_triangle(p, self.triangles[triangle as usize].v) - p).length()
+    }
+
+    /// The longest edge of a triangle.
+    pub fn triangle_size(&self, triangle: u32) -> f64 {
+        let [a, b, c] = self.triangles[triangle as usize].v;
+        (b - a).length().max((c - b).length()).max((a - c).length())
+    }
+
+    /// The plane of a hit's triangle: one of its vertices and its outward unit normal.
+    pub fn plane(&self, triangle: u32) -> (DVec3, DVec3) {
+        (
+            self.triangles[triangle as usize].v[0],
+            self.normals[triangle as usize],
+        )
+    }
+
     /// The outward unit normal of a hit's triangle.
     pub fn normal(&self, triangle: u32) -> DVec3 {
         self.normals[triangle as usize]
@@ -408,6 +440,43 @@ impl MeshShape {
         }
         best
     }
+}
+
+/// Per triangle of the hierarchy's order (`order[new] = old`), the triangles (new indices) across its edges v0v1,
+/// v1v2 and v2v0: the one other triangle with the same edge, or `u32::MAX` (an edge of a closed mesh has two).
+fn edge_neighbours(mesh: &TriangleMesh, order: &[u32]) -> Vec<[u32; 3]> {
+    let mut position = vec![0u32; order.len()];
+    for (new, &old) in order.iter().enumerate() {
+        position[old as usize] = new as u32;
+    }
+    let mut edges: std::collections::HashMap<(u32, u32), Vec<u32>> =
+        std::collections::HashMap::with_capacity(3 * order.len() / 2);
+    let key = |a: u32, b: u32| (a.min(b), a.max(b));
+    for (old, t) in mesh.triangles.iter().enumerate() {
+        for j in 0..3 {
+            edges
+                .entry(key(t[j], t[(j + 1) % 3]))
+                .or_default()
+                .push(position[old]);
+        }
+    }
+    order
+        .iter()
+        .enumerate()
+        .map(|(new, &old)| {
+            let t = mesh.triangles[old as usize];
+            std::array::from_fn(|j| match edges[&key(t[j], t[(j + 1) % 3])].as_slice() {
+                [a, b] => {
+                    if *a == new as u32 {
+                        *b
+                    } else {
+                        *a
+                    }
+                }
+                _ => u32::MAX,
+            })
+        })
+        .collect()
 }
 
 /// The last few answers of a query per thread, keyed by the mesh's id and the query point's bits: a pure

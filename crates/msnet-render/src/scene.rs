@@ -15,8 +15,8 @@ pub use crate::lights::{Light, LightSample};
 pub use msnet_medium::Rgb;
 
 /// The most refracted paths from one light point to one receiver that the light samples take: three faces of a
-/// box can face a point outside it.
-const MAX_REFRACTED: usize = 3;
+/// box can face a point outside it, and a mesh's flat facets overlap (up to 16 on the blob fixture).
+const MAX_REFRACTED: usize = crate::interface::MAX_MESH_PATHS;
 /// How far, in world radii, a directional light's stand-in point light sits for the refracted light samples.
 const FAR_LIGHT: f64 = 1e6;
 
@@ -189,6 +189,14 @@ impl RenderScene {
             .flat_map(move |l| {
                 if let Some(sphere) = refracting {
                     return match l {
+                        // A mesh's search misses some connections, which the balance heuristic against the
+                        // rays that leave the medium would need to find them all: an area light behind a mesh is
+                        // found by those rays alone ([`Refractor::samples_area_lights`]).
+                        Light::Sphere { .. } | Light::Quad { .. }
+                            if !sphere.0.samples_area_lights() =>
+                        {
+                            [None; MAX_REFRACTED]
+                        }
                         Light::Sphere { .. } | Light::Quad { .. } => {
                             let u = [rng.random(), rng.random()];
                             self.refracted_area_incident(x, l, sphere, u)
