@@ -1,10 +1,13 @@
 //! The refracted connection through a dielectric sphere (`msnet_render::interface::refracted_paths`): per
 //! connection, from 4 096 points inside the unit sphere (n = 1.35) to a point light at distance 4.1, against the
-//! straight connection it replaces (a direction and 1/d²). Run with `cargo bench -p msnet-render --bench interface`.
+//! straight connection it replaces (a direction and 1/d²); and through the unit sphere as a mesh of 8 192 flat
+//! facets (`refracted_mesh_paths`: every facet's connection, the hierarchy pruning by normal cones), from the
+//! same points. Run with `cargo bench -p msnet-render --bench interface`.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::DVec3;
-use msnet_render::interface::refracted_paths;
+use msnet_render::interface::{MAX_MESH_PATHS, refracted_mesh_paths, refracted_paths};
+use msnet_render::mesh::MeshShape;
 use rand::{RngExt, SeedableRng};
 
 fn bench(c: &mut Criterion) {
@@ -25,6 +28,21 @@ fn bench(c: &mut Criterion) {
                 .iter()
                 .filter_map(|&x| refracted_paths::<2>((DVec3::ZERO, 1.0), 1.35, x, light)[0])
                 .map(|p| p.spread)
+                .sum::<f64>()
+        })
+    });
+    let mesh = MeshShape::new(&msnet_artifacts::mesh::tessellated_sphere([0.0; 3], 1.0, 5));
+    g.bench_function("refracted_mesh_8k", |b| {
+        b.iter(|| {
+            points
+                .iter()
+                .map(|&x| {
+                    refracted_mesh_paths::<MAX_MESH_PATHS>(&mesh, 1.35, x, light)
+                        .iter()
+                        .flatten()
+                        .map(|p| p.spread)
+                        .sum::<f64>()
+                })
                 .sum::<f64>()
         })
     });

@@ -298,8 +298,8 @@ fn illinois_root(
     m
 }
 
-/// A boundary whose refracted connections light samples find: a sphere's and a box's exactly, a mesh's by the
-/// walk of [`mesh_paths`].
+/// A boundary whose refracted connections light samples find: a sphere's, a box's and a mesh's (through each of
+/// its facets, [`mesh_paths`]).
 #[derive(Debug, Clone, Copy)]
 pub enum Refractor<'a> {
     Sphere { center: DVec3, radius: f64 },
@@ -322,15 +322,7 @@ impl<'a> Refractor<'a> {
         }
     }
 
-    /// Whether area lights take light samples through this boundary, weighed by the balance heuristic against
-    /// the rays that leave it: a sphere's and a box's connections are all found, and a mesh's search misses some
-    /// (`mesh_paths`), so behind a mesh only point, spot and directional lights take them (short by what the
-    /// search misses) and area lights are found by the rays that leave the medium alone, unbiased.
-    pub fn samples_area_lights(&self) -> bool {
-        !matches!(self, Refractor::Mesh(_))
-    }
-
-    /// Every refracted path from `y` outside to `x` inside, at most `N` (on a mesh, those its search finds).
+    /// Every refracted path from `y` outside to `x` inside, at most `N`.
     pub fn paths<const N: usize>(
         &self,
         ior: f64,

@@ -34,10 +34,10 @@ pub struct Hit {
 pub struct MeshShape {
     nodes: Vec<Node4>,
     triangles: Vec<Triangle>,
-    /// Per triangle (in the hierarchy's order), its outward unit normal, and the triangles across its three
-    /// edges (`u32::MAX` where an edge has no single other triangle).
+    /// Per triangle (in the hierarchy's order), its outward unit normal.
     normals: Vec<DVec3>,
-    neighbours: Vec<[u32; 3]>,
+    /// Per node and lane, the cone of the outward normals under it ([`cones`]).
+    cones: Vec<[Cone; 4]>,
     /// The centre of the bounding box, which the nodes' boxes are relative to, and their pad.
     anchor: DVec3,
     pad: f64,
@@ -85,16 +85,16 @@ impl MeshShape {
         let (anchor, pad) = ((min + max) / 2.0, BOX_PAD * size);
         let (nodes, order) = build_hierarchy(&triangles, anchor, pad);
         let triangles: Vec<Triangle> = order.iter().map(|&i| triangles[i as usize]).collect();
-        let normals = triangles
+        let normals: Vec<DVec3> = triangles
             .iter()
             .map(|t| (t.v[1] - t.v[0]).cross(t.v[2] - t.v[0]).normalize())
             .collect();
-        let neighbours = edge_neighbours(mesh, &order);
+        let cones = normal_cones(&nodes, &normals);
         MeshShape {
             nodes,
             triangles,
             normals,
-            neighbours,
+            cones,
             anchor,
             pad,
             min,
@@ -355,20 +355,46 @@ impl MeshShape {
         self.triangles.len()
     }
 
-    /// The triangles across the edges of `triangle` (`u32::MAX` for none).
-    pub fn neighbours(&self, triangle: u32) -> [u32; 3] {
-        self.neighbours[triangle as usize]
+    /// Every triangle under the lanes whose normal cones may carry a refraction of light from `y` (outside) to
+    /// `x` (inside, index `ior`), by one traversal ([`cones::may_refract`]): the candidates for a light sample's
+    /// refracted connections, each passed to `f` once.
+    pub fn refraction_candidates(&self, ior: f64, x: DVec3, y: DVec3, mut f: impl FnMut(u32)) {
+        let mut stack = [0u32; STACK];
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let index = stack[top] as usize;
+            let node = &self.nodes[index];
+            for lane in 0..4 {
+                if node.is_empty_lane(lane) {
+                    continue;
+                }
+                let (lo, hi) = node.lane_box(lane);
+                let bounds = (lo + self.anchor, hi + self.anchor);
+                if !may_refract(&self.cones[index][lane], bounds, ior, x, y) {
+                    continue;
+                }
+                let (child, count) = (node.child[lane], node.count[lane]);
+                if count > 0 {
+                    // Each triangle by its own normal and bounds, a far tighter test than its leaf's.
+                    for k in child..child + count {
+                        let [a, b, c] = self.triangles[k as usize].v;
+                        let bounds = (a.min(b).min(c), a.max(b).max(c));
+                        if may_refract(&Cone::of(self.normals[k as usize]), bounds, ior, x, y) {
+                            f(k);
+                        }
+                    }
+                } else {
+                    stack[top] = child;
+                    top += 1;
+                }
+            }
+        }
     }
 
     /// The distance from a point to a triangle.
     pub fn distance_to_triangle(&self, triangle: u32, p: DVec3) -> f64 {
         (closest_point_on_triangle(p, self.triangles[triangle as usize].v) - p).length()
-    }
-
-    /// The longest edge of a triangle.
-    pub fn triangle_size(&self, triangle: u32) -> f64 {
-        let [a, b, c] = self.triangles[triangle as usize].v;
-        (b - a).length().max((c - b).length()).max((a - c).length())
     }
 
     /// The plane of a hit's triangle: one of its vertices and its outward unit normal.
@@ -442,43 +468,6 @@ impl MeshShape {
     }
 }
 
-/// Per triangle of the hierarchy's order (`order[new] = old`), the triangles (new indices) across its edges v0v1,
-/// v1v2 and v2v0: the one other triangle with the same edge, or `u32::MAX` (an edge of a closed mesh has two).
-fn edge_neighbours(mesh: &TriangleMesh, order: &[u32]) -> Vec<[u32; 3]> {
-    let mut position = vec![0u32; order.len()];
-    for (new, &old) in order.iter().enumerate() {
-        position[old as usize] = new as u32;
-    }
-    let mut edges: std::collections::HashMap<(u32, u32), Vec<u32>> =
-        std::collections::HashMap::with_capacity(3 * order.len() / 2);
-    let key = |a: u32, b: u32| (a.min(b), a.max(b));
-    for (old, t) in mesh.triangles.iter().enumerate() {
-        for j in 0..3 {
-            edges
-                .entry(key(t[j], t[(j + 1) % 3]))
-                .or_default()
-                .push(position[old]);
-        }
-    }
-    order
-        .iter()
-        .enumerate()
-        .map(|(new, &old)| {
-            let t = mesh.triangles[old as usize];
-            std::array::from_fn(|j| match edges[&key(t[j], t[(j + 1) % 3])].as_slice() {
-                [a, b] => {
-                    if *a == new as u32 {
-                        *b
-                    } else {
-                        *a
-                    }
-                }
-                _ => u32::MAX,
-            })
-        })
-        .collect()
-}
-
 /// The last few answers of a query per thread, keyed by the mesh's id and the query point's bits: a pure
 /// function's memo, so every answer is the one the query computes.
 struct Memo<V: Copy> {
@@ -517,8 +506,10 @@ thread_local! {
 }
 
 mod build;
+mod cones;
 mod primitives;
 use build::build_hierarchy;
+use cones::{Cone, may_refract, normal_cones};
 use primitives::{
     Node4, TraversalRay, Triangle, WatertightRay, box_entry, closest_point_on_triangle,
 };

@@ -189,14 +189,6 @@ impl RenderScene {
             .flat_map(move |l| {
                 if let Some(sphere) = refracting {
                     return match l {
-                        // A mesh's search misses some connections, which the balance heuristic against the
-                        // rays that leave the medium would need to find them all: an area light behind a mesh is
-                        // found by those rays alone ([`Refractor::samples_area_lights`]).
-                        Light::Sphere { .. } | Light::Quad { .. }
-                            if !sphere.0.samples_area_lights() =>
-                        {
-                            [None; MAX_REFRACTED]
-                        }
                         Light::Sphere { .. } | Light::Quad { .. } => {
                             let u = [rng.random(), rng.random()];
                             self.refracted_area_incident(x, l, sphere, u)

@@ -143,25 +143,30 @@ fn light_samples_through_a_dielectric_boundary_agree_with_the_rays_that_leave_it
     // A point light's sample takes one refraction; light that reflects inside the medium before reaching x
     // (total internal reflection at a box's side faces) it misses, so (1) holds on the sphere, where that share
     // is within the noise, and not in the box (9.5 % short there); (2) holds on both, the rays that leave
-    // after an internal reflection counting whole.
-    for (shape, point_light) in [
-        (
-            r#""shape": "sphere", "center": [0, 0, 0], "radius": 1.0"#,
-            true,
-        ),
-        (
-            r#""shape": "box", "min": [-0.8, -0.9, -0.7], "max": [0.8, 0.9, 0.7]"#,
-            false,
-        ),
+    // after an internal reflection counting whole. The blob (a star-shaped mesh of 32 768 flat facets) takes
+    // its connections through every facet (`interface/mesh_paths.rs`); its concave bumps reflect a few per cent
+    // of a point light's light inside before it reaches x (0.965–0.98 of the escaping rays' at 24², measured),
+    // so (2) alone.
+    let blob = format!(
+        r#""shape": "mesh", "file": "{}/../../fixtures/meshes/blob.obj""#,
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let sphere = r#""shape": "sphere", "center": [0, 0, 0], "radius": 1.0"#;
+    let boxed = r#""shape": "box", "min": [-0.8, -0.9, -0.7], "max": [0.8, 0.9, 0.7]"#;
+    for (shape, point_light, frames) in [
+        (sphere, true, 2000),
+        (boxed, false, 20_000),
+        (blob.as_str(), false, 4000),
     ] {
         let medium = format!(
             r#"{{"sigma_s": [2.0, 2.5, 3.0], "sigma_a": [0.05, 0.05, 0.05], "g": 0.3, "boundary": {{{shape}}}, "interface": {{"dielectric": 1.35}}}}"#
         );
-        light_samples_agree_with_escaping_rays(&medium, point_light);
+        light_samples_agree_with_escaping_rays(&medium, point_light, frames);
     }
 }
 
-fn light_samples_agree_with_escaping_rays(medium: &str, point_light: bool) {
+/// (1) and (2) above, the light samples' render of the sphere light taking `frames`.
+fn light_samples_agree_with_escaping_rays(medium: &str, point_light: bool, frames: usize) {
     let (r, i) = (0.3_f64, 30.0_f64);
     let l = i / (std::f64::consts::PI * r * r);
     let point = scene(
@@ -191,11 +196,7 @@ fn light_samples_agree_with_escaping_rays(medium: &str, point_light: bool) {
     let cases = [
         ("point light", &point, 1000),
         // The box's light samples are noisier (the spread falls steeply toward a face's grazing directions).
-        (
-            "sphere light, light samples",
-            &sphere,
-            if point_light { 2000 } else { 20_000 },
-        ),
+        ("sphere light, light samples", &sphere, frames),
     ];
     for (name, s, frames) in cases.into_iter().skip(usize::from(!point_light)) {
         let a = common::run(s, Method::PathTrace, &terms, frames, &MsSource::None, 3);

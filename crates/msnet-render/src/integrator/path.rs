@@ -257,11 +257,9 @@ pub(crate) fn walk(
                         if interactions >= max_depth {
                             break;
                         }
-                        // One refraction out of a sphere or a box is what an area light's sample through it
-                        // makes too.
+                        // One refraction out of the boundary is what a light sample through it makes too.
                         let sampled = scene.refracted_light_samples
-                            && Refractor::of(&scene.boundary)
-                                .is_some_and(|r| r.samples_area_lights());
+                            && Refractor::of(&scene.boundary).is_some();
                         if refracted && sampled && from.exit.is_none() {
                             from.exit = Some(p);
                         } else {

@@ -1,59 +1,21 @@
 //! Refracted connections through a triangle mesh's dielectric boundary. Each triangle is flat, so a connection
-//! through it is the plane's ([`refracted_plane_path`]: Fermat's point and the closed-form spread); which
-//! triangle carries it is found by walking from where the straight line x → y leaves the mesh: solve on the
-//! current triangle's plane, follow the ray from x toward that solution to the triangle it actually leaves
-//! through, and stop when the two agree (Walter et al. 2009 solve per candidate triangle with pruning instead).
-//! The walk finds at most one connection: where the facets' refractions overlap, near a crease or across a
-//! concavity, a second one is missed, and light samples there fall short by its share (measured in the
-//! closing checks, `tests/dielectric.rs`).
+//! through it is its plane's ([`refracted_plane_path`]: Fermat's point and the closed-form spread). The facets
+//! overlap: a receiver deep inside sees a point light through several neighbouring facets at once (up to 16 on
+//! the blob fixture), each a connection of its own, so every triangle is a candidate. The hierarchy prunes the
+//! candidates by its normal cones against the half-vectors the refraction needs (Walter et al. 2009;
+//! [`MeshShape::refraction_candidates`]); a candidate is a connection where its plane's Fermat point lies on it,
+//! the ray from x toward that point leaves the mesh first through it, and the way on to y meets the mesh no more.
 
 use glam::DVec3;
 
 use super::{RefractedPath, refracted_plane_path};
 use crate::mesh::{Facing, MeshShape};
 
-/// Connections a light sample takes through a mesh at most (a brute force over the blob fixture's 32 768 facets
-/// finds up to 16 for one receiver).
-pub const MAX_MESH_PATHS: usize = 16;
-/// Triangles the walk visits before it gives up.
-const WALK_STEPS: usize = 16;
-/// Triangles the search around the walk's end solves on, at most.
-const SEARCH_TRIANGLES: usize = 256;
-/// A triangle's neighbours are searched while its plane's solution lies within this many of its sizes of it.
-const SEARCH_REACH: f64 = 6.0;
+/// Connections a light sample takes through a mesh at most (the blob fixture has up to 16 for one receiver).
+pub const MAX_MESH_PATHS: usize = 32;
 
-/// Where the walk from the straight line x → y ends: the triangle whose own plane's solution the ray from x
-/// leaves through, or the last one it reached.
-fn walk(mesh: &MeshShape, ior: f64, x: DVec3, y: DVec3) -> Option<u32> {
-    let eps = mesh.self_hit_distance();
-    let first = mesh.closest_hit(x, (y - x).try_normalize()?, eps, f64::INFINITY, Facing::Any)?;
-    if first.entering {
-        return None;
-    }
-    let mut triangle = first.triangle;
-    let mut visited = [u32::MAX; WALK_STEPS];
-    for step in 0..WALK_STEPS {
-        visited[step] = triangle;
-        let Some(path) = refracted_plane_path(mesh.plane(triangle), ior, x, y) else {
-            return Some(triangle);
-        };
-        let Some(hit) = mesh.closest_hit(x, path.to_p, eps, f64::INFINITY, Facing::Any) else {
-            return Some(triangle);
-        };
-        if hit.entering || hit.triangle == triangle || visited[..=step].contains(&hit.triangle) {
-            return Some(triangle);
-        }
-        triangle = hit.triangle;
-    }
-    Some(triangle)
-}
-
-/// Every refracted connection from `y` outside the mesh to `x` inside it that the search finds, at most `N`:
-/// from the walk's end, each triangle's own plane gives a candidate ([`refracted_plane_path`]), kept where the
-/// ray from x toward it leaves the mesh first through that triangle and the way on to y meets the mesh no more;
-/// the search spreads to a triangle's neighbours while its candidate lies within [`SEARCH_REACH`] of its sizes.
-/// Flat facets overlap: a point deep inside sees a point light through several neighbouring facets at once,
-/// each a connection of its own.
+/// Every refracted connection from `y` outside the mesh to `x` inside it (the first `N` in the hierarchy's
+/// order, should there be more).
 pub fn refracted_mesh_paths<const N: usize>(
     mesh: &MeshShape,
     ior: f64,
@@ -61,34 +23,24 @@ pub fn refracted_mesh_paths<const N: usize>(
     y: DVec3,
 ) -> [Option<RefractedPath>; N] {
     let mut out = [None; N];
-    let Some(start) = walk(mesh, ior, x, y) else {
-        return out;
-    };
+    let mut found = 0;
     let eps = mesh.self_hit_distance();
-    let mut queue = [u32::MAX; SEARCH_TRIANGLES];
-    queue[0] = start;
-    let (mut next, mut queued, mut found) = (0, 1, 0);
-    while next < queued && found < N {
-        let triangle = queue[next];
-        next += 1;
-        let Some(path) = refracted_plane_path(mesh.plane(triangle), ior, x, y) else {
-            continue;
-        };
-        let off = mesh.distance_to_triangle(triangle, path.p);
-        if off > SEARCH_REACH * mesh.triangle_size(triangle) {
-            continue;
+    let on_triangle = 1e-9 * mesh.size;
+    mesh.refraction_candidates(ior, x, y, |triangle| {
+        if found == N {
+            return;
         }
-        for n in mesh.neighbours(triangle) {
-            if n != u32::MAX && queued < SEARCH_TRIANGLES && !queue[..queued].contains(&n) {
-                queue[queued] = n;
-                queued += 1;
-            }
+        let Some(path) = refracted_plane_path(mesh.plane(triangle), ior, x, y) else {
+            return;
+        };
+        if mesh.distance_to_triangle(triangle, path.p) > on_triangle {
+            return;
         }
         let leaves_here = mesh
             .closest_hit(x, path.to_p, eps, f64::INFINITY, Facing::Any)
             .is_some_and(|h| h.triangle == triangle && !h.entering);
         if !leaves_here {
-            continue;
+            return;
         }
         let way_out = y - path.p;
         let dist = way_out.length();
@@ -99,14 +51,13 @@ pub fn refracted_mesh_paths<const N: usize>(
             out[found] = Some(path);
             found += 1;
         }
-    }
+    });
     out
 }
 
-/// The refracted connection from `x` that leaves the mesh through its boundary point `q` toward `y`, if the
-/// search of [`refracted_mesh_paths`] finds it: the balance heuristic weighs a path tracer's ray that leaves
-/// through q against the light samples that could have made it, and a connection the search misses none could,
-/// so the ray then counts whole and the estimator stays unbiased whatever the search misses.
+/// The refracted connection from `x` that leaves the mesh through its boundary point `q` toward `y`: the one of
+/// [`refracted_mesh_paths`] through q (the balance heuristic weighs a path tracer's ray that leaves through q
+/// against the light samples that make the same path).
 pub fn refracted_mesh_path_through(
     mesh: &MeshShape,
     ior: f64,
@@ -126,8 +77,7 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    /// Every facet's own connection, by brute force: where the ray toward it leaves first through that facet
-    /// and the way on is clear.
+    /// Every facet's own connection, by brute force over all triangles.
     fn every_connection(mesh: &MeshShape, ior: f64, x: DVec3, y: DVec3) -> Vec<RefractedPath> {
         let eps = mesh.self_hit_distance();
         (0..mesh.triangle_count() as u32)
@@ -144,42 +94,50 @@ mod tests {
             .collect()
     }
 
-    /// On the blob fixture (32 768 facets) the search's connections are brute force's, one for one, and carry
-    /// most of their light: 89 % of brute force's summed T·dω/dA over 300 receivers (measured; the rest lies in
-    /// facets the search does not reach from the walk's end). Rays through a connection the search keeps find
-    /// it again by [`refracted_mesh_path_through`].
+    /// On the blob fixture (32 768 facets) and a torus (concave) the pruned search finds exactly brute force's
+    /// connections over 300 receivers each, and a ray through each finds it again by
+    /// [`refracted_mesh_path_through`].
     #[test]
-    fn the_search_finds_brute_forces_connections() {
+    fn the_pruned_search_finds_every_connection_brute_force_finds() {
         let file =
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/meshes/blob.obj");
-        let mesh = MeshShape::new(&msnet_artifacts::mesh::load_mesh(&file, 1.0, [0.0; 3]).unwrap());
-        let (ior, y) = (1.35, DVec3::new(2.0, 3.0, 2.0));
-        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(3);
-        let (mut receivers, mut searched, mut brute) = (0, 0.0, 0.0);
-        while receivers < 300 {
-            let x = DVec3::from_array(std::array::from_fn(|_| rng.random_range(-1.2..1.2)));
-            if !mesh.inside(x) {
-                continue;
+        let blob = msnet_artifacts::mesh::load_mesh(&file, 1.0, [0.0; 3]).unwrap();
+        let torus = msnet_artifacts::mesh::torus([0.0; 3], 0.9, 0.4, 96, 48);
+        for (name, mesh) in [("blob", blob), ("torus", torus)] {
+            let mesh = MeshShape::new(&mesh);
+            let (ior, y) = (1.35, DVec3::new(2.0, 3.0, 2.0));
+            let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(3);
+            let (mut receivers, mut connections, mut most) = (0, 0, 0);
+            while receivers < 300 {
+                let x = DVec3::from_array(std::array::from_fn(|_| rng.random_range(-1.3..1.3)));
+                if !mesh.inside(x) {
+                    continue;
+                }
+                receivers += 1;
+                let all = every_connection(&mesh, ior, x, y);
+                let found: Vec<RefractedPath> =
+                    refracted_mesh_paths::<MAX_MESH_PATHS>(&mesh, ior, x, y)
+                        .into_iter()
+                        .flatten()
+                        .collect();
+                assert_eq!(found.len(), all.len(), "{name}, from {x}");
+                for path in &found {
+                    assert!(
+                        all.iter().any(|b| b.p == path.p),
+                        "{name}, from {x}: {:?} is not brute force's",
+                        path.p
+                    );
+                    let again = refracted_mesh_path_through(&mesh, ior, x, y, path.p).unwrap();
+                    assert_eq!(again.spread, path.spread);
+                }
+                connections += found.len();
+                most = most.max(found.len());
             }
-            receivers += 1;
-            let all = every_connection(&mesh, ior, x, y);
-            for path in refracted_mesh_paths::<MAX_MESH_PATHS>(&mesh, ior, x, y)
-                .into_iter()
-                .flatten()
-            {
-                assert!(
-                    all.iter().any(|b| (b.p - path.p).length() < 1e-9),
-                    "from {x}: {:?} is not a connection",
-                    path.p
-                );
-                let again = refracted_mesh_path_through(&mesh, ior, x, y, path.p).unwrap();
-                assert!((again.spread - path.spread).abs() <= 1e-12 * path.spread);
-                searched += path.transmittance * path.spread;
-            }
-            brute += all.iter().map(|p| p.transmittance * p.spread).sum::<f64>();
+            println!("{name}: {connections} connections for {receivers} receivers, at most {most}");
+            assert!(
+                connections > 300,
+                "{name}: too few connections to test anything"
+            );
         }
-        let share = searched / brute;
-        println!("the search's share of brute force's light: {share:.3}");
-        assert!(share > 0.85, "the search found {share:.3} of the light");
     }
 }

@@ -69,6 +69,17 @@ impl Node4 {
         self.count[lane] = count;
     }
 
+    /// Lane `lane`'s box as f64, relative to the anchor.
+    pub(super) fn lane_box(&self, lane: usize) -> (DVec3, DVec3) {
+        let lo = DVec3::from_array([0, 1, 2].map(|a| f64::from(self.lo[a][lane])));
+        let hi = DVec3::from_array([0, 1, 2].map(|a| f64::from(self.hi[a][lane])));
+        (lo, hi)
+    }
+
+    pub(super) fn is_empty_lane(&self, lane: usize) -> bool {
+        self.lo[0][lane] > self.hi[0][lane]
+    }
+
     /// Per lane, the squared distance from `p` (relative to the anchor) to the child's box, in f64: 0 inside it,
     /// +∞ for an empty lane.
     #[inline(always)]

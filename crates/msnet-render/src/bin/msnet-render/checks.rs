@@ -90,20 +90,6 @@ pub(crate) fn check_interface(
             args.scene.display()
         );
     }
-    let point_like = loaded.scene.lights.iter().any(|l| {
-        matches!(
-            l,
-            msnet_artifacts::scene::LightDesc::Point { .. }
-                | msnet_artifacts::scene::LightDesc::Spot { .. }
-                | msnet_artifacts::scene::LightDesc::Directional { .. }
-        )
-    });
-    if loaded.dielectric_ior().is_some() && loaded.mesh.is_some() && point_like {
-        eprintln!(
-            "msnet-render: note: {}: a point, spot or directional light reaches the inside of a dielectric mesh by the connections a search around the straight line finds, about 89 % of its light on the blob fixture (interface/mesh_paths.rs); the rest is missing",
-            args.scene.display()
-        );
-    }
     // Behind a dielectric boundary the fast method takes orders 1-2 and the indirect term from the path tracer's
     // walk and order >= 3 from camera-driven entry points; the light-path estimators do not refract.
     if let (Method::Fast, Some(ior)) = (method, loaded.dielectric_ior()) {
