@@ -113,6 +113,11 @@ pub fn write(i: &Input) -> Result<()> {
                 t.iter()
                     .filter(|(_, v)| v["wall-time-s"].is_number())
                     .map(|(k, v)| format!("{k} {:.2}", f(&v["wall-time-s"])))
+                    .chain(
+                        row["frame-wall-time-s"]
+                            .as_f64()
+                            .map(|s| format!("frames' light paths and film {s:.2}")),
+                    )
                     .collect::<Vec<_>>()
                     .join(", ")
             })

@@ -338,6 +338,10 @@ pub struct ImageMeta {
     pub light_paths_per_light: usize,
     pub seed: u64,
     pub wall_time_s: f64,
+    /// Of the wall time, the seconds outside the pixels (the frames' light paths and the film), which the terms'
+    /// times leave out; the fast method's renders only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame_wall_time_s: Option<f64>,
     pub terms: BTreeMap<String, TermRecord>,
     /// Against `--reference`: the full image, the sum of the reference's images of this render's terms, each term
     /// against the reference's own image of it (null where that image is all zero), and the regions' means.

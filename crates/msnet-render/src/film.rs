@@ -28,9 +28,12 @@ pub struct Accumulated {
     pub frames: usize,
     pub sum: PerTerm<Vec<f64>>,
     pub sum_sq: PerTerm<Vec<f64>>,
-    /// Seconds spent per term (summed over threads, scaled to wall time).
+    /// Seconds spent per term (summed over threads, scaled to the wall time of the pixels: the wall time less
+    /// `frame_seconds`).
     pub term_seconds: PerTerm<f64>,
     pub wall_time_s: f64,
+    /// Wall seconds outside the pixels: each frame's light paths (and their later segments) and the film.
+    pub frame_seconds: f64,
     /// Per term, the image sum of every frame: the frames are independent, the pixels of one frame are not
     /// (they share a light-path set), so the error of an image-wide figure comes from these.
     pub frame_totals: PerTerm<Vec<f64>>,
@@ -50,6 +53,7 @@ impl Accumulated {
             sum_sq: PerTerm::from_fn(|_| vec![0.0; n]),
             term_seconds: PerTerm::default(),
             wall_time_s: 0.0,
+            frame_seconds: 0.0,
             frame_totals: PerTerm::default(),
             block_frames: PerTerm::default(),
         }

@@ -60,6 +60,7 @@ pub fn render(
     let mut acc = Accumulated::new(w, h);
     let start = std::time::Instant::now();
     for frame in 0..config.frames {
+        let setup = std::time::Instant::now();
         let mut rng = pixel_rng(config.seed, frame, usize::MAX);
         let fast = config.method == Method::Fast;
         let paths = if fast {
@@ -95,6 +96,7 @@ pub fn render(
             sources: config.sources_for(scene),
             want: PerTerm::from_fn(|t| config.wants(t)),
         };
+        acc.frame_seconds += setup.elapsed().as_secs_f64();
         let rows: Vec<(Vec<PerTerm<Rgb>>, PerTerm<f64>)> = (0..h)
             .into_par_iter()
             .map(|y| {
@@ -122,7 +124,9 @@ pub fn render(
                 acc.term_seconds[t] += s;
             }
         }
+        let film = std::time::Instant::now();
         acc.add_frame(rows.into_iter().flat_map(|(row, _)| row));
+        acc.frame_seconds += film.elapsed().as_secs_f64();
         progress(acc.frames);
         if config
             .time_budget
@@ -132,10 +136,10 @@ pub fn render(
         }
     }
     acc.wall_time_s = start.elapsed().as_secs_f64();
-    // Thread-seconds to wall-seconds.
+    // Thread-seconds to the wall-seconds of the pixels (the frames' light paths and the film are timed apart).
     let busy: f64 = acc.term_seconds.values().sum();
     if busy > 0.0 {
-        let scale = acc.wall_time_s / busy;
+        let scale = (acc.wall_time_s - acc.frame_seconds).max(0.0) / busy;
         acc.term_seconds.0.iter_mut().for_each(|s| *s *= scale);
     }
     acc

@@ -137,6 +137,7 @@ fn run(mut args: Args) -> Result<()> {
         light_paths_per_light: config.light_paths,
         seed: args.seed,
         wall_time_s: acc.wall_time_s,
+        frame_wall_time_s: fast.then_some(acc.frame_seconds),
         terms: term_info,
         rel_rmse: comparison.as_ref().and_then(|c| c.rel_rmse),
         rel_rmse_same_terms: comparison.as_ref().and_then(|c| c.rel_rmse_same_terms),
