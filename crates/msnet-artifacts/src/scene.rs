@@ -154,13 +154,61 @@ impl Filled<'_> {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
+#[serde(rename_all = "snake_case", try_from = "InterfaceText")]
 pub enum Interface {
     #[default]
     IndexMatched,
-    /// A smooth dielectric surface of this index of refraction (inside; outside is 1); the paper's method and
-    /// the fast method take the boundary index-matched.
+    /// A smooth dielectric surface of this relative index of refraction (inside over outside). Written
+    /// `{"dielectric": n}`, or `{"dielectric": {"int_ior": a, "ext_ior": b}}` for an object in a clear medium of
+    /// index b (water, oil) seen by a camera and lit by lights in that medium: only a / b enters the image, as
+    /// the radiance every path carries is the same over n² on both sides.
     Dielectric(f64),
+}
+
+/// An interface as the scene's text may write it.
+#[derive(Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum InterfaceText {
+    IndexMatched,
+    Dielectric(IndexText),
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum IndexText {
+    Relative(f64),
+    Pair(IndexPair),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct IndexPair {
+    int_ior: f64,
+    #[serde(default = "one")]
+    ext_ior: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl TryFrom<InterfaceText> for Interface {
+    type Error = String;
+
+    fn try_from(text: InterfaceText) -> Result<Self, String> {
+        Ok(match text {
+            InterfaceText::IndexMatched => Interface::IndexMatched,
+            InterfaceText::Dielectric(IndexText::Relative(n)) => Interface::Dielectric(n),
+            InterfaceText::Dielectric(IndexText::Pair(IndexPair { int_ior, ext_ior })) => {
+                if !(int_ior > 0.0 && int_ior.is_finite() && ext_ior > 0.0 && ext_ior.is_finite()) {
+                    return Err(format!(
+                        "dielectric: int_ior {int_ior} and ext_ior {ext_ior} must be positive and finite"
+                    ));
+                }
+                Interface::Dielectric(int_ior / ext_ior)
+            }
+        })
+    }
 }
 
 impl Interface {

@@ -24,6 +24,28 @@ fn dielectric_interfaces_parse_and_a_camera_inside_one_is_refused() {
     let dielectric = GOOD.replace("\"index_matched\"", "{\"dielectric\": 1.35}");
     let loaded = parse_scene(&dielectric).unwrap();
     assert_eq!(loaded.dielectric_ior(), Some(1.35));
+    // Inside and outside indices: their ratio; outside 1 where it is not given.
+    let pair = GOOD.replace(
+        "\"index_matched\"",
+        "{\"dielectric\": {\"int_ior\": 1.5, \"ext_ior\": 1.333}}",
+    );
+    assert_eq!(
+        parse_scene(&pair).unwrap().dielectric_ior(),
+        Some(1.5 / 1.333)
+    );
+    let inside_only = GOOD.replace("\"index_matched\"", "{\"dielectric\": {\"int_ior\": 1.4}}");
+    assert_eq!(
+        parse_scene(&inside_only).unwrap().dielectric_ior(),
+        Some(1.4)
+    );
+    for bad in ["{\"int_ior\": 1.5, \"ext_ior\": 0}", "{\"int_ior\": -1.5}"] {
+        let text = GOOD.replace("\"index_matched\"", &format!("{{\"dielectric\": {bad}}}"));
+        let e = error_of(&text);
+        assert!(
+            e.contains("int_ior") && e.contains("must be positive"),
+            "{e}"
+        );
+    }
     // An index of 1 is index-matched.
     let one = GOOD.replace("\"index_matched\"", "{\"dielectric\": 1.0}");
     assert_eq!(parse_scene(&one).unwrap().dielectric_ior(), None);
