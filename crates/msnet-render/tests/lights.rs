@@ -306,3 +306,44 @@ fn a_quad_light_lights_the_floor_with_the_closed_form_irradiance() {
         assert!(se < 0.01 * expected, "{method:?}: standard error {se}");
     }
 }
+
+#[test]
+fn a_walk_for_orders_1_and_2_alone_finds_their_light_behind_a_dielectric_boundary() {
+    // The fast method takes orders 1 and 2 from a walk that ends after its second scattering. Behind a dielectric
+    // boundary a light sample misses the light that reflects inside before it reaches the vertex, so the walk goes
+    // on to the next scattering to find it: its orders 1 and 2 equal the whole path tracer's, with the light
+    // samples through the boundary and without them (rays that leave the medium alone). The box reflects 9.5 %
+    // of a point light's light inside at n = 1.35; the sphere light here is reached both ways.
+    let medium = format!(
+        r#"{{"sigma_s": [2.0, 2.5, 3.0], "sigma_a": [0.05, 0.05, 0.05], "g": 0.3, "boundary": {{{BOX}}}, "interface": {{"dielectric": 1.35}}}}"#
+    );
+    let light =
+        r#"{"type": "sphere", "center": [2, 3, 2], "radius": 0.6, "radiance": [30, 30, 30]}"#;
+    let lit = scene(&medium, light, false);
+    let terms = [Term::Order1, Term::Order2];
+    let whole = common::run(&lit, Method::PathTrace, &ALL, 60_000, &MsSource::None, 8);
+    // Without light samples the rays that leave are noisier: more frames, and a test that sees 12 %.
+    for (samples, frames, precision) in [(true, 60_000, 0.022), (false, 200_000, 0.03)] {
+        let mut s = lit.clone();
+        s.refracted_light_samples = samples;
+        let cut = common::run(&s, Method::PathTrace, &terms, frames, &MsSource::None, 9);
+        for t in terms {
+            let (a, ea) = image_sum(&cut, &[t]);
+            let (b, eb) = image_sum(&whole, &[t]);
+            let se = (ea * ea + eb * eb).sqrt();
+            println!(
+                "{t:?}, light samples {samples}: orders 1-2 alone {a:.4} ± {ea:.4}, whole {b:.4} ± {eb:.4}"
+            );
+            assert!(
+                (a - b).abs() < 4.0 * se,
+                "{t:?}, light samples {samples}: {a:.4} against {b:.4}, {:.1} standard errors",
+                (a - b).abs() / se
+            );
+            // With light samples the test sees a 9 % shortfall.
+            assert!(
+                se < precision * b,
+                "{t:?}: standard error {se:.4} of {b:.4}"
+            );
+        }
+    }
+}

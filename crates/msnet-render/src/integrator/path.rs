@@ -184,6 +184,10 @@ pub(crate) fn walk(
         return (out, None);
     }
     let last_useful = limits.last_useful_scattering();
+    // Behind a dielectric boundary a light sample cannot reach the light that reflects inside before it meets x:
+    // the walk goes on from its last useful scattering to the next one, so that its ray finds that light (and the
+    // rest, weighed against the light samples by the balance heuristic), and ends there.
+    let seeks_light_after_last = scene.ior.is_some() && last_useful < u32::MAX;
     let mut from = RayOrigin::new(o, None, Term::Surface);
     // Every iteration moves the path on; 100 000 of them is a path that cannot end (a guard, never reached in tests).
     for depth in 0..100_000 {
@@ -210,7 +214,9 @@ pub(crate) fn walk(
             let t_end = t1.min(t_stop);
             let s = beta.free_flight(scene, rng);
             if t0 + s < t_end {
-                if scatterings >= limits.max_scatterings {
+                if scatterings >= limits.max_scatterings
+                    || (seeks_light_after_last && scatterings >= last_useful)
+                {
                     break;
                 }
                 interactions += 1;
@@ -222,7 +228,7 @@ pub(crate) fn walk(
                 scatterings += 1;
                 scattered = true;
                 let term = Term::of_scattering(scatterings, had_surface);
-                let traces_on = scatterings < last_useful;
+                let traces_on = scatterings < last_useful || seeks_light_after_last;
                 // Next-event estimation to every light. Behind a dielectric boundary a light sample passes it
                 // once more, one interaction more toward the depth cap (as the ray that leaves would count it).
                 let refracts = scene.ior.is_some() as u32;
@@ -324,7 +330,7 @@ pub(crate) fn walk(
             // The cosine-weighted pdf is the same for every channel.
             beta.step(plane.albedo, Rgb::ONE);
         }
-        if scatterings >= last_useful {
+        if scatterings >= last_useful && !seeks_light_after_last {
             break;
         }
         continue_path(&mut beta, depth, config, rng);
