@@ -1,9 +1,10 @@
 //! A triangle-mesh boundary for ray queries: a four-wide bounding-volume hierarchy (built by the binned
 //! surface-area heuristic, four triangles a leaf at most, [`build`]) over the triangles of a closed,
 //! outward-oriented [`TriangleMesh`]. A node's four boxes are tested at once in f32, with its boxes padded and the
-//! ray's origin moved next to the mesh so that rounding never culls a box the ray hits ([`primitives`]); the
-//! triangles are tested in f64 by the watertight test of Woop, Benthin and Wald (JCGT 2013), so that no ray slips
-//! between two triangles through their shared edge. Every hit knows whether the ray enters or leaves the medium
+//! ray's origin moved next to the mesh so that rounding never culls a box the ray hits ([`primitives`]); a
+//! leaf's triangles are stored side by side and tested four at once in f64 by the watertight test of Woop,
+//! Benthin and Wald (JCGT 2013), so that no ray slips between two triangles through their shared edge. A ray
+//! goes down to the nearest child it enters; its other children wait on a stack. Every hit knows whether the ray enters or leaves the medium
 //! there (the sign of its direction against the outward normal): a mesh need not be convex, and a ray's
 //! intervals inside it are found one after the other, entering hit to leaving hit.
 
@@ -33,6 +34,9 @@ pub struct Hit {
 #[derive(Debug, Clone)]
 pub struct MeshShape {
     nodes: Vec<Node4>,
+    /// The leaves' triangles side by side, for the ray queries.
+    blocks: Vec<LeafBlock>,
+    /// The triangles in the hierarchy's order, for the other queries.
     triangles: Vec<Triangle>,
     /// Per triangle (in the hierarchy's order), its outward unit normal.
     normals: Vec<DVec3>,
@@ -60,11 +64,6 @@ const BOX_PAD: f64 = 1e-5;
 /// Entries of a traversal's stack: three more a level at most, on a tree at most 80 levels deep.
 const STACK: usize = 256;
 
-/// A subtree waiting on a traversal's stack: an interior node's index or a leaf's first triangle, the leaf's
-/// triangles (0 for a node), and the ray's entry distance into its box (the box test's f32, or a nearest-point
-/// query's f64 gap).
-type Pending<T> = (u32, u32, T);
-
 impl MeshShape {
     pub fn new(mesh: &TriangleMesh) -> Self {
         let triangles: Vec<Triangle> = mesh
@@ -83,15 +82,17 @@ impl MeshShape {
         }
         let size = (max - min).max_element();
         let (anchor, pad) = ((min + max) / 2.0, BOX_PAD * size);
-        let (nodes, order) = build_hierarchy(&triangles, anchor, pad);
+        let (mut nodes, order) = build_hierarchy(&triangles, anchor, pad);
         let triangles: Vec<Triangle> = order.iter().map(|&i| triangles[i as usize]).collect();
         let normals: Vec<DVec3> = triangles
             .iter()
             .map(|t| (t.v[1] - t.v[0]).cross(t.v[2] - t.v[0]).normalize())
             .collect();
-        let cones = normal_cones(&nodes, &normals);
+        let blocks = leaf_blocks(&mut nodes, &triangles);
+        let cones = normal_cones(&nodes, &blocks, &normals);
         MeshShape {
             nodes,
+            blocks,
             triangles,
             normals,
             cones,
@@ -120,39 +121,6 @@ impl MeshShape {
         ))
     }
 
-    /// The lanes of `node` the ray enters, pushed onto `stack` farthest first, so that the nearest is on top
-    /// (one or two lanes, the usual case, without a sort).
-    #[inline(always)]
-    fn push_entered(
-        node: &Node4,
-        entries: [f32; 4],
-        stack: &mut [Pending<f32>; STACK],
-        top: &mut usize,
-    ) {
-        let mut lanes = [(0.0f32, 0usize); 4];
-        let mut n = 0;
-        for (i, &t) in entries.iter().enumerate() {
-            if t != f32::INFINITY {
-                lanes[n] = (t, i);
-                n += 1;
-            }
-        }
-        match n {
-            0 => return,
-            1 => {}
-            2 => {
-                if lanes[0].0 < lanes[1].0 {
-                    lanes.swap(0, 1);
-                }
-            }
-            _ => lanes[..n].sort_unstable_by(|a, b| b.0.total_cmp(&a.0)),
-        }
-        for &(t, i) in &lanes[..n] {
-            stack[*top] = (node.child[i], node.count[i], t);
-            *top += 1;
-        }
-    }
-
     /// The closest hit of the ray o + t d with t in (t_min, t_max) that faces as asked.
     pub fn closest_hit(
         &self,
@@ -170,7 +138,9 @@ impl MeshShape {
         }
     }
 
-    /// [`Self::closest_hit`] for a ray whose largest component is on axis `KZ`.
+    /// [`Self::closest_hit`] for a ray whose largest component is on axis `KZ`. At each node, the leaves the ray
+    /// enters are tested at once (their four triangles side by side), the nearest interior child the ray enters is
+    /// visited next and the others wait on the stack, nearest on top.
     fn closest_hit_along<const KZ: usize>(
         &self,
         ray: &WatertightRay,
@@ -182,41 +152,85 @@ impl MeshShape {
         let near = boxes.near(t_min);
         let (mut t_far, mut far) = (t_max, boxes.far(t_max));
         let mut best: Option<Hit> = None;
-        let mut stack = [(0u32, 0u32, 0.0f32); STACK];
-        stack[0] = (0, 0, f32::NEG_INFINITY);
-        let mut top = 1;
-        while top > 0 {
-            top -= 1;
-            let (index, count, entry) = stack[top];
-            if entry > far {
-                continue;
-            }
-            if count == 0 {
-                let node = &self.nodes[index as usize];
-                Self::push_entered(node, boxes.entries(node, near, far), &mut stack, &mut top);
-                continue;
-            }
-            for k in index..index + count {
-                let Some(t) = ray.hit_along::<KZ>(&self.triangles[k as usize], t_min, t_far) else {
+        let mut stack = [MaybeUninit::<(u32, f32)>::uninit(); STACK];
+        let mut top = 0;
+        let mut current = 0u32;
+        loop {
+            let node = &self.nodes[current as usize];
+            let (entries, mut lanes) = boxes.entries(node, near, far);
+            let mut inner = [(0.0f32, 0u32); 4];
+            let mut n = 0;
+            while lanes != 0 {
+                let i = lanes.trailing_zeros() as usize;
+                lanes &= lanes - 1;
+                let entry = entries[i];
+                // `far` may have come nearer in this loop.
+                if entry > far {
                     continue;
-                };
-                let entering = self.normals[k as usize].dot(d) < 0.0;
-                let wanted = match facing {
-                    Facing::Any => true,
-                    Facing::Entering => entering,
-                    Facing::Leaving => !entering,
-                };
-                if wanted {
-                    (t_far, far) = (t, boxes.far(t));
-                    best = Some(Hit {
-                        t,
-                        triangle: k,
-                        entering,
-                    });
+                }
+                if node.count[i] == 0 {
+                    inner[n] = (entry, node.child[i]);
+                    n += 1;
+                    continue;
+                }
+                let block = &self.blocks[node.child[i] as usize];
+                let ts = ray.hits_along::<KZ>(block, node.count[i], t_min, t_far);
+                for (lane, &t) in ts.iter().enumerate() {
+                    if !(t < t_far) {
+                        continue;
+                    }
+                    let k = block.first + lane as u32;
+                    let entering = self.normals[k as usize].dot(d) < 0.0;
+                    let wanted = match facing {
+                        Facing::Any => true,
+                        Facing::Entering => entering,
+                        Facing::Leaving => !entering,
+                    };
+                    if wanted {
+                        (t_far, far) = (t, boxes.far(t));
+                        best = Some(Hit {
+                            t,
+                            triangle: k,
+                            entering,
+                        });
+                    }
+                }
+            }
+            // The interior children still within reach, farthest first.
+            let mut m = 0;
+            for k in 0..n {
+                let lane = inner[k];
+                if lane.0 <= far {
+                    let mut j = m;
+                    while j > 0 && inner[j - 1].0 < lane.0 {
+                        inner[j] = inner[j - 1];
+                        j -= 1;
+                    }
+                    inner[j] = lane;
+                    m += 1;
+                }
+            }
+            if m > 0 {
+                for &(entry, child) in &inner[..m - 1] {
+                    stack[top] = MaybeUninit::new((child, entry));
+                    top += 1;
+                }
+                current = inner[m - 1].1;
+                continue;
+            }
+            loop {
+                if top == 0 {
+                    return best;
+                }
+                top -= 1;
+                // SAFETY: every entry below `top` was written before it was counted.
+                let (child, entry) = unsafe { stack[top].assume_init() };
+                if entry <= far {
+                    current = child;
+                    break;
                 }
             }
         }
-        best
     }
 
     /// Every crossing of the ray o + t d with t in (t_min, t_max), by one traversal without pruning (a closed mesh
@@ -249,27 +263,36 @@ impl MeshShape {
             return;
         };
         let (near, far) = (boxes.near(t_min), boxes.far(t_max));
-        let mut stack = [(0u32, 0u32, 0.0f32); STACK];
-        let mut top = 1;
-        while top > 0 {
-            top -= 1;
-            let (index, count, _) = stack[top];
-            if count == 0 {
-                // Every lane the ray enters, in any order: nothing is pruned.
-                let node = &self.nodes[index as usize];
-                for (i, t) in boxes.entries(node, near, far).into_iter().enumerate() {
-                    if t != f32::INFINITY {
-                        stack[top] = (node.child[i], node.count[i], t);
-                        top += 1;
+        let mut stack = [MaybeUninit::<u32>::uninit(); STACK];
+        let mut top = 0;
+        let mut current = 0u32;
+        loop {
+            // Every lane the ray enters, in any order: nothing is pruned.
+            let node = &self.nodes[current as usize];
+            let (_, mut lanes) = boxes.entries(node, near, far);
+            while lanes != 0 {
+                let i = lanes.trailing_zeros() as usize;
+                lanes &= lanes - 1;
+                if node.count[i] == 0 {
+                    stack[top] = MaybeUninit::new(node.child[i]);
+                    top += 1;
+                    continue;
+                }
+                let block = &self.blocks[node.child[i] as usize];
+                let ts = ray.hits_along::<KZ>(block, node.count[i], t_min, t_max);
+                for (lane, &t) in ts.iter().enumerate() {
+                    if t != f64::INFINITY {
+                        let k = (block.first + lane as u32) as usize;
+                        hits.push((t, self.normals[k].dot(d) < 0.0));
                     }
                 }
-                continue;
             }
-            for k in index..index + count {
-                if let Some(t) = ray.hit_along::<KZ>(&self.triangles[k as usize], t_min, t_max) {
-                    hits.push((t, self.normals[k as usize].dot(d) < 0.0));
-                }
+            if top == 0 {
+                return;
             }
+            top -= 1;
+            // SAFETY: every entry below `top` was written before it was counted.
+            current = unsafe { stack[top].assume_init() };
         }
     }
 
@@ -377,7 +400,8 @@ impl MeshShape {
                 let (child, count) = (node.child[lane], node.count[lane]);
                 if count > 0 {
                     // Each triangle by its own normal and bounds, a far tighter test than its leaf's.
-                    for k in child..child + count {
+                    let first = self.blocks[child as usize].first;
+                    for k in first..first + count {
                         let [a, b, c] = self.triangles[k as usize].v;
                         let bounds = (a.min(b).min(c), a.max(b).max(c));
                         if may_refract(&Cone::of(self.normals[k as usize]), bounds, ior, x, y) {
@@ -431,7 +455,8 @@ impl MeshShape {
                 continue;
             }
             if count > 0 {
-                for k in index as usize..(index + count) as usize {
+                let first = self.blocks[index as usize].first;
+                for k in first as usize..(first + count) as usize {
                     let q = closest_point_on_triangle(p, self.triangles[k].v);
                     let dist = (q - p).length();
                     if dist < best.1 {
@@ -508,11 +533,12 @@ thread_local! {
 mod build;
 mod cones;
 mod primitives;
-use build::build_hierarchy;
+use build::{build_hierarchy, leaf_blocks};
 use cones::{Cone, may_refract, normal_cones};
 use primitives::{
-    Node4, TraversalRay, Triangle, WatertightRay, box_entry, closest_point_on_triangle,
+    LeafBlock, Node4, TraversalRay, Triangle, WatertightRay, box_entry, closest_point_on_triangle,
 };
+use std::mem::MaybeUninit;
 
 #[cfg(test)]
 mod tests;

@@ -5,7 +5,7 @@
 
 use glam::DVec3;
 
-use super::primitives::{Node4, Triangle};
+use super::primitives::{LeafBlock, Node4, Triangle};
 
 /// Largest triangles per leaf.
 pub(super) const LEAF_TRIANGLES: usize = 4;
@@ -223,4 +223,21 @@ fn collapse(
         nodes[me as usize].set_lane(lane, c.min - anchor, c.max - anchor, pad, child, c.count);
     }
     me
+}
+
+/// The leaves' triangles as blocks ([`LeafBlock`]), in the order of their nodes; each leaf lane of
+/// `nodes` then points at its block instead of its first triangle.
+pub(super) fn leaf_blocks(nodes: &mut [Node4], triangles: &[Triangle]) -> Vec<LeafBlock> {
+    let mut blocks = Vec::new();
+    for node in nodes.iter_mut() {
+        for lane in 0..4 {
+            let (first, count) = (node.child[lane], node.count[lane]);
+            if count > 0 {
+                let range = first as usize..(first + count) as usize;
+                node.child[lane] = blocks.len() as u32;
+                blocks.push(LeafBlock::new(&triangles[range], first));
+            }
+        }
+    }
+    blocks
 }

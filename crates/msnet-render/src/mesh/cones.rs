@@ -6,7 +6,7 @@
 
 use glam::DVec3;
 
-use super::primitives::Node4;
+use super::primitives::{LeafBlock, Node4};
 
 /// A cone of unit vectors: its axis and the cosine and sine of its half-angle (cos −1: every direction), for the
 /// pruning test's trigonometry-free comparisons.
@@ -72,27 +72,38 @@ fn toward(centre: DVec3, radius: f64, to: DVec3) -> (DVec3, f64) {
 
 /// Per node and lane, the cone of the outward normals of the triangles under it (`normals` in the hierarchy's
 /// order).
-pub(super) fn normal_cones(nodes: &[Node4], normals: &[DVec3]) -> Vec<[Cone; 4]> {
+pub(super) fn normal_cones(
+    nodes: &[Node4],
+    blocks: &[LeafBlock],
+    normals: &[DVec3],
+) -> Vec<[Cone; 4]> {
     let mut cones = vec![[Cone::EVERYTHING; 4]; nodes.len()];
-    fill(nodes, normals, 0, &mut cones);
+    fill(nodes, blocks, normals, 0, &mut cones);
     cones
 }
 
 /// Fill the cones of node `index`'s lanes and return the range of triangles under it (a subtree's triangles are
 /// contiguous in the hierarchy's order). Each lane's cone is fitted to all the normals under it, not merged from
 /// its children's cones, which would widen it level by level.
-fn fill(nodes: &[Node4], normals: &[DVec3], index: u32, cones: &mut [[Cone; 4]]) -> (usize, usize) {
+fn fill(
+    nodes: &[Node4],
+    blocks: &[LeafBlock],
+    normals: &[DVec3],
+    index: u32,
+    cones: &mut [[Cone; 4]],
+) -> (usize, usize) {
     let node = &nodes[index as usize];
     let (mut first, mut end) = (usize::MAX, 0);
     for lane in 0..4 {
         if node.is_empty_lane(lane) {
             continue;
         }
-        let (child, count) = (node.child[lane] as usize, node.count[lane] as usize);
+        let (child, count) = (node.child[lane], node.count[lane] as usize);
         let (a, b) = if count > 0 {
-            (child, child + count)
+            let first = blocks[child as usize].first as usize;
+            (first, first + count)
         } else {
-            fill(nodes, normals, child as u32, cones)
+            fill(nodes, blocks, normals, child, cones)
         };
         cones[index as usize][lane] = Cone::around(normals[a..b].iter().copied());
         first = first.min(a);

@@ -1,5 +1,6 @@
-//! The mesh hierarchy's ray–primitive tests: four boxes at once in f32 against a ray moved next to the mesh, the
-//! watertight ray–triangle test of Woop, Benthin and Wald (JCGT 2013) in f64, and the nearest point of a triangle.
+//! The mesh hierarchy's ray–primitive tests: four boxes at once in f32 (one SSE register per bound) against a ray
+//! moved next to the mesh, the watertight ray–triangle test of Woop, Benthin and Wald (JCGT 2013) in f64 for a
+//! leaf's four triangles side by side, and the nearest point of a triangle.
 //!
 //! Why the f32 box test never culls a box the ray hits: the nodes' boxes are relative to the mesh's centre and
 //! padded by [`super::BOX_PAD`] of the mesh's size on every side, and the ray's origin is moved along the ray to
@@ -18,6 +19,31 @@ pub(super) struct Triangle {
     pub(super) v: [DVec3; 3],
 }
 
+/// A leaf's triangles, up to four, side by side for the watertight test of all four at once: per vertex and axis,
+/// the four triangles' coordinates (a missing triangle's are zero, and its lane is never read), and the leaf's first
+/// triangle in the hierarchy's order.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+pub(super) struct LeafBlock {
+    v: [[[f64; 4]; 3]; 3],
+    pub(super) first: u32,
+}
+
+impl LeafBlock {
+    /// The block of `triangles` (at most four), the first of which is triangle `first`.
+    pub(super) fn new(triangles: &[Triangle], first: u32) -> Self {
+        let mut v = [[[0.0; 4]; 3]; 3];
+        for (lane, t) in triangles.iter().enumerate() {
+            for (k, vertex) in t.v.iter().enumerate() {
+                for a in 0..3 {
+                    v[k][a][lane] = vertex[a];
+                }
+            }
+        }
+        LeafBlock { v, first }
+    }
+}
+
 /// A node of the four-wide hierarchy: its children's boxes as f32 lanes (per axis, four children), relative to
 /// the mesh's anchor and padded, and what each child is; two cache lines. An empty lane's box is inverted
 /// (low +∞, high −∞), which no ray hits.
@@ -26,7 +52,7 @@ pub(super) struct Triangle {
 pub(super) struct Node4 {
     pub(super) lo: [[f32; 4]; 3],
     pub(super) hi: [[f32; 4]; 3],
-    /// Per child: an interior node's index, or a leaf's first triangle.
+    /// Per child: an interior node's index, or a leaf's block (the hierarchy's `blocks`).
     pub(super) child: [u32; 4],
     /// Per child: 0 for an interior node or an empty lane, else the leaf's triangles.
     pub(super) count: [u32; 4],
@@ -130,11 +156,53 @@ impl TraversalRay {
         round_down(t - self.shift)
     }
 
-    /// Per lane, the ray's entry distance (relative to `shift`) into the child's box within (near, far), or +∞
-    /// where it misses. A slab whose plane holds the origin gives NaN, which the comparisons pass over, so that
-    /// slab does not cull.
+    /// Per lane, the ray's entry distance (relative to `shift`) into the child's box within (near, far), and a mask
+    /// of the lanes it enters (bit i for lane i). A slab whose plane holds the origin gives NaN, which the
+    /// comparisons pass over (a maximum or minimum with NaN keeps the bound), so that slab does not cull.
     #[inline(always)]
-    pub(super) fn entries(&self, node: &Node4, near: f32, far: f32) -> [f32; 4] {
+    pub(super) fn entries(&self, node: &Node4, near: f32, far: f32) -> ([f32; 4], u32) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: SSE is part of x86_64's baseline; the loads read the node's own arrays of four.
+            unsafe { self.entries_sse(node, near, far) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            self.entries_scalar(node, near, far)
+        }
+    }
+
+    /// [`Self::entries`], four lanes in one SSE register each; `maxps(a, b)` is `a > b ? a : b` and `minps(a, b)`
+    /// is `a < b ? a : b`, the scalar version's comparisons, so NaN keeps the bound in both.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn entries_sse(&self, node: &Node4, near: f32, far: f32) -> ([f32; 4], u32) {
+        use std::arch::x86_64::*;
+        unsafe {
+            let mut t0 = _mm_set1_ps(near);
+            let mut t1 = _mm_set1_ps(far);
+            for a in 0..3 {
+                let (first, second) = if self.negative[a] {
+                    (&node.hi[a], &node.lo[a])
+                } else {
+                    (&node.lo[a], &node.hi[a])
+                };
+                let (o, inv) = (_mm_set1_ps(self.o[a]), _mm_set1_ps(self.inv[a]));
+                let tn = _mm_mul_ps(_mm_sub_ps(_mm_loadu_ps(first.as_ptr()), o), inv);
+                let tf = _mm_mul_ps(_mm_sub_ps(_mm_loadu_ps(second.as_ptr()), o), inv);
+                t0 = _mm_max_ps(tn, t0);
+                t1 = _mm_min_ps(tf, t1);
+            }
+            let mask = _mm_movemask_ps(_mm_cmple_ps(t0, t1)) as u32;
+            let mut out = [0.0f32; 4];
+            _mm_storeu_ps(out.as_mut_ptr(), t0);
+            (out, mask)
+        }
+    }
+
+    /// [`Self::entries`] lane by lane, for targets without SSE.
+    #[cfg(any(test, not(target_arch = "x86_64")))]
+    pub(super) fn entries_scalar(&self, node: &Node4, near: f32, far: f32) -> ([f32; 4], u32) {
         let mut t0 = [near; 4];
         let mut t1 = [far; 4];
         for a in 0..3 {
@@ -150,13 +218,13 @@ impl TraversalRay {
                 t1[i] = if tf < t1[i] { tf } else { t1[i] };
             }
         }
-        let mut out = [f32::INFINITY; 4];
+        let mut mask = 0;
         for i in 0..4 {
             if t0[i] <= t1[i] {
-                out[i] = t0[i];
+                mask |= 1 << i;
             }
         }
-        out
+        (t0, mask)
     }
 }
 
@@ -213,8 +281,62 @@ impl WatertightRay {
         self.o
     }
 
+    /// [`Self::hit_along`] for the four triangles of a leaf at once, lane by lane the same operations (so the same
+    /// hits and the same t): per lane, the hit's t, or +∞ where the triangle is missed. Lanes from `count` on are
+    /// not triangles and answer +∞.
+    #[inline(always)]
+    pub(super) fn hits_along<const KZ: usize>(
+        &self,
+        block: &LeafBlock,
+        count: u32,
+        t_min: f64,
+        t_max: f64,
+    ) -> [f64; 4] {
+        let (kx, ky) = ((KZ + 1) % 3, (KZ + 2) % 3);
+        let s = self.shear;
+        // Per vertex k: its sheared, projected coordinates x[k], y[k] and its scaled z[k], four triangles at once.
+        let mut x = [[0.0f64; 4]; 3];
+        let mut y = [[0.0f64; 4]; 3];
+        let mut z = [[0.0f64; 4]; 3];
+        for k in 0..3 {
+            let v = &block.v[k];
+            for i in 0..4 {
+                let (rx, ry, rz) = (
+                    v[kx][i] - self.o[kx],
+                    v[ky][i] - self.o[ky],
+                    v[KZ][i] - self.o[KZ],
+                );
+                x[k][i] = rx - s.x * rz;
+                y[k][i] = ry - s.y * rz;
+                z[k][i] = s.z * rz;
+            }
+        }
+        let (mut u, mut v, mut w) = ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4]);
+        for i in 0..4 {
+            u[i] = x[2][i] * y[1][i] - y[2][i] * x[1][i];
+            v[i] = x[0][i] * y[2][i] - y[0][i] * x[2][i];
+            w[i] = x[1][i] * y[0][i] - y[1][i] * x[0][i];
+        }
+        let mut out = [f64::INFINITY; 4];
+        for i in 0..count as usize {
+            let (u, v, w) = (u[i], v[i], w[i]);
+            if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+                continue;
+            }
+            let det = u + v + w;
+            if det == 0.0 {
+                continue;
+            }
+            let t = (u * z[0][i] + v * z[1][i] + w * z[2][i]) / det;
+            if t > t_min && t < t_max {
+                out[i] = t;
+            }
+        }
+        out
+    }
+
     /// The ray parameter of the hit, if the triangle is hit with t in (t_min, t_max) (the tests' brute force;
-    /// the traversals call [`Self::hit_along`]).
+    /// the traversals call [`Self::hits_along`]).
     #[cfg(test)]
     pub(super) fn hit(&self, tri: &Triangle, t_min: f64, t_max: f64) -> Option<f64> {
         match self.kz {
@@ -226,7 +348,7 @@ impl WatertightRay {
 
     /// [`Self::hit`] for a ray whose largest component is on axis `KZ` (the traversal picks it once per ray, so
     /// that the coordinates' permutation is fixed at compile time).
-    #[inline(always)]
+    #[cfg(test)]
     pub(super) fn hit_along<const KZ: usize>(
         &self,
         tri: &Triangle,

@@ -236,3 +236,86 @@ fn far_origins_and_rays_in_box_planes_find_the_brute_force_hit() {
     }
     assert!(hits > 1000, "too few rays hit to test anything: {hits}");
 }
+
+/// The SSE box test and the lane-by-lane one agree bit for bit, on the hierarchy's own nodes and on rays along
+/// axes whose origins lie in the boxes' faces (the slabs that give NaN), and the leaf blocks' four-at-once
+/// triangle test gives each triangle's own hit.
+#[test]
+fn the_side_by_side_tests_match_their_lane_by_lane_forms() {
+    let shape = MeshShape::new(&torus([0.0; 3], 1.0, 0.4, 24, 12));
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(9);
+    for r in 0..2000 {
+        let node = &shape.nodes[rng.random_range(0..shape.nodes.len())];
+        let (o, d) = if r % 2 == 0 {
+            let o = DVec3::new(
+                rng.random_range(-2.0..2.0),
+                rng.random_range(-2.0..2.0),
+                rng.random_range(-1.0..1.0),
+            );
+            (
+                o,
+                msnet_medium::sample_uniform_sphere([rng.random(), rng.random()]),
+            )
+        } else {
+            // An origin on a face of lane 0's box, along an axis.
+            let (lo, _) = node.lane_box(0);
+            let axis = [DVec3::X, DVec3::Y, DVec3::Z][r % 3];
+            (lo + shape.anchor, if r % 4 == 1 { axis } else { -axis })
+        };
+        let ray = TraversalRay::new(o, d, shape.anchor, 0.0);
+        let (near, far) = (ray.near(0.0), ray.far(f64::INFINITY));
+        let (a, b) = (
+            ray.entries(node, near, far),
+            ray.entries_scalar(node, near, far),
+        );
+        assert_eq!(a.1, b.1, "lanes entered from {o} along {d}");
+        for lane in 0..4 {
+            if a.1 & (1 << lane) != 0 {
+                assert_eq!(a.0[lane].to_bits(), b.0[lane].to_bits(), "lane {lane}");
+            }
+        }
+    }
+    let mut hits = 0;
+    for _ in 0..2000 {
+        let o = DVec3::new(
+            rng.random_range(-2.0..2.0),
+            rng.random_range(-2.0..2.0),
+            0.5,
+        );
+        let d = (DVec3::new(
+            rng.random_range(-1.5..1.5),
+            rng.random_range(-1.5..1.5),
+            0.0,
+        ) - o)
+            .normalize();
+        let ray = WatertightRay::new(o, d);
+        for node in &shape.nodes {
+            for lane in 0..4 {
+                let count = node.count[lane];
+                if count == 0 {
+                    continue;
+                }
+                let block = &shape.blocks[node.child[lane] as usize];
+                let got = match ray.kz {
+                    0 => ray.hits_along::<0>(block, count, 0.0, f64::INFINITY),
+                    1 => ray.hits_along::<1>(block, count, 0.0, f64::INFINITY),
+                    _ => ray.hits_along::<2>(block, count, 0.0, f64::INFINITY),
+                };
+                for (i, &t) in got.iter().enumerate() {
+                    let want = (i < count as usize)
+                        .then(|| {
+                            ray.hit(
+                                &shape.triangles[block.first as usize + i],
+                                0.0,
+                                f64::INFINITY,
+                            )
+                        })
+                        .flatten();
+                    assert_eq!(t, want.unwrap_or(f64::INFINITY));
+                    hits += usize::from(want.is_some());
+                }
+            }
+        }
+    }
+    assert!(hits > 1000, "too few hits to test anything: {hits}");
+}
