@@ -408,6 +408,9 @@ pub fn order3_renders(
             "--seed",
             &seed.to_string(),
             "--block-stats",
+            // The gate's errors come from the spread of the frames, which must be independent.
+            "--sampler",
+            "independent",
         ]
         .iter()
         .map(|v| v.to_string())

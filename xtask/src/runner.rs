@@ -93,7 +93,8 @@ impl Runner {
                 String::from_utf8_lossy(&output.stderr)
             );
         }
-        std::fs::write(&stamp_path, &stamp)?;
+        // Atomically: a run killed while writing it must not leave an empty stamp (the stage would run again).
+        msnet_artifacts::io::write_atomic(&stamp_path, stamp.as_bytes())?;
         println!(
             "  {:<28} done in {:.1} s",
             "",

@@ -332,6 +332,9 @@ pub struct ImageMeta {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exact_bounces: Option<u32>,
     pub ms_sources: Option<String>,
+    /// Where the pixels' draws came from (`sobol`), where not independent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sampler: Option<String>,
     pub width: usize,
     pub height: usize,
     pub frames: usize,

@@ -5,6 +5,7 @@ use msnet_table::Table;
 use msnet_table::boundary::{ExtrapolationProfile, INCIDENCE_COSINES};
 use msnet_weights::CompactModel;
 
+use crate::sampler::Sequence;
 use crate::scene::RenderScene;
 use crate::terms::Term;
 
@@ -204,6 +205,8 @@ pub struct RenderConfig {
     /// The share q ∈ (0, 1] of the fast method's camera rays that take the indirect term in a frame, each weighted
     /// 1/q: unbiased, q times the term's cost and about 1/q times its variance (1: every ray).
     pub indirect_rate: f64,
+    /// Where each pixel's draws come from ([`crate::sampler`]).
+    pub sequence: Sequence,
 }
 
 /// How the fast method computes the indirect term (the light between the planes and the medium).
@@ -290,6 +293,7 @@ impl Default for RenderConfig {
             exact_bounces: 1,
             indirect: IndirectEstimator::Fast,
             indirect_rate: 1.0,
+            sequence: Sequence::Independent,
         }
     }
 }

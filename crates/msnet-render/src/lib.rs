@@ -27,6 +27,7 @@ pub mod interface;
 pub mod lights;
 pub mod mesh;
 pub mod regions;
+pub mod sampler;
 pub mod sampling;
 pub mod scene;
 pub mod terms;

@@ -5,11 +5,11 @@
 
 use std::f64::consts::PI;
 
+use crate::sampler::Sampler;
 use glam::DVec3;
 use msnet_artifacts::scene::LightDesc;
 use msnet_medium::{Frame, Rgb, sample_uniform_sphere};
 use rand::RngExt;
-use rand_pcg::Pcg64Mcg;
 
 /// A light source, in scene units. Area lights are opaque and black apart from their emission.
 #[derive(Debug, Clone, Copy)]
@@ -301,7 +301,7 @@ impl Light {
 
     /// [`Light::sample_at`] with uniform numbers from `rng`, drawn only for lights that need them (a delta
     /// light's sample takes none, so its renders keep their random streams).
-    pub fn sample_from(&self, x: DVec3, rng: &mut Pcg64Mcg) -> Option<LightSample> {
+    pub fn sample_from(&self, x: DVec3, rng: &mut Sampler) -> Option<LightSample> {
         let u = if self.is_delta() {
             [0.0; 2]
         } else {

@@ -1,11 +1,11 @@
 //! The renderer's view of a scene: camera, medium, lights, planes, and the queries every estimator shares
 //! (nearest surface, transmittance, light arriving at a point).
 
+use crate::sampler::Sampler;
 use glam::DVec3;
 use msnet_artifacts::scene::LoadedScene;
 use msnet_medium::{HenyeyGreenstein, Medium};
 use rand::RngExt;
-use rand_pcg::Pcg64Mcg;
 
 use crate::geometry::inside;
 use crate::geometry::{Camera, Plane, Shape, boundary_interval};
@@ -176,7 +176,7 @@ impl RenderScene {
     pub fn incident<'a>(
         &'a self,
         x: DVec3,
-        rng: &'a mut Pcg64Mcg,
+        rng: &'a mut Sampler,
     ) -> impl Iterator<Item = Incident> + 'a {
         let refracting = match (self.ior, Refractor::of(&self.boundary)) {
             (Some(ior), Some(r)) if self.refracted_light_samples && inside(&self.boundary, x) => {

@@ -211,7 +211,7 @@ fn a_non_absorbing_sphere_under_a_directional_light_loses_no_energy() {
     let big_r = 1.001;
     let area = 4.0 * std::f64::consts::PI * big_r * big_r;
     let n = 200_000;
-    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(31);
+    let mut rng = msnet_render::sampler::Sampler::seed_from_u64(31);
     let (mut sum, mut sum_sq) = ([0.0; 3], [0.0; 3]);
     for _ in 0..n {
         let normal = msnet_medium::sample_uniform_sphere([rng.random(), rng.random()]);

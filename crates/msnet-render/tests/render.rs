@@ -232,21 +232,6 @@ fn joint_and_uniform_vrl_sampling_agree() {
 }
 
 /// Networks on the grid `g` (SignedSqrt inputs, J = exp(ln(0.02) + 0.5 y)), parameters ~ amplitude × U(−1, 1).
-fn networks_on(g: &Grid, amplitude: f32, seed: u32) -> msnet_weights::CompactModel {
-    use msnet_weights::network::{ChannelNet, InputWarp, Normalization, PAPER_ARCHITECTURE};
-    let norm = Normalization {
-        warp: InputWarp::SignedSqrt,
-        input_min: [g.rho.min(), g.z.min(), g.theta.min(), g.phi.min()].map(|v| v as f32),
-        input_max: [g.rho.max(), g.z.max(), g.theta.max(), g.phi.max()].map(|v| v as f32),
-        output_shift: 0.02_f32.ln(),
-        output_scale: 0.5,
-    };
-    msnet_weights::CompactModel::new(std::array::from_fn(|c| {
-        ChannelNet::pseudo_random(PAPER_ARCHITECTURE, norm, amplitude, seed + c as u32)
-    }))
-    .unwrap()
-}
-
 #[test]
 fn table_decoded_and_network_sources_agree_where_the_network_is_exact() {
     let s = scene(&medium(0.0), POINT, FLOOR, 16);
@@ -257,7 +242,7 @@ fn table_decoded_and_network_sources_agree_where_the_network_is_exact() {
         run(&s, Method::Fast, &[Term::Order3Plus], 8, ms, 51).mean(Term::Order3Plus)
     };
     // A constant network is exactly what its decoded table interpolates to.
-    let constant = networks_on(&g, 0.0, 1);
+    let constant = common::networks_on(&g, 0.0, 1);
     let decoded = MsSource::Table(Box::new(msnet_weights::decode_to_table(&constant, &grids)));
     let direct = MsSource::Network(Box::new(constant));
     let (a, b) = (order3(&decoded), order3(&direct));
@@ -272,7 +257,7 @@ fn table_decoded_and_network_sources_agree_where_the_network_is_exact() {
     // interpolation between cell centres only. The image is a positive combination of J values at the same
     // sample points (same seed), so its relative difference is bounded by the largest relative interpolation
     // error, measured here at 200 000 random points of the grid.
-    let model = networks_on(&g, 0.3, 7);
+    let model = common::networks_on(&g, 0.3, 7);
     let table = msnet_weights::decode_to_table(&model, &grids);
     use rand::{RngExt, SeedableRng};
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(5);

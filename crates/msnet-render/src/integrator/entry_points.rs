@@ -46,10 +46,10 @@
 //! field of J, `msnet_table::grid::similarity_decay_rate`) and a near-field component κ = σ̄t/3, for receivers
 //! lit from far away (the unlit side of an object) and for the infinite model.
 
+use crate::sampler::Sampler;
 use glam::DVec3;
 use msnet_medium::Frame;
 use rand::RngExt;
-use rand_pcg::Pcg64Mcg;
 
 use crate::geometry::{
     Shape, all_line_hits, boundary_interval, boundary_normal, distance_to_boundary, line_hits,
@@ -260,7 +260,7 @@ pub(crate) fn sample_entry_point(
     profile: &RadialProfile,
     x: DVec3,
     toward: &[DVec3],
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
 ) -> Option<EntrySample> {
     let axes = ProbeAxes::new(scene, x, toward);
     let a = axes.pick(rng.random());
@@ -464,7 +464,7 @@ mod tests {
                 // f: a bump on the boundary's light side, where the light axes send their probes.
                 let bump =
                     |p: DVec3| (-(p - DVec3::new(0.4, 1.0, 0.4)).length_squared() / 0.3).exp();
-                let mut rng = <Pcg64Mcg as rand::SeedableRng>::seed_from_u64(7 + k as u64);
+                let mut rng = <Sampler as rand::SeedableRng>::seed_from_u64(7 + k as u64);
                 let n = 200_000;
                 let (mut hits, mut is_sum, mut is_sq) = (0, 0.0, 0.0);
                 for _ in 0..n {
@@ -510,7 +510,7 @@ mod tests {
     }
 
     /// A point uniform on the boundary's area, its outward normal, and the total area.
-    fn uniform_boundary_point(boundary: &Shape, rng: &mut Pcg64Mcg) -> (DVec3, DVec3, f64) {
+    fn uniform_boundary_point(boundary: &Shape, rng: &mut Sampler) -> (DVec3, DVec3, f64) {
         match *boundary {
             Shape::Sphere { center, radius } => {
                 let n = msnet_medium::sample_uniform_sphere([rng.random(), rng.random()]);

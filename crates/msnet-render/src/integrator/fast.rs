@@ -5,9 +5,9 @@
 
 use std::time::Instant;
 
+use crate::sampler::{INDIRECT_WINDOW, ORDER3_WINDOW, Sampler};
 use glam::DVec3;
 use rand::RngExt;
-use rand_pcg::Pcg64Mcg;
 
 use super::entry_points::RadialProfile;
 use super::images::ImagePlanes;
@@ -100,7 +100,7 @@ fn seen_outside(
     (surface, emitter): (Option<Stop>, Option<Stop>),
     tr: Rgb,
     lights_seen: bool,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
 ) -> Rgb {
     let mut v = Rgb::ZERO;
     if let Some((t, i)) = surface {
@@ -139,7 +139,7 @@ impl FastFrame<'_> {
         &self,
         o: DVec3,
         d: DVec3,
-        rng: &mut Pcg64Mcg,
+        rng: &mut Sampler,
         scratch: &mut FastScratch,
     ) -> PerTerm<Rgb> {
         self.trace(o, d, &self.want, 0, rng, scratch)
@@ -153,7 +153,7 @@ impl FastFrame<'_> {
         d: DVec3,
         want: &PerTerm<bool>,
         bounces: u32,
-        rng: &mut Pcg64Mcg,
+        rng: &mut Sampler,
         scratch: &mut FastScratch,
     ) -> PerTerm<Rgb> {
         let scene = self.scene;
@@ -190,9 +190,12 @@ impl FastFrame<'_> {
                 &mut out,
                 &mut scratch.seconds,
             );
-            self.order3(seg, want, bounces, rng, &mut out, scratch);
+            self.order3((seg, i == 0), want, bounces, rng, &mut out, scratch);
         }
         if want[Term::Indirect] && !scene.planes.is_empty() {
+            if bounces == 0 {
+                rng.enter(INDIRECT_WINDOW, 0, 1);
+            }
             let Some(weight) = self.indirect_weight(bounces, rng) else {
                 return out;
             };
@@ -213,7 +216,7 @@ impl FastFrame<'_> {
     /// Whether a ray after `bounces` plane bounces takes the indirect term this frame, and its weight: a camera
     /// ray with probability [`RenderConfig::indirect_rate`] q, weighted 1/q (unbiased; no random number is drawn
     /// at q = 1), the rays of the indirect term itself always.
-    fn indirect_weight(&self, bounces: u32, rng: &mut Pcg64Mcg) -> Option<f64> {
+    fn indirect_weight(&self, bounces: u32, rng: &mut Sampler) -> Option<f64> {
         let q = self.config.indirect_rate;
         if bounces > 0 || q >= 1.0 {
             return Some(1.0);
@@ -230,7 +233,7 @@ impl FastFrame<'_> {
         o: DVec3,
         d: DVec3,
         want: &PerTerm<bool>,
-        rng: &mut Pcg64Mcg,
+        rng: &mut Sampler,
         scratch: &mut FastScratch,
     ) -> PerTerm<Rgb> {
         let scene = self.scene;
@@ -260,8 +263,8 @@ impl FastFrame<'_> {
             };
             self.timed_walk(o, d, &limits, rng, &mut out, &mut scratch.seconds);
         }
-        for seg in &path.segments {
-            self.order3(seg, want, 0, rng, &mut out, scratch);
+        for (i, seg) in path.segments.iter().enumerate() {
+            self.order3((seg, i == 0), want, 0, rng, &mut out, scratch);
         }
         if want[Term::Indirect]
             && !scene.planes.is_empty()
@@ -282,7 +285,7 @@ impl FastFrame<'_> {
         o: DVec3,
         d: DVec3,
         limits: &PathLimits,
-        rng: &mut Pcg64Mcg,
+        rng: &mut Sampler,
         out: &mut PerTerm<Rgb>,
         seconds: &mut TermTimes,
     ) {
@@ -313,7 +316,7 @@ impl FastFrame<'_> {
         (seg, first): (&CameraSegment, bool),
         want: &PerTerm<bool>,
         bounces: u32,
-        rng: &mut Pcg64Mcg,
+        rng: &mut Sampler,
         out: &mut PerTerm<Rgb>,
         seconds: &mut TermTimes,
     ) {
@@ -356,10 +359,10 @@ impl FastFrame<'_> {
     /// light-driven or camera-driven sources.
     fn order3(
         &self,
-        seg: &CameraSegment,
+        (seg, first): (&CameraSegment, bool),
         want: &PerTerm<bool>,
         bounces: u32,
-        rng: &mut Pcg64Mcg,
+        rng: &mut Sampler,
         out: &mut PerTerm<Rgb>,
         scratch: &mut FastScratch,
     ) {
@@ -368,6 +371,8 @@ impl FastFrame<'_> {
             return;
         }
         let sigma_bar = scene.mean_sigma_t();
+        // The camera ray's first segment draws from the term's own window of the Sobol point.
+        let window = (first && bounces == 0).then_some(ORDER3_WINDOW);
         let (seconds, network) = (&mut scratch.seconds, &mut scratch.network);
         let exact_bounces = self.ms.is_precomputed() && config.exact_bounces > 1;
         let vrls = matches!(self.ms, MsSource::VrlAllOrders) || exact_bounces;
@@ -402,7 +407,7 @@ impl FastFrame<'_> {
                 SourceSampling::Camera { samples } => order3_from_entry_samples(
                     &field,
                     &self.profile,
-                    entry_samples(samples, bounces),
+                    (entry_samples(samples, bounces), window),
                     Emitters::Lights,
                     seg,
                     rng,

@@ -36,7 +36,6 @@
 
 use glam::DVec3;
 use rand::RngExt;
-use rand_pcg::Pcg64Mcg;
 
 use super::fast::{FastFrame, FastScratch, entry_samples};
 use super::order3::{Emitters, Field, order3_from_entry_samples};
@@ -44,6 +43,7 @@ use super::path::{PathLimits, walk};
 use super::segment::CameraSegment;
 use super::surface::{cosine_bounce, facing_normal};
 use crate::config::{MsSource, SourceSampling};
+use crate::sampler::{PLANE_ENTRY_WINDOW, Sampler};
 use crate::scene::Rgb;
 use crate::terms::{PerTerm, Term};
 
@@ -66,7 +66,7 @@ impl FastFrame<'_> {
         surface: Option<(f64, usize)>,
         segments: &[CameraSegment],
         bounces: u32,
-        rng: &mut Pcg64Mcg,
+        rng: &mut Sampler,
         scratch: &mut FastScratch,
     ) -> Rgb {
         let mut v = Rgb::ZERO;
@@ -90,7 +90,7 @@ impl FastFrame<'_> {
         seg: &CameraSegment,
         first: bool,
         bounces: u32,
-        rng: &mut Pcg64Mcg,
+        rng: &mut Sampler,
         scratch: &mut FastScratch,
     ) -> Rgb {
         let scene = self.scene;
@@ -131,7 +131,7 @@ impl FastFrame<'_> {
             // roulette here made the estimate heavy-tailed). Only for camera rays: on rays that already left a
             // plane it is a second-order share of a few per cent.
             let nested = scratch.nested.get_or_insert_with(Default::default);
-            let mut rest = |y: DVec3, n: DVec3, i: usize, rng: &mut Pcg64Mcg| -> Rgb {
+            let mut rest = |y: DVec3, n: DVec3, i: usize, rng: &mut Sampler| -> Rgb {
                 if bounces > 0 {
                     return Rgb::ZERO;
                 }
@@ -140,7 +140,11 @@ impl FastFrame<'_> {
             v += order3_from_entry_samples(
                 &field,
                 &self.profile,
-                samples,
+                // The camera ray's first segment: its own window of the Sobol point per entry sample.
+                (
+                    samples,
+                    (first && bounces == 0).then_some(PLANE_ENTRY_WINDOW),
+                ),
                 Emitters::Planes(&mut rest),
                 seg,
                 rng,
@@ -159,7 +163,7 @@ impl FastFrame<'_> {
         n: DVec3,
         i: usize,
         bounces: u32,
-        rng: &mut Pcg64Mcg,
+        rng: &mut Sampler,
         scratch: &mut FastScratch,
     ) -> Rgb {
         let albedo = self.scene.planes[i].albedo;

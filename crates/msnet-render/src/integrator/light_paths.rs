@@ -2,10 +2,10 @@
 //! in-medium segment is a VRL of order 2 and their entry point a dirac source of the order ≥ 3 term), and
 //! continued through the medium for VRLs of every order ([`continue_light_paths`]).
 
+use crate::sampler::Sampler;
 use glam::DVec3;
 use msnet_medium::{Frame, sample_uniform_sphere};
 use rand::RngExt;
-use rand_pcg::Pcg64Mcg;
 
 use super::throughput::{SpectralThroughput, continue_path};
 use crate::config::RenderConfig;
@@ -36,7 +36,7 @@ impl LightPath {
 
 /// A direction uniform in the cone from `from` that holds the sphere (`center`, `radius`), and the cone's solid
 /// angle; the whole sphere of directions from inside it.
-fn toward_sphere(from: DVec3, center: DVec3, radius: f64, rng: &mut Pcg64Mcg) -> (DVec3, f64) {
+fn toward_sphere(from: DVec3, center: DVec3, radius: f64, rng: &mut Sampler) -> (DVec3, f64) {
     let to_c = center - from;
     let dist = to_c.length();
     if dist > radius * 1.000_001 {
@@ -63,9 +63,9 @@ fn emit_toward_medium(
     light: &Light,
     (center, radius, far): (DVec3, f64, f64),
     n: usize,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
 ) -> (DVec3, DVec3, Rgb) {
-    let from_infinity = |direction: DVec3, rng: &mut Pcg64Mcg| {
+    let from_infinity = |direction: DVec3, rng: &mut Sampler| {
         let f = Frame::from_z(direction);
         center - direction * far
             + f.to_world(sample_uniform_disk(radius, [rng.random(), rng.random()]))
@@ -122,7 +122,7 @@ fn emit_toward_medium(
 /// Trace `n` paths per light from the lights into the medium: one light path per interval of the emitted ray in
 /// the medium (one for a convex boundary). Rays that miss the medium or are blocked by a plane or an area light
 /// add no path but still count in the normalisation.
-pub fn trace_light_paths(scene: &RenderScene, n: usize, rng: &mut Pcg64Mcg) -> Vec<LightPath> {
+pub fn trace_light_paths(scene: &RenderScene, n: usize, rng: &mut Sampler) -> Vec<LightPath> {
     let (center, radius) = bounding_sphere(&scene.boundary);
     let far = 2.0 * (scene.world_radius + center.length() + radius) + 1.0;
     let mut paths = Vec::with_capacity(n * scene.lights.len());
@@ -177,7 +177,7 @@ pub fn continue_light_paths(
     paths: &[LightPath],
     config: &RenderConfig,
     max_scatterings: u32,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
 ) -> Vec<LightPath> {
     let mut out = Vec::new();
     for first in paths.iter().filter(|p| p.carries_power()) {

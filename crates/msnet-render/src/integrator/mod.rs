@@ -23,20 +23,20 @@ pub mod through_interface;
 mod throughput;
 pub mod vrl;
 
-use rand::{RngExt, SeedableRng};
-use rand_pcg::Pcg64Mcg;
+use rand::RngExt;
 use rayon::prelude::*;
 
 use crate::config::{Method, MsSource, RenderConfig};
 use crate::film::Accumulated;
+use crate::sampler::Sampler;
 use crate::scene::{RenderScene, Rgb};
 use crate::terms::{PerTerm, Term};
 use fast::{FastFrame, FastScratch};
 pub use light_paths::{LightPath, continue_light_paths, trace_light_paths};
 pub use path::path_trace;
 
-fn pixel_rng(seed: u64, frame: usize, pixel: usize) -> Pcg64Mcg {
-    Pcg64Mcg::seed_from_u64(msnet_medium::stream_seed(seed, frame as u64, pixel as u64))
+fn pixel_rng(config: &RenderConfig, frame: usize, pixel: usize) -> Sampler {
+    Sampler::for_pixel(config.sequence, config.seed, frame, pixel)
 }
 
 /// One pixel in this many has its terms timed (17: coprime with the usual image widths, so the timed pixels
@@ -61,7 +61,7 @@ pub fn render(
     let start = std::time::Instant::now();
     for frame in 0..config.frames {
         let setup = std::time::Instant::now();
-        let mut rng = pixel_rng(config.seed, frame, usize::MAX);
+        let mut rng = pixel_rng(config, frame, usize::MAX);
         let fast = config.method == Method::Fast;
         let paths = if fast {
             trace_light_paths(scene, config.light_paths, &mut rng)
@@ -103,7 +103,7 @@ pub fn render(
                 let mut scratch = FastScratch::default();
                 let row = (0..w)
                     .map(|x| {
-                        let mut rng = pixel_rng(config.seed, frame, y * w + x);
+                        let mut rng = pixel_rng(config, frame, y * w + x);
                         scratch.seconds.on = (y * w + x) % TIMED_PIXEL_STRIDE == 0;
                         let d = scene.camera.direction(
                             x as f64 + rng.random::<f64>(),

@@ -17,9 +17,9 @@
 
 use std::ops::Range;
 
+use crate::sampler::{Sampler, Window};
 use glam::DVec3;
 use rand::RngExt;
-use rand_pcg::Pcg64Mcg;
 
 use super::entry_points::{MAX_LIGHT_AXES, RadialProfile, sample_entry_point};
 use super::images::{ImagePlanes, SignedImages};
@@ -96,7 +96,7 @@ pub(crate) fn order3_from_light_paths(
     paths: &[LightPath],
     seg: &CameraSegment,
     sigma_bar: f64,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
     scratch: &mut NetworkScratch,
 ) -> Rgb {
     let sources = paths.iter().map(|p| {
@@ -117,7 +117,7 @@ pub(crate) fn order3_from_scattering_vertices<'a>(
     segments: impl Iterator<Item = &'a LightPath>,
     seg: &CameraSegment,
     sigma_bar: f64,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
     scratch: &mut NetworkScratch,
 ) -> Rgb {
     let sources = segments.map(|p| (p, SourcePlace::Interior));
@@ -131,7 +131,7 @@ fn order3_from_path_segments<'a>(
     sources: impl Iterator<Item = (&'a LightPath, SourcePlace)>,
     seg: &CameraSegment,
     sigma_bar: f64,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
     scratch: &mut NetworkScratch,
 ) -> Rgb {
     let (o, d, scene) = (seg.o, seg.d, field.scene);
@@ -154,7 +154,7 @@ fn order3_from_path_segments<'a>(
 
 /// The light a plane reflects at a point (position, normal on the side looked from, plane index) besides its
 /// reflection of the lights: the indirect term's recursion.
-pub(crate) type PlaneReflection<'a> = &'a mut dyn FnMut(DVec3, DVec3, usize, &mut Pcg64Mcg) -> Rgb;
+pub(crate) type PlaneReflection<'a> = &'a mut dyn FnMut(DVec3, DVec3, usize, &mut Sampler) -> Rgb;
 
 /// Where the light that enters the medium at an entry point comes from.
 pub(crate) enum Emitters<'a> {
@@ -177,20 +177,24 @@ pub(crate) enum Emitters<'a> {
 ///
 /// From the lights ([`Emitters::Lights`]) F = E cos θ_p per light. From the planes ([`Emitters::Planes`]) F is
 /// ∫ L_plane cos θ dω over the outer hemisphere, estimated by one cosine-weighted direction ω_i: F ≈ π L_plane(ω_i),
-/// with L_plane the plane's reflection of the lights (albedo/π Σ E cos), and ω_p = −ω_i.
+/// with L_plane the plane's reflection of the lights (albedo/π Σ E cos), and ω_p = −ω_i. With a `window`, pair k
+/// draws from that window of the Sobol point for sample k of `samples` ([`crate::sampler`]).
 pub(crate) fn order3_from_entry_samples(
     field: &Field,
     profile: &RadialProfile,
-    samples: usize,
+    (samples, window): (usize, Option<Window>),
     mut emitters: Emitters,
     seg: &CameraSegment,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
     scratch: &mut NetworkScratch,
 ) -> Rgb {
     let (o, d, scene) = (seg.o, seg.d, field.scene);
     scratch.sources.clear();
     let distance = Exponential::new(seg.t0, seg.t1, scene.mean_sigma_t());
-    for _ in 0..samples {
+    for k in 0..samples {
+        if let Some(w) = window {
+            rng.enter(w, k, samples);
+        }
         let t = distance.sample(rng.random());
         let pdf_t = distance.pdf(t);
         let x = o + d * t;
@@ -248,6 +252,9 @@ pub(crate) fn order3_from_entry_samples(
             }
         }
     }
+    if window.is_some() {
+        rng.leave();
+    }
     field.evaluate_collected(-d, scratch)
 }
 
@@ -282,8 +289,8 @@ fn plane_light(
     scene: &RenderScene,
     (outside, n): (DVec3, DVec3),
     x: DVec3,
-    rest: &mut dyn FnMut(DVec3, DVec3, usize, &mut Pcg64Mcg) -> Rgb,
-    rng: &mut Pcg64Mcg,
+    rest: &mut dyn FnMut(DVec3, DVec3, usize, &mut Sampler) -> Rgb,
+    rng: &mut Sampler,
 ) -> Option<(DVec3, Rgb)> {
     let axis = (outside - x).normalize_or(n);
     let (w, factor) = gather_direction(scene, n, &[axis], rng)?;

@@ -1,9 +1,9 @@
 //! The brute-force reference: volumetric path tracing with next-event estimation at every medium scattering and
 //! every surface hit, one hero channel per path (see [`SpectralThroughput`]), contributions sorted by [`Term`].
 
+use crate::sampler::Sampler;
 use glam::DVec3;
 use rand::RngExt;
-use rand_pcg::Pcg64Mcg;
 
 use super::surface::{add_direct_reflection, bounce_pdf, cosine_bounce, facing_normal};
 use super::throughput::{SpectralThroughput, continue_path};
@@ -58,7 +58,7 @@ pub fn path_trace(
     o: DVec3,
     d: DVec3,
     config: &RenderConfig,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
 ) -> PerTerm<Rgb> {
     let limits = PathLimits::for_terms(PerTerm::from_fn(|t| config.wants(t)));
     walk(scene, o, d, config, &limits, rng).0
@@ -147,7 +147,7 @@ pub(super) fn cross_dielectric(
     p: DVec3,
     d: DVec3,
     ior: f64,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
 ) -> (DVec3, DVec3, bool) {
     let n = boundary_normal(&scene.boundary, p);
     let (d_new, same_side) = cross_interface(d, n, ior, rng.random());
@@ -169,7 +169,7 @@ pub(crate) fn walk(
     mut d: DVec3,
     config: &RenderConfig,
     limits: &PathLimits,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
 ) -> (PerTerm<Rgb>, Option<SurfaceStop>) {
     let mut out = PerTerm::<Rgb>::default();
     // One hero channel samples the whole path; the other channels are weighted by path-level MIS.

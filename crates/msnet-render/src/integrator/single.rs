@@ -3,8 +3,8 @@
 //! exponential for a directional or environment light; then one sample of the light), exact transmittance to the
 //! medium's boundary.
 
+use crate::sampler::Sampler;
 use rand::RngExt;
-use rand_pcg::Pcg64Mcg;
 
 use super::segment::CameraSegment;
 use crate::sampling::{DistanceSample, Exponential, Mixture};
@@ -15,7 +15,7 @@ pub(crate) fn single_scattering(
     scene: &RenderScene,
     seg: &CameraSegment,
     sigma_bar: f64,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
 ) -> Rgb {
     let mut out = Rgb::ZERO;
     let (o, d) = (seg.o, seg.d);

@@ -2,10 +2,10 @@
 //! surface term), the cosine-weighted bounce of a path, and the fast method's gathering direction with forward
 //! lobes for forward-scattering media.
 
+use crate::sampler::Sampler;
 use glam::DVec3;
 use msnet_medium::Frame;
 use rand::RngExt;
-use rand_pcg::Pcg64Mcg;
 
 use crate::geometry::Plane;
 use crate::lights::balance_weight;
@@ -32,7 +32,7 @@ pub(crate) fn add_direct_reflection(
     (plane, x, n): (&Plane, DVec3, DVec3),
     factor: Rgb,
     mis: bool,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
 ) {
     for inc in scene.incident(x + n * scene.ray_offset, rng) {
         let cos = inc.to_light.dot(n);
@@ -55,7 +55,7 @@ pub(crate) fn bounce_pdf(n: DVec3, d: DVec3) -> f64 {
 
 /// A cosine-weighted direction off the plane on the side of `n`. The estimator's weight is the albedo (the
 /// BRDF's albedo/π × cos θ over the pdf cos θ/π), the same for every channel's pdf.
-pub(crate) fn cosine_bounce(n: DVec3, rng: &mut Pcg64Mcg) -> DVec3 {
+pub(crate) fn cosine_bounce(n: DVec3, rng: &mut Sampler) -> DVec3 {
     Frame::from_z(n).to_world(sample_cosine_hemisphere([rng.random(), rng.random()]))
 }
 
@@ -74,7 +74,7 @@ pub(crate) fn gather_direction(
     scene: &RenderScene,
     n: DVec3,
     axes: &[DVec3],
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
 ) -> Option<(DVec3, f64)> {
     let g = scene.phase.iter().map(|p| p.g()).sum::<f64>() / 3.0;
     let q = g.clamp(0.0, FORWARD_LOBE_MAX);

@@ -8,8 +8,8 @@
 //! the power the boundary transmits (Fresnel's T times the flux density). The path tracer, which the fast method
 //! runs for orders 1–2 and the indirect term here, carries radiance / n² inside throughout, so it needs neither.
 
+use crate::sampler::Sampler;
 use glam::DVec3;
-use rand_pcg::Pcg64Mcg;
 
 use super::path::cross_dielectric;
 use super::segment::CameraSegment;
@@ -36,7 +36,7 @@ pub(crate) fn camera_interface_path(
     ior: f64,
     mut o: DVec3,
     mut d: DVec3,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
 ) -> InterfacePath {
     let mut path = InterfacePath::default();
     let mut beta = Rgb::ONE;

@@ -1,9 +1,9 @@
 //! A path's spectral throughput (hero channel + path-level MIS) and Russian roulette, shared by the path tracer
 //! and the light paths of the fast method.
 
+use crate::sampler::Sampler;
 use glam::DVec3;
 use rand::RngExt;
-use rand_pcg::Pcg64Mcg;
 
 use crate::config::RenderConfig;
 use crate::scene::{RenderScene, Rgb};
@@ -26,7 +26,7 @@ pub(crate) struct SpectralThroughput {
 
 impl SpectralThroughput {
     /// A new path with a hero channel drawn uniformly.
-    pub(crate) fn start(rng: &mut Pcg64Mcg) -> Self {
+    pub(crate) fn start(rng: &mut Sampler) -> Self {
         Self {
             f_over_p: Rgb::ONE,
             ratio: Rgb::ONE,
@@ -35,7 +35,7 @@ impl SpectralThroughput {
     }
 
     /// A free-flight distance from the hero channel's extinction (∞ in a channel that does not extinguish).
-    pub(crate) fn free_flight(&self, scene: &RenderScene, rng: &mut Pcg64Mcg) -> f64 {
+    pub(crate) fn free_flight(&self, scene: &RenderScene, rng: &mut Sampler) -> f64 {
         let sigma = scene.sigma_t[self.hero];
         if sigma > 0.0 {
             -(1.0 - rng.random::<f64>()).ln() / sigma
@@ -58,7 +58,7 @@ impl SpectralThroughput {
         &mut self,
         scene: &RenderScene,
         d: DVec3,
-        rng: &mut Pcg64Mcg,
+        rng: &mut Sampler,
     ) -> DVec3 {
         let w = scene.phase[self.hero]
             .sample(d, [rng.random(), rng.random()])
@@ -116,7 +116,7 @@ pub(crate) fn continue_path(
     beta: &mut SpectralThroughput,
     depth: u32,
     config: &RenderConfig,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
 ) {
     if depth < config.max_depth_before_roulette {
         return;

@@ -2,9 +2,9 @@
 //! One sample per VRL of the double integral over both segments, with both phase functions, both transmittances
 //! and 1/d²; the pair of points is drawn by [`VrlSampling`].
 
+use crate::sampler::Sampler;
 use glam::DVec3;
 use rand::RngExt;
-use rand_pcg::Pcg64Mcg;
 
 use super::light_paths::LightPath;
 use super::segment::CameraSegment;
@@ -19,7 +19,7 @@ pub(crate) fn lit_by_vrls(
     seg: &CameraSegment,
     sigma_bar: f64,
     sampling: VrlSampling,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
 ) -> Rgb {
     let mut sum = Rgb::ZERO;
     let distance = Exponential::new(seg.t0, seg.t1, sigma_bar);
@@ -40,7 +40,7 @@ fn vrl_estimate(
     sigma_bar: f64,
     distance: Exponential,
     sampling: VrlSampling,
-    rng: &mut Pcg64Mcg,
+    rng: &mut Sampler,
 ) -> Option<Rgb> {
     let (o, d, t0, t1) = (seg.o, seg.d, seg.t0, seg.t1);
     let (u, pdf_u, s) = match sampling {
@@ -86,7 +86,7 @@ fn vrl_estimate(
 
 /// A point on the VRL: half the time with density ∝ 1/√(h² + v² sin²θ) (the distance to the camera line, Novák et
 /// al. 2012), half the time ∝ the VRL's transmittance. Returns (u, pdf).
-fn sample_on_vrl(p: &LightPath, o: DVec3, d: DVec3, sigma: f64, rng: &mut Pcg64Mcg) -> (f64, f64) {
+fn sample_on_vrl(p: &LightPath, o: DVec3, d: DVec3, sigma: f64, rng: &mut Sampler) -> (f64, f64) {
     let len = p.length;
     // Closest points of the two lines.
     let w = p.dir;

@@ -5,6 +5,7 @@
 
 use msnet_artifacts::scene::{LoadedScene, parse_scene, parse_scene_in};
 use msnet_render::{Accumulated, Method, MsSource, RenderConfig, RenderScene, Term, render};
+use msnet_table::grid::Grid;
 
 /// A fixture scene (`fixtures/scenes/NAME.json`) at `size` × `size` pixels.
 pub fn fixture(name: &str, size: u32) -> LoadedScene {
@@ -64,4 +65,20 @@ pub fn run(
         ..RenderConfig::default()
     };
     render(scene, ms, &config, &|_| {})
+}
+
+/// Pseudo-random networks of the paper's architecture on grid `g` (a smooth J for tests that need one).
+pub fn networks_on(g: &Grid, amplitude: f32, seed: u32) -> msnet_weights::CompactModel {
+    use msnet_weights::network::{ChannelNet, InputWarp, Normalization, PAPER_ARCHITECTURE};
+    let norm = Normalization {
+        warp: InputWarp::SignedSqrt,
+        input_min: [g.rho.min(), g.z.min(), g.theta.min(), g.phi.min()].map(|v| v as f32),
+        input_max: [g.rho.max(), g.z.max(), g.theta.max(), g.phi.max()].map(|v| v as f32),
+        output_shift: 0.02_f32.ln(),
+        output_scale: 0.5,
+    };
+    msnet_weights::CompactModel::new(std::array::from_fn(|c| {
+        ChannelNet::pseudo_random(PAPER_ARCHITECTURE, norm, amplitude, seed + c as u32)
+    }))
+    .unwrap()
 }

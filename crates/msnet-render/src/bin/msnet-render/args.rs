@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::{Parser, ValueEnum};
 use msnet_artifacts::sidecar::BoundaryCalibrationRecord;
+use msnet_render::sampler::Sequence;
 use msnet_render::{
     BoundaryModel, FirstFlight, IndirectEstimator, LowOrders, Method, MsSource, RenderConfig,
     RenderScene, SourceSampling, Term, VrlSampling,
@@ -231,6 +232,15 @@ pub(crate) struct Args {
     /// weighted 1/q (unbiased: the term costs q times as much and is about 1/q times as noisy per frame).
     #[arg(long, default_value_t = 1.0)]
     pub(crate) indirect_rate: f64,
+    /// Where each pixel's random draws come from: `sobol` (the default), the frame's point of an Owen-scrambled
+    /// Sobol sequence (one scramble per pixel), a window of its dimensions per estimator (the camera ray's, order
+    /// 3+'s entry samples, the indirect term's), which spreads the pixel jitter, the first distances and the
+    /// entry points evenly over the frames; `independent`, a PCG stream per pixel and frame. Unbiased either way;
+    /// with `sobol` the frames are not independent, so the variance files (and --block-stats) overstate the
+    /// error of the mean: statistical comparisons that take their error from the frames' spread want
+    /// `independent`.
+    #[arg(long, value_enum, default_value = "sobol")]
+    pub(crate) sampler: SamplerArg,
     /// Light samples through a dielectric sphere boundary: `on` connects each light to a point inside by its
     /// refracted path; `off` leaves the lights to the rays that leave the medium, as Mitsuba 3 does (for
     /// comparisons: a point light's light inside is then missing).
@@ -537,8 +547,19 @@ pub(crate) fn render_config(
                 samples: args.entry_samples.max(1),
             },
         },
+        sequence: match args.sampler {
+            SamplerArg::Independent => Sequence::Independent,
+            SamplerArg::Sobol => Sequence::Sobol,
+        },
         ..RenderConfig::default()
     })
+}
+
+/// The --sampler choices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum SamplerArg {
+    Independent,
+    Sobol,
 }
 
 /// A feature on or off.

@@ -131,6 +131,8 @@ fn run(mut args: Args) -> Result<()> {
             SourceSampling::LightPaths => "light".to_string(),
             SourceSampling::Camera { samples } => format!("camera x{samples}"),
         }),
+        sampler: (config.sequence == msnet_render::sampler::Sequence::Sobol)
+            .then(|| "sobol".to_string()),
         width: w,
         height: h,
         frames: acc.frames,

@@ -99,8 +99,8 @@ fn the_forward_lobe_and_the_cosine_rule_estimate_the_same_flux_from_a_plane() {
     );
     let estimate = |g: f64, seed: u64| {
         let scene = slab_over_a_floor(g);
-        let mut rng = Pcg64Mcg::seed_from_u64(seed);
-        let mut none = |_: DVec3, _: DVec3, _: usize, _: &mut Pcg64Mcg| Rgb::ZERO;
+        let mut rng = Sampler::seed_from_u64(seed);
+        let mut none = |_: DVec3, _: DVec3, _: usize, _: &mut Sampler| Rgb::ZERO;
         let count = 200_000;
         let (mut sum, mut sum_sq) = (Rgb::ZERO, Rgb::ZERO);
         for _ in 0..count {
