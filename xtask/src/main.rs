@@ -34,7 +34,7 @@ Tasks:
       --photons the table's photons (default quality: as many as 5e8 scattering events take, about
       360 000 in whole milk, 58 000 in lowfat milk), --grid the table's grid RHOxZxTHETAxPHI (default
       quality 32x50x16x8, paper 64x100x32x16),
-      --reference-spp each reference's samples per pixel (default quality 12288; --reference-seconds: each one's
+      --reference-spp each reference's samples per pixel (default quality 49152; --reference-seconds: each one's
       wall time instead). Every error is given raw, against the first reference, and noise-free, against the truth
       without the references' noise (DESIGN.md section 7); a row below the references' own noise is unresolved.
   gate [--out DIR]

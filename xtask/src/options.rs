@@ -55,11 +55,11 @@ pub fn quality(name: &str) -> Result<Quality> {
             table: TableWork::Events(5e8),
             iterations: None,
             size: 64,
-            // Two references of 12 288 frames each (about 70 s each on 2 cores): each one's own noise 0.013 on the
-            // default scene, below the best row's noise-free error (VRL + networks at 16 s, about 0.019), so every
-            // row of the default report is resolved (DESIGN.md §7). 4 096 frames (0.022) left the 16-s rows
-            // measuring the reference.
-            reference_spp: 12_288,
+            // Two references of 49 152 frames each (five to nine minutes each on 2 cores): each one's own noise
+            // about 0.007 on the default scene, below the best row's noise-free error (VRL + networks with the
+            // Sobol sampler at 16 s, about 0.011), so every row of the default report is resolved (DESIGN.md §7).
+            // 12 288 frames (0.013) left that row unresolved, as 4 096 (0.022) had left the 16-s rows before it.
+            reference_spp: 49_152,
             seconds: &[1.0, 4.0, 16.0],
             // At 64 frames the report's figure was mostly the renders' noise: lowfat milk's networks 0.0325 from
             // the full table's render on render seeds 7 and 8, of which 0.0262 noise and 0.0192 the networks'

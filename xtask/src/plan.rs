@@ -197,7 +197,7 @@ pub fn model_plan(loaded: &LoadedScene, chord: f64) -> String {
         );
     }
     format!(
-        "fast method: orders 1-2 by {low}{indirect}; order >= 3 with the boundary-aware image model ({shape}), sources: {sources}; exact first bounces K = 1 (msnet-render --exact-bounces K > 1 traces the first K bounces and takes the table from the K-th scattering vertex, but needs the light paths' sources, about 30x the camera-driven sources' cost per frame, and on the forward box, the scene it was meant for, moved order 3+ only from 1.155 / 1.135 / 1.118 of the path tracer's to 1.128 / 1.119 / 1.101 at K = 2, with K = 3 and 5 no better and 6-9x noisier). The paper's model (infinite medium, light-path sources, VRLs) is rendered as paper+network for comparison."
+        "fast method: orders 1-2 by {low}{indirect}; order >= 3 with the boundary-aware image model ({shape}), sources: {sources}; exact first bounces K = 1 (msnet-render --exact-bounces K > 1 traces the first K bounces and takes the table from the K-th scattering vertex, but needs the light paths' sources, about 30x the camera-driven sources' cost per frame, and on the forward box, the scene it was meant for, moved order 3+ only from 1.155 / 1.135 / 1.118 of the path tracer's to 1.128 / 1.119 / 1.101 at K = 2, with K = 3 and 5 no better and 6-9x noisier); every render but the gate's draws each pixel's random numbers from an Owen-scrambled Sobol sequence, a window of dimensions per estimator (msnet-render --sampler; on this scene at 4 s it took the networks' error from 0.037 to 0.022, path tracing's from 0.070 to 0.068). The paper's model (infinite medium, light-path sources, VRLs) is rendered as paper+network for comparison."
     )
 }
 
