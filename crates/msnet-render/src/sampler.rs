@@ -4,7 +4,7 @@
 //!
 //! - **independent**: a PCG stream, every draw independent of every other;
 //! - **sobol**: the frame's point of an Owen-scrambled Sobol sequence (Burley, "Practical Hash-based Owen
-//!   Scrambling", JCGT 2020, by the `sobol_burley` crate), one scramble per pixel. Its dimensions are split into
+//!   Scrambling", JCGT 2020, from the `sobol_burley` crate's parts), one scramble per pixel. Its dimensions are split into
 //!   [`Window`]s, one per estimator of the camera ray (the camera's, order ≥ 3's, the indirect term's): an
 //!   estimator enters its window and its draws are that window's coordinates in order, whatever the estimators
 //!   before it drew; draws past a window's end, and between windows, come from the PCG stream.
@@ -15,12 +15,20 @@
 //! independent draws stays unbiased: only the correlation between frames, and between the entry samples of a
 //! frame, changes. Over a pixel's frames, the early draws — the pixel jitter, the first
 //! distances, entry points and directions — fill their low-dimensional projections evenly, which is where a
-//! smooth integrand's error falls below Monte Carlo's. A draw is the Sobol coordinate's 23 bits (the crate's
-//! `f32`) followed by PCG bits, uniform within the coordinate's cell.
+//! smooth integrand's error falls below Monte Carlo's. A draw is the Sobol coordinate's 32 bits followed by 32 PCG
+//! bits, uniform within the coordinate's cell. The point is built from the crate's parts: the index shuffled once
+//! per point, four dimensions at a time.
 
 use rand::SeedableRng;
 use rand_core::{Infallible, TryRng};
 use rand_pcg::Pcg64Mcg;
+use sobol_burley::parts::{
+    Int4, hash, hash_int4, owen_scramble_int4_rev, owen_scramble_rev, sobol_int4_rev,
+};
+
+/// Keys that make the index shuffle and the dimensions' scrambles of one point independent hashes of its scramble.
+const SHUFFLE_KEY: u32 = 0x2c1b_3c6d;
+const DIMENSION_KEY: u32 = 0x297a_2d39;
 
 /// Which sequence a pixel's draws come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -38,7 +46,7 @@ pub struct Window {
     pub width: u32,
 }
 
-/// Windows start at a multiple of four dimensions (a set of `sobol_burley::sample_4d`).
+/// Windows start at a multiple of four dimensions (a set computed at once).
 ///
 /// The camera ray's window (the pixel jitter, then what its estimators draw until the next window), where every
 /// pixel's sampler starts.
@@ -86,9 +94,11 @@ struct SobolPoint {
     /// The next dimension drawn, and the end of the current window.
     dimension: u32,
     end: u32,
-    /// The point's coordinates in one set of four dimensions (`sobol_burley` computes four at once), and which
-    /// set (`u32::MAX`: none yet).
-    cached: [f32; 4],
+    /// The point's index shuffled by the scramble (bits reversed), shared by all its dimensions.
+    shuffled_rev: u32,
+    /// The point's coordinates in one set of four dimensions (computed four at once), as 32-bit fractions, and
+    /// which set (`u32::MAX`: none yet).
+    cached: [u32; 4],
     cached_set: u32,
 }
 
@@ -102,14 +112,22 @@ impl SobolPoint {
                 as u32;
         self.dimension = window.first;
         self.end = window.first + window.width;
+        self.shuffled_rev =
+            owen_scramble_rev(self.index.reverse_bits(), hash(self.scramble ^ SHUFFLE_KEY));
         self.cached_set = u32::MAX;
     }
 
-    /// The coordinate in the next dimension.
-    fn next(&mut self) -> f32 {
+    /// The coordinate in the next dimension, a 32-bit fraction of 1.
+    fn next(&mut self) -> u32 {
         let set = self.dimension / 4;
         if set != self.cached_set {
-            self.cached = sobol_burley::sample_4d(self.index, set, self.scramble);
+            let sobol = sobol_int4_rev(self.shuffled_rev, set);
+            // One nested uniform scramble per dimension, keyed by the point's scramble and the dimension.
+            let base = self.scramble.wrapping_mul(DIMENSION_KEY) ^ (4 * set);
+            let keys = Int4::from([base, base ^ 1, base ^ 2, base ^ 3]);
+            self.cached = owen_scramble_int4_rev(sobol, hash_int4(keys))
+                .reverse_bits()
+                .into();
             self.cached_set = set;
         }
         let u = self.cached[(self.dimension % 4) as usize];
@@ -133,7 +151,8 @@ impl Sampler {
                 scramble: 0,
                 dimension: 0,
                 end: 0,
-                cached: [0.0; 4],
+                shuffled_rev: 0,
+                cached: [0; 4],
                 cached_set: u32::MAX,
             };
             p.enter(CAMERA_WINDOW, frame as u64);
@@ -171,12 +190,8 @@ impl TryRng for Sampler {
     fn try_next_u64(&mut self) -> Result<u64, Infallible> {
         let bits = self.rng.try_next_u64()?;
         match &mut self.sobol {
-            Some(p) if p.dimension < p.end => {
-                let u = p.next();
-                // u is a multiple of 2⁻²³ in [0, 1): its 23 bits on top, uniform PCG bits below.
-                let cell = (f64::from(u) * f64::from(1u32 << 23)) as u64;
-                Ok((cell << 41) | (bits >> 23))
-            }
+            // The coordinate's 32 bits on top, uniform PCG bits below.
+            Some(p) if p.dimension < p.end => Ok((u64::from(p.next()) << 32) | (bits >> 32)),
             _ => Ok(bits),
         }
     }
