@@ -9,10 +9,13 @@
 //! - `order3_{table,network}_images`: the same with the default boundary model (one mirror source per query on
 //!   the sphere: two J evaluations and the tilted plane per query);
 //! - `order3_camera_{table,network}_{infinite,images}`: camera-driven sources, 256 entry samples per pixel
-//!   (a probe ray, a light connection and one query with its images each): entry samples per second.
+//!   (a probe ray, a light connection and one query with its images each): entry samples per second;
+//! - `sampler/{independent,sobol}`: a pixel's draws per second, 64 a pixel's frame (the camera's window, then
+//!   order 3+'s four entry samples of 8 draws each, as the fast method enters them).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use msnet_artifacts::scene::parse_scene;
+use msnet_render::sampler::{ORDER3_WINDOW, Sampler, Sequence};
 use msnet_render::{
     BoundaryModel, FirstFlight, Method, MsSource, RenderConfig, RenderScene, SourceSampling, TERMS,
     Term, render,
@@ -20,6 +23,7 @@ use msnet_render::{
 use msnet_table::boundary::ExtrapolationProfile;
 use msnet_table::grid::Grid;
 use msnet_weights::network::{ChannelNet, InputWarp, Normalization, PAPER_ARCHITECTURE};
+use rand::RngExt;
 
 const FIXTURE: &str = include_str!("../../../fixtures/scenes/milk-sphere.json");
 
@@ -153,6 +157,33 @@ fn bench(c: &mut Criterion) {
                 b.iter(|| render(&s, ms, &camera, &|_| {}))
             });
         }
+    }
+    g.finish();
+
+    let mut g = c.benchmark_group("sampler");
+    g.throughput(Throughput::Elements(64 * 1024));
+    for (name, sequence) in [
+        ("independent", Sequence::Independent),
+        ("sobol", Sequence::Sobol),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut sum = 0.0f64;
+                for pixel in 0..1024 {
+                    let mut rng = Sampler::for_pixel(sequence, 1, 17, pixel);
+                    for _ in 0..32 {
+                        sum += rng.random::<f64>();
+                    }
+                    for k in 0..4 {
+                        rng.enter(ORDER3_WINDOW, k, 4);
+                        for _ in 0..8 {
+                            sum += rng.random::<f64>();
+                        }
+                    }
+                }
+                sum
+            })
+        });
     }
     g.finish();
 }
