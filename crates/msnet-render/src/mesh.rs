@@ -4,9 +4,9 @@
 //! ray's origin moved next to the mesh so that rounding never culls a box the ray hits ([`primitives`]); a
 //! leaf's triangles are stored side by side and tested four at once in f64 by the watertight test of Woop,
 //! Benthin and Wald (JCGT 2013), so that no ray slips between two triangles through their shared edge. A ray
-//! goes down to the nearest child it enters; its other children wait on a stack. Every hit knows whether the ray enters or leaves the medium
-//! there (the sign of its direction against the outward normal): a mesh need not be convex, and a ray's
-//! intervals inside it are found one after the other, entering hit to leaving hit.
+//! goes down to the nearest child it enters; its other children wait on a stack. Every hit knows whether the ray
+//! enters or leaves the medium there (the sign of its direction against the outward normal): a mesh need not be
+//! convex, and a ray's intervals inside it are found one after the other, entering hit to leaving hit.
 
 use glam::DVec3;
 use msnet_artifacts::mesh::TriangleMesh;

@@ -4,20 +4,20 @@
 //!
 //! - **independent**: a PCG stream, every draw independent of every other;
 //! - **sobol**: the frame's point of an Owen-scrambled Sobol sequence (Burley, "Practical Hash-based Owen
-//!   Scrambling", JCGT 2020, from the `sobol_burley` crate's parts), one scramble per pixel. Its dimensions are split into
-//!   [`Window`]s, one per estimator of the camera ray (the camera's, order ≥ 3's, the indirect term's): an
-//!   estimator enters its window and its draws are that window's coordinates in order, whatever the estimators
-//!   before it drew; draws past a window's end, and between windows, come from the PCG stream.
+//!   Scrambling", JCGT 2020, built from the `sobol_burley` crate's parts), one scramble per pixel. Its dimensions
+//!   are split into [`Window`]s, one per estimator of the camera ray (the camera's, order ≥ 3's, the indirect
+//!   term's): an estimator enters its window and its draws are that window's coordinates in order, whatever the
+//!   estimators before it drew; draws past a window's end, and between windows, come from the PCG stream.
 //!
 //! Each coordinate of a scrambled Sobol point is uniform on [0, 1), and the coordinates of one point are
 //! independent over the scrambles; no coordinate is drawn twice in a frame (a window is entered once per sample,
 //! and the rays an estimator traces itself draw on in its window). So an estimator that is unbiased with
 //! independent draws stays unbiased: only the correlation between frames, and between the entry samples of a
-//! frame, changes. Over a pixel's frames, the early draws — the pixel jitter, the first
-//! distances, entry points and directions — fill their low-dimensional projections evenly, which is where a
-//! smooth integrand's error falls below Monte Carlo's. A draw is the Sobol coordinate's 32 bits followed by 32 PCG
-//! bits, uniform within the coordinate's cell. The point is built from the crate's parts: the index shuffled once
-//! per point, four dimensions at a time.
+//! frame, changes. Over a pixel's frames, the early draws — the pixel jitter, the first distances, entry points
+//! and directions — fill their low-dimensional projections evenly, which is where a smooth integrand's error
+//! falls below Monte Carlo's. A draw is the Sobol coordinate's 32 bits followed by 32 PCG bits, uniform within
+//! the coordinate's cell. The point is built from the crate's parts: its index shuffled once per point, four
+//! dimensions at a time.
 
 use rand::SeedableRng;
 use rand_core::{Infallible, TryRng};

@@ -273,20 +273,9 @@ fn the_calibrated_image_model_matches_the_path_tracer_in_thick_objects() {
 /// inside the grid, and the image is taken as zero outside it, for the table as for the networks).
 #[test]
 fn decoded_and_network_sources_apply_the_same_boundary_model() {
-    use msnet_weights::network::{ChannelNet, InputWarp, Normalization, PAPER_ARCHITECTURE};
     let (s, _) = fixture("milk-sphere", 12);
     let g = Grid::warped(6.0, -6.0, 6.0, [16, 24, 8, 4]);
-    let norm = Normalization {
-        warp: InputWarp::SignedSqrt,
-        input_min: [g.rho.min(), g.z.min(), g.theta.min(), g.phi.min()].map(|v| v as f32),
-        input_max: [g.rho.max(), g.z.max(), g.theta.max(), g.phi.max()].map(|v| v as f32),
-        output_shift: 0.02_f32.ln(),
-        output_scale: 0.5,
-    };
-    let model = msnet_weights::CompactModel::new(std::array::from_fn(|c| {
-        ChannelNet::pseudo_random(PAPER_ARCHITECTURE, norm, 0.0, 1 + c as u32)
-    }))
-    .unwrap();
+    let model = common::networks_on(&g, 0.0, 1);
     let decoded = MsSource::Table(Box::new(msnet_weights::decode_to_table(
         &model,
         &[g.clone(), g.clone(), g],
