@@ -6,6 +6,7 @@
 //! inward is turned outward. Sizes read from a file are checked against its length and the memory budget before
 //! anything of that size is allocated.
 
+mod convexity;
 mod files;
 mod procedural;
 #[cfg(test)]

@@ -335,6 +335,9 @@ pub struct ImageMeta {
     /// Where the pixels' draws came from (`sobol`), where not independent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sampler: Option<String>,
+    /// Whether the fast method gathered the medium's light that comes back to it, where the medium sees itself.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub returning_light: Option<bool>,
     pub width: usize,
     pub height: usize,
     pub frames: usize,

@@ -207,6 +207,9 @@ pub struct RenderConfig {
     pub indirect_rate: f64,
     /// Where each pixel's draws come from ([`crate::sampler`]).
     pub sequence: Sequence,
+    /// Whether the fast method estimates the light that leaves the medium and comes back to it without meeting
+    /// a surface (where it can: [`crate::scene::RenderScene::self_visible`]; `crate::integrator::returning`).
+    pub returning_light: bool,
 }
 
 /// How the fast method computes the indirect term (the light between the planes and the medium).
@@ -294,6 +297,7 @@ impl Default for RenderConfig {
             indirect: IndirectEstimator::Fast,
             indirect_rate: 1.0,
             sequence: Sequence::Independent,
+            returning_light: true,
         }
     }
 }

@@ -53,6 +53,9 @@ pub struct RenderScene {
     pub refracted_light_samples: bool,
     /// How far a ray that leaves a surface starts off it ([`crate::geometry::ray_offset`]).
     pub ray_offset: f64,
+    /// Whether light that leaves the medium can meet it again without a surface between: a mesh that is not
+    /// convex ([`msnet_artifacts::mesh::TriangleMesh::is_convex`]); a sphere or a box cannot.
+    pub self_visible: bool,
 }
 
 impl RenderScene {
@@ -103,6 +106,7 @@ impl RenderScene {
             ior: loaded.dielectric_ior(),
             refracted_light_samples: true,
             ray_offset,
+            self_visible: loaded.mesh.as_ref().is_some_and(|m| !m.is_convex()),
         }
     }
 

@@ -1,11 +1,13 @@
 //! The path tracer on a triangle-mesh boundary against the same shape in closed form: the unit sphere as 8 192
 //! triangles (`fixtures/meshes/sphere.obj`, 0.1 % of its volume short of the sphere's) renders every term as the
 //! analytic sphere does, within the two renders' standard errors; a coarse mesh of the same sphere does not, so
-//! the comparison can tell them apart.
+//! the comparison can tell them apart. Where a mesh sees itself, the fast method's camera walk stops where it
+//! comes back to the medium, and orders 1 and 2 stay the path tracer's.
 
 mod common;
 
-use msnet_render::{Method, MsSource, RenderScene, TERMS, Term};
+use msnet_render::{LowOrders, Method, MsSource, RenderConfig, RenderScene, TERMS, Term, render};
+use msnet_table::grid::Grid;
 
 const FRAMES: usize = 600;
 
@@ -61,4 +63,52 @@ fn the_path_tracer_renders_the_tessellated_sphere_as_the_analytic_sphere() {
         z > 10.0,
         "{term:?}: the coarse mesh is only {z:.2} standard errors off"
     );
+}
+
+/// On the blob (lit by a sphere light and the environment) and the torus, the fast method's camera walk for
+/// orders 1 and 2 ends where it comes back to the medium after a scattering, and the ray from there is traced
+/// on apart (`integrator::returning`), its emission past the medium counted by the walk. Orders 1 and 2 must
+/// stay the path tracer's: image sums within 4 standard errors (from the frames' spread). The same seed without
+/// the returning light gives another order 2, so the stop was taken.
+#[test]
+fn orders_1_and_2_stay_the_path_tracers_where_the_walk_stops_at_its_returns_to_the_medium() {
+    // A J for the order ≥ 3 machinery to exist; orders 1–2 do not use it.
+    let g = Grid::warped(10.0, -10.0, 10.0, [16, 24, 8, 4]);
+    let ms = MsSource::Network(Box::new(common::networks_on(&g, 0.3, 7)));
+    let terms = [Term::Order1, Term::Order2];
+    for (name, seed) in [("blob", 71), ("torus", 81)] {
+        let s = RenderScene::new(&common::fixture(name, 16));
+        assert!(s.self_visible, "{name} is not convex");
+        let pt = common::run(&s, Method::PathTrace, &terms, 4096, &MsSource::None, seed);
+        let fast = |returning_light| {
+            let config = RenderConfig {
+                method: Method::Fast,
+                terms: terms.to_vec(),
+                frames: 2048,
+                seed: seed + 1,
+                low_orders: LowOrders::Path,
+                returning_light,
+                ..RenderConfig::default()
+            };
+            render(&s, &ms, &config, &|_| {})
+        };
+        let (with, without) = (fast(true), fast(false));
+        for t in terms {
+            let (a, b, se) = common::image_sums(&pt, &with, t);
+            println!(
+                "{name}, {t:?}: path tracer {a:.5}, fast {b:.5} ± {se:.5} (z = {:+.2})",
+                (b - a) / se
+            );
+            assert!(
+                (a - b).abs() < 4.0 * se,
+                "{name}, {t:?}: {:.2} standard errors apart",
+                (b - a) / se
+            );
+        }
+        assert_ne!(
+            with.mean(Term::Order2),
+            without.mean(Term::Order2),
+            "{name}: no walk came back"
+        );
+    }
 }

@@ -143,3 +143,27 @@ fn obj_and_ply_files_load_placed_and_welded() {
     assert!(load_mesh(&obj, -1.0, [0.0; 3]).is_err());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn convex_meshes_are_told_from_concave_and_disconnected_ones() {
+    let (v, t) = tetrahedron();
+    assert!(check_mesh(v.clone(), t.clone()).unwrap().is_convex());
+    for level in 0..=5 {
+        assert!(
+            tessellated_sphere([1.0, 2.0, 3.0], 2.0, level).is_convex(),
+            "level {level}"
+        );
+    }
+    assert!(!torus([0.0; 3], 1.0, 0.4, 32, 16).is_convex());
+    assert!(!blob([0.0; 3], 1.0, 3).is_convex());
+    // Two tetrahedra apart: every edge convex, but light leaving one can reach the other.
+    let mut vertices = v.clone();
+    vertices.extend(v.iter().map(|p| [p[0] + 3.0, p[1], p[2]]));
+    let mut triangles = t.clone();
+    triangles.extend(t.iter().map(|f| f.map(|i| i + 4)));
+    assert!(!check_mesh(vertices, triangles).unwrap().is_convex());
+    // A dent: one vertex of the octahedron pushed in below its neighbours' plane.
+    let mut dented = tessellated_sphere([0.0; 3], 1.0, 0);
+    dented.vertices[4] = [0.0, 0.0, -0.2];
+    assert!(!dented.is_convex());
+}

@@ -16,7 +16,7 @@ use super::order3::{
     Emitters, Field, NetworkScratch, order3_from_entry_samples, order3_from_light_paths,
     order3_from_scattering_vertices,
 };
-use super::path::{PathLimits, walk};
+use super::path::{PathLimits, WalkStop, walk};
 use super::segment::{CameraSegment, camera_segments};
 use super::single::single_scattering;
 use super::surface::{add_direct_reflection, facing_normal};
@@ -44,6 +44,8 @@ pub(crate) struct FastFrame<'a> {
     pub sources: SourceSampling,
     /// The terms the configuration asks for (looked up once per frame, not per ray).
     pub want: PerTerm<bool>,
+    /// Whether the camera rays gather the medium's light that comes back to it ([`super::returning`]).
+    pub returning: bool,
 }
 
 /// Per-thread state of the fast method: buffers and the seconds spent per term.
@@ -182,14 +184,7 @@ impl FastFrame<'_> {
         );
         let segments = camera_segments(scene, o, d, t_surf);
         for (i, seg) in segments.iter().enumerate() {
-            self.low_orders(
-                (seg, i == 0),
-                want,
-                bounces,
-                rng,
-                &mut out,
-                &mut scratch.seconds,
-            );
+            self.low_orders((seg, i == 0), want, bounces, rng, &mut out, scratch);
             self.order3((seg, i == 0), want, bounces, rng, &mut out, scratch);
         }
         if want[Term::Indirect] && !scene.planes.is_empty() {
@@ -260,6 +255,7 @@ impl FastFrame<'_> {
                 wants,
                 max_scatterings: u32::MAX,
                 bounce_surfaces: false,
+                stop_at_reentry: false,
             };
             self.timed_walk(o, d, &limits, rng, &mut out, &mut scratch.seconds);
         }
@@ -279,7 +275,7 @@ impl FastFrame<'_> {
     }
 
     /// The path tracer's walk from (o, d) within `limits`, its terms added to `out` and its time split among them
-    /// by their shares of the light.
+    /// by their shares of the light; where it stopped.
     fn timed_walk(
         &self,
         o: DVec3,
@@ -288,9 +284,9 @@ impl FastFrame<'_> {
         rng: &mut Sampler,
         out: &mut PerTerm<Rgb>,
         seconds: &mut TermTimes,
-    ) {
+    ) -> Option<WalkStop> {
         let clock = seconds.start();
-        let (v, _) = walk(self.scene, o, d, self.config, limits, rng);
+        let (v, stop) = walk(self.scene, o, d, self.config, limits, rng);
         let total: f64 = TERMS
             .iter()
             .filter(|&&t| limits.wants[t])
@@ -306,6 +302,7 @@ impl FastFrame<'_> {
             };
             seconds.add(t, clock, share);
         }
+        stop
     }
 
     /// Orders 1 and 2 on the camera segment (`first`: the ray's first), by the configured estimator; rays that left a plane (`bounces` > 0)
@@ -318,9 +315,10 @@ impl FastFrame<'_> {
         bounces: u32,
         rng: &mut Sampler,
         out: &mut PerTerm<Rgb>,
-        seconds: &mut TermTimes,
+        scratch: &mut FastScratch,
     ) {
         let (scene, config) = (self.scene, self.config);
+        let seconds = &mut scratch.seconds;
         let sigma_bar = scene.mean_sigma_t();
         let estimator = if bounces > 0 {
             LowOrders::Path
@@ -344,13 +342,19 @@ impl FastFrame<'_> {
                 if !wants[Term::Order1] && !wants[Term::Order2] {
                     return;
                 }
+                // A camera ray's walk stops where it comes back to a medium that sees itself, and the light
+                // from there on is traced apart ([`super::returning`]).
                 let limits = PathLimits {
                     wants,
                     max_scatterings: u32::MAX,
                     bounce_surfaces: false,
+                    stop_at_reentry: self.returning && bounces == 0,
                 };
                 // The path's two scatterings are timed together; the time is split by the terms' shares.
-                self.timed_walk(seg.o, seg.d, &limits, rng, out, seconds);
+                let stop = self.timed_walk(seg.o, seg.d, &limits, rng, out, seconds);
+                if let Some(WalkStop::Reentry(r)) = stop {
+                    self.light_after_reentry(&r, want, rng, out, scratch);
+                }
             }
         }
     }
@@ -373,7 +377,16 @@ impl FastFrame<'_> {
         let sigma_bar = scene.mean_sigma_t();
         // The camera ray's first segment draws from the term's own window of the Sobol point.
         let window = (first && bounces == 0).then_some(ORDER3_WINDOW);
-        let (seconds, network) = (&mut scratch.seconds, &mut scratch.network);
+        let FastScratch {
+            network,
+            seconds,
+            nested,
+        } = scratch;
+        // Entry points of a camera ray gather the medium's light that comes back to it too.
+        let mut returning = |o: DVec3, w: DVec3, rng: &mut Sampler| -> Rgb {
+            let nested = nested.get_or_insert_with(Default::default);
+            self.returning_radiance(o, w, rng, nested)
+        };
         let exact_bounces = self.ms.is_precomputed() && config.exact_bounces > 1;
         let vrls = matches!(self.ms, MsSource::VrlAllOrders) || exact_bounces;
         timed(vrls, Term::Order3Plus, out, seconds, || {
@@ -408,7 +421,10 @@ impl FastFrame<'_> {
                     &field,
                     &self.profile,
                     (entry_samples(samples, bounces), window),
-                    Emitters::Lights,
+                    Emitters::Lights(
+                        (self.returning && bounces == 0)
+                            .then_some(&mut returning as &mut dyn FnMut(_, _, &mut Sampler) -> Rgb),
+                    ),
                     seg,
                     rng,
                     network,

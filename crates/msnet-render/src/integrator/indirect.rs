@@ -39,7 +39,7 @@ use rand::RngExt;
 
 use super::fast::{FastFrame, FastScratch, entry_samples};
 use super::order3::{Emitters, Field, order3_from_entry_samples};
-use super::path::{PathLimits, walk};
+use super::path::{PathLimits, WalkStop, walk};
 use super::segment::CameraSegment;
 use super::surface::{cosine_bounce, facing_normal};
 use crate::config::{MsSource, SourceSampling};
@@ -103,12 +103,13 @@ impl FastFrame<'_> {
                 WALK_SCATTERINGS
             },
             bounce_surfaces: false,
+            stop_at_reentry: false,
         };
         let mut v = Rgb::ZERO;
         if first {
             let (walked, stop) = walk(scene, seg.o, seg.d, self.config, &limits, rng);
             v += walked[Term::Indirect];
-            if let Some(stop) = stop.filter(|s| s.scatterings > 0) {
+            if let Some(WalkStop::Surface(stop)) = stop.filter(|s| s.scatterings() > 0) {
                 // The plane's light other than its reflection of the lights (that is in `walked`).
                 let r = self.reflected(stop.x, stop.n, stop.plane, bounces, rng, scratch);
                 v += stop.throughput * r;

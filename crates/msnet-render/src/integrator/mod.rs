@@ -16,6 +16,7 @@ pub mod indirect;
 pub mod light_paths;
 pub mod order3;
 pub mod path;
+pub mod returning;
 pub mod segment;
 pub mod single;
 pub mod surface;
@@ -95,6 +96,7 @@ pub fn render(
             ),
             sources: config.sources_for(scene),
             want: PerTerm::from_fn(|t| config.wants(t)),
+            returning: returning::gathers_returning_light(scene, ms, config),
         };
         acc.frame_seconds += setup.elapsed().as_secs_f64();
         let rows: Vec<(Vec<PerTerm<Rgb>>, PerTerm<f64>)> = (0..h)

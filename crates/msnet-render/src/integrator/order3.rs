@@ -25,7 +25,7 @@ use super::entry_points::{MAX_LIGHT_AXES, RadialProfile, sample_entry_point};
 use super::images::{ImagePlanes, SignedImages};
 use super::light_paths::LightPath;
 use super::segment::CameraSegment;
-use super::surface::{add_direct_reflection, facing_normal, gather_direction};
+use super::surface::{add_direct_reflection, cosine_bounce, facing_normal, gather_direction};
 use crate::config::MsSource;
 use crate::geometry::boundary_interval;
 use crate::interface::{fresnel_reflectance, refract};
@@ -156,10 +156,15 @@ fn order3_from_path_segments<'a>(
 /// reflection of the lights: the indirect term's recursion.
 pub(crate) type PlaneReflection<'a> = &'a mut dyn FnMut(DVec3, DVec3, usize, &mut Sampler) -> Rgb;
 
+/// The radiance the medium sends back along −ω to a point just outside its boundary (the point, ω): its light
+/// that comes back to it ([`super::returning`]).
+pub(crate) type ReturningLight<'a> = &'a mut dyn FnMut(DVec3, DVec3, &mut Sampler) -> Rgb;
+
 /// Where the light that enters the medium at an entry point comes from.
 pub(crate) enum Emitters<'a> {
-    /// The scene's lights, connected by a shadow ray (the order ≥ 3 term).
-    Lights,
+    /// The scene's lights, connected by a shadow ray (the order ≥ 3 term), and where given the medium's own light
+    /// that comes back to it, gathered by one cosine-weighted ray per entry point.
+    Lights(Option<ReturningLight<'a>>),
     /// The planes, gathered by one cosine-weighted ray per entry point (the part of the indirect term that
     /// scatters three times or more after its last surface bounce): their reflection of the lights, plus what
     /// the function gives for the rest of their light.
@@ -175,7 +180,8 @@ pub(crate) enum Emitters<'a> {
 /// L₃ ≈ (1/N) Σ T(t) σt³ F(p) J(x_t; p, ω_p, −ω_cam) / (pdf(t) pdf_A(p)).
 /// ```
 ///
-/// From the lights ([`Emitters::Lights`]) F = E cos θ_p per light. From the planes ([`Emitters::Planes`]) F is
+/// From the lights ([`Emitters::Lights`]) F = E cos θ_p per light, and the medium's returning light F ≈ π L(ω_i)
+/// along one cosine-weighted direction ω_i, ω_p = −ω_i. From the planes ([`Emitters::Planes`]) F is
 /// ∫ L_plane cos θ dω over the outer hemisphere, estimated by one cosine-weighted direction ω_i: F ≈ π L_plane(ω_i),
 /// with L_plane the plane's reflection of the lights (albedo/π Σ E cos), and ω_p = −ω_i. With a `window`, pair k
 /// draws from that window of the Sobol point for sample k of `samples` ([`crate::sampler`]).
@@ -217,7 +223,7 @@ pub(crate) fn order3_from_entry_samples(
             });
         };
         match &mut emitters {
-            Emitters::Lights => {
+            Emitters::Lights(returning) => {
                 for light in &scene.lights {
                     let Some(ls) = light.sample_from(outside, rng) else {
                         continue;
@@ -240,6 +246,14 @@ pub(crate) fn order3_from_entry_samples(
                             let t = 1.0 - fresnel_reflectance(cos, ior);
                             push(dir, ls.value * tr * (cos * t));
                         }
+                    }
+                }
+                // After the lights, whose draws keep their place in the sample's window.
+                if let Some(returning) = returning {
+                    let w = cosine_bounce(entry.normal, rng);
+                    let radiance = returning(outside, w, rng);
+                    if radiance != Rgb::ZERO {
+                        push(-w, radiance * std::f64::consts::PI);
                     }
                 }
             }
@@ -269,7 +283,7 @@ fn light_directions(
 ) -> ([DVec3; MAX_LIGHT_AXES], usize) {
     let mut dirs = [DVec3::ZERO; MAX_LIGHT_AXES];
     let mut count = 0;
-    if let Emitters::Lights = emitters {
+    if let Emitters::Lights(_) = emitters {
         for axis in scene.lights.iter().filter_map(|l| l.axis_from(x)) {
             if count < MAX_LIGHT_AXES && axis.is_finite() {
                 dirs[count] = axis;

@@ -25,6 +25,9 @@ pub(crate) struct PathLimits {
     pub max_scatterings: u32,
     /// Whether a surface hit continues the path (cosine bounce) or ends it after its direct reflection.
     pub bounce_surfaces: bool,
+    /// Whether the walk ends where, after a scattering, it comes back into an index-matched medium from outside
+    /// ([`WalkStop::Reentry`]), tracing one more flight after its last useful scattering to find out.
+    pub stop_at_reentry: bool,
 }
 
 impl PathLimits {
@@ -34,6 +37,7 @@ impl PathLimits {
             wants,
             max_scatterings: u32::MAX,
             bounce_surfaces: wants[Term::Indirect],
+            stop_at_reentry: false,
         }
     }
 
@@ -62,6 +66,35 @@ pub fn path_trace(
 ) -> PerTerm<Rgb> {
     let limits = PathLimits::for_terms(PerTerm::from_fn(|t| config.wants(t)));
     walk(scene, o, d, config, &limits, rng).0
+}
+
+/// Where a walk ended before roulette or its limits ended it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum WalkStop {
+    /// On a surface, for a walk that does not bounce.
+    Surface(SurfaceStop),
+    /// Back at the medium after leaving it, for a walk that stops at re-entries.
+    Reentry(Reentry),
+}
+
+impl WalkStop {
+    /// The medium scatterings before the stop.
+    pub fn scatterings(&self) -> u32 {
+        match self {
+            WalkStop::Surface(s) => s.scatterings,
+            WalkStop::Reentry(r) => r.scatterings,
+        }
+    }
+}
+
+/// Where a walk that stops at re-entries met the medium again: the ray (from the point where it left the medium)
+/// that is about to enter, the throughput up to there and the medium scatterings before.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Reentry {
+    pub o: DVec3,
+    pub d: DVec3,
+    pub throughput: Rgb,
+    pub scatterings: u32,
 }
 
 /// Where a walk that does not bounce off surfaces ended on one.
@@ -156,7 +189,7 @@ pub(super) fn cross_dielectric(
 }
 
 /// One path from (o, d) within `limits` (roulette from `config`): its contributions sorted by term, and where it
-/// stopped on a surface if `limits` does not bounce.
+/// stopped on a surface if `limits` does not bounce, or at the medium if it stops at re-entries.
 ///
 /// Area and environment lights are reached two ways, weighted by the balance heuristic: by the light's sample at
 /// each vertex, and by the next ray (phase or cosine sampled) meeting the light. Where the walk does not trace
@@ -170,7 +203,7 @@ pub(crate) fn walk(
     config: &RenderConfig,
     limits: &PathLimits,
     rng: &mut Sampler,
-) -> (PerTerm<Rgb>, Option<SurfaceStop>) {
+) -> (PerTerm<Rgb>, Option<WalkStop>) {
     let mut out = PerTerm::<Rgb>::default();
     // One hero channel samples the whole path; the other channels are weighted by path-level MIS.
     let mut beta = SpectralThroughput::start(rng);
@@ -188,6 +221,8 @@ pub(crate) fn walk(
     // the walk goes on from its last useful scattering to the next one, so that its ray finds that light (and the
     // rest, weighed against the light samples by the balance heuristic), and ends there.
     let seeks_light_after_last = scene.ior.is_some() && last_useful < u32::MAX;
+    // One flight more after the last useful scattering, to see whether the path leaves the medium and comes back.
+    let seeks_reentry = limits.stop_at_reentry && scene.ior.is_none();
     let mut from = RayOrigin::new(o, None, Term::Surface);
     // Every iteration moves the path on; 100 000 of them is a path that cannot end (a guard, never reached in tests).
     for depth in 0..100_000 {
@@ -199,6 +234,31 @@ pub(crate) fn walk(
         if let Some((t0, t1)) =
             boundary_interval(&scene.boundary, o, d).filter(|&(t0, _)| t0 < t_stop)
         {
+            if seeks_reentry && scatterings > 0 && t0 > 0.0 {
+                // Back at the medium from outside after a scattering. What this ray meets past the medium is
+                // the light that the last vertex's light sample is weighed against: counted here.
+                if scatterings < last_useful && surface.is_none() && limits.wants[from.term] {
+                    let radiance = match emitter {
+                        Some((_, i)) => scene.lights[i].radiance_toward(d),
+                        None => scene.environment().unwrap_or(Rgb::ZERO),
+                    };
+                    if radiance != Rgb::ZERO {
+                        let w =
+                            from.emission_weight(scene, emitter.map(|e| e.1), d, o + d * t_stop);
+                        let tr = scene
+                            .sigma_t
+                            .transmittance(scene.length_in_medium(o, d, t_stop));
+                        out[from.term] += (beta.value() * tr * radiance * w).finite_or_zero();
+                    }
+                }
+                let stop = Reentry {
+                    o,
+                    d,
+                    throughput: beta.value(),
+                    scatterings,
+                };
+                return (out, Some(WalkStop::Reentry(stop)));
+            }
             if let Some(ior) = scene.ior
                 && t0 > 0.0
             {
@@ -215,7 +275,7 @@ pub(crate) fn walk(
             let s = beta.free_flight(scene, rng);
             if t0 + s < t_end {
                 if scatterings >= limits.max_scatterings
-                    || (seeks_light_after_last && scatterings >= last_useful)
+                    || ((seeks_light_after_last || seeks_reentry) && scatterings >= last_useful)
                 {
                     break;
                 }
@@ -281,6 +341,10 @@ pub(crate) fn walk(
             }
         }
         if !scattered {
+            if seeks_reentry && scatterings >= last_useful {
+                // The flight after the last useful scattering left the medium for good.
+                break;
+            }
             if surface.is_none() {
                 // The ray ends on an area light or leaves to the environment.
                 let light = emitter.map(|e| e.1);
@@ -322,7 +386,7 @@ pub(crate) fn walk(
                     throughput: beta.value(),
                     scatterings,
                 };
-                return (out, Some(stop));
+                return (out, Some(WalkStop::Surface(stop)));
             }
             d = cosine_bounce(n, rng);
             from = RayOrigin::new(o, Some(bounce_pdf(n, d)), term);
@@ -330,7 +394,7 @@ pub(crate) fn walk(
             // The cosine-weighted pdf is the same for every channel.
             beta.step(plane.albedo, Rgb::ONE);
         }
-        if scatterings >= last_useful && !seeks_light_after_last {
+        if scatterings >= last_useful && !seeks_light_after_last && !seeks_reentry {
             break;
         }
         continue_path(&mut beta, depth, config, rng);

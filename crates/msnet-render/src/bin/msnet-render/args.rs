@@ -241,6 +241,12 @@ pub(crate) struct Args {
     /// `independent`.
     #[arg(long, value_enum, default_value = "sobol")]
     pub(crate) sampler: SamplerArg,
+    /// The fast method's estimate of the light that leaves the medium and comes back to it without meeting a
+    /// surface (across a torus's hole, between a blob's lobes): `on` gathers it at the camera walk's re-entries
+    /// and at the entry points; `off` leaves it out (for comparisons). Only a mesh that is not convex sees itself;
+    /// elsewhere the switch changes nothing and costs nothing.
+    #[arg(long, value_enum, default_value = "on")]
+    pub(crate) returning_light: Switch,
     /// Light samples through a dielectric sphere boundary: `on` connects each light to a point inside by its
     /// refracted path; `off` leaves the lights to the rays that leave the medium, as Mitsuba 3 does (for
     /// comparisons: a point light's light inside is then missing).
@@ -551,6 +557,7 @@ pub(crate) fn render_config(
             SamplerArg::Independent => Sequence::Independent,
             SamplerArg::Sobol => Sequence::Sobol,
         },
+        returning_light: args.returning_light == Switch::On,
         ..RenderConfig::default()
     })
 }

@@ -133,6 +133,9 @@ fn run(mut args: Args) -> Result<()> {
         }),
         sampler: (config.sequence == msnet_render::sampler::Sequence::Sobol)
             .then(|| "sobol".to_string()),
+        returning_light: (fast && ms.is_precomputed() && scene.self_visible).then(|| {
+            msnet_render::integrator::returning::gathers_returning_light(&scene, &ms, &config)
+        }),
         width: w,
         height: h,
         frames: acc.frames,
