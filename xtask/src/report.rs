@@ -7,6 +7,9 @@ use serde_json::{Value, json};
 
 use crate::plot::svg_plot;
 
+/// What the reports say the concave region is (`msnet_render::regions`).
+const CONCAVE_REGION: &str = "concave: where the medium sees itself, the pixel's ray entering where at least 10 % of the cosine-weighted outer hemisphere meets the medium, so that light leaves and comes back; it overlaps the others";
+
 pub struct Input<'a> {
     pub out: &'a Path,
     pub quality: &'a str,
@@ -194,17 +197,38 @@ pub fn write(i: &Input) -> Result<()> {
         .filter(|r| r["regions"]["interior"]["order3plus"].is_object())
         .collect();
     if !with_regions.is_empty() {
-        md.push_str("\n## Order 3+ against the path tracer's 3+, by region\n\nMean of the term over the region's pixels, fast method / path-traced reference (interior: the pixel's ray crosses ≥ 80 % of the longest chord; silhouette: ≤ 30 %). Above 1: the infinite-medium approximation adds light that a bounded medium loses through its boundary.\n\n| method | interior ratio | silhouette ratio | whole image, all terms: interior | silhouette |\n|---|---|---|---|---|\n");
+        let concave = with_regions
+            .iter()
+            .any(|r| r["regions"]["concave"].is_object());
+        let (what, header, rule) = if concave {
+            (
+                format!("; {CONCAVE_REGION}"),
+                " concave ratio | whole image, all terms: interior | silhouette | concave |",
+                "---|---|---|---|",
+            )
+        } else {
+            (
+                String::new(),
+                " whole image, all terms: interior | silhouette |",
+                "---|---|",
+            )
+        };
+        md.push_str(&format!("\n## Order 3+ against the path tracer's 3+, by region\n\nMean of the term over the region's pixels, fast method / path-traced reference (interior: the pixel's ray crosses ≥ 80 % of the longest chord; silhouette: ≤ 30 %{what}). Above 1: the infinite-medium approximation adds light that a bounded medium loses through its boundary.\n\n| method | interior ratio | silhouette ratio |{header}\n|---|---|---|{rule}\n"));
         for r in with_regions {
             let g = &r["regions"];
-            md.push_str(&format!(
-                "| {} | {:.3} | {:.3} | {:.3} | {:.3} |\n",
-                r["method"].as_str().unwrap_or("?"),
-                f(&g["interior"]["order3plus"]["ratio"]),
-                f(&g["silhouette"]["order3plus"]["ratio"]),
-                f(&g["interior"]["total"]["ratio"]),
-                f(&g["silhouette"]["total"]["ratio"])
-            ));
+            let cell = |region: &str, term: &str| format!(" {:.3} |", f(&g[region][term]["ratio"]));
+            let mut line = format!("| {} |", r["method"].as_str().unwrap_or("?"));
+            let mut order3: Vec<&str> = vec!["interior", "silhouette"];
+            if concave {
+                order3.push("concave");
+            }
+            for term in ["order3plus", "total"] {
+                for region in &order3 {
+                    line.push_str(&cell(region, term));
+                }
+            }
+            md.push_str(&line);
+            md.push('\n');
         }
     }
     md.push_str(&term_bias_section(i.out, &at_largest));
@@ -355,7 +379,15 @@ fn term_bias_section(out: &Path, rows: &[&Value]) -> String {
         "\n## Bias by term, channel and region\n\nEach term's mean, method / the path-traced references' own images of that term (the mean of both), per channel over the image and per region (interior: the pixel's ray crosses ≥ 80 % of the longest chord; silhouette: ≤ 30 %), at the largest budget, with the boundary model and the sources each method used. The ratios include each render's noise (compare the term's relative RMSE). For order 3+, above 1 is light that the bounded medium loses through its boundary and the model keeps; the indirect term is the light between the planes and the medium.\n\n",
     );
     md.push_str(&missing_terms(rows, &reference.terms));
-    md.push_str("| method | term | boundary model | sources | orders 1-2 / indirect | R | G | B | interior | silhouette |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    let concave = rows.iter().any(|r| r["regions"]["concave"].is_object());
+    if concave {
+        md.push_str(&format!("The {CONCAVE_REGION}.\n\n"));
+    }
+    md.push_str(&format!(
+        "| method | term | boundary model | sources | orders 1-2 / indirect | R | G | B | interior | silhouette |{}\n|---|---|---|---|---|---|---|---|---|---|{}\n",
+        if concave { " concave |" } else { "" },
+        if concave { "---|" } else { "" },
+    ));
     for r in rows.iter().filter(|r| r["method"] != "pt") {
         for term in BIAS_TERMS {
             let (Some(rgb), Some(ref_rgb)) = (
@@ -367,7 +399,7 @@ fn term_bias_section(out: &Path, rows: &[&Value]) -> String {
             let ratio = |c: usize| f(&rgb[c]) / ref_rgb[c];
             let g = &r["regions"];
             md.push_str(&format!(
-                "| {} | {term} | {} | {} | {} / {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |\n",
+                "| {} | {term} | {} | {} | {} / {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |{}\n",
                 r["method"].as_str().unwrap_or("?"),
                 r["ms-boundary"].as_str().unwrap_or("-"),
                 r["ms-sources"].as_str().unwrap_or("-"),
@@ -378,6 +410,11 @@ fn term_bias_section(out: &Path, rows: &[&Value]) -> String {
                 ratio(2),
                 f(&g["interior"][term]["ratio"]),
                 f(&g["silhouette"][term]["ratio"]),
+                if concave {
+                    format!(" {:.3} |", f(&g["concave"][term]["ratio"]))
+                } else {
+                    String::new()
+                },
             ));
         }
     }

@@ -10,7 +10,7 @@ use msnet_artifacts::sidecar::{NoiseFreeErrors, RatioRecord, RegionRecord};
 
 use crate::film::Accumulated;
 use crate::image::{noise_free_rmse, relative_rmse};
-use crate::regions::{Region, classify_pixels, region_mean};
+use crate::regions::{region_masks, region_mean};
 use crate::scene::RenderScene;
 use crate::terms::Term;
 
@@ -103,21 +103,21 @@ pub fn compare(
             (*t, acc.mean(*t), average(img, second))
         })
         .collect();
-    let pixels = classify_pixels(scene);
+    let masks = region_masks(scene);
     let ratio = |render: f64, reference: f64| RatioRecord {
         render,
         reference,
         ratio: Some(render / reference).filter(|r| r.is_finite()),
     };
     let mut regions = BTreeMap::new();
-    for region in [Region::Interior, Region::Silhouette] {
-        let (ours, count) = region_mean(total, &pixels, region);
-        let (theirs, _) = region_mean(&region_reference, &pixels, region);
+    for (region, mask) in &masks {
+        let (ours, count) = region_mean(total, mask);
+        let (theirs, _) = region_mean(&region_reference, mask);
         let mut ratios = BTreeMap::new();
         ratios.insert("total".to_string(), ratio(ours, theirs));
         for (t, render, reference) in &region_terms {
-            let (ours, _) = region_mean(render, &pixels, region);
-            let (theirs, _) = region_mean(reference, &pixels, region);
+            let (ours, _) = region_mean(render, mask);
+            let (theirs, _) = region_mean(reference, mask);
             ratios.insert(t.name().to_string(), ratio(ours, theirs));
         }
         regions.insert(

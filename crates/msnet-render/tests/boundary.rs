@@ -226,10 +226,14 @@ fn region_ratio(
     pt: &Accumulated,
     region: msnet_render::regions::Region,
 ) -> f64 {
-    use msnet_render::regions::{classify_pixels, region_mean};
-    let pixels = classify_pixels(s);
-    region_mean(&fast.mean(Term::Order3Plus), &pixels, region).0
-        / region_mean(&pt.mean(Term::Order3Plus), &pixels, region).0
+    use msnet_render::regions::{region_masks, region_mean};
+    let masks = region_masks(s);
+    let (_, mask) = masks
+        .iter()
+        .find(|(r, _)| *r == region)
+        .expect("the region");
+    region_mean(&fast.mean(Term::Order3Plus), mask).0
+        / region_mean(&pt.mean(Term::Order3Plus), mask).0
 }
 
 /// Thick objects (σt′ × diameter ≥ 5): the calibrated image model (the default: the tilted image on the sphere,

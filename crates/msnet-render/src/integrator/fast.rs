@@ -17,6 +17,7 @@ use super::order3::{
     order3_from_scattering_vertices,
 };
 use super::path::{PathLimits, WalkStop, walk};
+use super::returning::MEDIUM_TERMS;
 use super::segment::{CameraSegment, camera_segments};
 use super::single::single_scattering;
 use super::surface::{add_direct_reflection, facing_normal};
@@ -56,6 +57,9 @@ pub(crate) struct FastScratch {
     /// The buffers of the indirect term's rays off a plane that start while `network` holds a camera ray's
     /// sources (created on first use, then reused).
     pub nested: Option<Box<FastScratch>>,
+    /// The buffers of the rays that gather the medium's returning light for the indirect term's entry points,
+    /// which start while `nested` holds a ray off a plane.
+    pub returning: Option<Box<FastScratch>>,
 }
 
 /// Seconds spent per term, measured on the pixels whose `on` is set (a systematic sample: reading the clock
@@ -381,11 +385,12 @@ impl FastFrame<'_> {
             network,
             seconds,
             nested,
+            ..
         } = scratch;
         // Entry points of a camera ray gather the medium's light that comes back to it too.
         let mut returning = |o: DVec3, w: DVec3, rng: &mut Sampler| -> Rgb {
             let nested = nested.get_or_insert_with(Default::default);
-            self.returning_radiance(o, w, rng, nested)
+            self.returning_radiance(o, w, &MEDIUM_TERMS, rng, nested)
         };
         let exact_bounces = self.ms.is_precomputed() && config.exact_bounces > 1;
         let vrls = matches!(self.ms, MsSource::VrlAllOrders) || exact_bounces;

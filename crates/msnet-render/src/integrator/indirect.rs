@@ -40,6 +40,7 @@ use rand::RngExt;
 use super::fast::{FastFrame, FastScratch, entry_samples};
 use super::order3::{Emitters, Field, order3_from_entry_samples};
 use super::path::{PathLimits, WalkStop, walk};
+use super::returning::AFTER_PLANES;
 use super::segment::CameraSegment;
 use super::surface::{cosine_bounce, facing_normal};
 use crate::config::{MsSource, SourceSampling};
@@ -103,16 +104,21 @@ impl FastFrame<'_> {
                 WALK_SCATTERINGS
             },
             bounce_surfaces: false,
-            stop_at_reentry: false,
+            // A camera ray's walk stops where it comes back to a medium that sees itself ([`super::returning`]).
+            stop_at_reentry: self.returning && bounces == 0,
         };
         let mut v = Rgb::ZERO;
         if first {
             let (walked, stop) = walk(scene, seg.o, seg.d, self.config, &limits, rng);
             v += walked[Term::Indirect];
-            if let Some(WalkStop::Surface(stop)) = stop.filter(|s| s.scatterings() > 0) {
-                // The plane's light other than its reflection of the lights (that is in `walked`).
-                let r = self.reflected(stop.x, stop.n, stop.plane, bounces, rng, scratch);
-                v += stop.throughput * r;
+            match stop.filter(|s| s.scatterings() > 0) {
+                Some(WalkStop::Surface(stop)) => {
+                    // The plane's light other than its reflection of the lights (that is in `walked`).
+                    let r = self.reflected(stop.x, stop.n, stop.plane, bounces, rng, scratch);
+                    v += stop.throughput * r;
+                }
+                Some(WalkStop::Reentry(r)) => v += self.indirect_after_reentry(&r, rng, scratch),
+                None => {}
             }
         }
         if precomputed {
@@ -138,6 +144,11 @@ impl FastFrame<'_> {
                 }
                 self.reflected(y, n, i, bounces, rng, nested)
             };
+            // And the medium's light that comes back to it after a plane ([`super::returning`]).
+            let returning_scratch = scratch.returning.get_or_insert_with(Default::default);
+            let mut returning = |o: DVec3, w: DVec3, rng: &mut Sampler| -> Rgb {
+                self.returning_radiance(o, w, &AFTER_PLANES, rng, returning_scratch)
+            };
             v += order3_from_entry_samples(
                 &field,
                 &self.profile,
@@ -146,7 +157,11 @@ impl FastFrame<'_> {
                     samples,
                     (first && bounces == 0).then_some(PLANE_ENTRY_WINDOW),
                 ),
-                Emitters::Planes(&mut rest),
+                Emitters::Planes(
+                    &mut rest,
+                    (self.returning && bounces == 0)
+                        .then_some(&mut returning as &mut dyn FnMut(_, _, &mut Sampler) -> Rgb),
+                ),
                 seg,
                 rng,
                 &mut scratch.network,

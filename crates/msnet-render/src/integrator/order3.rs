@@ -167,8 +167,9 @@ pub(crate) enum Emitters<'a> {
     Lights(Option<ReturningLight<'a>>),
     /// The planes, gathered by one cosine-weighted ray per entry point (the part of the indirect term that
     /// scatters three times or more after its last surface bounce): their reflection of the lights, plus what
-    /// the function gives for the rest of their light.
-    Planes(PlaneReflection<'a>),
+    /// the function gives for the rest of their light; and where given the medium's light that comes back to
+    /// it after a plane, gathered by one more cosine-weighted ray.
+    Planes(PlaneReflection<'a>, Option<ReturningLight<'a>>),
 }
 
 /// The order ≥ 3 light along `seg` from entry points sampled around the camera segment (camera-driven sources,
@@ -257,11 +258,20 @@ pub(crate) fn order3_from_entry_samples(
                     }
                 }
             }
-            Emitters::Planes(rest) => {
+            Emitters::Planes(rest, returning) => {
+                // With the returning light, the directions in which the medium hides the plane are its.
+                let hidden = returning.is_some();
                 if let Some((to_plane, flux)) =
-                    plane_light(scene, (outside, entry.normal), x, &mut **rest, rng)
+                    plane_light(scene, (outside, entry.normal), x, &mut **rest, hidden, rng)
                 {
                     push(-to_plane, flux);
+                }
+                if let Some(returning) = returning {
+                    let w = cosine_bounce(entry.normal, rng);
+                    let radiance = returning(outside, w, rng);
+                    if radiance != Rgb::ZERO {
+                        push(-w, radiance * std::f64::consts::PI);
+                    }
                 }
             }
         }
@@ -298,17 +308,24 @@ fn light_directions(
 /// normal `n`), estimated along one direction ω, with the direction: π × the radiance the plane met along ω sends
 /// back along −ω (its reflection of the lights plus `rest`), for a cosine-weighted ω. In a forward-scattering
 /// medium ω comes from [`gather_direction`] with a lobe about the direction away from the receiver `x`, so that
-/// the light arriving along −ω travels toward x, where J is peaked.
+/// the light arriving along −ω travels toward x, where J is peaked. With `medium_hides`, a plane behind the medium
+/// along ω sends nothing (the returning light gathers it, through the medium).
 fn plane_light(
     scene: &RenderScene,
     (outside, n): (DVec3, DVec3),
     x: DVec3,
     rest: &mut dyn FnMut(DVec3, DVec3, usize, &mut Sampler) -> Rgb,
+    medium_hides: bool,
     rng: &mut Sampler,
 ) -> Option<(DVec3, Rgb)> {
     let axis = (outside - x).normalize_or(n);
     let (w, factor) = gather_direction(scene, n, &[axis], rng)?;
     let (t, i) = scene.nearest_surface(outside, w, f64::INFINITY)?;
+    if medium_hides
+        && boundary_interval(&scene.boundary, outside, w).is_some_and(|(t0, _)| t0 > 0.0 && t0 < t)
+    {
+        return None;
+    }
     let plane = scene.planes[i];
     let (y, facing) = (outside + w * t, facing_normal(&plane, w));
     let mut radiance = rest(y, facing, i, rng);

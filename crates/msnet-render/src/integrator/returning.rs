@@ -30,7 +30,7 @@ use crate::config::{Method, MsSource, RenderConfig};
 use crate::geometry::boundary_interval;
 use crate::sampler::Sampler;
 use crate::scene::{RenderScene, Rgb};
-use crate::terms::{PerTerm, Term};
+use crate::terms::{PerTerm, TERMS, Term};
 
 /// Whether a render gathers the medium's light that comes back to it: the fast method with J from a table or
 /// the networks, asked for ([`RenderConfig::returning_light`]), in an index-matched medium that sees itself.
@@ -44,12 +44,17 @@ pub fn gathers_returning_light(scene: &RenderScene, ms: &MsSource, config: &Rend
 
 /// The medium's terms of a ray traced on: what the light gathers after it comes back.
 fn medium_terms(order1: bool, rest: bool) -> PerTerm<bool> {
-    PerTerm::from_fn(|t| match t {
-        Term::Order1 => order1,
-        Term::Order2 | Term::Order3Plus => rest,
-        Term::Surface | Term::Indirect => false,
-    })
+    PerTerm([false, order1, rest, rest, false])
 }
+
+/// Every medium term without a surface bounce (orders 1, 2 and 3+): the light a camera ray's entry point gathers
+/// from the medium for the order ≥ 3 term.
+pub(super) const MEDIUM_TERMS: PerTerm<bool> = PerTerm([false, true, true, true, false]);
+/// The indirect term alone: what the indirect term's camera walk gathers where it comes back to the medium.
+pub(super) const INDIRECT_TERM: PerTerm<bool> = PerTerm([false, false, false, false, true]);
+/// The planes' light, seen directly or through the medium, and the medium's light after a plane: what the
+/// indirect term's entry points gather from a medium in front of them (a ray's surface term is a plane it sees).
+pub(super) const AFTER_PLANES: PerTerm<bool> = PerTerm([true, false, false, false, true]);
 
 impl FastFrame<'_> {
     /// Part (1) of the module docs: the light of the ray on which the camera walk came back to the medium after
@@ -74,19 +79,37 @@ impl FastFrame<'_> {
     }
 
     /// Part (2) of the module docs: the radiance that the medium sends back along −ω to the point `o` just
-    /// outside its boundary, every medium term of the fast method's ray (o, ω); zero where that ray does not
-    /// meet the medium.
+    /// outside its boundary, the sum of the fast method's `terms` of the ray (o, ω); zero where that ray does not
+    /// meet the medium first.
     pub(super) fn returning_radiance(
         &self,
         o: DVec3,
         w: DVec3,
+        terms: &PerTerm<bool>,
         rng: &mut Sampler,
         scratch: &mut FastScratch,
     ) -> Rgb {
-        if !boundary_interval(&self.scene.boundary, o, w).is_some_and(|(t0, _)| t0 > 0.0) {
+        let Some((t0, _)) =
+            boundary_interval(&self.scene.boundary, o, w).filter(|&(t0, _)| t0 > 0.0)
+        else {
+            return Rgb::ZERO;
+        };
+        if self.scene.nearest_surface(o, w, t0).is_some() {
             return Rgb::ZERO;
         }
-        let seen = self.trace(o, w, &medium_terms(true, true), 1, rng, scratch);
-        seen[Term::Order1] + seen[Term::Order2] + seen[Term::Order3Plus]
+        let seen = self.trace(o, w, terms, 1, rng, scratch);
+        TERMS.iter().filter(|&&t| terms[t]).map(|&t| seen[t]).sum()
+    }
+
+    /// Part (1) for the indirect term: the light from the planes on the ray on which the indirect term's camera
+    /// walk came back to the medium.
+    pub(super) fn indirect_after_reentry(
+        &self,
+        r: &Reentry,
+        rng: &mut Sampler,
+        scratch: &mut FastScratch,
+    ) -> Rgb {
+        let nested = scratch.nested.get_or_insert_with(Default::default);
+        r.throughput * self.trace(r.o, r.d, &INDIRECT_TERM, 1, rng, nested)[Term::Indirect]
     }
 }

@@ -104,7 +104,7 @@ fn the_forward_lobe_and_the_cosine_rule_estimate_the_same_flux_from_a_plane() {
         let count = 200_000;
         let (mut sum, mut sum_sq) = (Rgb::ZERO, Rgb::ZERO);
         for _ in 0..count {
-            let f = plane_light(&scene, (outside, n), x, &mut none, &mut rng)
+            let f = plane_light(&scene, (outside, n), x, &mut none, false, &mut rng)
                 .map_or(Rgb::ZERO, |(_, f)| f);
             sum += f;
             sum_sq += f * f;
