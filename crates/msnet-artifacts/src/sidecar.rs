@@ -262,7 +262,8 @@ pub struct RatioRecord {
     pub ratio: Option<f64>,
 }
 
-/// One image region (`image.json` `regions.NAME`): its pixel count, `total` and one entry per term.
+/// One image region (`image.json` `regions.NAME`, NAME `interior`, `silhouette`, and `concave` where the
+/// medium sees itself; `msnet_render::regions`): its pixel count, `total` and one entry per term.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub struct RegionRecord {

@@ -17,6 +17,12 @@
 //!    along it, with J and the boundary model from the entry point to the camera segment (three scatterings or
 //!    more after the re-entry).
 //!
+//! The indirect term (a plane bounce somewhere on the path) is split alike: its camera walk
+//! ([`super::indirect`]) stops where it comes back and the ray is traced on for its indirect light; its entry
+//! points gather, besides the planes they see, the planes seen through the medium and the medium's light after
+//! a plane along one more cosine-weighted direction ([`AFTER_PLANES`]), and leave to that gather the
+//! directions in which the medium hides a plane.
+//!
 //! The rays traced on take one entry point each and no returning light of their own: a path that leaves and
 //! comes back twice keeps its first return only.
 //!
