@@ -50,7 +50,8 @@ ref = [(a + b) / 2 for a, b in zip(*ref)]
 for switch in ["on", "off"]:
     j = json.load(open(f"{out}/order3-{switch}.json"))
     rgb = " / ".join(f"{m / r:.3f}" for m, r in zip(j["terms"]["order3plus"]["mean-rgb"], ref))
-    regions = ", ".join(f"{k} {v['order3plus']['ratio']:.3f}" for k, v in j["regions"].items())
+    regions = ", ".join(f"{k} {v['order3plus']['ratio']:.3f} ({v['pixels']} pixels)" if v["pixels"] else f"{k}: no pixels"
+                        for k, v in j["regions"].items())
     print(f"order 3+, fast / path tracer, returning light {switch}: R / G / B {rgb}; {regions}")
 for name in ["pt4", "fast4-on", "fast4-off", "pt16", "fast16-on", "fast16-off"]:
     j = json.load(open(f"{out}/{name}.json"))
