@@ -16,15 +16,7 @@ cargo build --release -q -p msnet-render --bin msnet-render -p msnet-table --bin
 render=$root/target/release/msnet-render
 mkdir -p "$out"
 scene=$out/scene.json
-python3 - "$source_scene" "$scene" "$size" <<'PY'
-import json, os, sys
-s = json.load(open(sys.argv[1]))
-s["camera"]["width"] = s["camera"]["height"] = int(sys.argv[3])
-b = s["medium"]["boundary"]
-if "file" in b:
-    b["file"] = os.path.join(os.path.dirname(os.path.abspath(sys.argv[1])), b["file"])
-json.dump(s, open(sys.argv[2], "w"))
-PY
+"$root/docs/measurements/scene-at-size.py" "$source_scene" "$scene" "$size"
 [ -f "$out/table/table.json" ] || "$root/target/release/msnet-precompute" --scene "$scene" --out "$out/table" --events 5e8
 for seed in 1 2; do
   [ -f "$out/ref$seed.json" ] ||
