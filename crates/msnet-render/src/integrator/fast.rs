@@ -151,8 +151,9 @@ impl FastFrame<'_> {
         self.trace(o, d, &self.want, 0, rng, scratch)
     }
 
-    /// The `want`ed terms for the ray (o, d), which has already bounced off `bounces` planes (0 for a camera ray;
-    /// the indirect term traces the rays that leave a plane with every term wanted).
+    /// The `want`ed terms for the ray (o, d), traced on after `bounces` plane bounces or returns to the medium (0
+    /// for a camera ray; the indirect term traces the rays that leave a plane with every term wanted, the
+    /// returning light those that come back to the medium, [`super::returning`]).
     pub(super) fn trace(
         &self,
         o: DVec3,
@@ -352,12 +353,12 @@ impl FastFrame<'_> {
                     wants,
                     max_scatterings: u32::MAX,
                     bounce_surfaces: false,
-                    stop_at_reentry: self.returning && bounces == 0,
+                    stop_at_reentry: self.gathers_returning(bounces),
                 };
                 // The path's two scatterings are timed together; the time is split by the terms' shares.
                 let stop = self.timed_walk(seg.o, seg.d, &limits, rng, out, seconds);
                 if let Some(WalkStop::Reentry(r)) = stop {
-                    self.light_after_reentry(&r, want, rng, out, scratch);
+                    self.light_after_reentry(&r, want, bounces, rng, out, scratch);
                 }
             }
         }
@@ -390,7 +391,7 @@ impl FastFrame<'_> {
         // Entry points of a camera ray gather the medium's light that comes back to it too.
         let mut returning = |o: DVec3, w: DVec3, rng: &mut Sampler| -> Rgb {
             let nested = nested.get_or_insert_with(Default::default);
-            self.returning_radiance(o, w, &MEDIUM_TERMS, rng, nested)
+            self.returning_radiance(o, w, &MEDIUM_TERMS, bounces, rng, nested)
         };
         let exact_bounces = self.ms.is_precomputed() && config.exact_bounces > 1;
         let vrls = matches!(self.ms, MsSource::VrlAllOrders) || exact_bounces;
@@ -427,7 +428,7 @@ impl FastFrame<'_> {
                     &self.profile,
                     (entry_samples(samples, bounces), window),
                     Emitters::Lights(
-                        (self.returning && bounces == 0)
+                        self.gathers_returning(bounces)
                             .then_some(&mut returning as &mut dyn FnMut(_, _, &mut Sampler) -> Rgb),
                     ),
                     seg,

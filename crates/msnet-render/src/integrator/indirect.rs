@@ -105,7 +105,7 @@ impl FastFrame<'_> {
             },
             bounce_surfaces: false,
             // A camera ray's walk stops where it comes back to a medium that sees itself ([`super::returning`]).
-            stop_at_reentry: self.returning && bounces == 0,
+            stop_at_reentry: self.gathers_returning(bounces),
         };
         let mut v = Rgb::ZERO;
         if first {
@@ -117,7 +117,9 @@ impl FastFrame<'_> {
                     let r = self.reflected(stop.x, stop.n, stop.plane, bounces, rng, scratch);
                     v += stop.throughput * r;
                 }
-                Some(WalkStop::Reentry(r)) => v += self.indirect_after_reentry(&r, rng, scratch),
+                Some(WalkStop::Reentry(r)) => {
+                    v += self.indirect_after_reentry(&r, bounces, rng, scratch)
+                }
                 None => {}
             }
         }
@@ -147,7 +149,7 @@ impl FastFrame<'_> {
             // And the medium's light that comes back to it after a plane ([`super::returning`]).
             let returning_scratch = scratch.returning.get_or_insert_with(Default::default);
             let mut returning = |o: DVec3, w: DVec3, rng: &mut Sampler| -> Rgb {
-                self.returning_radiance(o, w, &AFTER_PLANES, rng, returning_scratch)
+                self.returning_radiance(o, w, &AFTER_PLANES, bounces, rng, returning_scratch)
             };
             v += order3_from_entry_samples(
                 &field,
@@ -159,7 +161,7 @@ impl FastFrame<'_> {
                 ),
                 Emitters::Planes(
                     &mut rest,
-                    (self.returning && bounces == 0)
+                    self.gathers_returning(bounces)
                         .then_some(&mut returning as &mut dyn FnMut(_, _, &mut Sampler) -> Rgb),
                 ),
                 seg,

@@ -23,8 +23,10 @@
 //! a plane along one more cosine-weighted direction ([`AFTER_PLANES`]), and leave to that gather the
 //! directions in which the medium hides a plane.
 //!
-//! The rays traced on take one entry point each and no returning light of their own: a path that leaves and
-//! comes back twice keeps its first return only.
+//! The rays traced on take one entry point each, and gather the returning light of their own once more
+//! ([`RETURNS`]): a path keeps its first two returns to the medium. On the thick torus (networks, 30 s each)
+//! one return left order 3+ at 0.948 of the path tracer's in the concave region, two 0.977 at the same cost,
+//! three 0.982 at 10 % fewer frames.
 //!
 //! [`Emitters::Lights`]: super::order3::Emitters::Lights
 
@@ -62,13 +64,23 @@ pub(super) const INDIRECT_TERM: PerTerm<bool> = PerTerm([false, false, false, fa
 /// indirect term's entry points gather from a medium in front of them (a ray's surface term is a plane it sees).
 pub(super) const AFTER_PLANES: PerTerm<bool> = PerTerm([true, false, false, false, true]);
 
+/// Rays traced on, for plane bounces or returns, after which a ray gathers no returning light of its own: a path
+/// keeps its first two returns to the medium.
+pub(super) const RETURNS: u32 = 2;
+
 impl FastFrame<'_> {
+    /// Whether a ray after `bounces` rays traced on gathers the returning light.
+    pub(super) fn gathers_returning(&self, bounces: u32) -> bool {
+        self.returning && bounces < RETURNS
+    }
+
     /// Part (1) of the module docs: the light of the ray on which the camera walk came back to the medium after
     /// `r.scatterings` (1 or 2) scatterings, added to the `want`ed terms of `out` by the path's order.
     pub(super) fn light_after_reentry(
         &self,
         r: &Reentry,
         want: &PerTerm<bool>,
+        bounces: u32,
         rng: &mut Sampler,
         out: &mut PerTerm<Rgb>,
         scratch: &mut FastScratch,
@@ -78,7 +90,7 @@ impl FastFrame<'_> {
         let inner = medium_terms(want[first], want[Term::Order3Plus]);
         let clock = scratch.seconds.start();
         let nested = scratch.nested.get_or_insert_with(Default::default);
-        let seen = self.trace(r.o, r.d, &inner, 1, rng, nested);
+        let seen = self.trace(r.o, r.d, &inner, bounces + 1, rng, nested);
         out[first] += r.throughput * seen[Term::Order1];
         out[Term::Order3Plus] += r.throughput * (seen[Term::Order2] + seen[Term::Order3Plus]);
         scratch.seconds.add(Term::Order3Plus, clock, 1.0);
@@ -92,6 +104,7 @@ impl FastFrame<'_> {
         o: DVec3,
         w: DVec3,
         terms: &PerTerm<bool>,
+        bounces: u32,
         rng: &mut Sampler,
         scratch: &mut FastScratch,
     ) -> Rgb {
@@ -103,7 +116,7 @@ impl FastFrame<'_> {
         if self.scene.nearest_surface(o, w, t0).is_some() {
             return Rgb::ZERO;
         }
-        let seen = self.trace(o, w, terms, 1, rng, scratch);
+        let seen = self.trace(o, w, terms, bounces + 1, rng, scratch);
         TERMS.iter().filter(|&&t| terms[t]).map(|&t| seen[t]).sum()
     }
 
@@ -112,10 +125,12 @@ impl FastFrame<'_> {
     pub(super) fn indirect_after_reentry(
         &self,
         r: &Reentry,
+        bounces: u32,
         rng: &mut Sampler,
         scratch: &mut FastScratch,
     ) -> Rgb {
         let nested = scratch.nested.get_or_insert_with(Default::default);
-        r.throughput * self.trace(r.o, r.d, &INDIRECT_TERM, 1, rng, nested)[Term::Indirect]
+        r.throughput
+            * self.trace(r.o, r.d, &INDIRECT_TERM, bounces + 1, rng, nested)[Term::Indirect]
     }
 }
