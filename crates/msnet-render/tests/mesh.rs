@@ -2,10 +2,11 @@
 //! triangles (`fixtures/meshes/sphere.obj`, 0.1 % of its volume short of the sphere's) renders every term as the
 //! analytic sphere does, within the two renders' standard errors; a coarse mesh of the same sphere does not, so
 //! the comparison can tell them apart. Where a mesh sees itself, the fast method's camera walk stops where it
-//! comes back to the medium, and orders 1 and 2 stay the path tracer's.
+//! comes back to the medium, and orders 1 and 2 stay the path tracer's; its concave region is where it does.
 
 mod common;
 
+use glam::DVec3;
 use msnet_render::{LowOrders, Method, MsSource, RenderConfig, RenderScene, TERMS, Term, render};
 use msnet_table::grid::Grid;
 
@@ -111,4 +112,46 @@ fn orders_1_and_2_stay_the_path_tracers_where_the_walk_stops_at_its_returns_to_t
             "{name}: no walk came back"
         );
     }
+}
+
+/// The concave region is where the boundary the camera sees sees the medium: none on a sphere (analytic or
+/// tessellated), and on the torus only points of the tube's inner half (nearer the axis than the tube's centre
+/// circle), where the hole is.
+#[test]
+fn the_concave_region_is_the_torus_inner_half() {
+    use msnet_render::regions::concave_pixels;
+    for convex in ["milk-sphere", "mesh-sphere"] {
+        let s = RenderScene::new(&common::fixture(convex, 24));
+        assert!(!s.self_visible);
+        assert!(!concave_pixels(&s).contains(&true), "{convex}");
+    }
+    let loaded = common::fixture("torus", 32);
+    let s = RenderScene::new(&loaded);
+    let (lo, hi) = loaded.mesh.as_ref().unwrap().bounds();
+    // The torus's axis is its bounding box's thinnest side; the tube's radius is half of it.
+    let extent: [f64; 3] = std::array::from_fn(|k| hi[k] - lo[k]);
+    let axis = (0..3)
+        .min_by(|&a, &b| extent[a].total_cmp(&extent[b]))
+        .unwrap();
+    let centre = DVec3::from(std::array::from_fn(|k| 0.5 * (lo[k] + hi[k])));
+    let minor = 0.5 * extent[axis];
+    let major = 0.5 * extent[(axis + 1) % 3] - minor;
+    let concave = concave_pixels(&s);
+    let mut count = 0;
+    for (k, _) in concave.iter().enumerate().filter(|(_, c)| **c) {
+        let d = s
+            .camera
+            .direction((k % 32) as f64 + 0.5, (k / 32) as f64 + 0.5);
+        let (t0, _) =
+            msnet_render::geometry::boundary_interval(&s.boundary, s.camera.origin, d).unwrap();
+        let mut r = s.camera.origin + d * t0 - centre;
+        r[axis] = 0.0;
+        assert!(
+            r.length() < major,
+            "pixel {k}: {} from the axis, the tube's centre {major}",
+            r.length()
+        );
+        count += 1;
+    }
+    assert!(count > 10, "{count} concave pixels");
 }

@@ -330,48 +330,6 @@ fn regions_split_the_sphere_into_interior_and_silhouette() {
     assert!(min_interior > max_silhouette);
 }
 
-/// The concave region is where the boundary the camera sees sees the medium: none on a sphere (analytic or
-/// tessellated), and on the torus only points of the tube's inner half (nearer the axis than the tube's centre
-/// circle), where the hole is.
-#[test]
-fn the_concave_region_is_the_torus_inner_half() {
-    use msnet_render::regions::concave_pixels;
-    for convex in ["milk-sphere", "mesh-sphere"] {
-        let s = fixture(convex, 24);
-        assert!(!s.self_visible);
-        assert!(!concave_pixels(&s).contains(&true), "{convex}");
-    }
-    let loaded = common::fixture("torus", 32);
-    let s = RenderScene::new(&loaded);
-    let (lo, hi) = loaded.mesh.as_ref().unwrap().bounds();
-    // The torus's axis is its bounding box's thinnest side; the tube's radius is half of it.
-    let extent: [f64; 3] = std::array::from_fn(|k| hi[k] - lo[k]);
-    let axis = (0..3)
-        .min_by(|&a, &b| extent[a].total_cmp(&extent[b]))
-        .unwrap();
-    let centre = DVec3::from(std::array::from_fn(|k| 0.5 * (lo[k] + hi[k])));
-    let minor = 0.5 * extent[axis];
-    let major = 0.5 * extent[(axis + 1) % 3] - minor;
-    let concave = concave_pixels(&s);
-    let mut count = 0;
-    for (k, _) in concave.iter().enumerate().filter(|(_, c)| **c) {
-        let d = s
-            .camera
-            .direction((k % 32) as f64 + 0.5, (k / 32) as f64 + 0.5);
-        let (t0, _) =
-            msnet_render::geometry::boundary_interval(&s.boundary, s.camera.origin, d).unwrap();
-        let mut r = s.camera.origin + d * t0 - centre;
-        r[axis] = 0.0;
-        assert!(
-            r.length() < major,
-            "pixel {k}: {} from the axis, the tube's centre {major}",
-            r.length()
-        );
-        count += 1;
-    }
-    assert!(count > 10, "{count} concave pixels");
-}
-
 /// A fixture scene at a reduced size.
 fn fixture(name: &str, size: u32) -> RenderScene {
     RenderScene::new(&common::fixture(name, size))
