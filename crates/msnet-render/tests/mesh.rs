@@ -73,7 +73,7 @@ fn the_path_tracer_renders_the_tessellated_sphere_as_the_analytic_sphere() {
 /// the returning light gives another order 2, so the stop was taken.
 #[test]
 fn orders_1_and_2_stay_the_path_tracers_where_the_walk_stops_at_its_returns_to_the_medium() {
-    // A J for the order ≥ 3 machinery to exist; orders 1–2 do not use it.
+    // A J for the order ≥ 3 term; orders 1–2 do not use it.
     let g = Grid::warped(10.0, -10.0, 10.0, [16, 24, 8, 4]);
     let ms = MsSource::Network(Box::new(common::networks_on(&g, 0.3, 7)));
     let terms = [Term::Order1, Term::Order2];
@@ -81,10 +81,11 @@ fn orders_1_and_2_stay_the_path_tracers_where_the_walk_stops_at_its_returns_to_t
         let s = RenderScene::new(&common::fixture(name, 16));
         assert!(s.self_visible, "{name} is not convex");
         let pt = common::run(&s, Method::PathTrace, &terms, 4096, &MsSource::None, seed);
+        // With order 3+ asked for, which is what the walk's stops serve.
         let fast = |returning_light| {
             let config = RenderConfig {
                 method: Method::Fast,
-                terms: terms.to_vec(),
+                terms: vec![Term::Order1, Term::Order2, Term::Order3Plus],
                 frames: 2048,
                 seed: seed + 1,
                 low_orders: LowOrders::Path,

@@ -323,6 +323,9 @@ impl FastFrame<'_> {
         scratch: &mut FastScratch,
     ) {
         let (scene, config) = (self.scene, self.config);
+        // The walk also finds where a path comes back to the medium after one or two scatterings, for order 3+
+        // ([`super::returning`]): a camera ray's walk stops there and the light from there on is traced apart.
+        let returning = first && want[Term::Order3Plus] && self.gathers_returning(bounces);
         let seconds = &mut scratch.seconds;
         let sigma_bar = scene.mean_sigma_t();
         let estimator = if bounces > 0 {
@@ -338,22 +341,34 @@ impl FastFrame<'_> {
                 timed(want[Term::Order2], Term::Order2, out, seconds, || {
                     lit_by_vrls(scene, self.paths, seg, sigma_bar, config.vrl_sampling, rng)
                 });
+                if returning {
+                    // A walk that adds nothing itself (the VRLs have orders 1–2), for the returns alone.
+                    let limits = PathLimits {
+                        wants: PerTerm::default(),
+                        max_scatterings: u32::MAX,
+                        bounce_surfaces: false,
+                        stop_at_reentry: true,
+                    };
+                    let stop = self.timed_walk(seg.o, seg.d, &limits, rng, out, seconds);
+                    if let Some(WalkStop::Reentry(r)) = stop {
+                        let only = PerTerm::from_fn(|t| t == Term::Order3Plus);
+                        self.light_after_reentry(&r, &only, bounces, rng, out, scratch);
+                    }
+                }
             }
             // The walk follows the camera ray through all of its segments: once, from the first.
             LowOrders::Path if !first => {}
             LowOrders::Path => {
                 let wants =
                     PerTerm::from_fn(|t| matches!(t, Term::Order1 | Term::Order2) && want[t]);
-                if !wants[Term::Order1] && !wants[Term::Order2] {
+                if !wants[Term::Order1] && !wants[Term::Order2] && !returning {
                     return;
                 }
-                // A camera ray's walk stops where it comes back to a medium that sees itself, and the light
-                // from there on is traced apart ([`super::returning`]).
                 let limits = PathLimits {
                     wants,
                     max_scatterings: u32::MAX,
                     bounce_surfaces: false,
-                    stop_at_reentry: self.gathers_returning(bounces),
+                    stop_at_reentry: returning,
                 };
                 // The path's two scatterings are timed together; the time is split by the terms' shares.
                 let stop = self.timed_walk(seg.o, seg.d, &limits, rng, out, seconds);

@@ -42,9 +42,10 @@ impl PathLimits {
     }
 
     /// The last medium scattering that can still reach a wanted term (order 1 only needs one scattering).
+    /// A walk that stops at re-entries needs its two scatterings to find them, whatever it adds itself.
     fn last_useful_scattering(&self) -> u32 {
         let w = &self.wants;
-        if w[Term::Order3Plus] || w[Term::Indirect] {
+        let own = if w[Term::Order3Plus] || w[Term::Indirect] {
             u32::MAX
         } else if w[Term::Order2] {
             2
@@ -52,6 +53,11 @@ impl PathLimits {
             1
         } else {
             0
+        };
+        if self.stop_at_reentry {
+            own.max(2)
+        } else {
+            own
         }
     }
 }
