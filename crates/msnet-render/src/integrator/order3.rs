@@ -250,12 +250,8 @@ pub(crate) fn order3_from_entry_samples(
                     }
                 }
                 // After the lights, whose draws keep their place in the sample's window.
-                if let Some(returning) = returning {
-                    let w = cosine_bounce(entry.normal, rng);
-                    let radiance = returning(outside, w, rng);
-                    if radiance != Rgb::ZERO {
-                        push(-w, radiance * std::f64::consts::PI);
-                    }
+                if let Some((dir, flux)) = returning_flux(returning, (outside, entry.normal), rng) {
+                    push(dir, flux);
                 }
             }
             Emitters::Planes(rest, returning) => {
@@ -266,12 +262,8 @@ pub(crate) fn order3_from_entry_samples(
                 {
                     push(-to_plane, flux);
                 }
-                if let Some(returning) = returning {
-                    let w = cosine_bounce(entry.normal, rng);
-                    let radiance = returning(outside, w, rng);
-                    if radiance != Rgb::ZERO {
-                        push(-w, radiance * std::f64::consts::PI);
-                    }
+                if let Some((dir, flux)) = returning_flux(returning, (outside, entry.normal), rng) {
+                    push(dir, flux);
                 }
             }
         }
@@ -280,6 +272,20 @@ pub(crate) fn order3_from_entry_samples(
         rng.leave();
     }
     field.evaluate_collected(-d, scratch)
+}
+
+/// The flux density F ≈ π L(ω) that the medium's returning light sends into the boundary point `outside`
+/// (outward normal `n`) along one cosine-weighted direction ω, with the direction it travels (−ω); `None` without
+/// the returning light or where it sends none.
+fn returning_flux(
+    returning: &mut Option<ReturningLight>,
+    (outside, n): (DVec3, DVec3),
+    rng: &mut Sampler,
+) -> Option<(DVec3, Rgb)> {
+    let returning = returning.as_mut()?;
+    let w = cosine_bounce(n, rng);
+    let radiance = returning(outside, w, rng);
+    (radiance != Rgb::ZERO).then(|| (-w, radiance * std::f64::consts::PI))
 }
 
 /// Directions from the receiver `x` toward the lights, for the entry points' probes toward the light

@@ -50,14 +50,14 @@ pub fn gathers_returning_light(scene: &RenderScene, ms: &MsSource, config: &Rend
         && ms.is_precomputed()
 }
 
-/// The medium's terms of a ray traced on: what the light gathers after it comes back.
-fn medium_terms(order1: bool, rest: bool) -> PerTerm<bool> {
+/// The medium's terms of a ray traced on (in [`crate::terms::TERMS`]' order): order 1 and orders 2–3+, as asked.
+const fn medium_terms(order1: bool, rest: bool) -> PerTerm<bool> {
     PerTerm([false, order1, rest, rest, false])
 }
 
 /// Every medium term without a surface bounce (orders 1, 2 and 3+): the light a camera ray's entry point gathers
 /// from the medium for the order ≥ 3 term.
-pub(super) const MEDIUM_TERMS: PerTerm<bool> = PerTerm([false, true, true, true, false]);
+pub(super) const MEDIUM_TERMS: PerTerm<bool> = medium_terms(true, true);
 /// The indirect term alone: what the indirect term's camera walk gathers where it comes back to the medium.
 pub(super) const INDIRECT_TERM: PerTerm<bool> = PerTerm([false, false, false, false, true]);
 /// The planes' light, seen directly or through the medium, and the medium's light after a plane: what the
